@@ -1,0 +1,72 @@
+cmake_minimum_required(VERSION 3.22)
+project(relume VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+add_compile_options(-Wall -Wextra)
+# GCC 12 reports false -Wrestrict positives inside libstdc++ string concatenation (GCC PR 105329).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs highgui)
+find_package(yaml-cpp REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+# Optional hardware back-ends: their nodes are built only when the packages are present.
+include(CheckIncludeFileCXX)
+check_include_file_cxx(linux/videodev2.h RELUME_HAVE_V4L2_HEADERS)
+option(RELUME_WITH_V4L2 "Build the V4L2 capture node" ${RELUME_HAVE_V4L2_HEADERS})
+pkg_check_modules(LIBCAMERA IMPORTED_TARGET libcamera)
+option(RELUME_WITH_LIBCAMERA "Build the libcamera capture node" ${LIBCAMERA_FOUND})
+message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_WITH_LIBCAMERA}")
+
+# ---- lib/: algorithms, no graph knowledge except lib/graph itself ----
+add_library(relume_lib STATIC
+  lib/graph/executor.cpp
+  lib/graph/graph.cpp
+  lib/graph/launch_file.cpp
+  lib/graph/message_queue.cpp
+  lib/graph/node.cpp
+  lib/graph/node_registry.cpp
+  lib/graph/param.cpp
+  lib/graph/port.cpp
+  lib/io/camera_response.cpp
+  lib/io/test_pattern.cpp
+  msgs/image_msg.cpp
+  msgs/pose_stamped.cpp
+)
+target_include_directories(relume_lib PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(relume_lib PUBLIC
+  ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+target_include_directories(relume_lib PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+# ---- nodes/: one folder per node; an object library keeps their registrations ----
+set(RELUME_NODE_SOURCES
+  nodes/test_pattern_camera/test_pattern_camera.cpp
+)
+add_library(relume_nodes OBJECT ${RELUME_NODE_SOURCES})
+target_link_libraries(relume_nodes PUBLIC relume_lib)
+
+# ---- apps/relume: the CLI ----
+add_library(relume_cli STATIC apps/relume/cli.cpp)
+target_link_libraries(relume_cli PUBLIC relume_lib CLI11::CLI11)
+add_executable(relume apps/relume/main.cpp)
+target_link_libraries(relume PRIVATE relume_cli relume_nodes)
+
+# ---- tests/ and bench/ ----
+enable_testing()
+include(GoogleTest)
+add_subdirectory(tests)
+add_subdirectory(bench)

@@ -1,0 +1,65 @@
+#pragma once
+// Executor: runs a Graph, one thread per node, until every node has finished.
+//
+//  - End of stream: a source's Tick() returns false; its outputs close; downstream nodes drain
+//    their queues, run OnEndOfStream(), and close theirs. The run ends ok.
+//  - Failure: the first exception from any node aborts the graph: every queue is aborted, every
+//    waiting thread released. Threads get RunOptions::shutdown_grace_s to return; those that do
+//    not are named in RunResult::stuck_nodes and detached (they keep the graph alive).
+//  - Interrupts: the first (SIGINT) stops the sources, so the graph drains and ends cleanly; the
+//    second aborts.
+//  - Deadlock: if every live node waits on a queue and no message moves for
+//    deadlock_timeout_s, the run fails and says who waits on what. It never hangs silently.
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "lib/graph/graph.h"
+
+namespace relume::graph {
+
+struct PortStats {
+  std::string port;
+  std::string topic;
+  std::string policy;  // inputs only
+  uint64_t messages = 0;
+  uint64_t dropped = 0;  // inputs only
+  size_t high_water = 0;
+};
+
+struct NodeStats {
+  std::string name;
+  std::string type;
+  std::vector<PortStats> inputs;
+  std::vector<PortStats> outputs;
+  uint64_t calls = 0;  // callbacks or ticks
+  double total_ms = 0, p50_ms = 0, p90_ms = 0, p99_ms = 0, max_ms = 0;
+};
+
+struct RunOptions {
+  double shutdown_grace_s = 1.0;
+  double deadlock_timeout_s = 5.0;
+  // Incremented by a signal handler; read, never written, by the executor.
+  const std::atomic<int>* interrupts = nullptr;
+};
+
+struct RunResult {
+  bool ok = true;
+  bool interrupted = false;
+  std::string failed_node;  // first node that threw, or "" for a deadlock
+  std::string error;
+  std::vector<std::string> stuck_nodes;
+  std::vector<NodeStats> stats;
+  double wall_s = 0;
+};
+
+RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& options = {});
+
+std::string FormatStats(const RunResult& result);
+nlohmann::json StatsToJson(const RunResult& result);
+
+}  // namespace relume::graph

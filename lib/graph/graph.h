@@ -1,0 +1,43 @@
+#pragma once
+// Graph: nodes created from a LaunchDescription and wired by topic. BuildGraph rejects what
+// cannot run, each time with a LaunchError naming the file, line and key:
+//   - an unknown node type, an unknown or ill-typed parameter;
+//   - a remap or queue entry for a port the node does not have;
+//   - an input whose topic no node publishes;
+//   - a topic joining ports of different message types.
+// An output nobody subscribes to is allowed; its messages go nowhere.
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "lib/graph/launch_file.h"
+#include "lib/graph/message_queue.h"
+#include "lib/graph/node.h"
+#include "lib/graph/node_registry.h"
+#include "lib/graph/port.h"
+
+namespace relume::graph {
+
+// What the executor needs per node, beside the node itself.
+struct NodeSlot {
+  std::unique_ptr<Node> node;
+  WakeSignal inbox;                      // notified by each of the node's input queues
+  std::atomic<bool> blocked_on_output{false};
+  std::atomic<bool> waiting_for_input{false};
+};
+
+struct Graph {
+  std::string file;
+  RunMode mode = RunMode::kLockstep;
+  std::vector<std::unique_ptr<NodeSlot>> slots;  // launch-file order
+  std::map<std::string, std::shared_ptr<Topic>> topics;
+  std::atomic<uint64_t> progress{0};  // pushes and pops, read by the deadlock watchdog
+};
+
+std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch,
+                                  const NodeRegistry& registry = NodeRegistry::Global());
+
+}  // namespace relume::graph

@@ -1,0 +1,21 @@
+#pragma once
+// IlluminationSnapshot: a read-only, versioned view of the learned radiance. The field behind the
+// pointer is immutable; the learner publishes a new snapshot instead of mutating an old one, so a
+// renderer may hold it for as long as it likes while learning goes on.
+
+#include <cstdint>
+#include <memory>
+
+#include "lib/illum/radiance_field.h"
+#include "msgs/header.h"
+
+namespace relume::msgs {
+
+struct IlluminationSnapshot {
+  static constexpr const char* kTypeName = "IlluminationSnapshot";
+  Header header;  // stamp of the last frame learned from
+  uint64_t version = 0;
+  std::shared_ptr<const illum::RadianceField> field;
+};
+
+}  // namespace relume::msgs

@@ -1,0 +1,27 @@
+#pragma once
+// RgbdFrame: one colour image and its registered depth map, as the sensor encoded them.
+// The colour stays in camera code values; linear radiance is made in one place only,
+// io::CameraResponse, from the calibration carried here.
+
+#include <memory>
+
+#include <opencv2/core.hpp>
+
+#include "lib/io/camera_calibration.h"
+#include "msgs/header.h"
+
+namespace relume::msgs {
+
+struct RgbdFrame {
+  static constexpr const char* kTypeName = "RgbdFrame";
+  Header header;  // frame_id: the camera
+  // CV_8UC3, BGR (OpenCV order), camera code values.
+  cv::Mat color_bgr8;
+  // CV_16UC1 raw depth along the optical axis; metres = raw / calibration->depth_scale.
+  // 0 means no reading. May be empty when the source has no depth.
+  cv::Mat depth_raw;
+  // Shared by every frame of a stream: intrinsics, response, exposure, depth scale.
+  std::shared_ptr<const io::CameraCalibration> calibration;
+};
+
+}  // namespace relume::msgs

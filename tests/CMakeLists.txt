@@ -1,0 +1,20 @@
+# Nodes that exist only to exercise the runtime: sources, relays and sinks that record what they see.
+add_library(relume_test_nodes OBJECT graph/test_nodes.cpp)
+target_link_libraries(relume_test_nodes PUBLIC relume_lib)
+
+function(relume_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE relume_lib relume_test_nodes GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    RELUME_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    RELUME_SHARED_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+endfunction()
+
+relume_test(graph_tests
+  graph/message_queue_test.cpp
+  graph/launch_file_test.cpp
+  graph/executor_test.cpp)
+
+relume_test(cli_tests cli_test.cpp)
+target_link_libraries(cli_tests PRIVATE relume_cli relume_nodes)

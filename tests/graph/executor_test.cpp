@@ -1,0 +1,214 @@
+#include "lib/graph/executor.h"
+
+#include <chrono>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "lib/graph/graph.h"
+#include "lib/graph/launch_file.h"
+#include "tests/graph/test_nodes.h"
+
+namespace relume::graph {
+namespace {
+
+using test::TestLog;
+
+RunResult RunYaml(const std::string& yaml, RunOptions options = {}) {
+  return RunGraph(BuildGraph(LoadLaunchString(yaml, "g.yaml")), options);
+}
+
+class ExecutorTest : public ::testing::Test {
+ protected:
+  void SetUp() override { TestLog::Get().Clear(); }
+};
+
+// Two sources with different stamp spacings merge into one node; a slow relay on one branch in
+// one run changes every thread's timing but must not change the order.
+std::string MergeGraph(double relay_sleep_ms) {
+  return "mode: lockstep\nnodes:\n"
+         "  - {type: test_source, name: a, params: {count: 40, stamp_step_ns: 1000}, remap: {out: ta}}\n"
+         "  - {type: test_source, name: b, params: {count: 30, stamp_step_ns: 1500}, remap: {out: tb0}}\n"
+         "  - {type: test_relay, name: slow, params: {sleep_ms: " +
+         std::to_string(relay_sleep_ms) +
+         "}, remap: {in: tb0, out: tb}}\n"
+         "  - {type: test_merge, name: merge, remap: {a: ta, b: tb}, queues: {a: {capacity: 2}, b: {capacity: 1}}}\n"
+         "  - {type: test_sink, name: sink, remap: {in: out}}\n";
+}
+
+std::vector<std::pair<int64_t, std::string>> MergeOrder() {
+  std::vector<std::pair<int64_t, std::string>> v;
+  for (const auto& e : TestLog::Get().Entries("merge")) v.emplace_back(e.stamp_ns, e.port);
+  return v;
+}
+
+TEST_F(ExecutorTest, LockstepGivesIdenticalOutputTwiceWhateverTheTiming) {
+  RunResult r1 = RunYaml(MergeGraph(0.0));
+  ASSERT_TRUE(r1.ok) << r1.error;
+  auto first = MergeOrder();
+  TestLog::Get().Clear();
+  RunResult r2 = RunYaml(MergeGraph(1.0));
+  ASSERT_TRUE(r2.ok) << r2.error;
+  auto second = MergeOrder();
+  ASSERT_EQ(first.size(), 70u);
+  EXPECT_EQ(first, second);
+  // Independent answer: a stable sort of both streams by stamp, 'a' winning ties.
+  std::vector<std::pair<int64_t, std::string>> expected;
+  for (int i = 0; i < 40; ++i) expected.emplace_back(i * 1000, "a");
+  for (int i = 0; i < 30; ++i) expected.emplace_back(i * 1500, "b");
+  std::stable_sort(expected.begin(), expected.end(),
+                   [](const auto& x, const auto& y) { return x.first < y.first; });
+  EXPECT_EQ(first, expected);
+  EXPECT_EQ(TestLog::Get().Entries("sink").size(), 70u);
+}
+
+TEST_F(ExecutorTest, EndOfStreamDrainsEveryMessageAndExits) {
+  RunResult r = RunYaml(
+      "nodes:\n  - {type: test_source, name: src, params: {count: 25}}\n"
+      "  - {type: test_relay, name: relay, remap: {in: out, out: relayed}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: relayed}}\n");
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(TestLog::Get().Entries("sink").size(), 25u);
+  EXPECT_TRUE(TestLog::Get().Flag("src", "eos"));
+  EXPECT_TRUE(TestLog::Get().Flag("relay", "eos"));
+  EXPECT_TRUE(TestLog::Get().Flag("sink", "eos"));
+  ASSERT_EQ(r.stats.size(), 3u);
+  EXPECT_EQ(r.stats[1].inputs[0].messages, 25u);
+  EXPECT_EQ(r.stats[1].outputs[0].messages, 25u);
+  EXPECT_EQ(r.stats[1].calls, 25u);
+}
+
+TEST_F(ExecutorTest, PayloadsTravelTheGraphByPointer) {
+  RunResult r = RunYaml(
+      "nodes:\n  - {type: test_source, name: src, params: {count: 5}}\n"
+      "  - {type: test_relay, name: r1, remap: {in: out, out: o1}}\n"
+      "  - {type: test_relay, name: r2, remap: {in: o1, out: o2}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: o2}}\n"
+      "  - {type: test_sink, name: tap, remap: {in: out}}\n");
+  ASSERT_TRUE(r.ok) << r.error;
+  auto sent = TestLog::Get().Entries("src");
+  auto got = TestLog::Get().Entries("sink");
+  auto tapped = TestLog::Get().Entries("tap");
+  ASSERT_EQ(sent.size(), 5u);
+  ASSERT_EQ(got.size(), 5u);
+  ASSERT_EQ(tapped.size(), 5u);
+  for (size_t i = 0; i < sent.size(); ++i) {
+    EXPECT_EQ(sent[i].payload, got[i].payload) << "message " << i << " was copied";
+    EXPECT_EQ(sent[i].pixels, got[i].pixels) << "pixels of message " << i << " were copied";
+    EXPECT_EQ(sent[i].payload, tapped[i].payload) << "fan-out copied message " << i;
+  }
+}
+
+TEST_F(ExecutorTest, ThrowingNodeStopsTheGraphWithinASecondAndIsNamed) {
+  auto t0 = std::chrono::steady_clock::now();
+  // An endless source, and a relay that throws on its fifth message.
+  RunResult r = RunYaml(
+      "mode: lockstep\nnodes:\n"
+      "  - {type: test_source, name: src, params: {endless: true, period_ms: 1}}\n"
+      "  - {type: test_relay, name: faulty, params: {throw_at: 4}, remap: {in: out, out: o1}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: o1}}\n");
+  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.failed_node, "faulty");
+  EXPECT_NE(r.error.find("injected failure in relay"), std::string::npos) << r.error;
+  EXPECT_TRUE(r.stuck_nodes.empty());
+  EXPECT_LT(s, 1.0) << "shutdown took " << s << " s";
+}
+
+TEST_F(ExecutorTest, ThrowingSourceFailsTheRun) {
+  RunResult r = RunYaml(
+      "nodes:\n  - {type: test_source, name: src, params: {count: 10, throw_at: 3}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: out}}\n");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.failed_node, "src");
+  EXPECT_EQ(TestLog::Get().Entries("src").size(), 3u);
+}
+
+TEST_F(ExecutorTest, NodeThatIgnoresStopIsReportedNotWaitedFor) {
+  auto t0 = std::chrono::steady_clock::now();
+  RunResult r = RunYaml(
+      "nodes:\n  - {type: test_source, name: src, params: {count: 100, throw_at: 1, period_ms: 50}}\n"
+      "  - {type: test_stubborn, name: stubborn, remap: {out: quiet}}\n");
+  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_FALSE(r.ok);
+  ASSERT_EQ(r.stuck_nodes.size(), 1u);
+  EXPECT_EQ(r.stuck_nodes[0], "stubborn");
+  EXPECT_LT(s, 2.0);
+}
+
+TEST_F(ExecutorTest, RealtimeKeepLastDropsForASlowConsumerAndCountsThem) {
+  RunResult r = RunYaml(
+      "mode: realtime\nnodes:\n  - {type: test_source, name: src, params: {count: 60}}\n"
+      "  - {type: test_sink, name: sink, params: {sleep_ms: 2}, remap: {in: out},"
+      " queues: {in: {policy: keep_last, capacity: 1}}}\n");
+  ASSERT_TRUE(r.ok) << r.error;
+  const PortStats& in = r.stats[1].inputs[0];
+  EXPECT_GT(in.dropped, 0u);
+  EXPECT_EQ(in.messages + in.dropped, 60u);
+  EXPECT_EQ(TestLog::Get().Entries("sink").size(), in.messages);
+  EXPECT_EQ(in.policy, "keep_last(1)");
+}
+
+TEST_F(ExecutorTest, LockstepNeverDropsEvenWithKeepLastRequested) {
+  RunResult r = RunYaml(
+      "mode: lockstep\nnodes:\n  - {type: test_source, name: src, params: {count: 60}}\n"
+      "  - {type: test_sink, name: sink, params: {sleep_ms: 0.5}, remap: {in: out},"
+      " queues: {in: {policy: keep_last, capacity: 1}}}\n");
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.stats[1].inputs[0].dropped, 0u);
+  EXPECT_EQ(TestLog::Get().Entries("sink").size(), 60u);
+  EXPECT_EQ(r.stats[1].inputs[0].policy, "blocking(1)");
+}
+
+TEST_F(ExecutorTest, DeadlockIsDetectedAndDescribed) {
+  // Two relays feeding each other, with nothing to start them: both wait forever.
+  RunOptions options;
+  options.deadlock_timeout_s = 0.3;
+  RunResult r = RunYaml(
+      "nodes:\n  - {type: test_relay, name: x, remap: {in: ty, out: tx}}\n"
+      "  - {type: test_relay, name: y, remap: {in: tx, out: ty}}\n",
+      options);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("deadlock"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("node 'x' (test_relay) waits for input on ty"), std::string::npos)
+      << r.error;
+}
+
+TEST_F(ExecutorTest, InterruptStopsSourcesAndDrainsCleanly) {
+  std::atomic<int> interrupts{0};
+  RunOptions options;
+  options.interrupts = &interrupts;
+  auto graph = BuildGraph(LoadLaunchString(
+      "nodes:\n  - {type: test_source, name: src, params: {endless: true, period_ms: 2}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: out}}\n",
+      "g.yaml"));
+  std::thread ctrl_c([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    interrupts = 1;
+  });
+  RunResult r = RunGraph(graph, options);
+  ctrl_c.join();
+  EXPECT_TRUE(r.ok) << r.error;
+  EXPECT_TRUE(r.interrupted);
+  EXPECT_TRUE(TestLog::Get().Flag("sink", "eos"));
+  EXPECT_EQ(TestLog::Get().Entries("sink").size(), TestLog::Get().Entries("src").size());
+  EXPECT_GT(TestLog::Get().Entries("sink").size(), 5u);
+}
+
+TEST_F(ExecutorTest, StatisticsAsJson) {
+  RunResult r = RunYaml(
+      "nodes:\n  - {type: test_source, name: src, params: {count: 7}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: out}}\n");
+  nlohmann::json j = StatsToJson(r);
+  EXPECT_TRUE(j["ok"].get<bool>());
+  ASSERT_EQ(j["nodes"].size(), 2u);
+  EXPECT_EQ(j["nodes"][1]["name"], "sink");
+  EXPECT_EQ(j["nodes"][1]["inputs"][0]["messages"], 7);
+  EXPECT_EQ(j["nodes"][0]["outputs"][0]["messages"], 7);
+  EXPECT_GE(j["nodes"][1]["processing_ms"]["p90"].get<double>(),
+            j["nodes"][1]["processing_ms"]["p50"].get<double>());
+  EXPECT_NE(FormatStats(r).find("sink"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace relume::graph

@@ -1,0 +1,42 @@
+#pragma once
+// Test-only nodes. Each records what it publishes or receives in a TestLog, keyed by node name,
+// so that tests can compare order, stamps and payload addresses.
+//
+//   test_source  out: out (ImageMsg)      params: count, period_ms, throw_at, endless
+//   test_relay   in: in  out: out         params: throw_at, sleep_ms   (forwards the same pointer)
+//   test_merge   in: a, b  out: out       records (stamp, port) in merge order
+//   test_sink    in: in (ImageMsg)        params: sleep_ms
+//   test_pose_sink in: in (PoseStamped)
+//   test_stubborn  out: out               a source whose one Tick sleeps 3 s, ignoring stop
+
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace relume::test {
+
+struct LogEntry {
+  int64_t stamp_ns;
+  const void* payload;  // shared_ptr.get()
+  const void* pixels;   // cv::Mat data
+  std::string port;
+};
+
+class TestLog {
+ public:
+  static TestLog& Get();
+  void Add(const std::string& node, LogEntry e);
+  std::vector<LogEntry> Entries(const std::string& node);
+  bool Flag(const std::string& node, const std::string& what);
+  void SetFlag(const std::string& node, const std::string& what);
+  void Clear();
+
+ private:
+  std::mutex mutex_;
+  std::map<std::string, std::vector<LogEntry>> entries_;
+  std::map<std::string, bool> flags_;
+};
+
+}  // namespace relume::test
