@@ -42,8 +42,13 @@ add_library(relume_lib STATIC
   lib/graph/node_registry.cpp
   lib/graph/param.cpp
   lib/graph/port.cpp
+  lib/io/calibration_io.cpp
   lib/io/camera_response.cpp
+  lib/io/color_linearizer.cpp
+  lib/io/image_file.cpp
+  lib/io/rgbd_dataset.cpp
   lib/io/test_pattern.cpp
+  lib/io/tum_writer.cpp
   msgs/image_msg.cpp
   msgs/pose_stamped.cpp
 )
@@ -54,6 +59,9 @@ target_include_directories(relume_lib PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 # ---- nodes/: one folder per node; an object library keeps their registrations ----
 set(RELUME_NODE_SOURCES
+  nodes/dataset_replay/dataset_replay.cpp
+  nodes/image_writer/image_writer.cpp
+  nodes/recorder/recorder.cpp
   nodes/test_pattern_camera/test_pattern_camera.cpp
 )
 add_library(relume_nodes OBJECT ${RELUME_NODE_SOURCES})

@@ -18,3 +18,6 @@ relume_test(graph_tests
 
 relume_test(cli_tests cli_test.cpp)
 target_link_libraries(cli_tests PRIVATE relume_cli relume_nodes)
+
+relume_test(io_tests io/calibration_test.cpp io/dataset_test.cpp)
+target_link_libraries(io_tests PRIVATE relume_nodes)

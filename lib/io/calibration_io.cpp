@@ -1,0 +1,220 @@
+#include "lib/io/calibration_io.h"
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include <opencv2/core.hpp>
+
+namespace relume::io {
+
+namespace {
+
+[[noreturn]] void Fail(const std::string& path, const std::string& field, const std::string& what) {
+  throw CalibrationError(path + ": field '" + field + "': " + what);
+}
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+double FiniteScalar(const cv::FileNode& n, const std::string& path, const std::string& field) {
+  if (!n.isReal() && !n.isInt()) Fail(path, field, "expected a number");
+  double v = static_cast<double>(n);
+  if (!std::isfinite(v)) Fail(path, field, "must be finite, got " + Num(v));
+  return v;
+}
+
+cv::Mat ReadMatrix(const cv::FileNode& n, const std::string& path, const std::string& field) {
+  cv::Mat m;
+  try {
+    if (n.isMap()) {
+      n >> m;
+    } else if (n.isSeq()) {
+      std::vector<double> v;
+      n >> v;
+      m = cv::Mat(v, true).reshape(1, 1);
+    }
+  } catch (const cv::Exception& e) {
+    Fail(path, field, std::string("not a matrix: ") + e.err);
+  }
+  if (m.empty() && !(n.isSeq() && n.size() == 0)) Fail(path, field, "expected an !!opencv-matrix");
+  m.convertTo(m, CV_64F);
+  for (int i = 0; i < static_cast<int>(m.total()); ++i) {
+    if (!std::isfinite(m.at<double>(i))) Fail(path, field, "contains NaN or Inf");
+  }
+  return m;
+}
+
+}  // namespace
+
+CameraCalibration LoadCalibration(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) {
+    throw CalibrationError(path + ": calibration file not found");
+  }
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {
+      throw CalibrationError(path + ": cannot open calibration file");
+    }
+  } catch (const cv::Exception& e) {
+    throw CalibrationError(path + ": malformed calibration file: " + e.err);
+  }
+  CameraCalibration c;
+  c.source = path;
+  auto root = fs.root();
+
+  for (const char* f : {"image_width", "image_height"}) {
+    if (root[f].empty()) Fail(path, f, "missing");
+    if (!root[f].isInt()) Fail(path, f, "expected an integer");
+    int v = static_cast<int>(root[f]);
+    if (v <= 0 || v > 65535) Fail(path, f, "must be in [1, 65535], got " + std::to_string(v));
+    (std::string(f) == "image_width" ? c.intrinsics.width : c.intrinsics.height) = v;
+  }
+
+  if (root["camera_matrix"].empty()) Fail(path, "camera_matrix", "missing");
+  cv::Mat K = ReadMatrix(root["camera_matrix"], path, "camera_matrix");
+  if (K.rows != 3 || K.cols != 3) {
+    Fail(path, "camera_matrix", "expected 3x3, got " + std::to_string(K.rows) + "x" +
+                                    std::to_string(K.cols));
+  }
+  c.intrinsics.fx = K.at<double>(0, 0);
+  c.intrinsics.fy = K.at<double>(1, 1);
+  c.intrinsics.cx = K.at<double>(0, 2);
+  c.intrinsics.cy = K.at<double>(1, 2);
+  if (!(c.intrinsics.fx > 0) || !(c.intrinsics.fy > 0)) {
+    Fail(path, "camera_matrix", "fx and fy must be > 0, got fx=" + Num(c.intrinsics.fx) +
+                                    " fy=" + Num(c.intrinsics.fy));
+  }
+  if (K.at<double>(0, 1) != 0 || K.at<double>(1, 0) != 0 || K.at<double>(2, 0) != 0 ||
+      K.at<double>(2, 1) != 0 || K.at<double>(2, 2) != 1) {
+    Fail(path, "camera_matrix", "expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
+  }
+
+  if (!root["distortion_coefficients"].empty()) {
+    cv::Mat d = ReadMatrix(root["distortion_coefficients"], path, "distortion_coefficients");
+    const int n = static_cast<int>(d.total());
+    if (n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14) {
+      Fail(path, "distortion_coefficients",
+           "expected 0, 4, 5, 8, 12 or 14 coefficients, got " + std::to_string(n));
+    }
+    if (d.rows != 1 && d.cols != 1 && n != 0) {
+      Fail(path, "distortion_coefficients", "expected a row or column vector");
+    }
+    bool any = false;
+    for (int i = 0; i < n; ++i) any |= d.at<double>(i) != 0;
+    if (any) c.intrinsics.distortion.assign(d.ptr<double>(), d.ptr<double>() + n);
+  }
+
+  if (!root["depth_scale"].empty()) {
+    c.depth_scale = FiniteScalar(root["depth_scale"], path, "depth_scale");
+    if (!(c.depth_scale > 0)) Fail(path, "depth_scale", "must be > 0, got " + Num(c.depth_scale));
+  }
+
+  if (!root["exposure"].empty()) {
+    c.exposure = FiniteScalar(root["exposure"], path, "exposure");
+    if (!(c.exposure > 0)) Fail(path, "exposure", "must be > 0, got " + Num(c.exposure));
+  }
+
+  if (const cv::FileNode r = root["color_response"]; !r.empty()) {
+    if (r.isString()) {
+      std::string s = static_cast<std::string>(r);
+      std::istringstream words(s);
+      std::string kind;
+      words >> kind;
+      if (kind == "srgb" && words.eof()) {
+        c.response = CameraResponse::Srgb();
+      } else if (kind == "linear" && words.eof()) {
+        c.response = CameraResponse::Linear();
+      } else if (kind == "gamma") {
+        double g = 0;
+        std::string rest;
+        if (!(words >> g) || (words >> rest) || !std::isfinite(g) || !(g > 0) || g > 10) {
+          Fail(path, "color_response", "'gamma <g>' needs one exponent in (0, 10], got '" + s + "'");
+        }
+        c.response = CameraResponse::Gamma(g);
+      } else {
+        Fail(path, "color_response",
+             "expected 'srgb', 'linear', 'gamma <g>' or a 256-entry table, got '" + s + "'");
+      }
+    } else if (r.isSeq()) {
+      if (r.size() != 256) {
+        Fail(path, "color_response", "a table needs 256 entries, got " + std::to_string(r.size()));
+      }
+      std::array<float, 256> table{};
+      for (int i = 0; i < 256; ++i) {
+        double v = FiniteScalar(r[i], path, "color_response");
+        if (v < 0 || v > 1) Fail(path, "color_response", "table entries must be in [0, 1]");
+        if (i > 0 && v < table[i - 1]) {
+          Fail(path, "color_response", "table must be non-decreasing (entry " + std::to_string(i) + ")");
+        }
+        table[i] = static_cast<float>(v);
+      }
+      c.response = CameraResponse::Table(table);
+    } else {
+      Fail(path, "color_response", "expected a string or a list of 256 numbers");
+    }
+  }
+
+  if (!root["color_from_depth"].empty()) {
+    cv::Mat T = ReadMatrix(root["color_from_depth"], path, "color_from_depth");
+    if (T.rows != 4 || T.cols != 4) Fail(path, "color_from_depth", "expected a 4x4 matrix");
+    Eigen::Matrix4d M;
+    for (int i = 0; i < 4; ++i) {
+      for (int j = 0; j < 4; ++j) M(i, j) = T.at<double>(i, j);
+    }
+    Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+    if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-5 || R.determinant() < 0 ||
+        M.row(3).transpose() != Eigen::Vector4d(0, 0, 0, 1)) {
+      Fail(path, "color_from_depth", "not a rigid transform (rotation must be orthonormal)");
+    }
+    Eigen::Isometry3d iso = Eigen::Isometry3d::Identity();
+    iso.matrix() = M;
+    c.color_from_depth = iso;
+  }
+
+  for (const auto& key : root.keys()) {
+    static const std::set<std::string> known = {
+        "image_width", "image_height", "camera_matrix", "distortion_coefficients", "depth_scale",
+        "color_response", "exposure", "color_from_depth"};
+    if (!known.count(key)) Fail(path, key, "unknown field");
+  }
+  return c;
+}
+
+void SaveCalibration(const CameraCalibration& c, const std::string& path) {
+  cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+  if (!fs.isOpened()) throw CalibrationError(path + ": cannot write calibration file");
+  fs << "image_width" << c.intrinsics.width;
+  fs << "image_height" << c.intrinsics.height;
+  cv::Mat K = (cv::Mat_<double>(3, 3) << c.intrinsics.fx, 0, c.intrinsics.cx, 0, c.intrinsics.fy,
+               c.intrinsics.cy, 0, 0, 1);
+  fs << "camera_matrix" << K;
+  std::vector<double> d = c.intrinsics.distortion;
+  if (d.empty()) d.assign(5, 0.0);
+  fs << "distortion_coefficients" << cv::Mat(d, true).reshape(1, 1);
+  fs << "depth_scale" << c.depth_scale;
+  switch (c.response.kind()) {
+    case CameraResponse::Kind::kTable: {
+      fs << "color_response" << "[";
+      for (float v : c.response.table()) fs << v;
+      fs << "]";
+      break;
+    }
+    default:
+      fs << "color_response" << c.response.Describe();
+  }
+  fs << "exposure" << c.exposure;
+  if (c.color_from_depth) {
+    cv::Mat T(4, 4, CV_64F);
+    for (int i = 0; i < 4; ++i) {
+      for (int j = 0; j < 4; ++j) T.at<double>(i, j) = c.color_from_depth->matrix()(i, j);
+    }
+    fs << "color_from_depth" << T;
+  }
+}
+
+}  // namespace relume::io

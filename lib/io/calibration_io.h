@@ -1,0 +1,30 @@
+#pragma once
+// Camera calibration files: OpenCV FileStorage YAML.
+//
+//   image_width: 640                     # px, > 0
+//   image_height: 480                    # px, > 0
+//   camera_matrix: !!opencv-matrix       # 3x3 [fx 0 cx; 0 fy cy; 0 0 1], pixel centres at integers
+//   distortion_coefficients: !!opencv-matrix   # 0, 4, 5, 8, 12 or 14 coefficients (OpenCV order)
+//   depth_scale: 5000.0                  # raw depth units per metre, > 0 (default 5000)
+//   color_response: "srgb"               # "srgb", "linear", "gamma 2.2", or 256 numbers
+//   exposure: 1.0                        # > 0 (default 1)
+//   color_from_depth: !!opencv-matrix    # optional 4x4 rigid transform, metres
+//
+// Every field is validated; an error names the file and the field.
+
+#include <stdexcept>
+#include <string>
+
+#include "lib/io/camera_calibration.h"
+
+namespace relume::io {
+
+class CalibrationError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+CameraCalibration LoadCalibration(const std::string& path);
+void SaveCalibration(const CameraCalibration& calibration, const std::string& path);
+
+}  // namespace relume::io

@@ -1,0 +1,24 @@
+#pragma once
+// Image files by extension: .png (8-bit or 16-bit), .jpg, and .exr (float, linear). Debian's
+// OpenCV decodes EXR only with OPENCV_IO_ENABLE_OPENEXR=1 set before its first EXR call; these
+// functions set it, so all EXR traffic must go through them.
+
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace relume::io {
+
+// Writes image to path; the extension picks the format. 32-bit float images go to .exr as they
+// are; to .png/.jpg they are clamped to [0, 1] and scaled to 8 bits (no response applied: encode
+// first if display codes are wanted). Throws std::runtime_error naming the path on failure.
+void WriteImage(const std::string& path, const cv::Mat& image);
+
+// Reads an image; EXR as CV_32F with its channels, others as stored (IMREAD_UNCHANGED).
+cv::Mat ReadImage(const std::string& path);
+
+// Expands {name}, {seq}, {seq:0N}, {stamp} (seconds, TUM style) and {stamp_ns} in a pattern.
+std::string ExpandPattern(const std::string& pattern, const std::string& name, uint64_t seq,
+                          int64_t stamp_ns);
+
+}  // namespace relume::io

@@ -1,0 +1,88 @@
+#pragma once
+// Recorded RGB-D sequences on disk.
+//
+//  - TUM RGB-D layout (also ICL-NUIM's TUM-compatible release and relume's own recordings):
+//    rgb.txt and depth.txt list "timestamp path" per line, '#' starts a comment; groundtruth.txt
+//    (optional) lists "timestamp tx ty tz qx qy qz qw", camera-to-world. Colour and depth are
+//    associated by nearest timestamp within max_difference_s, greedily by smallest difference,
+//    each used once, as the TUM associate.py tool does.
+//  - 7-Scenes layout: frame-NNNNNN.color.png (or .jpg), frame-NNNNNN.depth.png (millimetres,
+//    65535 = invalid), frame-NNNNNN.pose.txt (4x4 camera-to-world). No stamps are recorded; frames
+//    are stamped at 30 Hz.
+//
+// Stamps are parsed from text to integer nanoseconds exactly, so that a round trip through a
+// recording reproduces them bit for bit.
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+namespace relume::io {
+
+class DatasetError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class DatasetLayout { kTum, kSevenScenes };
+
+struct DatasetFrame {
+  int64_t stamp_ns = 0;
+  std::string color_path;  // absolute or relative to the working directory
+  std::string depth_path;  // empty when the frame has no depth
+  std::optional<Eigen::Isometry3d> world_from_camera;
+};
+
+struct RgbdDataset {
+  std::string root;
+  DatasetLayout layout = DatasetLayout::kTum;
+  std::vector<DatasetFrame> frames;  // by increasing stamp
+  bool has_groundtruth = false;
+  std::string calibration_path;  // <root>/calib/camera.yaml when present, else empty
+};
+
+RgbdDataset OpenRgbdDataset(const std::string& root, double max_difference_s = 0.02);
+
+struct StampedPath {
+  int64_t stamp_ns;
+  std::string path;
+};
+struct StampedPose {
+  int64_t stamp_ns;
+  Eigen::Isometry3d world_from_camera;
+};
+
+// "1305031102.175304" -> 1305031102175304000. Throws on anything but a plain decimal number.
+int64_t ParseStampNs(const std::string& text);
+// Inverse: six decimals when that is exact, nine otherwise.
+std::string FormatStamp(int64_t stamp_ns);
+
+std::vector<StampedPath> ReadTumList(const std::string& path);
+std::vector<StampedPose> ReadTumTrajectory(const std::string& path);
+std::string FormatTumPose(int64_t stamp_ns, const Eigen::Isometry3d& world_from_camera);
+
+// Pose at stamp_ns from a trajectory sorted by stamp: interpolated (lerp + slerp) between the
+// bracketing samples when they are at most 2 * max_difference apart, else the nearest sample
+// within max_difference, else nothing.
+std::optional<Eigen::Isometry3d> PoseAt(const std::vector<StampedPose>& trajectory,
+                                        int64_t stamp_ns, int64_t max_difference_ns);
+
+}  // namespace relume::io
+
+namespace relume::io {
+
+struct FrameImages {
+  cv::Mat color_bgr8;  // CV_8UC3
+  cv::Mat depth_raw;   // CV_16UC1, or empty when the frame has no depth
+};
+
+// Reads one frame's images and checks them against the calibration's size. Throws DatasetError
+// naming the file when one is missing, unreadable, of the wrong type or of the wrong size.
+FrameImages LoadFrameImages(const DatasetFrame& frame, DatasetLayout layout, int width, int height);
+
+}  // namespace relume::io

@@ -1,0 +1,34 @@
+#pragma once
+// TumWriter: writes a sequence in the TUM RGB-D layout that io::OpenRgbdDataset reads back:
+// rgb/<stamp>.png, depth/<stamp>.png (16-bit), rgb.txt, depth.txt, groundtruth.txt and
+// calib/camera.yaml. PNG is lossless and stamps and poses are written exactly, so a replay of the
+// recording reproduces the frames and poses bit for bit. The lists are flushed after every
+// line, so a run that dies leaves a readable log.
+
+#include <fstream>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "lib/io/camera_calibration.h"
+
+namespace relume::io {
+
+class TumWriter {
+ public:
+  // Creates root (and its subfolders) if needed. Throws DatasetError naming the path on failure.
+  explicit TumWriter(const std::string& root);
+
+  void WriteFrame(int64_t stamp_ns, const cv::Mat& color_bgr8, const cv::Mat& depth_raw);
+  void WritePose(int64_t stamp_ns, const Eigen::Isometry3d& world_from_camera);
+  void WriteCalibration(const CameraCalibration& calibration);
+  uint64_t frames() const { return frames_; }
+
+ private:
+  std::string root_;
+  std::ofstream rgb_, depth_, groundtruth_;
+  uint64_t frames_ = 0;
+};
+
+}  // namespace relume::io

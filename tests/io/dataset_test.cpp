@@ -1,0 +1,310 @@
+#include "lib/io/rgbd_dataset.h"
+
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "lib/graph/executor.h"
+#include "lib/graph/graph.h"
+#include "lib/graph/launch_file.h"
+#include "lib/io/calibration_io.h"
+#include "lib/io/image_file.h"
+
+namespace relume::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path Fresh(const std::string& name) {
+  fs::path dir = fs::temp_directory_path() / ("relume_dataset_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+void WriteCalib(const fs::path& root, int w, int h) {
+  CameraCalibration c;
+  c.intrinsics = {w, h, 10, 10, (w - 1) / 2.0, (h - 1) / 2.0, {}};
+  fs::create_directories(root / "calib");
+  SaveCalibration(c, (root / "calib" / "camera.yaml").string());
+}
+
+cv::Mat Color(int w, int h, int k) { return cv::Mat(h, w, CV_8UC3, cv::Scalar(k, 2 * k, 3 * k)); }
+cv::Mat Depth(int w, int h, int k) { return cv::Mat(h, w, CV_16UC1, cv::Scalar(1000 + k)); }
+
+// A TUM-layout sequence whose depth stamps are offset from colour stamps by 5 ms and whose
+// ground truth runs at twice the frame rate, as with TUM's motion capture.
+fs::path MakeTum(const std::string& name, int n, int w = 8, int h = 6) {
+  fs::path root = Fresh(name);
+  fs::create_directories(root / "rgb");
+  fs::create_directories(root / "depth");
+  std::ofstream rgb(root / "rgb.txt"), depth(root / "depth.txt"), gt(root / "groundtruth.txt");
+  rgb << "# colour\n";
+  depth << "# depth\n";
+  gt << "# timestamp tx ty tz qx qy qz qw\n";
+  for (int i = 0; i < n; ++i) {
+    const double t = 10 + i * 0.1;
+    char s[32], d[32];
+    std::snprintf(s, sizeof s, "%.6f", t);
+    std::snprintf(d, sizeof d, "%.6f", t + 0.005);
+    cv::imwrite((root / "rgb" / (std::string(s) + ".png")).string(), Color(w, h, i));
+    cv::imwrite((root / "depth" / (std::string(d) + ".png")).string(), Depth(w, h, i));
+    rgb << s << " rgb/" << s << ".png\n";
+    depth << d << " depth/" << d << ".png\n";
+  }
+  for (int k = 0; k < 2 * n; ++k) {
+    const double t = 10 + k * 0.05;
+    // Translation along x at 1 m/s; rotation about z at 0.5 rad/s.
+    const double a = 0.25 * (t - 10);
+    gt << std::fixed << std::setprecision(6) << t << " " << (t - 10) << " 0 0 0 0 " << std::sin(a)
+       << " " << std::cos(a) << "\n";
+  }
+  WriteCalib(root, w, h);
+  return root;
+}
+
+TEST(Stamps, ParseExactlyAndFormatBack) {
+  EXPECT_EQ(ParseStampNs("1305031102.175304"), 1305031102175304000LL);
+  EXPECT_EQ(ParseStampNs("1"), 1000000000LL);
+  EXPECT_EQ(ParseStampNs("0.000000001"), 1);
+  EXPECT_EQ(FormatStamp(1305031102175304000LL), "1305031102.175304");
+  EXPECT_EQ(FormatStamp(1000000001LL), "1.000000001");
+  EXPECT_THROW(ParseStampNs("1e9"), DatasetError);
+  EXPECT_THROW(ParseStampNs("-1.0"), DatasetError);
+  EXPECT_THROW(ParseStampNs("nan"), DatasetError);
+}
+
+TEST(TumDataset, AssociatesColourDepthAndInterpolatesGroundTruth) {
+  fs::path root = MakeTum("assoc", 6);
+  RgbdDataset d = OpenRgbdDataset(root.string());
+  ASSERT_EQ(d.frames.size(), 6u);
+  EXPECT_EQ(d.layout, DatasetLayout::kTum);
+  EXPECT_TRUE(d.has_groundtruth);
+  EXPECT_EQ(d.calibration_path, (root / "calib" / "camera.yaml").string());
+  for (size_t i = 0; i < d.frames.size(); ++i) {
+    EXPECT_EQ(d.frames[i].stamp_ns, 10000000000LL + static_cast<int64_t>(i) * 100000000LL);
+    EXPECT_NE(d.frames[i].depth_path.find(FormatStamp(d.frames[i].stamp_ns + 5000000)),
+              std::string::npos)
+        << d.frames[i].depth_path;
+    ASSERT_TRUE(d.frames[i].world_from_camera);
+    EXPECT_NEAR(d.frames[i].world_from_camera->translation().x(), 0.1 * i, 1e-9);
+  }
+  // With a 1 ms tolerance, no depth is near enough: no frames.
+  EXPECT_THROW(OpenRgbdDataset(root.string(), 0.001), DatasetError);
+}
+
+TEST(TumDataset, PoseInterpolationMatchesSlerp) {
+  std::vector<StampedPose> traj(2);
+  traj[0].stamp_ns = 0;
+  traj[0].world_from_camera = Eigen::Isometry3d::Identity();
+  traj[1].stamp_ns = 100;
+  traj[1].world_from_camera = Eigen::Translation3d(1, 2, 3) * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ());
+  auto p = PoseAt(traj, 25, 100);
+  ASSERT_TRUE(p);
+  EXPECT_TRUE(p->translation().isApprox(Eigen::Vector3d(0.25, 0.5, 0.75)));
+  EXPECT_NEAR(Eigen::AngleAxisd(p->rotation()).angle(), 0.1, 1e-12);
+  EXPECT_FALSE(PoseAt(traj, 25, 10)) << "bracket wider than 2x tolerance and no sample near";
+  EXPECT_TRUE(PoseAt(traj, 95, 10)) << "nearest sample within tolerance";
+  EXPECT_FALSE(PoseAt(traj, 500, 10));
+}
+
+TEST(TumDataset, MalformedListsNameFileAndLine) {
+  fs::path root = MakeTum("malformed", 2);
+  std::ofstream(root / "rgb.txt", std::ios::app) << "12.5\n";
+  try {
+    OpenRgbdDataset(root.string());
+    FAIL();
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("rgb.txt:4"), std::string::npos) << e.what();
+  }
+  root = MakeTum("badquat", 2);
+  std::ofstream(root / "groundtruth.txt", std::ios::app) << "11.0 0 0 0 0 0 0 2\n";
+  try {
+    OpenRgbdDataset(root.string());
+    FAIL();
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("groundtruth.txt"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("unit length"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(OpenRgbdDataset((root / "nothing").string()), DatasetError);
+  fs::path empty = Fresh("empty");
+  try {
+    OpenRgbdDataset(empty.string());
+    FAIL();
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("rgb.txt"), std::string::npos) << e.what();
+  }
+}
+
+TEST(SevenScenes, ReadsFramesPosesAndInvalidDepth) {
+  fs::path root = Fresh("7scenes");
+  for (int i = 0; i < 3; ++i) {
+    char stem[32];
+    std::snprintf(stem, sizeof stem, "frame-%06d", i);
+    cv::imwrite((root / (std::string(stem) + ".color.png")).string(), Color(8, 6, i));
+    cv::Mat depth = Depth(8, 6, i);
+    depth.at<uint16_t>(0, 0) = 65535;
+    cv::imwrite((root / (std::string(stem) + ".depth.png")).string(), depth);
+    std::ofstream(root / (std::string(stem) + ".pose.txt"))
+        << "1 0 0 " << i << "\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
+  }
+  RgbdDataset d = OpenRgbdDataset(root.string());
+  EXPECT_EQ(d.layout, DatasetLayout::kSevenScenes);
+  ASSERT_EQ(d.frames.size(), 3u);
+  EXPECT_TRUE(d.has_groundtruth);
+  EXPECT_DOUBLE_EQ(d.frames[2].world_from_camera->translation().x(), 2.0);
+  EXPECT_EQ(d.frames[1].stamp_ns, 1000000000LL / 30);
+  FrameImages im = LoadFrameImages(d.frames[0], d.layout, 8, 6);
+  EXPECT_EQ(im.depth_raw.at<uint16_t>(0, 0), 0) << "65535 must become 'no reading'";
+  EXPECT_EQ(im.depth_raw.at<uint16_t>(1, 1), 1000);
+}
+
+TEST(FrameImages, WrongSizeMissingAndCorruptFilesAreNamed) {
+  fs::path root = MakeTum("badframes", 3);
+  RgbdDataset d = OpenRgbdDataset(root.string());
+  EXPECT_NO_THROW(LoadFrameImages(d.frames[0], d.layout, 8, 6));
+  cv::imwrite(d.frames[1].depth_path, Depth(4, 3, 0));
+  try {
+    LoadFrameImages(d.frames[1], d.layout, 8, 6);
+    FAIL();
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find(d.frames[1].depth_path), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("4x3"), std::string::npos) << e.what();
+  }
+  std::ofstream(d.frames[2].color_path, std::ios::trunc) << "not a png";
+  try {
+    LoadFrameImages(d.frames[2], d.layout, 8, 6);
+    FAIL();
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot decode"), std::string::npos) << e.what();
+  }
+  fs::remove(d.frames[0].color_path);
+  EXPECT_THROW(LoadFrameImages(d.frames[0], d.layout, 8, 6), DatasetError);
+}
+
+graph::RunResult RunLaunch(const std::string& file, const std::map<std::string, std::string>& args) {
+  return graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(file, args)));
+}
+
+graph::RunResult RunYaml(const std::string& yaml) {
+  return graph::RunGraph(graph::BuildGraph(graph::LoadLaunchString(yaml, "g.yaml")));
+}
+
+TEST(DatasetReplay, SkipsOrStopsOnBadFrames) {
+  fs::path root = MakeTum("replay_bad", 5);
+  RgbdDataset d = OpenRgbdDataset(root.string());
+  std::ofstream(d.frames[2].color_path, std::ios::trunc) << "garbage";
+  fs::path out = Fresh("replay_bad_out");
+  auto yaml = [&](const std::string& policy) {
+    return "nodes:\n  - {type: dataset_replay, name: replay, params: {path: " + root.string() +
+           ", on_bad_frame: " + policy + "}}\n  - {type: recorder, params: {out: " + out.string() +
+           "}}\n";
+  };
+  graph::RunResult r = RunYaml(yaml("skip"));
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(OpenRgbdDataset(out.string()).frames.size(), 4u);
+  r = RunYaml(yaml("stop"));
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.failed_node, "replay");
+  EXPECT_NE(r.error.find(d.frames[2].color_path), std::string::npos) << r.error;
+}
+
+TEST(DatasetReplay, RangeStrideAndBadParameters) {
+  fs::path root = MakeTum("replay_range", 10);
+  fs::path out = Fresh("replay_range_out");
+  graph::RunResult r = RunYaml("nodes:\n  - {type: dataset_replay, params: {path: " + root.string() +
+                               ", start: 1, end: 8, stride: 3}}\n  - {type: recorder, params: {out: " +
+                               out.string() + "}}\n");
+  ASSERT_TRUE(r.ok) << r.error;
+  RgbdDataset rec = OpenRgbdDataset(out.string());
+  ASSERT_EQ(rec.frames.size(), 3u);  // frames 1, 4, 7
+  EXPECT_EQ(rec.frames[1].stamp_ns, 10400000000LL);
+  try {
+    graph::BuildGraph(graph::LoadLaunchString(
+        "nodes:\n  - {type: dataset_replay, params: {path: x, stride: 0}}\n", "g.yaml"));
+    FAIL();
+  } catch (const graph::LaunchError& e) {
+    EXPECT_NE(std::string(e.what()).find("g.yaml:2"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("parameter 'stride'"), std::string::npos) << e.what();
+  }
+  r = RunYaml("nodes:\n  - {type: dataset_replay, name: rp, params: {path: /no/such/dataset}}\n");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.failed_node, "rp");
+  EXPECT_NE(r.error.find("/no/such/dataset"), std::string::npos) << r.error;
+}
+
+// The same sequence read twice must agree frame by frame: stamps exact, pixels exact, poses to
+// within 1e-12 (they pass through a rotation matrix and back to a quaternion).
+void ExpectSameSequence(const RgbdDataset& a, const RgbdDataset& b, int w, int h) {
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  for (size_t i = 0; i < a.frames.size(); ++i) {
+    EXPECT_EQ(a.frames[i].stamp_ns, b.frames[i].stamp_ns) << i;
+    FrameImages x = LoadFrameImages(a.frames[i], a.layout, w, h);
+    FrameImages y = LoadFrameImages(b.frames[i], b.layout, w, h);
+    EXPECT_EQ(cv::norm(x.color_bgr8, y.color_bgr8, cv::NORM_INF), 0) << "colour of frame " << i;
+    EXPECT_EQ(cv::norm(x.depth_raw, y.depth_raw, cv::NORM_INF), 0) << "depth of frame " << i;
+    ASSERT_EQ(a.frames[i].world_from_camera.has_value(), b.frames[i].world_from_camera.has_value());
+    if (a.frames[i].world_from_camera) {
+      EXPECT_LT((a.frames[i].world_from_camera->matrix() - b.frames[i].world_from_camera->matrix())
+                    .cwiseAbs()
+                    .maxCoeff(),
+                1e-12)
+          << "pose of frame " << i;
+    }
+  }
+}
+
+TEST(RoundTrip, RecordThenReplayReproducesASyntheticSequence) {
+  fs::path root = MakeTum("roundtrip_src", 7);
+  fs::path out = Fresh("roundtrip_out");
+  graph::RunResult r = RunLaunch(std::string(RELUME_SOURCE_DIR) + "/launch/replay_record.yaml",
+                                 {{"dataset", root.string()}, {"out", out.string()}});
+  ASSERT_TRUE(r.ok) << r.error;
+  ExpectSameSequence(OpenRgbdDataset(root.string()), OpenRgbdDataset(out.string()), 8, 6);
+  CameraCalibration c = LoadCalibration((out / "calib" / "camera.yaml").string());
+  EXPECT_EQ(c.intrinsics.width, 8);
+}
+
+TEST(RoundTrip, RoomA) {
+  const fs::path room = fs::path(RELUME_SHARED_DATA_DIR) / "room_a";
+  if (!fs::exists(room / "rgb.txt")) GTEST_SKIP() << "shared data not found at " << room;
+  fs::path out = Fresh("roundtrip_room_a");
+  graph::RunResult r = RunLaunch(std::string(RELUME_SOURCE_DIR) + "/launch/replay_record.yaml",
+                                 {{"dataset", room.string()}, {"out", out.string()}});
+  ASSERT_TRUE(r.ok) << r.error;
+  RgbdDataset src = OpenRgbdDataset(room.string());
+  RgbdDataset rec = OpenRgbdDataset(out.string());
+  EXPECT_EQ(src.frames.size(), 90u);
+  ExpectSameSequence(src, rec, 640, 480);
+  // And a second generation: replaying the recording gives the recording again.
+  fs::path out2 = Fresh("roundtrip_room_a_2");
+  r = RunLaunch(std::string(RELUME_SOURCE_DIR) + "/launch/replay_record.yaml",
+                {{"dataset", out.string()}, {"out", out2.string()}});
+  ASSERT_TRUE(r.ok) << r.error;
+  ExpectSameSequence(rec, OpenRgbdDataset(out2.string()), 640, 480);
+}
+
+TEST(ImageFile, PatternsAndFormats) {
+  EXPECT_EQ(ExpandPattern("o/{name}_{seq:06}.png", "ar", 42, 0), "o/ar_000042.png");
+  EXPECT_EQ(ExpandPattern("{stamp}-{stamp_ns}-{seq}", "", 3, 1500000000), "1.500000-1500000000-3");
+  fs::path dir = Fresh("imagefile");
+  cv::Mat f(4, 5, CV_32FC3, cv::Scalar(0.25f, 2.5f, -1.0f));
+  f.at<cv::Vec3f>(0, 0)[0] = std::nanf("");
+  WriteImage((dir / "x.exr").string(), f);
+  cv::Mat back = ReadImage((dir / "x.exr").string());
+  ASSERT_EQ(back.type(), CV_32FC3);
+  EXPECT_NEAR(back.at<cv::Vec3f>(1, 1)[1], 2.5f, 1e-3) << "EXR keeps values above 1 (half float)";
+  EXPECT_TRUE(std::isnan(back.at<cv::Vec3f>(0, 0)[0])) << "EXR keeps NaN (no estimate)";
+  WriteImage((dir / "x.png").string(), f);
+  cv::Mat png = ReadImage((dir / "x.png").string());
+  ASSERT_EQ(png.type(), CV_8UC3);
+  EXPECT_EQ(png.at<cv::Vec3b>(1, 1), cv::Vec3b(64, 255, 0));
+  EXPECT_THROW(WriteImage((dir / "x.bmpx").string(), f), std::runtime_error);
+  EXPECT_THROW(ReadImage((dir / "none.png").string()), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace relume::io
