@@ -46,6 +46,7 @@ add_library(relume_lib STATIC
   lib/io/camera_response.cpp
   lib/io/color_linearizer.cpp
   lib/io/image_file.cpp
+  lib/io/pixel_formats.cpp
   lib/io/rgbd_dataset.cpp
   lib/io/test_pattern.cpp
   lib/io/tum_writer.cpp
@@ -64,6 +65,10 @@ set(RELUME_NODE_SOURCES
   nodes/recorder/recorder.cpp
   nodes/test_pattern_camera/test_pattern_camera.cpp
 )
+if(RELUME_WITH_V4L2)
+  target_sources(relume_lib PRIVATE lib/io/v4l2_capture.cpp)
+  list(APPEND RELUME_NODE_SOURCES nodes/v4l2_camera/v4l2_camera.cpp)
+endif()
 add_library(relume_nodes OBJECT ${RELUME_NODE_SOURCES})
 target_link_libraries(relume_nodes PUBLIC relume_lib)
 

@@ -19,5 +19,8 @@ relume_test(graph_tests
 relume_test(cli_tests cli_test.cpp)
 target_link_libraries(cli_tests PRIVATE relume_cli relume_nodes)
 
-relume_test(io_tests io/calibration_test.cpp io/dataset_test.cpp)
+relume_test(io_tests io/calibration_test.cpp io/dataset_test.cpp io/v4l2_test.cpp)
+if(RELUME_WITH_V4L2)
+  target_compile_definitions(io_tests PRIVATE RELUME_WITH_V4L2=1)
+endif()
 target_link_libraries(io_tests PRIVATE relume_nodes)

@@ -217,4 +217,25 @@ void SaveCalibration(const CameraCalibration& c, const std::string& path) {
   }
 }
 
+CameraCalibration NominalCalibration(int width, int height, double hfov_deg, double depth_scale) {
+  CameraCalibration c;
+  c.source = "nominal";
+  const double f = 0.5 * width / std::tan(0.5 * hfov_deg * M_PI / 180.0);
+  c.intrinsics = {width, height, f, f, (width - 1) / 2.0, (height - 1) / 2.0, {}};
+  c.depth_scale = depth_scale;
+  return c;
+}
+
+CameraCalibration CalibrationForStream(const std::string& path, int width, int height,
+                                       double depth_scale) {
+  if (path.empty()) return NominalCalibration(width, height, 60.0, depth_scale);
+  CameraCalibration c = LoadCalibration(path);
+  if (c.intrinsics.width != width || c.intrinsics.height != height) {
+    throw CalibrationError(path + ": calibration is for " + std::to_string(c.intrinsics.width) +
+                           "x" + std::to_string(c.intrinsics.height) + ", the stream is " +
+                           std::to_string(width) + "x" + std::to_string(height));
+  }
+  return c;
+}
+
 }  // namespace relume::io

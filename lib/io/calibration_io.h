@@ -27,4 +27,14 @@ class CalibrationError : public std::runtime_error {
 CameraCalibration LoadCalibration(const std::string& path);
 void SaveCalibration(const CameraCalibration& calibration, const std::string& path);
 
+// A pinhole guess for an uncalibrated camera: centred principal point, the given horizontal
+// field of view, no distortion, sRGB response. Good enough to record; calibrate before learning.
+CameraCalibration NominalCalibration(int width, int height, double horizontal_fov_deg,
+                                     double depth_scale);
+
+// The calibration file if one is named, else the nominal guess; either way it must match the
+// stream's size. Throws CalibrationError naming the file.
+CameraCalibration CalibrationForStream(const std::string& path, int width, int height,
+                                       double depth_scale);
+
 }  // namespace relume::io

@@ -1,0 +1,190 @@
+#include "lib/io/v4l2_capture.h"
+
+#include <fcntl.h>
+#include <linux/videodev2.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+
+#include "lib/io/pixel_formats.h"
+
+namespace relume::io {
+
+namespace {
+
+int Xioctl(int fd, unsigned long request, void* arg) {
+  int r;
+  do {
+    r = ioctl(fd, request, arg);
+  } while (r == -1 && errno == EINTR);
+  return r;
+}
+
+int64_t MonotonicNowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+}  // namespace
+
+void V4l2Capture::Fail(const std::string& what, int err) const {
+  throw V4l2Error(device_ + ": " + what + (err ? std::string(": ") + std::strerror(err) : ""));
+}
+
+V4l2Capture::V4l2Capture(const V4l2Config& config)
+    : device_(config.device), timeout_s_(config.timeout_s) {
+  if (config.width <= 0 || config.height <= 0) Fail("width and height must be > 0", 0);
+  if (!(config.fps > 0)) Fail("fps must be > 0", 0);
+  if (config.buffers < 2 || config.buffers > 32) Fail("buffers must be in [2, 32]", 0);
+  fd_ = open(device_.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  if (fd_ < 0) Fail("cannot open video device", errno);
+  // From here on, a throw must close the device: the destructor does not run for a constructor
+  // that fails, so wrap the rest.
+  try {
+    v4l2_capability cap{};
+    if (Xioctl(fd_, VIDIOC_QUERYCAP, &cap) < 0) Fail("not a V4L2 device (VIDIOC_QUERYCAP)", errno);
+    const uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+    if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) Fail("device does not support video capture", 0);
+    if (!(caps & V4L2_CAP_STREAMING)) Fail("device does not support streaming I/O", 0);
+
+    std::vector<uint32_t> offered;
+    for (v4l2_fmtdesc d{.index = 0, .type = V4L2_BUF_TYPE_VIDEO_CAPTURE};
+         Xioctl(fd_, VIDIOC_ENUM_FMT, &d) == 0; ++d.index) {
+      offered.push_back(d.pixelformat);
+    }
+    std::string offered_text;
+    for (uint32_t f : offered) offered_text += (offered_text.empty() ? "" : ", ") + FourccToString(f);
+    const std::vector<uint32_t> supported =
+        config.depth ? std::vector<uint32_t>{V4L2_PIX_FMT_Z16}
+                     : std::vector<uint32_t>{V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_MJPEG};
+    uint32_t want = 0;
+    if (config.pixel_format == "auto") {
+      for (uint32_t f : supported) {
+        if (!want && std::find(offered.begin(), offered.end(), f) != offered.end()) want = f;
+      }
+      if (!want) {
+        Fail("offers none of the supported formats (" + std::string(config.depth ? "Z16" : "YUYV, MJPG") +
+                 "); it offers: " + (offered_text.empty() ? "nothing" : offered_text),
+             0);
+      }
+    } else {
+      want = FourccFromString(config.pixel_format);
+      if (std::find(supported.begin(), supported.end(), want) == supported.end()) {
+        Fail("pixel format " + config.pixel_format + " is not supported by relume (use " +
+                 (config.depth ? "Z16" : "YUYV or MJPG") + ")",
+             0);
+      }
+    }
+
+    v4l2_format fmt{};
+    fmt.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    fmt.fmt.pix.width = static_cast<uint32_t>(config.width);
+    fmt.fmt.pix.height = static_cast<uint32_t>(config.height);
+    fmt.fmt.pix.pixelformat = want;
+    fmt.fmt.pix.field = V4L2_FIELD_NONE;
+    if (Xioctl(fd_, VIDIOC_S_FMT, &fmt) < 0) Fail("VIDIOC_S_FMT failed", errno);
+    if (fmt.fmt.pix.pixelformat != want) {
+      Fail("pixel format " + FourccToString(want) + " not accepted; it offers: " + offered_text, 0);
+    }
+    fourcc_ = fmt.fmt.pix.pixelformat;
+    width_ = static_cast<int>(fmt.fmt.pix.width);
+    height_ = static_cast<int>(fmt.fmt.pix.height);
+    bytes_per_line_ = static_cast<int>(fmt.fmt.pix.bytesperline);
+    if (width_ != config.width || height_ != config.height) {
+      Fail("size " + std::to_string(config.width) + "x" + std::to_string(config.height) +
+               " not supported; the driver offered " + std::to_string(width_) + "x" +
+               std::to_string(height_),
+           0);
+    }
+
+    v4l2_streamparm parm{};
+    parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    parm.parm.capture.timeperframe.numerator = 1000;
+    parm.parm.capture.timeperframe.denominator = static_cast<uint32_t>(std::lround(config.fps * 1000));
+    Xioctl(fd_, VIDIOC_S_PARM, &parm);  // a driver without frame-rate control is not an error
+
+    v4l2_requestbuffers req{};
+    req.count = static_cast<uint32_t>(config.buffers);
+    req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    req.memory = V4L2_MEMORY_MMAP;
+    if (Xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) Fail("VIDIOC_REQBUFS failed", errno);
+    if (req.count < 2) Fail("too few capture buffers", 0);
+    for (uint32_t i = 0; i < req.count; ++i) {
+      v4l2_buffer buf{};
+      buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+      buf.memory = V4L2_MEMORY_MMAP;
+      buf.index = i;
+      if (Xioctl(fd_, VIDIOC_QUERYBUF, &buf) < 0) Fail("VIDIOC_QUERYBUF failed", errno);
+      void* p = mmap(nullptr, buf.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buf.m.offset);
+      if (p == MAP_FAILED) Fail("mmap of a capture buffer failed", errno);
+      buffers_.push_back({p, buf.length});
+      monotonic_stamps_ = (buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) ==
+                          V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+      if (Xioctl(fd_, VIDIOC_QBUF, &buf) < 0) Fail("VIDIOC_QBUF failed", errno);
+    }
+    v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    if (Xioctl(fd_, VIDIOC_STREAMON, &type) < 0) Fail("VIDIOC_STREAMON failed", errno);
+    streaming_ = true;
+  } catch (...) {
+    for (const auto& b : buffers_) munmap(b.start, b.length);
+    close(fd_);
+    throw;
+  }
+}
+
+V4l2Capture::~V4l2Capture() {
+  if (streaming_) {
+    v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    Xioctl(fd_, VIDIOC_STREAMOFF, &type);
+  }
+  for (const auto& b : buffers_) munmap(b.start, b.length);
+  if (fd_ >= 0) close(fd_);
+}
+
+V4l2Capture::Frame V4l2Capture::Grab() {
+  pollfd pfd{fd_, POLLIN, 0};
+  const int timeout_ms = static_cast<int>(timeout_s_ * 1000);
+  int r;
+  do {
+    r = poll(&pfd, 1, timeout_ms);
+  } while (r < 0 && errno == EINTR);
+  if (r < 0) Fail("poll failed", errno);
+  if (r == 0) Fail("no frame within " + std::to_string(timeout_s_) + " s (stalled)", 0);
+  if (pfd.revents & (POLLERR | POLLHUP | POLLNVAL)) Fail("device stopped streaming", 0);
+
+  v4l2_buffer buf{};
+  buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  buf.memory = V4L2_MEMORY_MMAP;
+  if (Xioctl(fd_, VIDIOC_DQBUF, &buf) < 0) Fail("device stopped streaming (VIDIOC_DQBUF)", errno);
+  Frame out;
+  out.sequence = buf.sequence;
+  out.stamp_ns = monotonic_stamps_ ? static_cast<int64_t>(buf.timestamp.tv_sec) * 1000000000LL +
+                                         static_cast<int64_t>(buf.timestamp.tv_usec) * 1000
+                                   : MonotonicNowNs();
+  const auto* data = static_cast<const uint8_t*>(buffers_.at(buf.index).start);
+  try {
+    if (fourcc_ == V4L2_PIX_FMT_YUYV) {
+      out.image = DecodeYuyv(data, buf.bytesused, width_, height_, bytes_per_line_);
+    } else if (fourcc_ == V4L2_PIX_FMT_MJPEG) {
+      out.image = DecodeMjpeg(data, buf.bytesused);
+    } else {
+      out.image = DecodeZ16(data, buf.bytesused, width_, height_, bytes_per_line_);
+    }
+  } catch (const std::exception& e) {
+    Xioctl(fd_, VIDIOC_QBUF, &buf);
+    throw V4l2Error(device_ + ": " + e.what());
+  }
+  // The decoded image owns its pixels, so the buffer can go straight back to the driver.
+  if (Xioctl(fd_, VIDIOC_QBUF, &buf) < 0) Fail("VIDIOC_QBUF failed", errno);
+  return out;
+}
+
+}  // namespace relume::io
