@@ -23,6 +23,7 @@ find_package(CLI11 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(PkgConfig REQUIRED)
+find_package(X11 REQUIRED)
 
 # Optional hardware back-ends: their nodes are built only when the packages are present.
 include(CheckIncludeFileCXX)
@@ -45,6 +46,7 @@ add_library(relume_lib STATIC
   lib/io/calibration_io.cpp
   lib/io/camera_response.cpp
   lib/io/color_linearizer.cpp
+  lib/io/display.cpp
   lib/io/image_file.cpp
   lib/io/pixel_formats.cpp
   lib/io/rgbd_dataset.cpp
@@ -55,7 +57,7 @@ add_library(relume_lib STATIC
 )
 target_include_directories(relume_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(relume_lib PUBLIC
-  ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+  X11::X11 ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 target_include_directories(relume_lib PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 # ---- nodes/: one folder per node; an object library keeps their registrations ----
@@ -64,10 +66,16 @@ set(RELUME_NODE_SOURCES
   nodes/image_writer/image_writer.cpp
   nodes/recorder/recorder.cpp
   nodes/test_pattern_camera/test_pattern_camera.cpp
+  nodes/viewer/viewer.cpp
 )
 if(RELUME_WITH_V4L2)
   target_sources(relume_lib PRIVATE lib/io/v4l2_capture.cpp)
   list(APPEND RELUME_NODE_SOURCES nodes/v4l2_camera/v4l2_camera.cpp)
+endif()
+if(RELUME_WITH_LIBCAMERA)
+  target_sources(relume_lib PRIVATE lib/io/libcamera_capture.cpp)
+  target_link_libraries(relume_lib PUBLIC PkgConfig::LIBCAMERA)
+  list(APPEND RELUME_NODE_SOURCES nodes/libcamera_camera/libcamera_camera.cpp)
 endif()
 add_library(relume_nodes OBJECT ${RELUME_NODE_SOURCES})
 target_link_libraries(relume_nodes PUBLIC relume_lib)

@@ -23,4 +23,10 @@ relume_test(io_tests io/calibration_test.cpp io/dataset_test.cpp io/v4l2_test.cp
 if(RELUME_WITH_V4L2)
   target_compile_definitions(io_tests PRIVATE RELUME_WITH_V4L2=1)
 endif()
+if(RELUME_WITH_LIBCAMERA)
+  target_compile_definitions(io_tests PRIVATE RELUME_WITH_LIBCAMERA=1)
+endif()
 target_link_libraries(io_tests PRIVATE relume_nodes)
+
+relume_test(viewer_tests io/viewer_test.cpp)
+target_link_libraries(viewer_tests PRIVATE relume_nodes X11::X11)

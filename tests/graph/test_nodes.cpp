@@ -48,6 +48,8 @@ class TestSource : public graph::Node {
         throw_at_(DeclareParam<int>("throw_at", -1, "", "throw before this message")),
         endless_(DeclareParam<bool>("endless", false, "", "never end by itself")),
         stamp_step_(DeclareParam<int>("stamp_step_ns", 1000, "ns", "stamp spacing")),
+        bgr_(DeclareParam<std::vector<double>>("bgr", {}, "", "solid colour image instead")),
+        size_(DeclareParam<std::vector<double>>("size", {64, 48}, "px", "size with bgr")),
         out_(DeclareOutput<ImageMsg>("out", "numbered images")) {}
 
   bool Tick() override {
@@ -58,7 +60,12 @@ class TestSource : public graph::Node {
     msg->header.stamp_ns = static_cast<int64_t>(i_) * stamp_step_;
     msg->header.seq = i_;
     msg->name = name();
-    msg->image = cv::Mat(2, 3, CV_8UC1, cv::Scalar(i_ % 256));
+    if (bgr_.size() == 3) {
+      msg->image = cv::Mat(static_cast<int>(size_.at(1)), static_cast<int>(size_.at(0)), CV_8UC3,
+                           cv::Scalar(bgr_[0], bgr_[1], bgr_[2]));
+    } else {
+      msg->image = cv::Mat(2, 3, CV_8UC1, cv::Scalar(i_ % 256));
+    }
     TestLog::Get().Add(name(), {msg->header.stamp_ns, msg.get(), msg->image.data, "out"});
     out_.Publish(std::shared_ptr<const ImageMsg>(std::move(msg)));
     ++i_;
@@ -72,6 +79,7 @@ class TestSource : public graph::Node {
   int throw_at_;
   bool endless_;
   int stamp_step_;
+  std::vector<double> bgr_, size_;
   graph::OutputPort<ImageMsg>& out_;
   int i_ = 0;
 };

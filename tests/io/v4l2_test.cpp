@@ -153,3 +153,19 @@ TEST(V4l2Camera, BadParametersNameTheKey) {
 
 }  // namespace
 }  // namespace relume::io
+
+#ifdef RELUME_WITH_LIBCAMERA
+namespace relume::io {
+namespace {
+TEST(LibcameraCamera, UnknownCameraFailsNamingIt) {
+  auto graph = graph::BuildGraph(graph::LoadLaunchString(
+      "nodes:\n  - {type: libcamera_camera, name: cam, params: {camera_id: no_such_camera_42}}\n",
+      "lc.yaml"));
+  graph::RunResult r = graph::RunGraph(graph);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.failed_node, "cam");
+  EXPECT_NE(r.error.find("no_such_camera_42"), std::string::npos) << r.error;
+}
+}  // namespace
+}  // namespace relume::io
+#endif
