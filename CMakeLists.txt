@@ -15,7 +15,7 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
 endif()
 
 find_package(Threads REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs highgui)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs highgui calib3d)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
@@ -24,6 +24,9 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(PkgConfig REQUIRED)
 find_package(X11 REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(TBB REQUIRED)
+find_package(assimp REQUIRED)
 
 # Optional hardware back-ends: their nodes are built only when the packages are present.
 include(CheckIncludeFileCXX)
@@ -35,6 +38,12 @@ message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_W
 
 # ---- lib/: algorithms, no graph knowledge except lib/graph itself ----
 add_library(relume_lib STATIC
+  lib/geometry/embree_scene.cpp
+  lib/geometry/mesh_icp.cpp
+  lib/geometry/mesh_io.cpp
+  lib/geometry/pixel_rays.cpp
+  lib/geometry/surface_sampler.cpp
+  lib/geometry/trajectory_metrics.cpp
   lib/graph/executor.cpp
   lib/graph/graph.cpp
   lib/graph/launch_file.cpp
@@ -43,6 +52,7 @@ add_library(relume_lib STATIC
   lib/graph/node_registry.cpp
   lib/graph/param.cpp
   lib/graph/port.cpp
+  lib/graph/process_setup.cpp
   lib/io/calibration_io.cpp
   lib/io/camera_response.cpp
   lib/io/color_linearizer.cpp
@@ -57,15 +67,18 @@ add_library(relume_lib STATIC
 )
 target_include_directories(relume_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(relume_lib PUBLIC
-  X11::X11 ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+  X11::X11 embree TBB::tbb assimp::assimp ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 target_include_directories(relume_lib PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 # ---- nodes/: one folder per node; an object library keeps their registrations ----
 set(RELUME_NODE_SOURCES
   nodes/dataset_replay/dataset_replay.cpp
   nodes/image_writer/image_writer.cpp
+  nodes/pose_tracker/pose_tracker.cpp
+  nodes/raycaster/raycaster.cpp
   nodes/recorder/recorder.cpp
   nodes/test_pattern_camera/test_pattern_camera.cpp
+  nodes/trajectory_writer/trajectory_writer.cpp
   nodes/viewer/viewer.cpp
 )
 if(RELUME_WITH_V4L2)

@@ -23,6 +23,7 @@
 #include "lib/graph/graph.h"
 #include "lib/graph/launch_file.h"
 #include "lib/graph/node_registry.h"
+#include "lib/graph/process_setup.h"
 #include "msgs/rgbd_frame.h"
 
 namespace {
@@ -73,7 +74,8 @@ class BenchRelay : public relume::graph::Node {
  public:
   explicit BenchRelay(const relume::graph::NodeConfig& c)
       : Node(c), out_(DeclareOutput<RgbdFrame>("out", "frames")) {
-    DeclareInput<RgbdFrame>("in", [this](const auto& m) { out_.Publish(m); }, "frames");
+    DeclareInput<RgbdFrame>(
+        "in", [this](const auto& m) { out_.Publish(m); }, "frames");
   }
 
  private:
@@ -187,6 +189,7 @@ RELUME_REGISTER_NODE(BenchRelay, "bench_relay", "bench: forwards frames")
 RELUME_REGISTER_NODE(BenchSink, "bench_sink", "bench: records latency")
 
 int main(int argc, char** argv) {
+  relume::graph::ConfigureProcessForStreaming();
   const int64_t frames = argc > 1 ? std::atoll(argv[1]) : 3000;
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 5;
   std::vector<double> chain_tp, direct_tp, hop_p50, hop_p99, handoff;
@@ -202,7 +205,9 @@ int main(int argc, char** argv) {
               static_cast<long long>(frames), repeats, std::thread::hardware_concurrency());
   std::printf("  throughput        %10.0f msg/s   (direct calls %10.0f msg/s, ratio %.3f)\n",
               Median(chain_tp), Median(direct_tp), Median(chain_tp) / Median(direct_tp));
-  std::printf("  per-hop latency   p50 %7.1f us  p99 %7.1f us   (bare cv hand-off %.1f us, p50 ratio %.2f)\n",
-              Median(hop_p50), Median(hop_p99), Median(handoff), Median(hop_p50) / Median(handoff));
+  std::printf(
+      "  per-hop latency   p50 %7.1f us  p99 %7.1f us   (bare cv hand-off %.1f us, p50 ratio "
+      "%.2f)\n",
+      Median(hop_p50), Median(hop_p99), Median(handoff), Median(hop_p50) / Median(handoff));
   return 0;
 }

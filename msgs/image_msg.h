@@ -10,10 +10,10 @@
 namespace relume::msgs {
 
 enum class ImageEncoding : uint8_t {
-  kBgr8,         // CV_8UC3, display-referred (camera response applied)
+  kBgr8,          // CV_8UC3, display-referred (camera response applied)
   kBgrLinear32F,  // CV_32FC3, linear radiance; NaN where there is no estimate
-  kMono32F,      // CV_32FC1, e.g. masks or error maps
-  kMono8,        // CV_8UC1
+  kMono32F,       // CV_32FC1, e.g. masks or error maps
+  kMono8,         // CV_8UC1
 };
 
 const char* ToString(ImageEncoding encoding);

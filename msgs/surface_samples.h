@@ -1,6 +1,8 @@
 #pragma once
-// SurfaceSamples: one ray-cast surface sample per used pixel of a frame (method.md section 1).
-// Structure of arrays: index i of every vector describes the same pixel.
+// SurfaceSamples: one ray-cast surface sample per considered pixel of a frame (method.md
+// section 1). Structure of arrays: index i of every vector describes the same pixel. Rejected
+// pixels stay in the arrays with their flags, so that per-pixel outputs (live feedback) can be
+// laid out without a second index.
 
 #include <cstdint>
 #include <vector>
@@ -8,24 +10,26 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "lib/geometry/sample_flags.h"
+#include "lib/geometry/surface_sampler.h"
 #include "msgs/header.h"
+#include "msgs/pose_stamped.h"
 
 namespace relume::msgs {
 
-// Bit flags per sample. A sample with any kReject* bit must not be learned from.
-enum SampleFlags : uint8_t {
-  kSampleSaturated = 1 << 0,            // at least one channel at the top code value
-  kSampleRejectDepthMismatch = 1 << 1,  // measured depth disagrees with the ray-cast depth
-  kSampleRejectGrazing = 1 << 2,        // view angle beyond the grazing limit
-  kSampleRejectNoHit = 1 << 3,          // the pixel ray missed the mesh
-  kSampleRejectInvalid = 1 << 4,        // NaN/Inf radiance or geometry
-};
-inline constexpr uint8_t kSampleRejectMask = kSampleRejectDepthMismatch | kSampleRejectGrazing |
-                                             kSampleRejectNoHit | kSampleRejectInvalid;
+using geometry::kSampleRejectDepthMismatch;
+using geometry::kSampleRejectGrazing;
+using geometry::kSampleRejectInvalid;
+using geometry::kSampleRejectMask;
+using geometry::kSampleRejectNoHit;
+using geometry::kSampleSaturated;
+using geometry::SampleCounts;
 
 struct SurfaceSamples {
   static constexpr const char* kTypeName = "SurfaceSamples";
-  Header header;  // frame_id: the world frame
+  Header header;  // frame_id: the world frame; stamp of the frame the samples came from
+  // kOk, or the pose status that made the frame unusable (then the arrays are empty).
+  TrackingStatus status = TrackingStatus::kOk;
   int image_width = 0;
   int image_height = 0;
   Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
@@ -33,7 +37,8 @@ struct SurfaceSamples {
   std::vector<Eigen::Vector3f> normal_world;     // unit, facing the camera
   std::vector<Eigen::Vector3f> radiance_linear;  // RGB, camera units after exposure
   std::vector<uint32_t> pixel_index;             // y * image_width + x
-  std::vector<uint8_t> flags;                    // SampleFlags
+  std::vector<uint8_t> flags;                    // geometry::SampleFlags bits
+  SampleCounts counts;
 
   size_t size() const { return pixel_index.size(); }
 };

@@ -6,7 +6,7 @@ set -euo pipefail
 required=(
   build-essential cmake pkg-config git
   libopencv-dev libyaml-cpp-dev libeigen3-dev nlohmann-json3-dev libcli11-dev
-  libembree-dev libtbb-dev libceres-dev libflann-dev libglm-dev libopenexr-dev
+  libembree-dev libtbb-dev libceres-dev libflann-dev libglm-dev libopenexr-dev libassimp-dev
   libgtest-dev libgmock-dev libbenchmark-dev xvfb
 )
 # Optional hardware back-ends: installed when the archive has them, never fatal.

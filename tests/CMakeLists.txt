@@ -30,3 +30,8 @@ target_link_libraries(io_tests PRIVATE relume_nodes)
 
 relume_test(viewer_tests io/viewer_test.cpp)
 target_link_libraries(viewer_tests PRIVATE relume_nodes X11::X11)
+
+add_library(relume_test_scenes_t OBJECT geometry/scenes.cpp)
+target_link_libraries(relume_test_scenes_t PUBLIC relume_lib)
+relume_test(geometry_tests geometry/geometry_test.cpp geometry/tracking_test.cpp)
+target_link_libraries(geometry_tests PRIVATE relume_test_scenes_t relume_nodes)

@@ -34,9 +34,10 @@ fs::path Write(const std::string& name, const std::string& text) {
 }
 
 TEST(Cli, RunsAGraphAndWritesStatistics) {
-  fs::path launch = Write("ok.yaml",
-                          "args: {n: 4}\nnodes:\n  - {type: test_source, name: src, params: {count: $(arg n)}}\n"
-                          "  - {type: test_sink, name: sink, remap: {in: out}}\n");
+  fs::path launch =
+      Write("ok.yaml",
+            "args: {n: 4}\nnodes:\n  - {type: test_source, name: src, params: {count: $(arg n)}}\n"
+            "  - {type: test_sink, name: sink, remap: {in: out}}\n");
   fs::path stats = launch.parent_path() / "stats.json";
   fs::remove(stats);
   std::string err;
@@ -51,7 +52,8 @@ TEST(Cli, RunsAGraphAndWritesStatistics) {
 TEST(Cli, ThrowingNodeExitsNonZeroNamingTheNode) {
   fs::path launch = Write("fail.yaml",
                           "nodes:\n  - {type: test_source, name: src, params: {endless: true}}\n"
-                          "  - {type: test_relay, name: broken_relay, params: {throw_at: 2}, remap: {in: out, out: o1}}\n");
+                          "  - {type: test_relay, name: broken_relay, params: {throw_at: 2}, "
+                          "remap: {in: out, out: o1}}\n");
   std::string err;
   EXPECT_EQ(RunCli({"run", launch.string(), "--stats", ""}, &err), 1);
   EXPECT_NE(err.find("node 'broken_relay'"), std::string::npos) << err;

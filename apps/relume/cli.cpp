@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "lib/geometry/trajectory_metrics.h"
 #include "lib/graph/executor.h"
 #include "lib/graph/graph.h"
 #include "lib/graph/launch_file.h"
@@ -20,7 +21,9 @@ namespace {
 
 std::atomic<int> g_interrupts{0};
 
-extern "C" void OnSigint(int) { g_interrupts.fetch_add(1); }
+extern "C" void OnSigint(int) {
+  g_interrupts.fetch_add(1);
+}
 
 int RunCommand(const std::string& launch_path, const std::vector<std::string>& overrides,
                const std::string& stats_path, double deadlock_timeout_s, bool quiet) {
@@ -95,10 +98,22 @@ int RelumeMain(int argc, char** argv) {
       ->capture_default_str();
   run->add_flag("-q,--quiet", quiet, "print only errors");
 
-  auto* nodes = app.add_subcommand("nodes", "List every registered node type with its ports and "
-                                            "parameters");
+  auto* nodes = app.add_subcommand("nodes",
+                                   "List every registered node type with its ports and "
+                                   "parameters");
   std::string only_type;
   nodes->add_option("type", only_type, "show only this node type");
+
+  auto* metrics = app.add_subcommand(
+      "tracking-metrics", "TUM benchmark metrics (ATE after alignment, RPE drift) of a trajectory");
+  std::string estimate_path, groundtruth_path, metrics_json;
+  double rpe_delta_s = 1.0, max_difference_s = 0.02;
+  metrics->add_option("estimate", estimate_path, "estimated trajectory (TUM format)")->required();
+  metrics->add_option("groundtruth", groundtruth_path, "ground truth (TUM format)")->required();
+  metrics->add_option("--delta", rpe_delta_s, "RPE time delta in seconds")->capture_default_str();
+  metrics->add_option("--max-difference", max_difference_s, "stamp association tolerance, s")
+      ->capture_default_str();
+  metrics->add_option("--json", metrics_json, "also write the figures as JSON");
 
   try {
     app.parse(argc, argv);
@@ -108,6 +123,31 @@ int RelumeMain(int argc, char** argv) {
   }
 
   if (*run) return RunCommand(launch_path, overrides, stats_path, deadlock_timeout_s, quiet);
+  if (*metrics) {
+    geometry::TrajectoryMetrics m;
+    try {
+      m = geometry::EvaluateTrajectory(io::ReadTumTrajectory(estimate_path),
+                                       io::ReadTumTrajectory(groundtruth_path), max_difference_s,
+                                       rpe_delta_s);
+    } catch (const std::exception& e) {
+      std::cerr << "relume: error: " << e.what() << "\n";
+      return 2;
+    }
+    nlohmann::json j{{"estimated", m.estimated},
+                     {"ground_truth", m.ground_truth},
+                     {"matched", m.matched},
+                     {"ate_rmse_m", m.ate_rmse_m},
+                     {"ate_mean_m", m.ate_mean_m},
+                     {"ate_median_m", m.ate_median_m},
+                     {"ate_max_m", m.ate_max_m},
+                     {"rpe_delta_s", m.rpe_delta_s},
+                     {"rpe_pairs", m.rpe_pairs},
+                     {"rpe_trans_rmse_m_per_s", m.rpe_trans_rmse_m_per_s},
+                     {"rpe_rot_rmse_deg_per_s", m.rpe_rot_rmse_deg_per_s}};
+    std::cout << j.dump(2) << "\n";
+    if (!metrics_json.empty()) std::ofstream(metrics_json) << j.dump(2) << "\n";
+    return m.matched > 0 ? 0 : 1;
+  }
   if (*nodes) {
     const auto& registry = graph::NodeRegistry::Global();
     if (!only_type.empty()) {

@@ -1,3 +1,7 @@
 #include "apps/relume/cli.h"
+#include "lib/graph/process_setup.h"
 
-int main(int argc, char** argv) { return relume::cli::RelumeMain(argc, argv); }
+int main(int argc, char** argv) {
+  relume::graph::ConfigureProcessForStreaming();
+  return relume::cli::RelumeMain(argc, argv);
+}

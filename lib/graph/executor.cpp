@@ -158,7 +158,8 @@ RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& option
   std::vector<std::shared_ptr<ThreadState>> states;
   std::vector<std::thread> threads;
   const auto t_start = Clock::now();
-  for (auto& slot : graph->slots) slot->node->AttachStopFlags(&shared->stop_sources, &shared->abort);
+  for (auto& slot : graph->slots)
+    slot->node->AttachStopFlags(&shared->stop_sources, &shared->abort);
   for (size_t i = 0; i < n; ++i) {
     auto state = std::make_shared<ThreadState>();
     states.push_back(state);
@@ -254,7 +255,8 @@ RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& option
                                     q.popped, q.dropped, q.high_water});
     }
     for (const auto& out : node.outputs()) {
-      st.outputs.push_back(PortStats{out->info().name, out->topic_name(), "", out->published(), 0, 0});
+      st.outputs.push_back(
+          PortStats{out->info().name, out->topic_name(), "", out->published(), 0, 0});
     }
     if (states[i]->done.load()) {
       const auto& d = states[i]->durations_ms;

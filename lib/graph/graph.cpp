@@ -27,8 +27,8 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
   for (const auto& entry : launch.nodes) {
     const NodeTypeInfo* info = registry.Find(entry.type);
     if (!info) {
-      throw LaunchError(entry.where, "node '" + entry.name + "': unknown node type '" +
-                                         entry.type + "'; known types: " + KnownTypes(registry));
+      throw LaunchError(entry.where, "node '" + entry.name + "': unknown node type '" + entry.type +
+                                         "'; known types: " + KnownTypes(registry));
     }
     NodeConfig config;
     config.type = entry.type;
@@ -49,8 +49,8 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
       std::string declared;
       for (const auto& s : node.param_specs()) declared += (declared.empty() ? "" : ", ") + s.name;
       throw LaunchError(entry.params.at(key).where,
-                        node.Context() + ": unknown parameter '" + key + "'; declared: " +
-                            (declared.empty() ? "(none)" : declared));
+                        node.Context() + ": unknown parameter '" + key +
+                            "'; declared: " + (declared.empty() ? "(none)" : declared));
     }
     auto has_port = [&](const std::string& port, bool inputs_only) {
       for (const auto& p : node.inputs()) {
@@ -70,7 +70,8 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
     }
     for (const auto& [port, q] : entry.queues) {
       if (!has_port(port, true)) {
-        throw LaunchError(q.where, node.Context() + ": queue for unknown input port '" + port + "'");
+        throw LaunchError(q.where,
+                          node.Context() + ": queue for unknown input port '" + port + "'");
       }
     }
     auto topic_of = [&](const std::string& port) {
@@ -120,9 +121,9 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
       Topic& topic = *it->second;
       if (topic.type != in->info().type) {
         const auto& [pub, pub_port] = first_publisher[name];
-        throw LaunchError(where, "topic '" + name + "' joins " + Endpoint(*pub, "output", *pub_port) +
-                                     " to " + Endpoint(*slot.node, "input", in->info()) +
-                                     ": the message types differ");
+        throw LaunchError(
+            where, "topic '" + name + "' joins " + Endpoint(*pub, "output", *pub_port) + " to " +
+                       Endpoint(*slot.node, "input", in->info()) + ": the message types differ");
       }
       QueuePolicy policy = in->default_policy();
       auto q = entry.queues.find(in->info().name);

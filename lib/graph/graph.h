@@ -24,7 +24,7 @@ namespace relume::graph {
 // What the executor needs per node, beside the node itself.
 struct NodeSlot {
   std::unique_ptr<Node> node;
-  WakeSignal inbox;                      // notified by each of the node's input queues
+  WakeSignal inbox;  // notified by each of the node's input queues
   std::atomic<bool> blocked_on_output{false};
   std::atomic<bool> waiting_for_input{false};
 };

@@ -230,7 +230,8 @@ class Loader {
     fs::path path = fs::path(file).is_absolute() ? fs::path(file) : fs::path(scope.dir) / file;
     std::ifstream in(path);
     if (!in) {
-      throw LaunchError(At(scope, entry["file"]), "cannot open included file '" + path.string() + "'");
+      throw LaunchError(At(scope, entry["file"]),
+                        "cannot open included file '" + path.string() + "'");
     }
     std::stringstream text;
     text << in.rdbuf();
@@ -253,9 +254,9 @@ class Loader {
     n.name = entry["name"] ? ScalarOf(scope, entry["name"], "'name'") : n.type;
     for (const auto& other : out->nodes) {
       if (other.name == n.name) {
-        throw LaunchError(entry["name"] ? At(scope, entry["name"]) : n.where,
-                          "duplicate node name '" + n.name + "' (first at " +
-                              other.where.ToString() + ")");
+        throw LaunchError(
+            entry["name"] ? At(scope, entry["name"]) : n.where,
+            "duplicate node name '" + n.name + "' (first at " + other.where.ToString() + ")");
       }
     }
     if (const YAML::Node p = entry["params"]) {
@@ -299,9 +300,9 @@ class Loader {
     SourceLocation where = At(scope, q);
     if (policy == "keep_last") return {QueuePolicy::KeepLast(capacity), where};
     if (policy == "blocking") return {QueuePolicy::Blocking(capacity), where};
-    throw LaunchError(At(scope, q["policy"]), "queue of '" + port +
-                                                  "': policy must be 'keep_last' or 'blocking', got '" +
-                                                  policy + "'");
+    throw LaunchError(
+        At(scope, q["policy"]),
+        "queue of '" + port + "': policy must be 'keep_last' or 'blocking', got '" + policy + "'");
   }
 
   std::set<std::string> stack_;

@@ -4,11 +4,15 @@
 
 namespace relume::graph {
 
-const char* ToString(RunMode mode) { return mode == RunMode::kLockstep ? "lockstep" : "realtime"; }
+const char* ToString(RunMode mode) {
+  return mode == RunMode::kLockstep ? "lockstep" : "realtime";
+}
 
 Node::Node(const NodeConfig& config) : config_(config) {}
 
-std::string Node::Context() const { return "node '" + name() + "' (" + type() + ")"; }
+std::string Node::Context() const {
+  return "node '" + name() + "' (" + type() + ")";
+}
 
 std::vector<std::string> Node::UnusedParams() const {
   std::vector<std::string> out;
@@ -35,20 +39,23 @@ void Node::ThrowParamError(const std::string& key, const std::string& what) cons
   throw LaunchError(where, Context() + ": parameter '" + key + "': " + what);
 }
 
-void Node::AddSpec(const std::string& key, ParamType type, std::string default_text,
-                   bool required, const std::string& unit, const std::string& description) {
+void Node::AddSpec(const std::string& key, ParamType type, std::string default_text, bool required,
+                   const std::string& unit, const std::string& description) {
   for (const auto& s : param_specs_) {
     if (s.name == key) throw GraphError(Context() + ": parameter '" + key + "' declared twice");
   }
-  param_specs_.push_back(ParamSpec{key, type, std::move(default_text), required, unit, description});
+  param_specs_.push_back(
+      ParamSpec{key, type, std::move(default_text), required, unit, description});
 }
 
 void Node::CheckNewPort(const std::string& port) const {
   for (const auto& p : inputs_) {
-    if (p->info().name == port) throw GraphError(Context() + ": port '" + port + "' declared twice");
+    if (p->info().name == port)
+      throw GraphError(Context() + ": port '" + port + "' declared twice");
   }
   for (const auto& p : outputs_) {
-    if (p->info().name == port) throw GraphError(Context() + ": port '" + port + "' declared twice");
+    if (p->info().name == port)
+      throw GraphError(Context() + ": port '" + port + "' declared twice");
   }
 }
 

@@ -112,13 +112,12 @@ class Node {
   [[noreturn]] void ThrowParamError(const std::string& key, const std::string& what) const;
 
   template <class T, class F>
-  InputPort<T>& DeclareInput(const std::string& port, F&& callback,
-                             const std::string& description,
+  InputPort<T>& DeclareInput(const std::string& port, F&& callback, const std::string& description,
                              QueuePolicy default_policy = QueuePolicy::KeepLast(4)) {
     CheckNewPort(port);
-    auto p = std::make_unique<InputPort<T>>(PortInfo{port, typeid(T), T::kTypeName, description},
-                                            default_policy,
-                                            typename InputPort<T>::Callback(callback));
+    auto p =
+        std::make_unique<InputPort<T>>(PortInfo{port, typeid(T), T::kTypeName, description},
+                                       default_policy, typename InputPort<T>::Callback(callback));
     auto& ref = *p;
     inputs_.push_back(std::move(p));
     return ref;

@@ -36,8 +36,15 @@ std::string DescribeNodeType(const NodeTypeInfo& info) {
   config.type = info.type;
   config.name = info.type;
   config.describe_only = true;
-  std::unique_ptr<Node> node = info.factory(config);
+  std::unique_ptr<Node> node;
   std::ostringstream s;
+  try {
+    node = info.factory(config);
+  } catch (const std::exception& e) {
+    s << info.type << " — " << info.summary << "\n  (cannot list its declarations: " << e.what()
+      << ")\n";
+    return s.str();
+  }
   s << info.type << " — " << info.summary << "\n";
   s << "  inputs:\n";
   if (node->inputs().empty()) s << "    (none: a source)\n";

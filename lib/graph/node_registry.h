@@ -46,11 +46,11 @@ std::string DescribeNodeType(const NodeTypeInfo& info);
 
 #define RELUME_CONCAT_INNER(a, b) a##b
 #define RELUME_CONCAT(a, b) RELUME_CONCAT_INNER(a, b)
-#define RELUME_REGISTER_NODE(Class, type_name, summary)                                      \
-  namespace {                                                                                \
-  const ::relume::graph::NodeRegistrar RELUME_CONCAT(relume_node_registrar_, __COUNTER__){   \
-      type_name, summary,                                                                    \
-      [](const ::relume::graph::NodeConfig& c) -> std::unique_ptr<::relume::graph::Node> {   \
-        return std::make_unique<Class>(c);                                                   \
-      }};                                                                                    \
+#define RELUME_REGISTER_NODE(Class, type_name, summary)                                    \
+  namespace {                                                                              \
+  const ::relume::graph::NodeRegistrar RELUME_CONCAT(relume_node_registrar_, __COUNTER__){ \
+      type_name, summary,                                                                  \
+      [](const ::relume::graph::NodeConfig& c) -> std::unique_ptr<::relume::graph::Node> { \
+        return std::make_unique<Class>(c);                                                 \
+      }};                                                                                  \
   }

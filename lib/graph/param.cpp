@@ -40,8 +40,8 @@ namespace {
   } else {
     got = "nothing";
   }
-  throw LaunchError(s.where, context + ": parameter '" + key + "': expected " + expected +
-                                 ", got " + got);
+  throw LaunchError(s.where,
+                    context + ": parameter '" + key + "': expected " + expected + ", got " + got);
 }
 
 bool ParseDouble(const std::string& text, double* out) {
@@ -139,15 +139,23 @@ std::vector<double> ParseParam<std::vector<double>>(const ParamSetting& s,
   return out;
 }
 
-std::string FormatParam(bool v) { return v ? "true" : "false"; }
-std::string FormatParam(int64_t v) { return std::to_string(v); }
-std::string FormatParam(int v) { return std::to_string(v); }
+std::string FormatParam(bool v) {
+  return v ? "true" : "false";
+}
+std::string FormatParam(int64_t v) {
+  return std::to_string(v);
+}
+std::string FormatParam(int v) {
+  return std::to_string(v);
+}
 std::string FormatParam(double v) {
   std::ostringstream s;
   s << v;
   return s.str();
 }
-std::string FormatParam(const std::string& v) { return "\"" + v + "\""; }
+std::string FormatParam(const std::string& v) {
+  return "\"" + v + "\"";
+}
 std::string FormatParam(const std::vector<double>& v) {
   std::ostringstream s;
   s << "[";

@@ -38,17 +38,29 @@ T ParseParam(const ParamSetting& setting, const std::string& context, const std:
 template <class T>
 constexpr ParamType ParamTypeOf();
 template <>
-constexpr ParamType ParamTypeOf<bool>() { return ParamType::kBool; }
+constexpr ParamType ParamTypeOf<bool>() {
+  return ParamType::kBool;
+}
 template <>
-constexpr ParamType ParamTypeOf<int64_t>() { return ParamType::kInt; }
+constexpr ParamType ParamTypeOf<int64_t>() {
+  return ParamType::kInt;
+}
 template <>
-constexpr ParamType ParamTypeOf<int>() { return ParamType::kInt; }
+constexpr ParamType ParamTypeOf<int>() {
+  return ParamType::kInt;
+}
 template <>
-constexpr ParamType ParamTypeOf<double>() { return ParamType::kDouble; }
+constexpr ParamType ParamTypeOf<double>() {
+  return ParamType::kDouble;
+}
 template <>
-constexpr ParamType ParamTypeOf<std::string>() { return ParamType::kString; }
+constexpr ParamType ParamTypeOf<std::string>() {
+  return ParamType::kString;
+}
 template <>
-constexpr ParamType ParamTypeOf<std::vector<double>>() { return ParamType::kDoubleList; }
+constexpr ParamType ParamTypeOf<std::vector<double>>() {
+  return ParamType::kDoubleList;
+}
 
 std::string FormatParam(bool v);
 std::string FormatParam(int64_t v);

@@ -78,16 +78,16 @@ CameraCalibration LoadCalibration(const std::string& path) {
   if (root["camera_matrix"].empty()) Fail(path, "camera_matrix", "missing");
   cv::Mat K = ReadMatrix(root["camera_matrix"], path, "camera_matrix");
   if (K.rows != 3 || K.cols != 3) {
-    Fail(path, "camera_matrix", "expected 3x3, got " + std::to_string(K.rows) + "x" +
-                                    std::to_string(K.cols));
+    Fail(path, "camera_matrix",
+         "expected 3x3, got " + std::to_string(K.rows) + "x" + std::to_string(K.cols));
   }
   c.intrinsics.fx = K.at<double>(0, 0);
   c.intrinsics.fy = K.at<double>(1, 1);
   c.intrinsics.cx = K.at<double>(0, 2);
   c.intrinsics.cy = K.at<double>(1, 2);
   if (!(c.intrinsics.fx > 0) || !(c.intrinsics.fy > 0)) {
-    Fail(path, "camera_matrix", "fx and fy must be > 0, got fx=" + Num(c.intrinsics.fx) +
-                                    " fy=" + Num(c.intrinsics.fy));
+    Fail(path, "camera_matrix",
+         "fx and fy must be > 0, got fx=" + Num(c.intrinsics.fx) + " fy=" + Num(c.intrinsics.fy));
   }
   if (K.at<double>(0, 1) != 0 || K.at<double>(1, 0) != 0 || K.at<double>(2, 0) != 0 ||
       K.at<double>(2, 1) != 0 || K.at<double>(2, 2) != 1) {
@@ -133,7 +133,8 @@ CameraCalibration LoadCalibration(const std::string& path) {
         double g = 0;
         std::string rest;
         if (!(words >> g) || (words >> rest) || !std::isfinite(g) || !(g > 0) || g > 10) {
-          Fail(path, "color_response", "'gamma <g>' needs one exponent in (0, 10], got '" + s + "'");
+          Fail(path, "color_response",
+               "'gamma <g>' needs one exponent in (0, 10], got '" + s + "'");
         }
         c.response = CameraResponse::Gamma(g);
       } else {
@@ -149,7 +150,8 @@ CameraCalibration LoadCalibration(const std::string& path) {
         double v = FiniteScalar(r[i], path, "color_response");
         if (v < 0 || v > 1) Fail(path, "color_response", "table entries must be in [0, 1]");
         if (i > 0 && v < table[i - 1]) {
-          Fail(path, "color_response", "table must be non-decreasing (entry " + std::to_string(i) + ")");
+          Fail(path, "color_response",
+               "table must be non-decreasing (entry " + std::to_string(i) + ")");
         }
         table[i] = static_cast<float>(v);
       }
@@ -178,8 +180,8 @@ CameraCalibration LoadCalibration(const std::string& path) {
 
   for (const auto& key : root.keys()) {
     static const std::set<std::string> known = {
-        "image_width", "image_height", "camera_matrix", "distortion_coefficients", "depth_scale",
-        "color_response", "exposure", "color_from_depth"};
+        "image_width", "image_height",   "camera_matrix", "distortion_coefficients",
+        "depth_scale", "color_response", "exposure",      "color_from_depth"};
     if (!known.count(key)) Fail(path, key, "unknown field");
   }
   return c;
@@ -199,7 +201,8 @@ void SaveCalibration(const CameraCalibration& c, const std::string& path) {
   fs << "depth_scale" << c.depth_scale;
   switch (c.response.kind()) {
     case CameraResponse::Kind::kTable: {
-      fs << "color_response" << "[";
+      fs << "color_response"
+         << "[";
       for (float v : c.response.table()) fs << v;
       fs << "]";
       break;

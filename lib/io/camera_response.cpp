@@ -57,9 +57,8 @@ uint8_t CameraResponse::ToCode(float linear) const {
   auto it = std::lower_bound(to_linear_.begin(), to_linear_.end(), linear);
   int hi = static_cast<int>(it - to_linear_.begin());
   int lo = std::max(0, hi - 1);
-  return static_cast<uint8_t>(std::abs(to_linear_[lo] - linear) <= std::abs(to_linear_[hi] - linear)
-                                  ? lo
-                                  : hi);
+  return static_cast<uint8_t>(
+      std::abs(to_linear_[lo] - linear) <= std::abs(to_linear_[hi] - linear) ? lo : hi);
 }
 
 std::string CameraResponse::Describe() const {

@@ -12,7 +12,8 @@ ColorLinearizer::ColorLinearizer(const CameraCalibration& calibration)
   }
 }
 
-void ColorLinearizer::LinearizeImage(const cv::Mat& bgr8, cv::Mat* linear, cv::Mat* saturated) const {
+void ColorLinearizer::LinearizeImage(const cv::Mat& bgr8, cv::Mat* linear,
+                                     cv::Mat* saturated) const {
   if (bgr8.type() != CV_8UC3) throw std::invalid_argument("LinearizeImage: expected CV_8UC3");
   linear->create(bgr8.size(), CV_32FC3);
   if (saturated) saturated->create(bgr8.size(), CV_8UC1);

@@ -39,7 +39,8 @@ cv::Mat ToDisplayBgr8(const cv::Mat& image, bool linear) {
     double lo = 0, hi = 1;
     cv::minMaxLoc(f, &lo, &hi, nullptr, nullptr, finite);
     cv::Mat scaled;
-    f.convertTo(scaled, CV_8U, hi > lo ? 255.0 / (hi - lo) : 1.0, hi > lo ? -lo * 255.0 / (hi - lo) : 0);
+    f.convertTo(scaled, CV_8U, hi > lo ? 255.0 / (hi - lo) : 1.0,
+                hi > lo ? -lo * 255.0 / (hi - lo) : 0);
     scaled.setTo(0, ~finite);
     cv::cvtColor(scaled, scaled, cv::COLOR_GRAY2BGR);
     return scaled;

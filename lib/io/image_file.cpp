@@ -14,7 +14,9 @@ namespace relume::io {
 namespace fs = std::filesystem;
 
 namespace {
-void EnableOpenExr() { setenv("OPENCV_IO_ENABLE_OPENEXR", "1", 0); }
+void EnableOpenExr() {
+  setenv("OPENCV_IO_ENABLE_OPENEXR", "1", 0);
+}
 
 std::string Extension(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
@@ -37,7 +39,8 @@ void WriteImage(const std::string& path, const cv::Mat& image) {
   try {
     if (ext == ".exr") {
       EnableOpenExr();
-      if (image.depth() != CV_32F) image.convertTo(out, CV_32F, image.depth() == CV_8U ? 1 / 255.0 : 1.0);
+      if (image.depth() != CV_32F)
+        image.convertTo(out, CV_32F, image.depth() == CV_8U ? 1 / 255.0 : 1.0);
       ok = cv::imwrite(path, out);
     } else if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") {
       if (image.depth() == CV_32F || image.depth() == CV_64F) {

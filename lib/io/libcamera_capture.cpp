@@ -21,8 +21,8 @@ constexpr uint32_t kBgr888 = 0x34324742;  // 'BG24'
 }  // namespace
 
 LibcameraCapture::LibcameraCapture(const LibcameraConfig& config)
-    : name_("libcamera camera '" + (config.camera_id.empty() ? std::string("<first>")
-                                                             : config.camera_id) + "'"),
+    : name_("libcamera camera '" +
+            (config.camera_id.empty() ? std::string("<first>") : config.camera_id) + "'"),
       timeout_s_(config.timeout_s) {
   using namespace libcamera;
   if (config.width <= 0 || config.height <= 0 || !(config.fps > 0) || !(config.timeout_s > 0)) {
@@ -76,7 +76,8 @@ LibcameraCapture::LibcameraCapture(const LibcameraConfig& config)
     stream_ = sc.stream();
 
     allocator_ = std::make_unique<FrameBufferAllocator>(camera_);
-    if (allocator_->allocate(stream_) < 0) throw LibcameraError(name_ + ": cannot allocate buffers");
+    if (allocator_->allocate(stream_) < 0)
+      throw LibcameraError(name_ + ": cannot allocate buffers");
     for (const auto& buffer : allocator_->buffers(stream_)) {
       const auto& planes = buffer->planes();
       if (planes.empty()) throw LibcameraError(name_ + ": buffer without planes");
@@ -84,7 +85,8 @@ LibcameraCapture::LibcameraCapture(const LibcameraConfig& config)
       const FrameBuffer::Plane& p = planes[0];
       size_t length = p.offset + p.length;
       void* start = mmap(nullptr, length, PROT_READ, MAP_SHARED, p.fd.get(), 0);
-      if (start == MAP_FAILED) throw LibcameraError(name_ + ": mmap failed: " + std::strerror(errno));
+      if (start == MAP_FAILED)
+        throw LibcameraError(name_ + ": mmap failed: " + std::strerror(errno));
       mappings_[buffer.get()] = {start, length, p.offset, p.length};
       std::unique_ptr<Request> request = camera_->createRequest();
       if (!request || request->addBuffer(stream_, buffer.get()) != 0) {
@@ -100,7 +102,8 @@ LibcameraCapture::LibcameraCapture(const LibcameraConfig& config)
     if (camera_->start(&controls) != 0) throw LibcameraError(name_ + ": start failed");
     started_ = true;
     for (auto& r : requests_) {
-      if (camera_->queueRequest(r.get()) != 0) throw LibcameraError(name_ + ": queueRequest failed");
+      if (camera_->queueRequest(r.get()) != 0)
+        throw LibcameraError(name_ + ": queueRequest failed");
     }
   } catch (...) {
     Cleanup();
@@ -123,7 +126,9 @@ void LibcameraCapture::Cleanup() {
   manager_.reset();
 }
 
-LibcameraCapture::~LibcameraCapture() { Cleanup(); }
+LibcameraCapture::~LibcameraCapture() {
+  Cleanup();
+}
 
 void LibcameraCapture::OnRequestCompleted(libcamera::Request* request) {
   {
@@ -141,10 +146,11 @@ LibcameraCapture::Frame LibcameraCapture::Grab() {
   libcamera::Request* request = nullptr;
   {
     std::unique_lock<std::mutex> lock(mutex_);
-    const bool ok = completed_cv_.wait_for(
-        lock, std::chrono::duration<double>(timeout_s_),
-        [&] { return !completed_.empty() || disconnected_; });
-    if (!ok) throw LibcameraError(name_ + ": no frame within " + std::to_string(timeout_s_) + " s (stalled)");
+    const bool ok = completed_cv_.wait_for(lock, std::chrono::duration<double>(timeout_s_),
+                                           [&] { return !completed_.empty() || disconnected_; });
+    if (!ok)
+      throw LibcameraError(name_ + ": no frame within " + std::to_string(timeout_s_) +
+                           " s (stalled)");
     if (completed_.empty()) throw LibcameraError(name_ + ": stopped streaming");
     request = completed_.front();
     completed_.pop_front();
@@ -152,12 +158,13 @@ LibcameraCapture::Frame LibcameraCapture::Grab() {
   libcamera::FrameBuffer* buffer = request->buffers().begin()->second;
   const Mapping& m = mappings_.at(buffer);
   const auto* data = static_cast<const uint8_t*>(m.start) + m.offset;
-  const size_t used = buffer->metadata().planes().empty() ? m.bytes
-                                                          : buffer->metadata().planes()[0].bytesused;
+  const size_t used =
+      buffer->metadata().planes().empty() ? m.bytes : buffer->metadata().planes()[0].bytesused;
   Frame out;
   out.stamp_ns = static_cast<int64_t>(buffer->metadata().timestamp);
   if (fourcc_ == kRgb888 || fourcc_ == kBgr888) {
-    cv::Mat view(height_, width_, CV_8UC3, const_cast<uint8_t*>(data), static_cast<size_t>(stride_));
+    cv::Mat view(height_, width_, CV_8UC3, const_cast<uint8_t*>(data),
+                 static_cast<size_t>(stride_));
     if (fourcc_ == kRgb888) {
       out.image = view.clone();
     } else {

@@ -193,7 +193,8 @@ std::vector<StampedPose> ReadTumTrajectory(const std::string& path) {
     Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
     const double n = q.norm();
     if (std::abs(n - 1.0) > 1e-3) {
-      throw DatasetError(where + ": quaternion is not unit length (norm " + std::to_string(n) + ")");
+      throw DatasetError(where + ": quaternion is not unit length (norm " + std::to_string(n) +
+                         ")");
     }
     q.normalize();
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -237,7 +238,8 @@ std::optional<Eigen::Isometry3d> PoseAt(const std::vector<StampedPose>& traj, in
   }
   const StampedPose* best = nullptr;
   if (it != traj.end()) best = &*it;
-  if (it != traj.begin() && (!best || t - (it - 1)->stamp_ns < best->stamp_ns - t)) best = &*(it - 1);
+  if (it != traj.begin() && (!best || t - (it - 1)->stamp_ns < best->stamp_ns - t))
+    best = &*(it - 1);
   if (best && std::llabs(best->stamp_ns - t) <= max_diff) return best->world_from_camera;
   return std::nullopt;
 }
@@ -273,12 +275,14 @@ RgbdDataset OpenRgbdDataset(const std::string& root, double max_difference_s) {
   } else {
     d = OpenSevenScenes(root);
     if (d.frames.empty()) {
-      throw DatasetError(root + ": not a dataset: expected rgb.txt (TUM layout) or "
-                                "frame-NNNNNN.color.png files (7-Scenes layout)");
+      throw DatasetError(root +
+                         ": not a dataset: expected rgb.txt (TUM layout) or "
+                         "frame-NNNNNN.color.png files (7-Scenes layout)");
     }
   }
-  if (d.frames.empty()) throw DatasetError(root + ": no frames (no colour and depth within " +
-                                           std::to_string(max_difference_s) + " s of each other)");
+  if (d.frames.empty())
+    throw DatasetError(root + ": no frames (no colour and depth within " +
+                       std::to_string(max_difference_s) + " s of each other)");
   const fs::path calib = fs::path(root) / "calib" / "camera.yaml";
   if (fs::exists(calib)) d.calibration_path = calib.string();
   return d;

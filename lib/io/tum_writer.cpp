@@ -23,10 +23,13 @@ TumWriter::TumWriter(const std::string& root) : root_(root) {
   std::error_code ec;
   for (const char* sub : {"rgb", "depth", "calib"}) {
     fs::create_directories(fs::path(root) / sub, ec);
-    if (ec) throw DatasetError((fs::path(root) / sub).string() + ": cannot create: " + ec.message());
+    if (ec)
+      throw DatasetError((fs::path(root) / sub).string() + ": cannot create: " + ec.message());
   }
-  rgb_ = OpenList(fs::path(root) / "rgb.txt", "# color images\n# recorded by relume; timestamp filename");
-  depth_ = OpenList(fs::path(root) / "depth.txt", "# depth maps\n# recorded by relume; timestamp filename");
+  rgb_ = OpenList(fs::path(root) / "rgb.txt",
+                  "# color images\n# recorded by relume; timestamp filename");
+  depth_ = OpenList(fs::path(root) / "depth.txt",
+                    "# depth maps\n# recorded by relume; timestamp filename");
   groundtruth_ = OpenList(fs::path(root) / "groundtruth.txt",
                           "# camera-to-world, optical axes\n# timestamp tx ty tz qx qy qz qw");
 }

@@ -51,7 +51,8 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
   try {
     v4l2_capability cap{};
     if (Xioctl(fd_, VIDIOC_QUERYCAP, &cap) < 0) Fail("not a V4L2 device (VIDIOC_QUERYCAP)", errno);
-    const uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+    const uint32_t caps =
+        (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
     if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) Fail("device does not support video capture", 0);
     if (!(caps & V4L2_CAP_STREAMING)) Fail("device does not support streaming I/O", 0);
 
@@ -61,7 +62,8 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
       offered.push_back(d.pixelformat);
     }
     std::string offered_text;
-    for (uint32_t f : offered) offered_text += (offered_text.empty() ? "" : ", ") + FourccToString(f);
+    for (uint32_t f : offered)
+      offered_text += (offered_text.empty() ? "" : ", ") + FourccToString(f);
     const std::vector<uint32_t> supported =
         config.depth ? std::vector<uint32_t>{V4L2_PIX_FMT_Z16}
                      : std::vector<uint32_t>{V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_MJPEG};
@@ -71,7 +73,8 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
         if (!want && std::find(offered.begin(), offered.end(), f) != offered.end()) want = f;
       }
       if (!want) {
-        Fail("offers none of the supported formats (" + std::string(config.depth ? "Z16" : "YUYV, MJPG") +
+        Fail("offers none of the supported formats (" +
+                 std::string(config.depth ? "Z16" : "YUYV, MJPG") +
                  "); it offers: " + (offered_text.empty() ? "nothing" : offered_text),
              0);
       }
@@ -108,7 +111,8 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     parm.parm.capture.timeperframe.numerator = 1000;
-    parm.parm.capture.timeperframe.denominator = static_cast<uint32_t>(std::lround(config.fps * 1000));
+    parm.parm.capture.timeperframe.denominator =
+        static_cast<uint32_t>(std::lround(config.fps * 1000));
     Xioctl(fd_, VIDIOC_S_PARM, &parm);  // a driver without frame-rate control is not an error
 
     v4l2_requestbuffers req{};
@@ -126,8 +130,8 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
       void* p = mmap(nullptr, buf.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buf.m.offset);
       if (p == MAP_FAILED) Fail("mmap of a capture buffer failed", errno);
       buffers_.push_back({p, buf.length});
-      monotonic_stamps_ = (buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) ==
-                          V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+      monotonic_stamps_ =
+          (buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
       if (Xioctl(fd_, VIDIOC_QBUF, &buf) < 0) Fail("VIDIOC_QBUF failed", errno);
     }
     v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;

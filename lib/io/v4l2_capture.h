@@ -37,7 +37,7 @@ class V4l2Capture {
   V4l2Capture& operator=(const V4l2Capture&) = delete;
 
   struct Frame {
-    cv::Mat image;  // CV_8UC3 BGR for colour, CV_16UC1 for depth; owns its pixels
+    cv::Mat image;         // CV_8UC3 BGR for colour, CV_16UC1 for depth; owns its pixels
     int64_t stamp_ns = 0;  // CLOCK_MONOTONIC
     uint32_t sequence = 0;
   };

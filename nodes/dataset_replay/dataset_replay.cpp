@@ -20,7 +20,7 @@ DatasetReplay::DatasetReplay(const graph::NodeConfig& config)
       stride_(DeclareParam<int64_t>("stride", 1, "frames", "play every stride-th frame")),
       rate_(DeclareParam<double>("rate", 1.0, "x", "realtime pacing factor on the log's stamps")),
       max_difference_s_(DeclareParam<double>("max_difference_s", 0.02, "s",
-                                              "colour/depth/pose association tolerance")),
+                                             "colour/depth/pose association tolerance")),
       loop_(DeclareParam<bool>("loop", false, "", "start over at the end")),
       frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "colour and depth")),
       pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "ground-truth pose per frame")) {
@@ -39,17 +39,18 @@ void DatasetReplay::Start() {
   dataset_ = io::OpenRgbdDataset(path_, max_difference_s_);
   std::string calib = calibration_path_.empty() ? dataset_.calibration_path : calibration_path_;
   if (calib.empty()) {
-    throw std::runtime_error(path_ + ": no calib/camera.yaml in the dataset; set the parameter "
-                                     "'calibration' (calib/ has files for TUM, ICL-NUIM, 7-Scenes)");
+    throw std::runtime_error(path_ +
+                             ": no calib/camera.yaml in the dataset; set the parameter "
+                             "'calibration' (calib/ has files for TUM, ICL-NUIM, 7-Scenes)");
   }
   calibration_ = std::make_shared<const io::CameraCalibration>(io::LoadCalibration(calib));
   const int64_t n = static_cast<int64_t>(dataset_.frames.size());
   const int64_t end = end_ < 0 ? n : std::min(end_, n);
   for (int64_t i = start_; i < end; i += stride_) order_.push_back(static_cast<size_t>(i));
   if (order_.empty()) {
-    throw std::runtime_error(path_ + ": the range start=" + std::to_string(start_) + " end=" +
-                             std::to_string(end_) + " selects none of its " + std::to_string(n) +
-                             " frames");
+    throw std::runtime_error(path_ + ": the range start=" + std::to_string(start_) +
+                             " end=" + std::to_string(end_) + " selects none of its " +
+                             std::to_string(n) + " frames");
   }
   first_stamp_ns_ = dataset_.frames[order_.front()].stamp_ns;
   t0_ = std::chrono::steady_clock::now();
@@ -61,8 +62,8 @@ bool DatasetReplay::Tick() {
     const auto& frames = dataset_.frames;
     // Keep stamps increasing: the next pass starts one mean frame period after this one ended.
     const int64_t span = frames[order_.back()].stamp_ns - frames[order_.front()].stamp_ns;
-    const int64_t period = order_.size() > 1 ? span / static_cast<int64_t>(order_.size() - 1)
-                                             : 33333333;
+    const int64_t period =
+        order_.size() > 1 ? span / static_cast<int64_t>(order_.size() - 1) : 33333333;
     loop_offset_ns_ += span + period;
     next_ = 0;
   }

@@ -7,8 +7,8 @@
 //   params:   path (required)            dataset folder
 //             calibration ("")           calibration file; "" = <path>/calib/camera.yaml
 //             start (0), end (-1), stride (1)   frame range [start, end) and step; -1 = to the end
-//             rate (1.0)                 realtime pacing factor on the log's stamps (2 = twice as fast)
-//             loop (false)               start over at the end; stamps keep increasing
+//             rate (1.0)                 realtime pacing factor on the log's stamps (2 = twice as
+//             fast) loop (false)               start over at the end; stamps keep increasing
 //             on_bad_frame ("skip")      "skip": report the file and go on; "stop": fail the graph
 //             max_difference_s (0.02 s)  colour/depth/pose association tolerance
 

@@ -11,22 +11,27 @@ Recorder::Recorder(const graph::NodeConfig& config)
       out_(DeclareRequiredParam<std::string>("out", "", "output folder")),
       record_poses_(DeclareParam<bool>("record_poses", true, "", "record a pose stream too")) {
   // A recorder that drops frames is no recorder: its queues block even in realtime mode.
-  DeclareInput<msgs::RgbdFrame>("frame", [this](const auto& m) { OnFrame(m); },
-                                "frames to write", graph::QueuePolicy::Blocking(8));
+  DeclareInput<msgs::RgbdFrame>(
+      "frame", [this](const auto& m) { OnFrame(m); }, "frames to write",
+      graph::QueuePolicy::Blocking(8));
   if (record_poses_) {
-    DeclareInput<msgs::PoseStamped>("pose", [this](const auto& m) { OnPose(m); },
-                                    "poses to write", graph::QueuePolicy::Blocking(8));
+    DeclareInput<msgs::PoseStamped>(
+        "pose", [this](const auto& m) { OnPose(m); }, "poses to write",
+        graph::QueuePolicy::Blocking(8));
   }
   if (out_.empty() && !config.describe_only) ThrowParamError("out", "must not be empty");
 }
 
-void Recorder::Start() { writer_ = std::make_unique<io::TumWriter>(out_); }
+void Recorder::Start() {
+  writer_ = std::make_unique<io::TumWriter>(out_);
+}
 
 void Recorder::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame) {
   if (!frame->calibration) throw std::runtime_error("frame without calibration");
   if (calibration_written_ != frame->calibration.get()) {
     if (calibration_written_) {
-      std::cerr << "relume: " << Context() << ": calibration changed mid-stream; keeping the first\n";
+      std::cerr << "relume: " << Context()
+                << ": calibration changed mid-stream; keeping the first\n";
     } else {
       writer_->WriteCalibration(*frame->calibration);
     }

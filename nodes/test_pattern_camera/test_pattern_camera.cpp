@@ -29,7 +29,9 @@ TestPatternCamera::TestPatternCamera(const graph::NodeConfig& config)
   calibration_ = calib;
 }
 
-void TestPatternCamera::Start() { t0_ = std::chrono::steady_clock::now(); }
+void TestPatternCamera::Start() {
+  t0_ = std::chrono::steady_clock::now();
+}
 
 bool TestPatternCamera::Tick() {
   if (frames_ > 0 && index_ >= frames_) return false;

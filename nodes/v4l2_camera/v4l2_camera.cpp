@@ -7,7 +7,8 @@ namespace relume::nodes {
 
 V4l2Camera::V4l2Camera(const graph::NodeConfig& config)
     : Node(config),
-      depth_device_(DeclareParam<std::string>("depth_device", "", "", "Z16 depth device; '' = none")),
+      depth_device_(
+          DeclareParam<std::string>("depth_device", "", "", "Z16 depth device; '' = none")),
       calibration_path_(DeclareParam<std::string>("calibration", "", "",
                                                   "calibration file; '' = nominal pinhole")),
       depth_scale_(DeclareParam<double>("depth_scale", 1000.0, "raw/m", "Z16 units per metre")),
@@ -42,8 +43,8 @@ void V4l2Camera::Start() {
     d.pixel_format = "auto";
     depth_ = std::make_unique<io::V4l2Capture>(d);
   }
-  calibration_ = std::make_shared<const io::CameraCalibration>(io::CalibrationForStream(
-      calibration_path_, color_->width(), color_->height(), depth_scale_));
+  calibration_ = std::make_shared<const io::CameraCalibration>(
+      io::CalibrationForStream(calibration_path_, color_->width(), color_->height(), depth_scale_));
 }
 
 bool V4l2Camera::Tick() {

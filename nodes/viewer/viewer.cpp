@@ -9,7 +9,8 @@ namespace relume::nodes {
 
 Viewer::Viewer(const graph::NodeConfig& config)
     : Node(config),
-      source_(DeclareParam<std::string>("source", "image", "", "'image' (ImageMsg) or 'frame' (RgbdFrame)")),
+      source_(DeclareParam<std::string>("source", "image", "",
+                                        "'image' (ImageMsg) or 'frame' (RgbdFrame)")),
       title_(DeclareParam<std::string>("title", "relume", "", "window title")),
       only_name_(DeclareParam<std::string>("only_name", "", "", "only images of this name")),
       max_fps_(DeclareParam<double>("max_fps", 30.0, "Hz", "redraw rate limit")) {
@@ -46,7 +47,9 @@ void Viewer::Show(const cv::Mat& bgr8) {
   ++shown_;
 }
 
-void Viewer::OnEndOfStream() { cv::destroyWindow(title_); }
+void Viewer::OnEndOfStream() {
+  cv::destroyWindow(title_);
+}
 
 }  // namespace relume::nodes
 

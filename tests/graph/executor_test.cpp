@@ -27,12 +27,15 @@ class ExecutorTest : public ::testing::Test {
 // one run changes every thread's timing but must not change the order.
 std::string MergeGraph(double relay_sleep_ms) {
   return "mode: lockstep\nnodes:\n"
-         "  - {type: test_source, name: a, params: {count: 40, stamp_step_ns: 1000}, remap: {out: ta}}\n"
-         "  - {type: test_source, name: b, params: {count: 30, stamp_step_ns: 1500}, remap: {out: tb0}}\n"
+         "  - {type: test_source, name: a, params: {count: 40, stamp_step_ns: 1000}, remap: {out: "
+         "ta}}\n"
+         "  - {type: test_source, name: b, params: {count: 30, stamp_step_ns: 1500}, remap: {out: "
+         "tb0}}\n"
          "  - {type: test_relay, name: slow, params: {sleep_ms: " +
          std::to_string(relay_sleep_ms) +
          "}, remap: {in: tb0, out: tb}}\n"
-         "  - {type: test_merge, name: merge, remap: {a: ta, b: tb}, queues: {a: {capacity: 2}, b: {capacity: 1}}}\n"
+         "  - {type: test_merge, name: merge, remap: {a: ta, b: tb}, queues: {a: {capacity: 2}, b: "
+         "{capacity: 1}}}\n"
          "  - {type: test_sink, name: sink, remap: {in: out}}\n";
 }
 
@@ -127,7 +130,8 @@ TEST_F(ExecutorTest, ThrowingSourceFailsTheRun) {
 TEST_F(ExecutorTest, NodeThatIgnoresStopIsReportedNotWaitedFor) {
   auto t0 = std::chrono::steady_clock::now();
   RunResult r = RunYaml(
-      "nodes:\n  - {type: test_source, name: src, params: {count: 100, throw_at: 1, period_ms: 50}}\n"
+      "nodes:\n  - {type: test_source, name: src, params: {count: 100, throw_at: 1, period_ms: "
+      "50}}\n"
       "  - {type: test_stubborn, name: stubborn, remap: {out: quiet}}\n");
   double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_FALSE(r.ok);

@@ -12,7 +12,8 @@
 namespace relume::graph {
 namespace {
 
-std::string BuildError(const std::string& yaml, const std::map<std::string, std::string>& args = {}) {
+std::string BuildError(const std::string& yaml,
+                       const std::map<std::string, std::string>& args = {}) {
   try {
     BuildGraph(LoadLaunchString(yaml, "g.yaml", args));
   } catch (const LaunchError& e) {
@@ -39,7 +40,8 @@ TEST(LaunchFile, UnknownNodeTypeIsNamedWithItsLine) {
 }
 
 TEST(LaunchFile, UnknownParameterNamesKeyAndLine) {
-  std::string e = BuildError("nodes:\n  - type: test_source\n    name: src\n    params:\n      cuont: 3\n");
+  std::string e =
+      BuildError("nodes:\n  - type: test_source\n    name: src\n    params:\n      cuont: 3\n");
   EXPECT_HAS(e, "g.yaml:5");
   EXPECT_HAS(e, "unknown parameter 'cuont'");
   EXPECT_HAS(e, "node 'src' (test_source)");
@@ -60,7 +62,8 @@ TEST(LaunchFile, IllTypedParameterNamesKeyAndExpectedType) {
 
 TEST(LaunchFile, InputWithoutPublisherIsAnError) {
   std::string e = BuildError(
-      "nodes:\n  - type: test_source\n  - type: test_sink\n    name: sink\n    remap: {in: nowhere}\n");
+      "nodes:\n  - type: test_source\n  - type: test_sink\n    name: sink\n    remap: {in: "
+      "nowhere}\n");
   EXPECT_HAS(e, "g.yaml:5");
   EXPECT_HAS(e, "node 'sink' (test_sink) input 'in'");
   EXPECT_HAS(e, "topic 'nowhere', which no node publishes");
@@ -105,7 +108,8 @@ TEST(LaunchFile, RemapOfUnknownPortAndDuplicateNames) {
   std::string e = BuildError("nodes:\n  - type: test_source\n    remap: {output: x}\n");
   EXPECT_HAS(e, "g.yaml:3");
   EXPECT_HAS(e, "remap of unknown port 'output'");
-  e = BuildError("nodes:\n  - type: test_source\n    name: a\n  - type: test_source\n    name: a\n");
+  e = BuildError(
+      "nodes:\n  - type: test_source\n    name: a\n  - type: test_source\n    name: a\n");
   EXPECT_HAS(e, "g.yaml:5");
   EXPECT_HAS(e, "duplicate node name 'a'");
 }

@@ -18,8 +18,6 @@ Envelope Make(int64_t stamp) {
   return Envelope{std::shared_ptr<const msgs::ImageMsg>(m), stamp};
 }
 
-MessageQueue Q(QueuePolicy p) { return MessageQueue("t", typeid(msgs::ImageMsg), p); }
-
 TEST(QueuePolicy, ZeroCapacityIsRejected) {
   EXPECT_THROW(QueuePolicy::KeepLast(0), std::invalid_argument);
   EXPECT_THROW(QueuePolicy::Blocking(0), std::invalid_argument);
@@ -49,7 +47,8 @@ TEST(MessageQueue, BlockingAppliesBackPressureUntilConsumerPops) {
     pushed = true;
   });
   // The producer must be parked, not done, while the queue is full.
-  for (int i = 0; i < 200 && !waiting; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (int i = 0; i < 200 && !waiting; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   EXPECT_TRUE(waiting.load());
   EXPECT_FALSE(pushed.load());
   auto first = q.TryPop();

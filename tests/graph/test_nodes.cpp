@@ -54,8 +54,10 @@ class TestSource : public graph::Node {
 
   bool Tick() override {
     if (!endless_ && i_ >= count_) return false;
-    if (i_ == throw_at_) throw std::runtime_error("injected failure at message " + std::to_string(i_));
-    if (period_ms_ > 0) std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(period_ms_));
+    if (i_ == throw_at_)
+      throw std::runtime_error("injected failure at message " + std::to_string(i_));
+    if (period_ms_ > 0)
+      std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(period_ms_));
     auto msg = std::make_shared<ImageMsg>();
     msg->header.stamp_ns = static_cast<int64_t>(i_) * stamp_step_;
     msg->header.seq = i_;
@@ -91,15 +93,16 @@ class TestRelay : public graph::Node {
         throw_at_(DeclareParam<int>("throw_at", -1, "", "throw on this message index")),
         sleep_ms_(DeclareParam<double>("sleep_ms", 0.0, "ms", "work per message")),
         out_(DeclareOutput<ImageMsg>("out", "the input, same pointer")) {
-    DeclareInput<ImageMsg>("in", [this](const std::shared_ptr<const ImageMsg>& m) { On(m); },
-                           "images");
+    DeclareInput<ImageMsg>(
+        "in", [this](const std::shared_ptr<const ImageMsg>& m) { On(m); }, "images");
   }
   void OnEndOfStream() override { TestLog::Get().SetFlag(name(), "eos"); }
 
  private:
   void On(const std::shared_ptr<const ImageMsg>& m) {
     if (n_++ == throw_at_) throw std::runtime_error("injected failure in relay");
-    if (sleep_ms_ > 0) std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(sleep_ms_));
+    if (sleep_ms_ > 0)
+      std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(sleep_ms_));
     TestLog::Get().Add(name(), {m->header.stamp_ns, m.get(), m->image.data, "in"});
     out_.Publish(m);
   }
@@ -113,8 +116,10 @@ class TestMerge : public graph::Node {
  public:
   explicit TestMerge(const graph::NodeConfig& c)
       : Node(c), out_(DeclareOutput<ImageMsg>("out", "inputs in merge order")) {
-    DeclareInput<ImageMsg>("a", [this](const auto& m) { On(m, "a"); }, "first input");
-    DeclareInput<ImageMsg>("b", [this](const auto& m) { On(m, "b"); }, "second input");
+    DeclareInput<ImageMsg>(
+        "a", [this](const auto& m) { On(m, "a"); }, "first input");
+    DeclareInput<ImageMsg>(
+        "b", [this](const auto& m) { On(m, "b"); }, "second input");
   }
 
  private:
@@ -148,7 +153,8 @@ class TestSink : public graph::Node {
 class TestPoseSink : public graph::Node {
  public:
   explicit TestPoseSink(const graph::NodeConfig& c) : Node(c) {
-    DeclareInput<msgs::PoseStamped>("in", [](const auto&) {}, "poses");
+    DeclareInput<msgs::PoseStamped>(
+        "in", [](const auto&) {}, "poses");
   }
 };
 

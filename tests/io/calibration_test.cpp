@@ -123,9 +123,10 @@ TEST(Calibration, EachBadFieldIsNamed) {
 }
 
 TEST(Calibration, NonRigidExtrinsicIsRejected) {
-  std::string text = std::string(kGood) +
-                     "color_from_depth: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
-                     "   data: [ 2., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n";
+  std::string text =
+      std::string(kGood) +
+      "color_from_depth: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+      "   data: [ 2., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n";
   std::string e = ErrorOf(text);
   EXPECT_NE(e.find("field 'color_from_depth'"), std::string::npos) << e;
   EXPECT_NE(e.find("rigid"), std::string::npos) << e;
@@ -133,7 +134,8 @@ TEST(Calibration, NonRigidExtrinsicIsRejected) {
 
 TEST(Calibration, TableResponseMustBeMonotone) {
   std::string table = "[";
-  for (int i = 0; i < 256; ++i) table += (i ? ", " : "") + std::to_string(i == 100 ? 0.0 : i / 255.0);
+  for (int i = 0; i < 256; ++i)
+    table += (i ? ", " : "") + std::to_string(i == 100 ? 0.0 : i / 255.0);
   table += "]";
   std::string e = ErrorOf(Replace(kGood, "\"gamma 2.2\"", table));
   EXPECT_NE(e.find("non-decreasing"), std::string::npos) << e;

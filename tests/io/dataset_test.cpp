@@ -32,8 +32,12 @@ void WriteCalib(const fs::path& root, int w, int h) {
   SaveCalibration(c, (root / "calib" / "camera.yaml").string());
 }
 
-cv::Mat Color(int w, int h, int k) { return cv::Mat(h, w, CV_8UC3, cv::Scalar(k, 2 * k, 3 * k)); }
-cv::Mat Depth(int w, int h, int k) { return cv::Mat(h, w, CV_16UC1, cv::Scalar(1000 + k)); }
+cv::Mat Color(int w, int h, int k) {
+  return cv::Mat(h, w, CV_8UC3, cv::Scalar(k, 2 * k, 3 * k));
+}
+cv::Mat Depth(int w, int h, int k) {
+  return cv::Mat(h, w, CV_16UC1, cv::Scalar(1000 + k));
+}
 
 // A TUM-layout sequence whose depth stamps are offset from colour stamps by 5 ms and whose
 // ground truth runs at twice the frame rate, as with TUM's motion capture.
@@ -101,7 +105,8 @@ TEST(TumDataset, PoseInterpolationMatchesSlerp) {
   traj[0].stamp_ns = 0;
   traj[0].world_from_camera = Eigen::Isometry3d::Identity();
   traj[1].stamp_ns = 100;
-  traj[1].world_from_camera = Eigen::Translation3d(1, 2, 3) * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ());
+  traj[1].world_from_camera =
+      Eigen::Translation3d(1, 2, 3) * Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ());
   auto p = PoseAt(traj, 25, 100);
   ASSERT_TRUE(p);
   EXPECT_TRUE(p->translation().isApprox(Eigen::Vector3d(0.25, 0.5, 0.75)));
@@ -185,7 +190,8 @@ TEST(FrameImages, WrongSizeMissingAndCorruptFilesAreNamed) {
   EXPECT_THROW(LoadFrameImages(d.frames[0], d.layout, 8, 6), DatasetError);
 }
 
-graph::RunResult RunLaunch(const std::string& file, const std::map<std::string, std::string>& args) {
+graph::RunResult RunLaunch(const std::string& file,
+                           const std::map<std::string, std::string>& args) {
   return graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(file, args)));
 }
 
@@ -215,9 +221,10 @@ TEST(DatasetReplay, SkipsOrStopsOnBadFrames) {
 TEST(DatasetReplay, RangeStrideAndBadParameters) {
   fs::path root = MakeTum("replay_range", 10);
   fs::path out = Fresh("replay_range_out");
-  graph::RunResult r = RunYaml("nodes:\n  - {type: dataset_replay, params: {path: " + root.string() +
-                               ", start: 1, end: 8, stride: 3}}\n  - {type: recorder, params: {out: " +
-                               out.string() + "}}\n");
+  graph::RunResult r = RunYaml(
+      "nodes:\n  - {type: dataset_replay, params: {path: " + root.string() +
+      ", start: 1, end: 8, stride: 3}}\n  - {type: recorder, params: {out: " + out.string() +
+      "}}\n");
   ASSERT_TRUE(r.ok) << r.error;
   RgbdDataset rec = OpenRgbdDataset(out.string());
   ASSERT_EQ(rec.frames.size(), 3u);  // frames 1, 4, 7

@@ -22,7 +22,9 @@ namespace {
 // BT.601 limited-range YCbCr to RGB, the closed form the YUYV conversion must follow.
 cv::Vec3b Bt601(int y, int u, int v) {
   const double c = y - 16, d = u - 128, e = v - 128;
-  auto clamp = [](double x) { return static_cast<uint8_t>(std::lround(std::clamp(x, 0.0, 255.0))); };
+  auto clamp = [](double x) {
+    return static_cast<uint8_t>(std::lround(std::clamp(x, 0.0, 255.0)));
+  };
   return {clamp(1.164 * c + 2.018 * d), clamp(1.164 * c - 0.391 * d - 0.813 * e),
           clamp(1.164 * c + 1.596 * e)};
 }
@@ -34,9 +36,9 @@ TEST(PixelFormats, YuyvMatchesBt601WithRowPadding) {
     for (int x = 0; x < w; x += 2) {
       uint8_t* p = &buf[y * bpl + 2 * x];
       p[0] = static_cast<uint8_t>(16 + 40 * y + 10 * x);  // Y0
-      p[1] = static_cast<uint8_t>(90 + 20 * x);          // U
+      p[1] = static_cast<uint8_t>(90 + 20 * x);           // U
       p[2] = static_cast<uint8_t>(30 + 40 * y + 10 * x);  // Y1
-      p[3] = static_cast<uint8_t>(200 - 15 * x);         // V
+      p[3] = static_cast<uint8_t>(200 - 15 * x);          // V
     }
   }
   cv::Mat bgr = DecodeYuyv(buf.data(), buf.size(), w, h, bpl);
@@ -107,8 +109,9 @@ TEST(V4l2Capture, MissingDeviceIsNamed) {
 }
 
 TEST(V4l2Capture, NonVideoDevicesAreRejectedByName) {
-  for (std::string path : {std::string("/dev/null"),
-                           (std::filesystem::temp_directory_path() / "relume_not_a_camera").string()}) {
+  for (std::string path :
+       {std::string("/dev/null"),
+        (std::filesystem::temp_directory_path() / "relume_not_a_camera").string()}) {
     std::ofstream(path, std::ios::app).flush();
     V4l2Config c;
     c.device = path;
@@ -130,9 +133,10 @@ TEST(V4l2Capture, BadConfigurationIsRejectedBeforeOpening) {
 }
 
 TEST(V4l2Camera, RecordLaunchFailsNamingTheDevice) {
-  auto launch = graph::LoadLaunchFile(std::string(RELUME_SOURCE_DIR) + "/launch/v4l2_record.yaml",
-                                      {{"device", "/dev/video99"},
-                                       {"out", (std::filesystem::temp_directory_path() / "relume_v").string()}});
+  auto launch = graph::LoadLaunchFile(
+      std::string(RELUME_SOURCE_DIR) + "/launch/v4l2_record.yaml",
+      {{"device", "/dev/video99"},
+       {"out", (std::filesystem::temp_directory_path() / "relume_v").string()}});
   graph::RunResult r = graph::RunGraph(graph::BuildGraph(launch));
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.failed_node, "camera");

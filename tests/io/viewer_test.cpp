@@ -89,11 +89,12 @@ TEST(Viewer, ShowsTheStreamUnderXvfb) {
   if (!x.installed()) GTEST_SKIP() << "Xvfb is not installed (scripts/install-deps.sh installs it)";
   ASSERT_TRUE(x.ready()) << "Xvfb did not start";
   setenv("DISPLAY", ":87", 1);
-  auto graph = graph::BuildGraph(graph::LoadLaunchString(
-      "mode: realtime\nnodes:\n"
-      "  - {type: test_source, name: src, params: {count: 40, period_ms: 50, bgr: [200, 30, 90], size: [64, 48]}}\n"
-      "  - {type: viewer, name: view, remap: {image: out}}\n",
-      "viewer.yaml"));
+  auto graph = graph::BuildGraph(
+      graph::LoadLaunchString("mode: realtime\nnodes:\n"
+                              "  - {type: test_source, name: src, params: {count: 40, period_ms: "
+                              "50, bgr: [200, 30, 90], size: [64, 48]}}\n"
+                              "  - {type: viewer, name: view, remap: {image: out}}\n",
+                              "viewer.yaml"));
   int seen = -1;
   std::thread probe([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(1200));
@@ -110,12 +111,15 @@ TEST(Viewer, NoDisplayIsAClearError) {
   const char* old = std::getenv("DISPLAY");
   std::string saved = old ? old : "";
   setenv("DISPLAY", ":86", 1);  // nothing listens there
-  auto graph = graph::BuildGraph(graph::LoadLaunchString(
-      "nodes:\n  - {type: test_source, name: src, params: {count: 3}}\n"
-      "  - {type: viewer, name: view, remap: {image: out}}\n",
-      "viewer.yaml"));
+  auto graph = graph::BuildGraph(
+      graph::LoadLaunchString("nodes:\n  - {type: test_source, name: src, params: {count: 3}}\n"
+                              "  - {type: viewer, name: view, remap: {image: out}}\n",
+                              "viewer.yaml"));
   graph::RunResult r = graph::RunGraph(graph);
-  if (saved.empty()) unsetenv("DISPLAY"); else setenv("DISPLAY", saved.c_str(), 1);
+  if (saved.empty())
+    unsetenv("DISPLAY");
+  else
+    setenv("DISPLAY", saved.c_str(), 1);
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.failed_node, "view");
   EXPECT_NE(r.error.find("cannot open X display ':86'"), std::string::npos) << r.error;

@@ -1,0 +1,104 @@
+#include "lib/geometry/mesh_io.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <Eigen/Geometry>
+#include <assimp/Importer.hpp>
+
+namespace relume::geometry {
+
+size_t DropDegenerateTriangles(TriangleMesh* mesh, double area_epsilon_m2) {
+  const auto& v = mesh->vertices;
+  size_t kept = 0;
+  const int n = static_cast<int>(v.size());
+  for (const auto& t : mesh->triangles) {
+    bool ok = t.minCoeff() >= 0 && t.maxCoeff() < n && t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
+    if (ok) {
+      const Eigen::Vector3d a = v[t[0]].cast<double>(), b = v[t[1]].cast<double>(),
+                            c = v[t[2]].cast<double>();
+      const double area2 = (b - a).cross(c - a).norm();
+      ok = std::isfinite(area2) && 0.5 * area2 > area_epsilon_m2;
+    }
+    if (ok) mesh->triangles[kept++] = t;
+  }
+  const size_t dropped = mesh->triangles.size() - kept;
+  mesh->triangles.resize(kept);
+  return dropped;
+}
+
+namespace {
+
+void Append(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
+            TriangleMesh* out) {
+  const aiMatrix4x4 world = parent * node->mTransformation;
+  for (unsigned m = 0; m < node->mNumMeshes; ++m) {
+    const aiMesh* mesh = scene->mMeshes[node->mMeshes[m]];
+    const int base = static_cast<int>(out->vertices.size());
+    const bool colors = mesh->HasVertexColors(0);
+    for (unsigned i = 0; i < mesh->mNumVertices; ++i) {
+      const aiVector3D p = world * mesh->mVertices[i];
+      out->vertices.emplace_back(p.x, p.y, p.z);
+      if (colors) {
+        const aiColor4D& c = mesh->mColors[0][i];
+        out->vertex_colors.emplace_back(c.r, c.g, c.b);
+      }
+    }
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const aiFace& face = mesh->mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines carry no surface
+      out->triangles.emplace_back(base + static_cast<int>(face.mIndices[0]),
+                                  base + static_cast<int>(face.mIndices[1]),
+                                  base + static_cast<int>(face.mIndices[2]));
+    }
+  }
+  for (unsigned c = 0; c < node->mNumChildren; ++c) Append(scene, node->mChildren[c], world, out);
+}
+
+}  // namespace
+
+void SaveMeshPly(const TriangleMesh& mesh, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw MeshError(path + ": cannot write mesh");
+  out << "ply\nformat ascii 1.0\nelement vertex " << mesh.vertices.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\nelement face "
+      << mesh.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+  char buf[128];
+  for (const auto& v : mesh.vertices) {
+    std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g\n", v.x(), v.y(), v.z());
+    out << buf;
+  }
+  for (const auto& t : mesh.triangles) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  if (!out) throw MeshError(path + ": cannot write mesh");
+}
+
+TriangleMesh LoadMesh(const std::string& path, MeshLoadReport* report) {
+  if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": mesh file not found");
+  Assimp::Importer importer;
+  // Triangulate polygons; keep vertices as they are (no joining, no normal generation), so that
+  // indices match the file.
+  const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate);
+  if (!scene || !scene->mRootNode || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
+    throw MeshError(path + ": cannot read mesh: " + importer.GetErrorString());
+  }
+  TriangleMesh mesh;
+  mesh.source = path;
+  Append(scene, scene->mRootNode, aiMatrix4x4(), &mesh);
+  if (mesh.vertex_colors.size() != mesh.vertices.size()) mesh.vertex_colors.clear();
+  const size_t read = mesh.triangles.size();
+  const size_t dropped = DropDegenerateTriangles(&mesh);
+  if (report) *report = {read, dropped};
+  if (dropped > 0) {
+    std::cerr << "relume: " << path << ": dropped " << dropped << " degenerate triangle"
+              << (dropped == 1 ? "" : "s") << " of " << read << "\n";
+  }
+  if (mesh.triangles.empty()) throw MeshError(path + ": mesh has no valid triangle");
+  return mesh;
+}
+
+}  // namespace relume::geometry

@@ -1,0 +1,120 @@
+#include "lib/geometry/surface_sampler.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "lib/geometry/sample_flags.h"
+
+namespace relume::geometry {
+
+void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& table,
+                   const Eigen::Isometry3d& world_from_camera, const std::vector<uint32_t>& pixels,
+                   std::vector<Ray>* rays, std::vector<Hit>* hits) {
+  const Eigen::Matrix3f R = world_from_camera.rotation().cast<float>();
+  const Eigen::Vector3f o = world_from_camera.translation().cast<float>();
+  rays->resize(pixels.size());
+  hits->resize(pixels.size());
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    Ray& r = (*rays)[i];
+    r.origin = o;
+    r.direction = R * table.Direction(pixels[i]);
+    r.t_near = 1e-4f;
+    r.t_far = 1e30f;
+  }
+  scene.Intersect(rays->data(), hits->data(), rays->size());
+}
+
+SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& table,
+                               const io::ColorLinearizer& lin,
+                               const Eigen::Isometry3d& world_from_camera, const cv::Mat& color,
+                               const cv::Mat& depth_raw, double depth_scale,
+                               const SurfaceSamplerParams& p) {
+  const int W = table.width(), H = table.height();
+  if (color.cols != W || color.rows != H || color.type() != CV_8UC3) {
+    throw std::invalid_argument("SampleSurface: colour must be CV_8UC3 of the calibration's size");
+  }
+  const bool have_depth = !depth_raw.empty();
+  if (have_depth && (depth_raw.cols != W || depth_raw.rows != H || depth_raw.type() != CV_16UC1)) {
+    throw std::invalid_argument("SampleSurface: depth must be CV_16UC1 of the calibration's size");
+  }
+  if (!world_from_camera.matrix().allFinite()) {
+    throw std::invalid_argument("SampleSurface: pose is not finite");
+  }
+  if (p.pixel_stride < 1) throw std::invalid_argument("SampleSurface: pixel_stride must be >= 1");
+  const cv::Rect roi = p.roi.empty() ? cv::Rect(0, 0, W, H) : (p.roi & cv::Rect(0, 0, W, H));
+
+  SurfaceSampleSet out;
+  out.pixel_index.reserve(static_cast<size_t>((roi.height + p.pixel_stride - 1) / p.pixel_stride) *
+                          ((roi.width + p.pixel_stride - 1) / p.pixel_stride));
+  for (int v = roi.y; v < roi.y + roi.height; v += p.pixel_stride) {
+    for (int u = roi.x; u < roi.x + roi.width; u += p.pixel_stride) {
+      out.pixel_index.push_back(static_cast<uint32_t>(v * W + u));
+    }
+  }
+  const size_t n = out.pixel_index.size();
+  std::vector<Ray> rays;
+  std::vector<Hit> hits;
+  CastPixelRays(scene, table, world_from_camera, out.pixel_index, &rays, &hits);
+
+  out.position_world.resize(n);
+  out.normal_world.resize(n);
+  out.radiance_linear.resize(n);
+  out.flags.assign(n, 0);
+  SampleCounts& c = out.counts;
+  c.pixels = static_cast<uint32_t>(n);
+  const double cos_grazing = std::cos(p.grazing_limit_deg * M_PI / 180.0);
+  const auto* color_px = color.ptr<cv::Vec3b>(0);
+  const auto* depth_px = have_depth ? depth_raw.ptr<uint16_t>(0) : nullptr;
+  for (size_t i = 0; i < n; ++i) {
+    const uint32_t pix = out.pixel_index[i];
+    uint8_t& f = out.flags[i];
+    const Hit& h = hits[i];
+    if (!h.valid()) {
+      f |= kSampleRejectNoHit;
+      ++c.no_hit;
+      continue;
+    }
+    const Eigen::Vector3f dir = rays[i].direction;
+    Eigen::Vector3f n_w = h.Ng;
+    if (n_w.dot(dir) > 0) n_w = -n_w;  // face the camera
+    const Eigen::Vector3f x = rays[i].origin + h.t * dir;
+    const cv::Vec3b bgr = color_px[pix];
+    const Eigen::Vector3f L = lin.LinearRgb(bgr);
+    out.position_world[i] = x;
+    out.normal_world[i] = n_w;
+    out.radiance_linear[i] = L;
+    if (!x.allFinite() || !n_w.allFinite() || !L.allFinite()) {
+      f |= kSampleRejectInvalid;
+      ++c.invalid;
+      continue;
+    }
+    const float cos_view = -n_w.dot(dir) / dir.norm();
+    if (cos_view < cos_grazing) {
+      f |= kSampleRejectGrazing;
+      ++c.grazing;
+      continue;
+    }
+    if (p.check_depth && have_depth) {
+      const uint16_t raw = depth_px[pix];
+      if (raw == 0) {
+        ++c.no_depth;
+      } else {
+        const double measured_m = raw / depth_scale;
+        const double cast_m = h.t;  // direction has z = 1 in the camera frame
+        if (std::abs(measured_m - cast_m) > p.depth_tolerance_m + p.depth_tolerance_rel * cast_m) {
+          f |= kSampleRejectDepthMismatch;
+          ++c.depth_mismatch;
+          continue;
+        }
+      }
+    }
+    if (io::ColorLinearizer::Saturated(bgr)) {
+      f |= kSampleSaturated;
+      ++c.saturated;
+    }
+    ++c.used;
+  }
+  return out;
+}
+
+}  // namespace relume::geometry

@@ -1,0 +1,59 @@
+#pragma once
+// pose_tracker: camera poses for the learning graph.
+//
+//   mode "passthrough":  inputs prior : PoseStamped       outputs pose : PoseStamped (as given)
+//   mode "mesh_icp":     inputs frame : RgbdFrame, and prior : PoseStamped unless prior = "none"
+//                        outputs pose : PoseStamped, one per frame; status kLost when the ICP
+//                        fails its loss test (downstream nodes skip the frame)
+//     Frame-to-mesh point-to-plane ICP (lib/geometry/mesh_icp.h) from the best of: the
+//     constant-velocity prediction, the last good pose, and (prior = "every") the prior. After a
+//     loss it keeps trying from the last good pose, so it re-acquires when the camera comes back.
+//   params:   mode ("passthrough"), mesh ("" ; required for mesh_icp),
+//             prior ("first": the first ok pose on the prior input seeds the tracker;
+//                    "every": each prior pose is also a starting guess; "none": initial_pose seeds
+//                    it),
+//             initial_pose ([] or [tx, ty, tz, qx, qy, qz, qw], world_from_camera),
+//             min_inlier_ratio (0.5), max_rms_m (0.015 m), min_conditioning (0 = off),
+//             max_correction_m (0.5 m), max_correction_deg (30 deg): the loss test;
+//             reseed_from_prior (false): after a loss, restart from the prior stream instead of
+//             waiting for the camera to come back near the last good pose
+
+#include <deque>
+#include <memory>
+#include <optional>
+
+#include "lib/geometry/embree_scene.h"
+#include "lib/geometry/mesh_icp.h"
+#include "lib/geometry/pixel_rays.h"
+#include "lib/graph/node.h"
+#include "lib/graph/stamp_pairer.h"
+#include "msgs/pose_stamped.h"
+#include "msgs/rgbd_frame.h"
+
+namespace relume::nodes {
+
+class PoseTracker : public graph::Node {
+ public:
+  explicit PoseTracker(const graph::NodeConfig& config);
+  void Start() override;
+  void OnEndOfStream() override;
+
+ private:
+  void Track(const std::shared_ptr<const msgs::RgbdFrame>& frame, const msgs::PoseStamped* prior);
+
+  std::string mode_, mesh_path_, prior_mode_;
+  std::optional<Eigen::Isometry3d> initial_pose_;
+  geometry::IcpParams icp_;
+  graph::OutputPort<msgs::PoseStamped>& pose_out_;
+  graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
+  std::shared_ptr<geometry::EmbreeScene> scene_;
+  const io::CameraCalibration* calibration_ = nullptr;
+  std::unique_ptr<geometry::PixelRayTable> rays_;
+  std::optional<Eigen::Isometry3d> last_good_, before_last_good_;
+  double max_correction_m_ = 0.5, max_correction_deg_ = 30.0;
+  bool reseed_ = false;
+  uint64_t lost_in_a_row_ = 0;
+  uint64_t tracked_ = 0, lost_ = 0, uninitialized_ = 0;
+};
+
+}  // namespace relume::nodes

@@ -1,0 +1,113 @@
+#include "nodes/raycaster/raycaster.h"
+
+#include <iostream>
+
+#include "lib/geometry/mesh_io.h"
+#include "lib/graph/node_registry.h"
+
+namespace relume::nodes {
+
+Raycaster::Raycaster(const graph::NodeConfig& config)
+    : Node(config),
+      mesh_path_(DeclareRequiredParam<std::string>("mesh", "", "room mesh, world frame")),
+      samples_out_(DeclareOutput<msgs::SurfaceSamples>("samples", "surface samples per frame")) {
+  params_.pixel_stride = DeclareParam<int>("pixel_stride", 1, "px", "use every n-th pixel");
+  const auto roi =
+      DeclareParam<std::vector<double>>("roi", {}, "px", "[x, y, width, height]; [] = all");
+  params_.check_depth =
+      DeclareParam<bool>("check_depth", true, "", "reject hits the depth disagrees with");
+  params_.depth_tolerance_m =
+      DeclareParam<double>("depth_tolerance_m", 0.02, "m", "absolute depth tolerance");
+  params_.depth_tolerance_rel =
+      DeclareParam<double>("depth_tolerance_rel", 0.02, "", "depth tolerance per metre of depth");
+  params_.grazing_limit_deg =
+      DeclareParam<double>("grazing_limit_deg", 80.0, "deg", "largest view-to-normal angle");
+  if (params_.pixel_stride < 1) ThrowParamError("pixel_stride", "must be >= 1");
+  if (!roi.empty()) {
+    if (roi.size() != 4 || roi[2] < 1 || roi[3] < 1 || roi[0] < 0 || roi[1] < 0) {
+      ThrowParamError("roi", "must be [] or [x, y, width, height] with width, height >= 1");
+    }
+    params_.roi = cv::Rect(static_cast<int>(roi[0]), static_cast<int>(roi[1]),
+                           static_cast<int>(roi[2]), static_cast<int>(roi[3]));
+  }
+  if (params_.depth_tolerance_m < 0) ThrowParamError("depth_tolerance_m", "must be >= 0");
+  if (params_.depth_tolerance_rel < 0) ThrowParamError("depth_tolerance_rel", "must be >= 0");
+  if (!(params_.grazing_limit_deg > 0 && params_.grazing_limit_deg <= 90)) {
+    ThrowParamError("grazing_limit_deg", "must be in (0, 90]");
+  }
+  DeclareInput<msgs::RgbdFrame>(
+      "frame",
+      [this](const auto& f) {
+        if (auto p = pairer_.AddA(f)) Process(p->first, p->second);
+      },
+      "frames to sample");
+  DeclareInput<msgs::PoseStamped>(
+      "pose",
+      [this](const auto& pose) {
+        if (auto p = pairer_.AddB(pose)) Process(p->first, p->second);
+      },
+      "camera pose per frame");
+}
+
+void Raycaster::Start() {
+  auto device = std::make_shared<const geometry::EmbreeDevice>();
+  scene_ = std::make_shared<geometry::EmbreeScene>(device);
+  scene_->AddMesh(geometry::LoadMesh(mesh_path_));
+  scene_->Commit();
+}
+
+void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
+                        const std::shared_ptr<const msgs::PoseStamped>& pose) {
+  if (!frame->calibration) throw std::runtime_error("frame without calibration");
+  msgs::SurfaceSamples out;
+  out.header = {frame->header.stamp_ns, frame->header.seq, "world"};
+  out.image_width = frame->calibration->intrinsics.width;
+  out.image_height = frame->calibration->intrinsics.height;
+  out.world_from_camera = pose->world_from_camera;
+  out.status = pose->status;
+  if (pose->status != msgs::TrackingStatus::kOk) {
+    ++skipped_;
+    samples_out_.Publish(std::move(out));
+    return;
+  }
+  if (frame->calibration.get() != calibration_) {
+    calibration_ = frame->calibration.get();
+    rays_ = std::make_unique<geometry::PixelRayTable>(calibration_->intrinsics);
+    linearizer_ = std::make_unique<io::ColorLinearizer>(*calibration_);
+  }
+  geometry::SurfaceSampleSet s = geometry::SampleSurface(
+      *scene_, *rays_, *linearizer_, pose->world_from_camera, frame->color_bgr8, frame->depth_raw,
+      calibration_->depth_scale, params_);
+  out.position_world = std::move(s.position_world);
+  out.normal_world = std::move(s.normal_world);
+  out.radiance_linear = std::move(s.radiance_linear);
+  out.pixel_index = std::move(s.pixel_index);
+  out.flags = std::move(s.flags);
+  out.counts = s.counts;
+  auto& t = totals_;
+  t.pixels += s.counts.pixels;
+  t.used += s.counts.used;
+  t.saturated += s.counts.saturated;
+  t.no_hit += s.counts.no_hit;
+  t.depth_mismatch += s.counts.depth_mismatch;
+  t.grazing += s.counts.grazing;
+  t.invalid += s.counts.invalid;
+  t.no_depth += s.counts.no_depth;
+  ++frames_;
+  samples_out_.Publish(std::move(out));
+}
+
+void Raycaster::OnEndOfStream() {
+  const auto& t = totals_;
+  std::cerr << "relume: " << Context() << ": " << frames_ << " frames (" << skipped_
+            << " skipped for their pose), " << t.pixels << " pixels: used " << t.used
+            << " (saturated " << t.saturated << ", no depth " << t.no_depth
+            << "), rejected: no hit " << t.no_hit << ", depth mismatch " << t.depth_mismatch
+            << ", grazing " << t.grazing << ", invalid " << t.invalid << "\n";
+}
+
+}  // namespace relume::nodes
+
+RELUME_REGISTER_NODE(
+    relume::nodes::Raycaster, "raycaster",
+    "Ray-casts each pixel onto the room mesh: RgbdFrame + PoseStamped -> SurfaceSamples")

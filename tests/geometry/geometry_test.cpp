@@ -1,0 +1,337 @@
+// Ray-casting and mesh loading against analytic answers and a brute-force intersector.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+
+#include "lib/geometry/embree_scene.h"
+#include "lib/geometry/mesh_io.h"
+#include "lib/geometry/pixel_rays.h"
+#include "lib/geometry/sample_flags.h"
+#include "lib/geometry/surface_sampler.h"
+#include "lib/io/color_linearizer.h"
+#include "tests/geometry/scenes.h"
+
+namespace relume::geometry {
+namespace {
+
+namespace fs = std::filesystem;
+using test::AddBox;
+
+std::shared_ptr<EmbreeScene> Scene(const TriangleMesh& m) {
+  auto s = std::make_shared<EmbreeScene>(std::make_shared<const EmbreeDevice>());
+  s->AddMesh(m);
+  s->Commit();
+  return s;
+}
+
+double AngleRad(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+// Moller-Trumbore in double over every triangle: the independent answer.
+struct BruteHit {
+  double t = INFINITY;
+  Eigen::Vector3d n;
+};
+BruteHit BruteForce(const TriangleMesh& m, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+  BruteHit best;
+  for (const auto& tri : m.triangles) {
+    const Eigen::Vector3d a = m.vertices[tri[0]].cast<double>(),
+                          b = m.vertices[tri[1]].cast<double>(),
+                          c = m.vertices[tri[2]].cast<double>();
+    const Eigen::Vector3d e1 = b - a, e2 = c - a, p = d.cross(e2);
+    const double det = e1.dot(p);
+    if (std::abs(det) < 1e-15) continue;
+    const Eigen::Vector3d s = o - a;
+    const double u = s.dot(p) / det;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = d.dot(q) / det, t = e2.dot(q) / det;
+    if (u < 0 || v < 0 || u + v > 1 || t <= 1e-9 || t >= best.t) continue;
+    best.t = t;
+    best.n = e1.cross(e2).normalized();
+  }
+  return best;
+}
+
+io::CameraIntrinsics Vga() {
+  return {640, 480, 500.0, 500.0, 319.5, 239.5, {}};
+}
+
+TEST(RayCast, PlaneMatchesTheClosedForm) {
+  TriangleMesh plane;
+  plane.vertices = {{-50, -50, 2}, {50, -50, 2}, {50, 50, 2}, {-50, 50, 2}};
+  plane.triangles = {{0, 1, 2}, {0, 2, 3}};
+  auto scene = Scene(plane);
+  PixelRayTable table(Vga());
+  // Camera at (0.3, -0.2, 0) looking along +z, the plane 2 m ahead.
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0.3, -0.2, 0.0);
+  std::vector<uint32_t> pixels;
+  for (uint32_t i = 0; i < 640 * 480; i += 97) pixels.push_back(i);
+  std::vector<Ray> rays;
+  std::vector<Hit> hits;
+  CastPixelRays(*scene, table, T, pixels, &rays, &hits);
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    ASSERT_TRUE(hits[i].valid());
+    const int u = pixels[i] % 640, v = pixels[i] / 640;
+    // Closed form: depth 2, x = 2 (u - cx) / fx + 0.3.
+    const Eigen::Vector3d expected(0.3 + 2.0 * (u - 319.5) / 500.0,
+                                   -0.2 + 2.0 * (v - 239.5) / 500.0, 2.0);
+    const Eigen::Vector3d got = (rays[i].origin + hits[i].t * rays[i].direction).cast<double>();
+    EXPECT_LT((got - expected).norm(), 1e-4) << "pixel " << u << "," << v;
+    EXPECT_NEAR(hits[i].t, 2.0, 1e-5) << "t is the depth along the optical axis";
+    EXPECT_LT(std::abs(std::abs(hits[i].Ng.z()) - 1.0), 1e-7);
+  }
+}
+
+TEST(RayCast, BoxMatchesBruteForce) {
+  TriangleMesh room = test::FurnishedRoom();
+  auto scene = Scene(room);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> U(-1, 1);
+  int checked = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d o(0.5 * U(rng), 0.8 * U(rng), 1.2 + 0.5 * U(rng));
+    const Eigen::Vector3d d = Eigen::Vector3d(U(rng), U(rng), U(rng)).normalized();
+    const BruteHit want = BruteForce(room, o, d);
+    const Hit got = scene->Intersect(Ray{o.cast<float>(), d.cast<float>()});
+    ASSERT_EQ(got.valid(), std::isfinite(want.t));
+    if (!got.valid()) continue;
+    const Eigen::Vector3d x_got = o + static_cast<double>(got.t) * d, x_want = o + want.t * d;
+    EXPECT_LT((x_got - x_want).norm(), 1e-4) << "ray " << i;
+    EXPECT_LT(
+        std::min(AngleRad(got.Ng.cast<double>(), want.n), AngleRad(-got.Ng.cast<double>(), want.n)),
+        1e-4);
+    ++checked;
+  }
+  EXPECT_GT(checked, 1900);
+}
+
+TEST(RayCast, AnalyticSphereIsExact) {
+  auto scene = std::make_shared<EmbreeScene>(std::make_shared<const EmbreeDevice>());
+  const Eigen::Vector3d c(0.2, -0.1, 3.0);
+  const double r = 0.75;
+  scene->AddSpheres({Eigen::Vector4f(c.x(), c.y(), c.z(), r)});
+  scene->Commit();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> U(-0.2, 0.2);
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector3d o(0, 0, 0);
+    const Eigen::Vector3d d = (c + Eigen::Vector3d(U(rng), U(rng), 0) * 3.5 - o).normalized();
+    // Closed form: smallest t with |o + t d - c| = r.
+    const double b = d.dot(o - c), disc = b * b - ((o - c).squaredNorm() - r * r);
+    const Hit h = scene->Intersect(Ray{o.cast<float>(), d.cast<float>()});
+    if (disc < 0) {
+      EXPECT_FALSE(h.valid());
+      continue;
+    }
+    const double t = -b - std::sqrt(disc);
+    ASSERT_TRUE(h.valid());
+    const Eigen::Vector3d x = o + static_cast<double>(h.t) * d;
+    EXPECT_LT((x - (o + t * d)).norm(), 1e-4);
+    EXPECT_LT(AngleRad(h.Ng.cast<double>(), (o + t * d - c).normalized()), 1e-4);
+  }
+}
+
+TEST(RayCast, TessellatedSphereMatchesBruteForceAndTheSphere) {
+  const Eigen::Vector3f c(0, 0, 3);
+  TriangleMesh sphere = test::UvSphere(c, 0.5f, 96);
+  auto scene = Scene(sphere);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(-0.12, 0.12);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector3d d = Eigen::Vector3d(U(rng), U(rng), 1).normalized();
+    const BruteHit want = BruteForce(sphere, Eigen::Vector3d::Zero(), d);
+    const Hit got = scene->Intersect(Ray{Eigen::Vector3f::Zero(), d.cast<float>()});
+    ASSERT_EQ(got.valid(), std::isfinite(want.t));
+    if (!got.valid()) continue;
+    EXPECT_NEAR(got.t, want.t, 1e-4);
+    // And inside the true sphere by at most the sagitta of one grid step, r (1 - cos(pi / 48)).
+    const double radius = (static_cast<double>(got.t) * d - c.cast<double>()).norm();
+    EXPECT_LE(radius, 0.5 + 1e-5);
+    EXPECT_GE(radius, 0.5 - 0.5 * (1 - std::cos(M_PI / 48)));
+  }
+}
+
+TEST(PixelRays, DistortedRaysReprojectToPixelCentres) {
+  io::CameraIntrinsics K{
+      640, 480, 517.3, 516.5, 318.6, 255.3, {0.2624, -0.9531, -0.0054, 0.0026, 1.1633}};
+  PixelRayTable table(K);
+  std::vector<cv::Point3d> pts;
+  std::vector<cv::Point2d> expected;
+  for (int v = 20; v < 460; v += 37) {
+    for (int u = 20; u < 620; u += 41) {
+      const Eigen::Vector3f d = table.Direction(u, v);
+      pts.emplace_back(d.x(), d.y(), d.z());
+      expected.emplace_back(u, v);
+    }
+  }
+  std::vector<cv::Point2d> projected;
+  cv::Mat cam = (cv::Mat_<double>(3, 3) << K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+  cv::projectPoints(pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cam, K.distortion, projected);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_LT(cv::norm(projected[i] - expected[i]), 2e-3) << "pixel " << expected[i];
+  }
+}
+
+TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
+  // The mesh has only a wall at 3 m; the depth also sees a box at 1.5 m in the image centre.
+  TriangleMesh wall;
+  wall.vertices = {{-20, -20, 3}, {20, -20, 3}, {20, 20, 3}, {-20, 20, 3}};
+  wall.triangles = {{0, 1, 2}, {0, 2, 3}};
+  auto scene = Scene(wall);
+  io::CameraCalibration calib;
+  calib.intrinsics = Vga();
+  PixelRayTable table(calib.intrinsics);
+  io::ColorLinearizer lin(calib);
+  cv::Mat depth(480, 640, CV_16UC1, cv::Scalar(3 * 5000));
+  const cv::Rect occluder(270, 190, 100, 100);
+  depth(occluder).setTo(static_cast<int>(1.5 * 5000));
+  cv::Mat color(480, 640, CV_8UC3, cv::Scalar(60, 70, 80));
+  color.at<cv::Vec3b>(5, 5) = {255, 10, 10};
+  SurfaceSampleSet s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color,
+                                     depth, 5000, SurfaceSamplerParams{});
+  EXPECT_EQ(s.counts.pixels, 640u * 480u);
+  EXPECT_EQ(s.counts.depth_mismatch, 100u * 100u);
+  EXPECT_EQ(s.counts.used, 640u * 480u - 100u * 100u);
+  EXPECT_EQ(s.counts.saturated, 1u);
+  for (size_t i = 0; i < s.size(); ++i) {
+    const int u = s.pixel_index[i] % 640, v = s.pixel_index[i] / 640;
+    const bool inside = occluder.contains(cv::Point(u, v));
+    EXPECT_EQ((s.flags[i] & kSampleRejectDepthMismatch) != 0, inside) << u << "," << v;
+  }
+  const size_t centre = 240 * 640 + 100;
+  EXPECT_NEAR(s.radiance_linear[centre].x(), lin.Linear(80), 1e-7) << "RGB from BGR";
+  EXPECT_LT(s.normal_world[centre].dot(Eigen::Vector3f(0, 0, 1)), -0.999f)
+      << "normal faces the camera";
+}
+
+TEST(SurfaceSampler, GrazingNoHitStrideAndRoi) {
+  TriangleMesh floor;
+  // y = 1, below the camera, reaching far enough that every ray below the horizon hits it.
+  floor.vertices = {{-1e5f, 1, 0}, {1e5f, 1, 0}, {1e5f, 1, 1e5f}, {-1e5f, 1, 1e5f}};
+  floor.triangles = {{0, 1, 2}, {0, 2, 3}};
+  auto scene = Scene(floor);
+  io::CameraCalibration calib;
+  calib.intrinsics = Vga();
+  PixelRayTable table(calib.intrinsics);
+  io::ColorLinearizer lin(calib);
+  cv::Mat color(480, 640, CV_8UC3, cv::Scalar(1, 2, 3));
+  SurfaceSamplerParams p;
+  p.pixel_stride = 4;
+  p.roi = cv::Rect(0, 0, 640, 480);
+  p.grazing_limit_deg = 85;
+  SurfaceSampleSet s =
+      SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000, p);
+  EXPECT_EQ(s.counts.pixels, 160u * 120u);
+  // Upper half looks above the horizon: no hit. Rows just below it graze the floor.
+  EXPECT_EQ(s.counts.no_hit, 160u * 60u);
+  EXPECT_GT(s.counts.grazing, 0u);
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s.flags[i] & kSampleRejectGrazing) {
+      const Eigen::Vector3f d = table.Direction(s.pixel_index[i]).normalized();
+      EXPECT_GT(std::acos(std::abs(d.y())) * 180 / M_PI, 85.0 - 1e-3);
+    }
+  }
+  p.roi = cv::Rect(600, 440, 100, 100);  // clipped to the image
+  p.pixel_stride = 1;
+  s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000, p);
+  EXPECT_EQ(s.counts.pixels, 40u * 40u);
+  EXPECT_THROW(SampleSurface(*scene, table, lin, Eigen::Isometry3d(Eigen::Matrix4d::Constant(NAN)),
+                             color, cv::Mat(), 5000, p),
+               std::invalid_argument);
+}
+
+fs::path Write(const std::string& name, const std::string& text, bool binary = false) {
+  fs::path dir = fs::temp_directory_path() / "relume_mesh_test";
+  fs::create_directories(dir);
+  std::ofstream out(dir / name, binary ? std::ios::binary : std::ios::out);
+  out << text;
+  return dir / name;
+}
+
+TEST(MeshIo, PlyAsciiBinaryAndObjLoadTheSameTriangles) {
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 3\nproperty list uchar int vertex_indices\nend_header\n";
+  // The third face repeats a vertex: degenerate.
+  fs::path ascii =
+      Write("a.ply", header + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n3 0 0 1\n");
+  MeshLoadReport report;
+  TriangleMesh a = LoadMesh(ascii.string(), &report);
+  EXPECT_EQ(report.degenerate_dropped, 1u);
+  ASSERT_EQ(a.triangles.size(), 2u);
+  EXPECT_EQ(a.vertices.size(), 4u);
+
+  std::string bin =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 2\nproperty list uchar int "
+      "vertex_indices\nend_header\n";
+  const float v[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+  bin.append(reinterpret_cast<const char*>(v), sizeof v);
+  for (int f : {0, 1}) {
+    const unsigned char n = 3;
+    const int idx[3] = {0, f == 0 ? 1 : 2, f == 0 ? 2 : 3};
+    bin.append(reinterpret_cast<const char*>(&n), 1);
+    bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
+  }
+  TriangleMesh b = LoadMesh(Write("b.ply", bin, true).string());
+  ASSERT_EQ(b.triangles.size(), 2u);
+  TriangleMesh o =
+      LoadMesh(Write("c.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").string());
+  ASSERT_EQ(o.triangles.size(), 2u) << "a quad is triangulated";
+  for (const TriangleMesh* m : {&b, &o}) {
+    double area = 0;
+    for (const auto& t : m->triangles) {
+      area += 0.5 * (m->vertices[t[1]] - m->vertices[t[0]])
+                        .cross(m->vertices[t[2]] - m->vertices[t[0]])
+                        .norm();
+    }
+    EXPECT_NEAR(area, 1.0, 1e-6);
+  }
+}
+
+TEST(MeshIo, ErrorsNameTheFile) {
+  try {
+    LoadMesh("/no/such/mesh.ply");
+    FAIL();
+  } catch (const MeshError& e) {
+    EXPECT_NE(std::string(e.what()).find("/no/such/mesh.ply"), std::string::npos);
+  }
+  fs::path all_bad =
+      Write("bad.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n1 1 1\n2 2 2\n3 0 1 2\n");
+  try {
+    LoadMesh(all_bad.string());
+    FAIL();
+  } catch (const MeshError& e) {
+    EXPECT_NE(std::string(e.what()).find("no valid triangle"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(LoadMesh(Write("garbage.ply", "ply\nthis is not a ply file\n").string()), MeshError);
+}
+
+TEST(MeshIo, RoomAMeshLoads) {
+  const fs::path mesh = fs::path(RELUME_SHARED_DATA_DIR) / "room_a" / "mesh" / "scene.ply";
+  if (!fs::exists(mesh)) GTEST_SKIP() << "shared data not found at " << mesh;
+  TriangleMesh m = LoadMesh(mesh.string());
+  EXPECT_GT(m.triangles.size(), 10u);
+}
+
+TEST(Embree, ErrorsSurfaceAsExceptions) {
+  auto device = std::make_shared<const EmbreeDevice>();
+  EmbreeScene scene(device);
+  TriangleMesh bad;
+  bad.vertices = {{0, 0, 0}, {1, 0, NAN}, {0, 1, 0}};
+  bad.triangles = {{0, 1, 2}};
+  EXPECT_THROW(scene.AddMesh(bad), EmbreeError);
+  EXPECT_THROW(scene.Intersect(nullptr, nullptr, 0), EmbreeError) << "query before commit";
+}
+
+}  // namespace
+}  // namespace relume::geometry

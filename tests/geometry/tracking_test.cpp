@@ -1,0 +1,280 @@
+// Frame-to-mesh ICP on synthetic depth of a known mesh, and the TUM trajectory metrics.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "lib/geometry/embree_scene.h"
+#include "lib/geometry/mesh_icp.h"
+#include "lib/geometry/pixel_rays.h"
+#include "lib/geometry/surface_sampler.h"
+#include "lib/geometry/trajectory_metrics.h"
+#include "tests/geometry/scenes.h"
+
+namespace relume::geometry {
+namespace {
+
+std::shared_ptr<EmbreeScene> Scene(const TriangleMesh& m) {
+  auto s = std::make_shared<EmbreeScene>(std::make_shared<const EmbreeDevice>());
+  s->AddMesh(m);
+  s->Commit();
+  return s;
+}
+
+// Depth as a sensor would store it: 16-bit at 5000 units per metre.
+cv::Mat RenderDepth(const EmbreeScene& scene, const PixelRayTable& table,
+                    const Eigen::Isometry3d& T) {
+  std::vector<uint32_t> pixels(table.width() * table.height());
+  for (uint32_t i = 0; i < pixels.size(); ++i) pixels[i] = i;
+  std::vector<Ray> rays;
+  std::vector<Hit> hits;
+  CastPixelRays(scene, table, T, pixels, &rays, &hits);
+  cv::Mat depth(table.height(), table.width(), CV_16UC1, cv::Scalar(0));
+  for (size_t i = 0; i < hits.size(); ++i) {
+    if (hits[i].valid() && hits[i].t < 13.0f) {
+      depth.at<uint16_t>(static_cast<int>(i)) =
+          static_cast<uint16_t>(std::lround(hits[i].t * 5000.0));
+    }
+  }
+  return depth;
+}
+
+Eigen::Isometry3d Perturb(const Eigen::Isometry3d& T, double metres, double degrees,
+                          std::mt19937& rng) {
+  std::normal_distribution<double> N(0, 1);
+  const Eigen::Vector3d axis = Eigen::Vector3d(N(rng), N(rng), N(rng)).normalized();
+  const Eigen::Vector3d shift = Eigen::Vector3d(N(rng), N(rng), N(rng)).normalized() * metres;
+  Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
+  D.linear() = Eigen::AngleAxisd(degrees * M_PI / 180, axis).toRotationMatrix();
+  D.translation() = shift;
+  Eigen::Isometry3d P = T;
+  P.linear() = D.linear() * T.linear();
+  P.translation() += D.translation();
+  return P;
+}
+
+struct PoseError {
+  double metres, degrees;
+};
+PoseError ErrorOf(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  const Eigen::Isometry3d d = a.inverse() * b;
+  return {(a.translation() - b.translation()).norm(),
+          Eigen::AngleAxisd(d.rotation()).angle() * 180 / M_PI};
+}
+
+TEST(MeshIcp, ConvergesFromFiveCentimetresAndThreeDegrees) {
+  auto scene = Scene(test::FurnishedRoom());
+  PixelRayTable table({640, 480, 525, 525, 319.5, 239.5, {}});
+  std::mt19937 rng(11);
+  const std::vector<Eigen::Isometry3d> truths = {
+      test::LookFrom({0.5, -1.5, 1.5}, 1.2, -0.3), test::LookFrom({-1.0, 1.0, 1.3}, -0.8, -0.2),
+      test::LookFrom({1.0, 0.0, 1.6}, 2.6, -0.4), test::LookFrom({0.0, -2.0, 1.2}, 1.9, -0.1)};
+  for (size_t k = 0; k < truths.size(); ++k) {
+    const cv::Mat depth = RenderDepth(*scene, table, truths[k]);
+    for (int trial = 0; trial < 3; ++trial) {
+      const Eigen::Isometry3d start = Perturb(truths[k], 0.05, 3.0, rng);
+      const IcpResult r = AlignDepthToMesh(*scene, table, depth, 5000, start, IcpParams{});
+      const PoseError e = ErrorOf(r.world_from_camera, truths[k]);
+      EXPECT_TRUE(r.ok) << "view " << k << " inliers " << r.inlier_ratio << " rms " << r.rms_m;
+      EXPECT_LT(e.metres, 0.002) << "view " << k << " trial " << trial;
+      EXPECT_LT(e.degrees, 0.1) << "view " << k << " trial " << trial;
+    }
+  }
+}
+
+TEST(MeshIcp, ConvergesFarFromTheWorldOrigin) {
+  // The same room moved 10 km away: the twist about the camera centre keeps it conditioned.
+  TriangleMesh room = test::FurnishedRoom();
+  const Eigen::Vector3f offset(1e4f, -5e3f, 0);
+  for (auto& v : room.vertices) v += offset;
+  auto scene = Scene(room);
+  PixelRayTable table({320, 240, 262.5, 262.5, 159.5, 119.5, {}});
+  Eigen::Isometry3d truth =
+      test::LookFrom(Eigen::Vector3d(0.5, -1.5, 1.5) + offset.cast<double>(), 1.2, -0.3);
+  const cv::Mat depth = RenderDepth(*scene, table, truth);
+  std::mt19937 rng(2);
+  IcpParams p;
+  p.levels = {{16, 12, 0.3}, {8, 10, 0.1}, {4, 8, 0.04}, {2, 8, 0.02}};
+  const IcpResult r = AlignDepthToMesh(*scene, table, depth, 5000, Perturb(truth, 0.05, 3, rng), p);
+  const PoseError e = ErrorOf(r.world_from_camera, truth);
+  EXPECT_LT(e.metres, 0.005);  // float vertices at 1e4 m carry ~1 mm of rounding
+  EXPECT_LT(e.degrees, 0.1);
+}
+
+TEST(MeshIcp, ReportsLossWhenTheDepthShowsAnotherScene) {
+  auto scene = Scene(test::FurnishedRoom());
+  // Another scene: a domed cave (the inside of a sphere) with a few rocks; no flat walls.
+  TriangleMesh other = test::UvSphere({0.5f, -1.0f, 1.5f}, 2.2f, 64);
+  for (auto& t : other.triangles) std::swap(t[1], t[2]);
+  test::AddBox(&other, {0.9f, -0.2f, 0.8f}, {1.3f, 0.3f, 1.6f});
+  test::AddBox(&other, {1.2f, 0.4f, 1.9f}, {1.6f, 0.7f, 2.3f});
+  auto other_scene = Scene(other);
+  PixelRayTable table({640, 480, 525, 525, 319.5, 239.5, {}});
+  const Eigen::Isometry3d T = test::LookFrom({0.5, -1.0, 1.5}, 1.2, -0.3);
+  const cv::Mat depth = RenderDepth(*other_scene, table, T);
+  const IcpResult r = AlignDepthToMesh(*scene, table, depth, 5000, T, IcpParams{});
+  EXPECT_FALSE(r.ok) << "inliers " << r.inlier_ratio << " rms " << r.rms_m;
+}
+
+TEST(MeshIcp, BadInputsAreRejected) {
+  auto scene = Scene(test::FurnishedRoom());
+  PixelRayTable table({64, 48, 50, 50, 31.5, 23.5, {}});
+  EXPECT_THROW(AlignDepthToMesh(*scene, table, cv::Mat(10, 10, CV_16UC1), 5000,
+                                Eigen::Isometry3d::Identity(), IcpParams{}),
+               std::invalid_argument);
+  Eigen::Isometry3d nan_pose = Eigen::Isometry3d::Identity();
+  nan_pose.translation().x() = NAN;
+  EXPECT_THROW(AlignDepthToMesh(*scene, table, cv::Mat(48, 64, CV_16UC1, cv::Scalar(0)), 5000,
+                                nan_pose, IcpParams{}),
+               std::invalid_argument);
+  // No depth at all: not ok, no crash.
+  const IcpResult r = AlignDepthToMesh(*scene, table, cv::Mat(48, 64, CV_16UC1, cv::Scalar(0)),
+                                       5000, Eigen::Isometry3d::Identity(), IcpParams{});
+  EXPECT_FALSE(r.ok);
+}
+
+std::vector<io::StampedPose> Circle(int n, double seconds) {
+  std::vector<io::StampedPose> v;
+  for (int i = 0; i < n; ++i) {
+    const double t = seconds * i / (n - 1);
+    io::StampedPose p;
+    p.stamp_ns = static_cast<int64_t>(t * 1e9);
+    p.world_from_camera = test::LookFrom({std::cos(t), std::sin(t), 1.0 + 0.1 * t}, t + 1.5, -0.2);
+    v.push_back(p);
+  }
+  return v;
+}
+
+TEST(TrajectoryMetrics, RigidlyMovedCopyHasZeroErrorAndItsTransformIsRecovered) {
+  auto gt = Circle(61, 6.0);
+  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+  M.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  M.translation() = Eigen::Vector3d(5, -2, 1);
+  auto est = gt;
+  for (auto& p : est) p.world_from_camera = M * p.world_from_camera;
+  TrajectoryMetrics m = EvaluateTrajectory(est, gt);
+  EXPECT_EQ(m.matched, 61u);
+  EXPECT_LT(m.ate_rmse_m, 1e-9);
+  EXPECT_LT(m.rpe_trans_rmse_m_per_s, 1e-9);
+  EXPECT_LT(m.rpe_rot_rmse_deg_per_s, 1e-7);
+  EXPECT_TRUE(m.gt_from_estimate.isApprox(M.inverse(), 1e-9));
+}
+
+TEST(TrajectoryMetrics, KnownNoiseAndDriftAreMeasured) {
+  auto gt = Circle(101, 10.0);
+  auto est = gt;
+  // Alternating +-1 cm along x: ATE RMSE is 1 cm (the alignment cannot absorb it).
+  for (size_t i = 0; i < est.size(); ++i) {
+    est[i].world_from_camera.translation().x() += (i % 2 ? 0.01 : -0.01);
+  }
+  TrajectoryMetrics m = EvaluateTrajectory(est, gt);
+  EXPECT_NEAR(m.ate_rmse_m, 0.01, 5e-4);
+  // A drift of 2 cm per second on a straight, non-rotating path: RPE over 1 s is 2 cm/s.
+  gt.clear();
+  for (int i = 0; i < 101; ++i) {
+    io::StampedPose p;
+    p.stamp_ns = static_cast<int64_t>(i) * 100000000LL;
+    p.world_from_camera = test::LookFrom({0.05 * i, 0.0, 1.0}, 0.3, -0.1);
+    gt.push_back(p);
+  }
+  est = gt;
+  Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+  step.translation() = Eigen::Vector3d(0.002, 0, 0);  // per 0.1 s frame
+  for (size_t i = 1; i < est.size(); ++i) {
+    const Eigen::Isometry3d rel = gt[i - 1].world_from_camera.inverse() * gt[i].world_from_camera;
+    est[i].world_from_camera = est[i - 1].world_from_camera * rel * step;
+  }
+  m = EvaluateTrajectory(est, gt, 0.02, 1.0);
+  EXPECT_NEAR(m.rpe_trans_rmse_m_per_s, 0.02, 1e-6);
+  EXPECT_EQ(m.rpe_pairs, 91u);
+}
+
+}  // namespace
+}  // namespace relume::geometry
+
+// The pose_tracker and raycaster nodes in a graph, on a sequence written to disk.
+#include <filesystem>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "lib/geometry/mesh_io.h"
+#include "lib/graph/executor.h"
+#include "lib/graph/graph.h"
+#include "lib/graph/launch_file.h"
+#include "lib/io/calibration_io.h"
+#include "lib/io/rgbd_dataset.h"
+
+namespace relume::geometry {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Ten frames moving 2 cm and 1 degree each through the furnished room; frames 5 and 6 see a cave
+// instead of the room. Returns the true poses.
+std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root) {
+  fs::remove_all(root);
+  fs::create_directories(root / "rgb");
+  fs::create_directories(root / "depth");
+  fs::create_directories(root / "calib");
+  fs::create_directories(root / "mesh");
+  const TriangleMesh room = test::FurnishedRoom();
+  SaveMeshPly(room, (root / "mesh" / "scene.ply").string());
+  io::CameraCalibration calib;
+  calib.intrinsics = {320, 240, 262.5, 262.5, 159.5, 119.5, {}};
+  io::SaveCalibration(calib, (root / "calib" / "camera.yaml").string());
+  auto scene = Scene(room);
+  TriangleMesh cave = test::UvSphere({0.0f, -1.0f, 1.4f}, 2.0f, 48);
+  for (auto& t : cave.triangles) std::swap(t[1], t[2]);
+  auto cave_scene = Scene(cave);
+  PixelRayTable table(calib.intrinsics);
+  std::ofstream rgb(root / "rgb.txt"), depth(root / "depth.txt"), gt(root / "groundtruth.txt");
+  std::vector<Eigen::Isometry3d> truth;
+  for (int i = 0; i < 10; ++i) {
+    // 2 cm and 1 degree per frame; frames 5 and 6 see the cave instead of the room.
+    const Eigen::Isometry3d T = test::LookFrom({0.3 + 0.02 * i, -1.4, 1.5}, 1.2 + 0.0175 * i, -0.3);
+    truth.push_back(T);
+    const std::string stamp = io::FormatStamp(1000000000LL + i * 33333333LL);
+    cv::imwrite((root / "rgb" / (stamp + ".png")).string(),
+                cv::Mat(240, 320, CV_8UC3, cv::Scalar(50, 60, 70)));
+    cv::imwrite((root / "depth" / (stamp + ".png")).string(),
+                RenderDepth(i == 5 || i == 6 ? *cave_scene : *scene, table, T));
+    rgb << stamp << " rgb/" << stamp << ".png\n";
+    depth << stamp << " depth/" << stamp << ".png\n";
+    gt << io::FormatTumPose(1000000000LL + i * 33333333LL, T) << "\n";
+  }
+  return truth;
+}
+
+TEST(PoseTrackerNode, TracksReportsLossAndReacquires) {
+  const fs::path root = fs::temp_directory_path() / "relume_tracker_seq";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
+  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml";
+  const fs::path out = root / "out";
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(
+      graph::LoadLaunchFile(launch, {{"dataset", root.string()}, {"out", out.string()}})));
+  ASSERT_TRUE(r.ok) << r.error;
+  auto est = io::ReadTumTrajectory((out / "trajectory.txt").string());
+  std::vector<int> tracked;
+  for (const auto& p : est) {
+    const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+    tracked.push_back(i);
+    const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
+    EXPECT_LT(e.metres, 0.002) << "frame " << i;
+    EXPECT_LT(e.degrees, 0.1) << "frame " << i;
+  }
+  EXPECT_EQ(tracked, (std::vector<int>{0, 1, 2, 3, 4, 7, 8, 9}))
+      << "lost 5 and 6, re-acquired at 7";
+}
+
+TEST(RaycasterNode, PublishesOneSampleSetPerFrame) {
+  const fs::path root = fs::temp_directory_path() / "relume_raycaster_seq";
+  WriteSequence(root);
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+      std::string(RELUME_SOURCE_DIR) + "/launch/raycast.yaml", {{"dataset", root.string()}})));
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_EQ(r.stats[1].outputs[0].messages, 10u);
+}
+
+}  // namespace
+}  // namespace relume::geometry
