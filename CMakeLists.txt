@@ -45,6 +45,13 @@ add_library(relume_lib STATIC
   lib/geometry/surface_sampler.cpp
   lib/geometry/trajectory_metrics.cpp
   lib/graph/executor.cpp
+  lib/illum/bandwidth.cpp
+  lib/illum/illumination_field.cpp
+  lib/illum/illumination_learner.cpp
+  lib/illum/local_model.cpp
+  lib/illum/model_grid.cpp
+  lib/illum/model_store.cpp
+  lib/illum/rls.cpp
   lib/graph/graph.cpp
   lib/graph/launch_file.cpp
   lib/graph/message_queue.cpp

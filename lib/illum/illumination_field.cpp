@@ -1,0 +1,58 @@
+#include "lib/illum/illumination_field.h"
+
+#include <cmath>
+#include <limits>
+
+#include <tbb/parallel_for.h>
+
+namespace relume::illum {
+
+IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChunk>> chunks, size_t models,
+                                     std::shared_ptr<const ModelGrid> grid, QueryParams params, uint64_t version)
+    : chunks_(std::move(chunks)),
+      models_(models),
+      grid_(std::move(grid)),
+      params_(params),
+      cos_gate_(std::cos(params.gate.max_normal_angle_deg * M_PI / 180.0)),
+      version_(version) {}
+
+double IlluminationField::QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* L) const {
+  if (!grid_ || !x.allFinite() || !n.allFinite()) return 0.0;
+  const std::vector<uint32_t>* cand = grid_->Candidates(x);
+  if (!cand) return 0.0;
+  double W = 0;
+  Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+  for (uint32_t id : *cand) {
+    if (id >= models_) continue;  // created after this snapshot
+    const LocalModel& m = model(id);
+    const double w = m.Weight(x, n, params_.gate, cos_gate_);
+    if (w <= params_.query_eps) continue;
+    W += w;
+    acc += w * m.Predict(m.Tangent(x));
+  }
+  if (W <= 0) return 0.0;
+  *L = acc / W;
+  return W;
+}
+
+bool IlluminationField::Query(const Eigen::Vector3f& x, const Eigen::Vector3f& n, Eigen::Vector3f* L) const {
+  Eigen::Vector3d l;
+  if (QueryD(x.cast<double>(), n, &l) <= 0 || !l.allFinite()) return false;
+  *L = l.cast<float>();
+  return true;
+}
+
+void IlluminationField::QueryBatch(const Eigen::Vector3f* x, const Eigen::Vector3f* n, size_t count,
+                                   Eigen::Vector3f* L) const {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 1024), [&](const auto& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      if (!Query(x[i], n[i], &L[i])) L[i].setConstant(std::numeric_limits<float>::quiet_NaN());
+    }
+  });
+}
+
+size_t IlluminationField::MemoryBytes() const {
+  return models_ * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0);
+}
+
+}  // namespace relume::illum

@@ -1,0 +1,48 @@
+#pragma once
+// IlluminationField: an immutable view of the learned models, queried by Eq. 4,
+//   L(x) = sum_c w_c(x) yhat_c(x) / sum_c w_c(x),
+// over the models whose gated weight at x exceeds query_eps. It shares model chunks and the grid
+// with the learner (copy-on-write), so taking one costs no copy of the model set.
+
+#include <memory>
+#include <vector>
+
+#include "lib/illum/radiance_field.h"
+#include "lib/illum/model_grid.h"
+#include "lib/illum/model_store.h"
+
+namespace relume::illum {
+
+struct QueryParams {
+  WeightGate gate;
+  double query_eps = 1e-3;
+};
+
+class IlluminationField final : public RadianceField {
+ public:
+  IlluminationField(std::vector<std::shared_ptr<const ModelChunk>> chunks, size_t models,
+                    std::shared_ptr<const ModelGrid> grid, QueryParams params, uint64_t version);
+
+  bool Query(const Eigen::Vector3f& x, const Eigen::Vector3f& n, Eigen::Vector3f* L) const override;
+  size_t MemoryBytes() const override;
+
+  // Eq. 4 with double inputs, and the weight sum (0 where there is no estimate).
+  double QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* L) const;
+  // Batch of points: L[i] = NaN where there is no estimate. Parallel; order-independent.
+  void QueryBatch(const Eigen::Vector3f* x, const Eigen::Vector3f* n, size_t count,
+                  Eigen::Vector3f* L) const;
+
+  size_t models() const { return models_; }
+  uint64_t version() const { return version_; }
+  const LocalModel& model(size_t i) const { return (*chunks_[i / ModelStore::kChunk])[i % ModelStore::kChunk]; }
+
+ private:
+  std::vector<std::shared_ptr<const ModelChunk>> chunks_;
+  size_t models_;
+  std::shared_ptr<const ModelGrid> grid_;
+  QueryParams params_;
+  double cos_gate_;
+  uint64_t version_;
+};
+
+}  // namespace relume::illum

@@ -1,0 +1,115 @@
+#pragma once
+// IlluminationLearner: online learning of the room's Lambertian outgoing radiance with many local
+// linear models (paper Sec. IV; method.md sections 2 and 3).
+//
+// Per frame (LearnFrame):
+//   1. each valid sample finds its neighbours: models whose gated weight exceeds eps (0.1), among
+//      those the grid lists for its cell (parallel, read-only);
+//   2. samples with none, in pixel order, create a model at themselves (beta = 0, P = 1e5 I,
+//      b from the pixel footprint), unless a model created earlier in this frame covers them;
+//   3. every model replays its samples of the frame in pixel order: weighted RLS (Eq. 6-7) and a
+//      bandwidth step (Eq. 8). Models are independent, so this runs on all cores and the result
+//      does not depend on the thread count.
+// Samples with a rejection flag, and samples with NaN or Inf anywhere, are not learned from; the
+// latter are counted.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lib/illum/bandwidth.h"
+#include "lib/illum/illumination_field.h"
+#include "lib/illum/local_model.h"
+#include "lib/illum/model_grid.h"
+#include "lib/illum/model_store.h"
+#include "lib/illum/rls.h"
+
+namespace relume::illum {
+
+struct LearnerParams {
+  RlsParams rls;
+  BandwidthParams bandwidth;
+  WeightGate gate;
+  double eps = 0.1;              // neighbour weight threshold
+  double search_radius_m = 0.2;  // no model reaches farther (b is capped below half of it)
+  // Eq. 4 ignores models weighing less. Equal to eps by default: a model answers only where its
+  // samples could reach it, never by extrapolating its linear fit past its own support.
+  double query_eps = 0.1;
+  // Initial bandwidth: initial_bandwidth_px pixel footprints at the sample's distance, or
+  // initial_bandwidth_m when the frame carries no focal length.
+  double initial_bandwidth_px = 2.5;
+  double initial_bandwidth_m = 0.01;
+  double grid_cell_m = 0;  // 0: twice the support radius of the first frame's median bandwidth
+  double tau_max = 0.95;   // a model whose intercept exceeds it (any channel) is saturated
+  // Change detection (our addition; the paper's lambda -> 0.9999 forgets over ~10^4 samples):
+  // change_run samples in a row whose a-priori squared error exceeds change_ratio times the
+  // model's error level reset its covariance and forgetting, so a model whose light changed
+  // follows within a frame or two. A run, not one sample, so that an outlier cannot wipe a model.
+  // change_ratio = 0 disables it.
+  double change_ratio = 25.0;
+  int change_run = 3;
+  bool shuffle_samples = true;  // replay a model's samples in hashed, not raster, order
+};
+
+// One frame of samples, structure of arrays (as msgs::SurfaceSamples carries them).
+struct SampleBatch {
+  const Eigen::Vector3f* position_world = nullptr;
+  const Eigen::Vector3f* normal_world = nullptr;
+  const Eigen::Vector3f* radiance = nullptr;
+  const uint8_t* flags = nullptr;  // may be null: all valid
+  size_t count = 0;
+  Eigen::Vector3d camera_centre_world = Eigen::Vector3d::Zero();
+  double focal_px = 0;  // 0: unknown
+};
+
+struct LearnStats {
+  size_t samples = 0;
+  size_t used = 0;
+  size_t rejected_flagged = 0;
+  size_t rejected_nonfinite = 0;
+  size_t created = 0;
+  size_t updated_models = 0;
+  size_t pairs = 0;  // (model, sample) updates
+};
+
+class IlluminationLearner {
+ public:
+  explicit IlluminationLearner(const LearnerParams& params = {});
+
+  LearnStats LearnFrame(const SampleBatch& batch);
+
+  // An immutable view for rendering and feedback; cheap (shares chunks copy-on-write).
+  std::shared_ptr<const IlluminationField> Snapshot();
+  // Eq. 4 on the live state (learning thread only).
+  bool Query(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* L) const;
+
+  size_t models() const { return store_.size(); }
+  const LocalModel& model(size_t i) const { return store_[i]; }
+  bool Saturated(size_t i) const;
+  size_t MemoryBytes() const;
+  uint64_t version() const { return version_; }
+  const LearnerParams& params() const { return params_; }
+  uint64_t total_rejected_nonfinite() const { return total_nonfinite_; }
+
+  // Persistence (lib/illum/model_file.h) rebuilds a learner from saved models.
+  void Restore(std::vector<LocalModel> models, double grid_cell_m);
+
+ private:
+  double SupportRadius(double b) const;
+  void Insert(uint32_t id);
+  void EnsureGrid(const SampleBatch& batch);
+  ModelGrid& MutableGrid();
+
+  LearnerParams params_;
+  double cos_gate_;
+  ModelStore store_;
+  std::shared_ptr<ModelGrid> grid_;
+  uint64_t version_ = 0;
+  uint64_t total_nonfinite_ = 0;
+  std::vector<int32_t> slot_;  // per model: its segment this frame, or -1
+};
+
+}  // namespace relume::illum

@@ -1,0 +1,69 @@
+#pragma once
+// A local linear model of Lambertian outgoing radiance (paper Sec. IV, method.md section 2), fitted
+// in its own tangent frame.
+//
+//   xbar = first two components of R_c (x - x_c)       (tangent-plane coordinates, metres)
+//   xtilde = [1, xbar]
+//   yhat_c(x) = beta_c^T xtilde                         (Eq. 2)
+//   w_c(x) = exp(-|xbar|^2 / (2 b_c^2))                 (Eq. 3/5)
+//
+// Our choice (method.md asks for it): the paper's weight ignores the normal, so alone it would
+// blend two walls meeting at a corner. The weight is gated to 0 when the sample's normal is more
+// than WeightGate::max_normal_angle_deg from N_c, or when the sample lies farther than
+// plane_distance_bandwidths * b_c off the model's tangent plane.
+
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "lib/illum/rls.h"
+
+namespace relume::illum {
+
+struct WeightGate {
+  double max_normal_angle_deg = 30.0;
+  double plane_distance_bandwidths = 0.5;
+};
+
+struct BandwidthTraces {
+  double W = 0;        // decayed sum of weights
+  double E = 0;        // decayed weighted mean of squared a-priori errors (all channels)
+  uint64_t n = 0;      // samples that updated the model
+};
+
+struct LocalModel {
+  Eigen::Vector3d x_c = Eigen::Vector3d::Zero();  // centre, world (double: rooms far from the origin)
+  Eigen::Vector3f N_c = Eigen::Vector3f::UnitZ();  // unit normal
+  Eigen::Vector3f t_u = Eigen::Vector3f::UnitX();  // rows 0 and 1 of R_c: the tangent basis
+  Eigen::Vector3f t_v = Eigen::Vector3f::UnitY();
+  double b = 0.01;  // bandwidth, metres
+  RlsState rls;
+  BandwidthTraces traces;
+  uint32_t saturated_samples = 0;
+  uint16_t surprises = 0;  // consecutive large a-priori errors (change detection)
+  uint16_t resets = 0;
+  float inserted_radius = 0;  // support radius the index knows this model by
+
+  Eigen::Vector2d Tangent(const Eigen::Vector3d& x) const {
+    const Eigen::Vector3d d = x - x_c;
+    return {t_u.cast<double>().dot(d), t_v.cast<double>().dot(d)};
+  }
+  double PlaneDistance(const Eigen::Vector3d& x) const { return N_c.cast<double>().dot(x - x_c); }
+  // Gated weight of a sample at x with normal n.
+  double Weight(const Eigen::Vector3d& x, const Eigen::Vector3f& n, const WeightGate& gate,
+                double cos_max_angle) const {
+    if (N_c.dot(n) < cos_max_angle) return 0.0;
+    if (std::abs(PlaneDistance(x)) > gate.plane_distance_bandwidths * b) return 0.0;
+    return std::exp(-Tangent(x).squaredNorm() / (2 * b * b));
+  }
+  Eigen::Vector3d Predict(const Eigen::Vector2d& xbar) const {
+    return rls.Predict(Eigen::Vector3d(1.0, xbar.x(), xbar.y()));
+  }
+  Eigen::Vector3d Intercept() const { return rls.beta.row(0).transpose(); }
+};
+
+// A model at sample (x, n): R_c maps N_c to +z; its first two rows span the tangent plane.
+LocalModel MakeModel(const Eigen::Vector3d& x, const Eigen::Vector3f& n, double b,
+                     const RlsParams& rls);
+
+}  // namespace relume::illum

@@ -1,0 +1,35 @@
+#pragma once
+// ModelGrid: the neighbour index over model centres, a hashed uniform grid. A model is entered in
+// every cell its support sphere overlaps, so a query reads the one cell its point falls in: no
+// search radius, no 27-cell walk. Insertion is O(cells touched) while learning goes on. Hash
+// collisions only merge candidate lists; every candidate is still weighed, so they cost time, not
+// correctness. (FLANN's incremental kd-tree was measured against it: bench/index_bench.)
+
+#include <cstdint>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace relume::illum {
+
+class ModelGrid {
+ public:
+  explicit ModelGrid(double cell_m);
+  double cell_m() const { return cell_m_; }
+
+  void Insert(uint32_t id, const Eigen::Vector3d& centre, double radius_m);
+  // Models whose support may contain x; null when none.
+  const std::vector<uint32_t>* Candidates(const Eigen::Vector3d& x) const;
+  size_t cells() const { return cells_.size(); }
+  size_t entries() const { return entries_; }
+  size_t MemoryBytes() const;
+
+ private:
+  uint64_t Key(int64_t ix, int64_t iy, int64_t iz) const;
+  double cell_m_;
+  std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;
+  size_t entries_ = 0;
+};
+
+}  // namespace relume::illum

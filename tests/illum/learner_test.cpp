@@ -1,0 +1,296 @@
+// The learner on synthetic surfaces with known radiance.
+#include "lib/illum/illumination_learner.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include "lib/geometry/sample_flags.h"
+#include "tests/illum/synthetic.h"
+
+namespace relume::illum {
+namespace {
+
+using test::PlaneSamples;
+using test::SampleArrays;
+
+const Eigen::Vector3d kX = Eigen::Vector3d::UnitX(), kY = Eigen::Vector3d::UnitY(), kZ = Eigen::Vector3d::UnitZ();
+
+Eigen::Vector3f Grey(double v) { return Eigen::Vector3f::Constant(static_cast<float>(v)); }
+
+// RMSE of the estimate against f over a grid on the plane z = 0 (normal +z); coverage too.
+struct Score {
+  double rmse = 0, coverage = 0;
+};
+Score Evaluate(const IlluminationLearner& l, double half, const std::function<double(double, double)>& f,
+               double step = 0.003) {
+  double sq = 0;
+  int n = 0, covered = 0;
+  for (double u = -half; u <= half; u += step) {
+    for (double v = -half; v <= half; v += step) {
+      Eigen::Vector3d L;
+      ++n;
+      if (!l.Query(Eigen::Vector3d(u, v, 0), Eigen::Vector3f::UnitZ(), &L)) continue;
+      ++covered;
+      sq += std::pow(L.x() - f(u, v), 2);
+    }
+  }
+  return {std::sqrt(sq / std::max(1, covered)), static_cast<double>(covered) / n};
+}
+
+TEST(Learner, ConvergesOnALinearPlaneAndCoversIt) {
+  IlluminationLearner l;
+  std::mt19937 rng(1);
+  auto f = [](double u, double v) { return 0.4 + 0.8 * u - 0.5 * v; };
+  for (int frame = 0; frame < 10; ++frame) {
+    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.004,
+                          [&](double u, double v) { return Grey(f(u, v)); }, 0.01, rng);
+    LearnStats st = l.LearnFrame(s.Batch());
+    EXPECT_EQ(st.used, s.x.size());
+  }
+  Score sc = Evaluate(l, 0.14, f);
+  EXPECT_GT(sc.coverage, 0.99);
+  EXPECT_LT(sc.rmse, 0.004) << "noise is 0.01 per sample";
+  EXPECT_GT(l.models(), 50u);
+}
+
+TEST(Learner, CornerDoesNotLeakBetweenWalls) {
+  // Wall A (x = 0, normal +x) lit at 1.0; wall B (y = 0, normal +y) dark at 0.0; they meet at the
+  // line x = y = 0.
+  IlluminationLearner l;
+  std::mt19937 rng(2);
+  for (int frame = 0; frame < 6; ++frame) {
+    SampleArrays s;
+    s.camera = Eigen::Vector3d(1.5, 1.5, 0.2);
+    for (double a = 0.0005; a < 0.3; a += 0.004) {
+      for (double z = 0.0; z < 0.4; z += 0.004) {
+        s.Add(Eigen::Vector3d(0, a, z), Eigen::Vector3f::UnitX(), Grey(1.0));
+        s.Add(Eigen::Vector3d(a, 0, z), Eigen::Vector3f::UnitY(), Grey(0.0));
+      }
+    }
+    l.LearnFrame(s.Batch());
+  }
+  for (double a : {0.001, 0.003, 0.006, 0.01, 0.02}) {
+    Eigen::Vector3d La, Lb;
+    ASSERT_TRUE(l.Query(Eigen::Vector3d(0, a, 0.2), Eigen::Vector3f::UnitX(), &La));
+    ASSERT_TRUE(l.Query(Eigen::Vector3d(a, 0, 0.2), Eigen::Vector3f::UnitY(), &Lb));
+    EXPECT_NEAR(La.x(), 1.0, 0.02) << a << " m from the corner on the lit wall";
+    EXPECT_NEAR(Lb.x(), 0.0, 0.02) << a << " m from the corner on the dark wall";
+  }
+}
+
+// A plane with a step edge (u = 0) and a fine stripe pattern (v period 2 cm on u < 0).
+double Pattern(double u, double v) {
+  if (u >= 0) return 0.75;
+  return 0.25 + 0.15 * (std::fmod(std::abs(v) + 100.0, 0.02) < 0.01 ? 1.0 : -1.0);
+}
+
+IlluminationLearner LearnPattern(bool adaptive, double b_init_px, int frames) {
+  LearnerParams p;
+  p.bandwidth.adaptive = adaptive;
+  p.initial_bandwidth_px = b_init_px;
+  IlluminationLearner l(p);
+  std::mt19937 rng(3);
+  for (int frame = 0; frame < frames; ++frame) {
+    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.0025,
+                          [](double u, double v) { return Grey(Pattern(u, v)); }, 0.01, rng);
+    l.LearnFrame(s.Batch());
+  }
+  return l;
+}
+
+// The bandwidth gradient's direction, on one model fed independent samples: a step edge 1 cm from
+// the centre must keep b well below where a noisy linear ramp takes it.
+double FinalBandwidth(bool step) {
+  RlsParams rp;
+  BandwidthParams bp;
+  LocalModel m = MakeModel(Eigen::Vector3d::Zero(), Eigen::Vector3f::UnitZ(), 0.01, rp);
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> U(-0.05, 0.05);
+  std::normal_distribution<double> N(0, 0.01);
+  for (int i = 0; i < 20000; ++i) {
+    const double u = U(rng), v = U(rng);
+    const double y = (step ? (u > 0.01 ? 0.75 : 0.25) : 0.5 + 2 * u) + N(rng);
+    const double w = std::exp(-(u * u + v * v) / (2 * m.b * m.b));
+    if (w < 0.1) continue;
+    Eigen::Vector3d e;
+    const double lambda = m.rls.lambda;
+    RlsUpdate(&m.rls, Eigen::Vector3d(1, u, v), Eigen::Vector3d::Constant(y), w, rp, &e);
+    UpdateBandwidth(&m, w, u * u + v * v, e.squaredNorm(), std::pow(lambda, w), bp);
+  }
+  return m.b;
+}
+
+TEST(Bandwidth, ShrinksAtAnEdgeAndNotOnARamp) {
+  const double edge = FinalBandwidth(true), ramp = FinalBandwidth(false);
+  // The data term pulls b down at an edge against the gamma2 b^-4 push up; on a ramp only the
+  // push remains.
+  EXPECT_LT(edge, 0.8 * ramp) << "the edge must hold b well below the ramp's";
+  EXPECT_GE(ramp, 0.01) << "b should not shrink where the linear model fits";
+  std::cout << "[ figures  ] b after 20k samples: edge " << edge << " m, ramp " << ramp << " m (start 0.01)\n";
+}
+
+TEST(Learner, FollowsALightChangeThereAndLeavesTheRestAlone) {
+  IlluminationLearner l;
+  std::mt19937 rng(4);
+  auto learn = [&](double left) {
+    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.004,
+                          [&](double u, double) { return Grey(u < 0 ? left : 0.3); }, 0.01, rng);
+    l.LearnFrame(s.Batch());
+  };
+  for (int f = 0; f < 40; ++f) learn(0.3);
+  // The lamp over the left half brightens.
+  int frames_to_follow = -1;
+  for (int f = 1; f <= 30; ++f) {
+    learn(0.7);
+    Eigen::Vector3d L;
+    ASSERT_TRUE(l.Query(Eigen::Vector3d(-0.08, 0.02, 0), Eigen::Vector3f::UnitZ(), &L));
+    if (std::abs(L.x() - 0.7) < 0.02) {
+      frames_to_follow = f;
+      break;
+    }
+  }
+  ASSERT_GT(frames_to_follow, 0) << "did not follow within 30 frames";
+  EXPECT_LE(frames_to_follow, 5);
+  std::cout << "[ figures  ] followed the change within " << frames_to_follow << " frames\n";
+  const Score right = Evaluate(l, 0.12, [](double u, double) { return u < 0.02 ? NAN : 0.3; });
+  Eigen::Vector3d L;
+  // Away from the boundary by more than a model's reach (a model at u = 0.02 legitimately sees
+  // both halves).
+  for (double u : {0.06, 0.1}) {
+    ASSERT_TRUE(l.Query(Eigen::Vector3d(u, -0.05, 0), Eigen::Vector3f::UnitZ(), &L));
+    EXPECT_NEAR(L.x(), 0.3, 0.01) << "the unchanged half moved at u = " << u;
+  }
+  (void)right;
+}
+
+TEST(LearnerStability, FarFromTheOriginAndAtMillimetreScale) {
+  for (double scale : {1.0, 1e-3}) {
+    for (double offset : {0.0, 1e4}) {
+      if (scale < 1 && offset > 0) continue;
+      LearnerParams p;
+      p.bandwidth.b_min = 1e-6;
+      IlluminationLearner l(p);
+      std::mt19937 rng(5);
+      const Eigen::Vector3d origin(offset, -offset, 0.5 * offset);
+      auto f = [&](double u, double v) { return 0.5 + 0.3 * (u + v) / (0.15 * scale); };
+      for (int frame = 0; frame < 8; ++frame) {
+        auto s = PlaneSamples(origin, kX, kY, 0.15 * scale, 0.004 * scale,
+                              [&](double u, double v) { return Grey(f(u, v)); }, 0.005, rng, 2.0 * scale);
+        l.LearnFrame(s.Batch());
+      }
+      double worst = 0;
+      int checked = 0;
+      for (double u = -0.1; u <= 0.1; u += 0.02) {
+        Eigen::Vector3d L;
+        const Eigen::Vector3d x = origin + Eigen::Vector3d(u * scale, 0.3 * u * scale, 0);
+        if (!l.Query(x, Eigen::Vector3f::UnitZ(), &L)) continue;
+        ASSERT_TRUE(L.allFinite());
+        worst = std::max(worst, std::abs(L.x() - f(u * scale, 0.3 * u * scale)));
+        ++checked;
+      }
+      EXPECT_GT(checked, 8) << "scale " << scale << " offset " << offset;
+      // At 1e4 m, float sample positions carry ~0.5 mm of rounding: the field's 2 /m slope
+      // turns that into ~1e-3 of radiance.
+      EXPECT_LT(worst, offset > 0 ? 0.01 : 0.006) << "scale " << scale << " offset " << offset;
+    }
+  }
+}
+
+TEST(LearnerStability, AllSaturatedAndAllBlackInput) {
+  for (float value : {1.0f, 0.0f}) {
+    IlluminationLearner l;
+    std::mt19937 rng(6);
+    for (int frame = 0; frame < 5; ++frame) {
+      auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [&](double, double) { return Grey(value); },
+                            0.0, rng);
+      s.flags.assign(s.x.size(), value == 1.0f ? geometry::kSampleSaturated : 0);
+      l.LearnFrame(s.Batch());
+    }
+    ASSERT_GT(l.models(), 0u);
+    size_t saturated = 0;
+    for (size_t i = 0; i < l.models(); ++i) {
+      EXPECT_TRUE(l.model(i).rls.beta.allFinite());
+      EXPECT_TRUE(l.model(i).rls.P.allFinite());
+      saturated += l.Saturated(i);
+    }
+    EXPECT_EQ(saturated, value == 1.0f ? l.models() : 0u);
+    Eigen::Vector3d L;
+    ASSERT_TRUE(l.Query(Eigen::Vector3d(0.01, 0.02, 0), Eigen::Vector3f::UnitZ(), &L));
+    EXPECT_NEAR(L.x(), value, 1e-6);
+  }
+}
+
+TEST(LearnerStability, NanAndInfSamplesAreRejectedAndCounted) {
+  IlluminationLearner l;
+  std::mt19937 rng(7);
+  auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [](double, double) { return Grey(0.5); }, 0.0, rng);
+  const size_t n = s.x.size();
+  s.x[3].x() = NAN;
+  s.y[10].y() = INFINITY;
+  s.n[20] = Eigen::Vector3f(NAN, 0, 1);
+  s.n[21] = Eigen::Vector3f(0, 0, 0);  // not a unit normal
+  s.flags.assign(n, 0);
+  s.flags[30] = geometry::kSampleRejectNoHit;
+  LearnStats st = l.LearnFrame(s.Batch());
+  EXPECT_EQ(st.rejected_nonfinite, 4u);
+  EXPECT_EQ(st.rejected_flagged, 1u);
+  EXPECT_EQ(st.used, n - 5);
+  EXPECT_EQ(l.total_rejected_nonfinite(), 4u);
+  for (size_t i = 0; i < l.models(); ++i) EXPECT_TRUE(l.model(i).rls.beta.allFinite());
+}
+
+TEST(Learner, ResultsDoNotDependOnTheThreadCount) {
+  auto run = [](int threads) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    IlluminationLearner l;
+    std::mt19937 rng(8);
+    for (int frame = 0; frame < 5; ++frame) {
+      auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.003,
+                            [](double u, double v) { return Grey(Pattern(u, v)); }, 0.01, rng);
+      l.LearnFrame(s.Batch());
+    }
+    return l;
+  };
+  IlluminationLearner one = run(1), two = run(2);
+  ASSERT_EQ(one.models(), two.models());
+  for (size_t i = 0; i < one.models(); ++i) {
+    ASSERT_EQ(one.model(i).rls.beta, two.model(i).rls.beta) << "model " << i;
+    ASSERT_EQ(one.model(i).b, two.model(i).b) << "model " << i;
+  }
+}
+
+TEST(Learner, SnapshotsStayConsistentWhileLearningGoesOn) {
+  IlluminationLearner l;
+  std::mt19937 rng(9);
+  auto learn = [&](double value) {
+    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [&](double, double) { return Grey(value); },
+                          0.0, rng);
+    l.LearnFrame(s.Batch());
+  };
+  for (int f = 0; f < 5; ++f) learn(0.2);
+  auto snap = l.Snapshot();
+  Eigen::Vector3f before;
+  ASSERT_TRUE(snap->Query(Eigen::Vector3f(0.01f, 0.01f, 0), Eigen::Vector3f::UnitZ(), &before));
+  for (int f = 0; f < 10; ++f) learn(0.9);
+  Eigen::Vector3f after, live;
+  ASSERT_TRUE(snap->Query(Eigen::Vector3f(0.01f, 0.01f, 0), Eigen::Vector3f::UnitZ(), &after));
+  EXPECT_EQ(before, after) << "a published snapshot changed under its reader";
+  ASSERT_TRUE(l.Snapshot()->Query(Eigen::Vector3f(0.01f, 0.01f, 0), Eigen::Vector3f::UnitZ(), &live));
+  EXPECT_NEAR(live.x(), 0.9, 0.02);
+  EXPECT_GT(l.Snapshot()->version(), snap->version());
+}
+
+TEST(Learner, BadParametersAreRejected) {
+  LearnerParams p;
+  p.eps = 0;
+  EXPECT_THROW(IlluminationLearner{p}, std::invalid_argument);
+  p = LearnerParams{};
+  p.bandwidth.b_max = 1.0;  // reaches beyond the 0.2 m search radius
+  EXPECT_THROW(IlluminationLearner{p}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace relume::illum

@@ -1,0 +1,159 @@
+// Weighted RLS against the batch weighted least-squares answer, and its stability on stiff input.
+#include "lib/illum/rls.h"
+
+#include <cmath>
+#include <random>
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include "lib/illum/bandwidth.h"
+
+namespace relume::illum {
+namespace {
+
+struct Sample {
+  Eigen::Vector3d x, y;
+  double w;
+};
+
+std::vector<Sample> LinearData(int n, std::mt19937& rng, double noise) {
+  std::uniform_real_distribution<double> U(-0.05, 0.05), W(0.1, 1.0);
+  std::normal_distribution<double> N(0, noise);
+  const Eigen::Matrix3d truth = (Eigen::Matrix3d() << 0.3, 0.5, 0.7, 2.0, -1.0, 0.0, -3.0, 0.5, 4.0).finished();
+  std::vector<Sample> v;
+  for (int i = 0; i < n; ++i) {
+    Sample s;
+    s.x = Eigen::Vector3d(1, U(rng), U(rng));
+    s.y = truth.transpose() * s.x + Eigen::Vector3d(N(rng), N(rng), N(rng));
+    s.w = W(rng);
+    v.push_back(s);
+  }
+  return v;
+}
+
+// The batch answer with exponential forgetting: A_n = l_n A_{n-1} + w x x^T, A_0 = P0^-1,
+// b_n = l_n b_{n-1} + w x y^T, beta = A^-1 b, with the same l_n sequence the recursion uses.
+Eigen::Matrix3d BatchWls(const std::vector<Sample>& data, const RlsParams& p) {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity() / p.p_initial, B = Eigen::Matrix3d::Zero();
+  double lambda = p.lambda_initial;
+  for (const auto& s : data) {
+    const double l = p.weighted_forgetting ? std::pow(lambda, s.w) : lambda;
+    A = l * A + s.w * s.x * s.x.transpose();
+    B = l * B + s.w * s.x * s.y.transpose();
+    lambda = p.lambda_tau * lambda + (1 - p.lambda_tau) * p.lambda_final;
+  }
+  return A.ldlt().solve(B);
+}
+
+TEST(Rls, MatchesBatchWeightedLeastSquaresWithoutForgetting) {
+  std::mt19937 rng(1);
+  RlsParams p;
+  p.lambda_initial = p.lambda_final = 1.0;
+  auto data = LinearData(400, rng, 0.01);
+  RlsState s = RlsState::Initial(p);
+  for (const auto& d : data) ASSERT_TRUE(RlsUpdate(&s, d.x, d.y, d.w, p));
+  const Eigen::Matrix3d batch = BatchWls(data, p);
+  EXPECT_LT((s.beta - batch).cwiseAbs().maxCoeff(), 1e-8) << "rls\n" << s.beta << "\nbatch\n" << batch;
+}
+
+TEST(Rls, MatchesBatchWithTheForgettingScheduleAndWeightedForgetting) {
+  std::mt19937 rng(2);
+  RlsParams p;  // 0.97 -> 0.9999, lambda^w
+  // The bound on P is a deliberate departure from exact RLS (it only acts where P would exceed
+  // p_max); lift it so that the recursion must equal the batch answer.
+  p.p_max = 1e15;
+  auto data = LinearData(600, rng, 0.02);
+  RlsState s = RlsState::Initial(p);
+  for (const auto& d : data) ASSERT_TRUE(RlsUpdate(&s, d.x, d.y, d.w, p));
+  const Eigen::Matrix3d batch = BatchWls(data, p);
+  EXPECT_LT((s.beta - batch).cwiseAbs().maxCoeff(), 1e-7) << "rls\n" << s.beta << "\nbatch\n" << batch;
+  EXPECT_NEAR(s.lambda, p.lambda_final, 1e-4);
+  // The batch answer itself is close to the truth.
+  EXPECT_NEAR(s.beta(0, 0), 0.3, 0.01);
+  EXPECT_NEAR(s.beta(1, 0), 2.0, 0.5);
+}
+
+bool SymmetricPositiveDefinite(const Eigen::Matrix3d& P) {
+  return (P - P.transpose()).norm() <= 1e-12 * P.norm() && Eigen::LLT<Eigen::Matrix3d>(P).info() == Eigen::Success;
+}
+
+TEST(RlsStability, AMillionUpdatesAtOnePointStayBounded) {
+  RlsParams p;
+  RlsState s = RlsState::Initial(p);
+  const Eigen::Vector3d x(1, 0, 0);  // every sample at the model centre: slopes never excited
+  for (int i = 0; i < 1000000; ++i) RlsUpdate(&s, x, Eigen::Vector3d(0.5, 0.25, 0.125), 1.0, p);
+  EXPECT_TRUE(s.P.allFinite());
+  EXPECT_TRUE(SymmetricPositiveDefinite(s.P));
+  EXPECT_LE(s.P.eigenvalues().real().maxCoeff(), p.p_max * (1 + 1e-9)) << "covariance wound up";
+  EXPECT_NEAR(s.beta(0, 0), 0.5, 1e-9);
+  EXPECT_NEAR(s.beta(0, 2), 0.125, 1e-9);
+  // No burst: one sample off-centre that agrees with the intercept leaves the slopes at zero,
+  // and one that disagrees moves them no further than its own evidence (delta / offset).
+  RlsUpdate(&s, Eigen::Vector3d(1, 0.01, 0), Eigen::Vector3d(0.5, 0.25, 0.125), 1.0, p);
+  EXPECT_LT(s.beta.row(1).cwiseAbs().maxCoeff(), 1e-6);
+  RlsUpdate(&s, Eigen::Vector3d(1, 0.01, 0), Eigen::Vector3d(0.6, 0.25, 0.125), 1.0, p);
+  EXPECT_LE(std::abs(s.beta(1, 0)), 0.1 / 0.01 * 1.0001);
+  EXPECT_TRUE(s.beta.allFinite());
+}
+
+TEST(RlsStability, CollinearSamplesLeaveTheOtherSlopeAloneAndPBounded) {
+  RlsParams p;
+  RlsState s = RlsState::Initial(p);
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> U(-0.05, 0.05);
+  for (int i = 0; i < 200000; ++i) {
+    const double u = U(rng);
+    RlsUpdate(&s, Eigen::Vector3d(1, u, 0), Eigen::Vector3d::Constant(0.2 + 3.0 * u), 1.0, p);
+  }
+  EXPECT_TRUE(SymmetricPositiveDefinite(s.P));
+  EXPECT_LE(s.P.eigenvalues().real().maxCoeff(), p.p_max * (1 + 1e-9));
+  EXPECT_NEAR(s.beta(1, 0), 3.0, 1e-6);
+  EXPECT_NEAR(s.beta(2, 0), 0.0, 1e-9);
+}
+
+TEST(RlsStability, NonFiniteInputIsRefusedAndLeavesTheState) {
+  RlsParams p;
+  RlsState s = RlsState::Initial(p);
+  RlsUpdate(&s, Eigen::Vector3d(1, 0.01, 0.02), Eigen::Vector3d(0.1, 0.2, 0.3), 1.0, p);
+  const RlsState before = s;
+  EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, NAN, 0), Eigen::Vector3d(0.1, 0.2, 0.3), 1.0, p));
+  EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(INFINITY, 0.2, 0.3), 1.0, p));
+  EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.1, 0.2, 0.3), NAN, p));
+  EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.1, 0.2, 0.3), 0.0, p));
+  EXPECT_EQ(s.beta, before.beta);
+  EXPECT_EQ(s.P, before.P);
+}
+
+TEST(BandwidthStability, DrivenTowardsZeroStaysFiniteAndAboveTheFloor) {
+  LocalModel m = MakeModel(Eigen::Vector3d::Zero(), Eigen::Vector3f::UnitZ(), 0.01, RlsParams{});
+  BandwidthParams p;
+  p.b_min = 1e-4;
+  // Huge errors at the fringe and none at the centre push b down at every step.
+  for (int i = 0; i < 100000; ++i) {
+    const bool fringe = i % 2;
+    UpdateBandwidth(&m, fringe ? 0.2 : 1.0, fringe ? 4 * m.b * m.b : 0.0, fringe ? 1e6 : 0.0, 0.9999, p);
+    ASSERT_TRUE(std::isfinite(m.b));
+  }
+  EXPECT_GE(m.b, p.b_min);
+  // With the gamma2 b^-4 penalty alone (no error signal) b grows, and the step stays clipped
+  // even where b^-4 is astronomically large.
+  LocalModel tiny = m;
+  tiny.b = p.b_min;
+  const double before = tiny.b;
+  UpdateBandwidth(&tiny, 1.0, 0.0, 0.0, 0.9999, p);
+  EXPECT_TRUE(std::isfinite(tiny.b));
+  EXPECT_LE(tiny.b, before * std::exp(p.max_log_step) * (1 + 1e-12));
+  EXPECT_GE(tiny.b, before);
+}
+
+TEST(BandwidthStability, ConstantBandwidthNeverMoves) {
+  LocalModel m = MakeModel(Eigen::Vector3d::Zero(), Eigen::Vector3f::UnitZ(), 0.02, RlsParams{});
+  BandwidthParams p;
+  p.adaptive = false;
+  for (int i = 0; i < 1000; ++i) UpdateBandwidth(&m, 0.5, 1e-4, 1.0, 0.999, p);
+  EXPECT_EQ(m.b, 0.02);
+}
+
+}  // namespace
+}  // namespace relume::illum
