@@ -203,6 +203,11 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     });
   }
   std::vector<uint8_t> grew(touched.size(), 0);
+  // The grid was sized for the bandwidths of the first frame; a model may reach at most
+  // kMaxCellReach cells beyond its own, which bounds both insertion work and query fan-in
+  // (a millimetre-scale room must not let b grow to the absolute b_max).
+  constexpr double kMaxCellReach = 4.0;
+  const double b_cap = std::min(params_.bandwidth.b_max, kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
   tbb::parallel_for(size_t{0}, touched.size(), [&](size_t k) {
     LocalModel& m = store_.Write(touched[k]);
     for (uint32_t j = offset[k]; j < offset[k + 1]; ++j) {
@@ -232,6 +237,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
         }
       }
       UpdateBandwidth(&m, w, xbar.squaredNorm(), e.squaredNorm(), lambda_eff, params_.bandwidth);
+      m.b = std::min(m.b, b_cap);
       if (batch.flags && (batch.flags[i] & geometry::kSampleSaturated)) ++m.saturated_samples;
     }
     if (SupportRadius(m.b) > m.inserted_radius) grew[k] = 1;
