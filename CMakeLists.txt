@@ -49,9 +49,11 @@ add_library(relume_lib STATIC
   lib/illum/illumination_field.cpp
   lib/illum/illumination_learner.cpp
   lib/illum/local_model.cpp
+  lib/illum/model_file.cpp
   lib/illum/model_grid.cpp
   lib/illum/model_store.cpp
   lib/illum/rls.cpp
+  lib/illum/voxel_volume.cpp
   lib/graph/graph.cpp
   lib/graph/launch_file.cpp
   lib/graph/message_queue.cpp
@@ -80,6 +82,7 @@ target_include_directories(relume_lib PUBLIC ${OpenCV_INCLUDE_DIRS})
 # ---- nodes/: one folder per node; an object library keeps their registrations ----
 set(RELUME_NODE_SOURCES
   nodes/dataset_replay/dataset_replay.cpp
+  nodes/illumination_learner/illumination_learner.cpp
   nodes/image_writer/image_writer.cpp
   nodes/pose_tracker/pose_tracker.cpp
   nodes/raycaster/raycaster.cpp

@@ -5,3 +5,5 @@ add_library(relume_test_scenes STATIC ${CMAKE_SOURCE_DIR}/tests/geometry/scenes.
 target_link_libraries(relume_test_scenes PUBLIC relume_lib)
 add_executable(raycast_bench raycast_bench.cpp)
 target_link_libraries(raycast_bench PRIVATE relume_lib relume_test_scenes)
+add_executable(learning_bench learning_bench.cpp)
+target_link_libraries(learning_bench PRIVATE relume_lib)

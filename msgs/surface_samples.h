@@ -32,6 +32,7 @@ struct SurfaceSamples {
   TrackingStatus status = TrackingStatus::kOk;
   int image_width = 0;
   int image_height = 0;
+  double focal_px = 0;  // mean focal length, for pixel footprints
   Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
   std::vector<Eigen::Vector3f> position_world;
   std::vector<Eigen::Vector3f> normal_world;     // unit, facing the camera

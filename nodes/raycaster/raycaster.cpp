@@ -63,6 +63,7 @@ void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   out.header = {frame->header.stamp_ns, frame->header.seq, "world"};
   out.image_width = frame->calibration->intrinsics.width;
   out.image_height = frame->calibration->intrinsics.height;
+  out.focal_px = 0.5 * (frame->calibration->intrinsics.fx + frame->calibration->intrinsics.fy);
   out.world_from_camera = pose->world_from_camera;
   out.status = pose->status;
   if (pose->status != msgs::TrackingStatus::kOk) {

@@ -278,3 +278,36 @@ TEST(RaycasterNode, PublishesOneSampleSetPerFrame) {
 
 }  // namespace
 }  // namespace relume::geometry
+
+#include "lib/illum/illumination_learner.h"
+#include "lib/illum/model_file.h"
+
+namespace relume::geometry {
+namespace {
+
+TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
+  const fs::path root = fs::temp_directory_path() / "relume_learn_seq";
+  WriteSequence(root);
+  const fs::path out = root / "learned";
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+      std::string(RELUME_SOURCE_DIR) + "/launch/learn.yaml",
+      {{"dataset", root.string()}, {"out", out.string()}, {"feedback_every", "5"}, {"pixel_stride", "2"}})));
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.stats[2].outputs[0].messages, 10u) << "one snapshot per frame";
+  EXPECT_TRUE(fs::exists(out / "feedback_0000.png"));
+  EXPECT_TRUE(fs::exists(out / "feedback_0005.png"));
+  illum::IlluminationLearner l;
+  illum::LoadModels((out / "models.bin").string(), &l);
+  ASSERT_GT(l.models(), 100u);
+  // The rendered colour was (B, G, R) = (50, 60, 70) everywhere: the estimate is its sRGB decode.
+  const double expected_r = std::pow((70 / 255.0 + 0.055) / 1.055, 2.4);
+  Eigen::Vector3d L;
+  size_t checked = 0;
+  for (size_t i = 0; i < l.models() && checked < 50; i += l.models() / 50 + 1, ++checked) {
+    ASSERT_TRUE(l.Query(l.model(i).x_c, l.model(i).N_c, &L));
+    EXPECT_NEAR(L.x(), expected_r, 1e-3);
+  }
+}
+
+}  // namespace
+}  // namespace relume::geometry

@@ -296,3 +296,79 @@ TEST(Learner, BadParametersAreRejected) {
 
 }  // namespace
 }  // namespace relume::illum
+
+#include <filesystem>
+#include <fstream>
+
+#include "lib/illum/model_file.h"
+
+namespace relume::illum {
+namespace {
+
+namespace fs = std::filesystem;
+
+IlluminationLearner Trained() {
+  IlluminationLearner l;
+  std::mt19937 rng(10);
+  for (int f = 0; f < 3; ++f) {
+    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.08, 0.004,
+                          [](double u, double v) { return Grey(0.3 + u - v); }, 0.01, rng);
+    l.LearnFrame(s.Batch());
+  }
+  return l;
+}
+
+TEST(ModelFile, SaveLoadRoundTripsTheEstimate) {
+  IlluminationLearner a = Trained();
+  const fs::path path = fs::temp_directory_path() / "relume_models.bin";
+  SaveModels(a, a.grid_cell_m(), path.string());
+  IlluminationLearner b;
+  LoadModels(path.string(), &b);
+  ASSERT_EQ(a.models(), b.models());
+  for (double u : {-0.05, 0.0, 0.03}) {
+    Eigen::Vector3d La, Lb;
+    ASSERT_TRUE(a.Query(Eigen::Vector3d(u, 0.01, 0), Eigen::Vector3f::UnitZ(), &La));
+    ASSERT_TRUE(b.Query(Eigen::Vector3d(u, 0.01, 0), Eigen::Vector3f::UnitZ(), &Lb));
+    EXPECT_EQ(La, Lb);
+  }
+  // Learning can go on from a loaded file.
+  std::mt19937 rng(11);
+  auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.08, 0.004, [](double, double) { return Grey(0.5); }, 0, rng);
+  EXPECT_NO_THROW(b.LearnFrame(s.Batch()));
+}
+
+std::string LoadError(const std::vector<uint8_t>& bytes) {
+  const fs::path path = fs::temp_directory_path() / "relume_models_bad.bin";
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  IlluminationLearner l;
+  try {
+    LoadModels(path.string(), &l);
+  } catch (const ModelFileError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ModelFile, CorruptTruncatedAndWrongVersionFilesAreNamed) {
+  IlluminationLearner a = Trained();
+  const fs::path path = fs::temp_directory_path() / "relume_models_ok.bin";
+  SaveModels(a, a.grid_cell_m(), path.string());
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<uint8_t> good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto bad = good;
+  bad[good.size() / 2] ^= 0x40;
+  EXPECT_NE(LoadError(bad).find("corrupt model file"), std::string::npos);
+  bad = good;
+  bad.resize(good.size() - 100);
+  EXPECT_NE(LoadError(bad).find("relume_models_bad.bin"), std::string::npos);
+  bad = good;
+  bad[8] = 7;  // version field
+  EXPECT_NE(LoadError(bad).find("version 7"), std::string::npos) << LoadError(bad);
+  EXPECT_NE(LoadError({'n', 'o', 't', ' ', 'a', ' ', 'f', 'i', 'l', 'e'}).find("not a relume model file"),
+            std::string::npos);
+  IlluminationLearner l;
+  EXPECT_THROW(LoadModels("/no/such/models.bin", &l), ModelFileError);
+}
+
+}  // namespace
+}  // namespace relume::illum

@@ -1,0 +1,22 @@
+#pragma once
+// LearningStats: what one frame of illumination learning did and cost.
+
+#include <cstdint>
+
+#include "msgs/header.h"
+
+namespace relume::msgs {
+
+struct LearningStats {
+  static constexpr const char* kTypeName = "LearningStats";
+  Header header;  // stamp of the frame learned from
+  uint64_t models = 0;
+  uint64_t created = 0;
+  uint64_t samples_used = 0;
+  uint64_t samples_rejected_nonfinite = 0;
+  uint64_t pairs = 0;  // (model, sample) updates
+  double learn_ms = 0;
+  uint64_t model_bytes = 0;
+};
+
+}  // namespace relume::msgs
