@@ -2,7 +2,8 @@
 // accuracy of the Eq. 4 estimate at the held-out eval views, against voxel-average volumes built
 // from the same samples in the same run.
 //
-//   learning_bench [dataset=../shared/data/room_a] [pixel_stride=1] [adaptive=1] [initial_bandwidth_px=2.5]
+//   learning_bench [dataset=../shared/data/room_a] [pixel_stride=1] [adaptive=1]
+//   [initial_bandwidth_px=2.5]
 //
 // Accuracy follows shared/data/README.md: RMSE and PSNR (peak 1) on pixels whose ground truth is
 // unsaturated (max channel < 1), and the fraction of those pixels the estimate covers.
@@ -34,7 +35,9 @@ using namespace relume;
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-static double Ms(Clock::time_point a) { return std::chrono::duration<double, std::milli>(Clock::now() - a).count(); }
+static double Ms(Clock::time_point a) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - a).count();
+}
 static double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[v.size() / 2];
@@ -73,10 +76,12 @@ int main(int argc, char** argv) {
   std::vector<double> cast_ms, learn_ms, voxel_ms;
   for (const auto& f : ds.frames) {
     if (!f.world_from_camera) continue;
-    io::FrameImages im = io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
+    io::FrameImages im =
+        io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
     auto t0 = Clock::now();
-    geometry::SurfaceSampleSet s = geometry::SampleSurface(scene, table, lin, *f.world_from_camera, im.color_bgr8,
-                                                           im.depth_raw, calib.depth_scale, sp);
+    geometry::SurfaceSampleSet s =
+        geometry::SampleSurface(scene, table, lin, *f.world_from_camera, im.color_bgr8,
+                                im.depth_raw, calib.depth_scale, sp);
     cast_ms.push_back(Ms(t0));
     illum::SampleBatch b;
     b.position_world = s.position_world.data();
@@ -92,7 +97,8 @@ int main(int argc, char** argv) {
     t0 = Clock::now();
     for (auto& v : voxels) {
       for (size_t i = 0; i < s.size(); ++i) {
-        if (!(s.flags[i] & geometry::kSampleRejectMask)) v.Add(s.position_world[i], s.radiance_linear[i]);
+        if (!(s.flags[i] & geometry::kSampleRejectMask))
+          v.Add(s.position_world[i], s.radiance_linear[i]);
       }
     }
     voxel_ms.push_back(Ms(t0) / voxels.size());
@@ -109,7 +115,9 @@ int main(int argc, char** argv) {
       for (int c = 0; c < 4; ++c) M(r, c) = view["pose"][r][c].get<double>();
     }
     Eigen::Isometry3d T(M);
-    cv::Mat gt = io::ReadImage((fs::path(root) / "eval" / (view["name"].get<std::string>() + "_real_linear.exr")).string());
+    cv::Mat gt = io::ReadImage(
+        (fs::path(root) / "eval" / (view["name"].get<std::string>() + "_real_linear.exr"))
+            .string());
     std::vector<uint32_t> pixels(gt.total());
     for (uint32_t i = 0; i < pixels.size(); ++i) pixels[i] = i;
     std::vector<geometry::Ray> rays;
@@ -147,21 +155,24 @@ int main(int argc, char** argv) {
     }
     return m;
   };
-  std::printf("learning on %s: %zu frames, pixel stride %d, %s bandwidth, %u hw threads\n", root.c_str(),
-              cast_ms.size(), stride, adaptive ? "adaptive" : "constant", std::thread::hardware_concurrency());
-  std::printf("  ms/frame median: ray-cast %.1f, learn %.1f, total %.1f; voxel-volume update %.1f (ratio learn/voxel %.1f)\n",
-              Median(cast_ms), Median(learn_ms), Median(cast_ms) + Median(learn_ms), Median(voxel_ms),
-              Median(learn_ms) / std::max(1e-9, Median(voxel_ms)));
+  std::printf("learning on %s: %zu frames, pixel stride %d, %s bandwidth, %u hw threads\n",
+              root.c_str(), cast_ms.size(), stride, adaptive ? "adaptive" : "constant",
+              std::thread::hardware_concurrency());
+  std::printf(
+      "  ms/frame median: ray-cast %.1f, learn %.1f, total %.1f; voxel-volume update %.1f (ratio "
+      "learn/voxel %.1f)\n",
+      Median(cast_ms), Median(learn_ms), Median(cast_ms) + Median(learn_ms), Median(voxel_ms),
+      Median(learn_ms) / std::max(1e-9, Median(voxel_ms)));
   const Score ms = mean(model_scores);
   std::printf("  %-22s %9s %10s %8s %9s\n", "estimate", "models", "MB", "PSNR dB", "coverage");
-  std::printf("  %-22s %9zu %10.1f %8.2f %9.3f\n", "local linear models", learner.models(), learner.MemoryBytes() / 1e6,
-              ms.psnr, ms.coverage);
+  std::printf("  %-22s %9zu %10.1f %8.2f %9.3f\n", "local linear models", learner.models(),
+              learner.MemoryBytes() / 1e6, ms.psnr, ms.coverage);
   for (size_t k = 0; k < voxels.size(); ++k) {
     const Score vs = mean(voxel_scores[k]);
     char name[64];
     std::snprintf(name, sizeof name, "voxels %.1f cm", voxel_sizes[k] * 100);
-    std::printf("  %-22s %9zu %10.1f %8.2f %9.3f\n", name, voxels[k].voxels(), voxels[k].MemoryBytes() / 1e6, vs.psnr,
-                vs.coverage);
+    std::printf("  %-22s %9zu %10.1f %8.2f %9.3f\n", name, voxels[k].voxels(),
+                voxels[k].MemoryBytes() / 1e6, vs.psnr, vs.coverage);
   }
   return 0;
 }

@@ -7,9 +7,10 @@
 //   d/db (sum w e^2 / W) = sum (dw/db) (e^2 - E) / W,   dw/db = w |xbar|^2 / b^3,
 // so one sample's share of dJ/dlog b is g = (w / W) ((|xbar|^2 / b^2) (e^2 - E) - 4 gamma2 b^-4),
 // and the step is -learning_rate * g (optionally divided by E, which keeps the minimiser but
-// measured worse: where the fit is poor E is large and the signal to shrink is damped). The error used is the a-priori one (before the sample's own update), a cheap
-// stand-in for RFWR's leave-one-out residual. gamma1 beta^T beta depends on b only through the
-// fit; its derivative is left out, as RFWR does for its ridge terms.
+// measured worse: where the fit is poor E is large and the signal to shrink is damped). The error
+// used is the a-priori one (before the sample's own update), a cheap stand-in for RFWR's
+// leave-one-out residual. gamma1 beta^T beta depends on b only through the fit; its derivative is
+// left out, as RFWR does for its ridge terms.
 //
 // Stability: steps are taken on log b (so b > 0), clipped per sample, b is clamped to
 // [b_min, b_max], and nothing moves until the model has min_samples updates.
@@ -21,12 +22,12 @@ namespace relume::illum {
 struct BandwidthParams {
   bool adaptive = true;  // false: the paper's constant-bandwidth ablation
   double learning_rate = 3.0;
-  double error_floor = 1e-8;   // radiance^2; E below it counts as this
+  double error_floor = 1e-8;        // radiance^2; E below it counts as this
   bool normalize_by_error = false;  // true: divide the step by E (rate independent of units)
-  double max_log_step = 0.05;  // per sample, in log b
-  double gamma2 = 1e-10;       // Eq. 8 penalty on small b (m^4)
-  double b_min = 1e-4;         // m
-  double b_max = 0.09;         // m; its weight-eps reach (2.15 b) stays inside the 0.2 m search radius
+  double max_log_step = 0.05;       // per sample, in log b
+  double gamma2 = 1e-10;            // Eq. 8 penalty on small b (m^4)
+  double b_min = 1e-4;              // m
+  double b_max = 0.09;  // m; its weight-eps reach (2.15 b) stays inside the 0.2 m search radius
   uint64_t min_samples = 20;
 };
 

@@ -7,8 +7,9 @@
 
 namespace relume::illum {
 
-IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChunk>> chunks, size_t models,
-                                     std::shared_ptr<const ModelGrid> grid, QueryParams params, uint64_t version)
+IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChunk>> chunks,
+                                     size_t models, std::shared_ptr<const ModelGrid> grid,
+                                     QueryParams params, uint64_t version)
     : chunks_(std::move(chunks)),
       models_(models),
       grid_(std::move(grid)),
@@ -16,7 +17,8 @@ IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChun
       cos_gate_(std::cos(params.gate.max_normal_angle_deg * M_PI / 180.0)),
       version_(version) {}
 
-double IlluminationField::QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* L) const {
+double IlluminationField::QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n,
+                                 Eigen::Vector3d* L) const {
   if (!grid_ || !x.allFinite() || !n.allFinite()) return 0.0;
   const std::vector<uint32_t>* cand = grid_->Candidates(x);
   if (!cand) return 0.0;
@@ -35,7 +37,8 @@ double IlluminationField::QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f
   return W;
 }
 
-bool IlluminationField::Query(const Eigen::Vector3f& x, const Eigen::Vector3f& n, Eigen::Vector3f* L) const {
+bool IlluminationField::Query(const Eigen::Vector3f& x, const Eigen::Vector3f& n,
+                              Eigen::Vector3f* L) const {
   Eigen::Vector3d l;
   if (QueryD(x.cast<double>(), n, &l) <= 0 || !l.allFinite()) return false;
   *L = l.cast<float>();

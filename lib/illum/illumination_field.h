@@ -7,9 +7,9 @@
 #include <memory>
 #include <vector>
 
-#include "lib/illum/radiance_field.h"
 #include "lib/illum/model_grid.h"
 #include "lib/illum/model_store.h"
+#include "lib/illum/radiance_field.h"
 
 namespace relume::illum {
 
@@ -34,7 +34,9 @@ class IlluminationField final : public RadianceField {
 
   size_t models() const { return models_; }
   uint64_t version() const { return version_; }
-  const LocalModel& model(size_t i) const { return (*chunks_[i / ModelStore::kChunk])[i % ModelStore::kChunk]; }
+  const LocalModel& model(size_t i) const {
+    return (*chunks_[i / ModelStore::kChunk])[i % ModelStore::kChunk];
+  }
 
  private:
   std::vector<std::shared_ptr<const ModelChunk>> chunks_;

@@ -22,7 +22,8 @@ struct Pair {
 IlluminationLearner::IlluminationLearner(const LearnerParams& p)
     : params_(p), cos_gate_(std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0)) {
   if (!(p.eps > 0 && p.eps < 1)) throw std::invalid_argument("eps must be in (0, 1)");
-  if (!(p.query_eps > 0 && p.query_eps <= p.eps)) throw std::invalid_argument("query_eps must be in (0, eps]");
+  if (!(p.query_eps > 0 && p.query_eps <= p.eps))
+    throw std::invalid_argument("query_eps must be in (0, eps]");
   if (!(p.search_radius_m > 0)) throw std::invalid_argument("search_radius_m must be > 0");
   if (!(p.bandwidth.b_min > 0) || !(p.bandwidth.b_max >= p.bandwidth.b_min)) {
     throw std::invalid_argument("need 0 < b_min <= b_max");
@@ -104,8 +105,8 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
         continue;
       }
       const Eigen::Vector3f& nf = batch.normal_world[i];
-      if (!batch.position_world[i].allFinite() || !nf.allFinite() || !batch.radiance[i].allFinite() ||
-          std::abs(nf.squaredNorm() - 1.0f) > 1e-3f) {
+      if (!batch.position_world[i].allFinite() || !nf.allFinite() ||
+          !batch.radiance[i].allFinite() || std::abs(nf.squaredNorm() - 1.0f) > 1e-3f) {
         ++block_nonfinite[blk];
         continue;
       }
@@ -207,7 +208,8 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   // kMaxCellReach cells beyond its own, which bounds both insertion work and query fan-in
   // (a millimetre-scale room must not let b grow to the absolute b_max).
   constexpr double kMaxCellReach = 4.0;
-  const double b_cap = std::min(params_.bandwidth.b_max, kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
+  const double b_cap = std::min(params_.bandwidth.b_max,
+                                kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
   tbb::parallel_for(size_t{0}, touched.size(), [&](size_t k) {
     LocalModel& m = store_.Write(touched[k]);
     for (uint32_t j = offset[k]; j < offset[k + 1]; ++j) {
@@ -219,11 +221,14 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       const Eigen::Vector3d y = batch.radiance[i].cast<double>();
       const double lambda_before = m.rls.lambda;
       Eigen::Vector3d e;
-      if (!RlsUpdate(&m.rls, Eigen::Vector3d(1.0, xbar.x(), xbar.y()), y, w, params_.rls, &e)) continue;
-      const double lambda_eff = params_.rls.weighted_forgetting ? std::pow(lambda_before, w) : lambda_before;
+      if (!RlsUpdate(&m.rls, Eigen::Vector3d(1.0, xbar.x(), xbar.y()), y, w, params_.rls, &e))
+        continue;
+      const double lambda_eff =
+          params_.rls.weighted_forgetting ? std::pow(lambda_before, w) : lambda_before;
       if (params_.change_ratio > 0 && w > 0.5 && m.traces.n >= params_.bandwidth.min_samples) {
         const bool surprise =
-            e.squaredNorm() > params_.change_ratio * std::max(m.traces.E, params_.bandwidth.error_floor);
+            e.squaredNorm() >
+            params_.change_ratio * std::max(m.traces.E, params_.bandwidth.error_floor);
         m.surprises = surprise ? m.surprises + 1 : 0;
         if (m.surprises >= params_.change_run) {
           // The light here changed: covariance resetting. A forgetting factor alone would keep
@@ -252,12 +257,15 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
 
 std::shared_ptr<const IlluminationField> IlluminationLearner::Snapshot() {
   QueryParams q{params_.gate, params_.query_eps};
-  return std::make_shared<const IlluminationField>(store_.Share(), store_.size(), grid_, q, version_);
+  return std::make_shared<const IlluminationField>(store_.Share(), store_.size(), grid_, q,
+                                                   version_);
 }
 
-bool IlluminationLearner::Query(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* L) const {
+bool IlluminationLearner::Query(const Eigen::Vector3d& x, const Eigen::Vector3f& n,
+                                Eigen::Vector3d* L) const {
   if (!grid_) return false;
-  IlluminationField view(store_.Share(), store_.size(), grid_, QueryParams{params_.gate, params_.query_eps}, version_);
+  IlluminationField view(store_.Share(), store_.size(), grid_,
+                         QueryParams{params_.gate, params_.query_eps}, version_);
   return view.QueryD(x, n, L) > 0;
 }
 
@@ -266,7 +274,8 @@ bool IlluminationLearner::Saturated(size_t i) const {
 }
 
 size_t IlluminationLearner::MemoryBytes() const {
-  return store_.size() * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0) + slot_.capacity() * sizeof(int32_t);
+  return store_.size() * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0) +
+         slot_.capacity() * sizeof(int32_t);
 }
 
 void IlluminationLearner::Restore(std::vector<LocalModel> models, double grid_cell_m) {

@@ -26,13 +26,14 @@ struct WeightGate {
 };
 
 struct BandwidthTraces {
-  double W = 0;        // decayed sum of weights
-  double E = 0;        // decayed weighted mean of squared a-priori errors (all channels)
-  uint64_t n = 0;      // samples that updated the model
+  double W = 0;    // decayed sum of weights
+  double E = 0;    // decayed weighted mean of squared a-priori errors (all channels)
+  uint64_t n = 0;  // samples that updated the model
 };
 
 struct LocalModel {
-  Eigen::Vector3d x_c = Eigen::Vector3d::Zero();  // centre, world (double: rooms far from the origin)
+  Eigen::Vector3d x_c =
+      Eigen::Vector3d::Zero();  // centre, world (double: rooms far from the origin)
   Eigen::Vector3f N_c = Eigen::Vector3f::UnitZ();  // unit normal
   Eigen::Vector3f t_u = Eigen::Vector3f::UnitX();  // rows 0 and 1 of R_c: the tangent basis
   Eigen::Vector3f t_v = Eigen::Vector3f::UnitY();

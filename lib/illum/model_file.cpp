@@ -90,31 +90,35 @@ void SaveModels(const IlluminationLearner& learner, double grid_cell_m, const st
   w.Put(Fnv1a(w.bytes.data(), w.bytes.size()));
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw ModelFileError(path + ": cannot write model file");
-  out.write(reinterpret_cast<const char*>(w.bytes.data()), static_cast<std::streamsize>(w.bytes.size()));
+  out.write(reinterpret_cast<const char*>(w.bytes.data()),
+            static_cast<std::streamsize>(w.bytes.size()));
   if (!out) throw ModelFileError(path + ": write failed");
 }
 
 void LoadModels(const std::string& path, IlluminationLearner* learner) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelFileError(path + ": cannot open model file");
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
   if (bytes.size() < 8 + 4 + 8 + 8 + 8 || std::memcmp(bytes.data(), kMagic, 8) != 0) {
     throw ModelFileError(path + ": not a relume model file");
   }
   Reader r{bytes, 8, path};
   const uint32_t version = r.Get<uint32_t>();
   if (version != kModelFileVersion) {
-    throw ModelFileError(path + ": model file version " + std::to_string(version) + ", this build reads version " +
-                         std::to_string(kModelFileVersion));
+    throw ModelFileError(path + ": model file version " + std::to_string(version) +
+                         ", this build reads version " + std::to_string(kModelFileVersion));
   }
   uint64_t stored = 0;
   std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
-  if (Fnv1a(bytes.data(), bytes.size() - 8) != stored) throw ModelFileError(path + ": corrupt model file (checksum)");
+  if (Fnv1a(bytes.data(), bytes.size() - 8) != stored)
+    throw ModelFileError(path + ": corrupt model file (checksum)");
   const uint64_t count = r.Get<uint64_t>();
   const double cell = r.Get<double>();
   if (!(cell > 0) || !std::isfinite(cell)) throw ModelFileError(path + ": bad grid cell size");
   std::vector<LocalModel> models;
-  if (count > (bytes.size() / 100)) throw ModelFileError(path + ": model count does not fit the file");
+  if (count > (bytes.size() / 100))
+    throw ModelFileError(path + ": model count does not fit the file");
   models.reserve(count);
   for (uint64_t i = 0; i < count; ++i) models.push_back(GetModel(r));
   if (r.at != bytes.size() - 8) throw ModelFileError(path + ": trailing bytes after the models");

@@ -6,20 +6,25 @@
 namespace relume::illum {
 
 ModelGrid::ModelGrid(double cell_m) : cell_m_(cell_m) {
-  if (!(cell_m > 0) || !std::isfinite(cell_m)) throw std::invalid_argument("ModelGrid: cell size must be > 0");
+  if (!(cell_m > 0) || !std::isfinite(cell_m))
+    throw std::invalid_argument("ModelGrid: cell size must be > 0");
 }
 
 uint64_t ModelGrid::Key(int64_t ix, int64_t iy, int64_t iz) const {
   // Large odd multipliers spread neighbouring cells over the table (Teschner et al. 2003).
-  return static_cast<uint64_t>(ix) * 0x9E3779B97F4A7C15ULL ^ static_cast<uint64_t>(iy) * 0xC2B2AE3D27D4EB4FULL ^
+  return static_cast<uint64_t>(ix) * 0x9E3779B97F4A7C15ULL ^
+         static_cast<uint64_t>(iy) * 0xC2B2AE3D27D4EB4FULL ^
          static_cast<uint64_t>(iz) * 0x165667B19E3779F9ULL;
 }
 
 void ModelGrid::Insert(uint32_t id, const Eigen::Vector3d& c, double r) {
   const Eigen::Vector3d lo = (c.array() - r) / cell_m_, hi = (c.array() + r) / cell_m_;
-  for (int64_t ix = static_cast<int64_t>(std::floor(lo.x())); ix <= static_cast<int64_t>(std::floor(hi.x())); ++ix) {
-    for (int64_t iy = static_cast<int64_t>(std::floor(lo.y())); iy <= static_cast<int64_t>(std::floor(hi.y())); ++iy) {
-      for (int64_t iz = static_cast<int64_t>(std::floor(lo.z())); iz <= static_cast<int64_t>(std::floor(hi.z())); ++iz) {
+  for (int64_t ix = static_cast<int64_t>(std::floor(lo.x()));
+       ix <= static_cast<int64_t>(std::floor(hi.x())); ++ix) {
+    for (int64_t iy = static_cast<int64_t>(std::floor(lo.y()));
+         iy <= static_cast<int64_t>(std::floor(hi.y())); ++iy) {
+      for (int64_t iz = static_cast<int64_t>(std::floor(lo.z()));
+           iz <= static_cast<int64_t>(std::floor(hi.z())); ++iz) {
         auto& cell = cells_[Key(ix, iy, iz)];
         // Re-insertion after a bandwidth grew: a model is listed once per cell.
         if (!cell.empty() && cell.back() == id) continue;
@@ -42,7 +47,8 @@ const std::vector<uint32_t>* ModelGrid::Candidates(const Eigen::Vector3d& x) con
 
 size_t ModelGrid::MemoryBytes() const {
   // Table buckets, nodes (key, vector header, allocator overhead) and the id lists.
-  return cells_.bucket_count() * sizeof(void*) + cells_.size() * (sizeof(uint64_t) + sizeof(std::vector<uint32_t>) + 16) +
+  return cells_.bucket_count() * sizeof(void*) +
+         cells_.size() * (sizeof(uint64_t) + sizeof(std::vector<uint32_t>) + 16) +
          entries_ * sizeof(uint32_t);
 }
 

@@ -28,7 +28,8 @@ struct RlsParams {
 // One model's estimator: xtilde = [1, u, v] -> y (three colour channels share P).
 struct RlsState {
   Eigen::Matrix3d P = Eigen::Matrix3d::Identity();
-  Eigen::Matrix3d beta = Eigen::Matrix3d::Zero();  // column c: [intercept, slope_u, slope_v] of channel c
+  Eigen::Matrix3d beta =
+      Eigen::Matrix3d::Zero();  // column c: [intercept, slope_u, slope_v] of channel c
   double lambda = 0.97;
   uint64_t updates = 0;
 

@@ -10,7 +10,9 @@ VoxelVolume::VoxelVolume(double voxel_m) : voxel_m_(voxel_m) {
 }
 
 uint64_t VoxelVolume::Key(const Eigen::Vector3f& x) const {
-  const auto q = [&](float v) { return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / voxel_m_)) & 0x1FFFFF); };
+  const auto q = [&](float v) {
+    return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / voxel_m_)) & 0x1FFFFF);
+  };
   return q(x.x()) | (q(x.y()) << 21) | (q(x.z()) << 42);
 }
 
@@ -21,7 +23,8 @@ void VoxelVolume::Add(const Eigen::Vector3f& x, const Eigen::Vector3f& L) {
   ++c.count;
 }
 
-bool VoxelVolume::Query(const Eigen::Vector3f& x, const Eigen::Vector3f&, Eigen::Vector3f* L) const {
+bool VoxelVolume::Query(const Eigen::Vector3f& x, const Eigen::Vector3f&,
+                        Eigen::Vector3f* L) const {
   auto it = cells_.find(Key(x));
   if (it == cells_.end() || it->second.count == 0) return false;
   *L = it->second.sum / static_cast<float>(it->second.count);
@@ -29,7 +32,8 @@ bool VoxelVolume::Query(const Eigen::Vector3f& x, const Eigen::Vector3f&, Eigen:
 }
 
 size_t VoxelVolume::MemoryBytes() const {
-  return cells_.bucket_count() * sizeof(void*) + cells_.size() * (sizeof(uint64_t) + sizeof(Cell) + 16);
+  return cells_.bucket_count() * sizeof(void*) +
+         cells_.size() * (sizeof(uint64_t) + sizeof(Cell) + 16);
 }
 
 }  // namespace relume::illum

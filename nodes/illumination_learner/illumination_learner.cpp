@@ -11,36 +11,50 @@ namespace relume::nodes {
 
 IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config)
     : Node(config),
-      snapshot_out_(DeclareOutput<msgs::IlluminationSnapshot>("snapshot", "learned radiance, per frame")),
-      feedback_out_(DeclareOutput<msgs::ImageMsg>("feedback", "Eq. 4 estimate at this frame's pixels")),
+      snapshot_out_(
+          DeclareOutput<msgs::IlluminationSnapshot>("snapshot", "learned radiance, per frame")),
+      feedback_out_(
+          DeclareOutput<msgs::ImageMsg>("feedback", "Eq. 4 estimate at this frame's pixels")),
       stats_out_(DeclareOutput<msgs::LearningStats>("stats", "per-frame learning statistics")) {
   auto& p = params_;
   p.eps = DeclareParam<double>("eps", p.eps, "", "neighbour weight threshold");
-  p.search_radius_m = DeclareParam<double>("search_radius_m", p.search_radius_m, "m", "neighbour search radius");
-  p.rls.lambda_initial = DeclareParam<double>("lambda_initial", p.rls.lambda_initial, "", "initial forgetting factor");
-  p.rls.lambda_final = DeclareParam<double>("lambda_final", p.rls.lambda_final, "", "final forgetting factor");
-  p.rls.lambda_tau = DeclareParam<double>("lambda_tau", p.rls.lambda_tau, "", "forgetting schedule rate");
-  p.rls.p_initial = DeclareParam<double>("p_initial", p.rls.p_initial, "", "initial P = p_initial I");
+  p.search_radius_m =
+      DeclareParam<double>("search_radius_m", p.search_radius_m, "m", "neighbour search radius");
+  p.rls.lambda_initial =
+      DeclareParam<double>("lambda_initial", p.rls.lambda_initial, "", "initial forgetting factor");
+  p.rls.lambda_final =
+      DeclareParam<double>("lambda_final", p.rls.lambda_final, "", "final forgetting factor");
+  p.rls.lambda_tau =
+      DeclareParam<double>("lambda_tau", p.rls.lambda_tau, "", "forgetting schedule rate");
+  p.rls.p_initial =
+      DeclareParam<double>("p_initial", p.rls.p_initial, "", "initial P = p_initial I");
   p.rls.p_max = DeclareParam<double>("p_max", p.rls.p_max, "", "eigenvalue bound on P");
-  p.bandwidth.gamma2 = DeclareParam<double>("gamma2", p.bandwidth.gamma2, "m^4", "Eq. 8 penalty on small b");
-  p.bandwidth.learning_rate = DeclareParam<double>("learning_rate", p.bandwidth.learning_rate, "", "bandwidth SGD rate");
-  p.bandwidth.adaptive = DeclareParam<bool>("adaptive_bandwidth", true, "", "false: constant bandwidth (ablation)");
-  p.initial_bandwidth_px =
-      DeclareParam<double>("initial_bandwidth_px", p.initial_bandwidth_px, "px", "initial b in pixel footprints");
+  p.bandwidth.gamma2 =
+      DeclareParam<double>("gamma2", p.bandwidth.gamma2, "m^4", "Eq. 8 penalty on small b");
+  p.bandwidth.learning_rate =
+      DeclareParam<double>("learning_rate", p.bandwidth.learning_rate, "", "bandwidth SGD rate");
+  p.bandwidth.adaptive =
+      DeclareParam<bool>("adaptive_bandwidth", true, "", "false: constant bandwidth (ablation)");
+  p.initial_bandwidth_px = DeclareParam<double>("initial_bandwidth_px", p.initial_bandwidth_px,
+                                                "px", "initial b in pixel footprints");
   p.bandwidth.b_min = DeclareParam<double>("b_min", p.bandwidth.b_min, "m", "smallest bandwidth");
   p.bandwidth.b_max = DeclareParam<double>("b_max", p.bandwidth.b_max, "m", "largest bandwidth");
-  p.gate.max_normal_angle_deg =
-      DeclareParam<double>("max_normal_angle_deg", p.gate.max_normal_angle_deg, "deg", "weight gate on normals");
-  p.gate.plane_distance_bandwidths = DeclareParam<double>("plane_distance_bandwidths", p.gate.plane_distance_bandwidths,
-                                                          "b", "weight gate on the plane distance");
+  p.gate.max_normal_angle_deg = DeclareParam<double>(
+      "max_normal_angle_deg", p.gate.max_normal_angle_deg, "deg", "weight gate on normals");
+  p.gate.plane_distance_bandwidths =
+      DeclareParam<double>("plane_distance_bandwidths", p.gate.plane_distance_bandwidths, "b",
+                           "weight gate on the plane distance");
   p.tau_max = DeclareParam<double>("tau_max", p.tau_max, "", "saturation threshold on intercepts");
-  p.change_ratio = DeclareParam<double>("change_ratio", p.change_ratio, "", "change detection; 0 = off");
-  feedback_every_ = DeclareParam<int>("feedback_every", 1, "frames", "feedback image rate; 0 = never");
+  p.change_ratio =
+      DeclareParam<double>("change_ratio", p.change_ratio, "", "change detection; 0 = off");
+  feedback_every_ =
+      DeclareParam<int>("feedback_every", 1, "frames", "feedback image rate; 0 = never");
   load_path_ = DeclareParam<std::string>("load", "", "", "model file to start from");
   save_path_ = DeclareParam<std::string>("save", "", "", "model file to write at the end");
   if (feedback_every_ < 0) ThrowParamError("feedback_every", "must be >= 0");
-  DeclareInput<msgs::SurfaceSamples>("samples", [this](const auto& s) { OnSamples(s); }, "surface samples",
-                                     graph::QueuePolicy::Blocking(4));
+  DeclareInput<msgs::SurfaceSamples>(
+      "samples", [this](const auto& s) { OnSamples(s); }, "surface samples",
+      graph::QueuePolicy::Blocking(4));
   try {
     learner_ = std::make_unique<illum::IlluminationLearner>(params_);
   } catch (const std::invalid_argument& e) {
@@ -66,7 +80,8 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
     b.focal_px = s->focal_px;
     const auto t0 = std::chrono::steady_clock::now();
     const illum::LearnStats ls = learner_->LearnFrame(b);
-    st.learn_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    st.learn_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     total_ms_ += st.learn_ms;
     st.created = ls.created;
     st.samples_used = ls.used;
@@ -105,13 +120,14 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
 
 void IlluminationLearnerNode::OnEndOfStream() {
   if (!save_path_.empty()) illum::SaveModels(*learner_, learner_->grid_cell_m(), save_path_);
-  std::cerr << "relume: " << Context() << ": learned " << frames_ << " frames (" << skipped_ << " skipped), "
-            << learner_->models() << " models, " << learner_->MemoryBytes() / 1e6 << " MB, "
-            << (frames_ ? total_ms_ / frames_ : 0.0) << " ms/frame mean"
+  std::cerr << "relume: " << Context() << ": learned " << frames_ << " frames (" << skipped_
+            << " skipped), " << learner_->models() << " models, " << learner_->MemoryBytes() / 1e6
+            << " MB, " << (frames_ ? total_ms_ / frames_ : 0.0) << " ms/frame mean"
             << (save_path_.empty() ? "" : ", saved to " + save_path_) << "\n";
 }
 
 }  // namespace relume::nodes
 
-RELUME_REGISTER_NODE(relume::nodes::IlluminationLearnerNode, "illumination_learner",
-                     "Learns the room's radiance online: SurfaceSamples -> IlluminationSnapshot + feedback")
+RELUME_REGISTER_NODE(
+    relume::nodes::IlluminationLearnerNode, "illumination_learner",
+    "Learns the room's radiance online: SurfaceSamples -> IlluminationSnapshot + feedback")

@@ -290,8 +290,10 @@ TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
   WriteSequence(root);
   const fs::path out = root / "learned";
   graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
-      std::string(RELUME_SOURCE_DIR) + "/launch/learn.yaml",
-      {{"dataset", root.string()}, {"out", out.string()}, {"feedback_every", "5"}, {"pixel_stride", "2"}})));
+      std::string(RELUME_SOURCE_DIR) + "/launch/learn.yaml", {{"dataset", root.string()},
+                                                              {"out", out.string()},
+                                                              {"feedback_every", "5"},
+                                                              {"pixel_stride", "2"}})));
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_EQ(r.stats[2].outputs[0].messages, 10u) << "one snapshot per frame";
   EXPECT_TRUE(fs::exists(out / "feedback_0000.png"));

@@ -16,16 +16,19 @@ namespace {
 using test::PlaneSamples;
 using test::SampleArrays;
 
-const Eigen::Vector3d kX = Eigen::Vector3d::UnitX(), kY = Eigen::Vector3d::UnitY(), kZ = Eigen::Vector3d::UnitZ();
+const Eigen::Vector3d kX = Eigen::Vector3d::UnitX(), kY = Eigen::Vector3d::UnitY(),
+                      kZ = Eigen::Vector3d::UnitZ();
 
-Eigen::Vector3f Grey(double v) { return Eigen::Vector3f::Constant(static_cast<float>(v)); }
+Eigen::Vector3f Grey(double v) {
+  return Eigen::Vector3f::Constant(static_cast<float>(v));
+}
 
 // RMSE of the estimate against f over a grid on the plane z = 0 (normal +z); coverage too.
 struct Score {
   double rmse = 0, coverage = 0;
 };
-Score Evaluate(const IlluminationLearner& l, double half, const std::function<double(double, double)>& f,
-               double step = 0.003) {
+Score Evaluate(const IlluminationLearner& l, double half,
+               const std::function<double(double, double)>& f, double step = 0.003) {
   double sq = 0;
   int n = 0, covered = 0;
   for (double u = -half; u <= half; u += step) {
@@ -45,8 +48,9 @@ TEST(Learner, ConvergesOnALinearPlaneAndCoversIt) {
   std::mt19937 rng(1);
   auto f = [](double u, double v) { return 0.4 + 0.8 * u - 0.5 * v; };
   for (int frame = 0; frame < 10; ++frame) {
-    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.004,
-                          [&](double u, double v) { return Grey(f(u, v)); }, 0.01, rng);
+    auto s = PlaneSamples(
+        Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.004,
+        [&](double u, double v) { return Grey(f(u, v)); }, 0.01, rng);
     LearnStats st = l.LearnFrame(s.Batch());
     EXPECT_EQ(st.used, s.x.size());
   }
@@ -87,20 +91,6 @@ double Pattern(double u, double v) {
   return 0.25 + 0.15 * (std::fmod(std::abs(v) + 100.0, 0.02) < 0.01 ? 1.0 : -1.0);
 }
 
-IlluminationLearner LearnPattern(bool adaptive, double b_init_px, int frames) {
-  LearnerParams p;
-  p.bandwidth.adaptive = adaptive;
-  p.initial_bandwidth_px = b_init_px;
-  IlluminationLearner l(p);
-  std::mt19937 rng(3);
-  for (int frame = 0; frame < frames; ++frame) {
-    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.0025,
-                          [](double u, double v) { return Grey(Pattern(u, v)); }, 0.01, rng);
-    l.LearnFrame(s.Batch());
-  }
-  return l;
-}
-
 // The bandwidth gradient's direction, on one model fed independent samples: a step edge 1 cm from
 // the centre must keep b well below where a noisy linear ramp takes it.
 double FinalBandwidth(bool step) {
@@ -129,15 +119,17 @@ TEST(Bandwidth, ShrinksAtAnEdgeAndNotOnARamp) {
   // push remains.
   EXPECT_LT(edge, 0.8 * ramp) << "the edge must hold b well below the ramp's";
   EXPECT_GE(ramp, 0.01) << "b should not shrink where the linear model fits";
-  std::cout << "[ figures  ] b after 20k samples: edge " << edge << " m, ramp " << ramp << " m (start 0.01)\n";
+  std::cout << "[ figures  ] b after 20k samples: edge " << edge << " m, ramp " << ramp
+            << " m (start 0.01)\n";
 }
 
 TEST(Learner, FollowsALightChangeThereAndLeavesTheRestAlone) {
   IlluminationLearner l;
   std::mt19937 rng(4);
   auto learn = [&](double left) {
-    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.004,
-                          [&](double u, double) { return Grey(u < 0 ? left : 0.3); }, 0.01, rng);
+    auto s = PlaneSamples(
+        Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.004,
+        [&](double u, double) { return Grey(u < 0 ? left : 0.3); }, 0.01, rng);
     l.LearnFrame(s.Batch());
   };
   for (int f = 0; f < 40; ++f) learn(0.3);
@@ -177,8 +169,9 @@ TEST(LearnerStability, FarFromTheOriginAndAtMillimetreScale) {
       const Eigen::Vector3d origin(offset, -offset, 0.5 * offset);
       auto f = [&](double u, double v) { return 0.5 + 0.3 * (u + v) / (0.15 * scale); };
       for (int frame = 0; frame < 8; ++frame) {
-        auto s = PlaneSamples(origin, kX, kY, 0.15 * scale, 0.004 * scale,
-                              [&](double u, double v) { return Grey(f(u, v)); }, 0.005, rng, 2.0 * scale);
+        auto s = PlaneSamples(
+            origin, kX, kY, 0.15 * scale, 0.004 * scale,
+            [&](double u, double v) { return Grey(f(u, v)); }, 0.005, rng, 2.0 * scale);
         l.LearnFrame(s.Batch());
       }
       double worst = 0;
@@ -196,7 +189,8 @@ TEST(LearnerStability, FarFromTheOriginAndAtMillimetreScale) {
       // turns that into ~1e-3 of radiance. At 1e-3 m the gamma2 b^-4 penalty (it has units of
       // m^4, so Eq. 8 is not scale-free) pushes every b to its cap; the fit stays within 3
       // noise sigmas.
-      EXPECT_LT(worst, offset > 0 ? 0.01 : (scale < 1 ? 0.015 : 0.006)) << "scale " << scale << " offset " << offset;
+      EXPECT_LT(worst, offset > 0 ? 0.01 : (scale < 1 ? 0.015 : 0.006))
+          << "scale " << scale << " offset " << offset;
     }
   }
 }
@@ -206,8 +200,9 @@ TEST(LearnerStability, AllSaturatedAndAllBlackInput) {
     IlluminationLearner l;
     std::mt19937 rng(6);
     for (int frame = 0; frame < 5; ++frame) {
-      auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [&](double, double) { return Grey(value); },
-                            0.0, rng);
+      auto s = PlaneSamples(
+          Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [&](double, double) { return Grey(value); },
+          0.0, rng);
       s.flags.assign(s.x.size(), value == 1.0f ? geometry::kSampleSaturated : 0);
       l.LearnFrame(s.Batch());
     }
@@ -228,7 +223,9 @@ TEST(LearnerStability, AllSaturatedAndAllBlackInput) {
 TEST(LearnerStability, NanAndInfSamplesAreRejectedAndCounted) {
   IlluminationLearner l;
   std::mt19937 rng(7);
-  auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [](double, double) { return Grey(0.5); }, 0.0, rng);
+  auto s = PlaneSamples(
+      Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [](double, double) { return Grey(0.5); }, 0.0,
+      rng);
   const size_t n = s.x.size();
   s.x[3].x() = NAN;
   s.y[10].y() = INFINITY;
@@ -250,8 +247,9 @@ TEST(Learner, ResultsDoNotDependOnTheThreadCount) {
     IlluminationLearner l;
     std::mt19937 rng(8);
     for (int frame = 0; frame < 5; ++frame) {
-      auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.003,
-                            [](double u, double v) { return Grey(Pattern(u, v)); }, 0.01, rng);
+      auto s = PlaneSamples(
+          Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.003,
+          [](double u, double v) { return Grey(Pattern(u, v)); }, 0.01, rng);
       l.LearnFrame(s.Batch());
     }
     return l;
@@ -268,8 +266,9 @@ TEST(Learner, SnapshotsStayConsistentWhileLearningGoesOn) {
   IlluminationLearner l;
   std::mt19937 rng(9);
   auto learn = [&](double value) {
-    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [&](double, double) { return Grey(value); },
-                          0.0, rng);
+    auto s = PlaneSamples(
+        Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [&](double, double) { return Grey(value); },
+        0.0, rng);
     l.LearnFrame(s.Batch());
   };
   for (int f = 0; f < 5; ++f) learn(0.2);
@@ -280,7 +279,8 @@ TEST(Learner, SnapshotsStayConsistentWhileLearningGoesOn) {
   Eigen::Vector3f after, live;
   ASSERT_TRUE(snap->Query(Eigen::Vector3f(0.01f, 0.01f, 0), Eigen::Vector3f::UnitZ(), &after));
   EXPECT_EQ(before, after) << "a published snapshot changed under its reader";
-  ASSERT_TRUE(l.Snapshot()->Query(Eigen::Vector3f(0.01f, 0.01f, 0), Eigen::Vector3f::UnitZ(), &live));
+  ASSERT_TRUE(
+      l.Snapshot()->Query(Eigen::Vector3f(0.01f, 0.01f, 0), Eigen::Vector3f::UnitZ(), &live));
   EXPECT_NEAR(live.x(), 0.9, 0.02);
   EXPECT_GT(l.Snapshot()->version(), snap->version());
 }
@@ -311,8 +311,9 @@ IlluminationLearner Trained() {
   IlluminationLearner l;
   std::mt19937 rng(10);
   for (int f = 0; f < 3; ++f) {
-    auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.08, 0.004,
-                          [](double u, double v) { return Grey(0.3 + u - v); }, 0.01, rng);
+    auto s = PlaneSamples(
+        Eigen::Vector3d::Zero(), kX, kY, 0.08, 0.004,
+        [](double u, double v) { return Grey(0.3 + u - v); }, 0.01, rng);
     l.LearnFrame(s.Batch());
   }
   return l;
@@ -333,13 +334,16 @@ TEST(ModelFile, SaveLoadRoundTripsTheEstimate) {
   }
   // Learning can go on from a loaded file.
   std::mt19937 rng(11);
-  auto s = PlaneSamples(Eigen::Vector3d::Zero(), kX, kY, 0.08, 0.004, [](double, double) { return Grey(0.5); }, 0, rng);
+  auto s = PlaneSamples(
+      Eigen::Vector3d::Zero(), kX, kY, 0.08, 0.004, [](double, double) { return Grey(0.5); }, 0,
+      rng);
   EXPECT_NO_THROW(b.LearnFrame(s.Batch()));
 }
 
 std::string LoadError(const std::vector<uint8_t>& bytes) {
   const fs::path path = fs::temp_directory_path() / "relume_models_bad.bin";
-  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   IlluminationLearner l;
   try {
     LoadModels(path.string(), &l);
@@ -354,7 +358,8 @@ TEST(ModelFile, CorruptTruncatedAndWrongVersionFilesAreNamed) {
   const fs::path path = fs::temp_directory_path() / "relume_models_ok.bin";
   SaveModels(a, a.grid_cell_m(), path.string());
   std::ifstream in(path, std::ios::binary);
-  const std::vector<uint8_t> good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<uint8_t> good((std::istreambuf_iterator<char>(in)),
+                                  std::istreambuf_iterator<char>());
   auto bad = good;
   bad[good.size() / 2] ^= 0x40;
   EXPECT_NE(LoadError(bad).find("corrupt model file"), std::string::npos);
@@ -364,8 +369,9 @@ TEST(ModelFile, CorruptTruncatedAndWrongVersionFilesAreNamed) {
   bad = good;
   bad[8] = 7;  // version field
   EXPECT_NE(LoadError(bad).find("version 7"), std::string::npos) << LoadError(bad);
-  EXPECT_NE(LoadError({'n', 'o', 't', ' ', 'a', ' ', 'f', 'i', 'l', 'e'}).find("not a relume model file"),
-            std::string::npos);
+  EXPECT_NE(
+      LoadError({'n', 'o', 't', ' ', 'a', ' ', 'f', 'i', 'l', 'e'}).find("not a relume model file"),
+      std::string::npos);
   IlluminationLearner l;
   EXPECT_THROW(LoadModels("/no/such/models.bin", &l), ModelFileError);
 }

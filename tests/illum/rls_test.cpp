@@ -4,8 +4,8 @@
 #include <cmath>
 #include <random>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "lib/illum/bandwidth.h"
 
@@ -20,7 +20,8 @@ struct Sample {
 std::vector<Sample> LinearData(int n, std::mt19937& rng, double noise) {
   std::uniform_real_distribution<double> U(-0.05, 0.05), W(0.1, 1.0);
   std::normal_distribution<double> N(0, noise);
-  const Eigen::Matrix3d truth = (Eigen::Matrix3d() << 0.3, 0.5, 0.7, 2.0, -1.0, 0.0, -3.0, 0.5, 4.0).finished();
+  const Eigen::Matrix3d truth =
+      (Eigen::Matrix3d() << 0.3, 0.5, 0.7, 2.0, -1.0, 0.0, -3.0, 0.5, 4.0).finished();
   std::vector<Sample> v;
   for (int i = 0; i < n; ++i) {
     Sample s;
@@ -54,7 +55,9 @@ TEST(Rls, MatchesBatchWeightedLeastSquaresWithoutForgetting) {
   RlsState s = RlsState::Initial(p);
   for (const auto& d : data) ASSERT_TRUE(RlsUpdate(&s, d.x, d.y, d.w, p));
   const Eigen::Matrix3d batch = BatchWls(data, p);
-  EXPECT_LT((s.beta - batch).cwiseAbs().maxCoeff(), 1e-8) << "rls\n" << s.beta << "\nbatch\n" << batch;
+  EXPECT_LT((s.beta - batch).cwiseAbs().maxCoeff(), 1e-8) << "rls\n"
+                                                          << s.beta << "\nbatch\n"
+                                                          << batch;
 }
 
 TEST(Rls, MatchesBatchWithTheForgettingScheduleAndWeightedForgetting) {
@@ -67,7 +70,9 @@ TEST(Rls, MatchesBatchWithTheForgettingScheduleAndWeightedForgetting) {
   RlsState s = RlsState::Initial(p);
   for (const auto& d : data) ASSERT_TRUE(RlsUpdate(&s, d.x, d.y, d.w, p));
   const Eigen::Matrix3d batch = BatchWls(data, p);
-  EXPECT_LT((s.beta - batch).cwiseAbs().maxCoeff(), 1e-7) << "rls\n" << s.beta << "\nbatch\n" << batch;
+  EXPECT_LT((s.beta - batch).cwiseAbs().maxCoeff(), 1e-7) << "rls\n"
+                                                          << s.beta << "\nbatch\n"
+                                                          << batch;
   EXPECT_NEAR(s.lambda, p.lambda_final, 1e-4);
   // The batch answer itself is close to the truth.
   EXPECT_NEAR(s.beta(0, 0), 0.3, 0.01);
@@ -75,7 +80,8 @@ TEST(Rls, MatchesBatchWithTheForgettingScheduleAndWeightedForgetting) {
 }
 
 bool SymmetricPositiveDefinite(const Eigen::Matrix3d& P) {
-  return (P - P.transpose()).norm() <= 1e-12 * P.norm() && Eigen::LLT<Eigen::Matrix3d>(P).info() == Eigen::Success;
+  return (P - P.transpose()).norm() <= 1e-12 * P.norm() &&
+         Eigen::LLT<Eigen::Matrix3d>(P).info() == Eigen::Success;
 }
 
 TEST(RlsStability, AMillionUpdatesAtOnePointStayBounded) {
@@ -118,7 +124,8 @@ TEST(RlsStability, NonFiniteInputIsRefusedAndLeavesTheState) {
   RlsUpdate(&s, Eigen::Vector3d(1, 0.01, 0.02), Eigen::Vector3d(0.1, 0.2, 0.3), 1.0, p);
   const RlsState before = s;
   EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, NAN, 0), Eigen::Vector3d(0.1, 0.2, 0.3), 1.0, p));
-  EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(INFINITY, 0.2, 0.3), 1.0, p));
+  EXPECT_FALSE(
+      RlsUpdate(&s, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(INFINITY, 0.2, 0.3), 1.0, p));
   EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.1, 0.2, 0.3), NAN, p));
   EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.1, 0.2, 0.3), 0.0, p));
   EXPECT_EQ(s.beta, before.beta);
@@ -132,7 +139,8 @@ TEST(BandwidthStability, DrivenTowardsZeroStaysFiniteAndAboveTheFloor) {
   // Huge errors at the fringe and none at the centre push b down at every step.
   for (int i = 0; i < 100000; ++i) {
     const bool fringe = i % 2;
-    UpdateBandwidth(&m, fringe ? 0.2 : 1.0, fringe ? 4 * m.b * m.b : 0.0, fringe ? 1e6 : 0.0, 0.9999, p);
+    UpdateBandwidth(&m, fringe ? 0.2 : 1.0, fringe ? 4 * m.b * m.b : 0.0, fringe ? 1e6 : 0.0,
+                    0.9999, p);
     ASSERT_TRUE(std::isfinite(m.b));
   }
   EXPECT_GE(m.b, p.b_min);
