@@ -63,6 +63,7 @@ add_library(relume_lib STATIC
   lib/graph/port.cpp
   lib/graph/process_setup.cpp
   lib/io/calibration_io.cpp
+  lib/render/direct_light_sim.cpp
   lib/io/camera_response.cpp
   lib/io/color_linearizer.cpp
   lib/io/display.cpp
@@ -87,6 +88,7 @@ set(RELUME_NODE_SOURCES
   nodes/pose_tracker/pose_tracker.cpp
   nodes/raycaster/raycaster.cpp
   nodes/recorder/recorder.cpp
+  nodes/sim_camera/sim_camera.cpp
   nodes/test_pattern_camera/test_pattern_camera.cpp
   nodes/trajectory_writer/trajectory_writer.cpp
   nodes/viewer/viewer.cpp

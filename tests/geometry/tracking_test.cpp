@@ -313,3 +313,45 @@ TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
 
 }  // namespace
 }  // namespace relume::geometry
+
+#include "lib/render/direct_light_sim.h"
+
+namespace relume::geometry {
+namespace {
+
+struct LocalModelView {
+  Eigen::Vector3d x;
+  Eigen::Vector3f n;
+};
+
+TEST(DefaultJob, LearnsTheSimulatedRoomsClosedFormRadiance) {
+  const fs::path out = fs::temp_directory_path() / "relume_default_job";
+  fs::remove_all(out);
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(
+      graph::LoadLaunchFile(std::string(RELUME_SOURCE_DIR) + "/launch/default.yaml",
+                            {{"out", out.string()}, {"frames", "12"}})));
+  ASSERT_TRUE(r.ok) << r.error;
+  illum::IlluminationLearner l;
+  illum::LoadModels((out / "models.bin").string(), &l);
+  ASSERT_GT(l.models(), 1000u);
+  auto scene = Scene(LoadMesh(std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/room.ply"));
+  render::PointLamp lamp;
+  // Independent answer: the simulator's closed-form radiance at each model's centre. The camera
+  // rounds it to 8 bits after sRGB encoding, and checker edges and shadow boundaries are blurred
+  // by any local model: judge by the median error.
+  std::vector<double> err;
+  for (size_t i = 0; i < l.models(); i += 7) {
+    const LocalModelView m{l.model(i).x_c, l.model(i).N_c};
+    Eigen::Vector3d L;
+    if (!l.Query(m.x, m.n, &L)) continue;
+    const Eigen::Vector3f truth = render::SimRadiance(*scene, lamp, m.x.cast<float>(), m.n);
+    err.push_back((L.cast<float>() - truth).cwiseAbs().maxCoeff());
+  }
+  ASSERT_GT(err.size(), 100u);
+  std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
+  EXPECT_LT(err[err.size() / 2], 0.005) << "median error of the learned radiance";
+  EXPECT_TRUE(fs::exists(out / "sequence" / "rgb.txt"));
+}
+
+}  // namespace
+}  // namespace relume::geometry
