@@ -62,6 +62,13 @@ void Append(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
 
 }  // namespace
 
+std::shared_ptr<EmbreeScene> LoadMeshScene(const std::string& path) {
+  auto scene = std::make_shared<EmbreeScene>(std::make_shared<const EmbreeDevice>());
+  scene->AddMesh(LoadMesh(path));
+  scene->Commit();
+  return scene;
+}
+
 void SaveMeshPly(const TriangleMesh& mesh, const std::string& path) {
   std::ofstream out(path);
   if (!out) throw MeshError(path + ": cannot write mesh");

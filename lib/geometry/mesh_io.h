@@ -6,6 +6,9 @@
 #include <stdexcept>
 #include <string>
 
+#include <memory>
+
+#include "lib/geometry/embree_scene.h"
 #include "lib/geometry/triangle_mesh.h"
 
 namespace relume::geometry {
@@ -21,6 +24,10 @@ struct MeshLoadReport {
 };
 
 TriangleMesh LoadMesh(const std::string& path, MeshLoadReport* report = nullptr);
+
+// A committed Embree scene of the mesh at path, on a device of its own: what every node that
+// ray-casts against a room mesh starts from.
+std::shared_ptr<EmbreeScene> LoadMeshScene(const std::string& path);
 
 // Writes an ASCII PLY (vertices, triangles). Throws MeshError naming the path on failure.
 void SaveMeshPly(const TriangleMesh& mesh, const std::string& path);

@@ -83,10 +83,7 @@ PoseTracker::PoseTracker(const graph::NodeConfig& config)
 
 void PoseTracker::Start() {
   if (mode_ != "mesh_icp") return;
-  auto device = std::make_shared<const geometry::EmbreeDevice>();
-  scene_ = std::make_shared<geometry::EmbreeScene>(device);
-  scene_->AddMesh(geometry::LoadMesh(mesh_path_));
-  scene_->Commit();
+  scene_ = geometry::LoadMeshScene(mesh_path_);
 }
 
 void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,

@@ -50,10 +50,7 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
 }
 
 void Raycaster::Start() {
-  auto device = std::make_shared<const geometry::EmbreeDevice>();
-  scene_ = std::make_shared<geometry::EmbreeScene>(device);
-  scene_->AddMesh(geometry::LoadMesh(mesh_path_));
-  scene_->Commit();
+  scene_ = geometry::LoadMeshScene(mesh_path_);
 }
 
 void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,

@@ -33,10 +33,7 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
 }
 
 void SimCamera::Start() {
-  scene_ =
-      std::make_shared<geometry::EmbreeScene>(std::make_shared<const geometry::EmbreeDevice>());
-  scene_->AddMesh(geometry::LoadMesh(mesh_path_));
-  scene_->Commit();
+  scene_ = geometry::LoadMeshScene(mesh_path_);
   rays_ = std::make_unique<geometry::PixelRayTable>(calibration_->intrinsics);
   t0_ = std::chrono::steady_clock::now();
 }
