@@ -32,8 +32,10 @@ color_response: "gamma 2.2"
 exposure: 2.0
 )";
 
+// ctest runs tests in parallel processes: each test writes into a folder of its own.
 fs::path WriteCalib(const std::string& name, const std::string& text) {
-  fs::path dir = fs::temp_directory_path() / "relume_calib_test";
+  fs::path dir = fs::temp_directory_path() / "relume_calib_test" /
+                 ::testing::UnitTest::GetInstance()->current_test_info()->name();
   fs::create_directories(dir);
   std::ofstream(dir / name) << text;
   return dir / name;
@@ -75,7 +77,7 @@ TEST(Calibration, SaveThenLoadRoundTrips) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translate(Eigen::Vector3d(0.025, 0, 0));
   c.color_from_depth = T;
-  fs::path out = fs::temp_directory_path() / "relume_calib_test" / "saved.yaml";
+  fs::path out = WriteCalib("saved.yaml", "");
   SaveCalibration(c, out.string());
   CameraCalibration d = LoadCalibration(out.string());
   EXPECT_EQ(d.intrinsics.width, c.intrinsics.width);
