@@ -67,6 +67,22 @@ void IlluminationLearnerNode::Start() {
 }
 
 void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::SurfaceSamples>& s) {
+  // Samples may come from any node, not only the raycaster: a malformed message is an error that
+  // says what is wrong, never an out-of-bounds read.
+  const size_t n = s->pixel_index.size();
+  if (s->position_world.size() != n || s->normal_world.size() != n || s->radiance_linear.size() != n ||
+      s->flags.size() != n) {
+    throw std::runtime_error("SurfaceSamples seq " + std::to_string(s->header.seq) +
+                             ": its arrays differ in length");
+  }
+  const uint64_t pixels = static_cast<uint64_t>(std::max(0, s->image_width)) * std::max(0, s->image_height);
+  for (uint32_t p : s->pixel_index) {
+    if (p >= pixels) {
+      throw std::runtime_error("SurfaceSamples seq " + std::to_string(s->header.seq) + ": pixel index " +
+                               std::to_string(p) + " outside its " + std::to_string(s->image_width) + "x" +
+                               std::to_string(s->image_height) + " image");
+    }
+  }
   msgs::LearningStats st;
   st.header = s->header;
   if (s->status == msgs::TrackingStatus::kOk && s->size() > 0) {
