@@ -27,6 +27,7 @@ find_package(X11 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(assimp REQUIRED)
+find_package(Ceres REQUIRED)
 
 # Optional hardware back-ends: their nodes are built only when the packages are present.
 include(CheckIncludeFileCXX)
@@ -42,6 +43,7 @@ add_library(relume_lib STATIC
   lib/geometry/mesh_icp.cpp
   lib/geometry/mesh_io.cpp
   lib/geometry/pixel_rays.cpp
+  lib/geometry/primitive_meshes.cpp
   lib/geometry/surface_sampler.cpp
   lib/geometry/trajectory_metrics.cpp
   lib/graph/executor.cpp
@@ -63,7 +65,17 @@ add_library(relume_lib STATIC
   lib/graph/port.cpp
   lib/graph/process_setup.cpp
   lib/io/calibration_io.cpp
-  lib/render/direct_light_sim.cpp
+  lib/render/ar_renderer.cpp
+  lib/render/ar_scene.cpp
+  lib/render/compositor.cpp
+  lib/render/denoiser.cpp
+  lib/render/differential_renderer.cpp
+  lib/render/sim_path_tracer.cpp
+  lib/render/sim_scene.cpp
+  lib/render/distant_radiance.cpp
+  lib/render/hdr_fit.cpp
+  lib/render/material.cpp
+  lib/render/virtual_scene.cpp
   lib/io/camera_response.cpp
   lib/io/color_linearizer.cpp
   lib/io/display.cpp
@@ -77,11 +89,12 @@ add_library(relume_lib STATIC
 )
 target_include_directories(relume_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(relume_lib PUBLIC
-  X11::X11 embree TBB::tbb assimp::assimp ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+  X11::X11 embree TBB::tbb Ceres::ceres assimp::assimp ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 target_include_directories(relume_lib PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 # ---- nodes/: one folder per node; an object library keeps their registrations ----
 set(RELUME_NODE_SOURCES
+  nodes/ar_renderer/ar_renderer.cpp
   nodes/dataset_replay/dataset_replay.cpp
   nodes/illumination_learner/illumination_learner.cpp
   nodes/image_writer/image_writer.cpp
@@ -92,6 +105,7 @@ set(RELUME_NODE_SOURCES
   nodes/test_pattern_camera/test_pattern_camera.cpp
   nodes/trajectory_writer/trajectory_writer.cpp
   nodes/viewer/viewer.cpp
+  nodes/virtual_scene_loader/virtual_scene_loader.cpp
 )
 if(RELUME_WITH_V4L2)
   target_sources(relume_lib PRIVATE lib/io/v4l2_capture.cpp)

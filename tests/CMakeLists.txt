@@ -38,3 +38,6 @@ target_link_libraries(geometry_tests PRIVATE relume_test_scenes_t relume_nodes)
 
 relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp)
 target_link_libraries(illum_tests PRIVATE relume_nodes relume_test_scenes_t)
+
+relume_test(render_tests render/render_test.cpp render/sim_test.cpp)
+target_link_libraries(render_tests PRIVATE relume_nodes)

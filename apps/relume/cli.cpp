@@ -9,11 +9,13 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "lib/geometry/mesh_io.h"
 #include "lib/geometry/trajectory_metrics.h"
 #include "lib/graph/executor.h"
 #include "lib/graph/graph.h"
 #include "lib/graph/launch_file.h"
 #include "lib/graph/node_registry.h"
+#include "lib/render/sim_scene.h"
 
 namespace relume::cli {
 
@@ -115,6 +117,12 @@ int RelumeMain(int argc, char** argv) {
       ->capture_default_str();
   metrics->add_option("--json", metrics_json, "also write the figures as JSON");
 
+  auto* sim_mesh = app.add_subcommand(
+      "sim-mesh", "Write the geometry of a sim_camera scene file as a PLY mesh (no materials)");
+  std::string sim_scene_path, sim_mesh_out;
+  sim_mesh->add_option("scene", sim_scene_path, "scene file (YAML)")->required();
+  sim_mesh->add_option("out", sim_mesh_out, "PLY file to write")->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -147,6 +155,15 @@ int RelumeMain(int argc, char** argv) {
     std::cout << j.dump(2) << "\n";
     if (!metrics_json.empty()) std::ofstream(metrics_json) << j.dump(2) << "\n";
     return m.matched > 0 ? 0 : 1;
+  }
+  if (*sim_mesh) {
+    try {
+      geometry::SaveMeshPly(render::LoadSimScene(sim_scene_path).mesh, sim_mesh_out);
+    } catch (const std::exception& e) {
+      std::cerr << "relume: error: " << e.what() << "\n";
+      return 2;
+    }
+    return 0;
   }
   if (*nodes) {
     const auto& registry = graph::NodeRegistry::Global();

@@ -132,6 +132,8 @@ Hit Read(const RTCRayHit& rh) {
   h.Ng = Eigen::Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z).normalized();
   h.geom_id = rh.hit.geomID;
   h.prim_id = rh.hit.primID;
+  h.u = rh.hit.u;
+  h.v = rh.hit.v;
   return h;
 }
 
@@ -180,6 +182,8 @@ void EmbreeScene::Intersect(const Ray* rays, Hit* hits, size_t n) const {
                    .normalized();
         h.geom_id = packet.hit.geomID[i];
         h.prim_id = packet.hit.primID[i];
+        h.u = packet.hit.u[i];
+        h.v = packet.hit.v[i];
       }
     }
   });

@@ -53,6 +53,7 @@ struct Hit {
   Eigen::Vector3f Ng;  // geometric normal, unit, as Embree orients it (not flipped)
   uint32_t geom_id = kNone;
   uint32_t prim_id = kNone;
+  float u = 0.0f, v = 0.0f;  // barycentrics of vertices 1 and 2 (triangles)
   static constexpr uint32_t kNone = 0xffffffffu;
   bool valid() const { return geom_id != kNone; }
 };

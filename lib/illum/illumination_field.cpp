@@ -54,6 +54,44 @@ void IlluminationField::QueryBatch(const Eigen::Vector3f* x, const Eigen::Vector
   });
 }
 
+bool IlluminationField::QueryAffine(const Eigen::Vector3f& xf, const Eigen::Vector3f& n,
+                                    float tau_max, Eigen::Vector3f* A, Eigen::Vector3f* B) const {
+  if (!grid_ || !xf.allFinite() || !n.allFinite()) return false;
+  const Eigen::Vector3d x = xf.cast<double>();
+  const std::vector<uint32_t>* cand = grid_->Candidates(x);
+  if (!cand) return false;
+  double W = 0;
+  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = Eigen::Vector3d::Zero();
+  for (uint32_t id : *cand) {
+    if (id >= models_) continue;
+    const LocalModel& m = model(id);
+    const double w = m.Weight(x, n, params_.gate, cos_gate_);
+    if (w <= params_.query_eps) continue;
+    W += w;
+    Eigen::Vector3d y = m.Predict(m.Tangent(x));
+    const Eigen::Vector3d beta0 = m.Intercept();
+    for (int c = 0; c < 3; ++c) {
+      if (beta0[c] > tau_max) {
+        y[c] += tau_max - beta0[c];
+        b[c] += w;
+      }
+    }
+    a += w * y;
+  }
+  if (W <= 0) return false;
+  const Eigen::Vector3f af = (a / W).cast<float>(), bf = (b / W).cast<float>();
+  if (!af.allFinite() || !bf.allFinite()) return false;
+  *A = af;
+  *B = bf;
+  return true;
+}
+
+size_t IlluminationField::SaturatedModels(float tau_max) const {
+  size_t count = 0;
+  for (size_t i = 0; i < models_; ++i) count += model(i).Intercept().maxCoeff() > tau_max;
+  return count;
+}
+
 size_t IlluminationField::MemoryBytes() const {
   return models_ * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0);
 }

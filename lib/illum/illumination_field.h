@@ -25,6 +25,9 @@ class IlluminationField final : public RadianceField {
 
   bool Query(const Eigen::Vector3f& x, const Eigen::Vector3f& n, Eigen::Vector3f* L) const override;
   size_t MemoryBytes() const override;
+  bool QueryAffine(const Eigen::Vector3f& x, const Eigen::Vector3f& n, float tau_max,
+                   Eigen::Vector3f* A, Eigen::Vector3f* B) const override;
+  size_t SaturatedModels(float tau_max) const override;
 
   // Eq. 4 with double inputs, and the weight sum (0 where there is no estimate).
   double QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* L) const;

@@ -17,6 +17,18 @@ class RadianceField {
   virtual bool Query(const Eigen::Vector3f& x_world, const Eigen::Vector3f& n_world,
                      Eigen::Vector3f* L_rgb) const = 0;
   virtual size_t MemoryBytes() const = 0;
+
+  // HDR compensation (method.md section 4): in each channel where a model's intercept exceeds
+  // tau_max the model saturated, and its intercept is replaced by tau_max + alpha_loss. The
+  // blend is then affine in alpha_loss, L = A + alpha_loss * B, and both parts are returned so
+  // that alpha_loss can be fitted. A field without saturated models returns B = 0.
+  virtual bool QueryAffine(const Eigen::Vector3f& x_world, const Eigen::Vector3f& n_world,
+                           float /*tau_max*/, Eigen::Vector3f* A, Eigen::Vector3f* B) const {
+    B->setZero();
+    return Query(x_world, n_world, A);
+  }
+  // Models with some channel of their intercept above tau_max.
+  virtual size_t SaturatedModels(float /*tau_max*/) const { return 0; }
 };
 
 }  // namespace relume::illum

@@ -32,6 +32,8 @@ class ColorLinearizer {
   void LinearizeImage(const cv::Mat& bgr8, cv::Mat* linear_bgr32f, cv::Mat* saturated_mask) const;
   // Inverse for display: linear BGR (CV_32FC3) to camera codes (CV_8UC3), clamped.
   cv::Mat Encode(const cv::Mat& linear_bgr32f) const;
+  // One linear value to its camera code.
+  uint8_t Code(float linear) const { return response_.ToCode(static_cast<float>(linear * exposure_)); }
 
  private:
   CameraResponse response_;

@@ -2,52 +2,12 @@
 
 #include <cmath>
 
-#include "lib/geometry/mesh_io.h"
 #include "lib/graph/node_registry.h"
 
 namespace relume::nodes {
+namespace {
 
-SimCamera::SimCamera(const graph::NodeConfig& config)
-    : Node(config),
-      mesh_path_(DeclareRequiredParam<std::string>("mesh", "", "scene mesh, world frame")),
-      frames_(DeclareParam<int64_t>("frames", 60, "", "frames to render")),
-      rate_hz_(DeclareParam<double>("rate_hz", 30.0, "Hz", "frame rate of stamps and pacing")),
-      orbit_radius_m_(
-          DeclareParam<double>("orbit_radius_m", 0.9, "m", "radius of the camera's circle")),
-      height_m_(DeclareParam<double>("height_m", 1.4, "m", "camera height")),
-      frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "simulated colour and depth")),
-      pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "ground-truth pose per frame")) {
-  const int w = DeclareParam<int>("width", 320, "px", "image width");
-  const int h = DeclareParam<int>("height", 240, "px", "image height");
-  const double f = DeclareParam<double>("focal_px", 260.0, "px", "focal length");
-  const double exposure = DeclareParam<double>("exposure", 1.0, "", "linear = code / exposure");
-  if (frames_ < 1) ThrowParamError("frames", "must be >= 1");
-  if (w < 8 || h < 8) ThrowParamError(w < 8 ? "width" : "height", "must be >= 8");
-  if (!(f > 0)) ThrowParamError("focal_px", "must be > 0");
-  if (!(rate_hz_ > 0)) ThrowParamError("rate_hz", "must be > 0");
-  if (!(exposure > 0)) ThrowParamError("exposure", "must be > 0");
-  calibration_ = std::make_shared<io::CameraCalibration>();
-  calibration_->source = "sim_camera";
-  calibration_->intrinsics = {w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0, {}};
-  calibration_->exposure = exposure;
-}
-
-void SimCamera::Start() {
-  scene_ = geometry::LoadMeshScene(mesh_path_);
-  rays_ = std::make_unique<geometry::PixelRayTable>(calibration_->intrinsics);
-  t0_ = std::chrono::steady_clock::now();
-}
-
-bool SimCamera::Tick() {
-  if (index_ >= frames_) return false;
-  const int64_t stamp_ns = static_cast<int64_t>(1e9 * static_cast<double>(index_) / rate_hz_);
-  if (mode() == graph::RunMode::kRealtime && !SleepUntil(t0_ + std::chrono::nanoseconds(stamp_ns)))
-    return false;
-  // Once round the circle, looking outwards and a little down, so the walls, floor and
-  // furniture all pass through the view.
-  const double a = 2 * M_PI * static_cast<double>(index_) / static_cast<double>(frames_);
-  const Eigen::Vector3d p(orbit_radius_m_ * std::cos(a), orbit_radius_m_ * std::sin(a), height_m_);
-  const Eigen::Vector3d forward(std::cos(a + 0.6) * 0.9, std::sin(a + 0.6) * 0.9, -0.42);
+Eigen::Isometry3d LookAlong(const Eigen::Vector3d& p, const Eigen::Vector3d& forward) {
   const Eigen::Vector3d z = forward.normalized();
   const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -55,7 +15,88 @@ bool SimCamera::Tick() {
   T.linear().col(1) = z.cross(x);
   T.linear().col(2) = z;
   T.translation() = p;
-  render::SimFrame f = render::RenderSimFrame(*scene_, *rays_, *calibration_, lamp_, T);
+  return T;
+}
+
+}  // namespace
+
+SimCamera::SimCamera(const graph::NodeConfig& config)
+    : Node(config),
+      scene_path_(DeclareRequiredParam<std::string>("scene", "", "scene file (YAML)")),
+      frames_(DeclareParam<int64_t>("frames", 60, "", "frames to render")),
+      learn_frames_(DeclareParam<int64_t>("learn_frames", 30, "",
+                                          "frames of the outward-looking first phase")),
+      rate_hz_(DeclareParam<double>("rate_hz", 30.0, "Hz", "frame rate of stamps and pacing")),
+      orbit_radius_m_(DeclareParam<double>("orbit_radius_m", 0.9, "m",
+                                           "radius of the outward-looking circle")),
+      inner_radius_m_(DeclareParam<double>("inner_radius_m", 1.5, "m",
+                                           "radius of the inward-looking circle")),
+      height_m_(DeclareParam<double>("height_m", 1.4, "m", "camera height")),
+      frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "simulated colour and depth")),
+      pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "ground-truth pose per frame")) {
+  const int w = DeclareParam<int>("width", 320, "px", "image width");
+  const int h = DeclareParam<int>("height", 240, "px", "image height");
+  const double f = DeclareParam<double>("focal_px", 260.0, "px", "focal length");
+  const double exposure = DeclareParam<double>("exposure", 1.0, "", "linear = code / exposure");
+  render_.spp = DeclareParam<int>("spp", 8, "", "path samples per pixel");
+  render_.max_bounces = DeclareParam<int>("max_bounces", 3, "", "bounces per path");
+  const auto target = DeclareParam<std::vector<double>>("target_m", {0, 0, 0.8}, "m",
+                                                        "point the second phase looks at");
+  if (frames_ < 1) ThrowParamError("frames", "must be >= 1");
+  if (learn_frames_ < 0 || learn_frames_ > frames_) {
+    ThrowParamError("learn_frames", "must be in [0, frames]");
+  }
+  if (w < 8 || h < 8) ThrowParamError(w < 8 ? "width" : "height", "must be >= 8");
+  if (!(f > 0)) ThrowParamError("focal_px", "must be > 0");
+  if (!(rate_hz_ > 0)) ThrowParamError("rate_hz", "must be > 0");
+  if (!(exposure > 0)) ThrowParamError("exposure", "must be > 0");
+  if (render_.spp < 1) ThrowParamError("spp", "must be >= 1");
+  if (render_.max_bounces < 0) ThrowParamError("max_bounces", "must be >= 0");
+  if (target.size() != 3) ThrowParamError("target_m", "needs 3 values");
+  target_m_ = Eigen::Vector3d(target[0], target[1], target[2]);
+  calibration_ = std::make_shared<io::CameraCalibration>();
+  calibration_->source = "sim_camera";
+  calibration_->intrinsics = {w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0, {}};
+  calibration_->exposure = exposure;
+}
+
+void SimCamera::Start() {
+  tracer_ = std::make_unique<render::SimPathTracer>(
+      std::make_shared<const render::SimScene>(render::LoadSimScene(scene_path_)));
+  rays_ = std::make_unique<geometry::PixelRayTable>(calibration_->intrinsics);
+  t0_ = std::chrono::steady_clock::now();
+}
+
+Eigen::Isometry3d SimCamera::PoseAt(int64_t i) const {
+  if (i < learn_frames_) {
+    // Outwards, pitching up and down round the circle; the last third looks steeply up at the
+    // ceiling over the middle of the room.
+    const double s = static_cast<double>(i) / static_cast<double>(std::max<int64_t>(1, learn_frames_));
+    const double a = 2 * M_PI * s;
+    const bool up = s >= 2.0 / 3.0;
+    const double pitch = up ? 0.9 : 0.45 * std::sin(6 * M_PI * s);
+    const double yaw = up ? a + M_PI - 0.4 : a + 0.6;
+    const Eigen::Vector3d p(orbit_radius_m_ * std::cos(a), orbit_radius_m_ * std::sin(a), height_m_);
+    const Eigen::Vector3d fwd(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
+                              std::sin(pitch));
+    return LookAlong(p, fwd);
+  }
+  const int64_t n = std::max<int64_t>(1, frames_ - learn_frames_);
+  const double s = static_cast<double>(i - learn_frames_) / static_cast<double>(n);
+  const double a = 2 * M_PI * s + 0.3;
+  const Eigen::Vector3d p(inner_radius_m_ * std::cos(a), inner_radius_m_ * std::sin(a),
+                          height_m_ - 0.1 * std::sin(4 * M_PI * s));
+  return LookAlong(p, target_m_ - p);
+}
+
+bool SimCamera::Tick() {
+  if (index_ >= frames_) return false;
+  const int64_t stamp_ns = static_cast<int64_t>(1e9 * static_cast<double>(index_) / rate_hz_);
+  if (mode() == graph::RunMode::kRealtime && !SleepUntil(t0_ + std::chrono::nanoseconds(stamp_ns)))
+    return false;
+  const Eigen::Isometry3d T = PoseAt(index_);
+  render::SimFrame f =
+      tracer_->Render(*rays_, *calibration_, T, render_, static_cast<uint64_t>(index_));
   msgs::RgbdFrame frame;
   frame.header = {stamp_ns, static_cast<uint64_t>(index_), "camera"};
   frame.color_bgr8 = f.color_bgr8;
@@ -73,4 +114,5 @@ bool SimCamera::Tick() {
 }  // namespace relume::nodes
 
 RELUME_REGISTER_NODE(relume::nodes::SimCamera, "sim_camera",
-                     "Simulated RGB-D camera in a lamp-lit mesh, with ground-truth poses")
+                     "Simulated RGB-D camera: path-traced scene file with lamps and windows, "
+                     "ground-truth poses")

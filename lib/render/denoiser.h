@@ -1,0 +1,58 @@
+#pragma once
+// Denoising of the differential image (method.md section 4): temporal reprojection of the
+// history with depth and normal validity tests (as in SVGF, Schied et al. 2017), then an
+// edge-avoiding a-trous wavelet filter (Dammertz et al. 2010): a 5x5 B3-spline kernel with taps
+// 2^i apart, weighted by colour, normal and position. Only the image the objects add is filtered,
+// never the background, and only where it is non-zero; taps never cross from one object (or the
+// room) to another. Mirror pixels are left alone: their noise is only the pixel footprint, and
+// filtering would blur what they reflect.
+
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "lib/io/camera_calibration.h"
+#include "lib/render/differential_renderer.h"
+
+namespace relume::render {
+
+struct ATrousParams {
+  int iterations = 5;
+  float sigma_color = 4.0f;     // colour stop, in local standard deviations of the noise
+  float sigma_normal = 0.3f;    // on |n_p - n_q|
+  float sigma_position = 2.0f;  // in tap spacings: step pixels at the pixel's depth
+  float focal_px = 500.0f;      // the camera's, to turn pixels into metres
+};
+
+// skip[k] = true leaves the pixels of object k unfiltered.
+cv::Mat ATrousFilter(const cv::Mat& signal_bgr, const DifferentialImage& guides,
+                     const ATrousParams& params, const std::vector<bool>& skip_object = {});
+
+struct TemporalParams {
+  float alpha_min = 0.2f;        // weight of the new frame once the history is long
+  float depth_tolerance_rel = 0.05f;
+  float normal_cos_min = 0.9f;
+};
+
+// Keeps the accumulated history of one camera stream.
+class TemporalAccumulator {
+ public:
+  explicit TemporalAccumulator(TemporalParams params = {}) : params_(params) {}
+  // Blends signal with the history reprojected from the previous frame, where the validity
+  // tests pass; returns the blended signal and keeps it as the new history.
+  cv::Mat Accumulate(const cv::Mat& signal_bgr, const DifferentialImage& guides,
+                     const io::CameraIntrinsics& intrinsics,
+                     const Eigen::Isometry3d& world_from_camera);
+  void Reset() { history_ = cv::Mat(); }
+  // Fraction of filtered pixels that reused history in the last call.
+  double last_reuse() const { return last_reuse_; }
+
+ private:
+  TemporalParams params_;
+  cv::Mat history_, history_len_, depth_, normal_, object_;
+  Eigen::Isometry3d camera_from_world_prev_;
+  double last_reuse_ = 0;
+};
+
+}  // namespace relume::render

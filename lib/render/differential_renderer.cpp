@@ -1,0 +1,291 @@
+#include "lib/render/differential_renderer.h"
+
+#include <atomic>
+#include <chrono>
+
+#include <tbb/parallel_for.h>
+
+#include "lib/render/sampling.h"
+
+namespace relume::render {
+namespace {
+
+constexpr float kOffset = 1e-4f;
+
+struct Counters {
+  uint64_t rays = 0, specular = 0, divergent = 0, queries = 0, missing = 0, escaped = 0;
+};
+
+class Tracer {
+ public:
+  Tracer(const ArScene& scene, const DistantRadiance& distant, const RenderParams& p)
+      : scene_(scene), distant_(distant), p_(p) {}
+
+  SurfaceHit Cast(const Eigen::Vector3f& x, const Eigen::Vector3f& n, const Eigen::Vector3f& d,
+                  bool with_virtual, Counters* c) const {
+    geometry::Ray r;
+    r.origin = x + kOffset * n;
+    r.direction = d;
+    r.t_near = 0;
+    ++c->rays;
+    return scene_.Trace(r, with_virtual);
+  }
+
+  Eigen::Vector3f Query(const SurfaceHit& h, const Eigen::Vector3f& d, Counters* c) const {
+    ++c->queries;
+    Eigen::Vector3f L;
+    if (distant_.Radiance(h.x_world, h.Ng, d, &L) && L.allFinite()) return L.cwiseMax(0.0f);
+    ++c->missing;
+    return Eigen::Vector3f::Zero();
+  }
+
+  // Radiance arriving back along d from hit, tracing in one of the two rooms from path vertex
+  // `depth` on.
+  Eigen::Vector3f Radiance(SurfaceHit hit, Eigen::Vector3f d, int depth, bool with_virtual,
+                           const SampleStream& rng, Counters* c) const {
+    Eigen::Vector3f throughput = Eigen::Vector3f::Ones();
+    for (;; ++depth) {
+      if (!hit.valid) {
+        ++c->escaped;
+        return Eigen::Vector3f::Zero();
+      }
+      if (!hit.is_virtual() && (!scene_.IsLocal(hit.x_world) || depth >= p_.max_depth)) {
+        // Distant, or the last vertex: the learned field knows the room's radiance there.
+        return throughput.cwiseProduct(Query(hit, d, c));
+      }
+      if (depth >= p_.max_depth) return Eigen::Vector3f::Zero();
+      Eigen::Vector3f wi_world, weight;
+      if (!Scatter(hit, d, depth, rng, c, &wi_world, &weight)) return Eigen::Vector3f::Zero();
+      throughput = throughput.cwiseProduct(weight);
+      if (throughput.maxCoeff() <= 0) return Eigen::Vector3f::Zero();
+      d = wi_world;
+      hit = Cast(hit.x_world, hit.Ng, d, with_virtual, c);
+    }
+  }
+
+  // I_{R+V} - I_R along a path that starts on a local real surface.
+  Eigen::Vector3f Delta(SurfaceHit hit, Eigen::Vector3f d, const SampleStream& rng,
+                        Counters* c) const {
+    Eigen::Vector3f throughput = Eigen::Vector3f::Ones();
+    for (int depth = 0; depth < p_.max_depth; ++depth) {
+      Eigen::Vector3f wi, weight;
+      if (!Scatter(hit, d, depth, rng, c, &wi, &weight)) return Eigen::Vector3f::Zero();
+      throughput = throughput.cwiseProduct(weight);
+      if (throughput.maxCoeff() <= 0) return Eigen::Vector3f::Zero();
+      const SurfaceHit with = Cast(hit.x_world, hit.Ng, wi, true, c);
+      if (!with.valid) return Eigen::Vector3f::Zero();
+      if (with.is_virtual()) {
+        ++c->divergent;
+        const SurfaceHit without = Cast(hit.x_world, hit.Ng, wi, false, c);
+        return throughput.cwiseProduct(Radiance(with, wi, depth + 1, true, rng, c) -
+                                       Radiance(without, wi, depth + 1, false, rng, c));
+      }
+      if (!scene_.IsLocal(with.x_world)) return Eigen::Vector3f::Zero();
+      hit = with;
+      d = wi;
+    }
+    return Eigen::Vector3f::Zero();  // both rooms query the same field at the same point
+  }
+
+ private:
+  bool Scatter(const SurfaceHit& hit, const Eigen::Vector3f& d, int depth, const SampleStream& rng,
+               Counters* c, Eigen::Vector3f* wi_world, Eigen::Vector3f* weight) const {
+    // Interpolated normals can face away from the viewer near silhouettes: there, shade with the
+    // geometric normal instead.
+    const Eigen::Vector3f& n = hit.Ns.dot(-d) > 1e-4f ? hit.Ns : hit.Ng;
+    const ShadingFrame frame(n);
+    const Eigen::Vector3f wo = frame.ToLocal(-d);
+    const Eigen::Vector3f u(rng.Get(BounceDim(depth, 0)), rng.Get(BounceDim(depth, 1)),
+                            rng.Get(BounceDim(depth, 2)));
+    BsdfSample s;
+    if (hit.is_virtual()) {
+      if (!SampleBsdf(scene_.material(hit.object), wo, u, &s)) return false;
+      c->specular += s.specular;
+      *weight = s.weight;
+    } else {
+      // Local real surfaces: Lambertian with reflectance rho, cosine-sampled (weight = rho).
+      s.wi = SampleCosineHemisphere(u.y(), u.z());
+      *weight = p_.rho;
+    }
+    *wi_world = frame.ToWorld(s.wi);
+    // A direction below the true surface (shading and geometric normals disagree) is folded
+    // back above it rather than lost, which would darken every tessellated silhouette.
+    const float below = wi_world->dot(hit.Ng);
+    if (below <= 0) *wi_world -= 2.0f * below * hit.Ng;
+    return wi_world->dot(hit.Ng) > 0;
+  }
+
+  const ArScene& scene_;
+  const DistantRadiance& distant_;
+  const RenderParams& p_;
+};
+
+}  // namespace
+
+cv::Mat LocalCoverage(const ArScene& scene, const geometry::PixelRayTable& rays,
+                      const Eigen::Isometry3d& world_from_camera) {
+  const int w = rays.width(), h = rays.height();
+  cv::Mat mask(h, w, CV_8UC1, cv::Scalar(0));
+  if (!scene.has_virtual()) return mask;
+  const Eigen::AlignedBox3f& box = scene.local_box();
+  const Eigen::Isometry3f camera_from_world = world_from_camera.inverse().cast<float>();
+  if (box.contains(world_from_camera.translation().cast<float>())) {
+    mask.setTo(255);
+    return mask;
+  }
+  float x0 = 1e30f, x1 = -1e30f, y0 = 1e30f, y1 = -1e30f;
+  bool straddles = false;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3f p = camera_from_world * box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k));
+    if (p.z() <= 1e-6f) {
+      straddles = true;
+      continue;
+    }
+    x0 = std::min(x0, p.x() / p.z());
+    x1 = std::max(x1, p.x() / p.z());
+    y0 = std::min(y0, p.y() / p.z());
+    y1 = std::max(y1, p.y() / p.z());
+  }
+  if (straddles) {
+    // Part of the box lies behind the camera plane: its projection is unbounded. Be exact by
+    // testing each pixel's ray against the box instead.
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const Eigen::Vector3f d = camera_from_world.linear().transpose() * rays.Direction(u, v);
+        const Eigen::Vector3f o = world_from_camera.translation().cast<float>();
+        float tmin = 0, tmax = 1e30f;
+        for (int a = 0; a < 3; ++a) {
+          const float inv = 1.0f / d[a];
+          float t0 = (box.min()[a] - o[a]) * inv, t1 = (box.max()[a] - o[a]) * inv;
+          if (t0 > t1) std::swap(t0, t1);
+          tmin = std::max(tmin, t0);
+          tmax = std::min(tmax, t1);
+        }
+        // Widened by the jitter: test the neighbours' rays too (dilation below).
+        if (tmin <= tmax) mask.at<uint8_t>(v, u) = 255;
+      }
+    }
+  } else {
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const Eigen::Vector3f& d = rays.Direction(u, v);
+        if (d.x() >= x0 && d.x() <= x1 && d.y() >= y0 && d.y() <= y1) mask.at<uint8_t>(v, u) = 255;
+      }
+    }
+  }
+  // A jittered ray may leave its pixel centre by half a pixel either way.
+  cv::Mat dilated(h, w, CV_8UC1, cv::Scalar(0));
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      if (!mask.at<uint8_t>(v, u)) continue;
+      for (int dv = -1; dv <= 1; ++dv) {
+        for (int du = -1; du <= 1; ++du) {
+          const int uu = u + du, vv = v + dv;
+          if (uu >= 0 && vv >= 0 && uu < w && vv < h) dilated.at<uint8_t>(vv, uu) = 255;
+        }
+      }
+    }
+  }
+  return dilated;
+}
+
+DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance& distant,
+                                     const geometry::PixelRayTable& rays,
+                                     const Eigen::Isometry3d& world_from_camera,
+                                     const RenderParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int w = rays.width(), h = rays.height();
+  DifferentialImage out;
+  out.added = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
+  out.M = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
+  out.a = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
+  out.normal_world = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
+  out.position_world = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
+  out.depth_m = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
+  out.object_id = cv::Mat(h, w, CV_32SC1, cv::Scalar(-2));
+  out.stats.pixels = static_cast<uint64_t>(w) * h;
+  if (!scene.has_virtual() || params.spp < 1) {
+    out.stats.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  }
+  const cv::Mat coverage = LocalCoverage(scene, rays, world_from_camera);
+  const Eigen::Matrix3f R = world_from_camera.linear().cast<float>();
+  const Eigen::Vector3f o = world_from_camera.translation().cast<float>();
+  const Tracer tracer(scene, distant, params);
+  std::atomic<uint64_t> traced{0}, paths{0}, nrays{0}, spec{0}, div{0}, q{0}, miss{0}, esc{0};
+  const float inv_spp = 1.0f / static_cast<float>(params.spp);
+
+  tbb::parallel_for(0, h, [&](int v) {
+    Counters c;
+    uint64_t row_traced = 0;
+    for (int u = 0; u < w; ++u) {
+      if (!coverage.at<uint8_t>(v, u)) continue;
+      ++row_traced;
+      const size_t pixel = static_cast<size_t>(v) * w + u;
+      const Eigen::Vector3f& dc = rays.Direction(u, v);
+      const Eigen::Vector3f du =
+          0.5f * (rays.Direction(std::min(u + 1, w - 1), v) - rays.Direction(std::max(u - 1, 0), v)) /
+          static_cast<float>(std::min(u + 1, w - 1) - std::max(u - 1, 0));
+      const Eigen::Vector3f dv =
+          0.5f * (rays.Direction(u, std::min(v + 1, h - 1)) - rays.Direction(u, std::max(v - 1, 0))) /
+          static_cast<float>(std::min(v + 1, h - 1) - std::max(v - 1, 0));
+      {  // guides
+        geometry::Ray r{o, R * dc, 0.0f, 1e30f};
+        ++c.rays;
+        const SurfaceHit g = scene.Trace(r, true);
+        if (g.valid) {
+          out.normal_world.at<cv::Vec3f>(v, u) = {g.Ns.x(), g.Ns.y(), g.Ns.z()};
+          out.position_world.at<cv::Vec3f>(v, u) = {g.x_world.x(), g.x_world.y(), g.x_world.z()};
+          out.depth_m.at<float>(v, u) = g.t;
+          out.object_id.at<int32_t>(v, u) = g.object;
+        }
+      }
+      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      int n_virtual = 0, n_local = 0;
+      for (int s = 0; s < params.spp; ++s) {
+        const SampleStream rng(params.seed, params.frame, pixel, static_cast<uint64_t>(s));
+        Eigen::Vector3f d = dc;
+        if (params.jitter) {
+          d += (2.0f * rng.Get(0) - 1.0f) * du + (2.0f * rng.Get(1) - 1.0f) * dv;
+        }
+        const Eigen::Vector3f d_world = (R * d).normalized();
+        geometry::Ray r{o, d_world, 0.0f, 1e30f};
+        ++c.rays;
+        const SurfaceHit hit = scene.Trace(r, true);
+        if (!hit.valid) continue;
+        if (hit.is_virtual()) {
+          ++n_virtual;
+          sum += tracer.Radiance(hit, d_world, 0, true, rng, &c);
+        } else if (scene.IsLocal(hit.x_world)) {
+          ++n_local;
+          sum += tracer.Delta(hit, d_world, rng, &c);
+        }
+      }
+      if (n_virtual + n_local == 0) continue;
+      out.added.at<cv::Vec3f>(v, u) = {sum.z() * inv_spp, sum.y() * inv_spp, sum.x() * inv_spp};
+      out.M.at<float>(v, u) = n_virtual * inv_spp;
+      out.a.at<float>(v, u) = (n_virtual + n_local) * inv_spp;
+    }
+    traced += row_traced;
+    paths += row_traced * static_cast<uint64_t>(params.spp);
+    nrays += c.rays;
+    spec += c.specular;
+    div += c.divergent;
+    q += c.queries;
+    miss += c.missing;
+    esc += c.escaped;
+  });
+  out.stats.pixels_traced = traced;
+  out.stats.paths = paths;
+  out.stats.rays = nrays;
+  out.stats.specular_events = spec;
+  out.stats.divergent_paths = div;
+  out.stats.distant_queries = q;
+  out.stats.missing_queries = miss;
+  out.stats.escaped = esc;
+  out.stats.ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace relume::render

@@ -1,0 +1,54 @@
+#pragma once
+// The camera simulator's path tracer: renders what an RGB-D camera records of a SimScene, with
+// emitters, textures and interreflection. Next-event estimation samples the emissive triangles
+// (by area times luminance), which emit on the side their normal faces (quads: u x v; boxes:
+// outwards); indirect bounces are cosine-sampled, and emission they meet is not
+// counted again, so each light path is counted once. Colour leaves it as a camera writes it:
+// linear radiance times exposure, through the response, clipped (windows and lamps saturate);
+// depth along the optical axis as 16-bit raw at the calibration's scale.
+
+#include <memory>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "lib/geometry/embree_scene.h"
+#include "lib/geometry/pixel_rays.h"
+#include "lib/io/camera_calibration.h"
+#include "lib/render/sim_scene.h"
+
+namespace relume::render {
+
+struct SimRenderParams {
+  int spp = 8;
+  int max_bounces = 3;
+  uint64_t seed = 11;
+};
+
+struct SimFrame {
+  cv::Mat color_bgr8;
+  cv::Mat depth_raw;
+  cv::Mat radiance_bgr;  // CV_32FC3, linear, before exposure and clipping
+};
+
+class SimPathTracer {
+ public:
+  explicit SimPathTracer(std::shared_ptr<const SimScene> scene);
+  SimFrame Render(const geometry::PixelRayTable& rays, const io::CameraCalibration& calibration,
+                  const Eigen::Isometry3d& world_from_camera, const SimRenderParams& params,
+                  uint64_t frame) const;
+  // Outgoing radiance estimate at a surface point (for tests): n paths.
+  Eigen::Vector3f Radiance(const geometry::Ray& ray, const SimRenderParams& params,
+                           uint64_t frame, uint64_t pixel, int sample) const;
+  const geometry::EmbreeScene& embree() const { return *embree_; }
+
+ private:
+  std::shared_ptr<const SimScene> scene_;
+  std::shared_ptr<geometry::EmbreeDevice> device_;
+  std::unique_ptr<geometry::EmbreeScene> embree_;
+  std::vector<uint32_t> emitters_;  // triangle ids
+  std::vector<float> emitter_cdf_;
+  float emitter_total_ = 0;
+};
+
+}  // namespace relume::render

@@ -1,0 +1,455 @@
+// AR rendering against closed forms: white furnace, GGX energy, exact mirror, bit-exact
+// pass-through, occluders that only darken (black) or also brighten (white), culling, HDR fit,
+// denoising.
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "lib/geometry/primitive_meshes.h"
+#include "lib/io/calibration_io.h"
+#include "lib/render/ar_renderer.h"
+#include "lib/render/compositor.h"
+#include "lib/render/denoiser.h"
+#include "lib/render/differential_renderer.h"
+#include "lib/render/hdr_fit.h"
+#include "lib/render/material.h"
+#include "lib/render/sampling.h"
+#include "lib/render/virtual_scene.h"
+
+namespace relume::render {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Radiance leaving distant points as a function of position only.
+class FunctionRadiance final : public DistantRadiance {
+ public:
+  explicit FunctionRadiance(std::function<Eigen::Vector3f(const Eigen::Vector3f&)> f)
+      : f_(std::move(f)) {}
+  bool Radiance(const Eigen::Vector3f& x, const Eigen::Vector3f&, const Eigen::Vector3f&,
+                Eigen::Vector3f* L) const override {
+    *L = f_(x);
+    return true;
+  }
+
+ private:
+  std::function<Eigen::Vector3f(const Eigen::Vector3f&)> f_;
+};
+
+std::shared_ptr<const geometry::TriangleMesh> Room() {
+  auto m = std::make_shared<geometry::TriangleMesh>();
+  geometry::AddBox(m.get(), {-2, -2, 0}, {2, 2, 2.5});
+  for (auto& t : m->triangles) std::swap(t[1], t[2]);
+  return m;
+}
+
+VirtualObject Object(geometry::TriangleMesh mesh, Material mat, const char* name = "obj") {
+  VirtualObject o;
+  o.name = name;
+  o.mesh = std::make_shared<const geometry::TriangleMesh>(std::move(mesh));
+  o.material = mat;
+  return o;
+}
+
+geometry::TriangleMesh Cube(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  geometry::TriangleMesh m;
+  geometry::AddBox(&m, lo, hi);
+  return m;
+}
+
+io::CameraIntrinsics Intrinsics(int w = 96, int h = 72) {
+  return {w, h, 80.0, 80.0, (w - 1) / 2.0, (h - 1) / 2.0, {}};
+}
+
+Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ());
+  if (x.norm() < 1e-6) x = Eigen::Vector3d::UnitX();
+  x.normalize();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = x;
+  T.linear().col(1) = z.cross(x);
+  T.linear().col(2) = z;
+  T.translation() = eye;
+  return T;
+}
+
+Eigen::Vector3f At(const cv::Mat& bgr, int v, int u) {
+  const cv::Vec3f c = bgr.at<cv::Vec3f>(v, u);
+  return {c[2], c[1], c[0]};
+}
+
+TEST(Furnace, LambertianSphereReturnsRhoTimesL) {
+  const Eigen::Vector3f rho(0.7f, 0.5f, 0.3f), L(2.0f, 1.5f, 1.0f);
+  Material m;
+  m.albedo = rho;
+  const ArScene scene(Room(), {Object(geometry::UvSphere({0, 0, 1}, 0.3f, 64), m)});
+  const FunctionRadiance uniform([&](const Eigen::Vector3f&) { return L; });
+  const geometry::PixelRayTable rays(Intrinsics());
+  RenderParams p;
+  p.spp = 4;
+  const auto img = RenderDifferential(scene, uniform, rays, LookAt({0, -1.5, 1}, {0, 0, 1}), p);
+  int checked = 0;
+  for (int v = 0; v < img.M.rows; ++v) {
+    for (int u = 0; u < img.M.cols; ++u) {
+      if (img.M.at<float>(v, u) != 1.0f) continue;
+      // Every bounce off a convex object reaches the uniform room at once: exact, no noise.
+      EXPECT_NEAR((At(img.added, v, u) - rho.cwiseProduct(L)).cwiseAbs().maxCoeff(), 0, 1e-5);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 500);
+}
+
+TEST(Furnace, GgxReflectsNoMoreThanItReceives) {
+  // Importance-sampled weights against an independent uniform-hemisphere estimate of
+  // integral f cos, for a white metal and a dielectric: both agree, and neither exceeds 1.
+  std::mt19937 gen(3);
+  std::uniform_real_distribution<float> U(0, 1);
+  for (float roughness : {0.2f, 0.5f, 0.9f}) {
+    for (float metallic : {0.0f, 1.0f}) {
+      Material m;
+      m.type = MaterialType::kGlossy;
+      m.albedo = Eigen::Vector3f::Ones();
+      m.roughness = roughness;
+      m.metallic = metallic;
+      const Eigen::Vector3f wo = Eigen::Vector3f(0.5f, 0.1f, 0.8f).normalized();
+      double is = 0, uni = 0;
+      const int n = 400000;
+      for (int i = 0; i < n; ++i) {
+        BsdfSample s;
+        if (SampleBsdf(m, wo, {U(gen), U(gen), U(gen)}, &s)) is += s.weight.x();
+        const float z = U(gen), phi = 2 * static_cast<float>(M_PI) * U(gen);
+        const float r = std::sqrt(std::max(0.0f, 1 - z * z));
+        const Eigen::Vector3f wi(r * std::cos(phi), r * std::sin(phi), z);
+        uni += EvalBsdf(m, wo, wi).x() * z * 2 * M_PI;
+      }
+      is /= n;
+      uni /= n;
+      EXPECT_LE(is, 1.0 + 0.01) << "roughness " << roughness << " metallic " << metallic;
+      // Single-scatter GGX loses energy as roughness grows (Kulla & Conty 2017), never all.
+      EXPECT_GT(is, roughness < 0.3f ? 0.95 : roughness < 0.6f ? 0.8 : 0.4);
+      EXPECT_NEAR(is, uni, 0.03 * uni) << "pdf consistent with the sampled directions";
+    }
+  }
+}
+
+TEST(Mirror, ReflectionIsExact) {
+  // A horizontal mirror square; the room's radiance varies with position, so any error in the
+  // reflected direction shows.
+  geometry::TriangleMesh quad;
+  quad.vertices = {{-0.5f, -0.5f, 0.5f}, {0.5f, -0.5f, 0.5f}, {0.5f, 0.5f, 0.5f}, {-0.5f, 0.5f, 0.5f}};
+  quad.triangles = {{0, 1, 2}, {0, 2, 3}};
+  Material m;
+  m.type = MaterialType::kMirror;
+  m.albedo = Eigen::Vector3f(0.9f, 0.8f, 0.7f);
+  const ArScene scene(Room(), {Object(quad, m)});
+  auto f = [](const Eigen::Vector3f& x) {
+    return Eigen::Vector3f(1 + 0.2f * x.x(), 1 + 0.3f * x.y(), 0.5f + 0.1f * x.z());
+  };
+  const FunctionRadiance field(f);
+  const geometry::PixelRayTable rays(Intrinsics());
+  const Eigen::Isometry3d T = LookAt({0.3, -1.2, 1.4}, {0, 0, 0.5});
+  RenderParams p;
+  p.spp = 1;
+  p.jitter = false;
+  const auto img = RenderDifferential(scene, field, rays, T, p);
+  int checked = 0;
+  for (int v = 0; v < img.M.rows; ++v) {
+    for (int u = 0; u < img.M.cols; ++u) {
+      if (img.M.at<float>(v, u) != 1.0f) continue;
+      // Analytic: hit z = 0.5, flip d.z, intersect the room box.
+      const Eigen::Vector3d o = T.translation();
+      const Eigen::Vector3d d = (T.linear() * rays.Direction(u, v).cast<double>()).normalized();
+      const double t = (0.5 - o.z()) / d.z();
+      const Eigen::Vector3d x = o + t * d;
+      const Eigen::Vector3d r(d.x(), d.y(), -d.z());
+      double t_exit = 1e30;
+      const Eigen::Vector3d lo(-2, -2, 0), hi(2, 2, 2.5);
+      for (int a = 0; a < 3; ++a) {
+        if (r[a] > 0) t_exit = std::min(t_exit, (hi[a] - x[a]) / r[a]);
+        if (r[a] < 0) t_exit = std::min(t_exit, (lo[a] - x[a]) / r[a]);
+      }
+      const Eigen::Vector3f expected = m.albedo.cwiseProduct(f((x + t_exit * r).cast<float>()));
+      EXPECT_NEAR((At(img.added, v, u) - expected).cwiseAbs().maxCoeff(), 0, 2e-4);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 300);
+}
+
+cv::Mat NoiseFrame(int w, int h) {
+  cv::Mat bgr(h, w, CV_8UC3);
+  cv::randu(bgr, cv::Scalar::all(0), cv::Scalar::all(256));
+  return bgr;
+}
+
+TEST(Composite, WithoutObjectsEqualsTheFrameBitForBit) {
+  io::CameraCalibration calib;
+  calib.intrinsics = Intrinsics();
+  ArRenderer r(Room(), {});
+  const cv::Mat bgr = NoiseFrame(96, 72);
+  const FunctionRadiance unused([](const Eigen::Vector3f&) { return Eigen::Vector3f::Ones(); });
+  auto field = std::shared_ptr<const illum::RadianceField>();  // not even a field is needed
+  const ArFrame f = r.Render(bgr, calib, LookAt({0, -1.5, 1}, {0, 0, 1}), field, 0);
+  EXPECT_FALSE(f.traced);
+  EXPECT_EQ(cv::norm(f.composite_bgr8, bgr, cv::NORM_INF), 0);
+}
+
+TEST(Composite, PixelsTheObjectsDoNotReachKeepTheirCodes) {
+  Material m;
+  const ArScene scene(Room(), {Object(Cube({-0.1f, -0.1f, 0}, {0.1f, 0.1f, 0.2f}), m)});
+  const FunctionRadiance field([](const Eigen::Vector3f&) { return Eigen::Vector3f::Ones(); });
+  io::CameraCalibration calib;
+  calib.intrinsics = Intrinsics();
+  const geometry::PixelRayTable rays(calib.intrinsics);
+  const Eigen::Isometry3d T = LookAt({0, -1.5, 1.0}, {0, 0, 0.1});
+  const auto img = RenderDifferential(scene, field, rays, T, RenderParams{});
+  const cv::Mat bgr = NoiseFrame(96, 72);
+  const cv::Mat out = CompositeBgr8(bgr, img.added, img.M, img.a, io::ColorLinearizer(calib));
+  size_t untouched = 0, changed = 0;
+  for (int v = 0; v < bgr.rows; ++v) {
+    for (int u = 0; u < bgr.cols; ++u) {
+      if (img.M.at<float>(v, u) == 0 && img.a.at<float>(v, u) == 0) {
+        ASSERT_EQ(out.at<cv::Vec3b>(v, u), bgr.at<cv::Vec3b>(v, u));
+        ++untouched;
+      } else {
+        changed += out.at<cv::Vec3b>(v, u) != bgr.at<cv::Vec3b>(v, u);
+      }
+    }
+  }
+  EXPECT_GT(untouched, 3000u);
+  EXPECT_GT(changed, 50u);
+}
+
+// Bright wall at x = +2, dim elsewhere: light comes from one side.
+Eigen::Vector3f OneSided(const Eigen::Vector3f& x) {
+  return x.x() > 1.99f ? Eigen::Vector3f::Constant(5.0f) : Eigen::Vector3f::Constant(0.1f);
+}
+
+DifferentialImage Occluder(float albedo, int spp) {
+  Material m;
+  m.albedo = Eigen::Vector3f::Constant(albedo);
+  // Floor-standing cube; the local box (x 1.6) covers the floor around it.
+  const ArScene scene(Room(), {Object(Cube({-0.15f, -0.15f, 0}, {0.15f, 0.15f, 0.3f}), m)}, 1.6);
+  const FunctionRadiance field(OneSided);
+  const geometry::PixelRayTable rays(Intrinsics());
+  RenderParams p;
+  p.spp = spp;
+  p.rho = Eigen::Vector3f::Constant(0.6f);
+  return RenderDifferential(scene, field, rays, LookAt({0, -1.2, 1.2}, {0, 0, 0}), p);
+}
+
+TEST(Occluder, BlackOnlyDarkensWhiteAlsoBrightens) {
+  const auto black = Occluder(0.0f, 64);
+  const auto white = Occluder(1.0f, 64);
+  float black_min = 0, black_max = -1, white_max = 0;
+  for (int v = 0; v < black.M.rows; ++v) {
+    for (int u = 0; u < black.M.cols; ++u) {
+      if (black.M.at<float>(v, u) > 0 || black.a.at<float>(v, u) == 0) continue;
+      const Eigen::Vector3f d = At(black.added, v, u);
+      black_min = std::min(black_min, d.minCoeff());
+      black_max = std::max(black_max, d.maxCoeff());
+      if (white.M.at<float>(v, u) == 0) white_max = std::max(white_max, At(white.added, v, u).maxCoeff());
+    }
+  }
+  EXPECT_LT(black_min, -0.05f) << "the black cube casts a shadow";
+  EXPECT_LE(black_max, 1e-6f) << "and never brightens anything";
+  EXPECT_GT(white_max, 0.02f) << "the white cube lights the floor beside it";
+}
+
+TEST(Culling, OnlyPixelsThatCanSeeTheLocalRegionAreTraced) {
+  Material diffuse;
+  const std::vector<VirtualObject> objs = {
+      Object(Cube({-0.1f, -0.1f, 0}, {0.1f, 0.1f, 0.2f}), diffuse)};
+  const ArScene scene(Room(), objs);
+  const FunctionRadiance field([](const Eigen::Vector3f&) { return Eigen::Vector3f::Ones(); });
+  const geometry::PixelRayTable rays(Intrinsics());
+  const Eigen::Isometry3d T = LookAt({0.4, -1.5, 1.0}, {0, 0, 0.1});
+  const auto img = RenderDifferential(scene, field, rays, T, RenderParams{});
+  const cv::Mat cov = LocalCoverage(scene, rays, T);
+  EXPECT_EQ(img.stats.pixels_traced, static_cast<uint64_t>(cv::countNonZero(cov)));
+  EXPECT_LT(img.stats.pixels_traced, img.stats.pixels / 4);
+  EXPECT_EQ(img.stats.specular_events, 0u) << "diffuse objects spawn no specular work";
+  // Brute force: every pixel whose centre ray enters the local box is covered.
+  const Eigen::AlignedBox3f box = scene.local_box();
+  size_t enter = 0;
+  for (int v = 0; v < rays.height(); ++v) {
+    for (int u = 0; u < rays.width(); ++u) {
+      const Eigen::Vector3f o = T.translation().cast<float>();
+      const Eigen::Vector3f d = T.linear().cast<float>() * rays.Direction(u, v);
+      float t0 = 0, t1 = 1e30f;
+      for (int a = 0; a < 3; ++a) {
+        float ta = (box.min()[a] - o[a]) / d[a], tb = (box.max()[a] - o[a]) / d[a];
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(t0, ta);
+        t1 = std::min(t1, tb);
+      }
+      if (t0 <= t1) {
+        ++enter;
+        EXPECT_TRUE(cov.at<uint8_t>(v, u)) << u << "," << v;
+      }
+      if (!cov.at<uint8_t>(v, u)) {
+        EXPECT_EQ(img.M.at<float>(v, u), 0);
+        EXPECT_EQ(img.a.at<float>(v, u), 0);
+      }
+    }
+  }
+  EXPECT_GT(enter, 100u);
+  Material mirror;
+  mirror.type = MaterialType::kMirror;
+  const ArScene shiny(Room(), {Object(Cube({-0.1f, -0.1f, 0}, {0.1f, 0.1f, 0.2f}), mirror)});
+  EXPECT_GT(RenderDifferential(shiny, field, rays, T, RenderParams{}).stats.specular_events, 0u);
+}
+
+TEST(HdrFit, RecoversRhoAndAlphaLoss) {
+  std::mt19937 gen(5);
+  std::uniform_real_distribution<float> U(0, 1);
+  std::normal_distribution<float> noise(0, 0.003f);
+  const Eigen::Vector3f rho(0.6f, 0.45f, 0.3f);
+  const float alpha = 2.5f;
+  std::vector<HdrObservation> obs;
+  for (int i = 0; i < 300; ++i) {
+    HdrObservation o;
+    o.A = Eigen::Vector3f(U(gen), U(gen), U(gen)) * 0.5f + Eigen::Vector3f::Constant(0.1f);
+    o.B = Eigen::Vector3f::Constant(0.05f + 0.2f * U(gen));  // the lamp's share of the view
+    o.I_B = rho.cwiseProduct(o.A + alpha * o.B) + Eigen::Vector3f(noise(gen), noise(gen), noise(gen));
+    if (i % 20 == 0) o.I_B *= 3.0f;  // outliers: the L1 fit shrugs them off
+    obs.push_back(o);
+  }
+  HdrFitParams p;
+  const HdrFitResult r = FitRhoAlpha(obs, p, true);
+  EXPECT_TRUE(r.alpha_identified);
+  EXPECT_NEAR(r.alpha_loss, alpha, 0.05f);
+  EXPECT_LT((r.rho - rho).cwiseAbs().maxCoeff(), 0.01f);
+  // Without saturated models B = 0: alpha_loss stays at its floor, rho is still recovered.
+  for (auto& o : obs) {
+    o.I_B = rho.cwiseProduct(o.A);
+    o.B.setZero();
+  }
+  const HdrFitResult r2 = FitRhoAlpha(obs, p, true);
+  EXPECT_FALSE(r2.alpha_identified);
+  EXPECT_LT((r2.rho - rho).cwiseAbs().maxCoeff(), 1e-3f);
+  EXPECT_THROW(FitRhoAlpha({}, p, true), std::invalid_argument);
+}
+
+double Rmse(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  double s = 0;
+  size_t n = 0;
+  for (int v = 0; v < a.rows; ++v) {
+    for (int u = 0; u < a.cols; ++u) {
+      if (!mask.at<uint8_t>(v, u)) continue;
+      const cv::Vec3f d = a.at<cv::Vec3f>(v, u) - b.at<cv::Vec3f>(v, u);
+      s += d.dot(d);
+      n += 3;
+    }
+  }
+  return std::sqrt(s / std::max<size_t>(1, n));
+}
+
+TEST(Denoiser, LowersTheErrorAgainstAConvergedReference) {
+  const auto reference = Occluder(0.8f, 1024);
+  const auto noisy = Occluder(0.8f, 2);
+  cv::Mat mask = (noisy.a > 0);
+  const double before = Rmse(noisy.added, reference.added, mask);
+  ATrousParams ap;
+  ap.focal_px = 80;
+  const cv::Mat filtered = ATrousFilter(noisy.added, noisy, ap);
+  const double after = Rmse(filtered, reference.added, mask);
+  EXPECT_LT(after, 0.6 * before) << "a-trous: " << before << " -> " << after;
+  std::cout << "rmse: noisy " << before << ", a-trous " << after << "\n";
+  // Temporal accumulation over a static camera: new numbers each frame.
+  Material m;
+  m.albedo = Eigen::Vector3f::Constant(0.8f);
+  const ArScene scene(Room(), {Object(Cube({-0.15f, -0.15f, 0}, {0.15f, 0.15f, 0.3f}), m)}, 1.6);
+  const FunctionRadiance field(OneSided);
+  const geometry::PixelRayTable rays(Intrinsics());
+  const Eigen::Isometry3d T = LookAt({0, -1.2, 1.2}, {0, 0, 0});
+  TemporalAccumulator acc;
+  cv::Mat accumulated;
+  for (int f = 0; f < 12; ++f) {
+    RenderParams p;
+    p.spp = 2;
+    p.rho = Eigen::Vector3f::Constant(0.6f);
+    p.frame = static_cast<uint64_t>(f);
+    const auto img = RenderDifferential(scene, field, rays, T, p);
+    accumulated = acc.Accumulate(img.added, img, Intrinsics(), T);
+  }
+  EXPECT_GT(acc.last_reuse(), 0.95);
+  const double temporal = Rmse(accumulated, reference.added, mask);
+  EXPECT_LT(temporal, 0.6 * before) << "temporal: " << before << " -> " << temporal;
+  std::cout << "rmse: temporal (12 frames) " << temporal << "\n";
+}
+
+TEST(VirtualSceneFile, ErrorsNameTheFileTheObjectAndTheField) {
+  const fs::path dir = fs::temp_directory_path() / "relume_scene_file_test";
+  fs::create_directories(dir);
+  auto expect_error = [&](const std::string& text, const std::string& needle) {
+    const fs::path p = dir / "s.yaml";
+    std::ofstream(p) << text;
+    try {
+      LoadVirtualScene(p.string());
+      ADD_FAILURE() << "no error for: " << text;
+    } catch (const SceneFileError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+    }
+  };
+  expect_error("objects:\n  - name: a\n    primitive: {box: {}}\n    material: {type: velvet}\n",
+               "material.type");
+  expect_error("objects:\n  - name: a\n    material: {type: diffuse}\n", "'mesh' or 'primitive'");
+  expect_error("objects:\n  - name: a\n    mesh: nothere.ply\n    material: {type: diffuse}\n",
+               "nothere.ply");
+  expect_error("objects:\n  - name: a\n    primitive: {box: {}}\n    material: {type: glossy, "
+               "roughness: 2}\n",
+               "roughness");
+  expect_error("objects:\n  - name: a\n    primitive: {box: {}}\n    translation_m: [1, 2]\n    "
+               "material: {type: diffuse}\n",
+               "translation_m");
+  EXPECT_THROW(LoadVirtualScene((dir / "missing.yaml").string()), SceneFileError);
+  const auto objs = LoadVirtualScene(std::string(RELUME_SOURCE_DIR) +
+                                     "/launch/default_scene/objects.yaml");
+  ASSERT_EQ(objs.size(), 3u);
+  EXPECT_EQ(objs[0].material.type, MaterialType::kMirror);
+  EXPECT_NEAR(objs[1].world_from_object.translation().z(), 0.83, 1e-9);
+}
+
+TEST(VirtualSceneFile, ReadsTheReferenceDatasetsObjectsJson) {
+  const fs::path p = fs::path(RELUME_SHARED_DATA_DIR) / "room_a" / "virtual" / "objects.json";
+  if (!fs::exists(p)) GTEST_SKIP() << "reference data not found at " << p;
+  const auto objs = LoadVirtualScene(p.string());
+  ASSERT_EQ(objs.size(), 3u);
+  EXPECT_EQ(objs[0].material.type, MaterialType::kMirror);
+  EXPECT_EQ(objs[1].material.type, MaterialType::kDiffuse);
+  EXPECT_EQ(objs[2].material.type, MaterialType::kGlossy);
+  EXPECT_FLOAT_EQ(objs[2].material.roughness, 0.25f);
+  EXPECT_FLOAT_EQ(objs[2].material.metallic, 1.0f);
+  EXPECT_GT(objs[1].mesh->triangles.size(), 10000u);
+}
+
+TEST(CornerNormals, SmoothOnASphereSharpOnACube) {
+  const auto sphere = geometry::UvSphere({0, 0, 0}, 1.0f, 32);
+  const auto n = CornerNormals(sphere, 60);
+  for (size_t t = 0; t < sphere.triangles.size(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3f radial = sphere.vertices[sphere.triangles[t][k]].normalized();
+      EXPECT_GT(n[3 * t + k].dot(radial), 0.995f);
+    }
+  }
+  const auto cube = Cube({0, 0, 0}, {1, 1, 1});
+  const auto c = CornerNormals(cube, 60);
+  for (size_t t = 0; t < cube.triangles.size(); ++t) {
+    const auto& tri = cube.triangles[t];
+    const Eigen::Vector3f face = (cube.vertices[tri[1]] - cube.vertices[tri[0]])
+                                     .cross(cube.vertices[tri[2]] - cube.vertices[tri[0]])
+                                     .normalized();
+    for (int k = 0; k < 3; ++k) EXPECT_GT(c[3 * t + k].dot(face), 0.9999f);
+  }
+}
+
+}  // namespace
+}  // namespace relume::render

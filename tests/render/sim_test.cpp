@@ -1,0 +1,132 @@
+// The camera simulator and the embedded default job.
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "lib/geometry/mesh_io.h"
+#include "lib/graph/executor.h"
+#include "lib/graph/graph.h"
+#include "lib/graph/launch_file.h"
+#include "lib/illum/illumination_learner.h"
+#include "lib/illum/model_file.h"
+#include "lib/render/sampling.h"
+#include "lib/render/sim_path_tracer.h"
+#include "lib/render/sim_scene.h"
+
+namespace relume::render {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kScene = std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml";
+
+TEST(SimPathTracer, FurnaceOfEmittersSumsTheBounces) {
+  // A closed box that emits Le everywhere with albedo rho: with D bounces, L = Le sum_k<=D rho^k.
+  const fs::path p = fs::temp_directory_path() / "relume_furnace_scene.yaml";
+  std::ofstream(p) << "parts:\n  - name: shell\n    box: {min_m: [-1, -1, -1], max_m: [1, 1, 1], "
+                      "inward: true}\n    albedo: [0.5, 0.5, 0.5]\n    emission: [1, 1, 1]\n";
+  const SimPathTracer tracer(std::make_shared<const SimScene>(LoadSimScene(p.string())));
+  for (int bounces : {0, 1, 3}) {
+    SimRenderParams params;
+    params.max_bounces = bounces;
+    double sum = 0;
+    const int n = 20000;
+    for (int i = 0; i < n; ++i) {
+      const SampleStream rng(1, 0, static_cast<uint64_t>(i), 0);
+      const Eigen::Vector3f d = Eigen::Vector3f(rng.Get(5) - 0.5f, rng.Get(6) - 0.5f, rng.Get(7) - 0.5f);
+      sum += tracer.Radiance(geometry::Ray{Eigen::Vector3f(0.1f, 0.2f, -0.3f), d.normalized(), 0, 1e30f},
+                             params, 0, static_cast<uint64_t>(i), 0)
+                 .x();
+    }
+    double expected = 0;
+    for (int k = 0; k <= bounces; ++k) expected += std::pow(0.5, k);
+    EXPECT_NEAR(sum / n, expected, 0.02 * expected) << bounces << " bounces";
+  }
+}
+
+TEST(SimScene, ShippedRoomMeshIsTheScenesGeometry) {
+  const SimScene s = LoadSimScene(kScene);
+  const geometry::TriangleMesh ply =
+      geometry::LoadMesh(std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/room.ply");
+  ASSERT_EQ(ply.triangles.size(), s.mesh.triangles.size())
+      << "regenerate with: relume sim-mesh launch/default_scene/scene.yaml "
+         "launch/default_scene/room.ply";
+  auto centroids = [](const geometry::TriangleMesh& m) {
+    std::vector<std::array<float, 3>> c;
+    for (const auto& t : m.triangles) {
+      const Eigen::Vector3f x = (m.vertices[t[0]] + m.vertices[t[1]] + m.vertices[t[2]]) / 3;
+      c.push_back({std::round(x.x() * 1e4f), std::round(x.y() * 1e4f), std::round(x.z() * 1e4f)});
+    }
+    std::sort(c.begin(), c.end());
+    return c;
+  };
+  EXPECT_EQ(centroids(ply), centroids(s.mesh));
+}
+
+TEST(SimScene, ErrorsNameTheFileAndThePart) {
+  const fs::path p = fs::temp_directory_path() / "relume_bad_scene.yaml";
+  std::ofstream(p) << "parts:\n  - name: lamp\n    quad: {corner_m: [0, 0, 0], edge_u_m: [1, 0, 0]}\n";
+  try {
+    LoadSimScene(p.string());
+    FAIL() << "no error";
+  } catch (const SceneFileError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(p.string()), std::string::npos) << m;
+    EXPECT_NE(m.find("lamp"), std::string::npos) << m;
+    EXPECT_NE(m.find("edge_v_m"), std::string::npos) << m;
+  }
+}
+
+TEST(DefaultJob, LearnsTheSimulatedRoomAndRendersArFrames) {
+  const fs::path out = fs::temp_directory_path() / "relume_default_job";
+  fs::remove_all(out);
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+      std::string(RELUME_SOURCE_DIR) + "/launch/default.yaml",
+      {{"out", out.string()}, {"frames", "16"}, {"learn_frames", "12"}})));
+  ASSERT_TRUE(r.ok) << r.error;
+  for (int i = 0; i < 16; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "ar_%04d.png", i);
+    const cv::Mat ar = cv::imread((out / "ar" / name).string());
+    ASSERT_FALSE(ar.empty()) << name;
+  }
+  nlohmann::json j;
+  std::ifstream(out / "ar_summary.json") >> j;
+  EXPECT_EQ(j["frames_rendered"].get<int>(), 4);
+  EXPECT_EQ(j["frames_passed_through"].get<int>(), 12);
+  EXPECT_EQ(j["objects"].get<int>(), 3);
+  ASSERT_TRUE(j.contains("hdr"));
+  // Independent answer for the learning: the simulator's own path tracer, converged at each
+  // sampled model's centre, seen along its normal.
+  illum::IlluminationLearner l;
+  illum::LoadModels((out / "models.bin").string(), &l);
+  ASSERT_GT(l.models(), 1000u);
+  const SimPathTracer tracer(std::make_shared<const SimScene>(LoadSimScene(kScene)));
+  SimRenderParams params;
+  std::vector<double> rel;
+  for (size_t i = 0; i < l.models(); i += l.models() / 150) {
+    const auto& m = l.model(i);
+    Eigen::Vector3d L;
+    if (!l.Query(m.x_c, m.N_c, &L)) continue;
+    const Eigen::Vector3f origin = m.x_c.cast<float>() + 0.05f * m.N_c;
+    Eigen::Vector3f truth = Eigen::Vector3f::Zero();
+    for (int s = 0; s < 256; ++s) {
+      truth += tracer.Radiance(geometry::Ray{origin, -m.N_c, 0, 1e30f}, params, 99, i, s);
+    }
+    truth /= 256;
+    if (truth.maxCoeff() >= 0.95f) continue;  // saturated in the camera: not learnable
+    rel.push_back((L.cast<float>() - truth).norm() / std::max(0.02f, truth.norm()));
+  }
+  ASSERT_GT(rel.size(), 100u);
+  std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());
+  EXPECT_LT(rel[rel.size() / 2], 0.1) << "median relative error of the learned radiance";
+}
+
+}  // namespace
+}  // namespace relume::render
