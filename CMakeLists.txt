@@ -39,6 +39,7 @@ message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_W
 
 # ---- lib/: algorithms, no graph knowledge except lib/graph itself ----
 add_library(relume_lib STATIC
+  lib/eval/scoring.cpp
   lib/geometry/embree_scene.cpp
   lib/geometry/mesh_icp.cpp
   lib/geometry/mesh_io.cpp
@@ -120,7 +121,7 @@ add_library(relume_nodes OBJECT ${RELUME_NODE_SOURCES})
 target_link_libraries(relume_nodes PUBLIC relume_lib)
 
 # ---- apps/relume: the CLI ----
-add_library(relume_cli STATIC apps/relume/cli.cpp)
+add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp)
 target_link_libraries(relume_cli PUBLIC relume_lib CLI11::CLI11)
 add_executable(relume apps/relume/main.cpp)
 target_link_libraries(relume PRIVATE relume_cli relume_nodes)

@@ -7,7 +7,7 @@ required=(
   build-essential cmake pkg-config git
   libopencv-dev libyaml-cpp-dev libeigen3-dev nlohmann-json3-dev libcli11-dev
   libembree-dev libtbb-dev libceres-dev libflann-dev libglm-dev libopenexr-dev libassimp-dev
-  libgtest-dev libgmock-dev libbenchmark-dev xvfb
+  libgtest-dev libgmock-dev libbenchmark-dev xvfb gnuplot-nox
 )
 # Optional hardware back-ends: installed when the archive has them, never fatal.
 optional=(libv4l-dev libcamera-dev)

@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "apps/relume/evaluate.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/trajectory_metrics.h"
 #include "lib/graph/executor.h"
@@ -123,6 +124,18 @@ int RelumeMain(int argc, char** argv) {
   sim_mesh->add_option("scene", sim_scene_path, "scene file (YAML)")->required();
   sim_mesh->add_option("out", sim_mesh_out, "PLY file to write")->required();
 
+  auto* evaluate = app.add_subcommand(
+      "evaluate", "Learn a reference sequence, score the estimate and AR composites at its eval "
+                  "views against baselines; write report.json and report.html");
+  std::string eval_dataset, eval_out;
+  std::vector<std::string> eval_overrides;
+  evaluate->add_option("--dataset", eval_dataset, "sequence folder (TUM layout + calib, mesh, eval)")
+      ->required();
+  evaluate->add_option("--out", eval_out, "output folder")->required();
+  evaluate->add_option("args", eval_overrides,
+                       "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
+                       "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -156,6 +169,7 @@ int RelumeMain(int argc, char** argv) {
     if (!metrics_json.empty()) std::ofstream(metrics_json) << j.dump(2) << "\n";
     return m.matched > 0 ? 0 : 1;
   }
+  if (*evaluate) return Evaluate(eval_dataset, eval_out, eval_overrides);
   if (*sim_mesh) {
     try {
       geometry::SaveMeshPly(render::LoadSimScene(sim_scene_path).mesh, sim_mesh_out);

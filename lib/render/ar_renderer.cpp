@@ -39,7 +39,7 @@ HdrCompensation ArRenderer::hdr() const {
 ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const io::CameraCalibration& calib,
                            const Eigen::Isometry3d& world_from_camera,
                            const std::shared_ptr<const illum::RadianceField>& field,
-                           uint64_t frame_index) {
+                           uint64_t frame_index, const DistantRadiance* distant_override) {
   const auto t0 = std::chrono::steady_clock::now();
   ArFrame out;
   if (!scene_->has_virtual() || !field) {
@@ -80,7 +80,8 @@ ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const io::CameraCalib
     rp.rho = fit_->rho;
   }
   const FieldRadiance distant(field, hdr());
-  out.diff = RenderDifferential(*scene_, distant, *rays_, world_from_camera, rp);
+  out.diff = RenderDifferential(*scene_, distant_override ? *distant_override : distant, *rays_,
+                                world_from_camera, rp);
   out.render_ms = out.diff.stats.ms;
   out.traced = true;
   const auto td = std::chrono::steady_clock::now();

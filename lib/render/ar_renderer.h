@@ -52,12 +52,14 @@ class ArRenderer {
   void Place(const std::vector<VirtualObject>& objects);
   ArFrame Render(const cv::Mat& background_bgr8, const io::CameraCalibration& calibration,
                  const Eigen::Isometry3d& world_from_camera,
-                 const std::shared_ptr<const illum::RadianceField>& field, uint64_t frame_index);
+                 const std::shared_ptr<const illum::RadianceField>& field, uint64_t frame_index,
+                 const DistantRadiance* distant_override = nullptr);
 
   const ArScene* scene() const { return scene_.get(); }
   const std::optional<HdrFitResult>& fit() const { return fit_; }
   const ArRendererParams& params() const { return params_; }
-  // The distant radiance the last frame used (HDR compensation applied).
+  // The HDR compensation in use (from the fit). distant_override, when given, replaces the
+  // learned field at distant hits (the environment-map baseline); the fit still uses the field.
   HdrCompensation hdr() const;
 
  private:

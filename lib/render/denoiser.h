@@ -21,7 +21,7 @@ struct ATrousParams {
   int iterations = 5;
   float sigma_color = 4.0f;     // colour stop, in local standard deviations of the noise
   float sigma_normal = 0.3f;    // on |n_p - n_q|
-  float sigma_position = 2.0f;  // in tap spacings: step pixels at the pixel's depth
+  float sigma_position = 4.0f;  // in tap spacings: step pixels at the pixel's depth
   float focal_px = 500.0f;      // the camera's, to turn pixels into metres
 };
 
