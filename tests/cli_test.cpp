@@ -93,3 +93,116 @@ TEST(Cli, HelpOnEachSubcommand) {
 
 }  // namespace
 }  // namespace relume::cli
+
+// ---- relume evaluate ----
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "lib/io/calibration_io.h"
+#include "lib/io/image_file.h"
+#include "lib/render/sim_path_tracer.h"
+
+namespace relume::cli {
+namespace {
+
+TEST(Evaluate, NamesTheFileADatasetLacks) {
+  const fs::path ds = fs::temp_directory_path() / "relume_eval_missing";
+  fs::remove_all(ds);
+  fs::create_directories(ds);
+  std::ofstream(ds / "rgb.txt") << "# nothing\n";
+  std::string err;
+  EXPECT_EQ(RunCli({"evaluate", "--dataset", ds.string(), "--out", (ds / "out").string()}, &err),
+            2);
+  EXPECT_NE(err.find((ds / "calib" / "camera.yaml").string()), std::string::npos) << err;
+  EXPECT_EQ(
+      RunCli({"evaluate", "--dataset", ds.string(), "--out", (ds / "out").string(), "colour=blue"},
+             &err),
+      2);
+  EXPECT_NE(err.find("colour"), std::string::npos) << err;
+}
+
+TEST(Evaluate, EndToEndOnASimulatedSequenceAndAnIndependentScorer) {
+  const fs::path tmp = fs::temp_directory_path() / "relume_eval_sim";
+  fs::remove_all(tmp);
+  ASSERT_EQ(
+      RunCli({"run", std::string(RELUME_SOURCE_DIR) + "/launch/default.yaml",
+              "out=" + (tmp / "job").string(), "frames=10", "learn_frames=10", "--stats", ""}),
+      0);
+  const fs::path ds = tmp / "job" / "sequence";
+  fs::create_directories(ds / "mesh");
+  fs::create_directories(ds / "eval");
+  fs::copy_file(std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/room.ply",
+                ds / "mesh" / "scene.ply");
+  // One held-out view: the first frame's pose, rendered converged by the simulator itself.
+  const Eigen::Vector3d p(0.9, 0, 1.4), z = Eigen::Vector3d(std::cos(0.6), std::sin(0.6), 0);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  T.linear().col(0) = x;
+  T.linear().col(1) = z.cross(x);
+  T.linear().col(2) = z;
+  T.translation() = p;
+  nlohmann::json views = nlohmann::json::array();
+  nlohmann::json pose = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) {
+    pose.push_back({T.matrix()(r, 0), T.matrix()(r, 1), T.matrix()(r, 2), T.matrix()(r, 3)});
+  }
+  views.push_back({{"name", "view0"}, {"pose", pose}});
+  std::ofstream(ds / "eval" / "views.json") << views.dump();
+  const io::CameraCalibration calib = io::LoadCalibration((ds / "calib" / "camera.yaml").string());
+  const render::SimPathTracer tracer(std::make_shared<const render::SimScene>(
+      render::LoadSimScene(std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml")));
+  render::SimRenderParams sp;
+  sp.spp = 32;
+  const render::SimFrame truth =
+      tracer.Render(geometry::PixelRayTable(calib.intrinsics), calib, T, sp, 1000);
+  io::WriteImage((ds / "eval" / "view0_real_linear.exr").string(), truth.radiance_bgr);
+  cv::imwrite((ds / "eval" / "view0_real.png").string(), truth.color_bgr8);
+
+  const fs::path out = tmp / "report";
+  std::string err, sout;
+  ASSERT_EQ(RunCli({"evaluate", "--dataset", ds.string(), "--out", out.string(), "eval_every=5"},
+                   &err, &sout),
+            0)
+      << err;
+  nlohmann::json r;
+  std::ifstream(out / "report.json") >> r;
+  for (const char* key : {"ms_per_frame_median", "ms_per_frame_p90", "models", "model_bytes"}) {
+    EXPECT_TRUE(r["learning"].contains(key)) << key;
+  }
+  EXPECT_GT(r["learning"]["models"].get<int>(), 500);
+  EXPECT_FALSE(r.contains("ar")) << "no virtual objects: no AR section";
+  ASSERT_GE(r["baselines"].size(), 5u);
+  for (const auto& b : r["baselines"]) {
+    for (const char* key : {"name", "psnr_mean", "bytes", "ms_per_frame_median"}) {
+      EXPECT_TRUE(b.contains(key)) << key;
+    }
+  }
+  // Independent scorer: the written estimate against the truth, on unsaturated pixels.
+  const cv::Mat est = io::ReadImage((out / "view0_estimate.exr").string());
+  const cv::Mat gt = truth.radiance_bgr;
+  double sq = 0;
+  size_t n = 0;
+  for (int v = 0; v < gt.rows; ++v) {
+    for (int u = 0; u < gt.cols; ++u) {
+      const cv::Vec3f g = gt.at<cv::Vec3f>(v, u), e = est.at<cv::Vec3f>(v, u);
+      if (!(std::max({g[0], g[1], g[2]}) < 1.0f) || !std::isfinite(e[0])) continue;
+      for (int k = 0; k < 3; ++k) sq += std::pow(static_cast<double>(e[k]) - g[k], 2);
+      n += 3;
+    }
+  }
+  ASSERT_GT(n, 3000u);
+  const double psnr = 10 * std::log10(1.0 / (sq / n));
+  EXPECT_NEAR(r["estimate"]["psnr_mean"].get<double>(), psnr, 0.05);
+  EXPECT_GT(psnr, 20.0) << "the learned estimate resembles the converged render";
+  const std::string html = [&] {
+    std::ifstream h(out / "report.html");
+    return std::string(std::istreambuf_iterator<char>(h), {});
+  }();
+  for (const char* png :
+       {"plot_learning.png", "plot_memory.png", "view0_estimate.png", "view0_error.png"}) {
+    EXPECT_NE(html.find(png), std::string::npos) << png;
+    EXPECT_TRUE(fs::exists(out / png)) << png;
+  }
+}
+}  // namespace
+}  // namespace relume::cli

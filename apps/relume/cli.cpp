@@ -125,16 +125,19 @@ int RelumeMain(int argc, char** argv) {
   sim_mesh->add_option("out", sim_mesh_out, "PLY file to write")->required();
 
   auto* evaluate = app.add_subcommand(
-      "evaluate", "Learn a reference sequence, score the estimate and AR composites at its eval "
-                  "views against baselines; write report.json and report.html");
+      "evaluate",
+      "Learn a reference sequence, score the estimate and AR composites at its eval "
+      "views against baselines; write report.json and report.html");
   std::string eval_dataset, eval_out;
   std::vector<std::string> eval_overrides;
-  evaluate->add_option("--dataset", eval_dataset, "sequence folder (TUM layout + calib, mesh, eval)")
+  evaluate
+      ->add_option("--dataset", eval_dataset, "sequence folder (TUM layout + calib, mesh, eval)")
       ->required();
   evaluate->add_option("--out", eval_out, "output folder")->required();
-  evaluate->add_option("args", eval_overrides,
-                       "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
-                       "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp");
+  evaluate->add_option(
+      "args", eval_overrides,
+      "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
+      "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp");
 
   try {
     app.parse(argc, argv);

@@ -226,9 +226,11 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       view.world_from_camera = Eigen::Isometry3d(M);
       const fs::path e = root / "eval";
       view.truth_linear = io::ReadImage(Need(e / (view.name + "_real_linear.exr"), "ground truth"));
-      view.real_bgr8 = cv::imread(Need(e / (view.name + "_real.png"), "AR background"), cv::IMREAD_COLOR);
+      view.real_bgr8 =
+          cv::imread(Need(e / (view.name + "_real.png"), "AR background"), cv::IMREAD_COLOR);
       if (has_objects) {
-        view.ar_bgr8 = cv::imread(Need(e / (view.name + "_ar.png"), "AR reference"), cv::IMREAD_COLOR);
+        view.ar_bgr8 =
+            cv::imread(Need(e / (view.name + "_ar.png"), "AR reference"), cv::IMREAD_COLOR);
       }
       if (view.truth_linear.type() != CV_32FC3 ||
           view.truth_linear.size() != cv::Size(rays.width(), rays.height()) ||
@@ -326,7 +328,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       const auto t2 = Clock::now();
       for (auto& v : voxels) {
         for (size_t i = 0; i < s.size(); ++i) {
-          if (!(s.flags[i] & geometry::kSampleRejectMask)) v.Add(s.position_world[i], s.radiance_linear[i]);
+          if (!(s.flags[i] & geometry::kSampleRejectMask))
+            v.Add(s.position_world[i], s.radiance_linear[i]);
         }
       }
       voxel_ms.push_back(cast_ms + Ms(t2) / std::max<size_t>(1, voxels.size()));
@@ -353,7 +356,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
   json report;
   report["dataset"] = fs::absolute(root).string();
   report["tracker"] = opt.tracker;
-  report["frames"] = {{"total", ds.frames.size()}, {"learned", frames_learned}, {"lost", frames_lost}};
+  report["frames"] = {
+      {"total", ds.frames.size()}, {"learned", frames_learned}, {"lost", frames_lost}};
   json view_json = json::array();
   std::vector<double> est_psnr;
   std::map<std::string, std::vector<double>> baseline_psnr;
@@ -369,7 +373,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
                  {"estimate", {{"rmse", s.rmse}, {"psnr", s.psnr}, {"coverage", s.coverage}}}};
       cv::imwrite((out / (v.name + "_estimate.png")).string(), Display(est, lin));
       cv::imwrite((out / (v.name + "_truth.png")).string(), Display(v.truth_linear, lin));
-      cv::imwrite((out / (v.name + "_error.png")).string(), eval::ErrorHeatMap(est, v.truth_linear, 0.1));
+      cv::imwrite((out / (v.name + "_error.png")).string(),
+                  eval::ErrorHeatMap(est, v.truth_linear, 0.1));
       json bj = json::object();
       for (size_t r = 1; r < runs.size(); ++r) {
         const auto sc = eval::ScoreEstimate(
@@ -379,7 +384,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
         baseline_psnr[runs[r].name].push_back(sc.psnr);
       }
       for (const auto& vox : voxels) {
-        const std::string name = "voxels_" + std::to_string(static_cast<int>(std::lround(vox.voxel_m() * 1000))) + "mm";
+        const std::string name =
+            "voxels_" + std::to_string(static_cast<int>(std::lround(vox.voxel_m() * 1000))) + "mm";
         const auto sc = eval::ScoreEstimate(
             eval::RenderEstimate(room, rays, v.world_from_camera, vox), v.truth_linear);
         bj[name] = {{"psnr", sc.psnr}, {"coverage", sc.coverage}, {"rmse", sc.rmse}};
@@ -435,8 +441,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       bg_changed.push_back(bg.psnr_changed);
       bg_all.push_back(bg.psnr_all);
       bar.Draw(++done);
-      const Eigen::Vector3f centre = opt.envmap_at == "objects" ? ar.scene()->local_box().center()
-                                                                : room_box.center();
+      const Eigen::Vector3f centre =
+          opt.envmap_at == "objects" ? ar.scene()->local_box().center() : room_box.center();
       const render::FieldRadiance fr(field, ar.hdr());
       const render::EnvironmentMap env = render::EnvironmentMap::Capture(room, fr, centre, 512);
       env_bytes = env.MemoryBytes();
@@ -474,7 +480,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
         r.Place(objects);
         // Same fitted HDR compensation as above: skip the fit by fixing rho; alpha from `ar`.
         const render::FieldRadiance distant(field, ar.hdr());
-        const render::ArFrame f = r.Render(v0.real_bgr8, calib, v0.world_from_camera, field, 0, &distant);
+        const render::ArFrame f =
+            r.Render(v0.real_bgr8, calib, v0.world_from_camera, field, 0, &distant);
         const eval::ArScore s = eval::ScoreAr(f.composite_bgr8, v0.ar_bgr8, v0.real_bgr8);
         spp_curve.push_back({{"spp", spps[k]},
                              {"denoise", dn},
@@ -516,7 +523,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
                          {"curve", runs[r].curve}});
   }
   for (const auto& vox : voxels) {
-    const std::string name = "voxels_" + std::to_string(static_cast<int>(std::lround(vox.voxel_m() * 1000))) + "mm";
+    const std::string name =
+        "voxels_" + std::to_string(static_cast<int>(std::lround(vox.voxel_m() * 1000))) + "mm";
     baselines.push_back({{"name", name},
                          {"kind", "estimate"},
                          {"voxel_m", vox.voxel_m()},
@@ -549,41 +557,51 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
     std::ofstream d(out / "learning_curve.dat");
     for (const auto& r : runs) {
       d << "# " << r.name << "\n";
-      for (const auto& c : r.curve) d << c["cumulative_s"] << " " << c["psnr_mean"] << " " << c["frames"] << "\n";
+      for (const auto& c : r.curve)
+        d << c["cumulative_s"] << " " << c["psnr_mean"] << " " << c["frames"] << "\n";
       d << "\n\n";
     }
     std::ofstream vx(out / "voxels.dat");
     for (const auto& b : baselines) {
-      if (b.contains("voxel_m")) vx << b["bytes"].get<double>() / 1e6 << " " << b["psnr_mean"] << " " << b["name"] << "\n";
+      if (b.contains("voxel_m"))
+        vx << b["bytes"].get<double>() / 1e6 << " " << b["psnr_mean"] << " " << b["name"] << "\n";
     }
     std::ofstream m(out / "memory.dat");
-    for (const auto& c : memory_curve) m << c["frames"] << " " << c["model_bytes"].get<double>() / 1e6 << "\n";
+    for (const auto& c : memory_curve)
+      m << c["frames"] << " " << c["model_bytes"].get<double>() / 1e6 << "\n";
     std::ofstream s(out / "render_curve.dat");
     for (bool dn : {false, true}) {
       s << "# denoise " << dn << "\n";
       for (const auto& c : spp_curve) {
-        if (c["denoise"].get<bool>() == dn) s << c["ms"] << " " << c["psnr_changed"] << " " << c["spp"] << "\n";
+        if (c["denoise"].get<bool>() == dn)
+          s << c["ms"] << " " << c["psnr_changed"] << " " << c["spp"] << "\n";
       }
       s << "\n\n";
     }
   }
   std::string gp =
       "set terminal pngcairo size 640,420\nset grid\n"
-      "set output 'plot_learning.png'\nset title 'Estimate error against cumulative learning time'\n"
+      "set output 'plot_learning.png'\nset title 'Estimate error against cumulative learning "
+      "time'\n"
       "set xlabel 'cumulative learning time (s)'\nset ylabel 'PSNR (dB), eval views'\n"
       "plot 'learning_curve.dat' index 0 with linespoints title 'adaptive bandwidth'";
   if (runs.size() > 1) gp += ", '' index 1 with linespoints title 'constant bandwidth'";
-  gp += "\nset output 'plot_voxels.png'\nset title 'Accuracy against memory'\nset xlabel 'memory (MB)'\n"
-        "set logscale x\nplot 'voxels.dat' using 1:2:3 with labels point pt 7 offset 0,1 title 'voxel volumes', "
-        "'-' using 1:2 with points pt 5 ps 2 title 'local linear models'\n" +
-        std::to_string(main.learner->MemoryBytes() / 1e6) + " " + std::to_string(Mean(est_psnr)) +
-        "\ne\nunset logscale x\n"
-        "set output 'plot_memory.png'\nset title 'Model memory against frames'\nset xlabel 'frames learned'\n"
-        "set ylabel 'memory (MB)'\nplot 'memory.dat' with lines lw 2 title 'local linear models'\n";
+  gp +=
+      "\nset output 'plot_voxels.png'\nset title 'Accuracy against memory'\nset xlabel 'memory "
+      "(MB)'\n"
+      "set logscale x\nplot 'voxels.dat' using 1:2:3 with labels point pt 7 offset 0,1 title "
+      "'voxel volumes', "
+      "'-' using 1:2 with points pt 5 ps 2 title 'local linear models'\n" +
+      std::to_string(main.learner->MemoryBytes() / 1e6) + " " + std::to_string(Mean(est_psnr)) +
+      "\ne\nunset logscale x\n"
+      "set output 'plot_memory.png'\nset title 'Model memory against frames'\nset xlabel 'frames "
+      "learned'\n"
+      "set ylabel 'memory (MB)'\nplot 'memory.dat' with lines lw 2 title 'local linear models'\n";
   if (has_objects) {
     gp += "set output 'plot_render.png'\nset title 'AR error against render time (spp 1 to " +
           std::to_string(opt.max_spp_curve) +
-          ")'\nset xlabel 'ms per frame'\nset ylabel 'PSNR over changed pixels (dB)'\nset logscale x\n"
+          ")'\nset xlabel 'ms per frame'\nset ylabel 'PSNR over changed pixels (dB)'\nset logscale "
+          "x\n"
           "plot 'render_curve.dat' index 0 using 1:2:3 with linespoints title 'no denoiser', "
           "'' index 1 using 1:2:3 with linespoints title 'denoiser'\n";
   }
@@ -606,7 +624,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       << fmt(Percentile(main.ms, 0.9)) << "</td></tr>";
     h << "<tr><td>models, memory</td><td>" << main.learner->models() << ", "
       << fmt(main.learner->MemoryBytes() / 1e6) << " MB</td></tr>";
-    h << "<tr><td>estimate PSNR (mean over views)</td><td>" << fmt(Mean(est_psnr)) << " dB</td></tr>";
+    h << "<tr><td>estimate PSNR (mean over views)</td><td>" << fmt(Mean(est_psnr))
+      << " dB</td></tr>";
     if (has_objects) {
       h << "<tr><td>AR PSNR changed / all (mean)</td><td>" << fmt(Mean(ar_changed)) << " / "
         << fmt(Mean(ar_all)) << " dB</td></tr>";
@@ -633,16 +652,17 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       const std::string& n = views[i].name;
       h << "<h3>" << n << ": estimate " << fmt(est_psnr[i]) << " dB";
       if (has_objects) h << ", AR changed " << fmt(ar_changed[i]) << " dB";
-      h << "</h3><div><img src='" << n << "_estimate.png'><img src='" << n << "_truth.png'><img src='"
-        << n << "_error.png'>";
-      if (has_objects) h << "<img src='" << n << "_ar.png'><img src='" << n << "_ar_reference.png'>";
+      h << "</h3><div><img src='" << n << "_estimate.png'><img src='" << n
+        << "_truth.png'><img src='" << n << "_error.png'>";
+      if (has_objects)
+        h << "<img src='" << n << "_ar.png'><img src='" << n << "_ar_reference.png'>";
       h << "</div>\n";
     }
     h << "</body></html>\n";
   }
   std::cout << "relume evaluate: " << frames_learned << " frames; learning "
-            << Percentile(main.ms, 0.5) << " ms/frame median; estimate PSNR "
-            << Mean(est_psnr) << " dB";
+            << Percentile(main.ms, 0.5) << " ms/frame median; estimate PSNR " << Mean(est_psnr)
+            << " dB";
   if (has_objects) {
     std::cout << "; AR PSNR changed " << Mean(ar_changed) << " dB (background " << Mean(bg_changed)
               << ", environment map " << Mean(env_changed) << "), " << Percentile(render_ms, 0.5)

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <limits>
 
-#include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
+#include <opencv2/imgproc.hpp>
 
 namespace relume::eval {
 
@@ -107,7 +107,8 @@ cv::Mat ErrorHeatMap(const cv::Mat& est, const cv::Mat& truth, double max_error)
         none.at<uint8_t>(v, u) = 255;
         continue;
       }
-      const double d = std::max({std::abs(x[0] - g[0]), std::abs(x[1] - g[1]), std::abs(x[2] - g[2])});
+      const double d =
+          std::max({std::abs(x[0] - g[0]), std::abs(x[1] - g[1]), std::abs(x[2] - g[2])});
       e8.at<uint8_t>(v, u) = static_cast<uint8_t>(std::clamp(255.0 * d / max_error, 0.0, 255.0));
     }
   }

@@ -33,7 +33,9 @@ class ColorLinearizer {
   // Inverse for display: linear BGR (CV_32FC3) to camera codes (CV_8UC3), clamped.
   cv::Mat Encode(const cv::Mat& linear_bgr32f) const;
   // One linear value to its camera code.
-  uint8_t Code(float linear) const { return response_.ToCode(static_cast<float>(linear * exposure_)); }
+  uint8_t Code(float linear) const {
+    return response_.ToCode(static_cast<float>(linear * exposure_));
+  }
 
  private:
   CameraResponse response_;

@@ -38,10 +38,10 @@ struct ArRendererParams {
 
 struct ArFrame {
   cv::Mat composite_bgr8;
-  DifferentialImage diff;      // noisy
-  cv::Mat added_filtered;      // after temporal and a-trous (= diff.added when both are off)
-  bool traced = false;         // false: the frame passed through untouched
-  bool fitted = false;         // the HDR fit ran on this frame
+  DifferentialImage diff;  // noisy
+  cv::Mat added_filtered;  // after temporal and a-trous (= diff.added when both are off)
+  bool traced = false;     // false: the frame passed through untouched
+  bool fitted = false;     // the HDR fit ran on this frame
   double render_ms = 0, denoise_ms = 0, fit_ms = 0, total_ms = 0;
 };
 

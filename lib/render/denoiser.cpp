@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include <opencv2/calib3d.hpp>
 #include <tbb/parallel_for.h>
+#include <opencv2/calib3d.hpp>
 
 namespace relume::render {
 namespace {
@@ -12,7 +12,9 @@ bool Active(const DifferentialImage& g, int v, int u) {
   return g.M.at<float>(v, u) > 0 || g.a.at<float>(v, u) > 0;
 }
 
-float Lum(const cv::Vec3f& c) { return 0.0722f * c[0] + 0.7152f * c[1] + 0.2126f * c[2]; }
+float Lum(const cv::Vec3f& c) {
+  return 0.0722f * c[0] + 0.7152f * c[1] + 0.2126f * c[2];
+}
 
 }  // namespace
 
@@ -78,11 +80,12 @@ cv::Mat ATrousFilter(const cv::Mat& signal, const DifferentialImage& g, const AT
             const float dc = Lum(cp - cq);
             const cv::Vec3f dn = np - g.normal_world.at<cv::Vec3f>(vv, uu);
             const cv::Vec3f dx = xp - g.position_world.at<cv::Vec3f>(vv, uu);
-            const float dist = std::sqrt(dx.dot(dx)) / (spacing * std::max(std::abs(i), std::abs(j)) + 1e-9f);
-            const float wgt = kB3[i + 2] * kB3[j + 2] *
-                              std::exp(-dc * dc / (sc * sc) -
-                                       dn.dot(dn) / (p.sigma_normal * p.sigma_normal) -
-                                       (i || j ? dist * dist : 0.0f));
+            const float dist =
+                std::sqrt(dx.dot(dx)) / (spacing * std::max(std::abs(i), std::abs(j)) + 1e-9f);
+            const float wgt =
+                kB3[i + 2] * kB3[j + 2] *
+                std::exp(-dc * dc / (sc * sc) - dn.dot(dn) / (p.sigma_normal * p.sigma_normal) -
+                         (i || j ? dist * dist : 0.0f));
             acc += wgt * cq;
             wsum += wgt;
           }

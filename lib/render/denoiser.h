@@ -30,7 +30,7 @@ cv::Mat ATrousFilter(const cv::Mat& signal_bgr, const DifferentialImage& guides,
                      const ATrousParams& params, const std::vector<bool>& skip_object = {});
 
 struct TemporalParams {
-  float alpha_min = 0.2f;        // weight of the new frame once the history is long
+  float alpha_min = 0.2f;  // weight of the new frame once the history is long
   float depth_tolerance_rel = 0.05f;
   float normal_cos_min = 0.9f;
 };

@@ -136,7 +136,8 @@ cv::Mat LocalCoverage(const ArScene& scene, const geometry::PixelRayTable& rays,
   float x0 = 1e30f, x1 = -1e30f, y0 = 1e30f, y1 = -1e30f;
   bool straddles = false;
   for (int k = 0; k < 8; ++k) {
-    const Eigen::Vector3f p = camera_from_world * box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k));
+    const Eigen::Vector3f p =
+        camera_from_world * box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(k));
     if (p.z() <= 1e-6f) {
       straddles = true;
       continue;
@@ -205,7 +206,8 @@ DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance
   out.object_id = cv::Mat(h, w, CV_32SC1, cv::Scalar(-2));
   out.stats.pixels = static_cast<uint64_t>(w) * h;
   if (!scene.has_virtual() || params.spp < 1) {
-    out.stats.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    out.stats.ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return out;
   }
   const cv::Mat coverage = LocalCoverage(scene, rays, world_from_camera);
@@ -224,10 +226,12 @@ DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance
       const size_t pixel = static_cast<size_t>(v) * w + u;
       const Eigen::Vector3f& dc = rays.Direction(u, v);
       const Eigen::Vector3f du =
-          0.5f * (rays.Direction(std::min(u + 1, w - 1), v) - rays.Direction(std::max(u - 1, 0), v)) /
+          0.5f *
+          (rays.Direction(std::min(u + 1, w - 1), v) - rays.Direction(std::max(u - 1, 0), v)) /
           static_cast<float>(std::min(u + 1, w - 1) - std::max(u - 1, 0));
       const Eigen::Vector3f dv =
-          0.5f * (rays.Direction(u, std::min(v + 1, h - 1)) - rays.Direction(u, std::max(v - 1, 0))) /
+          0.5f *
+          (rays.Direction(u, std::min(v + 1, h - 1)) - rays.Direction(u, std::max(v - 1, 0))) /
           static_cast<float>(std::min(v + 1, h - 1) - std::max(v - 1, 0));
       {  // guides
         geometry::Ray r{o, R * dc, 0.0f, 1e30f};

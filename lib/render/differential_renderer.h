@@ -30,7 +30,7 @@ namespace relume::render {
 
 struct RenderParams {
   int spp = 2;
-  int max_depth = 4;  // bounces after the primary hit
+  int max_depth = 4;                                      // bounces after the primary hit
   Eigen::Vector3f rho = Eigen::Vector3f::Constant(0.5f);  // local real surfaces, linear RGB
   uint64_t seed = 1;
   uint64_t frame = 0;  // a new frame draws new numbers
@@ -38,12 +38,12 @@ struct RenderParams {
 };
 
 struct RenderStats {
-  uint64_t pixels = 0;          // in the image
-  uint64_t pixels_traced = 0;   // whose rays can reach Omega_L
-  uint64_t paths = 0;           // primary rays cast
-  uint64_t rays = 0;            // every ray cast, primary included
-  uint64_t specular_events = 0; // bounces that took a mirror or GGX branch
-  uint64_t divergent_paths = 0; // local paths that met an object (traced in both rooms)
+  uint64_t pixels = 0;           // in the image
+  uint64_t pixels_traced = 0;    // whose rays can reach Omega_L
+  uint64_t paths = 0;            // primary rays cast
+  uint64_t rays = 0;             // every ray cast, primary included
+  uint64_t specular_events = 0;  // bounces that took a mirror or GGX branch
+  uint64_t divergent_paths = 0;  // local paths that met an object (traced in both rooms)
   uint64_t distant_queries = 0, missing_queries = 0, escaped = 0;
   double ms = 0;
 };

@@ -27,14 +27,13 @@ Eigen::Vector3f Direction(int i, int j, int w, int h) {
 }  // namespace
 
 EnvironmentMap EnvironmentMap::Capture(const geometry::EmbreeScene& room,
-                                       const DistantRadiance& field,
-                                       const Eigen::Vector3f& centre, int width) {
+                                       const DistantRadiance& field, const Eigen::Vector3f& centre,
+                                       int width) {
   EnvironmentMap map;
   map.width_ = std::max(8, width);
   map.height_ = map.width_ / 2;
   map.centre_ = centre;
-  map.texels_.assign(static_cast<size_t>(map.width_) * map.height_,
-                     Eigen::Vector3f::Constant(NAN));
+  map.texels_.assign(static_cast<size_t>(map.width_) * map.height_, Eigen::Vector3f::Constant(NAN));
   tbb::parallel_for(0, map.height_, [&](int j) {
     for (int i = 0; i < map.width_; ++i) {
       geometry::Ray r;

@@ -47,9 +47,8 @@ class EnvironmentMap final : public DistantRadiance {
  public:
   // Casts width x width/2 rays from centre_world through the room and queries the field (HDR
   // compensation as given) at each hit. Directions with no estimate are filled from the mean.
-  static EnvironmentMap Capture(const geometry::EmbreeScene& room,
-                                const DistantRadiance& field, const Eigen::Vector3f& centre_world,
-                                int width);
+  static EnvironmentMap Capture(const geometry::EmbreeScene& room, const DistantRadiance& field,
+                                const Eigen::Vector3f& centre_world, int width);
   bool Radiance(const Eigen::Vector3f& x, const Eigen::Vector3f& n, const Eigen::Vector3f& dir,
                 Eigen::Vector3f* L) const override;
   size_t MemoryBytes() const { return texels_.size() * sizeof(Eigen::Vector3f); }

@@ -49,7 +49,8 @@ std::vector<HdrObservation> GatherHdrObservations(
   }
   // Evenly spread, deterministic subset.
   std::vector<Candidate> used;
-  const size_t n = std::min<size_t>(local.size(), static_cast<size_t>(std::max(1, params.max_pixels)));
+  const size_t n =
+      std::min<size_t>(local.size(), static_cast<size_t>(std::max(1, params.max_pixels)));
   for (size_t i = 0; i < n; ++i) used.push_back(local[i * local.size() / n]);
   std::vector<HdrObservation> obs(used.size());
   std::vector<char> ok(used.size(), 0);

@@ -8,7 +8,9 @@ namespace {
 
 constexpr float kPi = static_cast<float>(M_PI);
 
-float Alpha(const Material& m) { return std::max(m.roughness * m.roughness, 1e-3f); }
+float Alpha(const Material& m) {
+  return std::max(m.roughness * m.roughness, 1e-3f);
+}
 
 // Probability of taking the GGX branch: all of it for a metal, some of it for a dielectric.
 float SpecularProbability(const Material& m) {
@@ -28,8 +30,8 @@ Eigen::Vector3f Schlick(const Eigen::Vector3f& f0, float cos_theta) {
 Eigen::Vector3f SampleVisibleNormal(const Eigen::Vector3f& wo, float alpha, float u1, float u2) {
   const Eigen::Vector3f vh = Eigen::Vector3f(alpha * wo.x(), alpha * wo.y(), wo.z()).normalized();
   const float lensq = vh.x() * vh.x() + vh.y() * vh.y();
-  const Eigen::Vector3f T1 = lensq > 0 ? Eigen::Vector3f(-vh.y(), vh.x(), 0) / std::sqrt(lensq)
-                                       : Eigen::Vector3f(1, 0, 0);
+  const Eigen::Vector3f T1 =
+      lensq > 0 ? Eigen::Vector3f(-vh.y(), vh.x(), 0) / std::sqrt(lensq) : Eigen::Vector3f(1, 0, 0);
   const Eigen::Vector3f T2 = vh.cross(T1);
   const float r = std::sqrt(u1);
   const float phi = 2.0f * kPi * u2;
@@ -53,9 +55,12 @@ float SpecularPdf(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi, float al
 
 const char* ToString(MaterialType type) {
   switch (type) {
-    case MaterialType::kDiffuse: return "diffuse";
-    case MaterialType::kMirror: return "mirror";
-    case MaterialType::kGlossy: return "glossy";
+    case MaterialType::kDiffuse:
+      return "diffuse";
+    case MaterialType::kMirror:
+      return "mirror";
+    case MaterialType::kGlossy:
+      return "glossy";
   }
   return "?";
 }
@@ -78,9 +83,12 @@ float GgxLambda(const Eigen::Vector3f& w, float alpha) {
 Eigen::Vector3f EvalBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) {
   if (wo.z() <= 0 || wi.z() <= 0) return Eigen::Vector3f::Zero();
   switch (m.type) {
-    case MaterialType::kDiffuse: return m.albedo / kPi;
-    case MaterialType::kMirror: return Eigen::Vector3f::Zero();
-    case MaterialType::kGlossy: break;
+    case MaterialType::kDiffuse:
+      return m.albedo / kPi;
+    case MaterialType::kMirror:
+      return Eigen::Vector3f::Zero();
+    case MaterialType::kGlossy:
+      break;
   }
   const float alpha = Alpha(m);
   const Eigen::Vector3f h = (wo + wi).normalized();
@@ -95,9 +103,12 @@ Eigen::Vector3f EvalBsdf(const Material& m, const Eigen::Vector3f& wo, const Eig
 float PdfBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) {
   if (wo.z() <= 0 || wi.z() <= 0) return 0.0f;
   switch (m.type) {
-    case MaterialType::kDiffuse: return wi.z() / kPi;
-    case MaterialType::kMirror: return 0.0f;
-    case MaterialType::kGlossy: break;
+    case MaterialType::kDiffuse:
+      return wi.z() / kPi;
+    case MaterialType::kMirror:
+      return 0.0f;
+    case MaterialType::kGlossy:
+      break;
   }
   const float ps = SpecularProbability(m);
   return ps * SpecularPdf(wo, wi, Alpha(m)) + (1.0f - ps) * wi.z() / kPi;
@@ -124,7 +135,8 @@ bool SampleBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vecto
       out->weight = m.albedo;
       out->specular = true;
       return true;
-    case MaterialType::kGlossy: break;
+    case MaterialType::kGlossy:
+      break;
   }
   const float alpha = Alpha(m);
   const float ps = SpecularProbability(m);

@@ -4,9 +4,9 @@
 //   kMirror:  perfect specular reflection tinted by albedo.
 //   kGlossy:  a Disney-principled subset: base colour, roughness, metallic. A GGX microfacet
 //             lobe (alpha = roughness^2, height-correlated Smith masking, Schlick Fresnel with
-//             F0 = mix(0.04, base, metallic)) over a Lambertian lobe of weight (1 - metallic), scaled
-//             by what the coat does not reflect at the view, (1 - F(wo . n)).
-//             Directions come from the GGX distribution of visible normals (Heitz 2018).
+//             F0 = mix(0.04, base, metallic)) over a Lambertian lobe of weight (1 - metallic),
+//             scaled by what the coat does not reflect at the view, (1 - F(wo . n)). Directions
+//             come from the GGX distribution of visible normals (Heitz 2018).
 // Directions are in the local shading frame (normal = +z), both pointing away from the surface.
 
 #include <cstdint>

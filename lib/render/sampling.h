@@ -51,7 +51,9 @@ struct ShadingFrame {
     s = Eigen::Vector3f(1.0f + sign * n.x() * n.x() * a, sign * b, -sign * n.x());
     t = Eigen::Vector3f(b, sign + n.y() * n.y() * a, -n.y());
   }
-  Eigen::Vector3f ToWorld(const Eigen::Vector3f& v) const { return v.x() * s + v.y() * t + v.z() * n; }
+  Eigen::Vector3f ToWorld(const Eigen::Vector3f& v) const {
+    return v.x() * s + v.y() * t + v.z() * n;
+  }
   Eigen::Vector3f ToLocal(const Eigen::Vector3f& v) const {
     return Eigen::Vector3f(v.dot(s), v.dot(t), v.dot(n));
   }
@@ -61,7 +63,8 @@ struct ShadingFrame {
 inline Eigen::Vector3f SampleCosineHemisphere(float u0, float u1) {
   const float r = std::sqrt(u0);
   const float phi = 2.0f * static_cast<float>(M_PI) * u1;
-  return Eigen::Vector3f(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.0f, 1.0f - u0)));
+  return Eigen::Vector3f(r * std::cos(phi), r * std::sin(phi),
+                         std::sqrt(std::max(0.0f, 1.0f - u0)));
 }
 
 inline float Luminance(const Eigen::Vector3f& rgb) {

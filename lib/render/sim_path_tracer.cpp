@@ -85,7 +85,8 @@ Eigen::Vector3f SimPathTracer::Radiance(const geometry::Ray& primary, const SimR
     }
     // Indirect: cosine-weighted, weight = rho.
     const ShadingFrame frame_n(n);
-    const Eigen::Vector3f wi = frame_n.ToWorld(SampleCosineHemisphere(rng.Get(dim + 3), rng.Get(dim + 4)));
+    const Eigen::Vector3f wi =
+        frame_n.ToWorld(SampleCosineHemisphere(rng.Get(dim + 3), rng.Get(dim + 4)));
     throughput = throughput.cwiseProduct(rho);
     if (throughput.maxCoeff() <= 0) break;
     ray = geometry::Ray{x + 1e-4f * n, wi, 0.0f, 1e30f};
@@ -94,9 +95,8 @@ Eigen::Vector3f SimPathTracer::Radiance(const geometry::Ray& primary, const SimR
 }
 
 SimFrame SimPathTracer::Render(const geometry::PixelRayTable& rays,
-                               const io::CameraCalibration& calib,
-                               const Eigen::Isometry3d& T, const SimRenderParams& p,
-                               uint64_t frame) const {
+                               const io::CameraCalibration& calib, const Eigen::Isometry3d& T,
+                               const SimRenderParams& p, uint64_t frame) const {
   const int W = rays.width(), H = rays.height();
   SimFrame f;
   f.color_bgr8.create(H, W, CV_8UC3);
@@ -126,8 +126,8 @@ SimFrame SimPathTracer::Render(const geometry::PixelRayTable& rays,
       L /= static_cast<float>(std::max(1, p.spp));
       f.radiance_bgr.at<cv::Vec3f>(v, u) = {L.z(), L.y(), L.x()};
       const Eigen::Vector3f e = L * static_cast<float>(calib.exposure);
-      f.color_bgr8.at<cv::Vec3b>(v, u) = {calib.response.ToCode(e.z()), calib.response.ToCode(e.y()),
-                                          calib.response.ToCode(e.x())};
+      f.color_bgr8.at<cv::Vec3b>(v, u) = {
+          calib.response.ToCode(e.z()), calib.response.ToCode(e.y()), calib.response.ToCode(e.x())};
     }
   });
   return f;

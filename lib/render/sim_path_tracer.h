@@ -38,8 +38,8 @@ class SimPathTracer {
                   const Eigen::Isometry3d& world_from_camera, const SimRenderParams& params,
                   uint64_t frame) const;
   // Outgoing radiance estimate at a surface point (for tests): n paths.
-  Eigen::Vector3f Radiance(const geometry::Ray& ray, const SimRenderParams& params,
-                           uint64_t frame, uint64_t pixel, int sample) const;
+  Eigen::Vector3f Radiance(const geometry::Ray& ray, const SimRenderParams& params, uint64_t frame,
+                           uint64_t pixel, int sample) const;
   const geometry::EmbreeScene& embree() const { return *embree_; }
 
  private:

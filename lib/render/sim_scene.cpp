@@ -39,7 +39,8 @@ Eigen::Vector3f Vec3(const YAML::Node& n, const std::string& path, const std::st
 
 Eigen::Vector3f SimSurface::Albedo(const Eigen::Vector3f& x) const {
   switch (texture) {
-    case Texture::kNone: return albedo;
+    case Texture::kNone:
+      return albedo;
     case Texture::kChecker: {
       const long k = static_cast<long>(std::floor(x.x() / texture_size_m + 1e-4f)) +
                      static_cast<long>(std::floor(x.y() / texture_size_m + 1e-4f)) +
@@ -95,7 +96,8 @@ SimScene LoadSimScene(const std::string& path) {
         throw SceneFileError(ctx + ": field 'texture.type' must be checker or stripes");
       }
       surf.texture_size_m = t["size_m"] ? t["size_m"].as<float>() : 0.25f;
-      if (!(surf.texture_size_m > 0)) throw SceneFileError(ctx + ": field 'texture.size_m' must be > 0");
+      if (!(surf.texture_size_m > 0))
+        throw SceneFileError(ctx + ": field 'texture.size_m' must be > 0");
       surf.albedo2 = Vec3(t["albedo2"], path, ctx, "texture.albedo2", true, {});
     }
     const int first_vertex = static_cast<int>(s.mesh.vertices.size());
@@ -105,7 +107,8 @@ SimScene LoadSimScene(const std::string& path) {
       const Eigen::Vector3f u = Vec3(q["edge_u_m"], path, ctx, "quad.edge_u_m", true, {});
       const Eigen::Vector3f v = Vec3(q["edge_v_m"], path, ctx, "quad.edge_v_m", true, {});
       if (u.cross(v).norm() <= 0) throw SceneFileError(ctx + ": quad edges are parallel");
-      for (const auto& x : {c, Eigen::Vector3f(c + u), Eigen::Vector3f(c + u + v), Eigen::Vector3f(c + v)}) {
+      for (const auto& x :
+           {c, Eigen::Vector3f(c + u), Eigen::Vector3f(c + u + v), Eigen::Vector3f(c + v)}) {
         s.mesh.vertices.push_back(x);
       }
       s.mesh.triangles.emplace_back(first_vertex, first_vertex + 1, first_vertex + 2);

@@ -38,8 +38,8 @@ struct SimSurface {
 
 struct SimScene {
   std::string source;
-  geometry::TriangleMesh mesh;           // all parts, world frame
-  std::vector<uint32_t> triangle_part;   // part of each triangle
+  geometry::TriangleMesh mesh;          // all parts, world frame
+  std::vector<uint32_t> triangle_part;  // part of each triangle
   std::vector<SimSurface> parts;
 };
 

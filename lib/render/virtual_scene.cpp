@@ -3,8 +3,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/primitive_meshes.h"
@@ -59,8 +59,8 @@ void CheckMaterial(const Material& m, const std::string& context) {
 }
 
 std::shared_ptr<const geometry::TriangleMesh> LoadObjectMesh(const fs::path& dir,
-                                                              const std::string& file,
-                                                              const std::string& context) {
+                                                             const std::string& file,
+                                                             const std::string& context) {
   const fs::path p = fs::path(file).is_absolute() ? fs::path(file) : dir / file;
   try {
     return std::make_shared<const geometry::TriangleMesh>(geometry::LoadMesh(p.string()));
@@ -102,8 +102,8 @@ std::vector<VirtualObject> LoadJson(const std::string& path) {
         throw SceneFileError(ctx + ": field 'material.distribution' is '" + dist +
                              "'; only ggx is supported");
       }
-      v.material.roughness = Field(ctx, "material.roughness",
-                                   [&] { return m.at("roughness").get<float>(); });
+      v.material.roughness =
+          Field(ctx, "material.roughness", [&] { return m.at("roughness").get<float>(); });
       v.material.metallic = m.value("metallic", 1.0f);
     }
     CheckMaterial(v.material, ctx);
@@ -122,8 +122,8 @@ std::vector<double> Vec(const YAML::Node& n, size_t size, const std::string& pat
     throw SceneFileError(Where(path, n) + ": field '" + field + "' must be a list of numbers");
   }
   if (v.size() != size) {
-    throw SceneFileError(Where(path, n) + ": field '" + field + "' needs " +
-                         std::to_string(size) + " values");
+    throw SceneFileError(Where(path, n) + ": field '" + field + "' needs " + std::to_string(size) +
+                         " values");
   }
   for (double x : v) {
     if (!std::isfinite(x)) {
@@ -142,7 +142,8 @@ double Num(const YAML::Node& n, const std::string& path, const std::string& fiel
   } catch (const std::exception&) {
     throw SceneFileError(Where(path, n) + ": field '" + field + "' must be a number");
   }
-  if (!std::isfinite(v)) throw SceneFileError(Where(path, n) + ": field '" + field + "' is not finite");
+  if (!std::isfinite(v))
+    throw SceneFileError(Where(path, n) + ": field '" + field + "' is not finite");
   return v;
 }
 
@@ -198,20 +199,18 @@ std::vector<VirtualObject> LoadYaml(const std::string& path) {
     const double scale = Num(o["scale"], path, "scale", 1.0);
     if (!(scale > 0)) throw SceneFileError(ctx + ": field 'scale' must be > 0");
     const double d2r = M_PI / 180.0;
-    v.world_from_object.linear() =
-        (Eigen::AngleAxisd(rpy[2] * d2r, Eigen::Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(rpy[1] * d2r, Eigen::Vector3d::UnitY()) *
-         Eigen::AngleAxisd(rpy[0] * d2r, Eigen::Vector3d::UnitX()))
-            .toRotationMatrix() *
-        scale;
+    v.world_from_object.linear() = (Eigen::AngleAxisd(rpy[2] * d2r, Eigen::Vector3d::UnitZ()) *
+                                    Eigen::AngleAxisd(rpy[1] * d2r, Eigen::Vector3d::UnitY()) *
+                                    Eigen::AngleAxisd(rpy[0] * d2r, Eigen::Vector3d::UnitX()))
+                                       .toRotationMatrix() *
+                                   scale;
     v.world_from_object.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
     const YAML::Node m = o["material"];
     if (!m) throw SceneFileError(ctx + ": needs 'material'");
     v.material.type = ParseType(m["type"] ? m["type"].as<std::string>() : "", ctx);
     v.material.albedo =
         Rgb(Vec(m["albedo"], 3, path, "material.albedo", {0.8, 0.8, 0.8}), ctx, "material.albedo");
-    v.material.roughness =
-        static_cast<float>(Num(m["roughness"], path, "material.roughness", 0.5));
+    v.material.roughness = static_cast<float>(Num(m["roughness"], path, "material.roughness", 0.5));
     v.material.metallic = static_cast<float>(Num(m["metallic"], path, "material.metallic", 0.0));
     CheckMaterial(v.material, ctx);
     out.push_back(std::move(v));

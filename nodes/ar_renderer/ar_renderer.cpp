@@ -44,8 +44,8 @@ ArRendererNode::ArRendererNode(const graph::NodeConfig& config)
       DeclareParam<double>("tau_max", 0.95, "", "saturation level of a model's intercept"));
   params_.fit.n_t = DeclareParam<int>("n_t", 2048, "", "irradiance rays per fitted pixel");
   params_.fit.max_pixels = DeclareParam<int>("fit_pixels", 256, "", "local pixels in the fit");
-  const auto rho = DeclareParam<std::vector<double>>("rho", {}, "",
-                                                     "local reflectance [r, g, b]; [] = fitted");
+  const auto rho =
+      DeclareParam<std::vector<double>>("rho", {}, "", "local reflectance [r, g, b]; [] = fitted");
   if (r.spp < 1) ThrowParamError("spp", "must be >= 1");
   if (r.max_depth < 1) ThrowParamError("max_depth", "must be >= 1");
   if (params_.atrous.iterations < 0) ThrowParamError("atrous_iterations", "must be >= 0");
@@ -128,9 +128,9 @@ void ArRendererNode::Process(const Pair& p) {
   const bool render = frame->calibration && pose->status == msgs::TrackingStatus::kOk &&
                       frame->header.seq >= start_seq_ && snapshot_ && snapshot_->field;
   if (render) {
-    render::ArFrame f = renderer_->Render(frame->color_bgr8, *frame->calibration,
-                                          pose->world_from_camera, snapshot_->field,
-                                          frame->header.seq);
+    render::ArFrame f =
+        renderer_->Render(frame->color_bgr8, *frame->calibration, pose->world_from_camera,
+                          snapshot_->field, frame->header.seq);
     if (f.fitted) {
       const auto& fit = *renderer_->fit();
       std::cerr << "relume: " << Context() << ": fitted rho = (" << fit.rho.transpose()

@@ -39,8 +39,8 @@ class ArRendererNode : public graph::Node {
   void OnEndOfStream() override;
 
  private:
-  using Pair = std::pair<std::shared_ptr<const msgs::RgbdFrame>,
-                         std::shared_ptr<const msgs::PoseStamped>>;
+  using Pair =
+      std::pair<std::shared_ptr<const msgs::RgbdFrame>, std::shared_ptr<const msgs::PoseStamped>>;
   void Drain(bool all);
   void Process(const Pair& p);
 

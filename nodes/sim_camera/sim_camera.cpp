@@ -27,10 +27,10 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
       learn_frames_(DeclareParam<int64_t>("learn_frames", 30, "",
                                           "frames of the outward-looking first phase")),
       rate_hz_(DeclareParam<double>("rate_hz", 30.0, "Hz", "frame rate of stamps and pacing")),
-      orbit_radius_m_(DeclareParam<double>("orbit_radius_m", 0.9, "m",
-                                           "radius of the outward-looking circle")),
-      inner_radius_m_(DeclareParam<double>("inner_radius_m", 1.5, "m",
-                                           "radius of the inward-looking circle")),
+      orbit_radius_m_(
+          DeclareParam<double>("orbit_radius_m", 0.9, "m", "radius of the outward-looking circle")),
+      inner_radius_m_(
+          DeclareParam<double>("inner_radius_m", 1.5, "m", "radius of the inward-looking circle")),
       height_m_(DeclareParam<double>("height_m", 1.4, "m", "camera height")),
       frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "simulated colour and depth")),
       pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "ground-truth pose per frame")) {
@@ -71,12 +71,14 @@ Eigen::Isometry3d SimCamera::PoseAt(int64_t i) const {
   if (i < learn_frames_) {
     // Outwards, pitching up and down round the circle; the last third looks steeply up at the
     // ceiling over the middle of the room.
-    const double s = static_cast<double>(i) / static_cast<double>(std::max<int64_t>(1, learn_frames_));
+    const double s =
+        static_cast<double>(i) / static_cast<double>(std::max<int64_t>(1, learn_frames_));
     const double a = 2 * M_PI * s;
     const bool up = s >= 2.0 / 3.0;
     const double pitch = up ? 0.9 : 0.45 * std::sin(6 * M_PI * s);
     const double yaw = up ? a + M_PI - 0.4 : a + 0.6;
-    const Eigen::Vector3d p(orbit_radius_m_ * std::cos(a), orbit_radius_m_ * std::sin(a), height_m_);
+    const Eigen::Vector3d p(orbit_radius_m_ * std::cos(a), orbit_radius_m_ * std::sin(a),
+                            height_m_);
     const Eigen::Vector3d fwd(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
                               std::sin(pitch));
     return LookAlong(p, fwd);

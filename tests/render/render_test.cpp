@@ -142,7 +142,8 @@ TEST(Mirror, ReflectionIsExact) {
   // A horizontal mirror square; the room's radiance varies with position, so any error in the
   // reflected direction shows.
   geometry::TriangleMesh quad;
-  quad.vertices = {{-0.5f, -0.5f, 0.5f}, {0.5f, -0.5f, 0.5f}, {0.5f, 0.5f, 0.5f}, {-0.5f, 0.5f, 0.5f}};
+  quad.vertices = {
+      {-0.5f, -0.5f, 0.5f}, {0.5f, -0.5f, 0.5f}, {0.5f, 0.5f, 0.5f}, {-0.5f, 0.5f, 0.5f}};
   quad.triangles = {{0, 1, 2}, {0, 2, 3}};
   Material m;
   m.type = MaterialType::kMirror;
@@ -254,7 +255,8 @@ TEST(Occluder, BlackOnlyDarkensWhiteAlsoBrightens) {
       const Eigen::Vector3f d = At(black.added, v, u);
       black_min = std::min(black_min, d.minCoeff());
       black_max = std::max(black_max, d.maxCoeff());
-      if (white.M.at<float>(v, u) == 0) white_max = std::max(white_max, At(white.added, v, u).maxCoeff());
+      if (white.M.at<float>(v, u) == 0)
+        white_max = std::max(white_max, At(white.added, v, u).maxCoeff());
     }
   }
   EXPECT_LT(black_min, -0.05f) << "the black cube casts a shadow";
@@ -317,7 +319,8 @@ TEST(HdrFit, RecoversRhoAndAlphaLoss) {
     HdrObservation o;
     o.A = Eigen::Vector3f(U(gen), U(gen), U(gen)) * 0.5f + Eigen::Vector3f::Constant(0.1f);
     o.B = Eigen::Vector3f::Constant(0.05f + 0.2f * U(gen));  // the lamp's share of the view
-    o.I_B = rho.cwiseProduct(o.A + alpha * o.B) + Eigen::Vector3f(noise(gen), noise(gen), noise(gen));
+    o.I_B =
+        rho.cwiseProduct(o.A + alpha * o.B) + Eigen::Vector3f(noise(gen), noise(gen), noise(gen));
     if (i % 20 == 0) o.I_B *= 3.0f;  // outliers: the L1 fit shrugs them off
     obs.push_back(o);
   }
@@ -404,15 +407,17 @@ TEST(VirtualSceneFile, ErrorsNameTheFileTheObjectAndTheField) {
   expect_error("objects:\n  - name: a\n    material: {type: diffuse}\n", "'mesh' or 'primitive'");
   expect_error("objects:\n  - name: a\n    mesh: nothere.ply\n    material: {type: diffuse}\n",
                "nothere.ply");
-  expect_error("objects:\n  - name: a\n    primitive: {box: {}}\n    material: {type: glossy, "
-               "roughness: 2}\n",
-               "roughness");
-  expect_error("objects:\n  - name: a\n    primitive: {box: {}}\n    translation_m: [1, 2]\n    "
-               "material: {type: diffuse}\n",
-               "translation_m");
+  expect_error(
+      "objects:\n  - name: a\n    primitive: {box: {}}\n    material: {type: glossy, "
+      "roughness: 2}\n",
+      "roughness");
+  expect_error(
+      "objects:\n  - name: a\n    primitive: {box: {}}\n    translation_m: [1, 2]\n    "
+      "material: {type: diffuse}\n",
+      "translation_m");
   EXPECT_THROW(LoadVirtualScene((dir / "missing.yaml").string()), SceneFileError);
-  const auto objs = LoadVirtualScene(std::string(RELUME_SOURCE_DIR) +
-                                     "/launch/default_scene/objects.yaml");
+  const auto objs =
+      LoadVirtualScene(std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/objects.yaml");
   ASSERT_EQ(objs.size(), 3u);
   EXPECT_EQ(objs[0].material.type, MaterialType::kMirror);
   EXPECT_NEAR(objs[1].world_from_object.translation().z(), 0.83, 1e-9);

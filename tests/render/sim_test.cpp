@@ -39,10 +39,13 @@ TEST(SimPathTracer, FurnaceOfEmittersSumsTheBounces) {
     const int n = 20000;
     for (int i = 0; i < n; ++i) {
       const SampleStream rng(1, 0, static_cast<uint64_t>(i), 0);
-      const Eigen::Vector3f d = Eigen::Vector3f(rng.Get(5) - 0.5f, rng.Get(6) - 0.5f, rng.Get(7) - 0.5f);
-      sum += tracer.Radiance(geometry::Ray{Eigen::Vector3f(0.1f, 0.2f, -0.3f), d.normalized(), 0, 1e30f},
-                             params, 0, static_cast<uint64_t>(i), 0)
-                 .x();
+      const Eigen::Vector3f d =
+          Eigen::Vector3f(rng.Get(5) - 0.5f, rng.Get(6) - 0.5f, rng.Get(7) - 0.5f);
+      sum +=
+          tracer
+              .Radiance(geometry::Ray{Eigen::Vector3f(0.1f, 0.2f, -0.3f), d.normalized(), 0, 1e30f},
+                        params, 0, static_cast<uint64_t>(i), 0)
+              .x();
     }
     double expected = 0;
     for (int k = 0; k <= bounces; ++k) expected += std::pow(0.5, k);
@@ -71,7 +74,8 @@ TEST(SimScene, ShippedRoomMeshIsTheScenesGeometry) {
 
 TEST(SimScene, ErrorsNameTheFileAndThePart) {
   const fs::path p = fs::temp_directory_path() / "relume_bad_scene.yaml";
-  std::ofstream(p) << "parts:\n  - name: lamp\n    quad: {corner_m: [0, 0, 0], edge_u_m: [1, 0, 0]}\n";
+  std::ofstream(p)
+      << "parts:\n  - name: lamp\n    quad: {corner_m: [0, 0, 0], edge_u_m: [1, 0, 0]}\n";
   try {
     LoadSimScene(p.string());
     FAIL() << "no error";
@@ -86,9 +90,9 @@ TEST(SimScene, ErrorsNameTheFileAndThePart) {
 TEST(DefaultJob, LearnsTheSimulatedRoomAndRendersArFrames) {
   const fs::path out = fs::temp_directory_path() / "relume_default_job";
   fs::remove_all(out);
-  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
-      std::string(RELUME_SOURCE_DIR) + "/launch/default.yaml",
-      {{"out", out.string()}, {"frames", "16"}, {"learn_frames", "12"}})));
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(
+      graph::LoadLaunchFile(std::string(RELUME_SOURCE_DIR) + "/launch/default.yaml",
+                            {{"out", out.string()}, {"frames", "16"}, {"learn_frames", "12"}})));
   ASSERT_TRUE(r.ok) << r.error;
   for (int i = 0; i < 16; ++i) {
     char name[32];

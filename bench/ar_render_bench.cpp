@@ -1,0 +1,126 @@
+// AR frame time on a reference sequence: learn it (every frame_stride-th frame, ground-truth
+// poses), fit HDR once, then time 640x480 AR frames at each eval view, with and without the
+// denoiser. Baseline in the same run: one primary ray per pixel through the same room (the
+// cheapest possible full-frame pass), so the printed ratio survives a noisy, shared machine.
+//
+//   ar_render_bench [dataset=../shared/data/room_a] [spp=2] [repeats=5] [frame_stride=3]
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "lib/eval/scoring.h"
+#include "lib/geometry/mesh_io.h"
+#include "lib/geometry/surface_sampler.h"
+#include "lib/graph/process_setup.h"
+#include "lib/illum/illumination_learner.h"
+#include "lib/io/calibration_io.h"
+#include "lib/io/color_linearizer.h"
+#include "lib/io/rgbd_dataset.h"
+#include "lib/render/ar_renderer.h"
+
+using namespace relume;
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+
+static double Ms(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+static double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+int main(int argc, char** argv) {
+  graph::ConfigureProcessForStreaming();
+  const std::string root = argc > 1 ? argv[1] : "../shared/data/room_a";
+  const int spp = argc > 2 ? std::atoi(argv[2]) : 2;
+  const int repeats = argc > 3 ? std::atoi(argv[3]) : 5;
+  const int stride = argc > 4 ? std::atoi(argv[4]) : 3;
+  if (!fs::exists(fs::path(root) / "virtual" / "objects.json")) {
+    std::fprintf(stderr, "ar_render_bench: no dataset with virtual objects at %s\n", root.c_str());
+    return 2;
+  }
+  io::RgbdDataset ds = io::OpenRgbdDataset(root);
+  const io::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
+  auto mesh = std::make_shared<const geometry::TriangleMesh>(
+      geometry::LoadMesh((fs::path(root) / "mesh" / "scene.ply").string()));
+  auto device = std::make_shared<const geometry::EmbreeDevice>();
+  geometry::EmbreeScene room(device);
+  room.AddMesh(*mesh);
+  room.Commit();
+  const geometry::PixelRayTable rays(calib.intrinsics);
+  const io::ColorLinearizer lin(calib);
+  illum::IlluminationLearner learner;
+  for (size_t i = 0; i < ds.frames.size(); i += stride) {
+    const auto& f = ds.frames[i];
+    if (!f.world_from_camera) continue;
+    const auto im =
+        io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
+    const auto s = geometry::SampleSurface(room, rays, lin, *f.world_from_camera, im.color_bgr8,
+                                           im.depth_raw, calib.depth_scale, {});
+    illum::SampleBatch b;
+    b.position_world = s.position_world.data();
+    b.normal_world = s.normal_world.data();
+    b.radiance = s.radiance_linear.data();
+    b.flags = s.flags.data();
+    b.count = s.size();
+    b.camera_centre_world = f.world_from_camera->translation();
+    b.focal_px = calib.intrinsics.fx;
+    learner.LearnFrame(b);
+  }
+  std::shared_ptr<const illum::RadianceField> field = learner.Snapshot();
+  const auto objects =
+      render::LoadVirtualScene((fs::path(root) / "virtual" / "objects.json").string());
+  nlohmann::json views;
+  std::ifstream(fs::path(root) / "eval" / "views.json") >> views;
+  std::vector<double> base_ms, on_ms, off_ms, render_ms, traced;
+  for (bool denoise : {true, false}) {
+    render::ArRendererParams p;
+    p.render.spp = spp;
+    p.denoise = denoise;
+    p.temporal = denoise;
+    render::ArRenderer ar(mesh, p);
+    ar.Place(objects);
+    for (size_t k = 0; k < views.size(); ++k) {
+      Eigen::Matrix4d M;
+      for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) M(r, c) = views[k]["pose"][r][c].get<double>();
+      }
+      const Eigen::Isometry3d T(M);
+      const cv::Mat bg = cv::imread(
+          (fs::path(root) / "eval" / (views[k]["name"].get<std::string>() + "_real.png")).string());
+      ar.Render(bg, calib, T, field, 0);  // the HDR fit happens here, once per placement
+      for (int r = 0; r < repeats; ++r) {
+        auto t0 = Clock::now();
+        const cv::Mat est = eval::RenderEstimate(room, rays, T, *field);
+        if (denoise) base_ms.push_back(Ms(t0));
+        const render::ArFrame f = ar.Render(bg, calib, T, field, static_cast<uint64_t>(r + 1));
+        (denoise ? on_ms : off_ms).push_back(f.total_ms);
+        if (denoise) {
+          render_ms.push_back(f.render_ms);
+          traced.push_back(static_cast<double>(f.diff.stats.pixels_traced) / f.diff.stats.pixels);
+        }
+      }
+    }
+  }
+  const double base = Median(base_ms);
+  std::printf("AR rendering on %s: %zu views x %d repeats, %dx%d, %d spp, %zu models\n",
+              root.c_str(), views.size(), repeats, calib.intrinsics.width, calib.intrinsics.height,
+              spp, learner.models());
+  std::printf("  baseline (1 primary ray/pixel + Eq. 4 query, whole frame): %.1f ms\n", base);
+  std::printf(
+      "  AR frame, denoiser + temporal on:  %.1f ms median (ratio %.2f), of which path tracing "
+      "%.1f ms\n",
+      Median(on_ms), Median(on_ms) / base, Median(render_ms));
+  std::printf("  AR frame, denoiser off:            %.1f ms median (ratio %.2f)\n", Median(off_ms),
+              Median(off_ms) / base);
+  std::printf("  pixels traced: %.1f%% median (the rest cannot see the local region)\n",
+              100 * Median(traced));
+  return 0;
+}
