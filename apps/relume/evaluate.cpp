@@ -354,7 +354,7 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
 
   // ---- Estimates per view ----
   json report;
-  report["dataset"] = fs::absolute(root).string();
+  report["dataset"] = fs::weakly_canonical(fs::absolute(root)).string();
   report["tracker"] = opt.tracker;
   report["frames"] = {
       {"total", ds.frames.size()}, {"learned", frames_learned}, {"lost", frames_lost}};
@@ -580,7 +580,7 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
     }
   }
   std::string gp =
-      "set terminal pngcairo size 640,420\nset grid\n"
+      "set terminal pngcairo size 640,420 noenhanced\nset grid\n"
       "set output 'plot_learning.png'\nset title 'Estimate error against cumulative learning "
       "time'\n"
       "set xlabel 'cumulative learning time (s)'\nset ylabel 'PSNR (dB), eval views'\n"
@@ -614,9 +614,9 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       return std::string(b);
     };
     h << "<!doctype html><html><head><meta charset='utf-8'><title>relume evaluation</title>"
-         "<style>body{font-family:sans-serif;margin:20px}img{width:300px;margin:2px}"
+         "<style>body{font-family:sans-serif;margin:20px}img{width:19%;margin:1px}"
          "td,th{padding:3px 8px;border-bottom:1px solid #ddd}table{border-collapse:collapse}"
-         ".plots img{width:520px}</style></head><body>\n";
+         ".plots img{width:48%}</style></head><body>\n";
     h << "<h1>relume evaluation</h1><p>Dataset <code>" << report["dataset"].get<std::string>()
       << "</code>, " << frames_learned << " frames learned (" << frames_lost << " lost), tracker "
       << opt.tracker << ".</p>\n<h2>Summary</h2><table><tr><th>figure</th><th>value</th></tr>";

@@ -52,7 +52,11 @@ void IlluminationLearner::Insert(uint32_t id) {
   LocalModel& m = store_.Write(id);
   // A margin, so that a growing bandwidth does not re-insert the model at every step.
   m.inserted_radius = static_cast<float>(1.25 * SupportRadius(m.b));
-  MutableGrid().Insert(id, m.x_c, m.inserted_radius);
+  // The support is a disc: the Gaussian's reach in the tangent plane, the plane gate across it.
+  const double b = m.inserted_radius / SupportRadius(1.0);
+  MutableGrid().InsertDisc(id, m.x_c, m.N_c.cast<double>().normalized(),
+                           b * std::sqrt(2 * std::log(1 / params_.query_eps)),
+                           b * params_.gate.plane_distance_bandwidths);
 }
 
 void IlluminationLearner::EnsureGrid(const SampleBatch& batch) {

@@ -94,6 +94,7 @@ class IlluminationLearner {
   const LearnerParams& params() const { return params_; }
   uint64_t total_rejected_nonfinite() const { return total_nonfinite_; }
   double grid_cell_m() const { return grid_ ? grid_->cell_m() : 0.0; }
+  const ModelGrid* grid() const { return grid_.get(); }
 
   // Persistence (lib/illum/model_file.h) rebuilds a learner from saved models.
   void Restore(std::vector<LocalModel> models, double grid_cell_m);

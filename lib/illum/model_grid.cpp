@@ -1,5 +1,6 @@
 #include "lib/illum/model_grid.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -18,7 +19,20 @@ uint64_t ModelGrid::Key(int64_t ix, int64_t iy, int64_t iz) const {
 }
 
 void ModelGrid::Insert(uint32_t id, const Eigen::Vector3d& c, double r) {
-  const Eigen::Vector3d lo = (c.array() - r) / cell_m_, hi = (c.array() + r) / cell_m_;
+  InsertBox(id, c.array() - r, c.array() + r);
+}
+
+void ModelGrid::InsertDisc(uint32_t id, const Eigen::Vector3d& c, const Eigen::Vector3d& n,
+                           double r, double d) {
+  Eigen::Vector3d e;
+  for (int i = 0; i < 3; ++i) {
+    e[i] = r * std::sqrt(std::max(0.0, 1.0 - n[i] * n[i])) + d * std::abs(n[i]);
+  }
+  InsertBox(id, c - e, c + e);
+}
+
+void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi) {
+  const Eigen::Vector3d lo = box_lo / cell_m_, hi = box_hi / cell_m_;
   for (int64_t ix = static_cast<int64_t>(std::floor(lo.x()));
        ix <= static_cast<int64_t>(std::floor(hi.x())); ++ix) {
     for (int64_t iy = static_cast<int64_t>(std::floor(lo.y()));

@@ -18,7 +18,12 @@ class ModelGrid {
   explicit ModelGrid(double cell_m);
   double cell_m() const { return cell_m_; }
 
+  // Enters the model in every cell its support's bounding box overlaps: a sphere of radius_m ...
   void Insert(uint32_t id, const Eigen::Vector3d& centre, double radius_m);
+  // ... or, tighter, a disc (tangent radius, half thickness along the normal): the support of a
+  // gated local model. On an axis-aligned wall its box is one cell thick, not three.
+  void InsertDisc(uint32_t id, const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
+                  double radius_m, double half_thickness_m);
   // Models whose support may contain x; null when none.
   const std::vector<uint32_t>* Candidates(const Eigen::Vector3d& x) const;
   size_t cells() const { return cells_.size(); }
@@ -27,6 +32,7 @@ class ModelGrid {
 
  private:
   uint64_t Key(int64_t ix, int64_t iy, int64_t iz) const;
+  void InsertBox(uint32_t id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
   double cell_m_;
   std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;
   size_t entries_ = 0;

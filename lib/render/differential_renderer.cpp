@@ -31,12 +31,15 @@ class Tracer {
     return scene_.Trace(r, with_virtual);
   }
 
-  Eigen::Vector3f Query(const SurfaceHit& h, const Eigen::Vector3f& d, Counters* c) const {
+  bool Query(const SurfaceHit& h, const Eigen::Vector3f& d, Counters* c,
+             Eigen::Vector3f* L) const {
     ++c->queries;
-    Eigen::Vector3f L;
-    if (distant_.Radiance(h.x_world, h.Ng, d, &L) && L.allFinite()) return L.cwiseMax(0.0f);
+    if (distant_.Radiance(h.x_world, h.Ng, d, L) && L->allFinite()) {
+      *L = L->cwiseMax(0.0f);
+      return true;
+    }
     ++c->missing;
-    return Eigen::Vector3f::Zero();
+    return false;
   }
 
   // Radiance arriving back along d from hit, tracing in one of the two rooms from path vertex
@@ -51,7 +54,11 @@ class Tracer {
       }
       if (!hit.is_virtual() && (!scene_.IsLocal(hit.x_world) || depth >= p_.max_depth)) {
         // Distant, or the last vertex: the learned field knows the room's radiance there.
-        return throughput.cwiseProduct(Query(hit, d, c));
+        Eigen::Vector3f L;
+        if (Query(hit, d, c, &L)) return throughput.cwiseProduct(L);
+        // Where it does not (a spot the camera never saw), the surface is taken as Lambertian
+        // with the local rho and the path looks further, rather than reading black.
+        if (depth >= p_.max_depth) return Eigen::Vector3f::Zero();
       }
       if (depth >= p_.max_depth) return Eigen::Vector3f::Zero();
       Eigen::Vector3f wi_world, weight;
