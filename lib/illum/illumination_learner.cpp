@@ -196,15 +196,17 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   // the sample index decorrelates them and stays independent of the thread count.
   for (uint32_t id : touched) store_.Own(id);
   if (params_.shuffle_samples) {
-    auto hash = [](uint32_t i) {
+    // Keys hashed once per sample, not once per comparison.
+    std::vector<uint64_t> key(batch.count);
+    tbb::parallel_for(size_t{0}, batch.count, [&](size_t i) {
       uint64_t z = i + 0x9E3779B97F4A7C15ULL;
       z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
       z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-      return z ^ (z >> 31);
-    };
+      key[i] = z ^ (z >> 31);
+    });
     tbb::parallel_for(size_t{0}, touched.size(), [&](size_t k) {
       std::sort(samples.begin() + offset[k], samples.begin() + offset[k + 1],
-                [&](uint32_t a, uint32_t b) { return hash(a) < hash(b); });
+                [&](uint32_t a, uint32_t b) { return key[a] < key[b]; });
     });
   }
   std::vector<uint8_t> grew(touched.size(), 0);

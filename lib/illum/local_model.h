@@ -55,7 +55,8 @@ struct LocalModel {
                 double cos_max_angle) const {
     if (N_c.dot(n) < cos_max_angle) return 0.0;
     if (std::abs(PlaneDistance(x)) > gate.plane_distance_bandwidths * b) return 0.0;
-    return std::exp(-Tangent(x).squaredNorm() / (2 * b * b));
+    // In float: the weight needs no more digits, and expf costs half of exp.
+    return std::exp(static_cast<float>(-Tangent(x).squaredNorm() / (2 * b * b)));
   }
   Eigen::Vector3d Predict(const Eigen::Vector2d& xbar) const {
     return rls.Predict(Eigen::Vector3d(1.0, xbar.x(), xbar.y()));
