@@ -172,7 +172,8 @@ int main(int argc, char** argv) {
     std::printf("  memory per model: %zu B record + %.1f B index (%zu cells, %.1f entries/model)\n",
                 sizeof(illum::LocalModel),
                 static_cast<double>(g->MemoryBytes()) / std::max<size_t>(1, learner.models()),
-                g->cells(), static_cast<double>(g->entries()) / std::max<size_t>(1, learner.models()));
+                g->cells(),
+                static_cast<double>(g->entries()) / std::max<size_t>(1, learner.models()));
   }
   for (size_t k = 0; k < voxels.size(); ++k) {
     const Score vs = mean(voxel_scores[k]);

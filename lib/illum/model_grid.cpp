@@ -31,7 +31,8 @@ void ModelGrid::InsertDisc(uint32_t id, const Eigen::Vector3d& c, const Eigen::V
   InsertBox(id, c - e, c + e);
 }
 
-void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi) {
+void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo,
+                          const Eigen::Vector3d& box_hi) {
   const Eigen::Vector3d lo = box_lo / cell_m_, hi = box_hi / cell_m_;
   for (int64_t ix = static_cast<int64_t>(std::floor(lo.x()));
        ix <= static_cast<int64_t>(std::floor(hi.x())); ++ix) {

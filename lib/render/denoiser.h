@@ -19,7 +19,7 @@ namespace relume::render {
 
 struct ATrousParams {
   int iterations = 5;
-  float sigma_color = 4.0f;     // colour stop, in local standard deviations of the noise
+  float sigma_color = 8.0f;     // colour stop, in local standard deviations of the noise
   float sigma_normal = 0.3f;    // on |n_p - n_q|
   float sigma_position = 4.0f;  // in tap spacings: step pixels at the pixel's depth
   float focal_px = 500.0f;      // the camera's, to turn pixels into metres

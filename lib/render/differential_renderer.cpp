@@ -31,8 +31,7 @@ class Tracer {
     return scene_.Trace(r, with_virtual);
   }
 
-  bool Query(const SurfaceHit& h, const Eigen::Vector3f& d, Counters* c,
-             Eigen::Vector3f* L) const {
+  bool Query(const SurfaceHit& h, const Eigen::Vector3f& d, Counters* c, Eigen::Vector3f* L) const {
     ++c->queries;
     if (distant_.Radiance(h.x_world, h.Ng, d, L) && L->allFinite()) {
       *L = L->cwiseMax(0.0f);
@@ -47,13 +46,18 @@ class Tracer {
   Eigen::Vector3f Radiance(SurfaceHit hit, Eigen::Vector3f d, int depth, bool with_virtual,
                            const SampleStream& rng, Counters* c) const {
     Eigen::Vector3f throughput = Eigen::Vector3f::Ones();
+    bool after_specular = false;
     for (;; ++depth) {
       if (!hit.valid) {
         ++c->escaped;
         return Eigen::Vector3f::Zero();
       }
-      if (!hit.is_virtual() && (!scene_.IsLocal(hit.x_world) || depth >= p_.max_depth)) {
-        // Distant, or the last vertex: the learned field knows the room's radiance there.
+      if (!hit.is_virtual() &&
+          (!scene_.IsLocal(hit.x_world) || depth >= p_.max_depth || after_specular)) {
+        // Distant, or the last vertex: the learned field knows the room's radiance there. So it
+        // does for a local surface seen in a mirror or a glossy lobe: tracing on from there would
+        // put a diffuse bounce's noise into a sharp reflection, which the denoiser must leave
+        // alone; the objects' own shadows in their reflections are what this gives up.
         Eigen::Vector3f L;
         if (Query(hit, d, c, &L)) return throughput.cwiseProduct(L);
         // Where it does not (a spot the camera never saw), the surface is taken as Lambertian
@@ -62,7 +66,9 @@ class Tracer {
       }
       if (depth >= p_.max_depth) return Eigen::Vector3f::Zero();
       Eigen::Vector3f wi_world, weight;
-      if (!Scatter(hit, d, depth, rng, c, &wi_world, &weight)) return Eigen::Vector3f::Zero();
+      if (!Scatter(hit, d, depth, rng, c, &wi_world, &weight, &after_specular)) {
+        return Eigen::Vector3f::Zero();
+      }
       throughput = throughput.cwiseProduct(weight);
       if (throughput.maxCoeff() <= 0) return Eigen::Vector3f::Zero();
       d = wi_world;
@@ -76,7 +82,8 @@ class Tracer {
     Eigen::Vector3f throughput = Eigen::Vector3f::Ones();
     for (int depth = 0; depth < p_.max_depth; ++depth) {
       Eigen::Vector3f wi, weight;
-      if (!Scatter(hit, d, depth, rng, c, &wi, &weight)) return Eigen::Vector3f::Zero();
+      bool specular = false;
+      if (!Scatter(hit, d, depth, rng, c, &wi, &weight, &specular)) return Eigen::Vector3f::Zero();
       throughput = throughput.cwiseProduct(weight);
       if (throughput.maxCoeff() <= 0) return Eigen::Vector3f::Zero();
       const SurfaceHit with = Cast(hit.x_world, hit.Ng, wi, true, c);
@@ -96,7 +103,8 @@ class Tracer {
 
  private:
   bool Scatter(const SurfaceHit& hit, const Eigen::Vector3f& d, int depth, const SampleStream& rng,
-               Counters* c, Eigen::Vector3f* wi_world, Eigen::Vector3f* weight) const {
+               Counters* c, Eigen::Vector3f* wi_world, Eigen::Vector3f* weight,
+               bool* specular) const {
     // Interpolated normals can face away from the viewer near silhouettes: there, shade with the
     // geometric normal instead.
     const Eigen::Vector3f& n = hit.Ns.dot(-d) > 1e-4f ? hit.Ns : hit.Ng;
@@ -108,11 +116,13 @@ class Tracer {
     if (hit.is_virtual()) {
       if (!SampleBsdf(scene_.material(hit.object), wo, u, &s)) return false;
       c->specular += s.specular;
+      *specular = s.specular;
       *weight = s.weight;
     } else {
       // Local real surfaces: Lambertian with reflectance rho, cosine-sampled (weight = rho).
       s.wi = SampleCosineHemisphere(u.y(), u.z());
       *weight = p_.rho;
+      *specular = false;
     }
     *wi_world = frame.ToWorld(s.wi);
     // A direction below the true surface (shading and geometric normals disagree) is folded
