@@ -9,20 +9,22 @@ double UpdateBandwidth(LocalModel* m, double w, double xbar_sq, double e_sq, dou
                        const BandwidthParams& p) {
   BandwidthTraces& t = m->traces;
   if (!(w > 0) || !std::isfinite(e_sq) || !std::isfinite(xbar_sq)) return m->b;
-  t.W = lambda * t.W + w;
+  const double W = lambda * t.W + w;
   const double E_before = t.E;
-  t.E += (w / t.W) * (e_sq - t.E);
+  t.W = static_cast<float>(W);
+  t.E = static_cast<float>(E_before + (w / W) * (e_sq - E_before));
   ++t.n;
   if (!p.adaptive || t.n < p.min_samples) return m->b;
-  const double b2 = m->b * m->b;
+  const double b = m->b;
+  const double b2 = b * b;
   // The sample's share (w / W) of dJ/dlog b, divided by the error level E: a positive rescaling,
   // so the minimiser of Eq. 8 is unchanged while the step no longer depends on the radiance scale.
   const double E = p.normalize_by_error ? std::max(E_before, p.error_floor) : 1.0;
   const double g =
-      (w / t.W) * ((xbar_sq / b2) * (e_sq - E_before) - 4.0 * p.gamma2 / (b2 * b2)) / E;
+      (w / W) * ((xbar_sq / b2) * (e_sq - E_before) - 4.0 * p.gamma2 / (b2 * b2)) / E;
   if (!std::isfinite(g)) return m->b;
   const double step = std::clamp(-p.learning_rate * g, -p.max_log_step, p.max_log_step);
-  m->b = std::clamp(m->b * std::exp(step), p.b_min, p.b_max);
+  m->b = static_cast<float>(std::clamp(b * std::exp(step), p.b_min, p.b_max));
   return m->b;
 }
 

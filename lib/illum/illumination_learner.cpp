@@ -218,6 +218,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
                                 kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
   tbb::parallel_for(size_t{0}, touched.size(), [&](size_t k) {
     LocalModel& m = store_.Write(touched[k]);
+    RlsState rls = m.rls.Unpack();
     for (uint32_t j = offset[k]; j < offset[k + 1]; ++j) {
       const uint32_t i = samples[j];
       const Eigen::Vector3d x = batch.position_world[i].cast<double>();
@@ -225,32 +226,34 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       if (w < params_.rls.min_weight) continue;
       const Eigen::Vector2d xbar = m.Tangent(x);
       const Eigen::Vector3d y = batch.radiance[i].cast<double>();
-      const double lambda_before = m.rls.lambda;
+      const double lambda_before = rls.lambda;
       Eigen::Vector3d e;
-      if (!RlsUpdate(&m.rls, Eigen::Vector3d(1.0, xbar.x(), xbar.y()), y, w, params_.rls, &e))
+      if (!RlsUpdate(&rls, Eigen::Vector3d(1.0, xbar.x(), xbar.y()), y, w, params_.rls, &e))
         continue;
       const double lambda_eff =
           params_.rls.weighted_forgetting ? std::pow(lambda_before, w) : lambda_before;
       if (params_.change_ratio > 0 && w > 0.5 && m.traces.n >= params_.bandwidth.min_samples) {
         const bool surprise =
             e.squaredNorm() >
-            params_.change_ratio * std::max(m.traces.E, params_.bandwidth.error_floor);
+            params_.change_ratio *
+                std::max(static_cast<double>(m.traces.E), params_.bandwidth.error_floor);
         m.surprises = surprise ? m.surprises + 1 : 0;
         if (m.surprises >= params_.change_run) {
           // The light here changed: covariance resetting. A forgetting factor alone would keep
           // a fixed share of the old evidence (prod lambda_k converges), so the estimate would
           // stall short of the new value.
-          m.rls.P = params_.rls.p_initial * Eigen::Matrix3d::Identity();
-          m.rls.lambda = params_.rls.lambda_initial;
+          rls.P = params_.rls.p_initial * Eigen::Matrix3d::Identity();
+          rls.lambda = params_.rls.lambda_initial;
           m.traces = BandwidthTraces{};
           m.surprises = 0;
           ++m.resets;
         }
       }
       UpdateBandwidth(&m, w, xbar.squaredNorm(), e.squaredNorm(), lambda_eff, params_.bandwidth);
-      m.b = std::min(m.b, b_cap);
+      m.b = static_cast<float>(std::min<double>(m.b, b_cap));
       if (batch.flags && (batch.flags[i] & geometry::kSampleSaturated)) ++m.saturated_samples;
     }
+    m.rls = PackedRls::Pack(rls);
     if (SupportRadius(m.b) > m.inserted_radius) grew[k] = 1;
   });
   for (size_t k = 0; k < touched.size(); ++k) {

@@ -18,8 +18,8 @@ LocalModel MakeModel(const Eigen::Vector3d& x, const Eigen::Vector3f& n, double 
                                                    : Eigen::Vector3f::UnitZ();
   m.t_u = (a - a.dot(m.N_c) * m.N_c).normalized();
   m.t_v = m.N_c.cross(m.t_u);
-  m.b = b;
-  m.rls = RlsState::Initial(rls);
+  m.b = static_cast<float>(b);
+  m.rls = PackedRls::Pack(RlsState::Initial(rls));
   return m;
 }
 

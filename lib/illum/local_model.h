@@ -1,4 +1,5 @@
 #pragma once
+// Storage is compact (about 180 bytes): what is kept per model is what bounds a room's memory.
 // A local linear model of Lambertian outgoing radiance (paper Sec. IV, method.md section 2), fitted
 // in its own tangent frame.
 //
@@ -26,9 +27,9 @@ struct WeightGate {
 };
 
 struct BandwidthTraces {
-  double W = 0;    // decayed sum of weights
-  double E = 0;    // decayed weighted mean of squared a-priori errors (all channels)
-  uint64_t n = 0;  // samples that updated the model
+  float W = 0;     // decayed sum of weights
+  float E = 0;     // decayed weighted mean of squared a-priori errors (all channels)
+  uint32_t n = 0;  // samples that updated the model
 };
 
 struct LocalModel {
@@ -37,8 +38,8 @@ struct LocalModel {
   Eigen::Vector3f N_c = Eigen::Vector3f::UnitZ();  // unit normal
   Eigen::Vector3f t_u = Eigen::Vector3f::UnitX();  // rows 0 and 1 of R_c: the tangent basis
   Eigen::Vector3f t_v = Eigen::Vector3f::UnitY();
-  double b = 0.01;  // bandwidth, metres
-  RlsState rls;
+  float b = 0.01f;  // bandwidth, metres
+  PackedRls rls;    // unpacked for updates (illumination_learner.cpp)
   BandwidthTraces traces;
   uint32_t saturated_samples = 0;
   uint16_t surprises = 0;  // consecutive large a-priori errors (change detection)
@@ -61,7 +62,7 @@ struct LocalModel {
   Eigen::Vector3d Predict(const Eigen::Vector2d& xbar) const {
     return rls.Predict(Eigen::Vector3d(1.0, xbar.x(), xbar.y()));
   }
-  Eigen::Vector3d Intercept() const { return rls.beta.row(0).transpose(); }
+  Eigen::Vector3d Intercept() const { return rls.beta.row(0).transpose().cast<double>(); }
 };
 
 // A model at sample (x, n): R_c maps N_c to +z; its first two rows span the tangent plane.

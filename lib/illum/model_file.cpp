@@ -46,7 +46,7 @@ void PutModel(Writer& w, const LocalModel& m) {
   for (int k = 0; k < 3; ++k) w.Put(m.t_u[k]);
   for (int k = 0; k < 3; ++k) w.Put(m.t_v[k]);
   w.Put(m.b);
-  for (int k = 0; k < 9; ++k) w.Put(m.rls.P.data()[k]);
+  for (int k = 0; k < 6; ++k) w.Put(m.rls.P[k]);
   for (int k = 0; k < 9; ++k) w.Put(m.rls.beta.data()[k]);
   w.Put(m.rls.lambda);
   w.Put(m.rls.updates);
@@ -62,16 +62,17 @@ LocalModel GetModel(Reader& r) {
   for (int k = 0; k < 3; ++k) m.N_c[k] = r.Get<float>();
   for (int k = 0; k < 3; ++k) m.t_u[k] = r.Get<float>();
   for (int k = 0; k < 3; ++k) m.t_v[k] = r.Get<float>();
-  m.b = r.Get<double>();
-  for (int k = 0; k < 9; ++k) m.rls.P.data()[k] = r.Get<double>();
-  for (int k = 0; k < 9; ++k) m.rls.beta.data()[k] = r.Get<double>();
-  m.rls.lambda = r.Get<double>();
-  m.rls.updates = r.Get<uint64_t>();
-  m.traces.W = r.Get<double>();
-  m.traces.E = r.Get<double>();
-  m.traces.n = r.Get<uint64_t>();
+  m.b = r.Get<float>();
+  for (int k = 0; k < 6; ++k) m.rls.P[k] = r.Get<double>();
+  for (int k = 0; k < 9; ++k) m.rls.beta.data()[k] = r.Get<float>();
+  m.rls.lambda = r.Get<float>();
+  m.rls.updates = r.Get<uint32_t>();
+  m.traces.W = r.Get<float>();
+  m.traces.E = r.Get<float>();
+  m.traces.n = r.Get<uint32_t>();
   m.saturated_samples = r.Get<uint32_t>();
-  if (!m.x_c.allFinite() || !m.rls.P.allFinite() || !m.rls.beta.allFinite() || !(m.b > 0) ||
+  if (!m.x_c.allFinite() || !m.rls.Unpack().P.allFinite() || !m.rls.beta.allFinite() ||
+      !(m.b > 0) ||
       !std::isfinite(m.b)) {
     throw ModelFileError(r.path + ": model holds non-finite values");
   }

@@ -18,7 +18,7 @@ class ModelFileError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline constexpr uint32_t kModelFileVersion = 1;
+inline constexpr uint32_t kModelFileVersion = 2;  // 2: compact models (float beta, packed P)
 
 void SaveModels(const IlluminationLearner& learner, double grid_cell_m, const std::string& path);
 // Restores the saved models into learner (its parameters stay as constructed).

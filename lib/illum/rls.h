@@ -11,6 +11,9 @@
 //   - non-finite input is refused before it touches the state.
 // The forgetting factor follows RFWR's schedule lambda <- tau lambda + (1 - tau) lambda_final.
 
+#include <algorithm>
+#include <cstdint>
+
 #include <Eigen/Core>
 
 namespace relume::illum {
@@ -40,6 +43,42 @@ struct RlsState {
     return s;
   }
   Eigen::Vector3d Predict(const Eigen::Vector3d& xtilde) const { return beta.transpose() * xtilde; }
+};
+
+// RlsState as a model stores it between frames: beta and lambda in float, P (whose eigenvalues
+// span twelve decades, from the p_max clamp down to a well-excited direction) in double, as its
+// six distinct entries. Updates run on the unpacked double state: a frame's samples accumulate at
+// full precision, and rounding happens once per model per frame.
+struct PackedRls {
+  double P[6] = {1, 0, 0, 1, 0, 1};  // (00, 01, 02, 11, 12, 22)
+  Eigen::Matrix3f beta = Eigen::Matrix3f::Zero();
+  float lambda = 0.97f;
+  uint32_t updates = 0;
+
+  static PackedRls Pack(const RlsState& s) {
+    PackedRls p;
+    p.P[0] = s.P(0, 0);
+    p.P[1] = s.P(0, 1);
+    p.P[2] = s.P(0, 2);
+    p.P[3] = s.P(1, 1);
+    p.P[4] = s.P(1, 2);
+    p.P[5] = s.P(2, 2);
+    p.beta = s.beta.cast<float>();
+    p.lambda = static_cast<float>(s.lambda);
+    p.updates = static_cast<uint32_t>(std::min<uint64_t>(s.updates, 0xffffffffu));
+    return p;
+  }
+  RlsState Unpack() const {
+    RlsState s;
+    s.P << P[0], P[1], P[2], P[1], P[3], P[4], P[2], P[4], P[5];
+    s.beta = beta.cast<double>();
+    s.lambda = lambda;
+    s.updates = updates;
+    return s;
+  }
+  Eigen::Vector3d Predict(const Eigen::Vector3d& xtilde) const {
+    return beta.cast<double>().transpose() * xtilde;
+  }
 };
 
 // Returns false (state untouched) for non-finite input or a negligible weight. On return,

@@ -100,14 +100,15 @@ double FinalBandwidth(bool step) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> U(-0.05, 0.05);
   std::normal_distribution<double> N(0, 0.01);
+  RlsState rls = m.rls.Unpack();
   for (int i = 0; i < 20000; ++i) {
     const double u = U(rng), v = U(rng);
     const double y = (step ? (u > 0.01 ? 0.75 : 0.25) : 0.5 + 2 * u) + N(rng);
     const double w = std::exp(-(u * u + v * v) / (2 * m.b * m.b));
     if (w < 0.1) continue;
     Eigen::Vector3d e;
-    const double lambda = m.rls.lambda;
-    RlsUpdate(&m.rls, Eigen::Vector3d(1, u, v), Eigen::Vector3d::Constant(y), w, rp, &e);
+    const double lambda = rls.lambda;
+    RlsUpdate(&rls, Eigen::Vector3d(1, u, v), Eigen::Vector3d::Constant(y), w, rp, &e);
     UpdateBandwidth(&m, w, u * u + v * v, e.squaredNorm(), std::pow(lambda, w), bp);
   }
   return m.b;
@@ -210,7 +211,7 @@ TEST(LearnerStability, AllSaturatedAndAllBlackInput) {
     size_t saturated = 0;
     for (size_t i = 0; i < l.models(); ++i) {
       EXPECT_TRUE(l.model(i).rls.beta.allFinite());
-      EXPECT_TRUE(l.model(i).rls.P.allFinite());
+      EXPECT_TRUE(l.model(i).rls.Unpack().P.allFinite());
       saturated += l.Saturated(i);
     }
     EXPECT_EQ(saturated, value == 1.0f ? l.models() : 0u);

@@ -151,7 +151,7 @@ TEST(BandwidthStability, DrivenTowardsZeroStaysFiniteAndAboveTheFloor) {
   const double before = tiny.b;
   UpdateBandwidth(&tiny, 1.0, 0.0, 0.0, 0.9999, p);
   EXPECT_TRUE(std::isfinite(tiny.b));
-  EXPECT_LE(tiny.b, before * std::exp(p.max_log_step) * (1 + 1e-12));
+  EXPECT_LE(tiny.b, before * std::exp(p.max_log_step) * (1 + 1e-6));  // b is stored in float
   EXPECT_GE(tiny.b, before);
 }
 
@@ -160,7 +160,7 @@ TEST(BandwidthStability, ConstantBandwidthNeverMoves) {
   BandwidthParams p;
   p.adaptive = false;
   for (int i = 0; i < 1000; ++i) UpdateBandwidth(&m, 0.5, 1e-4, 1.0, 0.999, p);
-  EXPECT_EQ(m.b, 0.02);
+  EXPECT_EQ(m.b, 0.02f);
 }
 
 }  // namespace
