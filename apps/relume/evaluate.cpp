@@ -269,6 +269,12 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
   size_t frames_learned = 0, frames_lost = 0;
   std::vector<const io::DatasetFrame*> frames;
   for (size_t i = 0; i < ds.frames.size(); i += opt.frame_stride) frames.push_back(&ds.frames[i]);
+  std::vector<std::optional<Eigen::Isometry3d>> used_pose(frames.size());
+  std::vector<std::string> voxel_names;
+  for (const auto& v : voxels) {
+    voxel_names.push_back("voxels_" +
+                          std::to_string(static_cast<int>(std::lround(v.voxel_m() * 1000))) + "mm");
+  }
   auto score_views = [&](const illum::RadianceField& f) {
     std::vector<double> psnr;
     for (const View& v : views) {
@@ -306,6 +312,7 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
         bar.Draw(k + 1);
         continue;
       }
+      used_pose[k] = pose;
       const auto t0 = Clock::now();
       const geometry::SurfaceSampleSet s = geometry::SampleSurface(
           room, rays, lin, *pose, im.color_bgr8, im.depth_raw, calib.depth_scale, sp);
@@ -350,6 +357,52 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
     }
   }
   if (frames_learned == 0) throw std::runtime_error("no frame could be learned (no pose)");
+  // The voxel volume at the models' memory: its memory goes as voxel_m^-k (surfaces: k near 2),
+  // so interpolate k between the two fixed sizes that bracket the models' bytes, then build it in
+  // a second pass over the same frames, poses and samples.
+  const double model_bytes = static_cast<double>(runs[0].learner->MemoryBytes());
+  if (voxels.size() >= 2) {
+    size_t a = 0;
+    while (a + 2 < voxels.size() && static_cast<double>(voxels[a + 1].MemoryBytes()) > model_bytes)
+      ++a;
+    const double ma = static_cast<double>(voxels[a].MemoryBytes());
+    const double mb = static_cast<double>(voxels[a + 1].MemoryBytes());
+    const double k = std::log(ma / mb) / std::log(voxels[a + 1].voxel_m() / voxels[a].voxel_m());
+    const double s_eq = voxels[a].voxel_m() * std::pow(ma / model_bytes, 1.0 / k);
+    if (std::isfinite(s_eq) && s_eq > 0) {
+      auto build = [&](double voxel_m) {
+        illum::VoxelVolume vol(voxel_m);
+        for (size_t k2 = 0; k2 < frames.size(); ++k2) {
+          if (!used_pose[k2]) continue;
+          const io::FrameImages im = io::LoadFrameImages(
+              *frames[k2], ds.layout, calib.intrinsics.width, calib.intrinsics.height);
+          const geometry::SurfaceSampleSet s = geometry::SampleSurface(
+              room, rays, lin, *used_pose[k2], im.color_bgr8, im.depth_raw, calib.depth_scale, sp);
+          for (size_t i = 0; i < s.size(); ++i) {
+            if (!(s.flags[i] & geometry::kSampleRejectMask)) {
+              vol.Add(s.position_world[i], s.radiance_linear[i]);
+            }
+          }
+        }
+        return vol;
+      };
+      // The hash table's growth makes memory a step function of the voxel size: correct the
+      // size until the bytes agree within 10% (at most three passes).
+      Progress bar("voxels at equal memory", 3);
+      double s_try = s_eq;
+      illum::VoxelVolume eq = build(s_try);
+      for (int pass = 1; pass < 3; ++pass) {
+        bar.Draw(pass);
+        const double ratio = static_cast<double>(eq.MemoryBytes()) / model_bytes;
+        if (std::abs(ratio - 1) < 0.1) break;
+        s_try *= std::pow(ratio, 1.0 / k);
+        eq = build(s_try);
+      }
+      bar.Draw(3);
+      voxels.push_back(std::move(eq));
+      voxel_names.push_back("voxels_equal_memory");
+    }
+  }
   const auto field = runs[0].learner->Snapshot();
 
   // ---- Estimates per view ----
@@ -383,9 +436,9 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
         bj[runs[r].name] = {{"psnr", sc.psnr}, {"coverage", sc.coverage}, {"rmse", sc.rmse}};
         baseline_psnr[runs[r].name].push_back(sc.psnr);
       }
-      for (const auto& vox : voxels) {
-        const std::string name =
-            "voxels_" + std::to_string(static_cast<int>(std::lround(vox.voxel_m() * 1000))) + "mm";
+      for (size_t q = 0; q < voxels.size(); ++q) {
+        const illum::VoxelVolume& vox = voxels[q];
+        const std::string& name = voxel_names[q];
         const auto sc = eval::ScoreEstimate(
             eval::RenderEstimate(room, rays, v.world_from_camera, vox), v.truth_linear);
         bj[name] = {{"psnr", sc.psnr}, {"coverage", sc.coverage}, {"rmse", sc.rmse}};
@@ -522,9 +575,9 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
                          {"ms_per_frame_median", Percentile(runs[r].ms, 0.5)},
                          {"curve", runs[r].curve}});
   }
-  for (const auto& vox : voxels) {
-    const std::string name =
-        "voxels_" + std::to_string(static_cast<int>(std::lround(vox.voxel_m() * 1000))) + "mm";
+  for (size_t q = 0; q < voxels.size(); ++q) {
+    const illum::VoxelVolume& vox = voxels[q];
+    const std::string& name = voxel_names[q];
     baselines.push_back({{"name", name},
                          {"kind", "estimate"},
                          {"voxel_m", vox.voxel_m()},
