@@ -45,6 +45,7 @@ add_library(relume_lib STATIC
   lib/geometry/mesh_io.cpp
   lib/geometry/pixel_rays.cpp
   lib/geometry/primitive_meshes.cpp
+  lib/geometry/relocalizer.cpp
   lib/geometry/surface_sampler.cpp
   lib/geometry/trajectory_metrics.cpp
   lib/graph/executor.cpp

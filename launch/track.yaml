@@ -8,6 +8,7 @@ args:
   mesh: {default: "$(arg dataset)/mesh/scene.ply", doc: "room mesh"}
   out: {default: out/track}
   calibration: {default: ""}
+  relocalize: {default: false, doc: "search the whole room after a loss (recovers from cuts)"}
 nodes:
   - type: dataset_replay
     name: replay
@@ -15,7 +16,7 @@ nodes:
     remap: {pose: groundtruth}
   - type: pose_tracker
     name: tracker
-    params: {mode: mesh_icp, mesh: $(arg mesh), prior: first}
+    params: {mode: mesh_icp, mesh: $(arg mesh), prior: first, relocalize: $(arg relocalize)}
     remap: {prior: groundtruth}
   - type: trajectory_writer
     name: trajectory

@@ -198,6 +198,14 @@ Hit EmbreeScene::Intersect(const Ray& ray) const {
   return Read(rh);
 }
 
+Eigen::AlignedBox3f EmbreeScene::Bounds() const {
+  if (!committed_) throw EmbreeError("EmbreeScene::Bounds before Commit");
+  RTCBounds b;
+  rtcGetSceneBounds(scene_, &b);
+  return Eigen::AlignedBox3f(Eigen::Vector3f(b.lower_x, b.lower_y, b.lower_z),
+                             Eigen::Vector3f(b.upper_x, b.upper_y, b.upper_z));
+}
+
 bool EmbreeScene::Occluded(const Ray& ray) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "lib/geometry/triangle_mesh.h"
 
@@ -79,6 +80,8 @@ class EmbreeScene {
   bool Occluded(const Ray& ray) const;
 
   size_t geometry_count() const { return triangle_counts_.size(); }
+  // Axis-aligned bounds of everything in the scene (after Commit).
+  Eigen::AlignedBox3f Bounds() const;
 
  private:
   std::shared_ptr<const EmbreeDevice> device_;

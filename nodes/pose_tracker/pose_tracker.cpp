@@ -28,6 +28,11 @@ PoseTracker::PoseTracker(const graph::NodeConfig& config)
   reseed_ =
       DeclareParam<bool>("reseed_from_prior", false, "",
                          "after a loss, restart from the prior stream (an external relocaliser)");
+  relocalize_ = DeclareParam<bool>("relocalize", false, "",
+                                   "after a loss, search the whole room for the pose");
+  relocalize_every_ =
+      DeclareParam<int>("relocalize_every", 5, "frames", "lost frames between two searches");
+  if (relocalize_every_ < 1) ThrowParamError("relocalize_every", "must be >= 1");
   if (mode_ != "passthrough" && mode_ != "mesh_icp") {
     ThrowParamError("mode", "must be 'passthrough' or 'mesh_icp', got '" + mode_ + "'");
   }
@@ -148,6 +153,10 @@ void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,
     }
     if (better) best = r;
   }
+  if (!best->ok && relocalize_ && last_good_ && !(reseed_ && prior_ok) &&
+      lost_in_a_row_ % relocalize_every_ == 0) {
+    if (auto r = Relocalize(*frame)) best = r;
+  }
   out.world_from_camera = best->world_from_camera;
   if (best->ok) {
     out.status = msgs::TrackingStatus::kOk;
@@ -165,10 +174,46 @@ void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   pose_out_.Publish(std::move(out));
 }
 
+std::optional<geometry::IcpResult> PoseTracker::Relocalize(const msgs::RgbdFrame& frame) {
+  if (!relocalizer_) {
+    relocalizer_ = std::make_unique<geometry::Relocalizer>(*scene_, calibration_->intrinsics);
+  }
+  ++relocalize_tries_;
+  const auto candidates = relocalizer_->Search(frame.depth_raw, calibration_->depth_scale);
+  std::vector<geometry::IcpResult> ok;
+  for (const auto& c : candidates) {
+    geometry::IcpResult r = geometry::AlignDepthToMesh(
+        *scene_, *rays_, frame.depth_raw, calibration_->depth_scale, c.world_from_camera, icp_);
+    if (r.ok && !r.degenerate) ok.push_back(r);
+  }
+  if (ok.empty()) return std::nullopt;
+  std::sort(ok.begin(), ok.end(), [](const auto& a, const auto& b) {
+    return a.inlier_ratio > b.inlier_ratio ||
+           (a.inlier_ratio == b.inlier_ratio && a.rms_m < b.rms_m);
+  });
+  // A second pose, elsewhere, that fits nearly as well: the view is ambiguous; stay lost.
+  for (size_t k = 1; k < ok.size(); ++k) {
+    const Eigen::Isometry3d d = ok[0].world_from_camera.inverse() * ok[k].world_from_camera;
+    const bool distinct = d.translation().norm() > 0.3 ||
+                          Eigen::AngleAxisd(d.rotation()).angle() > 20.0 * M_PI / 180.0;
+    if (distinct && ok[k].inlier_ratio > ok[0].inlier_ratio - 0.03) {
+      ++ambiguous_;
+      return std::nullopt;
+    }
+  }
+  ++relocalized_;
+  return ok[0];
+}
+
 void PoseTracker::OnEndOfStream() {
   if (mode_ != "mesh_icp") return;
   std::cerr << "relume: " << Context() << ": tracked " << tracked_ << ", lost " << lost_
-            << ", uninitialized " << uninitialized_ << " frames\n";
+            << ", uninitialized " << uninitialized_ << " frames";
+  if (relocalize_) {
+    std::cerr << "; relocalized " << relocalized_ << " of " << relocalize_tries_ << " searches ("
+              << ambiguous_ << " ambiguous)";
+  }
+  std::cerr << "\n";
 }
 
 }  // namespace relume::nodes

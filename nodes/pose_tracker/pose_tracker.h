@@ -17,6 +17,9 @@
 //             max_correction_m (0.5 m), max_correction_deg (30 deg): the loss test;
 //             reseed_from_prior (false): after a loss, restart from the prior stream instead of
 //             waiting for the camera to come back near the last good pose
+//             relocalize (false): after a loss, search the whole room (lib/geometry/
+//             relocalizer.h) every relocalize_every (5) lost frames; a result is taken only when
+//             no second, distinct pose explains the depth as well (symmetric rooms alias)
 
 #include <deque>
 #include <memory>
@@ -25,6 +28,7 @@
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_icp.h"
 #include "lib/geometry/pixel_rays.h"
+#include "lib/geometry/relocalizer.h"
 #include "lib/graph/node.h"
 #include "lib/graph/stamp_pairer.h"
 #include "msgs/pose_stamped.h"
@@ -40,6 +44,7 @@ class PoseTracker : public graph::Node {
 
  private:
   void Track(const std::shared_ptr<const msgs::RgbdFrame>& frame, const msgs::PoseStamped* prior);
+  std::optional<geometry::IcpResult> Relocalize(const msgs::RgbdFrame& frame);
 
   std::string mode_, mesh_path_, prior_mode_;
   std::optional<Eigen::Isometry3d> initial_pose_;
@@ -52,6 +57,10 @@ class PoseTracker : public graph::Node {
   std::optional<Eigen::Isometry3d> last_good_, before_last_good_;
   double max_correction_m_ = 0.5, max_correction_deg_ = 30.0;
   bool reseed_ = false;
+  bool relocalize_ = false;
+  int relocalize_every_ = 5;
+  std::unique_ptr<geometry::Relocalizer> relocalizer_;
+  uint64_t relocalized_ = 0, relocalize_tries_ = 0, ambiguous_ = 0;
   uint64_t lost_in_a_row_ = 0;
   uint64_t tracked_ = 0, lost_ = 0, uninitialized_ = 0;
 };

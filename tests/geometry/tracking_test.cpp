@@ -7,6 +7,7 @@
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_icp.h"
 #include "lib/geometry/pixel_rays.h"
+#include "lib/geometry/relocalizer.h"
 #include "lib/geometry/surface_sampler.h"
 #include "lib/geometry/trajectory_metrics.h"
 #include "tests/geometry/scenes.h"
@@ -79,6 +80,34 @@ TEST(MeshIcp, ConvergesFromFiveCentimetresAndThreeDegrees) {
       EXPECT_LT(e.metres, 0.002) << "view " << k << " trial " << trial;
       EXPECT_LT(e.degrees, 0.1) << "view " << k << " trial " << trial;
     }
+  }
+}
+
+TEST(Relocalizer, FindsTheCameraAnywhereInTheRoomAndIcpFinishesTheJob) {
+  // No starting guess at all: the global search proposes, ICP refines; the best result that
+  // passes the loss test must be the true pose.
+  auto scene = Scene(test::FurnishedRoom());
+  const io::CameraIntrinsics K{640, 480, 525, 525, 319.5, 239.5, {}};
+  PixelRayTable table(K);
+  const Relocalizer reloc(*scene, K);
+  EXPECT_GT(reloc.poses(), 1000u);
+  const std::vector<Eigen::Isometry3d> truths = {test::LookFrom({0.5, -1.5, 1.5}, 1.2, -0.3),
+                                                 test::LookFrom({-1.0, 1.0, 1.3}, -0.8, -0.2),
+                                                 test::LookFrom({1.2, 0.3, 1.0}, 2.9, 0.1)};
+  for (size_t k = 0; k < truths.size(); ++k) {
+    const cv::Mat depth = RenderDepth(*scene, table, truths[k]);
+    const auto candidates = reloc.Search(depth, 5000);
+    ASSERT_FALSE(candidates.empty());
+    std::optional<IcpResult> best;
+    for (const auto& c : candidates) {
+      const IcpResult r =
+          AlignDepthToMesh(*scene, table, depth, 5000, c.world_from_camera, IcpParams{});
+      if (r.ok && (!best || r.inlier_ratio > best->inlier_ratio)) best = r;
+    }
+    ASSERT_TRUE(best) << "view " << k << ": no candidate converged";
+    const PoseError e = ErrorOf(best->world_from_camera, truths[k]);
+    EXPECT_LT(e.metres, 0.005) << "view " << k;
+    EXPECT_LT(e.degrees, 0.3) << "view " << k;
   }
 }
 
@@ -212,7 +241,8 @@ namespace fs = std::filesystem;
 
 // Ten frames moving 2 cm and 1 degree each through the furnished room; frames 5 and 6 see a cave
 // instead of the room. Returns the true poses.
-std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root) {
+// With cut, frames 5 to 9 jump to the other side of the room instead (and see the room).
+std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = false) {
   fs::remove_all(root);
   fs::create_directories(root / "rgb");
   fs::create_directories(root / "depth");
@@ -232,13 +262,15 @@ std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root) {
   std::vector<Eigen::Isometry3d> truth;
   for (int i = 0; i < 10; ++i) {
     // 2 cm and 1 degree per frame; frames 5 and 6 see the cave instead of the room.
-    const Eigen::Isometry3d T = test::LookFrom({0.3 + 0.02 * i, -1.4, 1.5}, 1.2 + 0.0175 * i, -0.3);
+    const Eigen::Isometry3d T =
+        cut && i >= 5 ? test::LookFrom({-1.0 + 0.02 * i, 1.0, 1.3}, -0.8 + 0.0175 * i, -0.2)
+                      : test::LookFrom({0.3 + 0.02 * i, -1.4, 1.5}, 1.2 + 0.0175 * i, -0.3);
     truth.push_back(T);
     const std::string stamp = io::FormatStamp(1000000000LL + i * 33333333LL);
     cv::imwrite((root / "rgb" / (stamp + ".png")).string(),
                 cv::Mat(240, 320, CV_8UC3, cv::Scalar(50, 60, 70)));
     cv::imwrite((root / "depth" / (stamp + ".png")).string(),
-                RenderDepth(i == 5 || i == 6 ? *cave_scene : *scene, table, T));
+                RenderDepth(!cut && (i == 5 || i == 6) ? *cave_scene : *scene, table, T));
     rgb << stamp << " rgb/" << stamp << ".png\n";
     depth << stamp << " depth/" << stamp << ".png\n";
     gt << io::FormatTumPose(1000000000LL + i * 33333333LL, T) << "\n";
@@ -265,6 +297,33 @@ TEST(PoseTrackerNode, TracksReportsLossAndReacquires) {
   }
   EXPECT_EQ(tracked, (std::vector<int>{0, 1, 2, 3, 4, 7, 8, 9}))
       << "lost 5 and 6, re-acquired at 7";
+}
+
+TEST(PoseTrackerNode, RelocalizesAfterACutWithoutAPrior) {
+  const fs::path root = fs::temp_directory_path() / "relume_tracker_cut";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root, true);
+  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml";
+  for (const bool relocalize : {false, true}) {
+    const fs::path out = root / (relocalize ? "with" : "without");
+    graph::RunResult r = graph::RunGraph(graph::BuildGraph(
+        graph::LoadLaunchFile(launch, {{"dataset", root.string()},
+                                       {"out", out.string()},
+                                       {"relocalize", relocalize ? "true" : "false"}})));
+    ASSERT_TRUE(r.ok) << r.error;
+    std::vector<int> tracked;
+    for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
+      const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+      tracked.push_back(i);
+      const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
+      EXPECT_LT(e.metres, 0.005) << "frame " << i << (relocalize ? " with" : " without");
+    }
+    if (relocalize) {
+      EXPECT_EQ(tracked, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9}))
+          << "the search finds the camera on the first frame after the cut";
+    } else {
+      EXPECT_EQ(tracked, (std::vector<int>{0, 1, 2, 3, 4})) << "lost from the cut on";
+    }
+  }
 }
 
 TEST(RaycasterNode, PublishesOneSampleSetPerFrame) {
