@@ -41,6 +41,7 @@ message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_W
 add_library(relume_lib STATIC
   lib/eval/scoring.cpp
   lib/geometry/embree_scene.cpp
+  lib/geometry/frame_tracker.cpp
   lib/geometry/mesh_icp.cpp
   lib/geometry/mesh_io.cpp
   lib/geometry/pixel_rays.cpp

@@ -17,7 +17,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "lib/eval/scoring.h"
-#include "lib/geometry/mesh_icp.h"
+#include "lib/geometry/frame_tracker.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
 #include "lib/geometry/sample_flags.h"
@@ -265,7 +265,7 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
   std::vector<json> memory_curve;
   geometry::SurfaceSamplerParams sp;
   sp.pixel_stride = opt.pixel_stride;
-  std::optional<Eigen::Isometry3d> tracked;
+  std::unique_ptr<geometry::FrameTracker> tracker;
   size_t frames_learned = 0, frames_lost = 0;
   std::vector<const io::DatasetFrame*> frames;
   for (size_t i = 0; i < ds.frames.size(); i += opt.frame_stride) frames.push_back(&ds.frames[i]);
@@ -296,14 +296,18 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
         pose = f.world_from_camera;
       } else {
         const auto t0 = Clock::now();
-        if (!tracked) tracked = f.world_from_camera;  // start from the first pose given
-        if (tracked && !im.depth_raw.empty()) {
-          const auto r = geometry::AlignDepthToMesh(room, rays, im.depth_raw, calib.depth_scale,
-                                                    *tracked, geometry::IcpParams{});
-          if (r.ok) {
-            tracked = r.world_from_camera;
-            pose = tracked;
-          }
+        // pose_tracker's logic, seeded by the first ground-truth pose, relocalizing after a loss.
+        if (!tracker) {
+          geometry::FrameTrackerParams tp;
+          tp.relocalize = true;
+          tracker = std::make_unique<geometry::FrameTracker>(room, tp);
+        }
+        const bool seeded = tracker->counts().tracked + tracker->counts().lost > 0;
+        if (!im.depth_raw.empty()) {
+          const geometry::TrackResult r =
+              tracker->Track(im.depth_raw, calib.depth_scale, calib.intrinsics,
+                             seeded ? std::nullopt : f.world_from_camera);
+          if (r.state == geometry::TrackState::kOk) pose = r.world_from_camera;
         }
         track_ms = Ms(t0);
       }

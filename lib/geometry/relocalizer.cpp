@@ -5,7 +5,6 @@
 
 #include <tbb/parallel_for.h>
 
-#include "lib/geometry/pixel_rays.h"
 
 namespace relume::geometry {
 
@@ -110,6 +109,30 @@ std::vector<RelocalizationCandidate> Relocalizer::Search(const cv::Mat& depth_ra
                     [](const auto& a, const auto& b) { return a.score < b.score; });
   all.resize(keep);
   return all;
+}
+
+RelocalizationOutcome Relocalize(const Relocalizer& relocalizer, const EmbreeScene& scene,
+                                 const PixelRayTable& rays, const cv::Mat& depth_raw,
+                                 double depth_scale, const IcpParams& icp, IcpResult* result) {
+  std::vector<IcpResult> ok;
+  for (const auto& c : relocalizer.Search(depth_raw, depth_scale)) {
+    IcpResult r = AlignDepthToMesh(scene, rays, depth_raw, depth_scale, c.world_from_camera, icp);
+    if (r.ok && !r.degenerate) ok.push_back(r);
+  }
+  if (ok.empty()) return RelocalizationOutcome::kNoFit;
+  std::sort(ok.begin(), ok.end(), [](const IcpResult& a, const IcpResult& b) {
+    return a.inlier_ratio > b.inlier_ratio || (a.inlier_ratio == b.inlier_ratio && a.rms_m < b.rms_m);
+  });
+  for (size_t k = 1; k < ok.size(); ++k) {
+    const Eigen::Isometry3d d = ok[0].world_from_camera.inverse() * ok[k].world_from_camera;
+    const bool distinct = d.translation().norm() > 0.3 ||
+                          Eigen::AngleAxisd(d.rotation()).angle() > 20.0 * M_PI / 180.0;
+    if (distinct && ok[k].inlier_ratio > ok[0].inlier_ratio - 0.03) {
+      return RelocalizationOutcome::kAmbiguous;
+    }
+  }
+  *result = ok[0];
+  return RelocalizationOutcome::kFound;
 }
 
 }  // namespace relume::geometry

@@ -14,6 +14,8 @@
 #include <opencv2/core.hpp>
 
 #include "lib/geometry/embree_scene.h"
+#include "lib/geometry/mesh_icp.h"
+#include "lib/geometry/pixel_rays.h"
 #include "lib/io/camera_calibration.h"
 
 namespace relume::geometry {
@@ -49,5 +51,14 @@ class Relocalizer {
   std::vector<Eigen::Vector3f> dirs_;             // camera-frame ray per comparison pixel, z = 1
   std::vector<cv::Point2i> block_lo_, block_hi_;  // pixel block of each comparison pixel
 };
+
+enum class RelocalizationOutcome { kFound, kNoFit, kAmbiguous };
+
+// Search, then ICP from each candidate; the best fit that passes the loss test (and is not
+// degenerate) wins, unless a second, distinct pose (0.3 m or 20 degrees away) fits nearly as
+// well (inlier ratio within 0.03): in a symmetric room such a view does not say where it is.
+RelocalizationOutcome Relocalize(const Relocalizer& relocalizer, const EmbreeScene& scene,
+                                 const PixelRayTable& rays, const cv::Mat& depth_raw,
+                                 double depth_scale, const IcpParams& icp, IcpResult* result);
 
 }  // namespace relume::geometry

@@ -5,9 +5,9 @@
 //   mode "mesh_icp":     inputs frame : RgbdFrame, and prior : PoseStamped unless prior = "none"
 //                        outputs pose : PoseStamped, one per frame; status kLost when the ICP
 //                        fails its loss test (downstream nodes skip the frame)
-//     Frame-to-mesh point-to-plane ICP (lib/geometry/mesh_icp.h) from the best of: the
-//     constant-velocity prediction, the last good pose, and (prior = "every") the prior. After a
-//     loss it keeps trying from the last good pose, so it re-acquires when the camera comes back.
+//     lib/geometry/frame_tracker.h: frame-to-mesh ICP from the best of the constant-velocity
+//     prediction, the last good pose and (prior = "every") the prior. After a loss it keeps
+//     trying from the last good pose, so it re-acquires when the camera comes back.
 //   params:   mode ("passthrough"), mesh ("" ; required for mesh_icp),
 //             prior ("first": the first ok pose on the prior input seeds the tracker;
 //                    "every": each prior pose is also a starting guess; "none": initial_pose seeds
@@ -26,9 +26,7 @@
 #include <optional>
 
 #include "lib/geometry/embree_scene.h"
-#include "lib/geometry/mesh_icp.h"
-#include "lib/geometry/pixel_rays.h"
-#include "lib/geometry/relocalizer.h"
+#include "lib/geometry/frame_tracker.h"
 #include "lib/graph/node.h"
 #include "lib/graph/stamp_pairer.h"
 #include "msgs/pose_stamped.h"
@@ -44,25 +42,14 @@ class PoseTracker : public graph::Node {
 
  private:
   void Track(const std::shared_ptr<const msgs::RgbdFrame>& frame, const msgs::PoseStamped* prior);
-  std::optional<geometry::IcpResult> Relocalize(const msgs::RgbdFrame& frame);
 
   std::string mode_, mesh_path_, prior_mode_;
   std::optional<Eigen::Isometry3d> initial_pose_;
-  geometry::IcpParams icp_;
+  geometry::FrameTrackerParams params_;
   graph::OutputPort<msgs::PoseStamped>& pose_out_;
   graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
   std::shared_ptr<geometry::EmbreeScene> scene_;
-  const io::CameraCalibration* calibration_ = nullptr;
-  std::unique_ptr<geometry::PixelRayTable> rays_;
-  std::optional<Eigen::Isometry3d> last_good_, before_last_good_;
-  double max_correction_m_ = 0.5, max_correction_deg_ = 30.0;
-  bool reseed_ = false;
-  bool relocalize_ = false;
-  int relocalize_every_ = 5;
-  std::unique_ptr<geometry::Relocalizer> relocalizer_;
-  uint64_t relocalized_ = 0, relocalize_tries_ = 0, ambiguous_ = 0;
-  uint64_t lost_in_a_row_ = 0;
-  uint64_t tracked_ = 0, lost_ = 0, uninitialized_ = 0;
+  std::unique_ptr<geometry::FrameTracker> tracker_;
 };
 
 }  // namespace relume::nodes

@@ -1,0 +1,67 @@
+#pragma once
+// FrameTracker: frame-to-mesh tracking of one camera stream, with loss detection and recovery.
+//
+// Each frame runs ICP (mesh_icp.h) from the best of its starting guesses: the constant-velocity
+// prediction and the last good pose; before the first good pose (or, with reseed, after a loss)
+// the prior alone; with prior_every the prior is always one more guess. A result that ends more
+// than max_correction away from its guess has usually slid into an alias and is no pose. After a
+// loss the velocity is forgotten; with relocalize, the whole room is searched (relocalizer.h) on
+// the first lost frame and every relocalize_every-th after.
+
+#include <memory>
+#include <optional>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "lib/geometry/embree_scene.h"
+#include "lib/geometry/mesh_icp.h"
+#include "lib/geometry/pixel_rays.h"
+#include "lib/geometry/relocalizer.h"
+
+namespace relume::geometry {
+
+struct FrameTrackerParams {
+  IcpParams icp;
+  double max_correction_m = 0.5;
+  double max_correction_deg = 30.0;
+  bool prior_every = false;  // each prior is a guess too, not only the first
+  bool reseed = false;       // after a loss, restart from the prior
+  bool relocalize = false;
+  int relocalize_every = 5;
+};
+
+enum class TrackState { kOk, kLost, kUninitialized };
+
+struct TrackResult {
+  TrackState state = TrackState::kUninitialized;
+  Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  bool relocalized = false;
+};
+
+struct TrackerCounts {
+  uint64_t tracked = 0, lost = 0, uninitialized = 0;
+  uint64_t searches = 0, relocalized = 0, ambiguous = 0;
+};
+
+class FrameTracker {
+ public:
+  FrameTracker(const EmbreeScene& scene, FrameTrackerParams params);
+  // prior: a pose from outside (a log, another tracker), if this frame has one.
+  TrackResult Track(const cv::Mat& depth_raw, double depth_scale,
+                    const io::CameraIntrinsics& intrinsics,
+                    const std::optional<Eigen::Isometry3d>& prior);
+  const TrackerCounts& counts() const { return counts_; }
+
+ private:
+  const EmbreeScene& scene_;
+  FrameTrackerParams params_;
+  std::unique_ptr<PixelRayTable> rays_;
+  std::unique_ptr<Relocalizer> relocalizer_;
+  io::CameraIntrinsics intrinsics_{};
+  std::optional<Eigen::Isometry3d> last_good_, before_last_good_;
+  uint64_t lost_in_a_row_ = 0;
+  TrackerCounts counts_;
+};
+
+}  // namespace relume::geometry
