@@ -644,13 +644,14 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       "plot 'learning_curve.dat' index 0 with linespoints title 'adaptive bandwidth'";
   if (runs.size() > 1) gp += ", '' index 1 with linespoints title 'constant bandwidth'";
   gp +=
-      "\nset output 'plot_voxels.png'\nset title 'Accuracy against memory'\nset xlabel 'memory "
+      "\nset output 'plot_voxels.png'\nset key bottom right\nset title 'Accuracy against "
+      "memory'\nset xlabel 'memory "
       "(MB)'\n"
       "set logscale x\nplot 'voxels.dat' using 1:2:3 with labels point pt 7 offset 0,1 title "
       "'voxel volumes', "
       "'-' using 1:2 with points pt 5 ps 2 title 'local linear models'\n" +
       std::to_string(main.learner->MemoryBytes() / 1e6) + " " + std::to_string(Mean(est_psnr)) +
-      "\ne\nunset logscale x\n"
+      "\ne\nunset logscale x\nset key top right\n"
       "set output 'plot_memory.png'\nset title 'Model memory against frames'\nset xlabel 'frames "
       "learned'\n"
       "set ylabel 'memory (MB)'\nplot 'memory.dat' with lines lw 2 title 'local linear models'\n";
