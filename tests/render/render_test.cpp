@@ -308,6 +308,56 @@ TEST(Culling, OnlyPixelsThatCanSeeTheLocalRegionAreTraced) {
   EXPECT_GT(RenderDifferential(shiny, field, rays, T, RenderParams{}).stats.specular_events, 0u);
 }
 
+TEST(RenderStability, ExtremeViewsAndANonFiniteFieldStayFinite) {
+  Material m;
+  const ArScene scene(Room(), {Object(Cube({-0.1f, -0.1f, 0}, {0.1f, 0.1f, 0.2f}), m)});
+  const geometry::PixelRayTable rays(Intrinsics());
+  const FunctionRadiance ok([](const Eigen::Vector3f&) { return Eigen::Vector3f::Ones(); });
+  // The objects behind the camera: nothing can be traced.
+  const auto behind =
+      RenderDifferential(scene, ok, rays, LookAt({0, -1.0, 0.1}, {0, -2, 0.1}), RenderParams{});
+  EXPECT_EQ(behind.stats.pixels_traced, 0u);
+  // The camera inside the local region: every pixel may see it.
+  const auto inside = RenderDifferential(scene, ok, rays, LookAt({0.0, -0.08, 0.15}, {0, 0.5, 0.1}),
+                                         RenderParams{});
+  EXPECT_EQ(inside.stats.pixels_traced, inside.stats.pixels);
+  // The local box straddling the camera plane: still a finite, exact coverage.
+  const auto straddle = RenderDifferential(
+      scene, ok, rays, LookAt({0.0, -0.25, 0.1}, {1, -0.25, 0.1}), RenderParams{});
+  EXPECT_LT(straddle.stats.pixels_traced, straddle.stats.pixels);
+  // A field that answers NaN or Inf everywhere: no NaN reaches the image, every query counts
+  // as missing.
+  const FunctionRadiance bad([](const Eigen::Vector3f& x) {
+    return x.x() > 0 ? Eigen::Vector3f::Constant(NAN) : Eigen::Vector3f::Constant(INFINITY);
+  });
+  const auto img =
+      RenderDifferential(scene, bad, rays, LookAt({0, -1.5, 1}, {0, 0, 0.1}), RenderParams{});
+  EXPECT_TRUE(cv::checkRange(img.added));
+  EXPECT_EQ(img.stats.missing_queries, img.stats.distant_queries);
+  EXPECT_GT(img.stats.distant_queries, 0u);
+}
+
+TEST(HdrFit, DegenerateObservationsGiveABoundedFiniteAnswer) {
+  std::vector<HdrObservation> dark(
+      50,
+      HdrObservation{Eigen::Vector3f::Zero(), Eigen::Vector3f::Zero(), Eigen::Vector3f::Zero()});
+  const HdrFitResult r = FitRhoAlpha(dark, HdrFitParams{}, true);
+  EXPECT_TRUE(r.rho.allFinite());
+  EXPECT_GE(r.rho.minCoeff(), 0.0f);
+  EXPECT_LE(r.rho.maxCoeff(), 1.0f);
+  EXPECT_FALSE(r.alpha_identified);
+  // Huge irradiance against a dim background: rho goes to its floor, alpha stays in bounds.
+  std::vector<HdrObservation> stiff(
+      50, HdrObservation{Eigen::Vector3f::Constant(0.01f), Eigen::Vector3f::Constant(1e6f),
+                         Eigen::Vector3f::Constant(1e3f)});
+  HdrFitParams p;
+  const HdrFitResult s = FitRhoAlpha(stiff, p, true);
+  EXPECT_TRUE(s.rho.allFinite());
+  EXPECT_LT(s.rho.maxCoeff(), 1e-6f);
+  EXPECT_GE(s.alpha_loss, 1.0f - p.tau_max - 1e-6f);
+  EXPECT_LE(s.alpha_loss, p.alpha_max + 1e-6f);
+}
+
 TEST(HdrFit, RecoversRhoAndAlphaLoss) {
   std::mt19937 gen(5);
   std::uniform_real_distribution<float> U(0, 1);
