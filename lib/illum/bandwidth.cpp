@@ -24,7 +24,11 @@ double UpdateBandwidth(LocalModel* m, double w, double xbar_sq, double e_sq, dou
       (w / W) * ((xbar_sq / b2) * (e_sq - E_before) - 4.0 * p.gamma2 / (b2 * b2)) / E;
   if (!std::isfinite(g)) return m->b;
   const double step = std::clamp(-p.learning_rate * g, -p.max_log_step, p.max_log_step);
-  m->b = static_cast<float>(std::clamp(b * std::exp(step), p.b_min, p.b_max));
+  // Stored in float: round inwards, so that b_min <= b <= b_max holds for the stored value too.
+  float bf = static_cast<float>(std::clamp(b * std::exp(step), p.b_min, p.b_max));
+  if (bf < p.b_min) bf = std::nextafter(bf, INFINITY);
+  if (bf > p.b_max) bf = std::nextafter(bf, -INFINITY);
+  m->b = bf;
   return m->b;
 }
 

@@ -25,7 +25,11 @@ struct BandwidthParams {
   double error_floor = 1e-8;        // radiance^2; E below it counts as this
   bool normalize_by_error = false;  // true: divide the step by E (rate independent of units)
   double max_log_step = 0.05;       // per sample, in log b
-  double gamma2 = 1e-10;            // Eq. 8 penalty on small b (m^4)
+  // Eq. 8 penalty on small b, in m^4: the paper's 1e-10 read in cm^4. Read in m^4 it is 0.04 at
+  // b = 1 cm, ten to forty times the data term on room_a, so every bandwidth grew and blurred
+  // (room_a: 31.21 dB with 1e-10 m^4, 31.88 with 1e-18 m^4, the constant-bandwidth figure; and
+  // fewer overlapping models, 190 -> 115 ms/frame). At b_min (0.1 mm) it still pushes up.
+  double gamma2 = 1e-18;
   double b_min = 1e-4;              // m
   double b_max = 0.09;  // m; its weight-eps reach (2.15 b) stays inside the 0.2 m search radius
   uint64_t min_samples = 20;
