@@ -19,6 +19,7 @@
 #include "lib/geometry/surface_sampler.h"
 #include "lib/graph/process_setup.h"
 #include "lib/illum/illumination_learner.h"
+#include "lib/illum/sample_batch_view.h"
 #include "lib/io/calibration_io.h"
 #include "lib/io/color_linearizer.h"
 #include "lib/io/rgbd_dataset.h"
@@ -64,14 +65,8 @@ int main(int argc, char** argv) {
         io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
     const auto s = geometry::SampleSurface(room, rays, lin, *f.world_from_camera, im.color_bgr8,
                                            im.depth_raw, calib.depth_scale, {});
-    illum::SampleBatch b;
-    b.position_world = s.position_world.data();
-    b.normal_world = s.normal_world.data();
-    b.radiance = s.radiance_linear.data();
-    b.flags = s.flags.data();
-    b.count = s.size();
-    b.camera_centre_world = f.world_from_camera->translation();
-    b.focal_px = calib.intrinsics.fx;
+    const illum::SampleBatch b =
+        illum::BatchView(s, f.world_from_camera->translation(), calib.intrinsics.fx);
     learner.LearnFrame(b);
   }
   std::shared_ptr<const illum::RadianceField> field = learner.Snapshot();

@@ -25,6 +25,7 @@
 #include "lib/geometry/surface_sampler.h"
 #include "lib/graph/process_setup.h"
 #include "lib/illum/illumination_learner.h"
+#include "lib/illum/sample_batch_view.h"
 #include "lib/illum/voxel_volume.h"
 #include "lib/io/calibration_io.h"
 #include "lib/io/color_linearizer.h"
@@ -84,14 +85,8 @@ int main(int argc, char** argv) {
         geometry::SampleSurface(scene, table, lin, *f.world_from_camera, im.color_bgr8,
                                 im.depth_raw, calib.depth_scale, sp);
     cast_ms.push_back(Ms(t0));
-    illum::SampleBatch b;
-    b.position_world = s.position_world.data();
-    b.normal_world = s.normal_world.data();
-    b.radiance = s.radiance_linear.data();
-    b.flags = s.flags.data();
-    b.count = s.size();
-    b.camera_centre_world = f.world_from_camera->translation();
-    b.focal_px = calib.intrinsics.fx;
+    const illum::SampleBatch b =
+        illum::BatchView(s, f.world_from_camera->translation(), calib.intrinsics.fx);
     t0 = Clock::now();
     learner.LearnFrame(b);
     learn_ms.push_back(Ms(t0));

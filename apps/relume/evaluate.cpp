@@ -24,6 +24,7 @@
 #include "lib/geometry/surface_sampler.h"
 #include "lib/graph/process_setup.h"
 #include "lib/illum/illumination_learner.h"
+#include "lib/illum/sample_batch_view.h"
 #include "lib/illum/voxel_volume.h"
 #include "lib/io/calibration_io.h"
 #include "lib/io/color_linearizer.h"
@@ -321,14 +322,7 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       const geometry::SurfaceSampleSet s = geometry::SampleSurface(
           room, rays, lin, *pose, im.color_bgr8, im.depth_raw, calib.depth_scale, sp);
       const double cast_ms = Ms(t0);
-      illum::SampleBatch b;
-      b.position_world = s.position_world.data();
-      b.normal_world = s.normal_world.data();
-      b.radiance = s.radiance_linear.data();
-      b.flags = s.flags.data();
-      b.count = s.size();
-      b.camera_centre_world = pose->translation();
-      b.focal_px = calib.intrinsics.fx;
+      const illum::SampleBatch b = illum::BatchView(s, pose->translation(), calib.intrinsics.fx);
       for (auto& r : runs) {
         const auto t1 = Clock::now();
         r.learner->LearnFrame(b);
