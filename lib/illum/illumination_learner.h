@@ -39,8 +39,11 @@ struct LearnerParams {
   // samples could reach it, never by extrapolating its linear fit past its own support.
   double query_eps = 0.1;
   // Initial bandwidth: initial_bandwidth_px pixel footprints at the sample's distance, or
-  // initial_bandwidth_m when the frame carries no focal length.
-  double initial_bandwidth_px = 2.5;
+  // initial_bandwidth_m when the frame carries no focal length. It sets the model density, so
+  // memory against accuracy; on room_a (full resolution, 90 frames) 4 px gave 18 MB / 29.5 dB,
+  // 2.5 px 50 MB / 31.9 dB, 2 px 73 MB / 33.3 dB, 1.5 px 128 MB / 35.1 dB, 1 px 252 MB / 36.8 dB,
+  // at nearly the same learning time. 1.5 px keeps a long sequence well inside a 400 MB budget.
+  double initial_bandwidth_px = 1.5;
   double initial_bandwidth_m = 0.01;
   double grid_cell_m = 0;  // 0: twice the support radius of the first frame's median bandwidth
   double tau_max = 0.95;   // a model whose intercept exceeds it (any channel) is saturated

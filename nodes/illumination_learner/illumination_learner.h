@@ -11,7 +11,7 @@
 //     eps (0.1), search_radius_m (0.2 m), lambda_initial (0.97), lambda_final (0.9999),
 //     lambda_tau (0.99), p_initial (1e5), p_max (1e5), gamma2 (1e-18 m^4: the paper's 1e-10 in cm^4),
 //     learning_rate (3), adaptive_bandwidth (true; false = the paper's ablation),
-//     initial_bandwidth_px (2.5 px footprints), b_min (1e-4 m), b_max (0.09 m),
+//     initial_bandwidth_px (1.5 px footprints), b_min (1e-4 m), b_max (0.09 m),
 //     max_normal_angle_deg (30 deg), plane_distance_bandwidths (0.5), tau_max (0.95),
 //     change_ratio (25; 0 = off), feedback_every (1 frame),
 //     load ("" or a model file to start from), save ("" or a model file written at the end)
