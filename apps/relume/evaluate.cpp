@@ -465,6 +465,8 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
     Eigen::AlignedBox3f room_box;
     room_box.setEmpty();
     for (const auto& p : room_mesh->vertices) room_box.extend(p);
+    std::optional<render::EnvironmentMap> env;
+    render::HdrCompensation env_hdr;
     Progress bar("AR composites", views.size() * 3);
     size_t done = 0;
     for (size_t i = 0; i < views.size(); ++i) {
@@ -478,7 +480,7 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
                     {"alpha_identified", h.alpha_identified},
                     {"saturated_models", h.saturated_models},
                     {"pixels", h.observations},
-                    {"ms", h.ms + f.fit_ms - h.ms}};
+                    {"ms", f.fit_ms}};  // gathering the n_t rays per pixel, and Ceres
         f = ar.Render(v.real_bgr8, calib, v.world_from_camera, field, i);
       }
       render_ms.push_back(f.total_ms);
@@ -492,12 +494,18 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       bg_changed.push_back(bg.psnr_changed);
       bg_all.push_back(bg.psnr_all);
       bar.Draw(++done);
-      const Eigen::Vector3f centre =
-          opt.envmap_at == "objects" ? ar.scene()->local_box().center() : room_box.center();
-      const render::FieldRadiance fr(field, ar.hdr());
-      const render::EnvironmentMap env = render::EnvironmentMap::Capture(room, fr, centre, 512);
-      env_bytes = env.MemoryBytes();
-      const render::ArFrame fe = ar.Render(v.real_bgr8, calib, v.world_from_camera, field, i, &env);
+      // One capture serves every view; again only if the HDR compensation changed (a fit that
+      // found no local pixel on the first view ran on a later one).
+      const render::HdrCompensation hdr = ar.hdr();
+      if (!env || hdr.enabled != env_hdr.enabled || hdr.alpha_loss != env_hdr.alpha_loss) {
+        const Eigen::Vector3f centre =
+            opt.envmap_at == "objects" ? ar.scene()->local_box().center() : room_box.center();
+        env = render::EnvironmentMap::Capture(room, render::FieldRadiance(field, hdr), centre, 512);
+        env_hdr = hdr;
+        env_bytes = env->MemoryBytes();
+      }
+      const render::ArFrame fe =
+          ar.Render(v.real_bgr8, calib, v.world_from_camera, field, i, &*env);
       cv::imwrite((out / (v.name + "_ar_envmap.png")).string(), fe.composite_bgr8);
       const eval::ArScore es = eval::ScoreAr(fe.composite_bgr8, v.ar_bgr8, v.real_bgr8);
       env_changed.push_back(es.psnr_changed);
