@@ -50,6 +50,8 @@ class ArRenderer {
   ArRenderer(std::shared_ptr<const geometry::TriangleMesh> room_world, ArRendererParams params);
 
   void Place(const std::vector<VirtualObject>& objects);
+  // distant_override, when given, replaces the learned field at distant hits (the
+  // environment-map baseline); the HDR fit still uses the field.
   ArFrame Render(const cv::Mat& background_bgr8, const io::CameraCalibration& calibration,
                  const Eigen::Isometry3d& world_from_camera,
                  const std::shared_ptr<const illum::RadianceField>& field, uint64_t frame_index,
@@ -58,8 +60,7 @@ class ArRenderer {
   const ArScene* scene() const { return scene_.get(); }
   const std::optional<HdrFitResult>& fit() const { return fit_; }
   const ArRendererParams& params() const { return params_; }
-  // The HDR compensation in use (from the fit). distant_override, when given, replaces the
-  // learned field at distant hits (the environment-map baseline); the fit still uses the field.
+  // The HDR compensation in use (from the fit).
   HdrCompensation hdr() const;
 
  private:

@@ -10,8 +10,10 @@
 //     from there on do they differ, so only there is the room traced twice. A path that never
 //     meets an object adds nothing, and costs no radiance query at all;
 //   - anything else: I_R = I_{R+V}, nothing to trace.
-// Local real surfaces are Lambertian with one reflectance rho. Pixels whose rays cannot reach
-// the projection of Omega_L are not traced at all.
+// Local real surfaces are Lambertian with one reflectance rho; seen through a specular bounce
+// they read the learned field instead (no diffuse noise inside a reflection). A distant point
+// with no estimate is taken as Lambertian rho and the path goes on, rather than reading black.
+// Pixels whose rays cannot reach the projection of Omega_L are not traced at all.
 //
 // Output (all linear, camera units): the image the objects add,
 //   added = M * I_{R+V} + (1 - M) * a * (I_{R+V} - I_R),
