@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
   for (double v : voxel_sizes) voxels.emplace_back(v);
   geometry::SurfaceSamplerParams sp;
   sp.pixel_stride = stride;
-  std::vector<double> cast_ms, learn_ms, voxel_ms;
+  std::vector<double> cast_ms, learn_ms, voxel_ms, phase_ms[4], pairs_per_sample;
   for (const auto& f : ds.frames) {
     if (!f.world_from_camera) continue;
     io::FrameImages im =
@@ -88,8 +88,13 @@ int main(int argc, char** argv) {
     const illum::SampleBatch b =
         illum::BatchView(s, f.world_from_camera->translation(), calib.intrinsics.fx);
     t0 = Clock::now();
-    learner.LearnFrame(b);
+    const illum::LearnStats st = learner.LearnFrame(b);
     learn_ms.push_back(Ms(t0));
+    phase_ms[0].push_back(st.neighbours_ms);
+    phase_ms[1].push_back(st.create_ms);
+    phase_ms[2].push_back(st.bucket_ms);
+    phase_ms[3].push_back(st.update_ms);
+    pairs_per_sample.push_back(st.used ? static_cast<double>(st.pairs) / st.used : 0);
     t0 = Clock::now();
     for (auto& v : voxels) {
       for (size_t i = 0; i < s.size(); ++i) {
@@ -159,6 +164,11 @@ int main(int argc, char** argv) {
       "learn/voxel %.1f)\n",
       Median(cast_ms), Median(learn_ms), Median(cast_ms) + Median(learn_ms), Median(voxel_ms),
       Median(learn_ms) / std::max(1e-9, Median(voxel_ms)));
+  std::printf(
+      "  learn phases, ms/frame median: neighbours %.1f, creation %.1f, bucketing %.1f, updates "
+      "%.1f; %.2f (model, sample) pairs per sample\n",
+      Median(phase_ms[0]), Median(phase_ms[1]), Median(phase_ms[2]), Median(phase_ms[3]),
+      Median(pairs_per_sample));
   const Score ms = mean(model_scores);
   std::printf("  %-22s %9s %10s %8s %9s\n", "estimate", "models", "MB", "PSNR dB", "coverage");
   std::printf("  %-22s %9zu %10.1f %8.2f %9.3f\n", "local linear models", learner.models(),

@@ -30,7 +30,7 @@ struct BandwidthParams {
   // (room_a: 31.21 dB with 1e-10 m^4, 31.88 with 1e-18 m^4, the constant-bandwidth figure; and
   // fewer overlapping models, 190 -> 115 ms/frame). At b_min (0.1 mm) it still pushes up.
   double gamma2 = 1e-18;
-  double b_min = 1e-4;              // m
+  double b_min = 1e-4;  // m
   double b_max = 0.09;  // m; its weight-eps reach (2.15 b) stays inside the 0.2 m search radius
   uint64_t min_samples = 20;
 };

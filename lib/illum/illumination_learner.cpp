@@ -1,7 +1,9 @@
 #include "lib/illum/illumination_learner.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 
 #include <tbb/parallel_for.h>
@@ -12,6 +14,19 @@ namespace relume::illum {
 
 namespace {
 constexpr size_t kBlock = 2048;  // fixed sample blocks: the partition never depends on threads
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The largest stride below n / phi that is coprime to n: j -> j * stride mod n visits every
+// index once, each step jumping about 0.618 of the list.
+uint32_t ReplayStride(uint32_t n) {
+  if (n < 3) return 1;
+  uint32_t s = static_cast<uint32_t>(n * 0.6180339887498949);
+  while (s > 1 && std::gcd(s, n) != 1) --s;
+  return std::max<uint32_t>(s, 1);
+}
 
 struct Pair {
   uint32_t model;
@@ -46,6 +61,16 @@ double IlluminationLearner::SupportRadius(double b) const {
 ModelGrid& IlluminationLearner::MutableGrid() {
   if (grid_.use_count() > 1) grid_ = std::make_shared<ModelGrid>(*grid_);  // a snapshot holds it
   return *grid_;
+}
+
+IlluminationLearner::ReachKey IlluminationLearner::MakeKey(const LocalModel& m) const {
+  const Eigen::Vector3d c = m.x_c - key_origin_;
+  // Rounding both points to float moves their difference by at most ~2e-7 of the coordinates'
+  // magnitude (the sample lies within the search radius of the centre); the reach grows by more.
+  const double pad = 5e-7 * (c.cwiseAbs().maxCoeff() + params_.search_radius_m);
+  const double r = SupportRadius(m.b) * (1 + 1e-5) + pad;
+  return {static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()),
+          static_cast<float>(r * r)};
 }
 
 void IlluminationLearner::Insert(uint32_t id) {
@@ -91,9 +116,19 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   }
   if (batch.count > UINT32_MAX) throw std::invalid_argument("LearnFrame: too many samples");
   EnsureGrid(batch);
+  if (!key_origin_set_) {
+    for (size_t i = 0; i < batch.count; ++i) {
+      if (batch.position_world[i].allFinite()) {
+        key_origin_ = batch.position_world[i].cast<double>();
+        key_origin_set_ = true;
+        break;
+      }
+    }
+  }
   const double eps = params_.eps;
 
   // 1. Neighbours among the models that exist at the start of the frame.
+  auto t0 = std::chrono::steady_clock::now();
   const size_t blocks = (batch.count + kBlock - 1) / kBlock;
   std::vector<std::vector<Pair>> block_pairs(blocks);
   std::vector<std::vector<uint32_t>> block_orphans(blocks);
@@ -103,6 +138,8 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     const size_t begin = blk * kBlock, end = std::min(batch.count, begin + kBlock);
     auto& pairs = block_pairs[blk];
     pairs.reserve(4 * (end - begin));
+    ModelGrid::Cell cell;
+    const std::vector<uint32_t>* cand = nullptr;
     for (size_t i = begin; i < end; ++i) {
       if (batch.flags && (batch.flags[i] & geometry::kSampleRejectMask)) {
         ++block_flagged[blk];
@@ -115,9 +152,17 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
         continue;
       }
       const Eigen::Vector3d x = batch.position_world[i].cast<double>();
+      const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
+      // Neighbouring pixels mostly fall in the same cell: look it up once for a run of them.
+      const ModelGrid::Cell c = grid.CellOf(x);
+      if (!(c == cell)) {
+        cell = c;
+        cand = grid.Candidates(c);
+      }
       bool found = false;
-      if (const auto* cand = grid.Candidates(x)) {
+      if (cand) {
         for (uint32_t id : *cand) {
+          if (!MayReach(keys_[id], x_rel)) continue;
           if (store_[id].Weight(x, nf, params_.gate, cos_gate_) > eps) {
             pairs.push_back({id, static_cast<uint32_t>(i)});
             found = true;
@@ -134,17 +179,29 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   total_nonfinite_ += stats.rejected_nonfinite;
   stats.used = batch.count - stats.rejected_flagged - stats.rejected_nonfinite;
 
+  stats.neighbours_ms = MsSince(t0);
+  t0 = std::chrono::steady_clock::now();
+
   // 2. Creation, in pixel order, against the models created so far in this frame.
   const size_t first_new = store_.size();
   std::vector<Pair> new_pairs;
+  ModelGrid::Cell cell;
+  const std::vector<uint32_t>* cand = nullptr;
   for (size_t b = 0; b < blocks; ++b) {
     for (uint32_t i : block_orphans[b]) {
       const Eigen::Vector3d x = batch.position_world[i].cast<double>();
       const Eigen::Vector3f& nf = batch.normal_world[i];
+      const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
+      const ModelGrid::Cell c = grid_->CellOf(x);
+      if (!(c == cell)) {
+        cell = c;
+        cand = grid_->Candidates(c);
+      }
       bool found = false;
-      if (const auto* cand = grid_->Candidates(x)) {
+      if (cand) {
         for (uint32_t id : *cand) {
-          if (id >= first_new && store_[id].Weight(x, nf, params_.gate, cos_gate_) > eps) {
+          if (id >= first_new && MayReach(keys_[id], x_rel) &&
+              store_[id].Weight(x, nf, params_.gate, cos_gate_) > eps) {
             new_pairs.push_back({id, i});
             found = true;
           }
@@ -157,58 +214,50 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       if (!std::isfinite(b0)) b0 = params_.initial_bandwidth_m;
       b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
       const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
+      keys_.push_back(MakeKey(store_[id]));
       Insert(id);
+      cell = ModelGrid::Cell{};  // the insertion may have made the cached cell's list
       new_pairs.push_back({id, i});
       ++stats.created;
     }
   }
 
-  // 3. Bucket the pairs by model, each model's samples in pixel order (a counting sort).
-  slot_.resize(store_.size(), -1);
-  std::vector<uint32_t> touched;
-  std::vector<uint32_t> counts;
-  auto count_pair = [&](const Pair& p) {
-    if (slot_[p.model] < 0) {
-      slot_[p.model] = static_cast<int32_t>(touched.size());
-      touched.push_back(p.model);
-      counts.push_back(0);
-    }
-    ++counts[slot_[p.model]];
-  };
+  stats.create_ms = MsSince(t0);
+  t0 = std::chrono::steady_clock::now();
+
+  // 3. Bucket the pairs by model, each model's samples in pixel order (a counting sort, serial:
+  // atomics measured slower on two cores, and pixel order keeps the result deterministic).
+  const size_t n_models = store_.size();
+  slot_.assign(n_models, 0);  // first the count per model, then its fill position
+  auto& count = slot_;
   for (const auto& v : block_pairs) {
-    for (const Pair& p : v) count_pair(p);
+    for (const Pair& p : v) ++count[p.model];
   }
-  for (const Pair& p : new_pairs) count_pair(p);
-  std::vector<uint32_t> offset(touched.size() + 1, 0);
-  for (size_t k = 0; k < touched.size(); ++k) offset[k + 1] = offset[k] + counts[k];
+  for (const Pair& p : new_pairs) ++count[p.model];
+  std::vector<uint32_t> touched;  // in id order
+  std::vector<uint32_t> offset{0};
+  for (uint32_t id = 0; id < n_models; ++id) {
+    if (count[id] == 0) continue;
+    touched.push_back(id);
+    offset.push_back(offset.back() + static_cast<uint32_t>(count[id]));
+    count[id] = static_cast<int32_t>(offset[offset.size() - 2]);
+  }
   std::vector<uint32_t> samples(offset.back());
-  std::vector<uint32_t> fill(offset.begin(), offset.end() - 1);
   for (const auto& v : block_pairs) {
-    for (const Pair& p : v) samples[fill[slot_[p.model]]++] = p.sample;
+    for (const Pair& p : v) samples[count[p.model]++] = p.sample;
   }
-  for (const Pair& p : new_pairs) samples[fill[slot_[p.model]]++] = p.sample;
+  for (const Pair& p : new_pairs) samples[count[p.model]++] = p.sample;
   stats.pairs = samples.size();
   stats.updated_models = touched.size();
-
-  // 4. Updates: models are independent; each replays its samples in a fixed pseudo-random order.
-  // Pixel order is a raster sweep across the model, so its a-priori errors would grow with the
-  // sweep rather than with distance from the centre, and bias the bandwidth gradient; a hash of
-  // the sample index decorrelates them and stays independent of the thread count.
   for (uint32_t id : touched) store_.Own(id);
-  if (params_.shuffle_samples) {
-    // Keys hashed once per sample, not once per comparison.
-    std::vector<uint64_t> key(batch.count);
-    tbb::parallel_for(size_t{0}, batch.count, [&](size_t i) {
-      uint64_t z = i + 0x9E3779B97F4A7C15ULL;
-      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-      z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-      key[i] = z ^ (z >> 31);
-    });
-    tbb::parallel_for(size_t{0}, touched.size(), [&](size_t k) {
-      std::sort(samples.begin() + offset[k], samples.begin() + offset[k + 1],
-                [&](uint32_t a, uint32_t b) { return key[a] < key[b]; });
-    });
-  }
+  stats.bucket_ms = MsSince(t0);
+  t0 = std::chrono::steady_clock::now();
+
+  // 4. Updates: models are independent, so they run on all cores. Each replays its samples in a
+  // golden-ratio stride through its pixel-ordered list, a fixed permutation: pixel order is a
+  // raster sweep across the model, so its a-priori errors would grow with the sweep rather than
+  // with distance from the centre and bias the bandwidth gradient, while the stride spreads even
+  // the first few samples over the whole support (and costs no sort).
   std::vector<uint8_t> grew(touched.size(), 0);
   // The grid was sized for the bandwidths of the first frame; a model may reach at most
   // kMaxCellReach cells beyond its own, which bounds both insertion work and query fan-in
@@ -219,24 +268,24 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   tbb::parallel_for(size_t{0}, touched.size(), [&](size_t k) {
     LocalModel& m = store_.Write(touched[k]);
     RlsState rls = m.rls.Unpack();
-    for (uint32_t j = offset[k]; j < offset[k + 1]; ++j) {
-      const uint32_t i = samples[j];
+    const uint32_t n = offset[k + 1] - offset[k];
+    const uint32_t stride = params_.shuffle_samples ? ReplayStride(n) : 1;
+    for (uint32_t j = 0, r = 0; j < n; ++j, r = r + stride >= n ? r + stride - n : r + stride) {
+      const uint32_t i = samples[offset[k] + r];
       const Eigen::Vector3d x = batch.position_world[i].cast<double>();
-      const double w = m.Weight(x, batch.normal_world[i], params_.gate, cos_gate_);
+      Eigen::Vector2d xbar;
+      const double w = m.Weight(x, batch.normal_world[i], params_.gate, cos_gate_, &xbar);
       if (w < params_.rls.min_weight) continue;
-      const Eigen::Vector2d xbar = m.Tangent(x);
       const Eigen::Vector3d y = batch.radiance[i].cast<double>();
-      const double lambda_before = rls.lambda;
-      Eigen::Vector3d e;
-      if (!RlsUpdate(&rls, Eigen::Vector3d(1.0, xbar.x(), xbar.y()), y, w, params_.rls, &e))
+      RlsStep step;
+      if (!RlsUpdate(&rls, Eigen::Vector3d(1.0, xbar.x(), xbar.y()), y, w, params_.rls, &step))
         continue;
-      const double lambda_eff =
-          params_.rls.weighted_forgetting ? std::pow(lambda_before, w) : lambda_before;
+      const Eigen::Vector3d& e = step.e;
+      const double lambda_eff = step.lambda_eff;
       if (params_.change_ratio > 0 && w > 0.5 && m.traces.n >= params_.bandwidth.min_samples) {
         const bool surprise =
-            e.squaredNorm() >
-            params_.change_ratio *
-                std::max(static_cast<double>(m.traces.E), params_.bandwidth.error_floor);
+            e.squaredNorm() > params_.change_ratio * std::max(static_cast<double>(m.traces.E),
+                                                              params_.bandwidth.error_floor);
         m.surprises = surprise ? m.surprises + 1 : 0;
         if (m.surprises >= params_.change_run) {
           // The light here changed: covariance resetting. A forgetting factor alone would keep
@@ -254,12 +303,13 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       if (batch.flags && (batch.flags[i] & geometry::kSampleSaturated)) ++m.saturated_samples;
     }
     m.rls = PackedRls::Pack(rls);
+    keys_[touched[k]] = MakeKey(m);
     if (SupportRadius(m.b) > m.inserted_radius) grew[k] = 1;
   });
   for (size_t k = 0; k < touched.size(); ++k) {
-    slot_[touched[k]] = -1;
     if (grew[k]) Insert(touched[k]);
   }
+  stats.update_ms = MsSince(t0);
   ++version_;
   return stats;
 }
@@ -284,15 +334,19 @@ bool IlluminationLearner::Saturated(size_t i) const {
 
 size_t IlluminationLearner::MemoryBytes() const {
   return store_.size() * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0) +
-         slot_.capacity() * sizeof(int32_t);
+         slot_.capacity() * sizeof(int32_t) + keys_.capacity() * sizeof(ReachKey);
 }
 
 void IlluminationLearner::Restore(std::vector<LocalModel> models, double grid_cell_m) {
   store_ = ModelStore();
   grid_ = std::make_shared<ModelGrid>(grid_cell_m);
   slot_.clear();
+  keys_.clear();
+  key_origin_set_ = !models.empty();
+  if (key_origin_set_) key_origin_ = models.front().x_c;
   for (auto& m : models) {
     const uint32_t id = store_.Add(m);
+    keys_.push_back(MakeKey(store_[id]));
     Insert(id);
   }
   ++version_;

@@ -54,7 +54,8 @@ struct LearnerParams {
   // change_ratio = 0 disables it.
   double change_ratio = 25.0;
   int change_run = 3;
-  bool shuffle_samples = true;  // replay a model's samples in hashed, not raster, order
+  bool shuffle_samples =
+      true;  // replay a model's samples in golden-ratio stride, not raster, order
 };
 
 // One frame of samples, structure of arrays (as msgs::SurfaceSamples carries them).
@@ -76,6 +77,8 @@ struct LearnStats {
   size_t created = 0;
   size_t updated_models = 0;
   size_t pairs = 0;  // (model, sample) updates
+  // Wall time of the phases, milliseconds: neighbour search, creation, bucketing, updates.
+  double neighbours_ms = 0, create_ms = 0, bucket_ms = 0, update_ms = 0;
 };
 
 class IlluminationLearner {
@@ -114,7 +117,21 @@ class IlluminationLearner {
   std::shared_ptr<ModelGrid> grid_;
   uint64_t version_ = 0;
   uint64_t total_nonfinite_ = 0;
-  std::vector<int32_t> slot_;  // per model: its segment this frame, or -1
+  std::vector<int32_t> slot_;  // per model, this frame: its sample count, then its fill position
+  // Per model, the neighbour search's first test: the centre relative to key_origin_ in float and
+  // the squared reach of its support, padded for that rounding. A candidate costs a 16-byte read
+  // instead of a 184-byte record, and only the ~20% inside their reach are weighed.
+  struct ReachKey {
+    float x, y, z, reach2;
+  };
+  ReachKey MakeKey(const LocalModel& m) const;
+  bool MayReach(const ReachKey& k, const Eigen::Vector3f& x_rel) const {
+    const float dx = k.x - x_rel.x(), dy = k.y - x_rel.y(), dz = k.z - x_rel.z();
+    return dx * dx + dy * dy + dz * dz <= k.reach2;
+  }
+  std::vector<ReachKey> keys_;
+  Eigen::Vector3d key_origin_ = Eigen::Vector3d::Zero();
+  bool key_origin_set_ = false;
 };
 
 }  // namespace relume::illum

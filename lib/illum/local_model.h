@@ -51,13 +51,16 @@ struct LocalModel {
     return {t_u.cast<double>().dot(d), t_v.cast<double>().dot(d)};
   }
   double PlaneDistance(const Eigen::Vector3d& x) const { return N_c.cast<double>().dot(x - x_c); }
-  // Gated weight of a sample at x with normal n.
+  // Gated weight of a sample at x with normal n; *xbar (if given) gets its tangent coordinates
+  // when the weight is not gated to 0.
   double Weight(const Eigen::Vector3d& x, const Eigen::Vector3f& n, const WeightGate& gate,
-                double cos_max_angle) const {
+                double cos_max_angle, Eigen::Vector2d* xbar = nullptr) const {
     if (N_c.dot(n) < cos_max_angle) return 0.0;
     if (std::abs(PlaneDistance(x)) > gate.plane_distance_bandwidths * b) return 0.0;
+    const Eigen::Vector2d t = Tangent(x);
+    if (xbar) *xbar = t;
     // In float: the weight needs no more digits, and expf costs half of exp.
-    return std::exp(static_cast<float>(-Tangent(x).squaredNorm() / (2 * b * b)));
+    return std::exp(static_cast<float>(-t.squaredNorm() / (2 * b * b)));
   }
   Eigen::Vector3d Predict(const Eigen::Vector2d& xbar) const {
     return rls.Predict(Eigen::Vector3d(1.0, xbar.x(), xbar.y()));

@@ -72,8 +72,7 @@ LocalModel GetModel(Reader& r) {
   m.traces.n = r.Get<uint32_t>();
   m.saturated_samples = r.Get<uint32_t>();
   if (!m.x_c.allFinite() || !m.rls.Unpack().P.allFinite() || !m.rls.beta.allFinite() ||
-      !(m.b > 0) ||
-      !std::isfinite(m.b)) {
+      !(m.b > 0) || !std::isfinite(m.b)) {
     throw ModelFileError(r.path + ": model holds non-finite values");
   }
   return m;

@@ -53,11 +53,19 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo,
   }
 }
 
-const std::vector<uint32_t>* ModelGrid::Candidates(const Eigen::Vector3d& x) const {
-  auto it = cells_.find(Key(static_cast<int64_t>(std::floor(x.x() / cell_m_)),
-                            static_cast<int64_t>(std::floor(x.y() / cell_m_)),
-                            static_cast<int64_t>(std::floor(x.z() / cell_m_))));
+ModelGrid::Cell ModelGrid::CellOf(const Eigen::Vector3d& x) const {
+  return {static_cast<int64_t>(std::floor(x.x() / cell_m_)),
+          static_cast<int64_t>(std::floor(x.y() / cell_m_)),
+          static_cast<int64_t>(std::floor(x.z() / cell_m_))};
+}
+
+const std::vector<uint32_t>* ModelGrid::Candidates(const Cell& c) const {
+  auto it = cells_.find(Key(c.ix, c.iy, c.iz));
   return it == cells_.end() ? nullptr : &it->second;
+}
+
+const std::vector<uint32_t>* ModelGrid::Candidates(const Eigen::Vector3d& x) const {
+  return Candidates(CellOf(x));
 }
 
 size_t ModelGrid::MemoryBytes() const {

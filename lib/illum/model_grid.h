@@ -26,6 +26,13 @@ class ModelGrid {
                   double radius_m, double half_thickness_m);
   // Models whose support may contain x; null when none.
   const std::vector<uint32_t>* Candidates(const Eigen::Vector3d& x) const;
+  // The same in two steps, so that a caller walking neighbouring pixels looks a cell up once.
+  struct Cell {
+    int64_t ix = INT64_MIN, iy = 0, iz = 0;
+    bool operator==(const Cell& o) const { return ix == o.ix && iy == o.iy && iz == o.iz; }
+  };
+  Cell CellOf(const Eigen::Vector3d& x) const;
+  const std::vector<uint32_t>* Candidates(const Cell& c) const;
   size_t cells() const { return cells_.size(); }
   size_t entries() const { return entries_; }
   size_t MemoryBytes() const;

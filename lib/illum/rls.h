@@ -1,8 +1,10 @@
 #pragma once
 // Weighted recursive least squares with a forgetting factor (paper Eq. 6-7), in a numerically
 // stable form (method.md section 3):
-//   - P and beta in double; the covariance update in Joseph form, then symmetrised, so P stays
-//     symmetric positive semi-definite under round-off;
+//   - P and beta in double; the covariance downdate P - (P x)(P x)^T / d computed on its six
+//     distinct entries, so P is symmetric by construction (the Joseph form is algebraically the
+//     same update for the optimal gain, at three times the work); a P that round-off has left
+//     with a non-positive diagonal is repaired by the eigenvalue clamp below;
 //   - forgetting by weight, lambda_eff = lambda^w, so that fringe samples (w -> 0) neither teach
 //     nor forget, and do not inflate P;
 //   - P bounded above by p_max (an eigenvalue clamp, as EFRA bounds it): directions no sample
@@ -81,9 +83,19 @@ struct PackedRls {
   }
 };
 
-// Returns false (state untouched) for non-finite input or a negligible weight. On return,
-// *a_priori_error (if given) is y - beta_old^T xtilde.
+// What one update saw, for the bandwidth gradient (lib/illum/bandwidth.h).
+struct RlsStep {
+  Eigen::Vector3d e = Eigen::Vector3d::Zero();  // a-priori error y - beta_old^T xtilde
+  Eigen::Vector3d K = Eigen::Vector3d::Zero();  // gain, = w P_new xtilde; h = xtilde^T K
+  double lambda_eff = 1;                        // the forgetting factor applied (lambda^w)
+};
+
+// Returns false (state untouched) for non-finite input or a negligible weight.
 bool RlsUpdate(RlsState* s, const Eigen::Vector3d& xtilde, const Eigen::Vector3d& y, double w,
-               const RlsParams& params, Eigen::Vector3d* a_priori_error = nullptr);
+               const RlsParams& params, RlsStep* step = nullptr);
+
+// lambda^w; a short series where lambda is near 1 and 0 < w <= 1 (every update takes it, and
+// exp/log cost more than the rest of the update), exact to 1e-11 relative.
+double ForgettingPower(double lambda, double w);
 
 }  // namespace relume::illum

@@ -106,10 +106,9 @@ double FinalBandwidth(bool step) {
     const double y = (step ? (u > 0.01 ? 0.75 : 0.25) : 0.5 + 2 * u) + N(rng);
     const double w = std::exp(-(u * u + v * v) / (2 * m.b * m.b));
     if (w < 0.1) continue;
-    Eigen::Vector3d e;
-    const double lambda = rls.lambda;
-    RlsUpdate(&rls, Eigen::Vector3d(1, u, v), Eigen::Vector3d::Constant(y), w, rp, &e);
-    UpdateBandwidth(&m, w, u * u + v * v, e.squaredNorm(), std::pow(lambda, w), bp);
+    RlsStep st;
+    RlsUpdate(&rls, Eigen::Vector3d(1, u, v), Eigen::Vector3d::Constant(y), w, rp, &st);
+    UpdateBandwidth(&m, w, u * u + v * v, st.e.squaredNorm(), st.lambda_eff, bp);
   }
   return m.b;
 }
