@@ -3,7 +3,7 @@
 // from the same samples in the same run.
 //
 //   learning_bench [dataset=../shared/data/room_a] [pixel_stride=1] [adaptive=1]
-//   [initial_bandwidth_px=1.5] [learning_rate=3]
+//   [initial_bandwidth_px=1.5] [learning_rate=1]
 //
 // Accuracy follows shared/data/README.md: RMSE and PSNR (peak 1) on pixels whose ground truth is
 // unsaturated (max channel < 1), and the fraction of those pixels the estimate covers.

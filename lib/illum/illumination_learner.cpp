@@ -282,23 +282,29 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
         continue;
       const Eigen::Vector3d& e = step.e;
       const double lambda_eff = step.lambda_eff;
-      if (params_.change_ratio > 0 && w > 0.5 && m.traces.n >= params_.bandwidth.min_samples) {
-        const bool surprise =
-            e.squaredNorm() > params_.change_ratio * std::max(static_cast<double>(m.traces.E),
-                                                              params_.bandwidth.error_floor);
-        m.surprises = surprise ? m.surprises + 1 : 0;
-        if (m.surprises >= params_.change_run) {
-          // The light here changed: covariance resetting. A forgetting factor alone would keep
-          // a fixed share of the old evidence (prod lambda_k converges), so the estimate would
-          // stall short of the new value.
-          rls.P = params_.rls.p_initial * Eigen::Matrix3d::Identity();
-          rls.lambda = params_.rls.lambda_initial;
-          m.traces = BandwidthTraces{};
-          m.surprises = 0;
-          ++m.resets;
-        }
+      // A surprise: an a-priori error far above the model's error level. It is not noise the
+      // model knows, so it neither moves b nor the error level it is judged against (else the
+      // level would catch up within a dozen samples, before a run could complete, and the
+      // large errors of a light change would read as detail and shrink b).
+      const bool surprise =
+          params_.change_ratio > 0 && m.traces.n >= params_.bandwidth.min_samples &&
+          e.squaredNorm() > params_.change_ratio * std::max(static_cast<double>(m.traces.E),
+                                                            params_.bandwidth.error_floor);
+      if (surprise && w > 0.5 && ++m.surprises >= params_.change_run) {
+        // The light here changed: covariance resetting. A forgetting factor alone would keep
+        // a fixed share of the old evidence (prod lambda_k converges), so the estimate would
+        // stall short of the new value.
+        rls.P = params_.rls.p_initial * Eigen::Matrix3d::Identity();
+        rls.lambda = params_.rls.lambda_initial;
+        m.traces = BandwidthTraces{};
+        m.surprises = 0;
+        ++m.resets;
+      } else if (!surprise && w > 0.5) {
+        m.surprises = 0;
       }
-      UpdateBandwidth(&m, w, xbar.squaredNorm(), e.squaredNorm(), lambda_eff, params_.bandwidth);
+      if (!surprise) {
+        UpdateBandwidth(&m, w, xbar.squaredNorm(), e.squaredNorm(), lambda_eff, params_.bandwidth);
+      }
       m.b = static_cast<float>(std::min<double>(m.b, b_cap));
       if (batch.flags && (batch.flags[i] & geometry::kSampleSaturated)) ++m.saturated_samples;
     }

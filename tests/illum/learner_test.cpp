@@ -8,6 +8,7 @@
 #include <tbb/global_control.h>
 
 #include "lib/geometry/sample_flags.h"
+#include "tests/illum/fig6_plane.h"
 #include "tests/illum/synthetic.h"
 
 namespace relume::illum {
@@ -121,6 +122,34 @@ TEST(Bandwidth, ShrinksAtAnEdgeAndNotOnARamp) {
   EXPECT_GE(ramp, 0.01) << "b should not shrink where the linear model fits";
   std::cout << "[ figures  ] b after 20k samples: edge " << edge << " m, ramp " << ramp
             << " m (start 0.01)\n";
+}
+
+// The paper's Fig. 6 claim on tests/illum/fig6_plane.h: a step edge and square and sinusoidal
+// stripes, 30 noisy frames. Adaptive and constant bandwidth start from the same initial bandwidth
+// and so place nearly the same models; adaptive must then be the more accurate, overall, on the
+// square stripes (the detail constant bandwidth blurs) and on the flat half (where a wider b
+// averages the noise away). The sinusoidal stripes and the edge itself come out equal (within
+// 1%; bench/bandwidth_bench prints every region), and are not asserted.
+TEST(Bandwidth, AdaptiveBeatsConstantAtAMatchedModelCount) {
+  LearnerParams p;
+  p.initial_bandwidth_px = 1.5;
+  const test::Fig6Score adaptive = test::LearnFig6Plane(p, 30, 0.02);
+  p.bandwidth.adaptive = false;
+  const test::Fig6Score constant = test::LearnFig6Plane(p, 30, 0.02);
+  using R = test::Fig6Score;
+  ASSERT_NEAR(static_cast<double>(adaptive.models), static_cast<double>(constant.models),
+              0.02 * constant.models)
+      << "the comparison needs a matched model count";
+  EXPECT_GT(adaptive.coverage, 0.99);
+  EXPECT_LT(adaptive.rmse[R::kAll], 0.995 * constant.rmse[R::kAll]);
+  EXPECT_LT(adaptive.rmse[R::kSquare], 0.99 * constant.rmse[R::kSquare]);
+  EXPECT_LT(adaptive.rmse[R::kFlat], 0.9 * constant.rmse[R::kFlat]);
+  std::cout << "[ figures  ] " << adaptive.models << " / " << constant.models
+            << " models, adaptive / constant rmse:";
+  for (int r = 0; r < 5; ++r) {
+    std::cout << " " << R::kRegionNames[r] << " " << adaptive.rmse[r] / constant.rmse[r];
+  }
+  std::cout << "\n";
 }
 
 TEST(Learner, FollowsALightChangeThereAndLeavesTheRestAlone) {
