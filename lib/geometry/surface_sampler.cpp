@@ -1,7 +1,10 @@
 #include "lib/geometry/surface_sampler.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
+
+#include <tbb/parallel_for.h>
 
 #include "lib/geometry/sample_flags.h"
 
@@ -14,13 +17,15 @@ void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& table,
   const Eigen::Vector3f o = world_from_camera.translation().cast<float>();
   rays->resize(pixels.size());
   hits->resize(pixels.size());
-  for (size_t i = 0; i < pixels.size(); ++i) {
-    Ray& r = (*rays)[i];
-    r.origin = o;
-    r.direction = R * table.Direction(pixels[i]);
-    r.t_near = 1e-4f;
-    r.t_far = 1e30f;
-  }
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, pixels.size(), 4096), [&](const auto& range) {
+    for (size_t i = range.begin(); i != range.end(); ++i) {
+      Ray& r = (*rays)[i];
+      r.origin = o;
+      r.direction = R * table.Direction(pixels[i]);
+      r.t_near = 1e-4f;
+      r.t_far = 1e30f;
+    }
+  });
   scene.Intersect(rays->data(), hits->data(), rays->size());
 }
 
@@ -60,59 +65,75 @@ SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& ta
   out.normal_world.resize(n);
   out.radiance_linear.resize(n);
   out.flags.assign(n, 0);
-  SampleCounts& c = out.counts;
-  c.pixels = static_cast<uint32_t>(n);
   const double cos_grazing = std::cos(p.grazing_limit_deg * M_PI / 180.0);
   const auto* color_px = color.ptr<cv::Vec3b>(0);
   const auto* depth_px = have_depth ? depth_raw.ptr<uint16_t>(0) : nullptr;
-  for (size_t i = 0; i < n; ++i) {
-    const uint32_t pix = out.pixel_index[i];
-    uint8_t& f = out.flags[i];
-    const Hit& h = hits[i];
-    if (!h.valid()) {
-      f |= kSampleRejectNoHit;
-      ++c.no_hit;
-      continue;
-    }
-    const Eigen::Vector3f dir = rays[i].direction;
-    Eigen::Vector3f n_w = h.Ng;
-    if (n_w.dot(dir) > 0) n_w = -n_w;  // face the camera
-    const Eigen::Vector3f x = rays[i].origin + h.t * dir;
-    const cv::Vec3b bgr = color_px[pix];
-    const Eigen::Vector3f L = lin.LinearRgb(bgr);
-    out.position_world[i] = x;
-    out.normal_world[i] = n_w;
-    out.radiance_linear[i] = L;
-    if (!x.allFinite() || !n_w.allFinite() || !L.allFinite()) {
-      f |= kSampleRejectInvalid;
-      ++c.invalid;
-      continue;
-    }
-    const float cos_view = -n_w.dot(dir) / dir.norm();
-    if (cos_view < cos_grazing) {
-      f |= kSampleRejectGrazing;
-      ++c.grazing;
-      continue;
-    }
-    if (p.check_depth && have_depth) {
-      const uint16_t raw = depth_px[pix];
-      if (raw == 0) {
-        ++c.no_depth;
-      } else {
-        const double measured_m = raw / depth_scale;
-        const double cast_m = h.t;  // direction has z = 1 in the camera frame
-        if (std::abs(measured_m - cast_m) > p.depth_tolerance_m + p.depth_tolerance_rel * cast_m) {
-          f |= kSampleRejectDepthMismatch;
-          ++c.depth_mismatch;
-          continue;
+  // Fixed blocks, each with its own counts, summed in block order.
+  constexpr size_t kBlock = 4096;
+  std::vector<SampleCounts> block_counts((n + kBlock - 1) / kBlock);
+  tbb::parallel_for(size_t{0}, block_counts.size(), [&](size_t blk) {
+    SampleCounts& c = block_counts[blk];
+    for (size_t i = blk * kBlock; i < std::min(n, (blk + 1) * kBlock); ++i) {
+      const uint32_t pix = out.pixel_index[i];
+      uint8_t& f = out.flags[i];
+      const Hit& h = hits[i];
+      if (!h.valid()) {
+        f |= kSampleRejectNoHit;
+        ++c.no_hit;
+        continue;
+      }
+      const Eigen::Vector3f dir = rays[i].direction;
+      Eigen::Vector3f n_w = h.Ng;
+      if (n_w.dot(dir) > 0) n_w = -n_w;  // face the camera
+      const Eigen::Vector3f x = rays[i].origin + h.t * dir;
+      const cv::Vec3b bgr = color_px[pix];
+      const Eigen::Vector3f L = lin.LinearRgb(bgr);
+      out.position_world[i] = x;
+      out.normal_world[i] = n_w;
+      out.radiance_linear[i] = L;
+      if (!x.allFinite() || !n_w.allFinite() || !L.allFinite()) {
+        f |= kSampleRejectInvalid;
+        ++c.invalid;
+        continue;
+      }
+      const float cos_view = -n_w.dot(dir) / dir.norm();
+      if (cos_view < cos_grazing) {
+        f |= kSampleRejectGrazing;
+        ++c.grazing;
+        continue;
+      }
+      if (p.check_depth && have_depth) {
+        const uint16_t raw = depth_px[pix];
+        if (raw == 0) {
+          ++c.no_depth;
+        } else {
+          const double measured_m = raw / depth_scale;
+          const double cast_m = h.t;  // direction has z = 1 in the camera frame
+          if (std::abs(measured_m - cast_m) >
+              p.depth_tolerance_m + p.depth_tolerance_rel * cast_m) {
+            f |= kSampleRejectDepthMismatch;
+            ++c.depth_mismatch;
+            continue;
+          }
         }
       }
+      if (io::ColorLinearizer::Saturated(bgr)) {
+        f |= kSampleSaturated;
+        ++c.saturated;
+      }
+      ++c.used;
     }
-    if (io::ColorLinearizer::Saturated(bgr)) {
-      f |= kSampleSaturated;
-      ++c.saturated;
-    }
-    ++c.used;
+  });
+  SampleCounts& c = out.counts;
+  c.pixels = static_cast<uint32_t>(n);
+  for (const SampleCounts& b : block_counts) {
+    c.used += b.used;
+    c.saturated += b.saturated;
+    c.no_hit += b.no_hit;
+    c.depth_mismatch += b.depth_mismatch;
+    c.grazing += b.grazing;
+    c.invalid += b.invalid;
+    c.no_depth += b.no_depth;
   }
   return out;
 }
