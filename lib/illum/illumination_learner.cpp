@@ -73,7 +73,7 @@ IlluminationLearner::ReachKey IlluminationLearner::MakeKey(const LocalModel& m) 
           static_cast<float>(r * r)};
 }
 
-void IlluminationLearner::Insert(uint32_t id) {
+void IlluminationLearner::Insert(uint32_t id, bool fresh) {
   LocalModel& m = store_.Write(id);
   // A margin, so that a growing bandwidth does not re-insert the model at every step.
   m.inserted_radius = static_cast<float>(1.25 * SupportRadius(m.b));
@@ -81,7 +81,7 @@ void IlluminationLearner::Insert(uint32_t id) {
   const double b = m.inserted_radius / SupportRadius(1.0);
   MutableGrid().InsertDisc(id, m.x_c, m.N_c.cast<double>().normalized(),
                            b * std::sqrt(2 * std::log(1 / params_.query_eps)),
-                           b * params_.gate.plane_distance_bandwidths);
+                           b * params_.gate.plane_distance_bandwidths, fresh);
 }
 
 void IlluminationLearner::EnsureGrid(const SampleBatch& batch) {
@@ -215,8 +215,10 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
       const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
       keys_.push_back(MakeKey(store_[id]));
-      Insert(id);
-      cell = ModelGrid::Cell{};  // the insertion may have made the cached cell's list
+      Insert(id, /*fresh=*/true);
+      // A cached list stays valid (cells are nodes; the list may have grown, and is read
+      // afresh); a cell cached as empty may now exist.
+      if (!cand) cell = ModelGrid::Cell{};
       new_pairs.push_back({id, i});
       ++stats.created;
     }
@@ -353,7 +355,7 @@ void IlluminationLearner::Restore(std::vector<LocalModel> models, double grid_ce
   for (auto& m : models) {
     const uint32_t id = store_.Add(m);
     keys_.push_back(MakeKey(store_[id]));
-    Insert(id);
+    Insert(id, /*fresh=*/true);
   }
   ++version_;
 }

@@ -107,7 +107,7 @@ class IlluminationLearner {
 
  private:
   double SupportRadius(double b) const;
-  void Insert(uint32_t id);
+  void Insert(uint32_t id, bool fresh = false);
   void EnsureGrid(const SampleBatch& batch);
   ModelGrid& MutableGrid();
 

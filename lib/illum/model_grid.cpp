@@ -19,20 +19,20 @@ uint64_t ModelGrid::Key(int64_t ix, int64_t iy, int64_t iz) const {
 }
 
 void ModelGrid::Insert(uint32_t id, const Eigen::Vector3d& c, double r) {
-  InsertBox(id, c.array() - r, c.array() + r);
+  InsertBox(id, c.array() - r, c.array() + r, false);
 }
 
 void ModelGrid::InsertDisc(uint32_t id, const Eigen::Vector3d& c, const Eigen::Vector3d& n,
-                           double r, double d) {
+                           double r, double d, bool fresh) {
   Eigen::Vector3d e;
   for (int i = 0; i < 3; ++i) {
     e[i] = r * std::sqrt(std::max(0.0, 1.0 - n[i] * n[i])) + d * std::abs(n[i]);
   }
-  InsertBox(id, c - e, c + e);
+  InsertBox(id, c - e, c + e, fresh);
 }
 
-void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo,
-                          const Eigen::Vector3d& box_hi) {
+void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
+                          bool fresh) {
   const Eigen::Vector3d lo = box_lo / cell_m_, hi = box_hi / cell_m_;
   for (int64_t ix = static_cast<int64_t>(std::floor(lo.x()));
        ix <= static_cast<int64_t>(std::floor(hi.x())); ++ix) {
@@ -41,11 +41,13 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo,
       for (int64_t iz = static_cast<int64_t>(std::floor(lo.z()));
            iz <= static_cast<int64_t>(std::floor(hi.z())); ++iz) {
         auto& cell = cells_[Key(ix, iy, iz)];
-        // Re-insertion after a bandwidth grew: a model is listed once per cell.
-        if (!cell.empty() && cell.back() == id) continue;
-        bool present = false;
-        for (uint32_t m : cell) present |= m == id;
-        if (present) continue;
+        if (!fresh) {
+          // Re-insertion after a bandwidth grew: a model is listed once per cell.
+          if (!cell.empty() && cell.back() == id) continue;
+          bool present = false;
+          for (uint32_t m : cell) present |= m == id;
+          if (present) continue;
+        }
         cell.push_back(id);
         ++entries_;
       }

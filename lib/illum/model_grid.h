@@ -22,8 +22,9 @@ class ModelGrid {
   void Insert(uint32_t id, const Eigen::Vector3d& centre, double radius_m);
   // ... or, tighter, a disc (tangent radius, half thickness along the normal): the support of a
   // gated local model. On an axis-aligned wall its box is one cell thick, not three.
+  // `fresh`: the model is listed in no cell yet, so no cell needs the duplicate scan.
   void InsertDisc(uint32_t id, const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
-                  double radius_m, double half_thickness_m);
+                  double radius_m, double half_thickness_m, bool fresh = false);
   // Models whose support may contain x; null when none.
   const std::vector<uint32_t>* Candidates(const Eigen::Vector3d& x) const;
   // The same in two steps, so that a caller walking neighbouring pixels looks a cell up once.
@@ -39,7 +40,7 @@ class ModelGrid {
 
  private:
   uint64_t Key(int64_t ix, int64_t iy, int64_t iz) const;
-  void InsertBox(uint32_t id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
+  void InsertBox(uint32_t id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool fresh);
   double cell_m_;
   std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;
   size_t entries_ = 0;
