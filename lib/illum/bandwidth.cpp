@@ -20,7 +20,9 @@ double UpdateBandwidth(LocalModel* m, double w, double xbar_sq, double e_sq, dou
   // The sample's share (w / W) of dJ/dlog b, divided by the error level E: a positive rescaling,
   // so the minimiser of Eq. 8 is unchanged while the step no longer depends on the radiance scale.
   const double E = p.normalize_by_error ? std::max(E_before, p.error_floor) : 1.0;
-  const double g = (w / W) * ((xbar_sq / b2) * (e_sq - E_before) - 4.0 * p.gamma2 / (b2 * b2)) / E;
+  const double inv_b2 = 1 / b2;
+  const double g =
+      (w / W) * (xbar_sq * inv_b2 * (e_sq - E_before) - 4.0 * p.gamma2 * inv_b2 * inv_b2) / E;
   if (!std::isfinite(g)) return m->b;
   const double step = std::clamp(-p.learning_rate * g, -p.max_log_step, p.max_log_step);
   // Stored in float: round inwards, so that b_min <= b <= b_max holds for the stored value too.

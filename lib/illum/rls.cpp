@@ -9,12 +9,12 @@ namespace relume::illum {
 double ForgettingPower(double lambda, double w) {
   const double d = 1 - lambda;
   if (!(d >= 0 && d <= 0.05 && w > 0 && w <= 1)) return std::exp(w * std::log(lambda));
-  // ln(1 - d) to d^7 (truncation d^8/8 < 5e-12), then exp(x) to x^6 for |x| <= 0.052.
-  const double ln =
-      -d *
-      (1 + d * (1.0 / 2 + d * (1.0 / 3 + d * (1.0 / 4 + d * (1.0 / 5 + d * (1.0 / 6 + d / 7))))));
-  const double x = w * ln;
-  return 1 + x * (1 + x * (1.0 / 2 + x * (1.0 / 6 + x * (1.0 / 24 + x * (1.0 / 120 + x / 720)))));
+  // ln(1 - d) to d^7 (truncation d^8/8 < 5e-12), then exp(x) to x^6 for |x| <= 0.052, both
+  // in Estrin's scheme: the update's critical path starts here.
+  const double d2 = d * d, d4 = d2 * d2;
+  const double ln = -d * ((1 + d / 2) + d2 * (1.0 / 3 + d / 4) + d4 * ((1.0 / 5 + d / 6) + d2 / 7));
+  const double x = w * ln, x2 = x * x, x4 = x2 * x2;
+  return (1 + x) + x2 * (1.0 / 2 + x / 6) + x4 * ((1.0 / 24 + x / 120) + x2 / 720);
 }
 
 bool RlsUpdate(RlsState* s, const Eigen::Vector3d& x, const Eigen::Vector3d& y, double w,
@@ -24,7 +24,7 @@ bool RlsUpdate(RlsState* s, const Eigen::Vector3d& x, const Eigen::Vector3d& y, 
   const Eigen::Vector3d Px = s->P * x;
   const double denom = lambda / w + x.dot(Px);
   if (!(denom > 0) || !std::isfinite(denom)) return false;
-  const Eigen::Vector3d K = Px / denom;  // = w P_new x  (Eq. 7's gain)
+  const Eigen::Vector3d K = Px * (1 / denom);  // = w P_new x  (Eq. 7's gain)
   const Eigen::Vector3d e = y - s->beta.transpose() * x;
   // Eq. 6: (P - K (P x)^T) / lambda, one triangle, mirrored.
   const double inv_lambda = 1 / lambda;
