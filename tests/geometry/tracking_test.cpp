@@ -233,6 +233,8 @@ TEST(TrajectoryMetrics, KnownNoiseAndDriftAreMeasured) {
 #include "lib/graph/launch_file.h"
 #include "lib/io/calibration_io.h"
 #include "lib/io/rgbd_dataset.h"
+#include "msgs/surface_samples.h"
+#include "tests/graph/test_nodes.h"
 
 namespace relume::geometry {
 namespace {
@@ -326,13 +328,95 @@ TEST(PoseTrackerNode, RelocalizesAfterACutWithoutAPrior) {
   }
 }
 
-TEST(RaycasterNode, PublishesOneSampleSetPerFrame) {
+// Brute force, for the raycaster test: the nearest hit of a ray over every triangle
+// (Moeller-Trumbore, double).
+bool NearestHit(const TriangleMesh& mesh, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                double* t_hit, Eigen::Vector3d* n_hit) {
+  double best = INFINITY;
+  for (const auto& tri : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.vertices[tri[0]].cast<double>();
+    const Eigen::Vector3d e1 = mesh.vertices[tri[1]].cast<double>() - a;
+    const Eigen::Vector3d e2 = mesh.vertices[tri[2]].cast<double>() - a;
+    const Eigen::Vector3d p = d.cross(e2);
+    const double det = e1.dot(p);
+    if (std::abs(det) < 1e-12) continue;
+    const Eigen::Vector3d s = o - a;
+    const double u = s.dot(p) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = d.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double t = e2.dot(q) / det;
+    if (t > 1e-4 && t < best) {
+      best = t;
+      *n_hit = e1.cross(e2).normalized();
+    }
+  }
+  *t_hit = best;
+  return std::isfinite(best);
+}
+
+TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejected) {
   const fs::path root = fs::temp_directory_path() / "relume_raycaster_seq";
-  WriteSequence(root);
-  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
-      std::string(RELUME_SOURCE_DIR) + "/launch/raycast.yaml", {{"dataset", root.string()}})));
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
+  const fs::path launch = root / "raycast_to_sink.yaml";
+  std::ofstream(launch) << "mode: lockstep\n"
+                           "nodes:\n"
+                           "  - {type: dataset_replay, name: replay, params: {path: "
+                        << root.string()
+                        << "}}\n"
+                           "  - {type: raycaster, name: raycaster, params: {mesh: "
+                        << (root / "mesh" / "scene.ply").string()
+                        << "}}\n"
+                           "  - {type: test_samples_sink, name: sink, remap: {in: samples}}\n";
+  test::TestLog::Get().Clear();
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(launch.string())));
   ASSERT_TRUE(r.ok) << r.error;
-  ASSERT_EQ(r.stats[1].outputs[0].messages, 10u);
+  const auto kept = test::TestLog::Get().Kept("sink");
+  ASSERT_EQ(kept.size(), 10u);
+  const TriangleMesh room = test::FurnishedRoom();
+  const double fx = 262.5, fy = 262.5, cx = 159.5, cy = 119.5;
+  for (size_t k = 0; k < kept.size(); ++k) {
+    const auto& s = *std::static_pointer_cast<const msgs::SurfaceSamples>(kept[k]);
+    ASSERT_EQ(s.header.stamp_ns, 1000000000LL + static_cast<int64_t>(k) * 33333333LL);
+    ASSERT_EQ(s.size(), 320u * 240u);
+    const SampleCounts& c = s.counts;
+    EXPECT_EQ(c.used + c.no_hit + c.depth_mismatch + c.grazing + c.invalid, c.pixels);
+    const uint32_t hits = c.pixels - c.no_hit;
+    if (k == 5 || k == 6) {
+      // Their depth images were rendered from another room: the mesh disagrees nearly everywhere.
+      EXPECT_GT(c.depth_mismatch, 0.9 * hits) << "frame " << k;
+      continue;
+    }
+    EXPECT_EQ(c.depth_mismatch, 0u) << "frame " << k;
+    EXPECT_GT(c.used, 0.9 * hits) << "frame " << k;
+    const Eigen::Isometry3d camera_from_world = truth[k].inverse();
+    int checked = 0;
+    for (size_t i = 0; i < s.size(); i += 97) {
+      if (s.flags[i] & kSampleRejectMask) continue;
+      const double u = s.pixel_index[i] % 320, v = s.pixel_index[i] / 320;
+      // At its own pixel: reprojected through the calibration, independently of the ray table.
+      const Eigen::Vector3d p = camera_from_world * s.position_world[i].cast<double>();
+      ASSERT_GT(p.z(), 0);
+      EXPECT_NEAR(fx * p.x() / p.z() + cx, u, 1e-2) << "frame " << k << " sample " << i;
+      EXPECT_NEAR(fy * p.y() / p.z() + cy, v, 1e-2) << "frame " << k << " sample " << i;
+      // On the mesh, at the first hit along that pixel's ray, with the hit face's normal
+      // turned towards the camera.
+      const Eigen::Vector3d o = truth[k].translation();
+      const Eigen::Vector3d d =
+          (truth[k].rotation() * Eigen::Vector3d((u - cx) / fx, (v - cy) / fy, 1)).normalized();
+      double t = 0;
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      ASSERT_TRUE(NearestHit(room, o, d, &t, &n));
+      EXPECT_LT((o + t * d - s.position_world[i].cast<double>()).norm(), 1e-4)
+          << "frame " << k << " sample " << i;
+      if (n.dot(d) > 0) n = -n;
+      EXPECT_GT(n.dot(s.normal_world[i].cast<double>()), 0.9999);
+      ++checked;
+    }
+    EXPECT_GT(checked, 500) << "frame " << k;
+  }
+  test::TestLog::Get().Clear();
 }
 
 }  // namespace

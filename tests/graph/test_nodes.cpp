@@ -6,6 +6,7 @@
 #include "lib/graph/node_registry.h"
 #include "msgs/image_msg.h"
 #include "msgs/pose_stamped.h"
+#include "msgs/surface_samples.h"
 
 namespace relume::test {
 
@@ -29,10 +30,19 @@ void TestLog::SetFlag(const std::string& node, const std::string& what) {
   std::lock_guard<std::mutex> lock(mutex_);
   flags_[node + "/" + what] = true;
 }
+void TestLog::Keep(const std::string& node, std::shared_ptr<const void> message) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  kept_[node].push_back(std::move(message));
+}
+std::vector<std::shared_ptr<const void>> TestLog::Kept(const std::string& node) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return kept_[node];
+}
 void TestLog::Clear() {
   std::lock_guard<std::mutex> lock(mutex_);
   entries_.clear();
   flags_.clear();
+  kept_.clear();
 }
 
 namespace {
@@ -158,6 +168,14 @@ class TestPoseSink : public graph::Node {
   }
 };
 
+class TestSamplesSink : public graph::Node {
+ public:
+  explicit TestSamplesSink(const graph::NodeConfig& c) : Node(c) {
+    DeclareInput<msgs::SurfaceSamples>(
+        "in", [this](const auto& m) { TestLog::Get().Keep(name(), m); }, "samples, kept");
+  }
+};
+
 class TestStubborn : public graph::Node {
  public:
   explicit TestStubborn(const graph::NodeConfig& c)
@@ -179,4 +197,6 @@ RELUME_REGISTER_NODE(relume::test::TestRelay, "test_relay", "test: forwards Imag
 RELUME_REGISTER_NODE(relume::test::TestMerge, "test_merge", "test: records merge order")
 RELUME_REGISTER_NODE(relume::test::TestSink, "test_sink", "test: records ImageMsg")
 RELUME_REGISTER_NODE(relume::test::TestPoseSink, "test_pose_sink", "test: takes PoseStamped")
+RELUME_REGISTER_NODE(relume::test::TestSamplesSink, "test_samples_sink",
+                     "test: keeps SurfaceSamples")
 RELUME_REGISTER_NODE(relume::test::TestStubborn, "test_stubborn", "test: ignores stop requests")

@@ -7,10 +7,12 @@
 //   test_merge   in: a, b  out: out       records (stamp, port) in merge order
 //   test_sink    in: in (ImageMsg)        params: sleep_ms
 //   test_pose_sink in: in (PoseStamped)
+//   test_samples_sink in: in (SurfaceSamples)   keeps every message (TestLog::Kept)
 //   test_stubborn  out: out               a source whose one Tick sleeps 3 s, ignoring stop
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -31,12 +33,16 @@ class TestLog {
   std::vector<LogEntry> Entries(const std::string& node);
   bool Flag(const std::string& node, const std::string& what);
   void SetFlag(const std::string& node, const std::string& what);
+  // Messages a sink keeps alive for the test to read after the run.
+  void Keep(const std::string& node, std::shared_ptr<const void> message);
+  std::vector<std::shared_ptr<const void>> Kept(const std::string& node);
   void Clear();
 
  private:
   std::mutex mutex_;
   std::map<std::string, std::vector<LogEntry>> entries_;
   std::map<std::string, bool> flags_;
+  std::map<std::string, std::vector<std::shared_ptr<const void>>> kept_;
 };
 
 }  // namespace relume::test
