@@ -174,11 +174,14 @@ int main(int argc, char** argv) {
   std::printf("  %-22s %9zu %10.1f %8.2f %9.3f\n", "local linear models", learner.models(),
               learner.MemoryBytes() / 1e6, ms.psnr, ms.coverage);
   if (const illum::ModelGrid* g = learner.grid()) {
-    std::printf("  memory per model: %zu B record + %.1f B index (%zu cells, %.1f entries/model)\n",
-                sizeof(illum::LocalModel),
-                static_cast<double>(g->MemoryBytes()) / std::max<size_t>(1, learner.models()),
-                g->cells(),
-                static_cast<double>(g->entries()) / std::max<size_t>(1, learner.models()));
+    const double n = static_cast<double>(std::max<size_t>(1, learner.models()));
+    std::printf(
+        "  memory per model: %zu B record + %.1f B index (%zu cells, %.1f entries/model) + %.1f B "
+        "reach key and scratch\n",
+        sizeof(illum::LocalModel), static_cast<double>(g->MemoryBytes()) / n, g->cells(),
+        static_cast<double>(g->entries()) / n,
+        (static_cast<double>(learner.MemoryBytes()) - static_cast<double>(g->MemoryBytes())) / n -
+            static_cast<double>(sizeof(illum::LocalModel)));
   }
   for (size_t k = 0; k < voxels.size(); ++k) {
     const Score vs = mean(voxel_scores[k]);
