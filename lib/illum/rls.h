@@ -83,7 +83,7 @@ struct PackedRls {
   }
 };
 
-// What one update saw, for the bandwidth gradient (lib/illum/bandwidth.h).
+// What one update saw: the learner's change detection and bandwidth step read it.
 struct RlsStep {
   Eigen::Vector3d e = Eigen::Vector3d::Zero();  // a-priori error y - beta_old^T xtilde
   Eigen::Vector3d K = Eigen::Vector3d::Zero();  // gain, = w P_new xtilde; h = xtilde^T K
@@ -94,8 +94,8 @@ struct RlsStep {
 bool RlsUpdate(RlsState* s, const Eigen::Vector3d& xtilde, const Eigen::Vector3d& y, double w,
                const RlsParams& params, RlsStep* step = nullptr);
 
-// lambda^w; a short series where lambda is near 1 and 0 < w <= 1 (every update takes it, and
-// exp/log cost more than the rest of the update), exact to 1e-11 relative.
+// lambda^w; a short series where lambda is near 1 and 0 < w <= 1, exact to about 1e-11
+// relative (std::exp and std::log otherwise). Every update takes it on its critical path.
 double ForgettingPower(double lambda, double w);
 
 }  // namespace relume::illum
