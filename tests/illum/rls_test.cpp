@@ -79,6 +79,17 @@ TEST(Rls, MatchesBatchWithTheForgettingScheduleAndWeightedForgetting) {
   EXPECT_NEAR(s.beta(1, 0), 2.0, 0.5);
 }
 
+TEST(Rls, ForgettingPowerMatchesPowOnAndOffItsSeries) {
+  double worst = 0;
+  for (double lambda : {0.5, 0.9, 0.95, 0.96, 0.97, 0.99, 0.999, 0.9999, 1.0}) {
+    for (double w : {1e-6, 0.01, 0.1, 0.37, 0.5, 0.9, 1.0, 1.5}) {
+      const double exact = std::pow(lambda, w);
+      worst = std::max(worst, std::abs(ForgettingPower(lambda, w) - exact) / exact);
+    }
+  }
+  EXPECT_LT(worst, 1e-11);
+}
+
 bool SymmetricPositiveDefinite(const Eigen::Matrix3d& P) {
   return (P - P.transpose()).norm() <= 1e-12 * P.norm() &&
          Eigen::LLT<Eigen::Matrix3d>(P).info() == Eigen::Success;
