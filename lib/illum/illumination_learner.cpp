@@ -35,7 +35,13 @@ struct Pair {
 }  // namespace
 
 IlluminationLearner::IlluminationLearner(const LearnerParams& p)
-    : params_(p), cos_gate_(std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0)) {
+    : params_(p),
+      cos_gate_(std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0)),
+      // Where the weight falls to query_eps (2 ln(1/eps) bandwidths^2 in the tangent plane),
+      // widened by the plane-distance gate.
+      support_per_b_(
+          std::sqrt(2 * std::log(1 / p.query_eps) +
+                    p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths)) {
   if (!(p.eps > 0 && p.eps < 1)) throw std::invalid_argument("eps must be in (0, 1)");
   if (!(p.query_eps > 0 && p.query_eps <= p.eps))
     throw std::invalid_argument("query_eps must be in (0, eps]");
@@ -52,10 +58,7 @@ IlluminationLearner::IlluminationLearner(const LearnerParams& p)
 }
 
 double IlluminationLearner::SupportRadius(double b) const {
-  // Where the weight falls to query_eps, widened by the plane-distance gate.
-  const double r = b * std::sqrt(2 * std::log(1 / params_.query_eps));
-  const double d = params_.gate.plane_distance_bandwidths * b;
-  return std::sqrt(r * r + d * d);
+  return support_per_b_ * b;
 }
 
 ModelGrid& IlluminationLearner::MutableGrid() {

@@ -114,6 +114,7 @@ class IlluminationLearner {
 
   LearnerParams params_;
   double cos_gate_;
+  double support_per_b_;  // SupportRadius(b) / b
   ModelStore store_;
   std::shared_ptr<ModelGrid> grid_;
   uint64_t version_ = 0;
