@@ -129,7 +129,7 @@ TEST(Bandwidth, ShrinksAtAnEdgeAndNotOnARamp) {
 // and so place nearly the same models; adaptive must then be the more accurate, overall, on the
 // square stripes (the detail constant bandwidth blurs) and on the flat half (where a wider b
 // averages the noise away). The sinusoidal stripes and the edge itself come out equal (within
-// 1%; bench/bandwidth_bench prints every region), and are not asserted.
+// 2%: 1.012 and 1.007; bench/bandwidth_bench prints every region), and are not asserted.
 TEST(Bandwidth, AdaptiveBeatsConstantAtAMatchedModelCount) {
   LearnerParams p;
   p.initial_bandwidth_px = 1.5;
