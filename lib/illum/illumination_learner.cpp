@@ -105,7 +105,7 @@ void IlluminationLearner::EnsureGrid(const SampleBatch& batch) {
       if (std::isfinite(b[b.size() / 2]) && b[b.size() / 2] > 0) med = b[b.size() / 2];
     }
     med = std::clamp(med, params_.bandwidth.b_min, params_.bandwidth.b_max);
-    cell = 2 * SupportRadius(med);
+    cell = 3 * SupportRadius(med);
   }
   grid_ = std::make_shared<ModelGrid>(cell);
 }
@@ -265,9 +265,10 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   // the first few samples over the whole support (and costs no sort).
   std::vector<uint8_t> grew(touched.size(), 0);
   // The grid was sized for the bandwidths of the first frame; a model may reach at most
-  // kMaxCellReach cells beyond its own, which bounds both insertion work and query fan-in
-  // (a millimetre-scale room must not let b grow to the absolute b_max).
-  constexpr double kMaxCellReach = 4.0;
+  // kMaxCellReach cells beyond its own (with the default cells, 6.4 times the first frame's
+  // median bandwidth), which bounds both insertion work and query fan-in (a millimetre-scale
+  // room must not let b grow to the absolute b_max).
+  constexpr double kMaxCellReach = 8.0 / 3.0;
   const double b_cap = std::min(params_.bandwidth.b_max,
                                 kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
   tbb::parallel_for(size_t{0}, touched.size(), [&](size_t k) {

@@ -46,8 +46,12 @@ struct LearnerParams {
   // at nearly the same learning time. 1.5 px keeps a long sequence well inside a 400 MB budget.
   double initial_bandwidth_px = 1.5;
   double initial_bandwidth_m = 0.01;
-  double grid_cell_m = 0;  // 0: twice the support radius of the first frame's median bandwidth
-  double tau_max = 0.95;   // a model whose intercept exceeds it (any channel) is saturated
+  // 0: three times the support radius of the first frame's median bandwidth. Larger cells list
+  // each model in fewer cells, and the reach keys reject the extra candidates cheaply; room_a,
+  // 90 frames: 2x 134.8 MB (132 B of index a model), 3x 105.8 MB (59 B), 4x 99.3 MB, 6x 89.8 MB,
+  // at the same learning time, and AR frames at 3x no slower than at 2x (ar_render_bench).
+  double grid_cell_m = 0;
+  double tau_max = 0.95;  // a model whose intercept exceeds it (any channel) is saturated
   // Change detection (our addition; the paper's lambda -> 0.9999 forgets over ~10^4 samples):
   // change_run samples in a row whose a-priori squared error exceeds change_ratio times the
   // model's error level reset its covariance and forgetting, so a model whose light changed
