@@ -33,10 +33,11 @@ int main(int argc, char** argv) {
   illum::LearnerParams p;
   if (argc > 4) p.bandwidth.learning_rate = std::atof(argv[4]);
   if (argc > 5) p.bandwidth.gamma2 = std::atof(argv[5]);
-  if (frames < 1 || !(noise >= 0) || !(b0 > 0) || !(p.bandwidth.learning_rate >= 0)) {
+  if (frames < 1 || !(noise >= 0) || !(b0 > 0) || !(p.bandwidth.learning_rate >= 0) ||
+      !(p.bandwidth.gamma2 >= 0) || !std::isfinite(p.bandwidth.gamma2)) {
     std::fprintf(stderr,
                  "usage: bandwidth_bench [frames>=1] [noise>=0] [adaptive_b0_px>0] "
-                 "[learning_rate>=0] [gamma2_m4]\n");
+                 "[learning_rate>=0] [gamma2_m4>=0]\n");
     return 2;
   }
   std::printf("bandwidth: %d frames of a static view, noise %.3f, learning rate %g; rmse:", frames,
