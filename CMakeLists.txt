@@ -50,12 +50,12 @@ add_library(relume_lib STATIC
   lib/geometry/surface_sampler.cpp
   lib/geometry/trajectory_metrics.cpp
   lib/graph/executor.cpp
-  lib/illum/bandwidth.cpp
   lib/illum/illumination_field.cpp
   lib/illum/illumination_learner.cpp
   lib/illum/local_model.cpp
   lib/illum/model_file.cpp
   lib/illum/model_grid.cpp
+  lib/illum/model_replay.cpp
   lib/illum/model_store.cpp
   lib/illum/rls.cpp
   lib/illum/voxel_volume.cpp

@@ -75,7 +75,8 @@ int main(int argc, char** argv) {
   for (double v : voxel_sizes) voxels.emplace_back(v);
   geometry::SurfaceSamplerParams sp;
   sp.pixel_stride = stride;
-  std::vector<double> cast_ms, learn_ms, voxel_ms, phase_ms[4], pairs_per_sample;
+  std::vector<double> cast_ms, learn_ms, voxel_ms, phase_ms[4], pairs_per_sample, pairs_per_model,
+      total_ms;
   for (const auto& f : ds.frames) {
     if (!f.world_from_camera) continue;
     io::FrameImages im =
@@ -95,6 +96,9 @@ int main(int argc, char** argv) {
     phase_ms[2].push_back(st.bucket_ms);
     phase_ms[3].push_back(st.update_ms);
     pairs_per_sample.push_back(st.used ? static_cast<double>(st.pairs) / st.used : 0);
+    pairs_per_model.push_back(st.updated_models ? static_cast<double>(st.pairs) / st.updated_models
+                                                : 0);
+    total_ms.push_back(cast_ms.back() + learn_ms.back());
     t0 = Clock::now();
     for (auto& v : voxels) {
       for (size_t i = 0; i < s.size(); ++i) {
@@ -160,15 +164,15 @@ int main(int argc, char** argv) {
               root.c_str(), cast_ms.size(), stride, adaptive ? "adaptive" : "constant",
               std::thread::hardware_concurrency());
   std::printf(
-      "  ms/frame median: ray-cast %.1f, learn %.1f, total %.1f; voxel-volume update %.1f (ratio "
-      "learn/voxel %.1f)\n",
-      Median(cast_ms), Median(learn_ms), Median(cast_ms) + Median(learn_ms), Median(voxel_ms),
+      "  ms/frame median: ray-cast %.1f, learn %.1f, ray-cast + learn %.1f; voxel-volume update "
+      "%.1f (ratio learn/voxel %.1f)\n",
+      Median(cast_ms), Median(learn_ms), Median(total_ms), Median(voxel_ms),
       Median(learn_ms) / std::max(1e-9, Median(voxel_ms)));
   std::printf(
       "  learn phases, ms/frame median: neighbours %.1f, creation %.1f, bucketing %.1f, updates "
-      "%.1f; %.2f (model, sample) pairs per sample\n",
+      "%.1f; %.2f (model, sample) pairs per sample, %.1f per updated model\n",
       Median(phase_ms[0]), Median(phase_ms[1]), Median(phase_ms[2]), Median(phase_ms[3]),
-      Median(pairs_per_sample));
+      Median(pairs_per_sample), Median(pairs_per_model));
   const Score ms = mean(model_scores);
   std::printf("  %-22s %9s %10s %8s %9s\n", "estimate", "models", "MB", "PSNR dB", "coverage");
   std::printf("  %-22s %9zu %10.1f %8.2f %9.3f\n", "local linear models", learner.models(),

@@ -3,12 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <numeric>
 #include <stdexcept>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "lib/geometry/sample_flags.h"
+#include "lib/illum/model_replay.h"
 
 namespace relume::illum {
 
@@ -17,15 +18,6 @@ constexpr size_t kBlock = 2048;  // fixed sample blocks: the partition never dep
 
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-// The largest stride below n / phi that is coprime to n: j -> j * stride mod n visits every
-// index once, each step jumping about 0.618 of the list.
-uint32_t ReplayStride(uint32_t n) {
-  if (n < 3) return 1;
-  uint32_t s = static_cast<uint32_t>(n * 0.6180339887498949);
-  while (s > 1 && std::gcd(s, n) != 1) --s;
-  return std::max<uint32_t>(s, 1);
 }
 
 struct Pair {
@@ -128,7 +120,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       }
     }
   }
-  const double eps = params_.eps;
+  const double two_ln_inv_eps = 2 * std::log(1 / params_.eps);
 
   // 1. Neighbours among the models that exist at the start of the frame.
   auto t0 = std::chrono::steady_clock::now();
@@ -143,6 +135,13 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     pairs.reserve(4 * (end - begin));
     ModelGrid::Cell cell;
     const std::vector<uint32_t>* cand = nullptr;
+    // The rows of a block revisit the cells of the row above: a small direct-mapped cache of
+    // cells saves most hash-table lookups (room_a: one cell change every four samples).
+    struct Cached {
+      ModelGrid::Cell cell;
+      const std::vector<uint32_t>* list = nullptr;
+    };
+    Cached cache[64];
     for (size_t i = begin; i < end; ++i) {
       if (batch.flags && (batch.flags[i] & geometry::kSampleRejectMask)) {
         ++block_flagged[blk];
@@ -160,13 +159,18 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       const ModelGrid::Cell c = grid.CellOf(x);
       if (!(c == cell)) {
         cell = c;
-        cand = grid.Candidates(c);
+        Cached& e = cache[(static_cast<uint64_t>(c.ix) * 73856093u ^
+                           static_cast<uint64_t>(c.iy) * 19349663u ^
+                           static_cast<uint64_t>(c.iz) * 83492791u) &
+                          63];
+        if (!(e.cell == c)) e = {c, grid.Candidates(c)};
+        cand = e.list;
       }
       bool found = false;
       if (cand) {
         for (uint32_t id : *cand) {
           if (!MayReach(keys_[id], x_rel)) continue;
-          if (store_[id].Weight(x, nf, params_.gate, cos_gate_) > eps) {
+          if (store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
             pairs.push_back({id, static_cast<uint32_t>(i)});
             found = true;
           }
@@ -204,7 +208,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       if (cand) {
         for (uint32_t id : *cand) {
           if (id >= first_new && MayReach(keys_[id], x_rel) &&
-              store_[id].Weight(x, nf, params_.gate, cos_gate_) > eps) {
+              store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
             new_pairs.push_back({id, i});
             found = true;
           }
@@ -235,17 +239,23 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   const size_t n_models = store_.size();
   slot_.assign(n_models, 0);  // first the count per model, then its fill position
   auto& count = slot_;
+  // Models in the order of their first sample's pixel: neighbouring models share pixels, so in
+  // this order a model's samples are mostly still in cache from the one before (in id order,
+  // each model of a later frame fetched its pixels afresh).
+  std::vector<uint32_t> touched;
   for (const auto& v : block_pairs) {
-    for (const Pair& p : v) ++count[p.model];
+    for (const Pair& p : v) {
+      if (count[p.model]++ == 0) touched.push_back(p.model);
+    }
   }
-  for (const Pair& p : new_pairs) ++count[p.model];
-  std::vector<uint32_t> touched;  // in id order
-  std::vector<uint32_t> offset{0};
-  for (uint32_t id = 0; id < n_models; ++id) {
-    if (count[id] == 0) continue;
-    touched.push_back(id);
-    offset.push_back(offset.back() + static_cast<uint32_t>(count[id]));
-    count[id] = static_cast<int32_t>(offset[offset.size() - 2]);
+  for (const Pair& p : new_pairs) {
+    if (count[p.model]++ == 0) touched.push_back(p.model);
+  }
+  std::vector<uint32_t> offset(touched.size() + 1, 0);
+  for (size_t k = 0; k < touched.size(); ++k) {
+    const uint32_t id = touched[k];
+    offset[k + 1] = offset[k] + static_cast<uint32_t>(count[id]);
+    count[id] = static_cast<int32_t>(offset[k]);
   }
   std::vector<uint32_t> samples(offset.back());
   for (const auto& v : block_pairs) {
@@ -271,53 +281,27 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   constexpr double kMaxCellReach = 8.0 / 3.0;
   const double b_cap = std::min(params_.bandwidth.b_max,
                                 kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
-  tbb::parallel_for(size_t{0}, touched.size(), [&](size_t k) {
-    LocalModel& m = store_.Write(touched[k]);
-    RlsState rls = m.rls.Unpack();
-    const uint32_t n = offset[k + 1] - offset[k];
-    const uint32_t stride = params_.shuffle_samples ? ReplayStride(n) : 1;
-    for (uint32_t j = 0, r = 0; j < n; ++j, r = r + stride >= n ? r + stride - n : r + stride) {
-      const uint32_t i = samples[offset[k] + r];
-      const Eigen::Vector3d x = batch.position_world[i].cast<double>();
-      Eigen::Vector2d xbar;
-      const double w = m.Weight(x, batch.normal_world[i], params_.gate, cos_gate_, &xbar);
-      if (w < params_.rls.min_weight) continue;
-      const Eigen::Vector3d y = batch.radiance[i].cast<double>();
-      RlsStep step;
-      if (!RlsUpdate(&rls, Eigen::Vector3d(1.0, xbar.x(), xbar.y()), y, w, params_.rls, &step))
-        continue;
-      const Eigen::Vector3d& e = step.e;
-      const double lambda_eff = step.lambda_eff;
-      // A surprise: an a-priori error far above the model's error level. It is not noise the
-      // model knows, so it neither moves b nor the error level it is judged against (else the
-      // level would catch up within a dozen samples, before a run could complete, and the
-      // large errors of a light change would read as detail and shrink b).
-      const bool surprise =
-          params_.change_ratio > 0 && m.traces.n >= params_.bandwidth.min_samples &&
-          e.squaredNorm() > params_.change_ratio * std::max(static_cast<double>(m.traces.E),
-                                                            params_.bandwidth.error_floor);
-      if (surprise && w > 0.5 && ++m.surprises >= params_.change_run) {
-        // The light here changed: covariance resetting. A forgetting factor alone would keep
-        // a fixed share of the old evidence (prod lambda_k converges), so the estimate would
-        // stall short of the new value.
-        rls.P = params_.rls.p_initial * Eigen::Matrix3d::Identity();
-        rls.lambda = params_.rls.lambda_initial;
-        m.traces = BandwidthTraces{};
-        m.surprises = 0;
-        ++m.resets;
-      } else if (!surprise && w > 0.5) {
-        m.surprises = 0;
-      }
-      if (!surprise) {
-        UpdateBandwidth(&m, w, xbar.squaredNorm(), e.squaredNorm(), lambda_eff, params_.bandwidth);
-      }
-      m.b = static_cast<float>(std::min<double>(m.b, b_cap));
-      if (batch.flags && (batch.flags[i] & geometry::kSampleSaturated)) ++m.saturated_samples;
-    }
-    m.rls = PackedRls::Pack(rls);
-    keys_[touched[k]] = MakeKey(m);
-    if (SupportRadius(m.b) > m.inserted_radius) grew[k] = 1;
-  });
+  ReplayParams rp;
+  rp.rls = params_.rls;
+  rp.bandwidth = params_.bandwidth;
+  rp.gate = params_.gate;
+  rp.cos_gate = cos_gate_;
+  rp.change_ratio = params_.change_ratio;
+  rp.change_run = params_.change_run;
+  rp.b_cap = b_cap;
+  rp.golden_stride = params_.shuffle_samples;
+  const ReplaySamples rs{batch.position_world, batch.normal_world, batch.radiance, batch.flags};
+  std::vector<LocalModel*> records(touched.size());
+  for (size_t k = 0; k < touched.size(); ++k) records[k] = &store_.Write(touched[k]);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, touched.size(), 256),
+                    [&](const tbb::blocked_range<size_t>& range) {
+                      ReplayModels(rp, rs, records.data(), samples.data(), offset.data(),
+                                   range.begin(), range.end());
+                      for (size_t k = range.begin(); k != range.end(); ++k) {
+                        keys_[touched[k]] = MakeKey(*records[k]);
+                        if (SupportRadius(records[k]->b) > records[k]->inserted_radius) grew[k] = 1;
+                      }
+                    });
   for (size_t k = 0; k < touched.size(); ++k) {
     if (grew[k]) Insert(touched[k]);
   }

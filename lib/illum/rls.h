@@ -14,6 +14,7 @@
 // The forgetting factor follows RFWR's schedule lambda <- tau lambda + (1 - tau) lambda_final.
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 #include <Eigen/Core>
@@ -90,12 +91,62 @@ struct RlsStep {
   double lambda_eff = 1;                        // the forgetting factor applied (lambda^w)
 };
 
-// Returns false (state untouched) for non-finite input or a negligible weight.
-bool RlsUpdate(RlsState* s, const Eigen::Vector3d& xtilde, const Eigen::Vector3d& y, double w,
-               const RlsParams& params, RlsStep* step = nullptr);
-
 // lambda^w; a short series where lambda is near 1 and 0 < w <= 1, exact to about 1e-11
 // relative (std::exp and std::log otherwise). Every update takes it on its critical path.
-double ForgettingPower(double lambda, double w);
+inline double ForgettingPower(double lambda, double w) {
+  const double d = 1 - lambda;
+  if (!(d >= 0 && d <= 0.05 && w > 0 && w <= 1)) return std::exp(w * std::log(lambda));
+  // ln(1 - d) to d^7 (truncation d^8/8 < 5e-12), then exp(x) to x^6 for |x| <= 0.052, both
+  // in Estrin's scheme: the update's critical path starts here.
+  const double d2 = d * d, d4 = d2 * d2;
+  const double ln = -d * ((1 + d / 2) + d2 * (1.0 / 3 + d / 4) + d4 * ((1.0 / 5 + d / 6) + d2 / 7));
+  const double x = w * ln, x2 = x * x, x4 = x2 * x2;
+  return (1 + x) + x2 * (1.0 / 2 + x / 6) + x4 * ((1.0 / 24 + x / 120) + x2 / 720);
+}
+
+// The eigenvalue clamp: P's eigenvalues into [1e-12 p_max, p_max]; rare, so out of line.
+void ClampCovariance(Eigen::Matrix3d* P, double p_max);
+
+// Returns false (state untouched) for non-finite input or a negligible weight. Inline: it runs
+// once per (model, sample) pair, and the learner interleaves several models' updates.
+inline bool RlsUpdate(RlsState* s, const Eigen::Vector3d& x, const Eigen::Vector3d& y, double w,
+                      const RlsParams& p, RlsStep* step = nullptr) {
+  if (!(w >= p.min_weight) || !std::isfinite(w) || !x.allFinite() || !y.allFinite()) return false;
+  const double lambda = p.weighted_forgetting ? ForgettingPower(s->lambda, w) : s->lambda;
+  // Written out, left to right: ReplayModels (model_replay.h) repeats this arithmetic lane by
+  // lane, and is tested to agree to the bit.
+  const Eigen::Matrix3d& P0 = s->P;
+  Eigen::Vector3d Px;
+  for (int i = 0; i < 3; ++i) Px[i] = P0(i, 0) * x[0] + P0(i, 1) * x[1] + P0(i, 2) * x[2];
+  const double denom = lambda / w + (x[0] * Px[0] + x[1] * Px[1] + x[2] * Px[2]);
+  if (!(denom > 0) || !std::isfinite(denom)) return false;
+  const Eigen::Vector3d K = Px * (1 / denom);  // = w P_new x  (Eq. 7's gain)
+  Eigen::Vector3d e;
+  for (int c = 0; c < 3; ++c) {
+    e[c] = y[c] - (s->beta(0, c) * x[0] + s->beta(1, c) * x[1] + s->beta(2, c) * x[2]);
+  }
+  // Eq. 6: (P - K (P x)^T) / lambda, one triangle, mirrored.
+  const double inv_lambda = 1 / lambda;
+  Eigen::Matrix3d P;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = i; j < 3; ++j) P(i, j) = P(j, i) = (P0(i, j) - K[i] * Px[j]) * inv_lambda;
+  }
+  // trace >= largest eigenvalue: the eigen-solve runs only when the bound may be violated.
+  if (P(0, 0) + P(1, 1) + P(2, 2) > p.p_max || !(std::min({P(0, 0), P(1, 1), P(2, 2)}) > 0))
+    ClampCovariance(&P, p.p_max);
+  if (!P.allFinite()) return false;
+  s->P = P;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) s->beta(r, c) += K[r] * e[c];  // Eq. 7
+  }
+  s->lambda = p.lambda_tau * s->lambda + (1 - p.lambda_tau) * p.lambda_final;
+  ++s->updates;
+  if (step) {
+    step->e = e;
+    step->K = K;
+    step->lambda_eff = lambda;
+  }
+  return true;
+}
 
 }  // namespace relume::illum

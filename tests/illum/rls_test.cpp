@@ -176,3 +176,24 @@ TEST(BandwidthStability, ConstantBandwidthNeverMoves) {
 
 }  // namespace
 }  // namespace relume::illum
+
+namespace relume::illum {
+namespace {
+
+TEST(RlsClamp, ClampedCovarianceIsSymmetricToTheBitAndBounded) {
+  // An ill-conditioned P with eigenvalues far above the bound and one at zero.
+  Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  Eigen::Matrix3d P = R * Eigen::Vector3d(3e7, 2.5e5, 0).asDiagonal() * R.transpose();
+  P = (0.5 * (P + P.transpose())).eval();
+  ClampCovariance(&P, 1e5);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(P(i, j), P(j, i)) << i << "," << j;
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(P);
+  EXPECT_LE(eig.eigenvalues().maxCoeff(), 1e5 * (1 + 1e-9));
+  EXPECT_GE(eig.eigenvalues().minCoeff(), 1e-7 * 0.99);  // 1e-12 p_max
+}
+
+}  // namespace
+}  // namespace relume::illum

@@ -1,0 +1,58 @@
+#pragma once
+// ReplayModels: step 3 of IlluminationLearner::LearnFrame. Each model replays its samples of the
+// frame: the gated weight (Eq. 3/5), weighted RLS (Eq. 6-7, as RlsUpdate computes it), change
+// detection, and the bandwidth step (Eq. 8, as UpdateBandwidth computes it).
+//
+// Why lanes: one update reads the b, P and lambda that the one before wrote, through a chain of
+// divisions and series (b -> w -> lambda^w -> gain -> P, and w -> W -> the step on b) about 150
+// cycles long, so a model's updates run one after another at that latency. Models are
+// independent, so kLanes of them are stepped in lockstep, every arithmetic step written once for
+// all lanes: the core overlaps their chains (measured: interleaving whole scalar updates did
+// not help, because one update fills the reorder window). Each model still sees its own samples
+// in its own order with the same arithmetic, so the result does not depend on the lanes, their
+// filling or the thread count; tests/illum compare it with RlsUpdate and UpdateBandwidth.
+
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "lib/illum/bandwidth.h"
+#include "lib/illum/local_model.h"
+#include "lib/illum/rls.h"
+
+namespace relume::illum {
+
+struct ReplayParams {
+  RlsParams rls;
+  BandwidthParams bandwidth;
+  WeightGate gate;
+  double cos_gate = 0;      // cos of gate.max_normal_angle_deg
+  double change_ratio = 0;  // see LearnerParams
+  int change_run = 3;
+  double b_cap = 1;           // no step takes b above it (metres)
+  bool golden_stride = true;  // replay order: golden-ratio stride through the list, or the list
+};
+
+// One frame's samples, structure of arrays (SampleBatch's).
+struct ReplaySamples {
+  const Eigen::Vector3f* position_world = nullptr;
+  const Eigen::Vector3f* normal_world = nullptr;
+  const Eigen::Vector3f* radiance = nullptr;
+  const uint8_t* flags = nullptr;  // may be null
+};
+
+// For k in [begin, end): *models[k] replays samples list[offset[k]] .. list[offset[k+1] - 1].
+// Distinct models may be replayed concurrently.
+void ReplayModels(const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models,
+                  const uint32_t* list, const uint32_t* offset, size_t begin, size_t end);
+
+// The same, one model and one sample at a time through RlsUpdate and UpdateBandwidth: the
+// definition ReplayModels must agree with (tests/illum), and bench/replay_bench's baseline.
+void ReplayModelsReference(const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models,
+                           const uint32_t* list, const uint32_t* offset, size_t begin, size_t end);
+
+// The order ReplayModels visits a list of n: j -> j * stride mod n, stride the largest below
+// n / phi coprime to n, so that each step jumps about 0.618 of the list.
+uint32_t ReplayStride(uint32_t n);
+
+}  // namespace relume::illum

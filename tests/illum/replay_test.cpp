@@ -1,0 +1,105 @@
+// ReplayModels (lockstep lanes) against its one-model-at-a-time definition.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "tests/illum/replay_workload.h"
+
+namespace relume::illum {
+namespace {
+
+ReplayParams Params() {
+  ReplayParams p;
+  p.cos_gate = std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0);
+  p.change_ratio = 25;
+  p.b_cap = 0.012;
+  return p;
+}
+
+void ExpectSameModels(const std::vector<LocalModel>& a, const std::vector<LocalModel>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t k = 0; k < a.size(); ++k) {
+    SCOPED_TRACE(k);
+    // The same arithmetic in the same order: equal to the bit, not merely close.
+    EXPECT_EQ(a[k].b, b[k].b);
+    for (int q = 0; q < 6; ++q) EXPECT_EQ(a[k].rls.P[q], b[k].rls.P[q]);
+    EXPECT_TRUE(a[k].rls.beta == b[k].rls.beta);
+    EXPECT_EQ(a[k].rls.lambda, b[k].rls.lambda);
+    EXPECT_EQ(a[k].rls.updates, b[k].rls.updates);
+    EXPECT_EQ(a[k].traces.W, b[k].traces.W);
+    EXPECT_EQ(a[k].traces.E, b[k].traces.E);
+    EXPECT_EQ(a[k].traces.n, b[k].traces.n);
+    EXPECT_EQ(a[k].surprises, b[k].surprises);
+    EXPECT_EQ(a[k].resets, b[k].resets);
+    EXPECT_EQ(a[k].saturated_samples, b[k].saturated_samples);
+  }
+}
+
+TEST(Replay, LanesEqualTheOneModelAtATimeDefinition) {
+  const ReplayParams p = Params();
+  // From 1 to 60 samples a model, so that lanes finish and refill at different steps; four
+  // frames, the light changing before the last, so that the bandwidth steps, the eigenvalue
+  // clamp and change resets all run.
+  test::ReplayWorkload w = test::MakeReplayWorkload(203, 1, 60, 7, p.rls);
+  const ReplaySamples s = w.Samples();
+  std::vector<LocalModel> ref, lanes;
+  auto pr = w.Pointers(&ref);
+  auto pl = w.Pointers(&lanes);
+  const size_t n = w.models.size();
+  for (int frame = 0; frame < 4; ++frame) {
+    if (frame == 3) test::ChangeLight(&w, 11, 0.5f);  // s points into w's arrays
+    ReplayModelsReference(p, s, pr.data(), w.list.data(), w.offset.data(), 0, n);
+    ReplayModels(p, s, pl.data(), w.list.data(), w.offset.data(), 0, n);
+  }
+  ExpectSameModels(ref, lanes);
+  // The workload did exercise what it is meant to.
+  size_t resets = 0, saturated = 0, stepped = 0;
+  for (size_t k = 0; k < n; ++k) {
+    resets += ref[k].resets;
+    saturated += ref[k].saturated_samples > 0;
+    stepped += ref[k].b != w.models[k].b;
+  }
+  EXPECT_GT(resets, 0u);
+  EXPECT_GT(saturated, 0u);
+  EXPECT_GT(stepped, n / 2);
+}
+
+TEST(Replay, ResultDoesNotDependOnHowTheRangeIsSplit) {
+  const ReplayParams p = Params();
+  test::ReplayWorkload w = test::MakeReplayWorkload(150, 1, 40, 3, p.rls);
+  const ReplaySamples s = w.Samples();
+  std::vector<LocalModel> whole, split;
+  auto pw = w.Pointers(&whole);
+  auto ps = w.Pointers(&split);
+  const size_t n = w.models.size();
+  ReplayModels(p, s, pw.data(), w.list.data(), w.offset.data(), 0, n);
+  // Ranges of 1, 2, 3, ... models, as threads might take them.
+  for (size_t begin = 0, len = 1; begin < n; begin += len, ++len) {
+    ReplayModels(p, s, ps.data(), w.list.data(), w.offset.data(), begin, std::min(n, begin + len));
+  }
+  ExpectSameModels(whole, split);
+}
+
+TEST(Replay, EmptyListsAndNonFiniteSamplesLeaveModelsUntouched) {
+  const ReplayParams p = Params();
+  test::ReplayWorkload w = test::MakeReplayWorkload(5, 3, 3, 1, p.rls);
+  // Each model its own three samples, except model 1, which gets none; model 3's samples are
+  // all non-finite.
+  std::vector<uint32_t> offset = {0, 3, 3, 6, 9, 12};
+  std::vector<uint32_t> list;
+  for (int k : {0, 2, 3, 4}) list.insert(list.end(), &w.list[3 * k], &w.list[3 * k] + 3);
+  for (int j = 6; j < 9; ++j) w.radiance[list[j]] = Eigen::Vector3f(NAN, 0, INFINITY);
+  std::vector<LocalModel> out;
+  auto ptr = w.Pointers(&out);
+  ReplayModels(p, w.Samples(), ptr.data(), list.data(), offset.data(), 0, 5);
+  EXPECT_EQ(out[1].rls.updates, 0u);
+  EXPECT_EQ(out[3].rls.updates, 0u);
+  EXPECT_TRUE(out[3].rls.beta.allFinite());
+  EXPECT_EQ(out[0].rls.updates, 3u);
+  EXPECT_EQ(out[2].rls.updates, 3u);
+  EXPECT_EQ(out[4].rls.updates, 3u);
+}
+
+}  // namespace
+}  // namespace relume::illum
