@@ -9,7 +9,8 @@
 //      b from the pixel footprint), unless a model created earlier in this frame covers them;
 //   3. every model replays its samples of the frame in a fixed golden-ratio stride through pixel
 //      order: weighted RLS (Eq. 6-7), change detection, and a bandwidth step (Eq. 8). Models are
-//      independent, so this runs on all cores and the result does not depend on the thread count.
+//      independent, so this runs on all cores, several models in lockstep on each
+//      (lib/illum/model_replay.h), and the result does not depend on the thread count.
 // LearnStats times each phase (bench/learning_bench prints them).
 // Samples with a rejection flag, and samples with NaN or Inf anywhere, are not learned from; the
 // latter are counted.
