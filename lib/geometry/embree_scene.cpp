@@ -139,54 +139,64 @@ Hit Read(const RTCRayHit& rh) {
 
 }  // namespace
 
+void EmbreeScene::IntersectPackets(const Ray* rays, Hit* hits, size_t n, size_t first_packet,
+                                   size_t end_packet) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  // Coherent primary rays: flag it, so Embree may trace the packet together.
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 packet;
+  alignas(64) int valid[kPacket];
+  for (size_t p = first_packet; p != end_packet; ++p) {
+    const size_t first = p * kPacket;
+    const int count = static_cast<int>(std::min<size_t>(kPacket, n - first));
+    for (int i = 0; i < kPacket; ++i) {
+      valid[i] = i < count ? -1 : 0;
+      const Ray& r = rays[first + std::min(i, count - 1)];
+      packet.ray.org_x[i] = r.origin.x();
+      packet.ray.org_y[i] = r.origin.y();
+      packet.ray.org_z[i] = r.origin.z();
+      packet.ray.dir_x[i] = r.direction.x();
+      packet.ray.dir_y[i] = r.direction.y();
+      packet.ray.dir_z[i] = r.direction.z();
+      packet.ray.tnear[i] = r.t_near;
+      packet.ray.tfar[i] = r.t_far;
+      packet.ray.time[i] = 0;
+      packet.ray.mask[i] = 0xffffffffu;
+      packet.ray.id[i] = 0;
+      packet.ray.flags[i] = 0;
+      packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+      packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, scene_, &ctx, &packet);
+    for (int i = 0; i < count; ++i) {
+      Hit& h = hits[first + i];
+      if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
+        h = Hit{};
+        continue;
+      }
+      h.t = packet.ray.tfar[i];
+      h.Ng =
+          Eigen::Vector3f(packet.hit.Ng_x[i], packet.hit.Ng_y[i], packet.hit.Ng_z[i]).normalized();
+      h.geom_id = packet.hit.geomID[i];
+      h.prim_id = packet.hit.primID[i];
+      h.u = packet.hit.u[i];
+      h.v = packet.hit.v[i];
+    }
+  }
+}
+
 void EmbreeScene::Intersect(const Ray* rays, Hit* hits, size_t n) const {
   if (!committed_) throw EmbreeError("EmbreeScene::Intersect before Commit");
   const size_t packets = (n + kPacket - 1) / kPacket;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, packets, 64), [&](const auto& range) {
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    // Coherent primary rays: flag it, so Embree may trace the packet together.
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(64) RTCRayHit16 packet;
-    alignas(64) int valid[kPacket];
-    for (size_t p = range.begin(); p != range.end(); ++p) {
-      const size_t first = p * kPacket;
-      const int count = static_cast<int>(std::min<size_t>(kPacket, n - first));
-      for (int i = 0; i < kPacket; ++i) {
-        valid[i] = i < count ? -1 : 0;
-        const Ray& r = rays[first + std::min(i, count - 1)];
-        packet.ray.org_x[i] = r.origin.x();
-        packet.ray.org_y[i] = r.origin.y();
-        packet.ray.org_z[i] = r.origin.z();
-        packet.ray.dir_x[i] = r.direction.x();
-        packet.ray.dir_y[i] = r.direction.y();
-        packet.ray.dir_z[i] = r.direction.z();
-        packet.ray.tnear[i] = r.t_near;
-        packet.ray.tfar[i] = r.t_far;
-        packet.ray.time[i] = 0;
-        packet.ray.mask[i] = 0xffffffffu;
-        packet.ray.id[i] = 0;
-        packet.ray.flags[i] = 0;
-        packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-        packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-      }
-      rtcIntersect16(valid, scene_, &ctx, &packet);
-      for (int i = 0; i < count; ++i) {
-        Hit& h = hits[first + i];
-        if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
-          h = Hit{};
-          continue;
-        }
-        h.t = packet.ray.tfar[i];
-        h.Ng = Eigen::Vector3f(packet.hit.Ng_x[i], packet.hit.Ng_y[i], packet.hit.Ng_z[i])
-                   .normalized();
-        h.geom_id = packet.hit.geomID[i];
-        h.prim_id = packet.hit.primID[i];
-        h.u = packet.hit.u[i];
-        h.v = packet.hit.v[i];
-      }
-    }
+    IntersectPackets(rays, hits, n, range.begin(), range.end());
   });
+}
+
+void EmbreeScene::IntersectHere(const Ray* rays, Hit* hits, size_t n) const {
+  if (!committed_) throw EmbreeError("EmbreeScene::Intersect before Commit");
+  IntersectPackets(rays, hits, n, 0, (n + kPacket - 1) / kPacket);
 }
 
 Hit EmbreeScene::Intersect(const Ray& ray) const {

@@ -50,8 +50,9 @@ struct Ray {
 };
 
 struct Hit {
-  float t = 0.0f;      // hit at origin + t * direction
-  Eigen::Vector3f Ng;  // geometric normal, unit, as Embree orients it (not flipped)
+  float t = 0.0f;  // hit at origin + t * direction
+  Eigen::Vector3f Ng =
+      Eigen::Vector3f::Zero();  // geometric normal, unit, as Embree orients it (not flipped)
   uint32_t geom_id = kNone;
   uint32_t prim_id = kNone;
   float u = 0.0f, v = 0.0f;  // barycentrics of vertices 1 and 2 (triangles)
@@ -75,6 +76,9 @@ class EmbreeScene {
 
   // Closest hits; parallel over the batch, results independent of the thread count.
   void Intersect(const Ray* rays, Hit* hits, size_t n) const;
+  // The same hits, on the calling thread only: for callers that already run in parallel over
+  // small batches (SampleSurface casts each block of pixels from buffers on its stack).
+  void IntersectHere(const Ray* rays, Hit* hits, size_t n) const;
   Hit Intersect(const Ray& ray) const;
   // Any hit within [t_near, t_far].
   bool Occluded(const Ray& ray) const;
@@ -84,6 +88,8 @@ class EmbreeScene {
   Eigen::AlignedBox3f Bounds() const;
 
  private:
+  void IntersectPackets(const Ray* rays, Hit* hits, size_t n, size_t first_packet,
+                        size_t end_packet) const;
   std::shared_ptr<const EmbreeDevice> device_;
   RTCSceneTy* scene_ = nullptr;
   bool committed_ = false;

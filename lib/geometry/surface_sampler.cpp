@@ -10,6 +10,12 @@
 
 namespace relume::geometry {
 
+namespace {
+Ray PixelRay(const Eigen::Matrix3f& R, const Eigen::Vector3f& o, const Eigen::Vector3f& dir) {
+  return Ray{o, R * dir, 1e-4f, 1e30f};
+}
+}  // namespace
+
 void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& table,
                    const Eigen::Isometry3d& world_from_camera, const std::vector<uint32_t>& pixels,
                    std::vector<Ray>* rays, std::vector<Hit>* hits) {
@@ -19,11 +25,7 @@ void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& table,
   hits->resize(pixels.size());
   tbb::parallel_for(tbb::blocked_range<size_t>(0, pixels.size(), 4096), [&](const auto& range) {
     for (size_t i = range.begin(); i != range.end(); ++i) {
-      Ray& r = (*rays)[i];
-      r.origin = o;
-      r.direction = R * table.Direction(pixels[i]);
-      r.t_near = 1e-4f;
-      r.t_far = 1e30f;
+      (*rays)[i] = PixelRay(R, o, table.Direction(pixels[i]));
     }
   });
   scene.Intersect(rays->data(), hits->data(), rays->size());
@@ -57,9 +59,8 @@ SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& ta
     }
   }
   const size_t n = out.pixel_index.size();
-  std::vector<Ray> rays;
-  std::vector<Hit> hits;
-  CastPixelRays(scene, table, world_from_camera, out.pixel_index, &rays, &hits);
+  const Eigen::Matrix3f R = world_from_camera.rotation().cast<float>();
+  const Eigen::Vector3f o = world_from_camera.translation().cast<float>();
 
   out.position_world.resize(n);
   out.normal_world.resize(n);
@@ -73,19 +74,34 @@ SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& ta
   std::vector<SampleCounts> block_counts((n + kBlock - 1) / kBlock);
   tbb::parallel_for(size_t{0}, block_counts.size(), [&](size_t blk) {
     SampleCounts& c = block_counts[blk];
-    for (size_t i = blk * kBlock; i < std::min(n, (blk + 1) * kBlock); ++i) {
+    // Rays and hits for a chunk of the block on the stack: a frame's worth (22 MB at 640x480)
+    // allocated and written per frame cost more than the ray-casting itself (room_a: 10-25 ms
+    // against 2.5 ms in Embree).
+    constexpr size_t kChunk = 256;
+    Ray rays[kChunk];
+    Hit hits[kChunk];
+    const size_t block_end = std::min(n, (blk + 1) * kBlock);
+    for (size_t i = blk * kBlock; i < block_end; ++i) {
+      const size_t j = (i - blk * kBlock) % kChunk;
+      if (j == 0) {
+        const size_t m = std::min(kChunk, block_end - i);
+        for (size_t k = 0; k < m; ++k) {
+          rays[k] = PixelRay(R, o, table.Direction(out.pixel_index[i + k]));
+        }
+        scene.IntersectHere(rays, hits, m);
+      }
       const uint32_t pix = out.pixel_index[i];
       uint8_t& f = out.flags[i];
-      const Hit& h = hits[i];
+      const Hit& h = hits[j];
       if (!h.valid()) {
         f |= kSampleRejectNoHit;
         ++c.no_hit;
         continue;
       }
-      const Eigen::Vector3f dir = rays[i].direction;
+      const Eigen::Vector3f dir = rays[j].direction;
       Eigen::Vector3f n_w = h.Ng;
       if (n_w.dot(dir) > 0) n_w = -n_w;  // face the camera
-      const Eigen::Vector3f x = rays[i].origin + h.t * dir;
+      const Eigen::Vector3f x = rays[j].origin + h.t * dir;
       const cv::Vec3b bgr = color_px[pix];
       const Eigen::Vector3f L = lin.LinearRgb(bgr);
       out.position_world[i] = x;

@@ -26,8 +26,31 @@ struct Pair {
 };
 }  // namespace
 
+struct IlluminationLearner::FrameScratch {
+  std::vector<std::vector<Pair>> block_pairs;
+  std::vector<std::vector<uint32_t>> block_orphans;
+  std::vector<Pair> new_pairs;
+  std::vector<uint32_t> touched, offset, samples;
+  std::vector<uint8_t> grew;
+  std::vector<LocalModel*> records;
+
+  size_t Bytes() const {
+    size_t b = new_pairs.capacity() * sizeof(Pair) +
+               (touched.capacity() + offset.capacity() + samples.capacity()) * sizeof(uint32_t) +
+               grew.capacity() + records.capacity() * sizeof(LocalModel*);
+    for (const auto& v : block_pairs) b += v.capacity() * sizeof(Pair);
+    for (const auto& v : block_orphans) b += v.capacity() * sizeof(uint32_t);
+    return b;
+  }
+};
+
+IlluminationLearner::~IlluminationLearner() = default;
+IlluminationLearner::IlluminationLearner(IlluminationLearner&&) noexcept = default;
+IlluminationLearner& IlluminationLearner::operator=(IlluminationLearner&&) noexcept = default;
+
 IlluminationLearner::IlluminationLearner(const LearnerParams& p)
     : params_(p),
+      scratch_(std::make_unique<FrameScratch>()),
       cos_gate_(std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0)),
       // Where the weight falls to query_eps (2 ln(1/eps) bandwidths^2 in the tangent plane),
       // widened by the plane-distance gate.
@@ -125,13 +148,19 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   // 1. Neighbours among the models that exist at the start of the frame.
   auto t0 = std::chrono::steady_clock::now();
   const size_t blocks = (batch.count + kBlock - 1) / kBlock;
-  std::vector<std::vector<Pair>> block_pairs(blocks);
-  std::vector<std::vector<uint32_t>> block_orphans(blocks);
+  if (!scratch_) scratch_ = std::make_unique<FrameScratch>();  // moved from
+  FrameScratch& scratch = *scratch_;
+  auto& block_pairs = scratch.block_pairs;
+  auto& block_orphans = scratch.block_orphans;
+  block_pairs.resize(std::max(blocks, block_pairs.size()));
+  block_orphans.resize(std::max(blocks, block_orphans.size()));
   std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
   const ModelGrid& grid = *grid_;
   tbb::parallel_for(size_t{0}, blocks, [&](size_t blk) {
     const size_t begin = blk * kBlock, end = std::min(batch.count, begin + kBlock);
     auto& pairs = block_pairs[blk];
+    pairs.clear();
+    block_orphans[blk].clear();
     pairs.reserve(4 * (end - begin));
     ModelGrid::Cell cell;
     const std::vector<uint32_t>* cand = nullptr;
@@ -191,7 +220,8 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
 
   // 2. Creation, in pixel order, against the models created so far in this frame.
   const size_t first_new = store_.size();
-  std::vector<Pair> new_pairs;
+  auto& new_pairs = scratch.new_pairs;
+  new_pairs.clear();
   ModelGrid::Cell cell;
   const std::vector<uint32_t>* cand = nullptr;
   for (size_t b = 0; b < blocks; ++b) {
@@ -242,8 +272,10 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   // Models in the order of their first sample's pixel: neighbouring models share pixels, so in
   // this order a model's samples are mostly still in cache from the one before (in id order,
   // each model of a later frame fetched its pixels afresh).
-  std::vector<uint32_t> touched;
-  for (const auto& v : block_pairs) {
+  auto& touched = scratch.touched;
+  touched.clear();
+  for (size_t b = 0; b < blocks; ++b) {
+    const auto& v = block_pairs[b];
     for (const Pair& p : v) {
       if (count[p.model]++ == 0) touched.push_back(p.model);
     }
@@ -251,14 +283,17 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   for (const Pair& p : new_pairs) {
     if (count[p.model]++ == 0) touched.push_back(p.model);
   }
-  std::vector<uint32_t> offset(touched.size() + 1, 0);
+  auto& offset = scratch.offset;
+  offset.assign(touched.size() + 1, 0);
   for (size_t k = 0; k < touched.size(); ++k) {
     const uint32_t id = touched[k];
     offset[k + 1] = offset[k] + static_cast<uint32_t>(count[id]);
     count[id] = static_cast<int32_t>(offset[k]);
   }
-  std::vector<uint32_t> samples(offset.back());
-  for (const auto& v : block_pairs) {
+  auto& samples = scratch.samples;
+  samples.resize(offset.back());
+  for (size_t b = 0; b < blocks; ++b) {
+    const auto& v = block_pairs[b];
     for (const Pair& p : v) samples[count[p.model]++] = p.sample;
   }
   for (const Pair& p : new_pairs) samples[count[p.model]++] = p.sample;
@@ -273,7 +308,8 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   // raster sweep across the model, so its a-priori errors would grow with the sweep rather than
   // with distance from the centre and bias the bandwidth gradient, while the stride spreads even
   // the first few samples over the whole support (and costs no sort).
-  std::vector<uint8_t> grew(touched.size(), 0);
+  auto& grew = scratch.grew;
+  grew.assign(touched.size(), 0);
   // The grid was sized for the bandwidths of the first frame; a model may reach at most
   // kMaxCellReach cells beyond its own (with the default cells, 6.4 times the first frame's
   // median bandwidth), which bounds both insertion work and query fan-in (a millimetre-scale
@@ -291,7 +327,8 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   rp.b_cap = b_cap;
   rp.golden_stride = params_.shuffle_samples;
   const ReplaySamples rs{batch.position_world, batch.normal_world, batch.radiance, batch.flags};
-  std::vector<LocalModel*> records(touched.size());
+  auto& records = scratch.records;
+  records.resize(touched.size());
   for (size_t k = 0; k < touched.size(); ++k) records[k] = &store_.Write(touched[k]);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, touched.size(), 256),
                     [&](const tbb::blocked_range<size_t>& range) {
@@ -330,7 +367,8 @@ bool IlluminationLearner::Saturated(size_t i) const {
 
 size_t IlluminationLearner::MemoryBytes() const {
   return store_.size() * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0) +
-         slot_.capacity() * sizeof(int32_t) + keys_.capacity() * sizeof(ReachKey);
+         slot_.capacity() * sizeof(int32_t) + keys_.capacity() * sizeof(ReachKey) +
+         (scratch_ ? scratch_->Bytes() : 0);
 }
 
 void IlluminationLearner::Restore(std::vector<LocalModel> models, double grid_cell_m) {

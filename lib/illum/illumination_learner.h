@@ -90,6 +90,9 @@ struct LearnStats {
 class IlluminationLearner {
  public:
   explicit IlluminationLearner(const LearnerParams& params = {});
+  ~IlluminationLearner();
+  IlluminationLearner(IlluminationLearner&&) noexcept;
+  IlluminationLearner& operator=(IlluminationLearner&&) noexcept;
 
   LearnStats LearnFrame(const SampleBatch& batch);
 
@@ -125,6 +128,11 @@ class IlluminationLearner {
   uint64_t version_ = 0;
   uint64_t total_nonfinite_ = 0;
   std::vector<int32_t> slot_;  // per model, this frame: its sample count, then its fill position
+  // LearnFrame's other buffers, kept between frames: memory fresh from the OS every frame cost
+  // more than the work done in it (room_a: bucketing 2.5 -> 12.8 ms, once the ray-caster
+  // stopped freeing 22 MB a frame for the learner to reuse).
+  struct FrameScratch;
+  std::unique_ptr<FrameScratch> scratch_;
   // Per model, the neighbour search's first test: the centre relative to key_origin_ in float and
   // the squared reach of its support, padded for that rounding. A candidate costs a 16-byte read
   // instead of a 184-byte record, and only the ~20% inside their reach are weighed.
