@@ -156,6 +156,8 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   block_orphans.resize(std::max(blocks, block_orphans.size()));
   std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
   const ModelGrid& grid = *grid_;
+  const ReachKey* keys = keys_.data();
+  constexpr size_t kNearChunk = 64;
   tbb::parallel_for(size_t{0}, blocks, [&](size_t blk) {
     const size_t begin = blk * kBlock, end = std::min(batch.count, begin + kBlock);
     auto& pairs = block_pairs[blk];
@@ -197,11 +199,23 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       }
       bool found = false;
       if (cand) {
-        for (uint32_t id : *cand) {
-          if (!MayReach(keys_[id], x_rel)) continue;
-          if (store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
-            pairs.push_back({id, static_cast<uint32_t>(i)});
-            found = true;
+        // The reach test passes about one candidate in six, in no pattern a branch predictor
+        // could learn: the survivors are compacted without a branch, then weighed.
+        const uint32_t* ids = cand->data();
+        for (size_t k0 = 0; k0 < cand->size(); k0 += kNearChunk) {
+          const size_t k1 = std::min(cand->size(), k0 + kNearChunk);
+          uint32_t near[kNearChunk];
+          size_t nn = 0;
+          for (size_t k = k0; k < k1; ++k) {
+            near[nn] = ids[k];
+            nn += MayReach(keys[ids[k]], x_rel);
+          }
+          for (size_t k = 0; k < nn; ++k) {
+            const uint32_t id = near[k];
+            if (store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
+              pairs.push_back({id, static_cast<uint32_t>(i)});
+              found = true;
+            }
           }
         }
       }
