@@ -250,8 +250,14 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       }
       bool found = false;
       if (cand) {
-        for (uint32_t id : *cand) {
-          if (id >= first_new && MayReach(keys_[id], x_rel) &&
+        // This phase only appends new models to the lists, so they are each list's suffix:
+        // read it from the back (room_a: ~59k orphans a frame, each once scanned ~15 ids).
+        const uint32_t* ids = cand->data();
+        size_t k0 = cand->size();
+        while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
+        for (size_t k = k0; k < cand->size(); ++k) {
+          const uint32_t id = ids[k];
+          if (MayReach(keys_[id], x_rel) &&
               store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
             new_pairs.push_back({id, i});
             found = true;
