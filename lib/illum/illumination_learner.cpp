@@ -7,6 +7,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 
 #include "lib/geometry/sample_flags.h"
 #include "lib/illum/model_replay.h"
@@ -50,13 +51,13 @@ IlluminationLearner& IlluminationLearner::operator=(IlluminationLearner&&) noexc
 
 IlluminationLearner::IlluminationLearner(const LearnerParams& p)
     : params_(p),
-      scratch_(std::make_unique<FrameScratch>()),
       cos_gate_(std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0)),
       // Where the weight falls to query_eps (2 ln(1/eps) bandwidths^2 in the tangent plane),
       // widened by the plane-distance gate.
       support_per_b_(
           std::sqrt(2 * std::log(1 / p.query_eps) +
                     p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths)) {
+  scratch_ = std::make_unique<FrameScratch>();
   if (!(p.eps > 0 && p.eps < 1)) throw std::invalid_argument("eps must be in (0, 1)");
   if (!(p.query_eps > 0 && p.query_eps <= p.eps))
     throw std::invalid_argument("query_eps must be in (0, eps]");
@@ -232,108 +233,10 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   stats.neighbours_ms = MsSince(t0);
   t0 = std::chrono::steady_clock::now();
 
-  // 2. Creation, in pixel order, against the models created so far in this frame.
-  const size_t first_new = store_.size();
-  auto& new_pairs = scratch.new_pairs;
-  new_pairs.clear();
-  ModelGrid::Cell cell;
-  const std::vector<uint32_t>* cand = nullptr;
-  for (size_t b = 0; b < blocks; ++b) {
-    for (uint32_t i : block_orphans[b]) {
-      const Eigen::Vector3d x = batch.position_world[i].cast<double>();
-      const Eigen::Vector3f& nf = batch.normal_world[i];
-      const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
-      const ModelGrid::Cell c = grid_->CellOf(x);
-      if (!(c == cell)) {
-        cell = c;
-        cand = grid_->Candidates(c);
-      }
-      bool found = false;
-      if (cand) {
-        // This phase only appends new models to the lists, so they are each list's suffix:
-        // read it from the back (room_a: ~59k orphans a frame, each once scanned ~15 ids).
-        const uint32_t* ids = cand->data();
-        size_t k0 = cand->size();
-        while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
-        for (size_t k = k0; k < cand->size(); ++k) {
-          const uint32_t id = ids[k];
-          if (MayReach(keys_[id], x_rel) &&
-              store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
-            new_pairs.push_back({id, i});
-            found = true;
-          }
-        }
-      }
-      if (found) continue;
-      const double dist = (x - batch.camera_centre_world).norm();
-      double b0 = batch.focal_px > 0 ? params_.initial_bandwidth_px * dist / batch.focal_px
-                                     : params_.initial_bandwidth_m;
-      if (!std::isfinite(b0)) b0 = params_.initial_bandwidth_m;
-      b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
-      const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
-      keys_.push_back(MakeKey(store_[id]));
-      Insert(id, /*fresh=*/true);
-      // A cached list stays valid (cells are nodes; the list may have grown, and is read
-      // afresh); a cell cached as empty may now exist.
-      if (!cand) cell = ModelGrid::Cell{};
-      new_pairs.push_back({id, i});
-      ++stats.created;
-    }
-  }
-
-  stats.create_ms = MsSince(t0);
-  t0 = std::chrono::steady_clock::now();
-
-  // 3. Bucket the pairs by model, each model's samples in pixel order (a counting sort, serial:
-  // atomics measured slower on two cores, and pixel order keeps the result deterministic).
-  const size_t n_models = store_.size();
-  slot_.assign(n_models, 0);  // first the count per model, then its fill position
-  auto& count = slot_;
-  // Models in the order of their first sample's pixel: neighbouring models share pixels, so in
-  // this order a model's samples are mostly still in cache from the one before (in id order,
-  // each model of a later frame fetched its pixels afresh).
-  auto& touched = scratch.touched;
-  touched.clear();
-  for (size_t b = 0; b < blocks; ++b) {
-    const auto& v = block_pairs[b];
-    for (const Pair& p : v) {
-      if (count[p.model]++ == 0) touched.push_back(p.model);
-    }
-  }
-  for (const Pair& p : new_pairs) {
-    if (count[p.model]++ == 0) touched.push_back(p.model);
-  }
-  auto& offset = scratch.offset;
-  offset.assign(touched.size() + 1, 0);
-  for (size_t k = 0; k < touched.size(); ++k) {
-    const uint32_t id = touched[k];
-    offset[k + 1] = offset[k] + static_cast<uint32_t>(count[id]);
-    count[id] = static_cast<int32_t>(offset[k]);
-  }
-  auto& samples = scratch.samples;
-  samples.resize(offset.back());
-  for (size_t b = 0; b < blocks; ++b) {
-    const auto& v = block_pairs[b];
-    for (const Pair& p : v) samples[count[p.model]++] = p.sample;
-  }
-  for (const Pair& p : new_pairs) samples[count[p.model]++] = p.sample;
-  stats.pairs = samples.size();
-  stats.updated_models = touched.size();
-  for (uint32_t id : touched) store_.Own(id);
-  stats.bucket_ms = MsSince(t0);
-  t0 = std::chrono::steady_clock::now();
-
-  // 4. Updates: models are independent, so they run on all cores. Each replays its samples in a
-  // golden-ratio stride through its pixel-ordered list, a fixed permutation: pixel order is a
-  // raster sweep across the model, so its a-priori errors would grow with the sweep rather than
-  // with distance from the centre and bias the bandwidth gradient, while the stride spreads even
-  // the first few samples over the whole support (and costs no sort).
-  auto& grew = scratch.grew;
-  grew.assign(touched.size(), 0);
-  // The grid was sized for the bandwidths of the first frame; a model may reach at most
-  // kMaxCellReach cells beyond its own (with the default cells, 6.4 times the first frame's
-  // median bandwidth), which bounds both insertion work and query fan-in (a millimetre-scale
-  // room must not let b grow to the absolute b_max).
+  // The replay's settings. The grid was sized for the bandwidths of the first frame; a model may
+  // reach at most kMaxCellReach cells beyond its own (with the default cells, 6.4 times the
+  // first frame's median bandwidth), which bounds both insertion work and query fan-in (a
+  // millimetre-scale room must not let b grow to the absolute b_max).
   constexpr double kMaxCellReach = 8.0 / 3.0;
   const double b_cap = std::min(params_.bandwidth.b_max,
                                 kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
@@ -347,18 +250,138 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   rp.b_cap = b_cap;
   rp.golden_stride = params_.shuffle_samples;
   const ReplaySamples rs{batch.position_world, batch.normal_world, batch.radiance, batch.flags};
+
+  // 2. Bucket the pairs by model, each model's samples in pixel order (a counting sort, serial:
+  // atomics measured slower on two cores, and pixel order keeps the result deterministic).
+  // Models in the order of their first sample's pixel: neighbouring models share pixels, so in
+  // this order a model's samples are mostly still in cache from the one before (in id order,
+  // each model of a later frame fetched its pixels afresh). `from` .. the end of `touched` are
+  // the models this call adds.
+  const size_t first_new = store_.size();
+  auto& touched = scratch.touched;
+  auto& offset = scratch.offset;
+  auto& samples = scratch.samples;
   auto& records = scratch.records;
-  records.resize(touched.size());
-  for (size_t k = 0; k < touched.size(); ++k) records[k] = &store_.Write(touched[k]);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, touched.size(), 256),
-                    [&](const tbb::blocked_range<size_t>& range) {
-                      ReplayModels(rp, rs, records.data(), samples.data(), offset.data(),
-                                   range.begin(), range.end());
-                      for (size_t k = range.begin(); k != range.end(); ++k) {
-                        keys_[touched[k]] = MakeKey(*records[k]);
-                        if (SupportRadius(records[k]->b) > records[k]->inserted_radius) grew[k] = 1;
-                      }
-                    });
+  auto& grew = scratch.grew;
+  touched.clear();
+  offset.assign(1, 0);
+  samples.clear();
+  auto bucket = [&](auto&& for_each_pair) {
+    slot_.resize(store_.size(), 0);  // zero for every model; first counts, then fill positions
+    auto& count = slot_;
+    const size_t from = touched.size();
+    for_each_pair([&](const Pair& p) {
+      if (count[p.model]++ == 0) touched.push_back(p.model);
+    });
+    for (size_t k = from; k < touched.size(); ++k) {
+      const uint32_t id = touched[k];
+      offset.push_back(offset.back() + static_cast<uint32_t>(count[id]));
+      count[id] = static_cast<int32_t>(offset[k]);
+    }
+    samples.resize(offset.back());
+    for_each_pair([&](const Pair& p) { samples[count[p.model]++] = p.sample; });
+    for (size_t k = from; k < touched.size(); ++k) {
+      count[touched[k]] = 0;
+      store_.Own(touched[k]);
+    }
+    records.resize(touched.size());
+    for (size_t k = from; k < touched.size(); ++k) records[k] = &store_.Write(touched[k]);
+    grew.resize(touched.size(), 0);
+    std::fill(grew.begin() + from, grew.end(), 0);
+  };
+  // 4. Updates: models are independent, so they run on all cores. Each replays its samples in a
+  // golden-ratio stride through its pixel-ordered list, a fixed permutation: pixel order is a
+  // raster sweep across the model, so its a-priori errors would grow with the sweep rather than
+  // with distance from the centre and bias the bandwidth gradient, while the stride spreads even
+  // the first few samples over the whole support (and costs no sort).
+  auto replay = [&](size_t from, size_t to) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(from, to, 256),
+                      [&](const tbb::blocked_range<size_t>& range) {
+                        ReplayModels(rp, rs, records.data(), samples.data(), offset.data(),
+                                     range.begin(), range.end());
+                        for (size_t k = range.begin(); k != range.end(); ++k) {
+                          keys_[touched[k]] = MakeKey(*records[k]);
+                          if (SupportRadius(records[k]->b) > records[k]->inserted_radius)
+                            grew[k] = 1;
+                        }
+                      });
+  };
+  bucket([&](auto&& f) {
+    for (size_t b = 0; b < blocks; ++b) {
+      for (const Pair& p : block_pairs[b]) f(p);
+    }
+  });
+  const size_t n_old = touched.size();
+  stats.bucket_ms = MsSince(t0);
+  t0 = std::chrono::steady_clock::now();
+
+  // 3. Creation, in pixel order, against the models created so far in this frame, on one core
+  // while the existing models update on the others: it reads and writes no existing model (the
+  // updates hold their records by pointer, and the keys have room for every orphan), and the
+  // updates touch neither the grid nor the new models, so the result is that of running one
+  // after the other.
+  size_t orphans = 0;
+  for (size_t b = 0; b < blocks; ++b) orphans += block_orphans[b].size();
+  keys_.reserve(keys_.size() + orphans);
+  auto& new_pairs = scratch.new_pairs;
+  new_pairs.clear();
+  tbb::task_group creation;
+  creation.run([&] {
+    const auto tc = std::chrono::steady_clock::now();
+    ModelGrid::Cell cell;
+    const std::vector<uint32_t>* cand = nullptr;
+    for (size_t b = 0; b < blocks; ++b) {
+      for (uint32_t i : block_orphans[b]) {
+        const Eigen::Vector3d x = batch.position_world[i].cast<double>();
+        const Eigen::Vector3f& nf = batch.normal_world[i];
+        const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
+        const ModelGrid::Cell c = grid_->CellOf(x);
+        if (!(c == cell)) {
+          cell = c;
+          cand = grid_->Candidates(c);
+        }
+        bool found = false;
+        if (cand) {
+          // This phase only appends new models to the lists, so they are each list's suffix:
+          // read it from the back (room_a: ~59k orphans a frame, each once scanned ~15 ids).
+          const uint32_t* ids = cand->data();
+          size_t k0 = cand->size();
+          while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
+          for (size_t k = k0; k < cand->size(); ++k) {
+            const uint32_t id = ids[k];
+            if (MayReach(keys_[id], x_rel) &&
+                store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
+              new_pairs.push_back({id, i});
+              found = true;
+            }
+          }
+        }
+        if (found) continue;
+        const double dist = (x - batch.camera_centre_world).norm();
+        double b0 = batch.focal_px > 0 ? params_.initial_bandwidth_px * dist / batch.focal_px
+                                       : params_.initial_bandwidth_m;
+        if (!std::isfinite(b0)) b0 = params_.initial_bandwidth_m;
+        b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
+        const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
+        keys_.push_back(MakeKey(store_[id]));
+        Insert(id, /*fresh=*/true);
+        // A cached list stays valid (cells are nodes; the list may have grown, and is read
+        // afresh); a cell cached as empty may now exist.
+        if (!cand) cell = ModelGrid::Cell{};
+        new_pairs.push_back({id, i});
+        ++stats.created;
+      }
+    }
+    stats.create_ms = MsSince(tc);
+  });
+  replay(0, n_old);
+  creation.wait();
+  bucket([&](auto&& f) {
+    for (const Pair& p : new_pairs) f(p);
+  });
+  replay(n_old, touched.size());
+  stats.pairs = samples.size();
+  stats.updated_models = touched.size();
   for (size_t k = 0; k < touched.size(); ++k) {
     if (grew[k]) Insert(touched[k]);
   }

@@ -7,6 +7,8 @@
 //      those the grid lists for its cell (parallel, read-only);
 //   2. samples with none, in pixel order, create a model at themselves (beta = 0, P = 1e5 I,
 //      b from the pixel footprint), unless a model created earlier in this frame covers them;
+//      this runs on one core while the models that existed update on the others (it reads and
+//      writes none of them), then the new models replay their samples;
 //   3. every model replays its samples of the frame in a fixed golden-ratio stride through pixel
 //      order: weighted RLS (Eq. 6-7), change detection, and a bandwidth step (Eq. 8). Models are
 //      independent, so this runs on all cores, several models in lockstep on each
@@ -83,7 +85,8 @@ struct LearnStats {
   size_t created = 0;
   size_t updated_models = 0;
   size_t pairs = 0;  // (model, sample) updates
-  // Wall time of the phases, milliseconds: neighbour search, creation, bucketing, updates.
+  // Wall time of the phases, milliseconds: neighbour search, creation, bucketing, updates
+  // (creation runs inside the updates' time, beside the existing models' updates).
   double neighbours_ms = 0, create_ms = 0, bucket_ms = 0, update_ms = 0;
 };
 
