@@ -266,8 +266,8 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   touched.clear();
   offset.assign(1, 0);
   samples.clear();
-  auto bucket = [&](auto&& for_each_pair) {
-    slot_.resize(store_.size(), 0);  // zero for every model; first counts, then fill positions
+  auto bucket = [&](size_t n_models, auto&& for_each_pair) {
+    slot_.resize(n_models, 0);  // zero for every model; first counts, then fill positions
     auto& count = slot_;
     const size_t from = touched.size();
     for_each_pair([&](const Pair& p) {
@@ -306,23 +306,15 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
                         }
                       });
   };
-  bucket([&](auto&& f) {
-    for (size_t b = 0; b < blocks; ++b) {
-      for (const Pair& p : block_pairs[b]) f(p);
-    }
-  });
-  const size_t n_old = touched.size();
-  stats.bucket_ms = MsSince(t0);
-  t0 = std::chrono::steady_clock::now();
-
   // 3. Creation, in pixel order, against the models created so far in this frame, on one core
-  // while the existing models update on the others: it reads and writes no existing model (the
-  // updates hold their records by pointer, and the keys have room for every orphan), and the
-  // updates touch neither the grid nor the new models, so the result is that of running one
-  // after the other.
+  // while the existing models are bucketed and updated on the others: it reads and writes no
+  // existing model (the updates hold their records by pointer; the store, the keys and the
+  // bucketing's counters have room for every orphan), and the updates touch neither the grid
+  // nor the new models, so the result is that of running one after the other.
   size_t orphans = 0;
   for (size_t b = 0; b < blocks; ++b) orphans += block_orphans[b].size();
   keys_.reserve(keys_.size() + orphans);
+  store_.Reserve(orphans);
   auto& new_pairs = scratch.new_pairs;
   new_pairs.clear();
   tbb::task_group creation;
@@ -374,9 +366,23 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     }
     stats.create_ms = MsSince(tc);
   });
-  replay(0, n_old);
+  size_t n_old = 0;
+  try {
+    bucket(first_new, [&](auto&& f) {
+      for (size_t b = 0; b < blocks; ++b) {
+        for (const Pair& p : block_pairs[b]) f(p);
+      }
+    });
+    n_old = touched.size();
+    stats.bucket_ms = MsSince(t0);
+    t0 = std::chrono::steady_clock::now();
+    replay(0, n_old);
+  } catch (...) {
+    creation.wait();
+    throw;
+  }
   creation.wait();
-  bucket([&](auto&& f) {
+  bucket(store_.size(), [&](auto&& f) {
     for (const Pair& p : new_pairs) f(p);
   });
   replay(n_old, touched.size());

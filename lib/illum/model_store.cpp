@@ -13,6 +13,11 @@ uint32_t ModelStore::Add(const LocalModel& m) {
   return static_cast<uint32_t>(size_++);
 }
 
+void ModelStore::Reserve(size_t more) {
+  chunks_.reserve((size_ + more + kChunk - 1) / kChunk + 1);
+  if (size_ % kChunk != 0) Own(size_ - 1);
+}
+
 void ModelStore::Own(size_t i) {
   auto& c = chunks_[i / kChunk];
   // use_count only falls while we look (snapshots are released elsewhere, never taken), so a

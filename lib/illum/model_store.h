@@ -23,6 +23,10 @@ class ModelStore {
   // Call before writing, on one thread; then Write() may run concurrently for distinct models.
   void Own(size_t i);
   LocalModel& Write(size_t i) { return (*chunks_[i / kChunk])[i % kChunk]; }
+  // Makes room for `more` models, and the partly filled last chunk private: until then, Add()
+  // neither moves the chunk table nor replaces a chunk, so another thread may meanwhile Own()
+  // and Write() existing models of other chunks (and of the last, which Own() leaves alone).
+  void Reserve(size_t more);
   std::vector<std::shared_ptr<const ModelChunk>> Share() const;
   size_t chunk_copies() const { return chunk_copies_; }
 
