@@ -90,6 +90,11 @@ add_library(relume_lib STATIC
   msgs/image_msg.cpp
   msgs/pose_stamped.cpp
 )
+# The lockstep replay must agree to the bit with the one-model-at-a-time definition: no fused
+# multiply-adds (on a target with FMA, GCC would fuse some and not others). Its lane vectors
+# are wider than SSE2 registers, which only changes how they would be passed, never done here.
+set_source_files_properties(lib/illum/model_replay.cpp PROPERTIES
+  COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 target_include_directories(relume_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(relume_lib PUBLIC
   X11::X11 embree TBB::tbb Ceres::ceres assimp::assimp ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)

@@ -37,31 +37,46 @@ int main(int argc, char** argv) {
       illum::ReplayModelsReference(p, s, ptr.data(), w.list.data(), w.offset.data(), 0, models);
     w.models = warm;
   }
-  std::vector<double> t_ref, t_lanes;
+  // Every kernel this CPU supports, each against the reference timed in the same rounds.
+  std::vector<illum::ReplayIsa> isas;
+  for (auto isa : {illum::ReplayIsa::kSse2, illum::ReplayIsa::kAvx2, illum::ReplayIsa::kAvx512})
+    if (illum::ReplayIsaSupported(isa)) isas.push_back(isa);
+  std::vector<double> t_ref;
+  std::vector<std::vector<double>> t_lanes(isas.size());
   std::vector<illum::LocalModel> ref, lanes;
+  double db = 0, dbeta = 0;
   for (int r = 0; r < rounds; ++r) {
     auto pr = w.Pointers(&ref);
     auto t0 = Clock::now();
     illum::ReplayModelsReference(p, s, pr.data(), w.list.data(), w.offset.data(), 0, models);
     t_ref.push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
-    auto pl = w.Pointers(&lanes);
-    t0 = Clock::now();
-    illum::ReplayModels(p, s, pl.data(), w.list.data(), w.offset.data(), 0, models);
-    t_lanes.push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+    for (size_t k = 0; k < isas.size(); ++k) {
+      auto pl = w.Pointers(&lanes);
+      t0 = Clock::now();
+      illum::ReplayModels(p, s, pl.data(), w.list.data(), w.offset.data(), 0, models, isas[k]);
+      t_lanes[k].push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count());
+      for (long m = 0; m < models; ++m) {
+        db = std::max<double>(db, std::abs(ref[m].b - lanes[m].b) / ref[m].b);
+        dbeta =
+            std::max<double>(dbeta, (ref[m].rls.beta - lanes[m].rls.beta).cwiseAbs().maxCoeff());
+      }
+    }
   }
-  double db = 0, dbeta = 0;
-  for (long k = 0; k < models; ++k) {
-    db = std::max<double>(db, std::abs(ref[k].b - lanes[k].b) / ref[k].b);
-    dbeta = std::max<double>(dbeta, (ref[k].rls.beta - lanes[k].rls.beta).cwiseAbs().maxCoeff());
-  }
-  std::sort(t_ref.begin(), t_ref.end());
-  std::sort(t_lanes.begin(), t_lanes.end());
   const double pairs = w.list.size();
-  const double a = t_ref[rounds / 2] / pairs, b = t_lanes[rounds / 2] / pairs;
+  auto median = [&](std::vector<double> t) {
+    std::sort(t.begin(), t.end());
+    return t[t.size() / 2] / pairs;
+  };
+  const double a = median(t_ref);
   std::printf("replay of %ld models, %.0f pairs, one thread, median of %d rounds:\n", models, pairs,
               rounds);
   std::printf("  reference (one model at a time)  %6.1f ns/pair\n", a);
-  std::printf("  lanes (ReplayModels)             %6.1f ns/pair   speed-up %.2fx\n", b, a / b);
-  std::printf("  largest difference: b %.2g relative, beta %.2g\n", db, dbeta);
+  for (size_t k = 0; k < isas.size(); ++k) {
+    const double b = median(t_lanes[k]);
+    std::printf("  lanes, %-6s kernel%s     %6.1f ns/pair   speed-up %.2fx\n",
+                illum::ReplayIsaName(isas[k]),
+                isas[k] == illum::BestReplayIsa() ? " (used)" : "       ", b, a / b);
+  }
+  std::printf("  largest difference from the reference: b %.2g relative, beta %.2g\n", db, dbeta);
   return 0;
 }

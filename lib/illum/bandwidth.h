@@ -49,6 +49,15 @@ struct BandwidthParams {
   uint64_t min_samples = 20;
 };
 
+// exp(s) for |s| <= 0.1, to s^6 (truncation below 2e-11) in Estrin's scheme. A template, so
+// that ReplayModels evaluates it on a vector of lanes with the same arithmetic.
+template <class T>
+[[gnu::always_inline]] inline T BandwidthGrowthSeries(T s) {
+  const T s2 = s * s, s4 = s2 * s2;
+  return ((1 + s) + s2 * (1.0 / 2 + s * (1.0 / 6))) +
+         s4 * ((1.0 / 24 + s * (1.0 / 120)) + s2 * (1.0 / 720));
+}
+
 // Updates the traces with one sample (weight w, |xbar|^2, squared error summed over channels)
 // and steps b. Returns the new b. Inline, as RlsUpdate is: it runs once per pair.
 inline double UpdateBandwidth(LocalModel* m, double w, double xbar_sq, double e_sq, double lambda,
@@ -73,13 +82,8 @@ inline double UpdateBandwidth(LocalModel* m, double w, double xbar_sq, double e_
   const double step = std::clamp(-p.learning_rate * g, -p.max_log_step, p.max_log_step);
   // Stored in float: round inwards, so that b_min <= b <= b_max holds for the stored value too.
   // exp(step) by its series where the step is small (it is clipped to max_log_step, 0.05 by
-  // default; truncation below 2e-11 there): every update takes a step.
-  const double growth =
-      std::abs(step) <= 0.1
-          ? 1 + step * (1 + step * (1.0 / 2 +
-                                    step * (1.0 / 6 +
-                                            step * (1.0 / 24 + step * (1.0 / 120 + step / 720)))))
-          : std::exp(step);
+  // default): every update takes a step.
+  const double growth = std::abs(step) <= 0.1 ? BandwidthGrowthSeries(step) : std::exp(step);
   float bf = static_cast<float>(std::clamp(b * growth, p.b_min, p.b_max));
   if (bf < p.b_min) bf = std::nextafter(bf, INFINITY);
   if (bf > p.b_max) bf = std::nextafter(bf, -INFINITY);

@@ -13,11 +13,13 @@
 // than WeightGate::max_normal_angle_deg from N_c, or when the sample lies farther than
 // plane_distance_bandwidths * b_c off the model's tangent plane.
 
+#include <cmath>
 #include <cstdint>
 
 #include <Eigen/Core>
 
 #include "lib/illum/rls.h"
+#include "lib/illum/weight_exp.h"
 
 namespace relume::illum {
 
@@ -52,15 +54,21 @@ struct LocalModel {
   }
   double PlaneDistance(const Eigen::Vector3d& x) const { return N_c.cast<double>().dot(x - x_c); }
   // Gated weight of a sample at x with normal n; *xbar (if given) gets its tangent coordinates
-  // when the weight is not gated to 0.
+  // when the weight is not gated to 0. Written out in double, left to right, with
+  // ExpNonPositive: ReplayModels (model_replay.h) repeats this arithmetic for eight models in
+  // one vector, and is tested to agree to the bit.
   double Weight(const Eigen::Vector3d& x, const Eigen::Vector3f& n, const WeightGate& gate,
                 double cos_max_angle, Eigen::Vector2d* xbar = nullptr) const {
-    if (N_c.dot(n) < cos_max_angle) return 0.0;
-    if (std::abs(PlaneDistance(x)) > gate.plane_distance_bandwidths * b) return 0.0;
-    const Eigen::Vector2d t = Tangent(x);
-    if (xbar) *xbar = t;
-    // In float: the weight needs no more digits, and expf costs half of exp.
-    return std::exp(static_cast<float>(-t.squaredNorm() / (2 * b * b)));
+    const double nd = double{N_c[0]} * n[0] + double{N_c[1]} * n[1] + double{N_c[2]} * n[2];
+    if (nd < cos_max_angle) return 0.0;
+    const double d0 = x[0] - x_c[0], d1 = x[1] - x_c[1], d2 = x[2] - x_c[2];
+    const double pd = double{N_c[0]} * d0 + double{N_c[1]} * d1 + double{N_c[2]} * d2;
+    if (std::abs(pd) > gate.plane_distance_bandwidths * b) return 0.0;
+    const double u = double{t_u[0]} * d0 + double{t_u[1]} * d1 + double{t_u[2]} * d2;
+    const double v = double{t_v[0]} * d0 + double{t_v[1]} * d1 + double{t_v[2]} * d2;
+    if (xbar) *xbar = {u, v};
+    const double bd = b;
+    return ExpNonPositive(-(u * u + v * v) / (2 * bd * bd));
   }
   // Weight(x, n) > eps, without the exponential: |xbar|^2 < 2 ln(1/eps) b^2, with
   // two_ln_inv_eps = 2 ln(1/eps). The neighbour search asks only this, of every candidate.

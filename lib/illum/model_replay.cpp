@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include "lib/geometry/sample_flags.h"
+#include "lib/illum/lane_pack.h"
+
 
 namespace relume::illum {
 
@@ -17,63 +21,110 @@ uint32_t ReplayStride(uint32_t n) {
 
 namespace {
 
-constexpr int kLanes = 8;
+using lanes::Any;
+using lanes::Finite;
+using lanes::RoundToFloat;
+using lanes::SelectLanes;
 
-// The lanes' RLS state, lane index innermost, so that each step below is one short loop over
-// the lanes. P is stored as its six distinct entries (00, 01, 02, 11, 12, 22); beta(r, c) as
-// B[3 r + c] (r: intercept, slope u, slope v; c: channel).
+// The lanes' state, one LanePack per quantity. P is stored as its six distinct entries
+// (00, 01, 02, 11, 12, 22); beta(r, c) as B[3 r + c] (r: intercept, slope u, slope v; c:
+// channel). Counters are int64 lanes that wrap as the record's fields do.
+template <class V, int G>
 struct Lanes {
-  double P[6][kLanes];
-  double B[9][kLanes];
-  double lambda[kLanes];
-  uint64_t updates[kLanes];
+  using D = lanes::LanePack<V, G>;
+  using M = lanes::LaneMask<V, G>;
+  static constexpr int kLanes = D::kLanes;
+  D x_c[3], N_c[3], t_u[3], t_v[3];  // the models' frames
+  D P[6], B[9], lambda, b, W, E;     // what the replay changes
+  M updates, n, surprises, resets, saturated;
   LocalModel* m[kLanes];
-  uint32_t k[kLanes], n[kLanes], stride[kLanes], j[kLanes], r[kLanes];
+  uint32_t k[kLanes], count[kLanes], stride[kLanes], j[kLanes], r[kLanes];
   bool active[kLanes];
+
+  RELUME_LANES_INLINE void Load(int l, LocalModel* model, size_t list_index, uint32_t n_samples,
+                                bool golden) {
+    const PackedRls& s = model->rls;
+    for (int q = 0; q < 6; ++q) P[q].Set(l, s.P[q]);
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) B[3 * r + c].Set(l, s.beta(r, c));
+    }
+    for (int a = 0; a < 3; ++a) {
+      x_c[a].Set(l, model->x_c[a]);
+      N_c[a].Set(l, model->N_c[a]);
+      t_u[a].Set(l, model->t_u[a]);
+      t_v[a].Set(l, model->t_v[a]);
+    }
+    lambda.Set(l, s.lambda);
+    updates.Set(l, s.updates);
+    b.Set(l, model->b);
+    W.Set(l, model->traces.W);
+    E.Set(l, model->traces.E);
+    n.Set(l, model->traces.n);
+    surprises.Set(l, model->surprises);
+    resets.Set(l, model->resets);
+    saturated.Set(l, model->saturated_samples);
+    m[l] = model;
+    k[l] = static_cast<uint32_t>(list_index);
+    count[l] = n_samples;
+    stride[l] = golden ? ReplayStride(n_samples) : 1;
+    j[l] = 0;
+    r[l] = 0;
+    active[l] = true;
+  }
+
+  // Rounds as PackedRls::Pack and the record's float fields do.
+  RELUME_LANES_INLINE void Store(int l) const {
+    PackedRls& s = m[l]->rls;
+    for (int q = 0; q < 6; ++q) s.P[q] = P[q][l];
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) s.beta(r, c) = static_cast<float>(B[3 * r + c][l]);
+    }
+    s.lambda = static_cast<float>(lambda[l]);
+    s.updates = static_cast<uint32_t>(std::min<uint64_t>(updates[l], 0xffffffffu));
+    LocalModel& model = *m[l];
+    model.b = static_cast<float>(b[l]);
+    model.traces.W = static_cast<float>(W[l]);
+    model.traces.E = static_cast<float>(E[l]);
+    model.traces.n = static_cast<uint32_t>(n[l]);
+    model.surprises = static_cast<uint16_t>(surprises[l]);
+    model.resets = static_cast<uint16_t>(resets[l]);
+    model.saturated_samples = static_cast<uint32_t>(saturated[l]);
+  }
 };
 
-void Load(Lanes* L, int l, LocalModel* m, size_t k, uint32_t n, bool golden) {
-  const RlsState s = m->rls.Unpack();
-  const int idx[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
-  for (int q = 0; q < 6; ++q) L->P[q][l] = s.P(idx[q][0], idx[q][1]);
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) L->B[3 * r + c][l] = s.beta(r, c);
-  }
-  L->lambda[l] = s.lambda;
-  L->updates[l] = s.updates;
-  L->m[l] = m;
-  L->k[l] = static_cast<uint32_t>(k);
-  L->n[l] = n;
-  L->stride[l] = golden ? ReplayStride(n) : 1;
-  L->j[l] = 0;
-  L->r[l] = 0;
-  L->active[l] = true;
+// The float nearest to x from above (below): where UpdateBandwidth's nextafter lands when the
+// rounded bandwidth falls outside [b_min, b_max].
+double FloatAtLeast(double x) {
+  float f = static_cast<float>(x);
+  if (f < x) f = std::nextafter(f, INFINITY);
+  return f;
+}
+double FloatAtMost(double x) {
+  float f = static_cast<float>(x);
+  if (f > x) f = std::nextafter(f, -INFINITY);
+  return f;
 }
 
-void Store(const Lanes& L, int l) {
-  RlsState s;
-  s.P << L.P[0][l], L.P[1][l], L.P[2][l], L.P[1][l], L.P[3][l], L.P[4][l], L.P[2][l], L.P[4][l],
-      L.P[5][l];
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) s.beta(r, c) = L.B[3 * r + c][l];
-  }
-  s.lambda = L.lambda[l];
-  s.updates = L.updates[l];
-  L.m[l]->rls = PackedRls::Pack(s);
-}
-
-}  // namespace
-
-void ReplayModels(const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models,
-                  const uint32_t* list, const uint32_t* offset, size_t begin, size_t end) {
-  Lanes L;
+template <class V, int G>
+RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples& s,
+                                      LocalModel* const* models, const uint32_t* list,
+                                      const uint32_t* offset, size_t begin, size_t end) {
+  using L_t = Lanes<V, G>;
+  using D = typename L_t::D;
+  using M = typename L_t::M;
+  constexpr int kLanes = L_t::kLanes;
+  L_t L{};
+  // Lanes that never hold a model hold a benign one: their arithmetic stays finite.
+  for (int q : {0, 3, 5}) L.P[q] = D::Splat(1);
+  L.lambda = L.b = D::Splat(1);
+  L.N_c[2] = L.t_u[0] = L.t_v[1] = D::Splat(1);
   size_t next = begin;
   auto refill = [&](int l) {
     while (next < end) {
       const size_t k = next++;
       const uint32_t n = offset[k + 1] - offset[k];
       if (n == 0) continue;
-      Load(&L, l, models[k], k, n, p.golden_stride);
+      L.Load(l, models[k], k, n, p.golden_stride);
       return;
     }
     L.active[l] = false;
@@ -83,125 +134,248 @@ void ReplayModels(const ReplayParams& p, const ReplaySamples& s, LocalModel* con
   const RlsParams& rp = p.rls;
   const BandwidthParams& bp = p.bandwidth;
   const double tau = rp.lambda_tau, lambda_step = (1 - rp.lambda_tau) * rp.lambda_final;
-  // Per lane, this step: sample, weight, tangent coordinates, radiance, and what held.
-  uint32_t sample[kLanes];
-  double w[kLanes], u[kLanes], v[kLanes], y[3][kLanes];
-  double lam[kLanes], px[3][kLanes], inv_denom[kLanes], K[3][kLanes], e[3][kLanes];
-  double Pn[6][kLanes];
-  bool ok[kLanes];
+  const double b_min_f = FloatAtLeast(bp.b_min), b_max_f = FloatAtMost(bp.b_max);
+  const M all = M::Splat(-1), none = M::Splat(0);
+  const M change_on = p.change_ratio > 0 ? all : none;
+  const M adaptive = bp.adaptive ? all : none;
+  const D zero = D::Splat(0), one = D::Splat(1);
+  const int64_t min_samples = static_cast<int64_t>(std::min<uint64_t>(bp.min_samples, INT64_MAX));
+  // This step's sample per lane; idle lanes keep their last one, finite and masked out.
+  D x[3] = {zero, zero, zero}, nrm[3] = {zero, zero, one}, y[3] = {zero, zero, zero};
+  M active = none, sat_flag = none;
 
   for (;;) {
     bool any = false;
-    // Weigh the lanes' next samples (the gate, the tangent frame and expf; scalar).
     for (int l = 0; l < kLanes; ++l) {
-      ok[l] = false;
-      w[l] = 1, u[l] = 0, v[l] = 0, y[0][l] = y[1][l] = y[2][l] = 0;  // inert for idle lanes
-      if (!L.active[l]) continue;
-      any = true;
-      const uint32_t i = list[offset[L.k[l]] + L.r[l]];
-      L.r[l] =
-          L.r[l] + L.stride[l] >= L.n[l] ? L.r[l] + L.stride[l] - L.n[l] : L.r[l] + L.stride[l];
-      sample[l] = i;
-      Eigen::Vector2d xbar;
-      const double wl = L.m[l]->Weight(s.position_world[i].cast<double>(), s.normal_world[i],
-                                       p.gate, p.cos_gate, &xbar);
-      const Eigen::Vector3f& yl = s.radiance[i];
-      // RlsUpdate's refusals: a negligible weight, non-finite input.
-      if (!(wl >= rp.min_weight) || !std::isfinite(wl) || !xbar.allFinite() || !yl.allFinite())
+      if (!L.active[l]) {
+        active.Set(l, 0);
         continue;
-      ok[l] = true;
-      w[l] = wl, u[l] = xbar.x(), v[l] = xbar.y();
-      for (int c = 0; c < 3; ++c) y[c][l] = yl[c];
+      }
+      any = true;
+      active.Set(l, -1);
+      const uint32_t i = list[offset[L.k[l]] + L.r[l]];
+      L.r[l] = L.r[l] + L.stride[l] >= L.count[l] ? L.r[l] + L.stride[l] - L.count[l]
+                                                  : L.r[l] + L.stride[l];
+      for (int a = 0; a < 3; ++a) {
+        x[a].Set(l, s.position_world[i][a]);
+        nrm[a].Set(l, s.normal_world[i][a]);
+        y[a].Set(l, s.radiance[i][a]);
+      }
+      sat_flag.Set(l, s.flags && (s.flags[i] & geometry::kSampleSaturated) ? -1 : 0);
     }
     if (!any) break;
 
-    // Weighted RLS (Eq. 6-7), RlsUpdate's arithmetic, all lanes at once.
-    for (int l = 0; l < kLanes; ++l) {
-      lam[l] = rp.weighted_forgetting && ok[l] ? ForgettingPower(L.lambda[l], w[l]) : L.lambda[l];
-    }
-    for (int l = 0; l < kLanes; ++l) {
-      px[0][l] = L.P[0][l] + L.P[1][l] * u[l] + L.P[2][l] * v[l];
-      px[1][l] = L.P[1][l] + L.P[3][l] * u[l] + L.P[4][l] * v[l];
-      px[2][l] = L.P[2][l] + L.P[4][l] * u[l] + L.P[5][l] * v[l];
-    }
-    for (int l = 0; l < kLanes; ++l) {
-      const double denom = lam[l] / w[l] + (px[0][l] + u[l] * px[1][l] + v[l] * px[2][l]);
-      ok[l] = ok[l] && denom > 0 && std::isfinite(denom);
-      inv_denom[l] = 1 / denom;
-    }
-    for (int l = 0; l < kLanes; ++l) {
-      for (int q = 0; q < 3; ++q) K[q][l] = px[q][l] * inv_denom[l];
-      for (int c = 0; c < 3; ++c) {
-        e[c][l] = y[c][l] - (L.B[c][l] + L.B[3 + c][l] * u[l] + L.B[6 + c][l] * v[l]);
+    // The gated weight, LocalModel::Weight's arithmetic.
+    const D nd = L.N_c[0] * nrm[0] + L.N_c[1] * nrm[1] + L.N_c[2] * nrm[2];
+    const D d0 = x[0] - L.x_c[0], d1 = x[1] - L.x_c[1], d2 = x[2] - L.x_c[2];
+    const D pd = L.N_c[0] * d0 + L.N_c[1] * d1 + L.N_c[2] * d2;
+    const D pd_max = p.gate.plane_distance_bandwidths * L.b;
+    const M gated = (nd < p.cos_gate) | (pd > pd_max) | (pd < -pd_max);
+    D u = L.t_u[0] * d0 + L.t_u[1] * d1 + L.t_u[2] * d2;
+    D v = L.t_v[0] * d0 + L.t_v[1] * d1 + L.t_v[2] * d2;
+    D w = SelectLanes(gated, zero, ExpNonPositive(-(u * u + v * v) / (2 * L.b * L.b)));
+    // RlsUpdate's refusals: a negligible weight, non-finite input. Refused lanes compute on
+    // inert values, and keep their state.
+    M ok = active & (w >= rp.min_weight) & Finite(w) & Finite(u) & Finite(v) & Finite(y[0]) &
+           Finite(y[1]) & Finite(y[2]);
+    w = SelectLanes(ok, w, one);
+    u = SelectLanes(ok, u, zero);
+    v = SelectLanes(ok, v, zero);
+    D yc[3];
+    for (int c = 0; c < 3; ++c) yc[c] = SelectLanes(ok, y[c], zero);
+
+    // Weighted RLS (Eq. 6-7), RlsUpdate's arithmetic.
+    D lam = L.lambda;
+    if (rp.weighted_forgetting) {
+      lam = SelectLanes(ok, ForgettingSeries(L.lambda, w), L.lambda);
+      const D dl = 1 - L.lambda;
+      const M other = ok & ~((dl >= 0.0) & (dl <= 0.05) & (w > 0.0) & (w <= 1.0));
+      if (Any(other)) {
+        for (int l = 0; l < kLanes; ++l) {
+          if (other[l]) lam.Set(l, std::exp(w[l] * std::log(L.lambda[l])));
+        }
       }
     }
-    for (int l = 0; l < kLanes; ++l) {
-      const double il = 1 / lam[l];
-      Pn[0][l] = (L.P[0][l] - K[0][l] * px[0][l]) * il;
-      Pn[1][l] = (L.P[1][l] - K[0][l] * px[1][l]) * il;
-      Pn[2][l] = (L.P[2][l] - K[0][l] * px[2][l]) * il;
-      Pn[3][l] = (L.P[3][l] - K[1][l] * px[1][l]) * il;
-      Pn[4][l] = (L.P[4][l] - K[1][l] * px[2][l]) * il;
-      Pn[5][l] = (L.P[5][l] - K[2][l] * px[2][l]) * il;
-    }
-    for (int l = 0; l < kLanes; ++l) {
-      if (!ok[l]) continue;
-      // trace >= largest eigenvalue: the eigen-solve runs only when the bound may be violated.
-      if (Pn[0][l] + Pn[3][l] + Pn[5][l] > rp.p_max ||
-          !(std::min({Pn[0][l], Pn[3][l], Pn[5][l]}) > 0)) {
-        Eigen::Matrix3d M;
-        M << Pn[0][l], Pn[1][l], Pn[2][l], Pn[1][l], Pn[3][l], Pn[4][l], Pn[2][l], Pn[4][l],
+    const D px0 = L.P[0] + L.P[1] * u + L.P[2] * v;
+    const D px1 = L.P[1] + L.P[3] * u + L.P[4] * v;
+    const D px2 = L.P[2] + L.P[4] * u + L.P[5] * v;
+    const D denom = lam / w + (px0 + u * px1 + v * px2);
+    ok &= (denom > 0.0) & Finite(denom);
+    const D inv_denom = 1 / denom;
+    const D K[3] = {px0 * inv_denom, px1 * inv_denom, px2 * inv_denom};
+    D e[3];
+    for (int c = 0; c < 3; ++c) e[c] = yc[c] - (L.B[c] + L.B[3 + c] * u + L.B[6 + c] * v);
+    const D il = 1 / lam;
+    D Pn[6] = {(L.P[0] - K[0] * px0) * il, (L.P[1] - K[0] * px1) * il,
+               (L.P[2] - K[0] * px2) * il, (L.P[3] - K[1] * px1) * il,
+               (L.P[4] - K[1] * px2) * il, (L.P[5] - K[2] * px2) * il};
+    // trace >= largest eigenvalue: the eigen-solve runs only when the bound may be violated.
+    D smallest = Pn[0];
+    smallest = SelectLanes(Pn[3] < smallest, Pn[3], smallest);
+    smallest = SelectLanes(Pn[5] < smallest, Pn[5], smallest);
+    const M clamp = ok & ((Pn[0] + Pn[3] + Pn[5] > rp.p_max) | ~(smallest > 0.0));
+    if (Any(clamp)) {
+      for (int l = 0; l < kLanes; ++l) {
+        if (!clamp[l]) continue;
+        Eigen::Matrix3d Pl;
+        Pl << Pn[0][l], Pn[1][l], Pn[2][l], Pn[1][l], Pn[3][l], Pn[4][l], Pn[2][l], Pn[4][l],
             Pn[5][l];
-        ClampCovariance(&M, rp.p_max);
+        ClampCovariance(&Pl, rp.p_max);
         const int idx[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
-        for (int q = 0; q < 6; ++q) Pn[q][l] = M(idx[q][0], idx[q][1]);
+        for (int q = 0; q < 6; ++q) Pn[q].Set(l, Pl(idx[q][0], idx[q][1]));
       }
-      for (int q = 0; q < 6; ++q) ok[l] = ok[l] && std::isfinite(Pn[q][l]);
     }
-    for (int l = 0; l < kLanes; ++l) {
-      if (!ok[l]) continue;
-      for (int q = 0; q < 6; ++q) L.P[q][l] = Pn[q][l];
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) L.B[3 * r + c][l] += K[r][l] * e[c][l];
+    for (int q = 0; q < 6; ++q) ok &= Finite(Pn[q]);
+    for (int q = 0; q < 6; ++q) L.P[q] = SelectLanes(ok, Pn[q], L.P[q]);
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) {
+        L.B[3 * r + c] = SelectLanes(ok, L.B[3 * r + c] + K[r] * e[c], L.B[3 * r + c]);
       }
-      L.lambda[l] = tau * L.lambda[l] + lambda_step;
-      ++L.updates[l];
     }
+    L.lambda = SelectLanes(ok, tau * L.lambda + lambda_step, L.lambda);
+    L.updates = L.updates - ok;
 
-    // Change detection and the bandwidth step (UpdateBandwidth on the model's record).
-    for (int l = 0; l < kLanes; ++l) {
-      if (!ok[l]) continue;
-      LocalModel& m = *L.m[l];
-      const double e_sq = e[0][l] * e[0][l] + e[1][l] * e[1][l] + e[2][l] * e[2][l];
-      // A surprise: an a-priori error far above the model's error level. It is not noise the
-      // model knows, so it neither moves b nor the error level it is judged against (else the
-      // level would catch up within a dozen samples, before a run could complete, and the large
-      // errors of a light change would read as detail and shrink b).
-      const bool surprise =
-          p.change_ratio > 0 && m.traces.n >= bp.min_samples &&
-          e_sq > p.change_ratio * std::max(static_cast<double>(m.traces.E), bp.error_floor);
-      if (surprise && w[l] > 0.5 && ++m.surprises >= p.change_run) {
-        // The light here changed: covariance resetting. A forgetting factor alone would keep a
-        // fixed share of the old evidence (prod lambda_k converges), so the estimate would stall
-        // short of the new value.
-        for (int q = 0; q < 6; ++q) L.P[q][l] = (q == 0 || q == 3 || q == 5) ? rp.p_initial : 0;
-        L.lambda[l] = rp.lambda_initial;
-        m.traces = BandwidthTraces{};
-        m.surprises = 0;
-        ++m.resets;
-      } else if (!surprise && w[l] > 0.5) {
-        m.surprises = 0;
+    // Change detection (see the reference below for why), then UpdateBandwidth's arithmetic.
+    const D e_sq = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+    const D E_level = SelectLanes(L.E < bp.error_floor, D::Splat(bp.error_floor), L.E);
+    const M surprise =
+        ok & change_on & (L.n >= min_samples) & (e_sq > p.change_ratio * E_level);
+    const M heavy = ok & (w > 0.5);
+    const M counted = surprise & heavy;
+    L.surprises = SelectLanes(counted, (L.surprises + 1) & 0xffff,
+                              SelectLanes(heavy & ~surprise, none, L.surprises));
+    const M reset = counted & (L.surprises >= static_cast<int64_t>(p.change_run));
+    if (Any(reset)) {
+      // The light here changed: covariance resetting.
+      for (int q = 0; q < 6; ++q) {
+        L.P[q] = SelectLanes(reset, D::Splat((q == 0 || q == 3 || q == 5) ? rp.p_initial : 0),
+                             L.P[q]);
       }
-      if (!surprise) UpdateBandwidth(&m, w[l], u[l] * u[l] + v[l] * v[l], e_sq, lam[l], bp);
-      m.b = static_cast<float>(std::min<double>(m.b, p.b_cap));
-      if (s.flags && (s.flags[sample[l]] & geometry::kSampleSaturated)) ++m.saturated_samples;
+      L.lambda = SelectLanes(reset, D::Splat(rp.lambda_initial), L.lambda);
+      L.W = SelectLanes(reset, zero, L.W);
+      L.E = SelectLanes(reset, zero, L.E);
+      L.n = SelectLanes(reset, none, L.n);
+      L.surprises = SelectLanes(reset, none, L.surprises);
+      L.resets = SelectLanes(reset, (L.resets + 1) & 0xffff, L.resets);
     }
+    const D xbar_sq = u * u + v * v;
+    const M traced = ok & ~surprise & (w > 0.0) & Finite(e_sq) & Finite(xbar_sq);
+    const D W = lam * L.W + w;
+    const D E_before = L.E;
+    const D w_share = w / W;
+    L.W = SelectLanes(traced, RoundToFloat(W), L.W);
+    L.E = SelectLanes(traced, RoundToFloat(E_before + w_share * (e_sq - E_before)), L.E);
+    L.n = SelectLanes(traced, (L.n + 1) & 0xffffffff, L.n);
+    const M stepped = traced & adaptive & (L.n >= min_samples);
+    if (Any(stepped)) {
+      const D b = L.b;
+      const D inv_b2 = 1 / (b * b);
+      D g = w_share * (xbar_sq * inv_b2 * (e_sq - E_before) - 4.0 * bp.gamma2 * inv_b2 * inv_b2);
+      if (bp.normalize_by_error) {
+        g = g / SelectLanes(E_before < bp.error_floor, D::Splat(bp.error_floor), E_before);
+      }
+      const M moves = stepped & Finite(g);
+      D step = -bp.learning_rate * g;
+      step = SelectLanes(step < -bp.max_log_step, D::Splat(-bp.max_log_step),
+                         SelectLanes(step > bp.max_log_step, D::Splat(bp.max_log_step), step));
+      D growth = BandwidthGrowthSeries(step);
+      const M large = moves & ~((step <= 0.1) & (step >= -0.1));
+      if (Any(large)) {
+        for (int l = 0; l < kLanes; ++l) {
+          if (large[l]) growth.Set(l, std::exp(step[l]));
+        }
+      }
+      const D grown = b * growth;
+      D bf = RoundToFloat(SelectLanes(
+          grown < bp.b_min, D::Splat(bp.b_min),
+          SelectLanes(grown > bp.b_max, D::Splat(bp.b_max), grown)));
+      bf = SelectLanes(bf < bp.b_min, D::Splat(b_min_f), bf);
+      bf = SelectLanes(bf > bp.b_max, D::Splat(b_max_f), bf);
+      L.b = SelectLanes(moves, bf, L.b);
+    }
+    L.b = SelectLanes(ok, RoundToFloat(SelectLanes(L.b > p.b_cap, D::Splat(p.b_cap), L.b)), L.b);
+    L.saturated = SelectLanes(ok & sat_flag, (L.saturated + 1) & 0xffffffff, L.saturated);
 
     for (int l = 0; l < kLanes; ++l) {
-      if (!L.active[l] || ++L.j[l] < L.n[l]) continue;
-      Store(L, l);
+      if (!L.active[l] || ++L.j[l] < L.count[l]) continue;
+      L.Store(l);
       refill(l);
     }
+  }
+}
+
+// The kernel for each instruction set, and its number of vector groups, chosen with
+// bench/replay_bench on one Zen 5 core (ns per pair; one-at-a-time reference 68-74):
+//   AVX-512 (8 lanes a vector): 1 group 21.9-22.3, 2 groups 20.6-21.3, 3 groups 24.9-25.0
+//   AVX2 (4 lanes): 1 group 29.7, 2 groups 23.2-24.7, 3 groups 25.3
+//   SSE2 (2 lanes): 1 group 64.9, 2 groups 45.6, 3 groups 41.6-42.3, 4 groups 54.0-56.4
+// More groups overlap more update chains, until the registers run out.
+[[gnu::target("avx512f,avx512dq,avx512vl,avx2,avx,bmi2")]] void ReplayAvx512(
+    const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models, const uint32_t* list,
+    const uint32_t* offset, size_t begin, size_t end) {
+  typedef double V __attribute__((vector_size(64)));
+  ReplayKernel<V, 2>(p, s, models, list, offset, begin, end);
+}
+[[gnu::target("avx2,avx")]] void ReplayAvx2(const ReplayParams& p, const ReplaySamples& s,
+                                            LocalModel* const* models, const uint32_t* list,
+                                            const uint32_t* offset, size_t begin, size_t end) {
+  typedef double V __attribute__((vector_size(32)));
+  ReplayKernel<V, 2>(p, s, models, list, offset, begin, end);
+}
+void ReplaySse2(const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models,
+                const uint32_t* list, const uint32_t* offset, size_t begin, size_t end) {
+  typedef double V __attribute__((vector_size(16)));
+  ReplayKernel<V, 3>(p, s, models, list, offset, begin, end);
+}
+
+}  // namespace
+
+bool ReplayIsaSupported(ReplayIsa isa) {
+  switch (isa) {
+    case ReplayIsa::kSse2:
+      return true;
+    case ReplayIsa::kAvx2:
+      return __builtin_cpu_supports("avx2");
+    case ReplayIsa::kAvx512:
+      return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+             __builtin_cpu_supports("avx512vl");
+  }
+  return false;
+}
+
+ReplayIsa BestReplayIsa() {
+  static const ReplayIsa best = ReplayIsaSupported(ReplayIsa::kAvx512) ? ReplayIsa::kAvx512
+                                : ReplayIsaSupported(ReplayIsa::kAvx2)  ? ReplayIsa::kAvx2
+                                                                        : ReplayIsa::kSse2;
+  return best;
+}
+
+const char* ReplayIsaName(ReplayIsa isa) {
+  switch (isa) {
+    case ReplayIsa::kSse2:
+      return "sse2";
+    case ReplayIsa::kAvx2:
+      return "avx2";
+    case ReplayIsa::kAvx512:
+      return "avx512";
+  }
+  return "?";
+}
+
+void ReplayModels(const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models,
+                  const uint32_t* list, const uint32_t* offset, size_t begin, size_t end,
+                  ReplayIsa isa) {
+  if (!ReplayIsaSupported(isa)) {
+    throw std::invalid_argument(std::string("ReplayModels: this CPU lacks ") +
+                                ReplayIsaName(isa));
+  }
+  switch (isa) {
+    case ReplayIsa::kAvx512:
+      return ReplayAvx512(p, s, models, list, offset, begin, end);
+    case ReplayIsa::kAvx2:
+      return ReplayAvx2(p, s, models, list, offset, begin, end);
+    case ReplayIsa::kSse2:
+      return ReplaySse2(p, s, models, list, offset, begin, end);
   }
 }
 
@@ -215,7 +389,7 @@ void ReplayModelsReference(const ReplayParams& p, const ReplaySamples& s, LocalM
     const uint32_t stride = p.golden_stride ? ReplayStride(n) : 1;
     for (uint32_t j = 0, r = 0; j < n; ++j, r = r + stride >= n ? r + stride - n : r + stride) {
       const uint32_t i = list[offset[k] + r];
-      Eigen::Vector2d xbar;
+      Eigen::Vector2d xbar = Eigen::Vector2d::Zero();
       const double w = m.Weight(s.position_world[i].cast<double>(), s.normal_world[i], p.gate,
                                 p.cos_gate, &xbar);
       if (w < p.rls.min_weight) continue;

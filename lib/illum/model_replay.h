@@ -6,11 +6,14 @@
 // Why lanes: one update reads the b, P and lambda that the one before wrote, through a chain of
 // divisions and series (b -> w -> lambda^w -> gain -> P, and w -> W -> the step on b) about 150
 // cycles long, so a model's updates run one after another at that latency. Models are
-// independent, so kLanes of them are stepped in lockstep, every arithmetic step written once for
-// all lanes: the core overlaps their chains (measured: interleaving whole scalar updates did
-// not help, because one update fills the reorder window). Each model still sees its own samples
-// in its own order with the same arithmetic, so the result does not depend on the lanes, their
-// filling or the thread count; tests/illum compare it with RlsUpdate and UpdateBandwidth.
+// independent, so many of them are stepped in lockstep, one model per vector lane
+// (lib/illum/lane_pack.h), with a kernel per instruction set chosen at run time: the weight,
+// the RLS update, change detection and the bandwidth step are all vector arithmetic, and the
+// rare branches (the eigenvalue clamp, lambda far from 1, a large step) are finished lane by
+// lane. Each model still sees its own samples in its own order with the same arithmetic, each
+// operation correctly rounded and none fused, so the result does not depend on the kernel, the
+// lanes, their filling or the thread count; tests/illum compare every kernel the CPU has with
+// RlsUpdate and UpdateBandwidth, to the bit.
 
 #include <cstdint>
 
@@ -41,10 +44,19 @@ struct ReplaySamples {
   const uint8_t* flags = nullptr;  // may be null
 };
 
+// The instruction sets ReplayModels has a kernel for; each agrees to the bit with the others
+// and with ReplayModelsReference.
+enum class ReplayIsa { kSse2, kAvx2, kAvx512 };
+bool ReplayIsaSupported(ReplayIsa isa);  // by this CPU
+ReplayIsa BestReplayIsa();               // the widest supported
+const char* ReplayIsaName(ReplayIsa isa);
+
 // For k in [begin, end): *models[k] replays samples list[offset[k]] .. list[offset[k+1] - 1].
-// Distinct models may be replayed concurrently.
+// Distinct models may be replayed concurrently. Throws std::invalid_argument for an isa this
+// CPU lacks.
 void ReplayModels(const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models,
-                  const uint32_t* list, const uint32_t* offset, size_t begin, size_t end);
+                  const uint32_t* list, const uint32_t* offset, size_t begin, size_t end,
+                  ReplayIsa isa = BestReplayIsa());
 
 // The same, one model and one sample at a time through RlsUpdate and UpdateBandwidth: the
 // definition ReplayModels must agree with (tests/illum), and bench/replay_bench's baseline.

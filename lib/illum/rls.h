@@ -91,17 +91,26 @@ struct RlsStep {
   double lambda_eff = 1;                        // the forgetting factor applied (lambda^w)
 };
 
-// lambda^w; a short series where lambda is near 1 and 0 < w <= 1, exact to about 1e-11
-// relative (std::exp and std::log otherwise). Every update takes it on its critical path.
-inline double ForgettingPower(double lambda, double w) {
-  const double d = 1 - lambda;
-  if (!(d >= 0 && d <= 0.05 && w > 0 && w <= 1)) return std::exp(w * std::log(lambda));
-  // ln(1 - d) to d^7 (truncation d^8/8 < 5e-12), then exp(x) to x^6 for |x| <= 0.052, both
-  // in Estrin's scheme: the update's critical path starts here.
-  const double d2 = d * d, d4 = d2 * d2;
-  const double ln = -d * ((1 + d / 2) + d2 * (1.0 / 3 + d / 4) + d4 * ((1.0 / 5 + d / 6) + d2 / 7));
-  const double x = w * ln, x2 = x * x, x4 = x2 * x2;
+// lambda^w where 0 <= 1 - lambda <= 0.05 and 0 < w <= 1, by a short series exact to about
+// 1e-11 relative: ln(1 - d) to d^7 (truncation d^8/8 < 5e-12), then exp(x) to x^6 for
+// |x| <= 0.052, both in Estrin's scheme, because every update takes it on its critical path.
+// A template, so that ReplayModels evaluates it on a vector of lanes with the same arithmetic.
+template <class T>
+[[gnu::always_inline]] inline T ForgettingSeries(T lambda, T w) {
+  const T d = 1 - lambda;
+  const T d2 = d * d, d4 = d2 * d2;
+  const T ln = -d * ((1 + d / 2) + d2 * (1.0 / 3 + d / 4) + d4 * ((1.0 / 5 + d / 6) + d2 / 7));
+  const T x = w * ln, x2 = x * x, x4 = x2 * x2;
   return (1 + x) + x2 * (1.0 / 2 + x / 6) + x4 * ((1.0 / 24 + x / 120) + x2 / 720);
+}
+inline bool ForgettingSeriesApplies(double lambda, double w) {
+  const double d = 1 - lambda;
+  return d >= 0 && d <= 0.05 && w > 0 && w <= 1;
+}
+// lambda^w: the series where it applies, std::exp and std::log otherwise.
+inline double ForgettingPower(double lambda, double w) {
+  if (!ForgettingSeriesApplies(lambda, w)) return std::exp(w * std::log(lambda));
+  return ForgettingSeries(lambda, w);
 }
 
 // The eigenvalue clamp: P's eigenvalues into [1e-12 p_max, p_max]; rare, so out of line.

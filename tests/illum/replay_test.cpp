@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <stdexcept>
 #include <vector>
 
 #include "tests/illum/replay_workload.h"
@@ -36,23 +38,64 @@ void ExpectSameModels(const std::vector<LocalModel>& a, const std::vector<LocalM
   }
 }
 
+// Every kernel this CPU has (each instruction set's lanes must give the same bits).
+std::vector<ReplayIsa> Isas() {
+  std::vector<ReplayIsa> v;
+  for (auto isa : {ReplayIsa::kSse2, ReplayIsa::kAvx2, ReplayIsa::kAvx512})
+    if (ReplayIsaSupported(isa)) v.push_back(isa);
+  return v;
+}
+
+// Four frames of workload w, the light changing before the last, through the reference and
+// through each kernel; all must agree to the bit. Returns the reference's models.
+std::vector<LocalModel> ExpectKernelsEqualReference(const ReplayParams& p,
+                                                    test::ReplayWorkload w) {
+  const ReplaySamples s = w.Samples();
+  const size_t n = w.models.size();
+  std::vector<LocalModel> ref;
+  auto pr = w.Pointers(&ref);
+  const test::ReplayWorkload start = w;
+  for (int frame = 0; frame < 4; ++frame) {
+    if (frame == 3) test::ChangeLight(&w, 11, 0.5f);  // s points into w's arrays
+    ReplayModelsReference(p, s, pr.data(), w.list.data(), w.offset.data(), 0, n);
+  }
+  for (ReplayIsa isa : Isas()) {
+    SCOPED_TRACE(ReplayIsaName(isa));
+    test::ReplayWorkload v = start;
+    const ReplaySamples sv = v.Samples();
+    std::vector<LocalModel> lanes;
+    auto pl = v.Pointers(&lanes);
+    for (int frame = 0; frame < 4; ++frame) {
+      if (frame == 3) test::ChangeLight(&v, 11, 0.5f);
+      ReplayModels(p, sv, pl.data(), v.list.data(), v.offset.data(), 0, n, isa);
+    }
+    ExpectSameModels(ref, lanes);
+  }
+  return ref;
+}
+
+TEST(Replay, EveryKernelThisCpuHasIsTested) {
+  EXPECT_TRUE(ReplayIsaSupported(ReplayIsa::kSse2));  // x86-64's baseline
+  EXPECT_TRUE(ReplayIsaSupported(BestReplayIsa()));
+  for (ReplayIsa isa : {ReplayIsa::kAvx2, ReplayIsa::kAvx512}) {
+    if (!ReplayIsaSupported(isa)) {
+      EXPECT_THROW(ReplayModels({}, {}, nullptr, nullptr, nullptr, 0, 0, isa),
+                   std::invalid_argument);
+    }
+  }
+  std::printf("replay kernels tested here:");
+  for (ReplayIsa isa : Isas()) std::printf(" %s", ReplayIsaName(isa));
+  std::printf(" (used: %s)\n", ReplayIsaName(BestReplayIsa()));
+}
+
 TEST(Replay, LanesEqualTheOneModelAtATimeDefinition) {
   const ReplayParams p = Params();
   // From 1 to 60 samples a model, so that lanes finish and refill at different steps; four
   // frames, the light changing before the last, so that the bandwidth steps, the eigenvalue
   // clamp and change resets all run.
   test::ReplayWorkload w = test::MakeReplayWorkload(203, 1, 60, 7, p.rls);
-  const ReplaySamples s = w.Samples();
-  std::vector<LocalModel> ref, lanes;
-  auto pr = w.Pointers(&ref);
-  auto pl = w.Pointers(&lanes);
   const size_t n = w.models.size();
-  for (int frame = 0; frame < 4; ++frame) {
-    if (frame == 3) test::ChangeLight(&w, 11, 0.5f);  // s points into w's arrays
-    ReplayModelsReference(p, s, pr.data(), w.list.data(), w.offset.data(), 0, n);
-    ReplayModels(p, s, pl.data(), w.list.data(), w.offset.data(), 0, n);
-  }
-  ExpectSameModels(ref, lanes);
+  const std::vector<LocalModel> ref = ExpectKernelsEqualReference(p, w);
   // The workload did exercise what it is meant to.
   size_t resets = 0, saturated = 0, stepped = 0;
   for (size_t k = 0; k < n; ++k) {
@@ -63,6 +106,34 @@ TEST(Replay, LanesEqualTheOneModelAtATimeDefinition) {
   EXPECT_GT(resets, 0u);
   EXPECT_GT(saturated, 0u);
   EXPECT_GT(stepped, n / 2);
+}
+
+// The paths that the lanes leave to scalar code or to selects that room_a rarely takes: the
+// forgetting factor's exp/log (lambda far from 1), steps past the series' range, bandwidths
+// clamped at both bounds (with the float rounding's nextafter), error-normalised steps, and
+// unweighted forgetting.
+TEST(Replay, LanesEqualTheDefinitionOnTheRarePaths) {
+  ReplayParams p = Params();
+  p.rls.lambda_initial = 0.8;
+  p.bandwidth.learning_rate = 3e3;
+  p.bandwidth.max_log_step = 0.3;
+  p.bandwidth.b_min = 0.0055;
+  p.bandwidth.b_max = 0.0105;
+  p.bandwidth.min_samples = 3;
+  p.b_cap = 0.01;
+  test::ReplayWorkload w = test::MakeReplayWorkload(97, 1, 50, 5, p.rls);
+  const std::vector<LocalModel> ref = ExpectKernelsEqualReference(p, w);
+  size_t at_min = 0, at_cap = 0;
+  for (const LocalModel& m : ref) {
+    at_min += m.b <= static_cast<float>(p.bandwidth.b_min) * 1.0001f;
+    at_cap += m.b >= static_cast<float>(p.b_cap) * 0.9999f;
+  }
+  EXPECT_GT(at_min, 0u);
+  EXPECT_GT(at_cap, 0u);
+  p.bandwidth.normalize_by_error = true;
+  p.rls.weighted_forgetting = false;
+  p.change_ratio = 0;
+  ExpectKernelsEqualReference(p, w);
 }
 
 TEST(Replay, ResultDoesNotDependOnHowTheRangeIsSplit) {
@@ -76,7 +147,8 @@ TEST(Replay, ResultDoesNotDependOnHowTheRangeIsSplit) {
   ReplayModels(p, s, pw.data(), w.list.data(), w.offset.data(), 0, n);
   // Ranges of 1, 2, 3, ... models, as threads might take them.
   for (size_t begin = 0, len = 1; begin < n; begin += len, ++len) {
-    ReplayModels(p, s, ps.data(), w.list.data(), w.offset.data(), begin, std::min(n, begin + len));
+    ReplayModels(p, s, ps.data(), w.list.data(), w.offset.data(), begin, std::min(n, begin + len),
+                 ReplayIsa::kSse2);
   }
   ExpectSameModels(whole, split);
 }
