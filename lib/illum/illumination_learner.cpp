@@ -58,6 +58,9 @@ IlluminationLearner::IlluminationLearner(const LearnerParams& p)
           std::sqrt(2 * std::log(1 / p.query_eps) +
                     p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths)) {
   scratch_ = std::make_unique<FrameScratch>();
+  cos_gate_f_ = static_cast<float>(cos_gate_);
+  plane_gate_f_ = static_cast<float>(p.gate.plane_distance_bandwidths);
+  two_ln_inv_eps_f_ = static_cast<float>(2 * std::log(1 / p.eps));
   if (!(p.eps > 0 && p.eps < 1)) throw std::invalid_argument("eps must be in (0, 1)");
   if (!(p.query_eps > 0 && p.query_eps <= p.eps))
     throw std::invalid_argument("query_eps must be in (0, eps]");
@@ -86,10 +89,15 @@ IlluminationLearner::ReachKey IlluminationLearner::MakeKey(const LocalModel& m) 
   const Eigen::Vector3d c = m.x_c - key_origin_;
   // Rounding both points to float moves their difference by at most ~2e-7 of the coordinates'
   // magnitude (the sample lies within the search radius of the centre); the reach grows by more.
+  // The reach is where the weight can exceed eps: |xbar|^2 < 2 ln(1/eps) b^2 in the tangent
+  // plane, |N_c . d| <= plane_distance_bandwidths b across it.
   const double pad = 5e-7 * (c.cwiseAbs().maxCoeff() + params_.search_radius_m);
-  const double r = SupportRadius(m.b) * (1 + 1e-5) + pad;
+  const double g = params_.gate.plane_distance_bandwidths;
+  const double r = std::sqrt(2 * std::log(1 / params_.eps) + g * g) * m.b * (1 + 1e-5) + pad;
   return {static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()),
-          static_cast<float>(r * r)};
+          static_cast<float>(r * r),  m.N_c.x(),
+          m.N_c.y(),                  m.N_c.z(),
+          m.b};
 }
 
 void IlluminationLearner::Insert(uint32_t id, bool fresh) {
@@ -144,7 +152,6 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       }
     }
   }
-  const double two_ln_inv_eps = 2 * std::log(1 / params_.eps);
 
   // 1. Neighbours among the models that exist at the start of the frame.
   auto t0 = std::chrono::steady_clock::now();
@@ -211,13 +218,16 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
             near[nn] = ids[k];
             nn += MayReach(keys[ids[k]], x_rel);
           }
+          // Half of them pass the weight test: compacted without a branch too.
+          Pair out[kNearChunk];
+          size_t no = 0;
           for (size_t k = 0; k < nn; ++k) {
             const uint32_t id = near[k];
-            if (store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
-              pairs.push_back({id, static_cast<uint32_t>(i)});
-              found = true;
-            }
+            out[no] = {id, static_cast<uint32_t>(i)};
+            no += Exceeds(keys[id], x_rel, nf);
           }
+          pairs.insert(pairs.end(), out, out + no);
+          found |= no > 0;
         }
       }
       if (!found) block_orphans[blk].push_back(static_cast<uint32_t>(i));
@@ -341,8 +351,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
           while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
           for (size_t k = k0; k < cand->size(); ++k) {
             const uint32_t id = ids[k];
-            if (MayReach(keys_[id], x_rel) &&
-                store_[id].WeightExceeds(x, nf, params_.gate, cos_gate_, two_ln_inv_eps)) {
+            if (MayReach(keys_[id], x_rel) && Exceeds(keys_[id], x_rel, nf)) {
               new_pairs.push_back({id, i});
               found = true;
             }
