@@ -36,7 +36,8 @@ target_link_libraries(relume_test_scenes_t PUBLIC relume_lib)
 relume_test(geometry_tests geometry/geometry_test.cpp geometry/tracking_test.cpp)
 target_link_libraries(geometry_tests PRIVATE relume_test_scenes_t relume_nodes)
 
-relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp illum/replay_test.cpp)
+relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp illum/replay_test.cpp
+            illum/reach_key_test.cpp)
 target_link_libraries(illum_tests PRIVATE relume_nodes relume_test_scenes_t)
 
 relume_test(render_tests render/render_test.cpp render/sim_test.cpp)

@@ -56,11 +56,9 @@ IlluminationLearner::IlluminationLearner(const LearnerParams& p)
       // widened by the plane-distance gate.
       support_per_b_(
           std::sqrt(2 * std::log(1 / p.query_eps) +
-                    p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths)) {
+                    p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths)),
+      reach_(p.gate, p.eps) {
   scratch_ = std::make_unique<FrameScratch>();
-  cos_gate_f_ = static_cast<float>(cos_gate_);
-  plane_gate_f_ = static_cast<float>(p.gate.plane_distance_bandwidths);
-  two_ln_inv_eps_f_ = static_cast<float>(2 * std::log(1 / p.eps));
   if (!(p.eps > 0 && p.eps < 1)) throw std::invalid_argument("eps must be in (0, 1)");
   if (!(p.query_eps > 0 && p.query_eps <= p.eps))
     throw std::invalid_argument("query_eps must be in (0, eps]");
@@ -83,21 +81,6 @@ double IlluminationLearner::SupportRadius(double b) const {
 ModelGrid& IlluminationLearner::MutableGrid() {
   if (grid_.use_count() > 1) grid_ = std::make_shared<ModelGrid>(*grid_);  // a snapshot holds it
   return *grid_;
-}
-
-IlluminationLearner::ReachKey IlluminationLearner::MakeKey(const LocalModel& m) const {
-  const Eigen::Vector3d c = m.x_c - key_origin_;
-  // Rounding both points to float moves their difference by at most ~2e-7 of the coordinates'
-  // magnitude (the sample lies within the search radius of the centre); the reach grows by more.
-  // The reach is where the weight can exceed eps: |xbar|^2 < 2 ln(1/eps) b^2 in the tangent
-  // plane, |N_c . d| <= plane_distance_bandwidths b across it.
-  const double pad = 5e-7 * (c.cwiseAbs().maxCoeff() + params_.search_radius_m);
-  const double g = params_.gate.plane_distance_bandwidths;
-  const double r = std::sqrt(2 * std::log(1 / params_.eps) + g * g) * m.b * (1 + 1e-5) + pad;
-  return {static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()),
-          static_cast<float>(r * r),  m.N_c.x(),
-          m.N_c.y(),                  m.N_c.z(),
-          m.b};
 }
 
 void IlluminationLearner::Insert(uint32_t id, bool fresh) {
@@ -216,7 +199,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
           size_t nn = 0;
           for (size_t k = k0; k < k1; ++k) {
             near[nn] = ids[k];
-            nn += MayReach(keys[ids[k]], x_rel);
+            nn += reach_.MayReach(keys[ids[k]], x_rel);
           }
           // Half of them pass the weight test: compacted without a branch too.
           Pair out[kNearChunk];
@@ -224,7 +207,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
           for (size_t k = 0; k < nn; ++k) {
             const uint32_t id = near[k];
             out[no] = {id, static_cast<uint32_t>(i)};
-            no += Exceeds(keys[id], x_rel, nf);
+            no += reach_.Exceeds(keys[id], x_rel, nf);
           }
           pairs.insert(pairs.end(), out, out + no);
           found |= no > 0;
@@ -305,16 +288,15 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   // with distance from the centre and bias the bandwidth gradient, while the stride spreads even
   // the first few samples over the whole support (and costs no sort).
   auto replay = [&](size_t from, size_t to) {
-    tbb::parallel_for(tbb::blocked_range<size_t>(from, to, 256),
-                      [&](const tbb::blocked_range<size_t>& range) {
-                        ReplayModels(rp, rs, records.data(), samples.data(), offset.data(),
-                                     range.begin(), range.end());
-                        for (size_t k = range.begin(); k != range.end(); ++k) {
-                          keys_[touched[k]] = MakeKey(*records[k]);
-                          if (SupportRadius(records[k]->b) > records[k]->inserted_radius)
-                            grew[k] = 1;
-                        }
-                      });
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(from, to, 256), [&](const tbb::blocked_range<size_t>& range) {
+          ReplayModels(rp, rs, records.data(), samples.data(), offset.data(), range.begin(),
+                       range.end());
+          for (size_t k = range.begin(); k != range.end(); ++k) {
+            keys_[touched[k]] = reach_.Key(*records[k], key_origin_, params_.search_radius_m);
+            if (SupportRadius(records[k]->b) > records[k]->inserted_radius) grew[k] = 1;
+          }
+        });
   };
   // 3. Creation, in pixel order, against the models created so far in this frame, on one core
   // while the existing models are bucketed and updated on the others: it reads and writes no
@@ -351,7 +333,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
           while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
           for (size_t k = k0; k < cand->size(); ++k) {
             const uint32_t id = ids[k];
-            if (MayReach(keys_[id], x_rel) && Exceeds(keys_[id], x_rel, nf)) {
+            if (reach_.MayReach(keys_[id], x_rel) && reach_.Exceeds(keys_[id], x_rel, nf)) {
               new_pairs.push_back({id, i});
               found = true;
             }
@@ -364,7 +346,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
         if (!std::isfinite(b0)) b0 = params_.initial_bandwidth_m;
         b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
         const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
-        keys_.push_back(MakeKey(store_[id]));
+        keys_.push_back(reach_.Key(store_[id], key_origin_, params_.search_radius_m));
         Insert(id, /*fresh=*/true);
         // A cached list stays valid (cells are nodes; the list may have grown, and is read
         // afresh); a cell cached as empty may now exist.
@@ -438,7 +420,7 @@ void IlluminationLearner::Restore(std::vector<LocalModel> models, double grid_ce
   if (key_origin_set_) key_origin_ = models.front().x_c;
   for (auto& m : models) {
     const uint32_t id = store_.Add(m);
-    keys_.push_back(MakeKey(store_[id]));
+    keys_.push_back(reach_.Key(store_[id], key_origin_, params_.search_radius_m));
     Insert(id, /*fresh=*/true);
   }
   ++version_;

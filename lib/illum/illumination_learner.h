@@ -29,6 +29,7 @@
 #include "lib/illum/local_model.h"
 #include "lib/illum/model_grid.h"
 #include "lib/illum/model_store.h"
+#include "lib/illum/reach_key.h"
 #include "lib/illum/rls.h"
 
 namespace relume::illum {
@@ -136,32 +137,7 @@ class IlluminationLearner {
   // stopped freeing 22 MB a frame for the learner to reuse).
   struct FrameScratch;
   std::unique_ptr<FrameScratch> scratch_;
-  // Per model, what the neighbour search tests, in one 32-byte line: the centre relative to
-  // key_origin_ in float, the squared reach of its eps support (padded for that rounding), the
-  // normal and the bandwidth. A candidate costs a 16-byte read for the reach test, and the ~20%
-  // inside their reach take the weight test from the rest of the line, never from the 184-byte
-  // record (room_a: that record read was a cache miss, a fifth of the neighbour pass).
-  struct alignas(32) ReachKey {
-    float x, y, z, reach2;
-    float nx, ny, nz, b;
-  };
-  ReachKey MakeKey(const LocalModel& m) const;
-  bool MayReach(const ReachKey& k, const Eigen::Vector3f& x_rel) const {
-    const float dx = k.x - x_rel.x(), dy = k.y - x_rel.y(), dz = k.z - x_rel.z();
-    return dx * dx + dy * dy + dz * dz <= k.reach2;
-  }
-  // Weight(x, n) > eps, from the key, in float: the normal gate, the plane gate, and
-  // |xbar|^2 = |x - x_c|^2 - (N_c . (x - x_c))^2 < 2 ln(1/eps) b^2 (t_u, t_v, N_c orthonormal).
-  // Float rounding moves only samples within about 1e-6 of the threshold, and the replay weighs
-  // every pair exactly.
-  bool Exceeds(const ReachKey& k, const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n) const {
-    const float dx = k.x - x_rel.x(), dy = k.y - x_rel.y(), dz = k.z - x_rel.z();
-    const float pd = k.nx * dx + k.ny * dy + k.nz * dz;
-    const float h = plane_gate_f_ * k.b;
-    return (k.nx * n.x() + k.ny * n.y() + k.nz * n.z() >= cos_gate_f_) & (pd <= h) & (pd >= -h) &
-           (dx * dx + dy * dy + dz * dz - pd * pd < two_ln_inv_eps_f_ * k.b * k.b);
-  }
-  float cos_gate_f_, plane_gate_f_, two_ln_inv_eps_f_;
+  ReachTest reach_;  // per model, the neighbour search's tests (lib/illum/reach_key.h)
   std::vector<ReachKey> keys_;
   Eigen::Vector3d key_origin_ = Eigen::Vector3d::Zero();
   bool key_origin_set_ = false;

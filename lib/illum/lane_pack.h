@@ -57,25 +57,25 @@ struct LaneMask {
   RELUME_LANES_INLINE void Set(int l, int64_t x) { v[l / kWidth][l % kWidth] = x; }
 };
 
-#define RELUME_LANES_BINARY(OP)                                                            \
-  template <class V, int G>                                                                \
-  RELUME_LANES_INLINE LanePack<V, G> operator OP(const LanePack<V, G>& a,                  \
-                                                 const LanePack<V, G>& b) {                \
-    LanePack<V, G> r;                                                                      \
-    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP b.v[g];                                 \
-    return r;                                                                              \
-  }                                                                                        \
-  template <class V, int G>                                                                \
-  RELUME_LANES_INLINE LanePack<V, G> operator OP(const LanePack<V, G>& a, double b) {      \
-    LanePack<V, G> r;                                                                      \
-    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP b;                                      \
-    return r;                                                                              \
-  }                                                                                        \
-  template <class V, int G>                                                                \
-  RELUME_LANES_INLINE LanePack<V, G> operator OP(double a, const LanePack<V, G>& b) {      \
-    LanePack<V, G> r;                                                                      \
-    for (int g = 0; g < G; ++g) r.v[g] = a OP b.v[g];                                      \
-    return r;                                                                              \
+#define RELUME_LANES_BINARY(OP)                                                       \
+  template <class V, int G>                                                           \
+  RELUME_LANES_INLINE LanePack<V, G> operator OP(const LanePack<V, G>& a,             \
+                                                 const LanePack<V, G>& b) {           \
+    LanePack<V, G> r;                                                                 \
+    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP b.v[g];                            \
+    return r;                                                                         \
+  }                                                                                   \
+  template <class V, int G>                                                           \
+  RELUME_LANES_INLINE LanePack<V, G> operator OP(const LanePack<V, G>& a, double b) { \
+    LanePack<V, G> r;                                                                 \
+    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP b;                                 \
+    return r;                                                                         \
+  }                                                                                   \
+  template <class V, int G>                                                           \
+  RELUME_LANES_INLINE LanePack<V, G> operator OP(double a, const LanePack<V, G>& b) { \
+    LanePack<V, G> r;                                                                 \
+    for (int g = 0; g < G; ++g) r.v[g] = a OP b.v[g];                                 \
+    return r;                                                                         \
   }
 RELUME_LANES_BINARY(+)
 RELUME_LANES_BINARY(-)
@@ -99,28 +99,28 @@ RELUME_LANES_INLINE M Opaque(M m) {
   return m;
 }
 
-#define RELUME_LANES_COMPARE(OP)                                                           \
-  template <class V, int G>                                                                \
-  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LanePack<V, G>& a,                  \
-                                                 const LanePack<V, G>& b) {                \
-    LaneMask<V, G> r;                                                                      \
-    for (int g = 0; g < G; ++g) r.v[g] = Opaque(a.v[g] OP b.v[g]);                         \
-    return r;                                                                              \
-  }                                                                                        \
-  /* GCC compares a vector with a scalar element by element: splat the scalar first. */    \
-  template <class V, int G>                                                                \
-  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LanePack<V, G>& a, double b) {      \
-    LaneMask<V, G> r;                                                                      \
-    const V bv = V{} + b;                                                                  \
-    for (int g = 0; g < G; ++g) r.v[g] = Opaque(a.v[g] OP bv);                             \
-    return r;                                                                              \
-  }                                                                                        \
-  template <class V, int G>                                                                \
-  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LaneMask<V, G>& a, int64_t b) {     \
-    LaneMask<V, G> r;                                                                      \
-    const typename LaneMask<V, G>::M bv = typename LaneMask<V, G>::M{} + b;                \
-    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP bv;                                     \
-    return r;                                                                              \
+#define RELUME_LANES_COMPARE(OP)                                                        \
+  template <class V, int G>                                                             \
+  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LanePack<V, G>& a,               \
+                                                 const LanePack<V, G>& b) {             \
+    LaneMask<V, G> r;                                                                   \
+    for (int g = 0; g < G; ++g) r.v[g] = Opaque(a.v[g] OP b.v[g]);                      \
+    return r;                                                                           \
+  }                                                                                     \
+  /* GCC compares a vector with a scalar element by element: splat the scalar first. */ \
+  template <class V, int G>                                                             \
+  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LanePack<V, G>& a, double b) {   \
+    LaneMask<V, G> r;                                                                   \
+    const V bv = V{} + b;                                                               \
+    for (int g = 0; g < G; ++g) r.v[g] = Opaque(a.v[g] OP bv);                          \
+    return r;                                                                           \
+  }                                                                                     \
+  template <class V, int G>                                                             \
+  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LaneMask<V, G>& a, int64_t b) {  \
+    LaneMask<V, G> r;                                                                   \
+    const typename LaneMask<V, G>::M bv = typename LaneMask<V, G>::M{} + b;             \
+    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP bv;                                  \
+    return r;                                                                           \
   }
 RELUME_LANES_COMPARE(<)
 RELUME_LANES_COMPARE(<=)
@@ -129,19 +129,19 @@ RELUME_LANES_COMPARE(>=)
 RELUME_LANES_COMPARE(==)
 #undef RELUME_LANES_COMPARE
 
-#define RELUME_LANES_INTEGER(OP)                                                           \
-  template <class V, int G>                                                                \
-  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LaneMask<V, G>& a,                  \
-                                                 const LaneMask<V, G>& b) {                \
-    LaneMask<V, G> r;                                                                      \
-    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP b.v[g];                                 \
-    return r;                                                                              \
-  }                                                                                        \
-  template <class V, int G>                                                                \
-  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LaneMask<V, G>& a, int64_t b) {     \
-    LaneMask<V, G> r;                                                                      \
-    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP b;                                      \
-    return r;                                                                              \
+#define RELUME_LANES_INTEGER(OP)                                                       \
+  template <class V, int G>                                                            \
+  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LaneMask<V, G>& a,              \
+                                                 const LaneMask<V, G>& b) {            \
+    LaneMask<V, G> r;                                                                  \
+    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP b.v[g];                             \
+    return r;                                                                          \
+  }                                                                                    \
+  template <class V, int G>                                                            \
+  RELUME_LANES_INLINE LaneMask<V, G> operator OP(const LaneMask<V, G>& a, int64_t b) { \
+    LaneMask<V, G> r;                                                                  \
+    for (int g = 0; g < G; ++g) r.v[g] = a.v[g] OP b;                                  \
+    return r;                                                                          \
   }
 RELUME_LANES_INTEGER(&)
 RELUME_LANES_INTEGER(|)

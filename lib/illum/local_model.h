@@ -70,14 +70,6 @@ struct LocalModel {
     const double bd = b;
     return ExpNonPositive(-(u * u + v * v) / (2 * bd * bd));
   }
-  // Weight(x, n) > eps, without the exponential: |xbar|^2 < 2 ln(1/eps) b^2, with
-  // two_ln_inv_eps = 2 ln(1/eps). The neighbour search asks only this, of every candidate.
-  bool WeightExceeds(const Eigen::Vector3d& x, const Eigen::Vector3f& n, const WeightGate& gate,
-                     double cos_max_angle, double two_ln_inv_eps) const {
-    if (N_c.dot(n) < cos_max_angle) return false;
-    if (std::abs(PlaneDistance(x)) > gate.plane_distance_bandwidths * b) return false;
-    return Tangent(x).squaredNorm() < two_ln_inv_eps * (static_cast<double>(b) * b);
-  }
   Eigen::Vector3d Predict(const Eigen::Vector2d& xbar) const {
     return rls.Predict(Eigen::Vector3d(1.0, xbar.x(), xbar.y()));
   }

@@ -9,7 +9,6 @@
 #include "lib/geometry/sample_flags.h"
 #include "lib/illum/lane_pack.h"
 
-
 namespace relume::illum {
 
 uint32_t ReplayStride(uint32_t n) {
@@ -206,9 +205,8 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
     D e[3];
     for (int c = 0; c < 3; ++c) e[c] = yc[c] - (L.B[c] + L.B[3 + c] * u + L.B[6 + c] * v);
     const D il = 1 / lam;
-    D Pn[6] = {(L.P[0] - K[0] * px0) * il, (L.P[1] - K[0] * px1) * il,
-               (L.P[2] - K[0] * px2) * il, (L.P[3] - K[1] * px1) * il,
-               (L.P[4] - K[1] * px2) * il, (L.P[5] - K[2] * px2) * il};
+    D Pn[6] = {(L.P[0] - K[0] * px0) * il, (L.P[1] - K[0] * px1) * il, (L.P[2] - K[0] * px2) * il,
+               (L.P[3] - K[1] * px1) * il, (L.P[4] - K[1] * px2) * il, (L.P[5] - K[2] * px2) * il};
     // trace >= largest eigenvalue: the eigen-solve runs only when the bound may be violated.
     D smallest = Pn[0];
     smallest = SelectLanes(Pn[3] < smallest, Pn[3], smallest);
@@ -238,8 +236,7 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
     // Change detection (see the reference below for why), then UpdateBandwidth's arithmetic.
     const D e_sq = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
     const D E_level = SelectLanes(L.E < bp.error_floor, D::Splat(bp.error_floor), L.E);
-    const M surprise =
-        ok & change_on & (L.n >= min_samples) & (e_sq > p.change_ratio * E_level);
+    const M surprise = ok & change_on & (L.n >= min_samples) & (e_sq > p.change_ratio * E_level);
     const M heavy = ok & (w > 0.5);
     const M counted = surprise & heavy;
     L.surprises = SelectLanes(counted, (L.surprises + 1) & 0xffff,
@@ -248,8 +245,8 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
     if (Any(reset)) {
       // The light here changed: covariance resetting.
       for (int q = 0; q < 6; ++q) {
-        L.P[q] = SelectLanes(reset, D::Splat((q == 0 || q == 3 || q == 5) ? rp.p_initial : 0),
-                             L.P[q]);
+        L.P[q] =
+            SelectLanes(reset, D::Splat((q == 0 || q == 3 || q == 5) ? rp.p_initial : 0), L.P[q]);
       }
       L.lambda = SelectLanes(reset, D::Splat(rp.lambda_initial), L.lambda);
       L.W = SelectLanes(reset, zero, L.W);
@@ -286,9 +283,8 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
         }
       }
       const D grown = b * growth;
-      D bf = RoundToFloat(SelectLanes(
-          grown < bp.b_min, D::Splat(bp.b_min),
-          SelectLanes(grown > bp.b_max, D::Splat(bp.b_max), grown)));
+      D bf = RoundToFloat(SelectLanes(grown < bp.b_min, D::Splat(bp.b_min),
+                                      SelectLanes(grown > bp.b_max, D::Splat(bp.b_max), grown)));
       bf = SelectLanes(bf < bp.b_min, D::Splat(b_min_f), bf);
       bf = SelectLanes(bf > bp.b_max, D::Splat(b_max_f), bf);
       L.b = SelectLanes(moves, bf, L.b);
@@ -345,8 +341,8 @@ bool ReplayIsaSupported(ReplayIsa isa) {
 
 ReplayIsa BestReplayIsa() {
   static const ReplayIsa best = ReplayIsaSupported(ReplayIsa::kAvx512) ? ReplayIsa::kAvx512
-                                : ReplayIsaSupported(ReplayIsa::kAvx2)  ? ReplayIsa::kAvx2
-                                                                        : ReplayIsa::kSse2;
+                                : ReplayIsaSupported(ReplayIsa::kAvx2) ? ReplayIsa::kAvx2
+                                                                       : ReplayIsa::kSse2;
   return best;
 }
 
@@ -366,8 +362,7 @@ void ReplayModels(const ReplayParams& p, const ReplaySamples& s, LocalModel* con
                   const uint32_t* list, const uint32_t* offset, size_t begin, size_t end,
                   ReplayIsa isa) {
   if (!ReplayIsaSupported(isa)) {
-    throw std::invalid_argument(std::string("ReplayModels: this CPU lacks ") +
-                                ReplayIsaName(isa));
+    throw std::invalid_argument(std::string("ReplayModels: this CPU lacks ") + ReplayIsaName(isa));
   }
   switch (isa) {
     case ReplayIsa::kAvx512:

@@ -7,16 +7,18 @@
 // Cody-Waite reduction x = k ln2 + r (|r| <= ln2 / 2, k * ln2_hi exact), a degree-7 Taylor
 // polynomial (truncation below 6e-9 relative at |r| = ln2 / 2, finer than the float expf it
 // replaced), and 2^k written into the exponent bits. Below -708, where 2^k leaves the normal
-// range, it returns 0: the weights that learning uses are above 1e-6. Only +, -, * and / are used, each correctly rounded, so a vector
-// lane gives the scalar's result as long as the compiler fuses nothing (model_replay.cpp is
-// built with -ffp-contract=off).
+// range, it returns 0: the weights that learning uses are above 1e-6. Only +, -, * and / are used,
+// each correctly rounded, so a vector lane gives the scalar's result as long as the compiler fuses
+// nothing (model_replay.cpp is built with -ffp-contract=off).
 
 #include <bit>
 #include <cstdint>
 
 namespace relume::illum {
 
-inline double SelectLanes(bool m, double a, double b) { return m ? a : b; }
+inline double SelectLanes(bool m, double a, double b) {
+  return m ? a : b;
+}
 template <class M, class D>
 [[gnu::always_inline]] inline D SelectLanes(M m, D a, D b) {  // GCC vectors
   return m ? a : b;

@@ -48,8 +48,7 @@ std::vector<ReplayIsa> Isas() {
 
 // Four frames of workload w, the light changing before the last, through the reference and
 // through each kernel; all must agree to the bit. Returns the reference's models.
-std::vector<LocalModel> ExpectKernelsEqualReference(const ReplayParams& p,
-                                                    test::ReplayWorkload w) {
+std::vector<LocalModel> ExpectKernelsEqualReference(const ReplayParams& p, test::ReplayWorkload w) {
   const ReplaySamples s = w.Samples();
   const size_t n = w.models.size();
   std::vector<LocalModel> ref;

@@ -1,0 +1,71 @@
+#pragma once
+// ReachKey: what the learner's neighbour search asks of a model, in one 32-byte line. The
+// centre relative to a fixed origin in float, the squared reach of its eps support (padded for
+// that rounding), the normal and the bandwidth. A candidate costs a 16-byte read for the reach
+// test, and the ~20% inside their reach take the weight test from the rest of the line, never
+// from the 184-byte record (room_a: that record read was a cache miss, a fifth of the
+// neighbour pass).
+
+#include <cmath>
+
+#include <Eigen/Core>
+
+#include "lib/illum/local_model.h"
+
+namespace relume::illum {
+
+struct alignas(32) ReachKey {
+  float x, y, z, reach2;
+  float nx, ny, nz, b;
+};
+
+// The thresholds of LocalModel::Weight(x, n) > eps, in float.
+struct ReachTest {
+  ReachTest(const WeightGate& gate, double eps)
+      : cos_gate(static_cast<float>(std::cos(gate.max_normal_angle_deg * M_PI / 180.0))),
+        plane_gate(static_cast<float>(gate.plane_distance_bandwidths)),
+        two_ln_inv_eps(static_cast<float>(2 * std::log(1 / eps))),
+        reach_per_b(std::sqrt(2 * std::log(1 / eps) +
+                              gate.plane_distance_bandwidths * gate.plane_distance_bandwidths)) {}
+
+  // The key of model m; `origin` is the origin of the float coordinates, search_radius_m the
+  // farthest a sample can be from a centre it is tested against.
+  ReachKey Key(const LocalModel& m, const Eigen::Vector3d& origin, double search_radius_m) const {
+    const Eigen::Vector3d c = m.x_c - origin;
+    // Rounding both points to float moves their difference by at most ~2e-7 of the
+    // coordinates' magnitude; the reach grows by more. The reach is where the weight can
+    // exceed eps: |xbar|^2 < 2 ln(1/eps) b^2 in the tangent plane, and the plane gate across it.
+    const double pad = 5e-7 * (c.cwiseAbs().maxCoeff() + search_radius_m);
+    const double r = reach_per_b * m.b * (1 + 1e-5) + pad;
+    return {static_cast<float>(c.x()),
+            static_cast<float>(c.y()),
+            static_cast<float>(c.z()),
+            static_cast<float>(r * r),
+            m.N_c.x(),
+            m.N_c.y(),
+            m.N_c.z(),
+            m.b};
+  }
+  // Whether a sample at x_rel (relative to the origin) may weigh more than eps: never false
+  // where the weight does.
+  bool MayReach(const ReachKey& k, const Eigen::Vector3f& x_rel) const {
+    const float dx = k.x - x_rel.x(), dy = k.y - x_rel.y(), dz = k.z - x_rel.z();
+    return dx * dx + dy * dy + dz * dz <= k.reach2;
+  }
+  // Weight(x, n) > eps, from the key alone: the normal gate, the plane gate, and
+  // |xbar|^2 = |x - x_c|^2 - (N_c . (x - x_c))^2 < 2 ln(1/eps) b^2 (t_u, t_v, N_c orthonormal).
+  // Float rounding decides differently only within about 1e-5 of a threshold
+  // (tests/illum/reach_key_test.cpp), and the replay weighs every pair exactly.
+  bool Exceeds(const ReachKey& k, const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n) const {
+    const float dx = k.x - x_rel.x(), dy = k.y - x_rel.y(), dz = k.z - x_rel.z();
+    const float pd = k.nx * dx + k.ny * dy + k.nz * dz;
+    const float h = plane_gate * k.b;
+    return (k.nx * n.x() + k.ny * n.y() + k.nz * n.z() >= cos_gate) & (pd <= h) & (pd >= -h) &
+           (dx * dx + dy * dy + dz * dz - pd * pd < two_ln_inv_eps * k.b * k.b);
+  }
+
+  float cos_gate, plane_gate, two_ln_inv_eps;
+  double reach_per_b;
+};
+
+}  // namespace relume::illum

@@ -1,0 +1,74 @@
+// ReachKey's float tests against LocalModel::Weight, the exact definition they stand in for.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "lib/illum/reach_key.h"
+
+namespace relume::illum {
+namespace {
+
+// Random models and samples around them, a room's size from the origin: every sample whose
+// exact weight exceeds eps must pass the reach test (it is conservative), and the float weight
+// test must agree with the exact one except within a hair of one of its thresholds.
+TEST(ReachKey, AgreesWithTheExactWeightAwayFromItsThresholds) {
+  const WeightGate gate;
+  const double eps = 0.1, search_radius_m = 0.2;
+  const ReachTest test(gate, eps);
+  const double cos_gate = std::cos(gate.max_normal_angle_deg * M_PI / 180.0);
+  const Eigen::Vector3d origin(1.3, -0.4, 2.2);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(-1, 1);
+  auto unit = [&] {
+    Eigen::Vector3d v;
+    do v = {U(rng), U(rng), U(rng)};
+    while (v.norm() < 0.1 || v.norm() > 1);
+    return v.normalized();
+  };
+  int exceeding = 0, disagreeing = 0, near_threshold = 0;
+  for (int trial = 0; trial < 200000; ++trial) {
+    const Eigen::Vector3d c = origin + 3.0 * Eigen::Vector3d(U(rng), U(rng), U(rng));
+    const double b = 0.002 + 0.01 * (U(rng) + 1);
+    const LocalModel m = MakeModel(c, unit().cast<float>(), b, RlsParams{});
+    // Samples over about 1.5 times the model's reach in its plane and 1.6 times its plane
+    // gate across it, normals up to about 40 degrees from its own.
+    const Eigen::Vector3d x =
+        (c + 3 * b * (U(rng) * m.t_u.cast<double>() + U(rng) * m.t_v.cast<double>()) +
+         0.8 * b * U(rng) * m.N_c.cast<double>())
+            .cast<float>()
+            .cast<double>();
+    const Eigen::Vector3f n = (m.N_c.cast<double>() + 0.4 * Eigen::Vector3d(U(rng), U(rng), U(rng)))
+                                  .normalized()
+                                  .cast<float>();
+    const ReachKey k = test.Key(m, origin, search_radius_m);
+    const Eigen::Vector3f x_rel = (x - origin).cast<float>();
+    Eigen::Vector2d xbar;
+    const bool exact = m.Weight(x, n, gate, cos_gate, &xbar) > eps;
+    if (exact) {
+      ++exceeding;
+      EXPECT_TRUE(test.MayReach(k, x_rel)) << trial;
+    }
+    if (exact == test.Exceeds(k, x_rel, n)) continue;
+    ++disagreeing;
+    // How close the sample is to each of the weight's thresholds, relatively.
+    const double nd = m.N_c.cast<double>().dot(n.cast<double>());
+    const double pd = m.N_c.cast<double>().dot(x - m.x_c);
+    const double bd = m.b;
+    const double t = xbar.squaredNorm() / (2 * std::log(1 / eps) * bd * bd);
+    const bool close = std::abs(nd - cos_gate) < 1e-5 ||
+                       std::abs(std::abs(pd) - gate.plane_distance_bandwidths * bd) < 1e-5 * bd ||
+                       std::abs(t - 1) < 1e-5;
+    near_threshold += close;
+    EXPECT_TRUE(close) << "trial " << trial << ": nd " << nd << " pd/b " << pd / bd << " t " << t;
+  }
+  EXPECT_GT(exceeding, 20000);  // the workload does probe both sides
+  EXPECT_LT(disagreeing, 200);
+  std::printf(
+      "%d of 200000 samples exceed eps; the float test disagrees on %d (%d of them within "
+      "1e-5 of a threshold)\n",
+      exceeding, disagreeing, near_threshold);
+}
+
+}  // namespace
+}  // namespace relume::illum
