@@ -16,6 +16,7 @@ namespace relume::illum {
 
 namespace {
 constexpr size_t kBlock = 2048;  // fixed sample blocks: the partition never depends on threads
+constexpr size_t kCellCache = 64;
 
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -155,41 +156,56 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     pairs.clear();
     block_orphans[blk].clear();
     pairs.reserve(4 * (end - begin));
-    ModelGrid::Cell cell;
-    const std::vector<uint32_t>* cand = nullptr;
-    // The rows of a block revisit the cells of the row above: a small direct-mapped cache of
-    // cells saves most hash-table lookups (room_a: one cell change every four samples).
-    struct Cached {
+    // Pass 1: each valid sample's candidate list. The lookups are independent of each other,
+    // so the core overlaps their cache misses; interleaved with pass 2's work, each stalled it
+    // (room_a: the hash table's misses were a third of the neighbour pass).
+    const std::vector<uint32_t>* lists[kBlock];
+    static const std::vector<uint32_t> kNoCandidates;
+    {
       ModelGrid::Cell cell;
-      const std::vector<uint32_t>* list = nullptr;
-    };
-    Cached cache[64];
+      const std::vector<uint32_t>* cand = nullptr;
+      // The rows of a block revisit the cells of the row above: a small direct-mapped cache of
+      // cells saves some hash-table lookups (room_a: one cell change every three samples).
+      struct Cached {
+        ModelGrid::Cell cell;
+        const std::vector<uint32_t>* list = nullptr;
+      };
+      Cached cache[kCellCache];
+      for (size_t i = begin; i < end; ++i) {
+        lists[i - begin] = nullptr;  // not learned from
+        if (batch.flags && (batch.flags[i] & geometry::kSampleRejectMask)) {
+          ++block_flagged[blk];
+          continue;
+        }
+        const Eigen::Vector3f& nf = batch.normal_world[i];
+        if (!batch.position_world[i].allFinite() || !nf.allFinite() ||
+            !batch.radiance[i].allFinite() || std::abs(nf.squaredNorm() - 1.0f) > 1e-3f) {
+          ++block_nonfinite[blk];
+          continue;
+        }
+        // Neighbouring pixels mostly fall in the same cell: look it up once for a run of them.
+        const ModelGrid::Cell c = grid.CellOf(batch.position_world[i].cast<double>());
+        if (!(c == cell)) {
+          cell = c;
+          Cached& e = cache[(static_cast<uint64_t>(c.ix) * 73856093u ^
+                             static_cast<uint64_t>(c.iy) * 19349663u ^
+                             static_cast<uint64_t>(c.iz) * 83492791u) &
+                            (kCellCache - 1)];
+          if (!(e.cell == c)) e = {c, grid.Candidates(c)};
+          cand = e.list ? e.list : &kNoCandidates;
+        }
+        lists[i - begin] = cand;
+      }
+    }
+    // Pass 2: weigh them.
     for (size_t i = begin; i < end; ++i) {
-      if (batch.flags && (batch.flags[i] & geometry::kSampleRejectMask)) {
-        ++block_flagged[blk];
-        continue;
-      }
+      const std::vector<uint32_t>* cand = lists[i - begin];
+      if (!cand) continue;
       const Eigen::Vector3f& nf = batch.normal_world[i];
-      if (!batch.position_world[i].allFinite() || !nf.allFinite() ||
-          !batch.radiance[i].allFinite() || std::abs(nf.squaredNorm() - 1.0f) > 1e-3f) {
-        ++block_nonfinite[blk];
-        continue;
-      }
-      const Eigen::Vector3d x = batch.position_world[i].cast<double>();
-      const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
-      // Neighbouring pixels mostly fall in the same cell: look it up once for a run of them.
-      const ModelGrid::Cell c = grid.CellOf(x);
-      if (!(c == cell)) {
-        cell = c;
-        Cached& e = cache[(static_cast<uint64_t>(c.ix) * 73856093u ^
-                           static_cast<uint64_t>(c.iy) * 19349663u ^
-                           static_cast<uint64_t>(c.iz) * 83492791u) &
-                          63];
-        if (!(e.cell == c)) e = {c, grid.Candidates(c)};
-        cand = e.list;
-      }
+      const Eigen::Vector3f x_rel =
+          (batch.position_world[i].cast<double>() - key_origin_).cast<float>();
       bool found = false;
-      if (cand) {
+      {
         // The reach test passes about one candidate in six, in no pattern a branch predictor
         // could learn: the survivors are compacted without a branch, then weighed.
         const uint32_t* ids = cand->data();
