@@ -155,6 +155,13 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
       const uint32_t i = list[offset[L.k[l]] + L.r[l]];
       L.r[l] = L.r[l] + L.stride[l] >= L.count[l] ? L.r[l] + L.stride[l] - L.count[l]
                                                   : L.r[l] + L.stride[l];
+      {
+        // The lane's next sample, a step ahead: the stride jumps through the model's list.
+        const uint32_t i_next = list[offset[L.k[l]] + L.r[l]];
+        __builtin_prefetch(&s.position_world[i_next]);
+        __builtin_prefetch(&s.normal_world[i_next]);
+        __builtin_prefetch(&s.radiance[i_next]);
+      }
       for (int a = 0; a < 3; ++a) {
         x[a].Set(l, s.position_world[i][a]);
         nrm[a].Set(l, s.normal_world[i][a]);
