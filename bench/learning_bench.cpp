@@ -25,6 +25,7 @@
 #include "lib/geometry/surface_sampler.h"
 #include "lib/graph/process_setup.h"
 #include "lib/illum/illumination_learner.h"
+#include "lib/illum/model_replay.h"
 #include "lib/illum/sample_batch_view.h"
 #include "lib/illum/voxel_volume.h"
 #include "lib/io/calibration_io.h"
@@ -160,9 +161,11 @@ int main(int argc, char** argv) {
     }
     return m;
   };
-  std::printf("learning on %s: %zu frames, pixel stride %d, %s bandwidth, %u hw threads\n",
-              root.c_str(), cast_ms.size(), stride, adaptive ? "adaptive" : "constant",
-              std::thread::hardware_concurrency());
+  std::printf(
+      "learning on %s: %zu frames, pixel stride %d, %s bandwidth, %u hw threads, %s update "
+      "kernel\n",
+      root.c_str(), cast_ms.size(), stride, adaptive ? "adaptive" : "constant",
+      std::thread::hardware_concurrency(), illum::ReplayIsaName(illum::BestReplayIsa()));
   std::printf(
       "  ms/frame median: ray-cast %.1f, learn %.1f, ray-cast + learn %.1f; voxel-volume update "
       "%.1f (ratio learn/voxel %.1f)\n",

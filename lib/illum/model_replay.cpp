@@ -312,7 +312,9 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
 //   AVX-512 (8 lanes a vector): 1 group 21.9-22.3, 2 groups 20.6-21.3, 3 groups 24.9-25.0
 //   AVX2 (4 lanes): 1 group 29.7, 2 groups 23.2-24.7, 3 groups 25.3
 //   SSE2 (2 lanes): 1 group 64.9, 2 groups 45.6, 3 groups 41.6-42.3, 4 groups 54.0-56.4
-// More groups overlap more update chains, until the registers run out.
+// More groups overlap more update chains, until the registers run out. Elsewhere than x86-64,
+// only the 16-byte kernel is built (the compiler maps it to that target's vectors).
+#if defined(__x86_64__)
 [[gnu::target("avx512f,avx512dq,avx512vl,avx2,avx,bmi2")]] void ReplayAvx512(
     const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models, const uint32_t* list,
     const uint32_t* offset, size_t begin, size_t end) {
@@ -325,6 +327,7 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
   typedef double V __attribute__((vector_size(32)));
   ReplayKernel<V, 2>(p, s, models, list, offset, begin, end);
 }
+#endif
 void ReplaySse2(const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models,
                 const uint32_t* list, const uint32_t* offset, size_t begin, size_t end) {
   typedef double V __attribute__((vector_size(16)));
@@ -337,11 +340,16 @@ bool ReplayIsaSupported(ReplayIsa isa) {
   switch (isa) {
     case ReplayIsa::kSse2:
       return true;
+#if defined(__x86_64__)
     case ReplayIsa::kAvx2:
       return __builtin_cpu_supports("avx2");
     case ReplayIsa::kAvx512:
       return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
              __builtin_cpu_supports("avx512vl");
+#else
+    default:
+      return false;
+#endif
   }
   return false;
 }
@@ -372,11 +380,13 @@ void ReplayModels(const ReplayParams& p, const ReplaySamples& s, LocalModel* con
     throw std::invalid_argument(std::string("ReplayModels: this CPU lacks ") + ReplayIsaName(isa));
   }
   switch (isa) {
+#if defined(__x86_64__)
     case ReplayIsa::kAvx512:
       return ReplayAvx512(p, s, models, list, offset, begin, end);
     case ReplayIsa::kAvx2:
       return ReplayAvx2(p, s, models, list, offset, begin, end);
-    case ReplayIsa::kSse2:
+#endif
+    default:
       return ReplaySse2(p, s, models, list, offset, begin, end);
   }
 }
