@@ -35,11 +35,13 @@ struct IlluminationLearner::FrameScratch {
   std::vector<uint32_t> touched, offset, samples;
   std::vector<uint8_t> grew;
   std::vector<LocalModel*> records;
+  std::vector<const std::vector<uint32_t>*> orphan_lists;
 
   size_t Bytes() const {
     size_t b = new_pairs.capacity() * sizeof(Pair) +
                (touched.capacity() + offset.capacity() + samples.capacity()) * sizeof(uint32_t) +
-               grew.capacity() + records.capacity() * sizeof(LocalModel*);
+               grew.capacity() + records.capacity() * sizeof(LocalModel*) +
+               orphan_lists.capacity() * sizeof(void*);
     for (const auto& v : block_pairs) b += v.capacity() * sizeof(Pair);
     for (const auto& v : block_orphans) b += v.capacity() * sizeof(uint32_t);
     return b;
@@ -147,7 +149,10 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   block_pairs.resize(std::max(blocks, block_pairs.size()));
   block_orphans.resize(std::max(blocks, block_orphans.size()));
   std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
-  const ModelGrid& grid = *grid_;
+  // The grid this frame inserts into, copied now if a snapshot shares it: creation keeps
+  // pointers to its cell lists across insertions, which must not land in a copy made midway
+  // (it then missed the models it had just created, and created more where a snapshot was held).
+  const ModelGrid& grid = MutableGrid();
   const ReachKey* keys = keys_.data();
   constexpr size_t kNearChunk = 64;
   tbb::parallel_for(size_t{0}, blocks, [&](size_t blk) {
@@ -328,18 +333,34 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   tbb::task_group creation;
   creation.run([&] {
     const auto tc = std::chrono::steady_clock::now();
-    ModelGrid::Cell cell;
-    const std::vector<uint32_t>* cand = nullptr;
+    // The orphans' candidate lists, all looked up before any is weighed, so that the lookups'
+    // cache misses overlap (as in the neighbour pass). Cells are nodes of the grid's table, so a
+    // list stays where it is while this phase inserts (and is read afresh, grown); a cell that
+    // did not exist is looked up again when its orphan is reached.
+    auto& lists = scratch.orphan_lists;
+    lists.clear();
+    {
+      ModelGrid::Cell cell;
+      const std::vector<uint32_t>* cand = nullptr;
+      for (size_t b = 0; b < blocks; ++b) {
+        for (uint32_t i : block_orphans[b]) {
+          const ModelGrid::Cell c = grid_->CellOf(batch.position_world[i].cast<double>());
+          if (!(c == cell)) {
+            cell = c;
+            cand = grid_->Candidates(c);
+          }
+          lists.push_back(cand);
+        }
+      }
+    }
+    size_t j = 0;
     for (size_t b = 0; b < blocks; ++b) {
       for (uint32_t i : block_orphans[b]) {
         const Eigen::Vector3d x = batch.position_world[i].cast<double>();
         const Eigen::Vector3f& nf = batch.normal_world[i];
         const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
-        const ModelGrid::Cell c = grid_->CellOf(x);
-        if (!(c == cell)) {
-          cell = c;
-          cand = grid_->Candidates(c);
-        }
+        const std::vector<uint32_t>* cand = lists[j++];
+        if (!cand) cand = grid_->Candidates(grid_->CellOf(x));
         bool found = false;
         if (cand) {
           // This phase only appends new models to the lists, so they are each list's suffix:
@@ -364,9 +385,6 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
         const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
         keys_.push_back(reach_.Key(store_[id], key_origin_, params_.search_radius_m));
         Insert(id, /*fresh=*/true);
-        // A cached list stays valid (cells are nodes; the list may have grown, and is read
-        // afresh); a cell cached as empty may now exist.
-        if (!cand) cell = ModelGrid::Cell{};
         new_pairs.push_back({id, i});
         ++stats.created;
       }

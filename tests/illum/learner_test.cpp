@@ -291,6 +291,31 @@ TEST(Learner, ResultsDoNotDependOnTheThreadCount) {
   }
 }
 
+// A snapshot held while a frame is learned makes the learner copy the grid it shares
+// (copy-on-write); what the frame learns must not depend on that.
+TEST(Learner, ResultsDoNotDependOnSnapshotsBeingHeld) {
+  auto run = [](bool hold) {
+    IlluminationLearner l;
+    std::mt19937 rng(10);
+    std::shared_ptr<const IlluminationField> held;
+    for (int frame = 0; frame < 5; ++frame) {
+      if (hold) held = l.Snapshot();
+      // The plane moves on, so every frame creates models among those it finds.
+      auto s = PlaneSamples(
+          Eigen::Vector3d(0.04 * frame, 0, 0), kX, kY, 0.08, 0.003,
+          [](double u, double v) { return Grey(Pattern(u, v)); }, 0.01, rng);
+      l.LearnFrame(s.Batch());
+    }
+    return l;
+  };
+  IlluminationLearner free = run(false), held = run(true);
+  ASSERT_EQ(free.models(), held.models());
+  for (size_t i = 0; i < free.models(); ++i) {
+    ASSERT_EQ(free.model(i).x_c, held.model(i).x_c) << "model " << i;
+    ASSERT_EQ(free.model(i).rls.beta, held.model(i).rls.beta) << "model " << i;
+  }
+}
+
 TEST(Learner, SnapshotsStayConsistentWhileLearningGoesOn) {
   IlluminationLearner l;
   std::mt19937 rng(9);
