@@ -6,9 +6,58 @@
 
 namespace relume::illum {
 
-ModelGrid::ModelGrid(double cell_m) : cell_m_(cell_m) {
+ModelGrid::ModelGrid(double cell_m) : cell_m_(cell_m), table_(1024), shift_(64 - 10) {
   if (!(cell_m > 0) || !std::isfinite(cell_m))
     throw std::invalid_argument("ModelGrid: cell size must be > 0");
+}
+
+ModelGrid::ModelGrid(const ModelGrid& o)
+    : cell_m_(o.cell_m_),
+      table_(o.table_),
+      shift_(o.shift_),
+      lists_(o.lists_),
+      entries_(o.entries_) {
+  for (const auto& l : lists_) id_capacity_ += l.capacity();  // copies hold no slack
+}
+
+size_t ModelGrid::Home(uint64_t key) const {
+  // Fibonacci hashing: the key's low bits alone follow the low bits of the cell indices.
+  return static_cast<size_t>((key * 0x9E3779B97F4A7C15ULL) >> shift_);
+}
+
+const std::vector<uint32_t>* ModelGrid::Find(uint64_t key) const {
+  const size_t mask = table_.size() - 1;
+  for (size_t p = Home(key);; p = (p + 1) & mask) {
+    const Slot& s = table_[p];
+    if (s.list == 0) return nullptr;
+    if (s.key == key) return &lists_[s.list - 1];
+  }
+}
+
+std::vector<uint32_t>& ModelGrid::FindOrAdd(uint64_t key) {
+  if (2 * (lists_.size() + 1) > table_.size()) {
+    // Twice the size, every cell re-entered; the lists themselves stay where they are.
+    std::vector<Slot> old(table_.size() * 2);
+    old.swap(table_);
+    --shift_;
+    const size_t mask = table_.size() - 1;
+    for (const Slot& s : old) {
+      if (s.list == 0) continue;
+      size_t p = Home(s.key);
+      while (table_[p].list != 0) p = (p + 1) & mask;
+      table_[p] = s;
+    }
+  }
+  const size_t mask = table_.size() - 1;
+  for (size_t p = Home(key);; p = (p + 1) & mask) {
+    Slot& s = table_[p];
+    if (s.list != 0 && s.key == key) return lists_[s.list - 1];
+    if (s.list == 0) {
+      lists_.emplace_back();
+      s = {key, static_cast<uint32_t>(lists_.size())};
+      return lists_.back();
+    }
+  }
 }
 
 uint64_t ModelGrid::Key(int64_t ix, int64_t iy, int64_t iz) const {
@@ -40,7 +89,7 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eige
          iy <= static_cast<int64_t>(std::floor(hi.y())); ++iy) {
       for (int64_t iz = static_cast<int64_t>(std::floor(lo.z()));
            iz <= static_cast<int64_t>(std::floor(hi.z())); ++iz) {
-        auto& cell = cells_[Key(ix, iy, iz)];
+        auto& cell = FindOrAdd(Key(ix, iy, iz));
         if (!fresh) {
           // Re-insertion after a bandwidth grew: a model is listed once per cell.
           if (!cell.empty() && cell.back() == id) continue;
@@ -48,7 +97,9 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eige
           for (uint32_t m : cell) present |= m == id;
           if (present) continue;
         }
+        const size_t capacity = cell.capacity();
         cell.push_back(id);
+        id_capacity_ += cell.capacity() - capacity;
         ++entries_;
       }
     }
@@ -62,8 +113,7 @@ ModelGrid::Cell ModelGrid::CellOf(const Eigen::Vector3d& x) const {
 }
 
 const std::vector<uint32_t>* ModelGrid::Candidates(const Cell& c) const {
-  auto it = cells_.find(Key(c.ix, c.iy, c.iz));
-  return it == cells_.end() ? nullptr : &it->second;
+  return Find(Key(c.ix, c.iy, c.iz));
 }
 
 const std::vector<uint32_t>* ModelGrid::Candidates(const Eigen::Vector3d& x) const {
@@ -71,10 +121,9 @@ const std::vector<uint32_t>* ModelGrid::Candidates(const Eigen::Vector3d& x) con
 }
 
 size_t ModelGrid::MemoryBytes() const {
-  // Table buckets, nodes (key, vector header, allocator overhead) and the id lists.
-  return cells_.bucket_count() * sizeof(void*) +
-         cells_.size() * (sizeof(uint64_t) + sizeof(std::vector<uint32_t>) + 16) +
-         entries_ * sizeof(uint32_t);
+  // The table, the list headers and the id lists (with their unused capacity).
+  return table_.capacity() * sizeof(Slot) + lists_.size() * sizeof(std::vector<uint32_t>) +
+         id_capacity_ * sizeof(uint32_t);
 }
 
 }  // namespace relume::illum

@@ -4,9 +4,15 @@
 // search radius, no 27-cell walk. Insertion is O(cells touched) while learning goes on. Hash
 // collisions only merge candidate lists; every candidate is still weighed, so they cost time, not
 // correctness. (FLANN's incremental kd-tree was measured against it: bench/index_bench.)
+//
+// The table is open addressing with linear probing, 16 bytes a slot, the lists in a deque: a
+// lookup is one probe into one flat array, where std::unordered_map took a bucket, a node
+// before it and the node (the neighbour pass's hash lookups were a third of its time), and a
+// list stays where it is as the table grows, so a caller may hold its pointer across
+// insertions.
 
 #include <cstdint>
-#include <unordered_map>
+#include <deque>
 #include <vector>
 
 #include <Eigen/Core>
@@ -16,6 +22,8 @@ namespace relume::illum {
 class ModelGrid {
  public:
   explicit ModelGrid(double cell_m);
+  ModelGrid(const ModelGrid& other);  // a snapshot's copy-on-write
+  ModelGrid& operator=(const ModelGrid&) = delete;
   double cell_m() const { return cell_m_; }
 
   // Enters the model in every cell its support's bounding box overlaps: a sphere of radius_m ...
@@ -34,16 +42,26 @@ class ModelGrid {
   };
   Cell CellOf(const Eigen::Vector3d& x) const;
   const std::vector<uint32_t>* Candidates(const Cell& c) const;
-  size_t cells() const { return cells_.size(); }
+  size_t cells() const { return lists_.size(); }
   size_t entries() const { return entries_; }
   size_t MemoryBytes() const;
 
  private:
   uint64_t Key(int64_t ix, int64_t iy, int64_t iz) const;
   void InsertBox(uint32_t id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool fresh);
+  struct Slot {
+    uint64_t key = 0;
+    uint32_t list = 0;  // index into lists_ plus one; 0: empty
+  };
+  size_t Home(uint64_t key) const;
+  const std::vector<uint32_t>* Find(uint64_t key) const;
+  std::vector<uint32_t>& FindOrAdd(uint64_t key);
   double cell_m_;
-  std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;
+  std::vector<Slot> table_;  // a power of two, at most half full
+  int shift_;                // 64 - log2(table_.size())
+  std::deque<std::vector<uint32_t>> lists_;
   size_t entries_ = 0;
+  size_t id_capacity_ = 0;  // the lists' capacities, summed
 };
 
 }  // namespace relume::illum
