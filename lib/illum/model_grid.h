@@ -1,9 +1,10 @@
 #pragma once
 // ModelGrid: the neighbour index over model centres, a hashed uniform grid. A model is entered in
 // every cell its support sphere overlaps, so a query reads the one cell its point falls in: no
-// search radius, no 27-cell walk. Insertion is O(cells touched) while learning goes on. Hash
-// collisions only merge candidate lists; every candidate is still weighed, so they cost time, not
-// correctness. (FLANN's incremental kd-tree was measured against it: bench/index_bench.)
+// search radius, no 27-cell walk. Insertion is O(cells touched) while learning goes on. A cell
+// is known by a 64-bit hash of its indices: two cells colliding would merge their lists
+// (every candidate is still weighed), with a probability of about 2^-64 a pair. (FLANN's
+// incremental kd-tree was measured against it: bench/index_bench.)
 //
 // The table is open addressing with linear probing, 16 bytes a slot, the lists in a deque: a
 // lookup is one probe into one flat array, where std::unordered_map took a bucket, a node

@@ -1,0 +1,82 @@
+// ModelGrid against a brute-force answer: every model whose support box holds a point is among
+// the point's candidates, through the table's growth.
+#include "lib/illum/model_grid.h"
+
+#include <algorithm>
+#include <random>
+
+#include <gtest/gtest.h>
+
+namespace relume::illum {
+namespace {
+
+struct Disc {
+  Eigen::Vector3d c, n;
+  double r, d;
+  // The box InsertDisc enters: c -+ r sqrt(1 - n_i^2) + d |n_i| per axis.
+  bool BoxHolds(const Eigen::Vector3d& x) const {
+    for (int i = 0; i < 3; ++i) {
+      const double e = r * std::sqrt(std::max(0.0, 1.0 - n[i] * n[i])) + d * std::abs(n[i]);
+      if (x[i] < c[i] - e || x[i] > c[i] + e) return false;
+    }
+    return true;
+  }
+};
+
+TEST(ModelGrid, CandidatesHoldEveryModelWhoseSupportHoldsThePointThroughGrowth) {
+  const double cell_m = 0.03;
+  ModelGrid grid(cell_m);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> U(-1, 1);
+  std::vector<Disc> discs;
+  // A pointer taken early must stay valid, and show what later insertions add to its cell.
+  const Eigen::Vector3d probe(0.001, 0.002, 0.003);
+  grid.InsertDisc(0, probe, Eigen::Vector3d::UnitZ(), 0.001, 0.0005, true);
+  discs.push_back({probe, Eigen::Vector3d::UnitZ(), 0.001, 0.0005});
+  const std::vector<uint32_t>* early = grid.Candidates(probe);
+  ASSERT_NE(early, nullptr);
+  // Enough models over a 2 m cube for several thousand cells: the table (1024 slots at first)
+  // doubles several times.
+  for (uint32_t id = 1; id < 20000; ++id) {
+    const Eigen::Vector3d c(U(rng), U(rng), U(rng));
+    const Eigen::Vector3d n = Eigen::Vector3d(U(rng), U(rng), U(rng)).normalized();
+    const double r = 0.005 + 0.02 * (U(rng) + 1), d = 0.3 * r;
+    grid.InsertDisc(id, c, n, r, d, true);
+    discs.push_back({c, n, r, d});
+  }
+  grid.InsertDisc(20000, probe, Eigen::Vector3d::UnitX(), 0.002, 0.001, true);
+  discs.push_back({probe, Eigen::Vector3d::UnitX(), 0.002, 0.001});
+  EXPECT_GT(grid.cells(), 8000u);
+  EXPECT_EQ(grid.Candidates(probe), early);
+  EXPECT_EQ(early->back(), 20000u);
+  // Re-inserting a listed model adds nothing.
+  const size_t entries = grid.entries();
+  grid.InsertDisc(20000, probe, Eigen::Vector3d::UnitX(), 0.002, 0.001);
+  EXPECT_EQ(grid.entries(), entries);
+
+  const ModelGrid copy(grid);
+  int checked = 0;
+  for (int q = 0; q < 3000; ++q) {
+    const Eigen::Vector3d x(U(rng), U(rng), U(rng));
+    const std::vector<uint32_t>* cand = grid.Candidates(x);
+    const std::vector<uint32_t>* copied = copy.Candidates(x);
+    ASSERT_EQ(cand == nullptr, copied == nullptr);
+    if (cand) {
+      EXPECT_EQ(*cand, *copied);
+      std::vector<uint32_t> sorted = *cand;
+      std::sort(sorted.begin(), sorted.end());
+      EXPECT_EQ(std::adjacent_find(sorted.begin(), sorted.end()), sorted.end()) << "duplicate";
+    }
+    for (uint32_t id = 0; id < discs.size(); ++id) {
+      if (!discs[id].BoxHolds(x)) continue;
+      ++checked;
+      ASSERT_NE(cand, nullptr) << "query " << q;
+      EXPECT_NE(std::find(cand->begin(), cand->end(), id), cand->end())
+          << "query " << q << " misses model " << id;
+    }
+  }
+  EXPECT_GT(checked, 100);  // the queries did land in supports
+}
+
+}  // namespace
+}  // namespace relume::illum
