@@ -240,7 +240,11 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
     L.lambda = SelectLanes(ok, tau * L.lambda + lambda_step, L.lambda);
     L.updates = L.updates - ok;
 
-    // Change detection (see the reference below for why), then UpdateBandwidth's arithmetic.
+    // Change detection, then UpdateBandwidth's arithmetic. A surprise is an a-priori error far
+    // above the model's error level: not noise the model knows, so it moves neither b nor the
+    // level it is judged against (else the level would catch up within a dozen samples, before
+    // a run could complete, and the large errors of a light change would read as detail and
+    // shrink b).
     const D e_sq = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
     const D E_level = SelectLanes(L.E < bp.error_floor, D::Splat(bp.error_floor), L.E);
     const M surprise = ok & change_on & (L.n >= min_samples) & (e_sq > p.change_ratio * E_level);
@@ -250,7 +254,9 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
                               SelectLanes(heavy & ~surprise, none, L.surprises));
     const M reset = counted & (L.surprises >= static_cast<int64_t>(p.change_run));
     if (Any(reset)) {
-      // The light here changed: covariance resetting.
+      // The light here changed: covariance resetting. A forgetting factor alone would keep a
+      // fixed share of the old evidence (prod lambda_k converges), so the estimate would stall
+      // short of the new value.
       for (int q = 0; q < 6; ++q) {
         L.P[q] =
             SelectLanes(reset, D::Splat((q == 0 || q == 3 || q == 5) ? rp.p_initial : 0), L.P[q]);
