@@ -55,8 +55,8 @@ struct LocalModel {
   double PlaneDistance(const Eigen::Vector3d& x) const { return N_c.cast<double>().dot(x - x_c); }
   // Gated weight of a sample at x with normal n; *xbar (if given) gets its tangent coordinates
   // when the weight is not gated to 0. Written out in double, left to right, with
-  // ExpNonPositive: ReplayModels (model_replay.h) repeats this arithmetic for eight models in
-  // one vector, and is tested to agree to the bit.
+  // ExpNonPositive: ReplayModels (model_replay.h) repeats this arithmetic for many models at
+  // once, one per vector lane, and is tested to agree to the bit.
   double Weight(const Eigen::Vector3d& x, const Eigen::Vector3f& n, const WeightGate& gate,
                 double cos_max_angle, Eigen::Vector2d* xbar = nullptr) const {
     const double nd = double{N_c[0]} * n[0] + double{N_c[1]} * n[1] + double{N_c[2]} * n[2];
