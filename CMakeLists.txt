@@ -23,7 +23,6 @@ find_package(CLI11 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(PkgConfig REQUIRED)
-find_package(X11 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(assimp REQUIRED)
@@ -35,7 +34,12 @@ check_include_file_cxx(linux/videodev2.h RELUME_HAVE_V4L2_HEADERS)
 option(RELUME_WITH_V4L2 "Build the V4L2 capture node" ${RELUME_HAVE_V4L2_HEADERS})
 pkg_check_modules(LIBCAMERA IMPORTED_TARGET libcamera)
 option(RELUME_WITH_LIBCAMERA "Build the libcamera capture node" ${LIBCAMERA_FOUND})
-message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_WITH_LIBCAMERA}")
+# The viewer is the only user of X11 (it checks the display before HighGUI, which aborts without
+# one); a headless rig builds without it.
+find_package(X11)
+option(RELUME_WITH_VIEWER "Build the viewer node (needs X11)" ${X11_FOUND})
+message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_WITH_LIBCAMERA}, "
+               "viewer node ${RELUME_WITH_VIEWER}")
 
 # ---- lib/: algorithms, no graph knowledge except lib/graph itself ----
 add_library(relume_lib STATIC
@@ -81,7 +85,6 @@ add_library(relume_lib STATIC
   lib/render/virtual_scene.cpp
   lib/io/camera_response.cpp
   lib/io/color_linearizer.cpp
-  lib/io/display.cpp
   lib/io/image_file.cpp
   lib/io/pixel_formats.cpp
   lib/io/rgbd_dataset.cpp
@@ -97,7 +100,7 @@ set_source_files_properties(lib/illum/model_replay.cpp PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 target_include_directories(relume_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(relume_lib PUBLIC
-  X11::X11 embree TBB::tbb Ceres::ceres assimp::assimp ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+  embree TBB::tbb Ceres::ceres assimp::assimp ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 target_include_directories(relume_lib PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 # ---- nodes/: one folder per node; an object library keeps their registrations ----
@@ -112,7 +115,6 @@ set(RELUME_NODE_SOURCES
   nodes/sim_camera/sim_camera.cpp
   nodes/test_pattern_camera/test_pattern_camera.cpp
   nodes/trajectory_writer/trajectory_writer.cpp
-  nodes/viewer/viewer.cpp
   nodes/virtual_scene_loader/virtual_scene_loader.cpp
 )
 if(RELUME_WITH_V4L2)
@@ -123,6 +125,11 @@ if(RELUME_WITH_LIBCAMERA)
   target_sources(relume_lib PRIVATE lib/io/libcamera_capture.cpp)
   target_link_libraries(relume_lib PUBLIC PkgConfig::LIBCAMERA)
   list(APPEND RELUME_NODE_SOURCES nodes/libcamera_camera/libcamera_camera.cpp)
+endif()
+if(RELUME_WITH_VIEWER)
+  target_sources(relume_lib PRIVATE lib/io/display.cpp)
+  target_link_libraries(relume_lib PUBLIC X11::X11)
+  list(APPEND RELUME_NODE_SOURCES nodes/viewer/viewer.cpp)
 endif()
 add_library(relume_nodes OBJECT ${RELUME_NODE_SOURCES})
 target_link_libraries(relume_nodes PUBLIC relume_lib)

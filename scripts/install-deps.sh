@@ -7,10 +7,12 @@ required=(
   build-essential cmake pkg-config git
   libopencv-dev libyaml-cpp-dev libeigen3-dev nlohmann-json3-dev libcli11-dev
   libembree-dev libtbb-dev libceres-dev libflann-dev libglm-dev libopenexr-dev libassimp-dev
-  libgtest-dev libgmock-dev libbenchmark-dev xvfb gnuplot-nox
+  libgtest-dev libgmock-dev libbenchmark-dev gnuplot-nox
 )
-# Optional hardware back-ends: installed when the archive has them, never fatal.
-optional=(libv4l-dev libcamera-dev)
+# Optional nodes' packages (V4L2, libcamera, the X11 viewer and the Xvfb its test runs under):
+# installed when the archive has them, never fatal; the build leaves out a node whose package is
+# absent, and its tests skip.
+optional=(libv4l-dev libcamera-dev libx11-dev xvfb)
 
 missing=()
 for p in "${required[@]}" "${optional[@]}"; do

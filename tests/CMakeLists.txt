@@ -28,8 +28,10 @@ if(RELUME_WITH_LIBCAMERA)
 endif()
 target_link_libraries(io_tests PRIVATE relume_nodes)
 
-relume_test(viewer_tests io/viewer_test.cpp)
-target_link_libraries(viewer_tests PRIVATE relume_nodes X11::X11)
+if(RELUME_WITH_VIEWER)
+  relume_test(viewer_tests io/viewer_test.cpp)
+  target_link_libraries(viewer_tests PRIVATE relume_nodes X11::X11)
+endif()
 
 add_library(relume_test_scenes_t OBJECT geometry/scenes.cpp)
 target_link_libraries(relume_test_scenes_t PUBLIC relume_lib)
