@@ -162,10 +162,12 @@ for i in 0 1; do
   log="$work/logs/command-$((i + 1)).log"
   say "command $((i + 1)): $cmd (log: $log)"
   t0=$(date +%s)
-  set +e
+  # In the background, so that a signal runs the trap at once rather than after the command.
   chroot "$root" /usr/bin/env -i HOME=/root TERM=dumb LANG=C.UTF-8 \
     PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
-    /bin/bash -c "cd /root/relume && $cmd" >"$log" 2>&1
+    /bin/bash -c "cd /root/relume && $cmd" >"$log" 2>&1 &
+  set +e
+  wait $!
   rc=$?
   set -e
   dt=$(($(date +%s) - t0))
