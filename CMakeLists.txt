@@ -41,10 +41,65 @@ option(RELUME_WITH_VIEWER "Build the viewer node (needs X11)" ${X11_FOUND})
 message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_WITH_LIBCAMERA}, "
                "viewer node ${RELUME_WITH_VIEWER}")
 
-# ---- lib/: algorithms, no graph knowledge except lib/graph itself ----
-add_library(relume_lib STATIC
-  lib/eval/scoring.cpp
+# ---- The layers: one library each, lowest first. Each links only the layers below it that
+# cmake/check_layers.cmake allows, and its third-party libraries PRIVATE wherever its headers do
+# not expose them; that script, run before anything compiles, rejects an #include that crosses
+# the layers the wrong way. ----
+file(GLOB_RECURSE RELUME_LAYERED_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_SOURCE_DIR}/lib/*.h ${CMAKE_SOURCE_DIR}/lib/*.cpp ${CMAKE_SOURCE_DIR}/msgs/*.h
+  ${CMAKE_SOURCE_DIR}/msgs/*.cpp ${CMAKE_SOURCE_DIR}/nodes/*.h ${CMAKE_SOURCE_DIR}/nodes/*.cpp
+  ${CMAKE_SOURCE_DIR}/apps/*.h ${CMAKE_SOURCE_DIR}/apps/*.cpp)
+add_custom_command(
+  OUTPUT ${CMAKE_BINARY_DIR}/layers.checked
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake
+  COMMAND ${CMAKE_COMMAND} -E touch ${CMAKE_BINARY_DIR}/layers.checked
+  DEPENDS ${RELUME_LAYERED_SOURCES} ${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake
+  COMMENT "Checking that no #include crosses the layers the wrong way")
+add_custom_target(relume_layer_check DEPENDS ${CMAKE_BINARY_DIR}/layers.checked)
+
+function(relume_layer name)
+  add_library(${name} STATIC ${ARGN})
+  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+  add_dependencies(${name} relume_layer_check)
+endfunction()
+
+# lib/core: plain types, the calibration, the radiance-field interface.
+relume_layer(relume_core lib/core/camera_response.cpp lib/core/material.cpp)
+target_link_libraries(relume_core PUBLIC Eigen3::Eigen)
+
+# msgs/: the message types.
+relume_layer(relume_msgs msgs/image_msg.cpp msgs/pose_stamped.cpp)
+target_link_libraries(relume_msgs PUBLIC relume_core opencv_core nlohmann_json::nlohmann_json)
+
+# lib/graph: the runtime (queues, nodes, launch files, executor); it knows no message type.
+relume_layer(relume_graph
+  lib/graph/executor.cpp
+  lib/graph/graph.cpp
+  lib/graph/launch_file.cpp
+  lib/graph/message_queue.cpp
+  lib/graph/node.cpp
+  lib/graph/node_registry.cpp
+  lib/graph/param.cpp
+  lib/graph/port.cpp
+  lib/graph/process_setup.cpp)
+target_link_libraries(relume_graph PUBLIC relume_core yaml-cpp nlohmann_json::nlohmann_json
+                      Threads::Threads)
+
+# lib/io: calibration, colour, datasets, images, capture.
+relume_layer(relume_io
+  lib/io/calibration_io.cpp
+  lib/io/color_linearizer.cpp
+  lib/io/image_file.cpp
+  lib/io/pixel_formats.cpp
+  lib/io/rgbd_dataset.cpp
+  lib/io/test_pattern.cpp
+  lib/io/tum_writer.cpp)
+target_link_libraries(relume_io PUBLIC relume_core opencv_core opencv_imgproc opencv_imgcodecs)
+
+# lib/geometry: meshes, Embree, ray-casting, tracking.
+relume_layer(relume_geometry
   lib/geometry/embree_scene.cpp
+  lib/geometry/frame_sampler.cpp
   lib/geometry/frame_tracker.cpp
   lib/geometry/mesh_icp.cpp
   lib/geometry/mesh_io.cpp
@@ -52,8 +107,12 @@ add_library(relume_lib STATIC
   lib/geometry/primitive_meshes.cpp
   lib/geometry/relocalizer.cpp
   lib/geometry/surface_sampler.cpp
-  lib/geometry/trajectory_metrics.cpp
-  lib/graph/executor.cpp
+  lib/geometry/trajectory_metrics.cpp)
+target_link_libraries(relume_geometry PUBLIC relume_io
+                      PRIVATE embree assimp::assimp TBB::tbb opencv_calib3d)
+
+# lib/illum: the local linear models and the voxel baseline.
+relume_layer(relume_illum
   lib/illum/illumination_field.cpp
   lib/illum/illumination_learner.cpp
   lib/illum/local_model.cpp
@@ -62,46 +121,53 @@ add_library(relume_lib STATIC
   lib/illum/model_replay.cpp
   lib/illum/model_store.cpp
   lib/illum/rls.cpp
-  lib/illum/voxel_volume.cpp
-  lib/graph/graph.cpp
-  lib/graph/launch_file.cpp
-  lib/graph/message_queue.cpp
-  lib/graph/node.cpp
-  lib/graph/node_registry.cpp
-  lib/graph/param.cpp
-  lib/graph/port.cpp
-  lib/graph/process_setup.cpp
-  lib/io/calibration_io.cpp
-  lib/render/ar_renderer.cpp
-  lib/render/ar_scene.cpp
-  lib/render/compositor.cpp
-  lib/render/denoiser.cpp
-  lib/render/differential_renderer.cpp
-  lib/render/sim_path_tracer.cpp
-  lib/render/sim_scene.cpp
-  lib/render/distant_radiance.cpp
-  lib/render/hdr_fit.cpp
-  lib/render/material.cpp
-  lib/render/virtual_scene.cpp
-  lib/io/camera_response.cpp
-  lib/io/color_linearizer.cpp
-  lib/io/image_file.cpp
-  lib/io/pixel_formats.cpp
-  lib/io/rgbd_dataset.cpp
-  lib/io/test_pattern.cpp
-  lib/io/tum_writer.cpp
-  msgs/image_msg.cpp
-  msgs/pose_stamped.cpp
-)
+  lib/illum/voxel_volume.cpp)
+target_link_libraries(relume_illum PUBLIC relume_core PRIVATE TBB::tbb)
 # The lockstep replay must agree to the bit with the one-model-at-a-time definition: no fused
 # multiply-adds (on a target with FMA, GCC would fuse some and not others). Its lane vectors
 # are wider than SSE2 registers, which only changes how they would be passed, never done here.
 set_source_files_properties(lib/illum/model_replay.cpp PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
-target_include_directories(relume_lib PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(relume_lib PUBLIC
-  embree TBB::tbb Ceres::ceres assimp::assimp ${OpenCV_LIBS} yaml-cpp Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
-target_include_directories(relume_lib PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+# lib/render: virtual objects, the differential path tracer, HDR fit, denoiser, the sim camera.
+relume_layer(relume_render
+  lib/render/ar_renderer.cpp
+  lib/render/ar_scene.cpp
+  lib/render/bsdf.cpp
+  lib/render/compositor.cpp
+  lib/render/denoiser.cpp
+  lib/render/differential_renderer.cpp
+  lib/render/distant_radiance.cpp
+  lib/render/hdr_fit.cpp
+  lib/render/sim_path_tracer.cpp
+  lib/render/sim_scene.cpp
+  lib/render/virtual_scene.cpp)
+target_link_libraries(relume_render PUBLIC relume_illum relume_geometry
+                      PRIVATE Ceres::ceres embree TBB::tbb yaml-cpp nlohmann_json::nlohmann_json
+                      opencv_calib3d)
+
+# lib/eval: scoring against held-out views, and the report.
+relume_layer(relume_eval lib/eval/scoring.cpp)
+target_link_libraries(relume_eval PUBLIC relume_render nlohmann_json::nlohmann_json
+                      PRIVATE TBB::tbb)
+
+# Optional back-ends of lib/io.
+if(RELUME_WITH_V4L2)
+  target_sources(relume_io PRIVATE lib/io/v4l2_capture.cpp)
+endif()
+if(RELUME_WITH_LIBCAMERA)
+  target_sources(relume_io PRIVATE lib/io/libcamera_capture.cpp)
+  target_link_libraries(relume_io PRIVATE PkgConfig::LIBCAMERA)
+endif()
+if(RELUME_WITH_VIEWER)
+  target_sources(relume_io PRIVATE lib/io/display.cpp)
+  target_link_libraries(relume_io PRIVATE X11::X11)
+endif()
+
+# Everything in lib/ and msgs/, for the nodes, tests and benchmarks.
+add_library(relume_lib INTERFACE)
+target_link_libraries(relume_lib INTERFACE relume_eval relume_render relume_illum relume_geometry
+                      relume_io relume_graph relume_msgs relume_core)
 
 # ---- nodes/: one folder per node; an object library keeps their registrations ----
 set(RELUME_NODE_SOURCES
@@ -118,21 +184,17 @@ set(RELUME_NODE_SOURCES
   nodes/virtual_scene_loader/virtual_scene_loader.cpp
 )
 if(RELUME_WITH_V4L2)
-  target_sources(relume_lib PRIVATE lib/io/v4l2_capture.cpp)
   list(APPEND RELUME_NODE_SOURCES nodes/v4l2_camera/v4l2_camera.cpp)
 endif()
 if(RELUME_WITH_LIBCAMERA)
-  target_sources(relume_lib PRIVATE lib/io/libcamera_capture.cpp)
-  target_link_libraries(relume_lib PUBLIC PkgConfig::LIBCAMERA)
   list(APPEND RELUME_NODE_SOURCES nodes/libcamera_camera/libcamera_camera.cpp)
 endif()
 if(RELUME_WITH_VIEWER)
-  target_sources(relume_lib PRIVATE lib/io/display.cpp)
-  target_link_libraries(relume_lib PUBLIC X11::X11)
   list(APPEND RELUME_NODE_SOURCES nodes/viewer/viewer.cpp)
 endif()
 add_library(relume_nodes OBJECT ${RELUME_NODE_SOURCES})
-target_link_libraries(relume_nodes PUBLIC relume_lib)
+target_link_libraries(relume_nodes PUBLIC relume_lib opencv_highgui)
+add_dependencies(relume_nodes relume_layer_check)
 
 # ---- apps/relume: the CLI ----
 add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp)

@@ -48,8 +48,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   io::RgbdDataset ds = io::OpenRgbdDataset(root);
-  const io::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
-  auto mesh = std::make_shared<const geometry::TriangleMesh>(
+  const core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
+  auto mesh = std::make_shared<const core::TriangleMesh>(
       geometry::LoadMesh((fs::path(root) / "mesh" / "scene.ply").string()));
   auto device = std::make_shared<const geometry::EmbreeDevice>();
   geometry::EmbreeScene room(device);
@@ -66,10 +66,10 @@ int main(int argc, char** argv) {
     const auto s = geometry::SampleSurface(room, rays, lin, *f.world_from_camera, im.color_bgr8,
                                            im.depth_raw, calib.depth_scale, {});
     const illum::SampleBatch b =
-        illum::BatchView(s, f.world_from_camera->translation(), calib.intrinsics.fx);
+        illum::BatchView(s);
     learner.LearnFrame(b);
   }
-  std::shared_ptr<const illum::RadianceField> field = learner.Snapshot();
+  std::shared_ptr<const core::RadianceField> field = learner.Snapshot();
   const auto objects =
       render::LoadVirtualScene((fs::path(root) / "virtual" / "objects.json").string());
   nlohmann::json views;

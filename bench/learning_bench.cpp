@@ -21,7 +21,7 @@
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/geometry/sample_flags.h"
+#include "lib/core/sample_flags.h"
 #include "lib/geometry/surface_sampler.h"
 #include "lib/graph/process_setup.h"
 #include "lib/illum/illumination_learner.h"
@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   io::RgbdDataset ds = io::OpenRgbdDataset(root);
-  io::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
+  core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
   auto device = std::make_shared<const geometry::EmbreeDevice>();
   geometry::EmbreeScene scene(device);
   scene.AddMesh(geometry::LoadMesh((fs::path(root) / "mesh" / "scene.ply").string()));
@@ -83,12 +83,12 @@ int main(int argc, char** argv) {
     io::FrameImages im =
         io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
     auto t0 = Clock::now();
-    geometry::SurfaceSampleSet s =
+    core::SurfaceSampleSet s =
         geometry::SampleSurface(scene, table, lin, *f.world_from_camera, im.color_bgr8,
                                 im.depth_raw, calib.depth_scale, sp);
     cast_ms.push_back(Ms(t0));
     const illum::SampleBatch b =
-        illum::BatchView(s, f.world_from_camera->translation(), calib.intrinsics.fx);
+        illum::BatchView(s);
     t0 = Clock::now();
     const illum::LearnStats st = learner.LearnFrame(b);
     learn_ms.push_back(Ms(t0));
@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
     t0 = Clock::now();
     for (auto& v : voxels) {
       for (size_t i = 0; i < s.size(); ++i) {
-        if (!(s.flags[i] & geometry::kSampleRejectMask))
+        if (!(s.flags[i] & core::kSampleRejectMask))
           v.Add(s.position_world[i], s.radiance_linear[i]);
       }
     }
@@ -129,7 +129,7 @@ int main(int argc, char** argv) {
     std::vector<geometry::Ray> rays;
     std::vector<geometry::Hit> hits;
     geometry::CastPixelRays(scene, table, T, pixels, &rays, &hits);
-    auto score = [&](const illum::RadianceField& field_or_voxels) {
+    auto score = [&](const core::RadianceField& field_or_voxels) {
       double sq = 0;
       size_t valid = 0, covered = 0;
       for (size_t i = 0; i < pixels.size(); ++i) {

@@ -33,12 +33,12 @@ int main(int argc, char** argv) {
   // RELUME_DEFAULT_MALLOC=1 measures the cost of glibc's defaults (see process_setup.h).
   if (!std::getenv("RELUME_DEFAULT_MALLOC")) graph::ConfigureProcessForStreaming();
   const int frames = argc > 2 ? std::atoi(argv[2]) : 30;
-  geometry::TriangleMesh mesh = argc > 1 ? geometry::LoadMesh(argv[1]) : test::FurnishedRoom();
+  core::TriangleMesh mesh = argc > 1 ? geometry::LoadMesh(argv[1]) : test::FurnishedRoom();
   auto device = std::make_shared<const geometry::EmbreeDevice>();
   geometry::EmbreeScene scene(device);
   scene.AddMesh(mesh);
   scene.Commit();
-  io::CameraCalibration calib;
+  core::CameraCalibration calib;
   calib.intrinsics = {640, 480, 426.67, 426.67, 319.5, 239.5, {}};
   geometry::PixelRayTable table(calib.intrinsics);
   io::ColorLinearizer lin(calib);

@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   io::RgbdDataset ds = io::OpenRgbdDataset(root);
-  io::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
+  core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
   auto scene =
       std::make_shared<geometry::EmbreeScene>(std::make_shared<const geometry::EmbreeDevice>());
   scene->AddMesh(geometry::LoadMesh((fs::path(root) / "mesh" / "scene.ply").string()));

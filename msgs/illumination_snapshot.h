@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <memory>
 
-#include "lib/illum/radiance_field.h"
+#include "lib/core/radiance_field.h"
 #include "msgs/header.h"
 
 namespace relume::msgs {
@@ -15,7 +15,7 @@ struct IlluminationSnapshot {
   static constexpr const char* kTypeName = "IlluminationSnapshot";
   Header header;  // stamp of the last frame learned from
   uint64_t version = 0;
-  std::shared_ptr<const illum::RadianceField> field;
+  std::shared_ptr<const core::RadianceField> field;
 };
 
 }  // namespace relume::msgs

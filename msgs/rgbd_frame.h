@@ -1,13 +1,13 @@
 #pragma once
 // RgbdFrame: one colour image and its registered depth map, as the sensor encoded them.
 // The colour stays in camera code values; linear radiance is made in one place only,
-// io::CameraResponse, from the calibration carried here.
+// io::ColorLinearizer, from the calibration carried here.
 
 #include <memory>
 
 #include <opencv2/core.hpp>
 
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 #include "msgs/header.h"
 
 namespace relume::msgs {
@@ -21,7 +21,7 @@ struct RgbdFrame {
   // 0 means no reading. May be empty when the source has no depth.
   cv::Mat depth_raw;
   // Shared by every frame of a stream: intrinsics, response, exposure, depth scale.
-  std::shared_ptr<const io::CameraCalibration> calibration;
+  std::shared_ptr<const core::CameraCalibration> calibration;
 };
 
 }  // namespace relume::msgs

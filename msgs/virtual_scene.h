@@ -1,10 +1,11 @@
 #pragma once
-// VirtualScene: the virtual objects to insert, in the world frame (lib/render/virtual_scene.h).
+// VirtualScene: the virtual objects to insert, in the world frame (lib/core/virtual_object.h;
+// lib/render/virtual_scene.h reads them from files).
 // A new message means the objects were placed anew.
 
 #include <vector>
 
-#include "lib/render/virtual_scene.h"
+#include "lib/core/virtual_object.h"
 #include "msgs/header.h"
 
 namespace relume::msgs {
@@ -13,7 +14,7 @@ struct VirtualScene {
   static constexpr const char* kTypeName = "VirtualScene";
   Header header;
   std::string source;  // file it came from, for messages
-  std::vector<render::VirtualObject> objects;
+  std::vector<core::VirtualObject> objects;
 };
 
 }  // namespace relume::msgs

@@ -20,7 +20,7 @@
 #include "lib/geometry/frame_tracker.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/geometry/sample_flags.h"
+#include "lib/core/sample_flags.h"
 #include "lib/geometry/surface_sampler.h"
 #include "lib/graph/process_setup.h"
 #include "lib/illum/illumination_learner.h"
@@ -198,9 +198,9 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
     throw InputError("the dataset lacks " + (root / "groundtruth.txt").string() +
                      " (ground-truth poses; or pass tracker=mesh_icp)");
   }
-  const io::CameraCalibration calib = io::LoadCalibration(calib_path);
+  const core::CameraCalibration calib = io::LoadCalibration(calib_path);
   const io::ColorLinearizer lin(calib);
-  auto room_mesh = std::make_shared<const geometry::TriangleMesh>(geometry::LoadMesh(mesh_path));
+  auto room_mesh = std::make_shared<const core::TriangleMesh>(geometry::LoadMesh(mesh_path));
   auto device = std::make_shared<const geometry::EmbreeDevice>();
   geometry::EmbreeScene room(device);
   room.AddMesh(*room_mesh);
@@ -276,7 +276,7 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
     voxel_names.push_back("voxels_" +
                           std::to_string(static_cast<int>(std::lround(v.voxel_m() * 1000))) + "mm");
   }
-  auto score_views = [&](const illum::RadianceField& f) {
+  auto score_views = [&](const core::RadianceField& f) {
     std::vector<double> psnr;
     for (const View& v : views) {
       psnr.push_back(eval::ScoreEstimate(eval::RenderEstimate(room, rays, v.world_from_camera, f),
@@ -319,10 +319,10 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       }
       used_pose[k] = pose;
       const auto t0 = Clock::now();
-      const geometry::SurfaceSampleSet s = geometry::SampleSurface(
+      const core::SurfaceSampleSet s = geometry::SampleSurface(
           room, rays, lin, *pose, im.color_bgr8, im.depth_raw, calib.depth_scale, sp);
       const double cast_ms = Ms(t0);
-      const illum::SampleBatch b = illum::BatchView(s, pose->translation(), calib.intrinsics.fx);
+      const illum::SampleBatch b = illum::BatchView(s);
       for (auto& r : runs) {
         const auto t1 = Clock::now();
         r.learner->LearnFrame(b);
@@ -333,7 +333,7 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
       const auto t2 = Clock::now();
       for (auto& v : voxels) {
         for (size_t i = 0; i < s.size(); ++i) {
-          if (!(s.flags[i] & geometry::kSampleRejectMask))
+          if (!(s.flags[i] & core::kSampleRejectMask))
             v.Add(s.position_world[i], s.radiance_linear[i]);
         }
       }
@@ -374,10 +374,10 @@ int Run(const std::string& dataset_dir, const std::string& out_dir,
           if (!used_pose[k2]) continue;
           const io::FrameImages im = io::LoadFrameImages(
               *frames[k2], ds.layout, calib.intrinsics.width, calib.intrinsics.height);
-          const geometry::SurfaceSampleSet s = geometry::SampleSurface(
+          const core::SurfaceSampleSet s = geometry::SampleSurface(
               room, rays, lin, *used_pose[k2], im.color_bgr8, im.depth_raw, calib.depth_scale, sp);
           for (size_t i = 0; i < s.size(); ++i) {
-            if (!(s.flags[i] & geometry::kSampleRejectMask)) {
+            if (!(s.flags[i] & core::kSampleRejectMask)) {
               vol.Add(s.position_world[i], s.radiance_linear[i]);
             }
           }

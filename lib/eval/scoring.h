@@ -12,7 +12,7 @@
 
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/illum/radiance_field.h"
+#include "lib/core/radiance_field.h"
 
 namespace relume::eval {
 
@@ -24,7 +24,7 @@ struct EstimateScore {
 // The Eq. 4 estimate of a view: CV_32FC3 linear BGR, NaN where there is no hit or no estimate.
 cv::Mat RenderEstimate(const geometry::EmbreeScene& room, const geometry::PixelRayTable& rays,
                        const Eigen::Isometry3d& world_from_camera,
-                       const illum::RadianceField& field);
+                       const core::RadianceField& field);
 
 EstimateScore ScoreEstimate(const cv::Mat& estimate_bgr, const cv::Mat& truth_linear_bgr);
 

@@ -52,7 +52,7 @@ EmbreeScene::~EmbreeScene() {
   if (scene_) rtcReleaseScene(scene_);
 }
 
-uint32_t EmbreeScene::AddMesh(const TriangleMesh& mesh) {
+uint32_t EmbreeScene::AddMesh(const core::TriangleMesh& mesh) {
   if (committed_) throw EmbreeError("EmbreeScene::AddMesh after Commit");
   for (const auto& v : mesh.vertices) {
     if (!v.allFinite()) throw EmbreeError(mesh.source + ": mesh has a non-finite vertex");

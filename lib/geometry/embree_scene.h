@@ -13,7 +13,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include "lib/geometry/triangle_mesh.h"
+#include "lib/core/triangle_mesh.h"
 
 struct RTCDeviceTy;
 struct RTCSceneTy;
@@ -69,7 +69,7 @@ class EmbreeScene {
   EmbreeScene& operator=(const EmbreeScene&) = delete;
 
   // Returns the geometry id. The mesh is copied into Embree's buffers. Before Commit only.
-  uint32_t AddMesh(const TriangleMesh& mesh);
+  uint32_t AddMesh(const core::TriangleMesh& mesh);
   // Analytic spheres (Embree sphere points): exact hits and normals, no tessellation.
   uint32_t AddSpheres(const std::vector<Eigen::Vector4f>& centre_radius);
   void Commit();

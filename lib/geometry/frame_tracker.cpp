@@ -6,7 +6,7 @@
 namespace relume::geometry {
 
 namespace {
-bool SameIntrinsics(const io::CameraIntrinsics& a, const io::CameraIntrinsics& b) {
+bool SameIntrinsics(const core::CameraIntrinsics& a, const core::CameraIntrinsics& b) {
   return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy &&
          a.cx == b.cx && a.cy == b.cy && a.distortion == b.distortion;
 }
@@ -16,7 +16,7 @@ FrameTracker::FrameTracker(const EmbreeScene& scene, FrameTrackerParams params)
     : scene_(scene), params_(std::move(params)) {}
 
 TrackResult FrameTracker::Track(const cv::Mat& depth_raw, double depth_scale,
-                                const io::CameraIntrinsics& K,
+                                const core::CameraIntrinsics& K,
                                 const std::optional<Eigen::Isometry3d>& prior_in) {
   if (!rays_ || !SameIntrinsics(K, intrinsics_)) {
     intrinsics_ = K;

@@ -49,7 +49,7 @@ class FrameTracker {
   FrameTracker(const EmbreeScene& scene, FrameTrackerParams params);
   // prior: a pose from outside (a log, another tracker), if this frame has one.
   TrackResult Track(const cv::Mat& depth_raw, double depth_scale,
-                    const io::CameraIntrinsics& intrinsics,
+                    const core::CameraIntrinsics& intrinsics,
                     const std::optional<Eigen::Isometry3d>& prior);
   const TrackerCounts& counts() const { return counts_; }
 
@@ -58,7 +58,7 @@ class FrameTracker {
   FrameTrackerParams params_;
   std::unique_ptr<PixelRayTable> rays_;
   std::unique_ptr<Relocalizer> relocalizer_;
-  io::CameraIntrinsics intrinsics_{};
+  core::CameraIntrinsics intrinsics_{};
   std::optional<Eigen::Isometry3d> last_good_, before_last_good_;
   uint64_t lost_in_a_row_ = 0;
   TrackerCounts counts_;

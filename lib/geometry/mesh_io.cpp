@@ -13,7 +13,7 @@
 
 namespace relume::geometry {
 
-size_t DropDegenerateTriangles(TriangleMesh* mesh, double area_epsilon_m2) {
+size_t DropDegenerateTriangles(core::TriangleMesh* mesh, double area_epsilon_m2) {
   const auto& v = mesh->vertices;
   size_t kept = 0;
   const int n = static_cast<int>(v.size());
@@ -35,7 +35,7 @@ size_t DropDegenerateTriangles(TriangleMesh* mesh, double area_epsilon_m2) {
 namespace {
 
 void Append(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
-            TriangleMesh* out) {
+            core::TriangleMesh* out) {
   const aiMatrix4x4 world = parent * node->mTransformation;
   for (unsigned m = 0; m < node->mNumMeshes; ++m) {
     const aiMesh* mesh = scene->mMeshes[node->mMeshes[m]];
@@ -62,14 +62,18 @@ void Append(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
 
 }  // namespace
 
-std::shared_ptr<EmbreeScene> LoadMeshScene(const std::string& path) {
+std::shared_ptr<EmbreeScene> MakeMeshScene(const core::TriangleMesh& mesh) {
   auto scene = std::make_shared<EmbreeScene>(std::make_shared<const EmbreeDevice>());
-  scene->AddMesh(LoadMesh(path));
+  scene->AddMesh(mesh);
   scene->Commit();
   return scene;
 }
 
-void SaveMeshPly(const TriangleMesh& mesh, const std::string& path) {
+std::shared_ptr<EmbreeScene> LoadMeshScene(const std::string& path) {
+  return MakeMeshScene(LoadMesh(path));
+}
+
+void SaveMeshPly(const core::TriangleMesh& mesh, const std::string& path) {
   std::ofstream out(path);
   if (!out) throw MeshError(path + ": cannot write mesh");
   out << "ply\nformat ascii 1.0\nelement vertex " << mesh.vertices.size()
@@ -84,7 +88,7 @@ void SaveMeshPly(const TriangleMesh& mesh, const std::string& path) {
   if (!out) throw MeshError(path + ": cannot write mesh");
 }
 
-TriangleMesh LoadMesh(const std::string& path, MeshLoadReport* report) {
+core::TriangleMesh LoadMesh(const std::string& path, MeshLoadReport* report) {
   if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": mesh file not found");
   Assimp::Importer importer;
   // Triangulate polygons; keep vertices as they are (no joining, no normal generation), so that
@@ -93,7 +97,7 @@ TriangleMesh LoadMesh(const std::string& path, MeshLoadReport* report) {
   if (!scene || !scene->mRootNode || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
     throw MeshError(path + ": cannot read mesh: " + importer.GetErrorString());
   }
-  TriangleMesh mesh;
+  core::TriangleMesh mesh;
   mesh.source = path;
   Append(scene, scene->mRootNode, aiMatrix4x4(), &mesh);
   if (mesh.vertex_colors.size() != mesh.vertices.size()) mesh.vertex_colors.clear();

@@ -3,13 +3,12 @@
 // applied. Degenerate triangles (repeated vertices, zero area, non-finite coordinates) are dropped
 // and counted; a mesh with no valid triangle is an error.
 
+#include <memory>
 #include <stdexcept>
 #include <string>
 
-#include <memory>
-
+#include "lib/core/triangle_mesh.h"
 #include "lib/geometry/embree_scene.h"
-#include "lib/geometry/triangle_mesh.h"
 
 namespace relume::geometry {
 
@@ -23,17 +22,18 @@ struct MeshLoadReport {
   size_t degenerate_dropped = 0;
 };
 
-TriangleMesh LoadMesh(const std::string& path, MeshLoadReport* report = nullptr);
+core::TriangleMesh LoadMesh(const std::string& path, MeshLoadReport* report = nullptr);
 
-// A committed Embree scene of the mesh at path, on a device of its own: what every node that
-// ray-casts against a room mesh starts from.
+// A committed Embree scene of the mesh, on a device of its own: what every node and offline tool
+// that ray-casts against a room mesh starts from.
+std::shared_ptr<EmbreeScene> MakeMeshScene(const core::TriangleMesh& mesh);
 std::shared_ptr<EmbreeScene> LoadMeshScene(const std::string& path);
 
 // Writes an ASCII PLY (vertices, triangles). Throws MeshError naming the path on failure.
-void SaveMeshPly(const TriangleMesh& mesh, const std::string& path);
+void SaveMeshPly(const core::TriangleMesh& mesh, const std::string& path);
 
 // Drops degenerate triangles in place; returns how many. area_epsilon_m2 is the smallest area
 // kept.
-size_t DropDegenerateTriangles(TriangleMesh* mesh, double area_epsilon_m2 = 1e-12);
+size_t DropDegenerateTriangles(core::TriangleMesh* mesh, double area_epsilon_m2 = 1e-12);
 
 }  // namespace relume::geometry

@@ -4,7 +4,7 @@
 
 namespace relume::geometry {
 
-PixelRayTable::PixelRayTable(const io::CameraIntrinsics& K)
+PixelRayTable::PixelRayTable(const core::CameraIntrinsics& K)
     : intrinsics_(K), width_(K.width), height_(K.height) {
   dirs_.resize(static_cast<size_t>(width_) * height_);
   bool distorted = false;

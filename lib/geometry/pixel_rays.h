@@ -7,21 +7,21 @@
 
 #include <Eigen/Core>
 
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 
 namespace relume::geometry {
 
 class PixelRayTable {
  public:
-  explicit PixelRayTable(const io::CameraIntrinsics& intrinsics);
+  explicit PixelRayTable(const core::CameraIntrinsics& intrinsics);
   int width() const { return width_; }
   int height() const { return height_; }
   const Eigen::Vector3f& Direction(int u, int v) const { return dirs_[v * width_ + u]; }
   const Eigen::Vector3f& Direction(size_t pixel_index) const { return dirs_[pixel_index]; }
-  const io::CameraIntrinsics& intrinsics() const { return intrinsics_; }
+  const core::CameraIntrinsics& intrinsics() const { return intrinsics_; }
 
  private:
-  io::CameraIntrinsics intrinsics_;
+  core::CameraIntrinsics intrinsics_;
   int width_, height_;
   std::vector<Eigen::Vector3f> dirs_;
 };

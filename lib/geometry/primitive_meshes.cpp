@@ -4,7 +4,7 @@
 
 namespace relume::geometry {
 
-void AddBox(TriangleMesh* m, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+void AddBox(core::TriangleMesh* m, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
   const int b = static_cast<int>(m->vertices.size());
   for (int i = 0; i < 8; ++i) {
     m->vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(),
@@ -19,8 +19,8 @@ void AddBox(TriangleMesh* m, const Eigen::Vector3f& lo, const Eigen::Vector3f& h
   }
 }
 
-TriangleMesh UvSphere(const Eigen::Vector3f& c, float r, int segments) {
-  TriangleMesh m;
+core::TriangleMesh UvSphere(const Eigen::Vector3f& c, float r, int segments) {
+  core::TriangleMesh m;
   const int rings = segments / 2;
   for (int i = 0; i <= rings; ++i) {
     const double th = M_PI * i / rings;

@@ -4,13 +4,13 @@
 
 #include <Eigen/Core>
 
-#include "lib/geometry/triangle_mesh.h"
+#include "lib/core/triangle_mesh.h"
 
 namespace relume::geometry {
 
 // Appends an axis-aligned box [lo, hi]; faces point outwards.
-void AddBox(TriangleMesh* m, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi);
+void AddBox(core::TriangleMesh* m, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi);
 // A sphere of the given radius tessellated into a UV grid (segments around, segments/2 rings).
-TriangleMesh UvSphere(const Eigen::Vector3f& centre, float radius, int segments);
+core::TriangleMesh UvSphere(const Eigen::Vector3f& centre, float radius, int segments);
 
 }  // namespace relume::geometry

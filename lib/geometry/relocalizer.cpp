@@ -8,7 +8,7 @@
 
 namespace relume::geometry {
 
-Relocalizer::Relocalizer(const EmbreeScene& scene, const io::CameraIntrinsics& K,
+Relocalizer::Relocalizer(const EmbreeScene& scene, const core::CameraIntrinsics& K,
                          RelocalizerParams params)
     : scene_(scene), params_(std::move(params)) {
   const Eigen::AlignedBox3f box = scene.Bounds();

@@ -16,7 +16,7 @@
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_icp.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 
 namespace relume::geometry {
 
@@ -38,7 +38,7 @@ struct RelocalizationCandidate {
 
 class Relocalizer {
  public:
-  Relocalizer(const EmbreeScene& scene, const io::CameraIntrinsics& intrinsics,
+  Relocalizer(const EmbreeScene& scene, const core::CameraIntrinsics& intrinsics,
               RelocalizerParams params = {});
   std::vector<RelocalizationCandidate> Search(const cv::Mat& depth_raw, double depth_scale) const;
   size_t poses() const { return positions_.size() * rotations_.size(); }

@@ -6,7 +6,7 @@
 
 #include <tbb/parallel_for.h>
 
-#include "lib/geometry/sample_flags.h"
+#include "lib/core/sample_flags.h"
 
 namespace relume::geometry {
 
@@ -31,7 +31,7 @@ void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& table,
   scene.Intersect(rays->data(), hits->data(), rays->size());
 }
 
-SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& table,
+core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& table,
                                const io::ColorLinearizer& lin,
                                const Eigen::Isometry3d& world_from_camera, const cv::Mat& color,
                                const cv::Mat& depth_raw, double depth_scale,
@@ -50,7 +50,11 @@ SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& ta
   if (p.pixel_stride < 1) throw std::invalid_argument("SampleSurface: pixel_stride must be >= 1");
   const cv::Rect roi = p.roi.empty() ? cv::Rect(0, 0, W, H) : (p.roi & cv::Rect(0, 0, W, H));
 
-  SurfaceSampleSet out;
+  core::SurfaceSampleSet out;
+  out.image_width = W;
+  out.image_height = H;
+  out.focal_px = core::MeanFocalPx(table.intrinsics());
+  out.camera_centre_world = world_from_camera.translation();
   out.pixel_index.reserve(static_cast<size_t>((roi.height + p.pixel_stride - 1) / p.pixel_stride) *
                           ((roi.width + p.pixel_stride - 1) / p.pixel_stride));
   for (int v = roi.y; v < roi.y + roi.height; v += p.pixel_stride) {
@@ -71,9 +75,9 @@ SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& ta
   const auto* depth_px = have_depth ? depth_raw.ptr<uint16_t>(0) : nullptr;
   // Fixed blocks, each with its own counts, summed in block order.
   constexpr size_t kBlock = 4096;
-  std::vector<SampleCounts> block_counts((n + kBlock - 1) / kBlock);
+  std::vector<core::SampleCounts> block_counts((n + kBlock - 1) / kBlock);
   tbb::parallel_for(size_t{0}, block_counts.size(), [&](size_t blk) {
-    SampleCounts& c = block_counts[blk];
+    core::SampleCounts& c = block_counts[blk];
     // Rays and hits for a chunk of the block on the stack: a frame's worth (22 MB at 640x480)
     // allocated and written per frame cost more than the ray-casting itself (room_a: 10-25 ms
     // against 2.5 ms in Embree).
@@ -94,7 +98,7 @@ SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& ta
       uint8_t& f = out.flags[i];
       const Hit& h = hits[j];
       if (!h.valid()) {
-        f |= kSampleRejectNoHit;
+        f |= core::kSampleRejectNoHit;
         ++c.no_hit;
         continue;
       }
@@ -108,13 +112,13 @@ SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& ta
       out.normal_world[i] = n_w;
       out.radiance_linear[i] = L;
       if (!x.allFinite() || !n_w.allFinite() || !L.allFinite()) {
-        f |= kSampleRejectInvalid;
+        f |= core::kSampleRejectInvalid;
         ++c.invalid;
         continue;
       }
       const float cos_view = -n_w.dot(dir) / dir.norm();
       if (cos_view < cos_grazing) {
-        f |= kSampleRejectGrazing;
+        f |= core::kSampleRejectGrazing;
         ++c.grazing;
         continue;
       }
@@ -127,30 +131,21 @@ SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& ta
           const double cast_m = h.t;  // direction has z = 1 in the camera frame
           if (std::abs(measured_m - cast_m) >
               p.depth_tolerance_m + p.depth_tolerance_rel * cast_m) {
-            f |= kSampleRejectDepthMismatch;
+            f |= core::kSampleRejectDepthMismatch;
             ++c.depth_mismatch;
             continue;
           }
         }
       }
       if (io::ColorLinearizer::Saturated(bgr)) {
-        f |= kSampleSaturated;
+        f |= core::kSampleSaturated;
         ++c.saturated;
       }
       ++c.used;
     }
   });
-  SampleCounts& c = out.counts;
-  c.pixels = static_cast<uint32_t>(n);
-  for (const SampleCounts& b : block_counts) {
-    c.used += b.used;
-    c.saturated += b.saturated;
-    c.no_hit += b.no_hit;
-    c.depth_mismatch += b.depth_mismatch;
-    c.grazing += b.grazing;
-    c.invalid += b.invalid;
-    c.no_depth += b.no_depth;
-  }
+  out.counts.pixels = static_cast<uint32_t>(n);
+  for (const core::SampleCounts& b : block_counts) out.counts += b;
   return out;
 }
 

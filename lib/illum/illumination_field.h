@@ -9,7 +9,7 @@
 
 #include "lib/illum/model_grid.h"
 #include "lib/illum/model_store.h"
-#include "lib/illum/radiance_field.h"
+#include "lib/core/radiance_field.h"
 
 namespace relume::illum {
 
@@ -18,7 +18,7 @@ struct QueryParams {
   double query_eps = 1e-3;
 };
 
-class IlluminationField final : public RadianceField {
+class IlluminationField final : public core::RadianceField {
  public:
   IlluminationField(std::vector<std::shared_ptr<const ModelChunk>> chunks, size_t models,
                     std::shared_ptr<const ModelGrid> grid, QueryParams params, uint64_t version);

@@ -9,7 +9,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_group.h>
 
-#include "lib/geometry/sample_flags.h"
+#include "lib/core/sample_flags.h"
 #include "lib/illum/model_replay.h"
 
 namespace relume::illum {
@@ -178,7 +178,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       Cached cache[kCellCache];
       for (size_t i = begin; i < end; ++i) {
         lists[i - begin] = nullptr;  // not learned from
-        if (batch.flags && (batch.flags[i] & geometry::kSampleRejectMask)) {
+        if (batch.flags && (batch.flags[i] & core::kSampleRejectMask)) {
           ++block_flagged[blk];
           continue;
         }

@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "lib/geometry/sample_flags.h"
+#include "lib/core/sample_flags.h"
 #include "lib/illum/lane_pack.h"
 
 namespace relume::illum {
@@ -167,7 +167,7 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
         nrm[a].Set(l, s.normal_world[i][a]);
         y[a].Set(l, s.radiance[i][a]);
       }
-      sat_flag.Set(l, s.flags && (s.flags[i] & geometry::kSampleSaturated) ? -1 : 0);
+      sat_flag.Set(l, s.flags && (s.flags[i] & core::kSampleSaturated) ? -1 : 0);
     }
     if (!any) break;
 
@@ -432,7 +432,7 @@ void ReplayModelsReference(const ReplayParams& p, const ReplaySamples& s, LocalM
         UpdateBandwidth(&m, w, xbar.x() * xbar.x() + xbar.y() * xbar.y(), e_sq, st.lambda_eff, bp);
       }
       m.b = static_cast<float>(std::min<double>(m.b, p.b_cap));
-      if (s.flags && (s.flags[i] & geometry::kSampleSaturated)) ++m.saturated_samples;
+      if (s.flags && (s.flags[i] & core::kSampleSaturated)) ++m.saturated_samples;
     }
     m.rls = PackedRls::Pack(rls);
   }

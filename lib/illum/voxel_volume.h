@@ -6,11 +6,11 @@
 #include <cstdint>
 #include <unordered_map>
 
-#include "lib/illum/radiance_field.h"
+#include "lib/core/radiance_field.h"
 
 namespace relume::illum {
 
-class VoxelVolume final : public RadianceField {
+class VoxelVolume final : public core::RadianceField {
  public:
   explicit VoxelVolume(double voxel_m);
   void Add(const Eigen::Vector3f& x, const Eigen::Vector3f& L);

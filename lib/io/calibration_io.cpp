@@ -51,7 +51,7 @@ cv::Mat ReadMatrix(const cv::FileNode& n, const std::string& path, const std::st
 
 }  // namespace
 
-CameraCalibration LoadCalibration(const std::string& path) {
+core::CameraCalibration LoadCalibration(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     throw CalibrationError(path + ": calibration file not found");
   }
@@ -63,7 +63,7 @@ CameraCalibration LoadCalibration(const std::string& path) {
   } catch (const cv::Exception& e) {
     throw CalibrationError(path + ": malformed calibration file: " + e.err);
   }
-  CameraCalibration c;
+  core::CameraCalibration c;
   c.source = path;
   auto root = fs.root();
 
@@ -126,9 +126,9 @@ CameraCalibration LoadCalibration(const std::string& path) {
       std::string kind;
       words >> kind;
       if (kind == "srgb" && words.eof()) {
-        c.response = CameraResponse::Srgb();
+        c.response = core::CameraResponse::Srgb();
       } else if (kind == "linear" && words.eof()) {
-        c.response = CameraResponse::Linear();
+        c.response = core::CameraResponse::Linear();
       } else if (kind == "gamma") {
         double g = 0;
         std::string rest;
@@ -136,7 +136,7 @@ CameraCalibration LoadCalibration(const std::string& path) {
           Fail(path, "color_response",
                "'gamma <g>' needs one exponent in (0, 10], got '" + s + "'");
         }
-        c.response = CameraResponse::Gamma(g);
+        c.response = core::CameraResponse::Gamma(g);
       } else {
         Fail(path, "color_response",
              "expected 'srgb', 'linear', 'gamma <g>' or a 256-entry table, got '" + s + "'");
@@ -155,7 +155,7 @@ CameraCalibration LoadCalibration(const std::string& path) {
         }
         table[i] = static_cast<float>(v);
       }
-      c.response = CameraResponse::Table(table);
+      c.response = core::CameraResponse::Table(table);
     } else {
       Fail(path, "color_response", "expected a string or a list of 256 numbers");
     }
@@ -187,7 +187,7 @@ CameraCalibration LoadCalibration(const std::string& path) {
   return c;
 }
 
-void SaveCalibration(const CameraCalibration& c, const std::string& path) {
+void SaveCalibration(const core::CameraCalibration& c, const std::string& path) {
   cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
   if (!fs.isOpened()) throw CalibrationError(path + ": cannot write calibration file");
   fs << "image_width" << c.intrinsics.width;
@@ -200,7 +200,7 @@ void SaveCalibration(const CameraCalibration& c, const std::string& path) {
   fs << "distortion_coefficients" << cv::Mat(d, true).reshape(1, 1);
   fs << "depth_scale" << c.depth_scale;
   switch (c.response.kind()) {
-    case CameraResponse::Kind::kTable: {
+    case core::CameraResponse::Kind::kTable: {
       fs << "color_response"
          << "[";
       for (float v : c.response.table()) fs << v;
@@ -220,8 +220,8 @@ void SaveCalibration(const CameraCalibration& c, const std::string& path) {
   }
 }
 
-CameraCalibration NominalCalibration(int width, int height, double hfov_deg, double depth_scale) {
-  CameraCalibration c;
+core::CameraCalibration NominalCalibration(int width, int height, double hfov_deg, double depth_scale) {
+  core::CameraCalibration c;
   c.source = "nominal";
   const double f = 0.5 * width / std::tan(0.5 * hfov_deg * M_PI / 180.0);
   c.intrinsics = {width, height, f, f, (width - 1) / 2.0, (height - 1) / 2.0, {}};
@@ -229,10 +229,10 @@ CameraCalibration NominalCalibration(int width, int height, double hfov_deg, dou
   return c;
 }
 
-CameraCalibration CalibrationForStream(const std::string& path, int width, int height,
+core::CameraCalibration CalibrationForStream(const std::string& path, int width, int height,
                                        double depth_scale) {
   if (path.empty()) return NominalCalibration(width, height, 60.0, depth_scale);
-  CameraCalibration c = LoadCalibration(path);
+  core::CameraCalibration c = LoadCalibration(path);
   if (c.intrinsics.width != width || c.intrinsics.height != height) {
     throw CalibrationError(path + ": calibration is for " + std::to_string(c.intrinsics.width) +
                            "x" + std::to_string(c.intrinsics.height) + ", the stream is " +

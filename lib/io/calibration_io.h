@@ -15,7 +15,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 
 namespace relume::io {
 
@@ -24,17 +24,17 @@ class CalibrationError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-CameraCalibration LoadCalibration(const std::string& path);
-void SaveCalibration(const CameraCalibration& calibration, const std::string& path);
+core::CameraCalibration LoadCalibration(const std::string& path);
+void SaveCalibration(const core::CameraCalibration& calibration, const std::string& path);
 
 // A pinhole guess for an uncalibrated camera: centred principal point, the given horizontal
 // field of view, no distortion, sRGB response. Good enough to record; calibrate before learning.
-CameraCalibration NominalCalibration(int width, int height, double horizontal_fov_deg,
+core::CameraCalibration NominalCalibration(int width, int height, double horizontal_fov_deg,
                                      double depth_scale);
 
 // The calibration file if one is named, else the nominal guess; either way it must match the
 // stream's size. Throws CalibrationError naming the file.
-CameraCalibration CalibrationForStream(const std::string& path, int width, int height,
+core::CameraCalibration CalibrationForStream(const std::string& path, int width, int height,
                                        double depth_scale);
 
 }  // namespace relume::io

@@ -4,7 +4,7 @@
 
 namespace relume::io {
 
-ColorLinearizer::ColorLinearizer(const CameraCalibration& calibration)
+ColorLinearizer::ColorLinearizer(const core::CameraCalibration& calibration)
     : response_(calibration.response), exposure_(calibration.exposure) {
   if (!(exposure_ > 0)) throw std::invalid_argument("ColorLinearizer: exposure must be > 0");
   for (int c = 0; c < 256; ++c) {

@@ -10,13 +10,13 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 
 namespace relume::io {
 
 class ColorLinearizer {
  public:
-  explicit ColorLinearizer(const CameraCalibration& calibration);
+  explicit ColorLinearizer(const core::CameraCalibration& calibration);
 
   static constexpr uint8_t kSaturatedCode = 255;
   float Linear(uint8_t code) const { return lut_[code]; }
@@ -38,7 +38,7 @@ class ColorLinearizer {
   }
 
  private:
-  CameraResponse response_;
+  core::CameraResponse response_;
   double exposure_;
   std::array<float, 256> lut_;
 };

@@ -6,7 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "lib/io/camera_response.h"
+#include "lib/core/camera_response.h"
 
 namespace relume::io {
 
@@ -45,7 +45,7 @@ cv::Mat ToDisplayBgr8(const cv::Mat& image, bool linear) {
     cv::cvtColor(scaled, scaled, cv::COLOR_GRAY2BGR);
     return scaled;
   }
-  const CameraResponse srgb = CameraResponse::Srgb();
+  const core::CameraResponse srgb = core::CameraResponse::Srgb();
   cv::Mat out(f.size(), CV_8UC3);
   for (int y = 0; y < f.rows; ++y) {
     const auto* in = f.ptr<cv::Vec3f>(y);

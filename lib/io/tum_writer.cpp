@@ -57,7 +57,7 @@ void TumWriter::WritePose(int64_t stamp_ns, const Eigen::Isometry3d& world_from_
   groundtruth_ << FormatTumPose(stamp_ns, world_from_camera) << std::endl;
 }
 
-void TumWriter::WriteCalibration(const CameraCalibration& calibration) {
+void TumWriter::WriteCalibration(const core::CameraCalibration& calibration) {
   SaveCalibration(calibration, (fs::path(root_) / "calib" / "camera.yaml").string());
 }
 

@@ -11,7 +11,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 
 namespace relume::io {
 
@@ -22,7 +22,7 @@ class TumWriter {
 
   void WriteFrame(int64_t stamp_ns, const cv::Mat& color_bgr8, const cv::Mat& depth_raw);
   void WritePose(int64_t stamp_ns, const Eigen::Isometry3d& world_from_camera);
-  void WriteCalibration(const CameraCalibration& calibration);
+  void WriteCalibration(const core::CameraCalibration& calibration);
   uint64_t frames() const { return frames_; }
 
  private:

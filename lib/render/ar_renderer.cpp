@@ -11,16 +11,16 @@ double Ms(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
-ArRenderer::ArRenderer(std::shared_ptr<const geometry::TriangleMesh> room_world,
+ArRenderer::ArRenderer(std::shared_ptr<const core::TriangleMesh> room_world,
                        ArRendererParams params)
     : room_(std::move(room_world)), params_(params), temporal_(params.temporal_params) {
   Place({});
 }
 
-void ArRenderer::Place(const std::vector<VirtualObject>& objects) {
+void ArRenderer::Place(const std::vector<core::VirtualObject>& objects) {
   scene_ = std::make_unique<ArScene>(room_, objects, params_.local_margin);
   skip_filter_.clear();
-  for (const auto& o : objects) skip_filter_.push_back(o.material.type == MaterialType::kMirror);
+  for (const auto& o : objects) skip_filter_.push_back(o.material.type == core::MaterialType::kMirror);
   fit_.reset();
   next_fit_frame_ = 0;
   temporal_.Reset();
@@ -36,9 +36,9 @@ HdrCompensation ArRenderer::hdr() const {
   return h;
 }
 
-ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const io::CameraCalibration& calib,
+ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCalibration& calib,
                            const Eigen::Isometry3d& world_from_camera,
-                           const std::shared_ptr<const illum::RadianceField>& field,
+                           const std::shared_ptr<const core::RadianceField>& field,
                            uint64_t frame_index, const DistantRadiance* distant_override) {
   const auto t0 = std::chrono::steady_clock::now();
   ArFrame out;

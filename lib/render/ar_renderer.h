@@ -15,7 +15,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 #include "lib/io/color_linearizer.h"
 #include "lib/render/ar_scene.h"
 #include "lib/render/denoiser.h"
@@ -47,14 +47,14 @@ struct ArFrame {
 
 class ArRenderer {
  public:
-  ArRenderer(std::shared_ptr<const geometry::TriangleMesh> room_world, ArRendererParams params);
+  ArRenderer(std::shared_ptr<const core::TriangleMesh> room_world, ArRendererParams params);
 
-  void Place(const std::vector<VirtualObject>& objects);
+  void Place(const std::vector<core::VirtualObject>& objects);
   // distant_override, when given, replaces the learned field at distant hits (the
   // environment-map baseline); the HDR fit still uses the field.
-  ArFrame Render(const cv::Mat& background_bgr8, const io::CameraCalibration& calibration,
+  ArFrame Render(const cv::Mat& background_bgr8, const core::CameraCalibration& calibration,
                  const Eigen::Isometry3d& world_from_camera,
-                 const std::shared_ptr<const illum::RadianceField>& field, uint64_t frame_index,
+                 const std::shared_ptr<const core::RadianceField>& field, uint64_t frame_index,
                  const DistantRadiance* distant_override = nullptr);
 
   const ArScene* scene() const { return scene_.get(); }
@@ -64,14 +64,14 @@ class ArRenderer {
   HdrCompensation hdr() const;
 
  private:
-  std::shared_ptr<const geometry::TriangleMesh> room_;
+  std::shared_ptr<const core::TriangleMesh> room_;
   ArRendererParams params_;
   std::unique_ptr<ArScene> scene_;
   std::vector<bool> skip_filter_;  // mirrors
   std::optional<HdrFitResult> fit_;
   uint64_t next_fit_frame_ = 0;  // after a fit found no local pixel, wait before trying again
   TemporalAccumulator temporal_;
-  const io::CameraCalibration* calibration_ = nullptr;
+  const core::CameraCalibration* calibration_ = nullptr;
   std::unique_ptr<geometry::PixelRayTable> rays_;
   std::unique_ptr<io::ColorLinearizer> linearizer_;
 };

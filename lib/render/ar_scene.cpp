@@ -6,7 +6,7 @@
 
 namespace relume::render {
 
-std::vector<Eigen::Vector3f> CornerNormals(const geometry::TriangleMesh& mesh,
+std::vector<Eigen::Vector3f> CornerNormals(const core::TriangleMesh& mesh,
                                            double crease_angle_deg) {
   const size_t n = mesh.triangles.size();
   std::vector<Eigen::Vector3f> face(n);  // area-weighted (unnormalised cross product)
@@ -39,8 +39,8 @@ std::vector<Eigen::Vector3f> CornerNormals(const geometry::TriangleMesh& mesh,
   return out;
 }
 
-ArScene::ArScene(std::shared_ptr<const geometry::TriangleMesh> room_world,
-                 const std::vector<VirtualObject>& objects, double local_margin,
+ArScene::ArScene(std::shared_ptr<const core::TriangleMesh> room_world,
+                 const std::vector<core::VirtualObject>& objects, double local_margin,
                  double crease_angle_deg)
     : device_(std::make_shared<geometry::EmbreeDevice>()), room_mesh_(std::move(room_world)) {
   if (!room_mesh_ || room_mesh_->triangles.empty()) {
@@ -53,11 +53,11 @@ ArScene::ArScene(std::shared_ptr<const geometry::TriangleMesh> room_world,
   combined_ = std::make_unique<geometry::EmbreeScene>(device_);
   combined_->AddMesh(*room_mesh_);
   local_box_.setEmpty();
-  for (const VirtualObject& o : objects) {
+  for (const core::VirtualObject& o : objects) {
     if (!o.mesh || o.mesh->triangles.empty()) {
       throw std::invalid_argument("ArScene: virtual object '" + o.name + "' has no triangles");
     }
-    const geometry::TriangleMesh world = WorldMesh(o);
+    const core::TriangleMesh world = WorldMesh(o);
     for (const auto& v : world.vertices) {
       if (!v.allFinite()) {
         throw std::invalid_argument("ArScene: virtual object '" + o.name +

@@ -14,8 +14,8 @@
 #include <Eigen/Geometry>
 
 #include "lib/geometry/embree_scene.h"
-#include "lib/geometry/triangle_mesh.h"
-#include "lib/render/material.h"
+#include "lib/core/triangle_mesh.h"
+#include "lib/render/bsdf.h"
 #include "lib/render/virtual_scene.h"
 
 namespace relume::render {
@@ -32,8 +32,8 @@ struct SurfaceHit {
 
 class ArScene {
  public:
-  ArScene(std::shared_ptr<const geometry::TriangleMesh> room_world,
-          const std::vector<VirtualObject>& objects, double local_margin = 0.1,
+  ArScene(std::shared_ptr<const core::TriangleMesh> room_world,
+          const std::vector<core::VirtualObject>& objects, double local_margin = 0.1,
           double crease_angle_deg = 60.0);
 
   // Closest hit, in the room with the objects (with_virtual) or in the room alone.
@@ -44,22 +44,22 @@ class ArScene {
   const Eigen::AlignedBox3f& local_box() const { return local_box_; }
   bool has_virtual() const { return !objects_.empty(); }
   bool any_specular() const { return any_specular_; }
-  const Material& material(int object) const { return objects_[object].material; }
+  const core::Material& material(int object) const { return objects_[object].material; }
   const std::string& object_name(int object) const { return objects_[object].name; }
   size_t object_count() const { return objects_.size(); }
   const geometry::EmbreeScene& room() const { return *room_; }
-  const geometry::TriangleMesh& room_mesh() const { return *room_mesh_; }
+  const core::TriangleMesh& room_mesh() const { return *room_mesh_; }
 
  private:
   struct Object {
     std::string name;
-    Material material;
+    core::Material material;
     std::vector<Eigen::Vector3f> corner_normals;  // 3 per triangle, world frame
   };
   SurfaceHit Read(const geometry::Ray& ray, const geometry::Hit& h) const;
 
   std::shared_ptr<const geometry::EmbreeDevice> device_;
-  std::shared_ptr<const geometry::TriangleMesh> room_mesh_;
+  std::shared_ptr<const core::TriangleMesh> room_mesh_;
   std::unique_ptr<geometry::EmbreeScene> room_, combined_;
   std::vector<Object> objects_;
   Eigen::AlignedBox3f local_box_;
@@ -68,7 +68,7 @@ class ArScene {
 
 // Per-corner normals of a mesh: for each triangle corner, the area-weighted mean of the normals
 // of the faces at that vertex within crease_angle of this face.
-std::vector<Eigen::Vector3f> CornerNormals(const geometry::TriangleMesh& mesh,
+std::vector<Eigen::Vector3f> CornerNormals(const core::TriangleMesh& mesh,
                                            double crease_angle_deg);
 
 }  // namespace relume::render

@@ -99,7 +99,7 @@ cv::Mat ATrousFilter(const cv::Mat& signal, const DifferentialImage& g, const AT
 }
 
 cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const DifferentialImage& g,
-                                        const io::CameraIntrinsics& K,
+                                        const core::CameraIntrinsics& K,
                                         const Eigen::Isometry3d& world_from_camera) {
   const int w = signal.cols, h = signal.rows;
   cv::Mat out = signal.clone();

@@ -12,7 +12,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 #include "lib/render/differential_renderer.h"
 
 namespace relume::render {
@@ -42,7 +42,7 @@ class TemporalAccumulator {
   // Blends signal with the history reprojected from the previous frame, where the validity
   // tests pass; returns the blended signal and keeps it as the new history.
   cv::Mat Accumulate(const cv::Mat& signal_bgr, const DifferentialImage& guides,
-                     const io::CameraIntrinsics& intrinsics,
+                     const core::CameraIntrinsics& intrinsics,
                      const Eigen::Isometry3d& world_from_camera);
   void Reset() { history_ = cv::Mat(); }
   // Fraction of filtered pixels that reused history in the last call.

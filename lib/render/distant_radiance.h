@@ -11,7 +11,7 @@
 #include <Eigen/Core>
 
 #include "lib/geometry/embree_scene.h"
-#include "lib/illum/radiance_field.h"
+#include "lib/core/radiance_field.h"
 
 namespace relume::render {
 
@@ -32,14 +32,14 @@ struct HdrCompensation {
 
 class FieldRadiance final : public DistantRadiance {
  public:
-  FieldRadiance(std::shared_ptr<const illum::RadianceField> field, HdrCompensation hdr)
+  FieldRadiance(std::shared_ptr<const core::RadianceField> field, HdrCompensation hdr)
       : field_(std::move(field)), hdr_(hdr) {}
   bool Radiance(const Eigen::Vector3f& x, const Eigen::Vector3f& n, const Eigen::Vector3f& dir,
                 Eigen::Vector3f* L) const override;
   const HdrCompensation& hdr() const { return hdr_; }
 
  private:
-  std::shared_ptr<const illum::RadianceField> field_;
+  std::shared_ptr<const core::RadianceField> field_;
   HdrCompensation hdr_;
 };
 

@@ -26,7 +26,7 @@ struct Residual {
 }  // namespace
 
 std::vector<HdrObservation> GatherHdrObservations(
-    const ArScene& scene, const illum::RadianceField& field, const geometry::PixelRayTable& rays,
+    const ArScene& scene, const core::RadianceField& field, const geometry::PixelRayTable& rays,
     const Eigen::Isometry3d& world_from_camera, const cv::Mat& background,
     const cv::Mat& saturated_mask, const HdrFitParams& params) {
   CV_Assert(background.type() == CV_32FC3 && saturated_mask.type() == CV_8UC1);

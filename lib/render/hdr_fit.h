@@ -20,7 +20,7 @@
 #include <opencv2/core.hpp>
 
 #include "lib/geometry/pixel_rays.h"
-#include "lib/illum/radiance_field.h"
+#include "lib/core/radiance_field.h"
 #include "lib/render/ar_scene.h"
 
 namespace relume::render {
@@ -55,7 +55,7 @@ struct HdrFitResult {
 // The local pixels of a view (real room hits inside Omega_L, background not saturated), with
 // their A and B from n_t rays each.
 std::vector<HdrObservation> GatherHdrObservations(
-    const ArScene& scene, const illum::RadianceField& field, const geometry::PixelRayTable& rays,
+    const ArScene& scene, const core::RadianceField& field, const geometry::PixelRayTable& rays,
     const Eigen::Isometry3d& world_from_camera, const cv::Mat& background_linear_bgr,
     const cv::Mat& saturated_mask, const HdrFitParams& params);
 

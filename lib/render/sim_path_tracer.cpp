@@ -95,7 +95,7 @@ Eigen::Vector3f SimPathTracer::Radiance(const geometry::Ray& primary, const SimR
 }
 
 SimFrame SimPathTracer::Render(const geometry::PixelRayTable& rays,
-                               const io::CameraCalibration& calib, const Eigen::Isometry3d& T,
+                               const core::CameraCalibration& calib, const Eigen::Isometry3d& T,
                                const SimRenderParams& p, uint64_t frame) const {
   const int W = rays.width(), H = rays.height();
   SimFrame f;

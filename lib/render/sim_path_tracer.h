@@ -14,7 +14,7 @@
 
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/io/camera_calibration.h"
+#include "lib/core/camera_calibration.h"
 #include "lib/render/sim_scene.h"
 
 namespace relume::render {
@@ -34,7 +34,7 @@ struct SimFrame {
 class SimPathTracer {
  public:
   explicit SimPathTracer(std::shared_ptr<const SimScene> scene);
-  SimFrame Render(const geometry::PixelRayTable& rays, const io::CameraCalibration& calibration,
+  SimFrame Render(const geometry::PixelRayTable& rays, const core::CameraCalibration& calibration,
                   const Eigen::Isometry3d& world_from_camera, const SimRenderParams& params,
                   uint64_t frame) const;
   // Outgoing radiance estimate at a surface point (for tests): n paths.

@@ -19,7 +19,7 @@
 
 #include <Eigen/Geometry>
 
-#include "lib/geometry/triangle_mesh.h"
+#include "lib/core/triangle_mesh.h"
 #include "lib/render/scene_file_error.h"
 
 namespace relume::render {
@@ -38,7 +38,7 @@ struct SimSurface {
 
 struct SimScene {
   std::string source;
-  geometry::TriangleMesh mesh;          // all parts, world frame
+  core::TriangleMesh mesh;          // all parts, world frame
   std::vector<uint32_t> triangle_part;  // part of each triangle
   std::vector<SimSurface> parts;
 };

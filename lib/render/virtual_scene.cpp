@@ -41,15 +41,15 @@ Eigen::Vector3f Rgb(const std::vector<double>& v, const std::string& context,
   return c;
 }
 
-MaterialType ParseType(const std::string& s, const std::string& context) {
-  if (s == "diffuse") return MaterialType::kDiffuse;
-  if (s == "mirror") return MaterialType::kMirror;
-  if (s == "glossy") return MaterialType::kGlossy;
+core::MaterialType ParseType(const std::string& s, const std::string& context) {
+  if (s == "diffuse") return core::MaterialType::kDiffuse;
+  if (s == "mirror") return core::MaterialType::kMirror;
+  if (s == "glossy") return core::MaterialType::kGlossy;
   throw SceneFileError(context + ": field 'material.type' is '" + s +
                        "'; expected diffuse, mirror or glossy");
 }
 
-void CheckMaterial(const Material& m, const std::string& context) {
+void CheckMaterial(const core::Material& m, const std::string& context) {
   if (!(m.roughness >= 0 && m.roughness <= 1)) {
     throw SceneFileError(context + ": field 'material.roughness' must be in [0, 1]");
   }
@@ -58,18 +58,18 @@ void CheckMaterial(const Material& m, const std::string& context) {
   }
 }
 
-std::shared_ptr<const geometry::TriangleMesh> LoadObjectMesh(const fs::path& dir,
+std::shared_ptr<const core::TriangleMesh> LoadObjectMesh(const fs::path& dir,
                                                              const std::string& file,
                                                              const std::string& context) {
   const fs::path p = fs::path(file).is_absolute() ? fs::path(file) : dir / file;
   try {
-    return std::make_shared<const geometry::TriangleMesh>(geometry::LoadMesh(p.string()));
+    return std::make_shared<const core::TriangleMesh>(geometry::LoadMesh(p.string()));
   } catch (const std::exception& e) {
     throw SceneFileError(context + ": field 'mesh': " + e.what());
   }
 }
 
-std::vector<VirtualObject> LoadJson(const std::string& path) {
+std::vector<core::VirtualObject> LoadJson(const std::string& path) {
   std::ifstream in(path);
   nlohmann::json j;
   try {
@@ -78,12 +78,12 @@ std::vector<VirtualObject> LoadJson(const std::string& path) {
     throw SceneFileError(path + ": not valid JSON: " + e.what());
   }
   if (!j.is_array()) throw SceneFileError(path + ": expected a list of objects");
-  std::vector<VirtualObject> out;
+  std::vector<core::VirtualObject> out;
   const fs::path dir = fs::path(path).parent_path();
   for (size_t i = 0; i < j.size(); ++i) {
     const auto& o = j[i];
     std::string ctx = path + ": object " + std::to_string(i);
-    VirtualObject v;
+    core::VirtualObject v;
     v.name = Field(ctx, "name", [&] { return o.at("name").get<std::string>(); });
     ctx += " ('" + v.name + "')";
     const std::string frame = o.value("frame", std::string("world"));
@@ -96,7 +96,7 @@ std::vector<VirtualObject> LoadJson(const std::string& path) {
     v.material.albedo = Rgb(
         Field(ctx, "material.albedo", [&] { return m.at("albedo").get<std::vector<double>>(); }),
         ctx, "material.albedo");
-    if (v.material.type == MaterialType::kGlossy) {
+    if (v.material.type == core::MaterialType::kGlossy) {
       const std::string dist = m.value("distribution", std::string("ggx"));
       if (dist != "ggx") {
         throw SceneFileError(ctx + ": field 'material.distribution' is '" + dist +
@@ -147,7 +147,7 @@ double Num(const YAML::Node& n, const std::string& path, const std::string& fiel
   return v;
 }
 
-std::vector<VirtualObject> LoadYaml(const std::string& path) {
+std::vector<core::VirtualObject> LoadYaml(const std::string& path) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
@@ -159,11 +159,11 @@ std::vector<VirtualObject> LoadYaml(const std::string& path) {
     throw SceneFileError(path + ": needs a list 'objects'");
   }
   const fs::path dir = fs::path(path).parent_path();
-  std::vector<VirtualObject> out;
+  std::vector<core::VirtualObject> out;
   for (size_t i = 0; i < objects.size(); ++i) {
     const YAML::Node o = objects[i];
     std::string ctx = Where(path, o) + ": object " + std::to_string(i);
-    VirtualObject v;
+    core::VirtualObject v;
     v.name = o["name"] ? o["name"].as<std::string>() : "object" + std::to_string(i);
     ctx += " ('" + v.name + "')";
     if (o["mesh"] && o["primitive"]) {
@@ -178,14 +178,14 @@ std::vector<VirtualObject> LoadYaml(const std::string& path) {
         if (!(r > 0) || seg < 8) {
           throw SceneFileError(ctx + ": primitive.sphere needs radius_m > 0, segments >= 8");
         }
-        v.mesh = std::make_shared<const geometry::TriangleMesh>(geometry::UvSphere(
+        v.mesh = std::make_shared<const core::TriangleMesh>(geometry::UvSphere(
             Eigen::Vector3f::Zero(), static_cast<float>(r), static_cast<int>(seg)));
       } else if (const YAML::Node b = p["box"]) {
         const auto sz = Vec(b["size_m"], 3, path, "primitive.box.size_m", {0.1, 0.1, 0.1});
         const Eigen::Vector3f h(static_cast<float>(sz[0] / 2), static_cast<float>(sz[1] / 2),
                                 static_cast<float>(sz[2] / 2));
         if (h.minCoeff() <= 0) throw SceneFileError(ctx + ": primitive.box.size_m must be > 0");
-        auto m = std::make_shared<geometry::TriangleMesh>();
+        auto m = std::make_shared<core::TriangleMesh>();
         geometry::AddBox(m.get(), -h, h);
         v.mesh = m;
       } else {
@@ -220,7 +220,7 @@ std::vector<VirtualObject> LoadYaml(const std::string& path) {
 
 }  // namespace
 
-std::vector<VirtualObject> LoadVirtualScene(const std::string& path) {
+std::vector<core::VirtualObject> LoadVirtualScene(const std::string& path) {
   if (!fs::is_regular_file(path)) throw SceneFileError(path + ": no such file");
   const std::string ext = fs::path(path).extension().string();
   if (ext == ".json") return LoadJson(path);
@@ -228,8 +228,8 @@ std::vector<VirtualObject> LoadVirtualScene(const std::string& path) {
   throw SceneFileError(path + ": unknown scene format '" + ext + "' (expected .yaml or .json)");
 }
 
-geometry::TriangleMesh WorldMesh(const VirtualObject& object) {
-  geometry::TriangleMesh m = *object.mesh;
+core::TriangleMesh WorldMesh(const core::VirtualObject& object) {
+  core::TriangleMesh m = *object.mesh;
   const Eigen::Isometry3f T = object.world_from_object.cast<float>();
   for (auto& v : m.vertices) v = T * v;
   return m;

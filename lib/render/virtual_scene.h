@@ -23,23 +23,15 @@
 
 #include <Eigen/Geometry>
 
-#include "lib/geometry/triangle_mesh.h"
-#include "lib/render/material.h"
+#include "lib/core/virtual_object.h"
 #include "lib/render/scene_file_error.h"
 
 namespace relume::render {
 
-struct VirtualObject {
-  std::string name;
-  std::shared_ptr<const geometry::TriangleMesh> mesh;  // object frame
-  Eigen::Isometry3d world_from_object = Eigen::Isometry3d::Identity();
-  Material material;
-};
-
 // Reads .json (dataset format) or .yaml / .yml (relume format).
-std::vector<VirtualObject> LoadVirtualScene(const std::string& path);
+std::vector<core::VirtualObject> LoadVirtualScene(const std::string& path);
 
 // The mesh in the world frame (vertices transformed).
-geometry::TriangleMesh WorldMesh(const VirtualObject& object);
+core::TriangleMesh WorldMesh(const core::VirtualObject& object);
 
 }  // namespace relume::render

@@ -99,7 +99,7 @@ ArRendererNode::ArRendererNode(const graph::NodeConfig& config)
 }
 
 void ArRendererNode::Start() {
-  auto room = std::make_shared<const geometry::TriangleMesh>(geometry::LoadMesh(mesh_path_));
+  auto room = std::make_shared<const core::TriangleMesh>(geometry::LoadMesh(mesh_path_));
   renderer_ = std::make_unique<render::ArRenderer>(room, params_);
   if (scene_) renderer_->Place(scene_->objects);
 }

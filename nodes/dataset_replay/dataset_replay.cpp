@@ -43,7 +43,7 @@ void DatasetReplay::Start() {
                              ": no calib/camera.yaml in the dataset; set the parameter "
                              "'calibration' (calib/ has files for TUM, ICL-NUIM, 7-Scenes)");
   }
-  calibration_ = std::make_shared<const io::CameraCalibration>(io::LoadCalibration(calib));
+  calibration_ = std::make_shared<const core::CameraCalibration>(io::LoadCalibration(calib));
   const int64_t n = static_cast<int64_t>(dataset_.frames.size());
   const int64_t end = end_ < 0 ? n : std::min(end_, n);
   for (int64_t i = start_; i < end; i += stride_) order_.push_back(static_cast<size_t>(i));

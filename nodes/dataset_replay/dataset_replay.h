@@ -36,7 +36,7 @@ class DatasetReplay : public graph::Node {
   graph::OutputPort<msgs::PoseStamped>& pose_out_;
 
   io::RgbdDataset dataset_;
-  std::shared_ptr<const io::CameraCalibration> calibration_;
+  std::shared_ptr<const core::CameraCalibration> calibration_;
   std::vector<size_t> order_;  // indices into dataset_.frames after start/end/stride
   size_t next_ = 0;
   uint64_t seq_ = 0;

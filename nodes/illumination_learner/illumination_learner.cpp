@@ -6,6 +6,7 @@
 
 #include "lib/graph/node_registry.h"
 #include "lib/illum/model_file.h"
+#include "lib/illum/sample_batch_view.h"
 
 namespace relume::nodes {
 
@@ -69,33 +70,28 @@ void IlluminationLearnerNode::Start() {
 void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::SurfaceSamples>& s) {
   // Samples may come from any node, not only the raycaster: a malformed message is an error that
   // says what is wrong, never an out-of-bounds read.
-  const size_t n = s->pixel_index.size();
-  if (s->position_world.size() != n || s->normal_world.size() != n || s->radiance_linear.size() != n ||
-      s->flags.size() != n) {
+  const core::SurfaceSampleSet& set = s->samples;
+  const size_t n = set.pixel_index.size();
+  if (set.position_world.size() != n || set.normal_world.size() != n ||
+      set.radiance_linear.size() != n || set.flags.size() != n) {
     throw std::runtime_error("SurfaceSamples seq " + std::to_string(s->header.seq) +
                              ": its arrays differ in length");
   }
-  const uint64_t pixels = static_cast<uint64_t>(std::max(0, s->image_width)) * std::max(0, s->image_height);
-  for (uint32_t p : s->pixel_index) {
+  const uint64_t pixels = static_cast<uint64_t>(std::max(0, set.image_width)) *
+                          static_cast<uint64_t>(std::max(0, set.image_height));
+  for (uint32_t p : set.pixel_index) {
     if (p >= pixels) {
-      throw std::runtime_error("SurfaceSamples seq " + std::to_string(s->header.seq) + ": pixel index " +
-                               std::to_string(p) + " outside its " + std::to_string(s->image_width) + "x" +
-                               std::to_string(s->image_height) + " image");
+      throw std::runtime_error("SurfaceSamples seq " + std::to_string(s->header.seq) +
+                               ": pixel index " + std::to_string(p) + " outside its " +
+                               std::to_string(set.image_width) + "x" +
+                               std::to_string(set.image_height) + " image");
     }
   }
   msgs::LearningStats st;
   st.header = s->header;
   if (s->status == msgs::TrackingStatus::kOk && s->size() > 0) {
-    illum::SampleBatch b;
-    b.position_world = s->position_world.data();
-    b.normal_world = s->normal_world.data();
-    b.radiance = s->radiance_linear.data();
-    b.flags = s->flags.data();
-    b.count = s->size();
-    b.camera_centre_world = s->world_from_camera.translation();
-    b.focal_px = s->focal_px;
     const auto t0 = std::chrono::steady_clock::now();
-    const illum::LearnStats ls = learner_->LearnFrame(b);
+    const illum::LearnStats ls = learner_->LearnFrame(illum::BatchView(set));
     st.learn_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     total_ms_ += st.learn_ms;
@@ -120,14 +116,14 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
     img.header = s->header;
     img.name = "feedback";
     img.encoding = msgs::ImageEncoding::kBgrLinear32F;
-    img.image = cv::Mat(s->image_height, s->image_width, CV_32FC3,
+    img.image = cv::Mat(set.image_height, set.image_width, CV_32FC3,
                         cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
     std::vector<Eigen::Vector3f> L(s->size());
-    field->QueryBatch(s->position_world.data(), s->normal_world.data(), s->size(), L.data());
+    field->QueryBatch(set.position_world.data(), set.normal_world.data(), set.size(), L.data());
     auto* px = img.image.ptr<cv::Vec3f>(0);
     for (size_t i = 0; i < s->size(); ++i) {
-      if (s->flags[i] & msgs::kSampleRejectMask) continue;
-      px[s->pixel_index[i]] = cv::Vec3f(L[i].z(), L[i].y(), L[i].x());
+      if (set.flags[i] & core::kSampleRejectMask) continue;
+      px[set.pixel_index[i]] = cv::Vec3f(L[i].z(), L[i].y(), L[i].x());
     }
     feedback_out_.Publish(std::move(img));
   }

@@ -26,7 +26,7 @@ LibcameraCamera::LibcameraCamera(const graph::NodeConfig& config)
 
 void LibcameraCamera::Start() {
   capture_ = std::make_unique<io::LibcameraCapture>(camera_config_);
-  calibration_ = std::make_shared<const io::CameraCalibration>(
+  calibration_ = std::make_shared<const core::CameraCalibration>(
       io::CalibrationForStream(calibration_path_, capture_->width(), capture_->height(), 1000.0));
 }
 

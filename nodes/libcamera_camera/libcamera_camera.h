@@ -27,7 +27,7 @@ class LibcameraCamera : public graph::Node {
   int64_t frames_;
   graph::OutputPort<msgs::RgbdFrame>& frame_out_;
   std::unique_ptr<io::LibcameraCapture> capture_;
-  std::shared_ptr<const io::CameraCalibration> calibration_;
+  std::shared_ptr<const core::CameraCalibration> calibration_;
   uint64_t seq_ = 0;
 };
 

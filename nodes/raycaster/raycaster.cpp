@@ -1,5 +1,6 @@
 #include "nodes/raycaster/raycaster.h"
 
+#include <chrono>
 #include <iostream>
 
 #include "lib/geometry/mesh_io.h"
@@ -50,7 +51,7 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
 }
 
 void Raycaster::Start() {
-  scene_ = geometry::LoadMeshScene(mesh_path_);
+  sampler_ = std::make_unique<geometry::FrameSampler>(geometry::LoadMeshScene(mesh_path_), params_);
 }
 
 void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
@@ -58,39 +59,22 @@ void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   if (!frame->calibration) throw std::runtime_error("frame without calibration");
   msgs::SurfaceSamples out;
   out.header = {frame->header.stamp_ns, frame->header.seq, "world"};
-  out.image_width = frame->calibration->intrinsics.width;
-  out.image_height = frame->calibration->intrinsics.height;
-  out.focal_px = 0.5 * (frame->calibration->intrinsics.fx + frame->calibration->intrinsics.fy);
   out.world_from_camera = pose->world_from_camera;
   out.status = pose->status;
   if (pose->status != msgs::TrackingStatus::kOk) {
+    out.samples.image_width = frame->calibration->intrinsics.width;
+    out.samples.image_height = frame->calibration->intrinsics.height;
+    out.samples.focal_px = core::MeanFocalPx(frame->calibration->intrinsics);
     ++skipped_;
     samples_out_.Publish(std::move(out));
     return;
   }
-  if (frame->calibration.get() != calibration_) {
-    calibration_ = frame->calibration.get();
-    rays_ = std::make_unique<geometry::PixelRayTable>(calibration_->intrinsics);
-    linearizer_ = std::make_unique<io::ColorLinearizer>(*calibration_);
-  }
-  geometry::SurfaceSampleSet s = geometry::SampleSurface(
-      *scene_, *rays_, *linearizer_, pose->world_from_camera, frame->color_bgr8, frame->depth_raw,
-      calibration_->depth_scale, params_);
-  out.position_world = std::move(s.position_world);
-  out.normal_world = std::move(s.normal_world);
-  out.radiance_linear = std::move(s.radiance_linear);
-  out.pixel_index = std::move(s.pixel_index);
-  out.flags = std::move(s.flags);
-  out.counts = s.counts;
-  auto& t = totals_;
-  t.pixels += s.counts.pixels;
-  t.used += s.counts.used;
-  t.saturated += s.counts.saturated;
-  t.no_hit += s.counts.no_hit;
-  t.depth_mismatch += s.counts.depth_mismatch;
-  t.grazing += s.counts.grazing;
-  t.invalid += s.counts.invalid;
-  t.no_depth += s.counts.no_depth;
+  const auto t0 = std::chrono::steady_clock::now();
+  out.samples = sampler_->Sample(frame->color_bgr8, frame->depth_raw, *frame->calibration,
+                                 pose->world_from_camera);
+  out.raycast_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  totals_ += out.samples.counts;
   ++frames_;
   samples_out_.Publish(std::move(out));
 }

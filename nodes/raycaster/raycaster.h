@@ -12,12 +12,9 @@
 
 #include <memory>
 
-#include "lib/geometry/embree_scene.h"
-#include "lib/geometry/pixel_rays.h"
-#include "lib/geometry/surface_sampler.h"
+#include "lib/geometry/frame_sampler.h"
 #include "lib/graph/node.h"
 #include "lib/graph/stamp_pairer.h"
-#include "lib/io/color_linearizer.h"
 #include "msgs/pose_stamped.h"
 #include "msgs/rgbd_frame.h"
 #include "msgs/surface_samples.h"
@@ -38,12 +35,8 @@ class Raycaster : public graph::Node {
   geometry::SurfaceSamplerParams params_;
   graph::OutputPort<msgs::SurfaceSamples>& samples_out_;
   graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
-  std::shared_ptr<geometry::EmbreeScene> scene_;
-  // Rebuilt only when a frame brings a different calibration.
-  const io::CameraCalibration* calibration_ = nullptr;
-  std::unique_ptr<geometry::PixelRayTable> rays_;
-  std::unique_ptr<io::ColorLinearizer> linearizer_;
-  geometry::SampleCounts totals_;
+  std::unique_ptr<geometry::FrameSampler> sampler_;
+  core::SampleCounts totals_;
   uint64_t frames_ = 0, skipped_ = 0;
 };
 

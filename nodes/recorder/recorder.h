@@ -29,7 +29,7 @@ class Recorder : public graph::Node {
   std::string out_;
   bool record_poses_;
   std::unique_ptr<io::TumWriter> writer_;
-  const io::CameraCalibration* calibration_written_ = nullptr;
+  const core::CameraCalibration* calibration_written_ = nullptr;
 };
 
 }  // namespace relume::nodes

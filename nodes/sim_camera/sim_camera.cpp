@@ -54,7 +54,7 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
   if (render_.max_bounces < 0) ThrowParamError("max_bounces", "must be >= 0");
   if (target.size() != 3) ThrowParamError("target_m", "needs 3 values");
   target_m_ = Eigen::Vector3d(target[0], target[1], target[2]);
-  calibration_ = std::make_shared<io::CameraCalibration>();
+  calibration_ = std::make_shared<core::CameraCalibration>();
   calibration_->source = "sim_camera";
   calibration_->intrinsics = {w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0, {}};
   calibration_->exposure = exposure;

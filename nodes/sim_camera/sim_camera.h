@@ -42,7 +42,7 @@ class SimCamera : public graph::Node {
   double rate_hz_, orbit_radius_m_, inner_radius_m_, height_m_;
   Eigen::Vector3d target_m_;
   render::SimRenderParams render_;
-  std::shared_ptr<io::CameraCalibration> calibration_;
+  std::shared_ptr<core::CameraCalibration> calibration_;
   graph::OutputPort<msgs::RgbdFrame>& frame_out_;
   graph::OutputPort<msgs::PoseStamped>& pose_out_;
   std::unique_ptr<render::SimPathTracer> tracer_;

@@ -22,7 +22,7 @@ TestPatternCamera::TestPatternCamera(const graph::NodeConfig& config)
   if (!(rate_hz_ > 0)) ThrowParamError("rate_hz", "must be > 0");
   if (!(f > 0)) ThrowParamError("focal_px", "must be > 0");
   if (!(depth_scale > 0)) ThrowParamError("depth_scale", "must be > 0");
-  auto calib = std::make_shared<io::CameraCalibration>();
+  auto calib = std::make_shared<core::CameraCalibration>();
   calib->source = "test_pattern_camera";
   calib->intrinsics = {width_, height_, f, f, (width_ - 1) / 2.0, (height_ - 1) / 2.0, {}};
   calib->depth_scale = depth_scale;

@@ -25,7 +25,7 @@ class TestPatternCamera : public graph::Node {
   int width_, height_;
   int64_t frames_;
   double rate_hz_;
-  std::shared_ptr<const io::CameraCalibration> calibration_;
+  std::shared_ptr<const core::CameraCalibration> calibration_;
   graph::OutputPort<msgs::RgbdFrame>& frame_out_;
   graph::OutputPort<msgs::PoseStamped>& pose_out_;
   int64_t index_ = 0;

@@ -43,7 +43,7 @@ void V4l2Camera::Start() {
     d.pixel_format = "auto";
     depth_ = std::make_unique<io::V4l2Capture>(d);
   }
-  calibration_ = std::make_shared<const io::CameraCalibration>(
+  calibration_ = std::make_shared<const core::CameraCalibration>(
       io::CalibrationForStream(calibration_path_, color_->width(), color_->height(), depth_scale_));
 }
 

@@ -30,7 +30,7 @@ class V4l2Camera : public graph::Node {
   int64_t frames_;
   graph::OutputPort<msgs::RgbdFrame>& frame_out_;
   std::unique_ptr<io::V4l2Capture> color_, depth_;
-  std::shared_ptr<const io::CameraCalibration> calibration_;
+  std::shared_ptr<const core::CameraCalibration> calibration_;
   uint64_t seq_ = 0;
 };
 

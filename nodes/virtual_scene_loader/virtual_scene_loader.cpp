@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "lib/graph/node_registry.h"
+#include "lib/render/virtual_scene.h"
 
 namespace relume::nodes {
 

@@ -10,7 +10,7 @@
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/geometry/sample_flags.h"
+#include "lib/core/sample_flags.h"
 #include "lib/geometry/surface_sampler.h"
 #include "lib/io/color_linearizer.h"
 #include "tests/geometry/scenes.h"
@@ -21,7 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::AddBox;
 
-std::shared_ptr<EmbreeScene> Scene(const TriangleMesh& m) {
+std::shared_ptr<EmbreeScene> Scene(const core::TriangleMesh& m) {
   auto s = std::make_shared<EmbreeScene>(std::make_shared<const EmbreeDevice>());
   s->AddMesh(m);
   s->Commit();
@@ -37,7 +37,7 @@ struct BruteHit {
   double t = INFINITY;
   Eigen::Vector3d n;
 };
-BruteHit BruteForce(const TriangleMesh& m, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+BruteHit BruteForce(const core::TriangleMesh& m, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
   BruteHit best;
   for (const auto& tri : m.triangles) {
     const Eigen::Vector3d a = m.vertices[tri[0]].cast<double>(),
@@ -57,12 +57,12 @@ BruteHit BruteForce(const TriangleMesh& m, const Eigen::Vector3d& o, const Eigen
   return best;
 }
 
-io::CameraIntrinsics Vga() {
+core::CameraIntrinsics Vga() {
   return {640, 480, 500.0, 500.0, 319.5, 239.5, {}};
 }
 
 TEST(RayCast, PlaneMatchesTheClosedForm) {
-  TriangleMesh plane;
+  core::TriangleMesh plane;
   plane.vertices = {{-50, -50, 2}, {50, -50, 2}, {50, 50, 2}, {-50, 50, 2}};
   plane.triangles = {{0, 1, 2}, {0, 2, 3}};
   auto scene = Scene(plane);
@@ -89,7 +89,7 @@ TEST(RayCast, PlaneMatchesTheClosedForm) {
 }
 
 TEST(RayCast, BoxMatchesBruteForce) {
-  TriangleMesh room = test::FurnishedRoom();
+  core::TriangleMesh room = test::FurnishedRoom();
   auto scene = Scene(room);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> U(-1, 1);
@@ -139,7 +139,7 @@ TEST(RayCast, AnalyticSphereIsExact) {
 
 TEST(RayCast, TessellatedSphereMatchesBruteForceAndTheSphere) {
   const Eigen::Vector3f c(0, 0, 3);
-  TriangleMesh sphere = test::UvSphere(c, 0.5f, 96);
+  core::TriangleMesh sphere = test::UvSphere(c, 0.5f, 96);
   auto scene = Scene(sphere);
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> U(-0.12, 0.12);
@@ -158,7 +158,7 @@ TEST(RayCast, TessellatedSphereMatchesBruteForceAndTheSphere) {
 }
 
 TEST(PixelRays, DistortedRaysReprojectToPixelCentres) {
-  io::CameraIntrinsics K{
+  core::CameraIntrinsics K{
       640, 480, 517.3, 516.5, 318.6, 255.3, {0.2624, -0.9531, -0.0054, 0.0026, 1.1633}};
   PixelRayTable table(K);
   std::vector<cv::Point3d> pts;
@@ -180,11 +180,11 @@ TEST(PixelRays, DistortedRaysReprojectToPixelCentres) {
 
 TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
   // The mesh has only a wall at 3 m; the depth also sees a box at 1.5 m in the image centre.
-  TriangleMesh wall;
+  core::TriangleMesh wall;
   wall.vertices = {{-20, -20, 3}, {20, -20, 3}, {20, 20, 3}, {-20, 20, 3}};
   wall.triangles = {{0, 1, 2}, {0, 2, 3}};
   auto scene = Scene(wall);
-  io::CameraCalibration calib;
+  core::CameraCalibration calib;
   calib.intrinsics = Vga();
   PixelRayTable table(calib.intrinsics);
   io::ColorLinearizer lin(calib);
@@ -193,7 +193,7 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
   depth(occluder).setTo(static_cast<int>(1.5 * 5000));
   cv::Mat color(480, 640, CV_8UC3, cv::Scalar(60, 70, 80));
   color.at<cv::Vec3b>(5, 5) = {255, 10, 10};
-  SurfaceSampleSet s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color,
+  core::SurfaceSampleSet s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color,
                                      depth, 5000, SurfaceSamplerParams{});
   EXPECT_EQ(s.counts.pixels, 640u * 480u);
   EXPECT_EQ(s.counts.depth_mismatch, 100u * 100u);
@@ -202,7 +202,7 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
   for (size_t i = 0; i < s.size(); ++i) {
     const int u = s.pixel_index[i] % 640, v = s.pixel_index[i] / 640;
     const bool inside = occluder.contains(cv::Point(u, v));
-    EXPECT_EQ((s.flags[i] & kSampleRejectDepthMismatch) != 0, inside) << u << "," << v;
+    EXPECT_EQ((s.flags[i] & core::kSampleRejectDepthMismatch) != 0, inside) << u << "," << v;
   }
   const size_t centre = 240 * 640 + 100;
   EXPECT_NEAR(s.radiance_linear[centre].x(), lin.Linear(80), 1e-7) << "RGB from BGR";
@@ -211,12 +211,12 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
 }
 
 TEST(SurfaceSampler, GrazingNoHitStrideAndRoi) {
-  TriangleMesh floor;
+  core::TriangleMesh floor;
   // y = 1, below the camera, reaching far enough that every ray below the horizon hits it.
   floor.vertices = {{-1e5f, 1, 0}, {1e5f, 1, 0}, {1e5f, 1, 1e5f}, {-1e5f, 1, 1e5f}};
   floor.triangles = {{0, 1, 2}, {0, 2, 3}};
   auto scene = Scene(floor);
-  io::CameraCalibration calib;
+  core::CameraCalibration calib;
   calib.intrinsics = Vga();
   PixelRayTable table(calib.intrinsics);
   io::ColorLinearizer lin(calib);
@@ -225,14 +225,14 @@ TEST(SurfaceSampler, GrazingNoHitStrideAndRoi) {
   p.pixel_stride = 4;
   p.roi = cv::Rect(0, 0, 640, 480);
   p.grazing_limit_deg = 85;
-  SurfaceSampleSet s =
+  core::SurfaceSampleSet s =
       SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000, p);
   EXPECT_EQ(s.counts.pixels, 160u * 120u);
   // Upper half looks above the horizon: no hit. Rows just below it graze the floor.
   EXPECT_EQ(s.counts.no_hit, 160u * 60u);
   EXPECT_GT(s.counts.grazing, 0u);
   for (size_t i = 0; i < s.size(); ++i) {
-    if (s.flags[i] & kSampleRejectGrazing) {
+    if (s.flags[i] & core::kSampleRejectGrazing) {
       const Eigen::Vector3f d = table.Direction(s.pixel_index[i]).normalized();
       EXPECT_GT(std::acos(std::abs(d.y())) * 180 / M_PI, 85.0 - 1e-3);
     }
@@ -262,7 +262,7 @@ TEST(MeshIo, PlyAsciiBinaryAndObjLoadTheSameTriangles) {
   fs::path ascii =
       Write("a.ply", header + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n3 0 0 1\n");
   MeshLoadReport report;
-  TriangleMesh a = LoadMesh(ascii.string(), &report);
+  core::TriangleMesh a = LoadMesh(ascii.string(), &report);
   EXPECT_EQ(report.degenerate_dropped, 1u);
   ASSERT_EQ(a.triangles.size(), 2u);
   EXPECT_EQ(a.vertices.size(), 4u);
@@ -279,12 +279,12 @@ TEST(MeshIo, PlyAsciiBinaryAndObjLoadTheSameTriangles) {
     bin.append(reinterpret_cast<const char*>(&n), 1);
     bin.append(reinterpret_cast<const char*>(idx), sizeof idx);
   }
-  TriangleMesh b = LoadMesh(Write("b.ply", bin, true).string());
+  core::TriangleMesh b = LoadMesh(Write("b.ply", bin, true).string());
   ASSERT_EQ(b.triangles.size(), 2u);
-  TriangleMesh o =
+  core::TriangleMesh o =
       LoadMesh(Write("c.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").string());
   ASSERT_EQ(o.triangles.size(), 2u) << "a quad is triangulated";
-  for (const TriangleMesh* m : {&b, &o}) {
+  for (const core::TriangleMesh* m : {&b, &o}) {
     double area = 0;
     for (const auto& t : m->triangles) {
       area += 0.5 * (m->vertices[t[1]] - m->vertices[t[0]])
@@ -319,14 +319,14 @@ TEST(MeshIo, ErrorsNameTheFile) {
 TEST(MeshIo, RoomAMeshLoads) {
   const fs::path mesh = fs::path(RELUME_SHARED_DATA_DIR) / "room_a" / "mesh" / "scene.ply";
   if (!fs::exists(mesh)) GTEST_SKIP() << "shared data not found at " << mesh;
-  TriangleMesh m = LoadMesh(mesh.string());
+  core::TriangleMesh m = LoadMesh(mesh.string());
   EXPECT_GT(m.triangles.size(), 10u);
 }
 
 TEST(Embree, ErrorsSurfaceAsExceptions) {
   auto device = std::make_shared<const EmbreeDevice>();
   EmbreeScene scene(device);
-  TriangleMesh bad;
+  core::TriangleMesh bad;
   bad.vertices = {{0, 0, 0}, {1, 0, NAN}, {0, 1, 0}};
   bad.triangles = {{0, 1, 2}};
   EXPECT_THROW(scene.AddMesh(bad), EmbreeError);

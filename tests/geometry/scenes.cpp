@@ -4,8 +4,8 @@
 
 namespace relume::test {
 
-geometry::TriangleMesh FurnishedRoom() {
-  geometry::TriangleMesh m;
+core::TriangleMesh FurnishedRoom() {
+  core::TriangleMesh m;
   m.source = "furnished_room";
   AddBox(&m, {-2.0f, -2.5f, 0.0f}, {2.0f, 2.5f, 2.6f});    // walls, floor, ceiling
   for (auto& t : m.triangles) std::swap(t[1], t[2]);       // face inwards

@@ -4,7 +4,7 @@
 #include <Eigen/Geometry>
 
 #include "lib/geometry/primitive_meshes.h"
-#include "lib/geometry/triangle_mesh.h"
+#include "lib/core/triangle_mesh.h"
 
 namespace relume::test {
 
@@ -12,7 +12,7 @@ using geometry::AddBox;
 using geometry::UvSphere;
 // A 4 x 5 x 2.6 m room (inward-facing walls) with a table, a cabinet and a crate: enough
 // structure to constrain all six pose directions from most views.
-geometry::TriangleMesh FurnishedRoom();
+core::TriangleMesh FurnishedRoom();
 // world_from_camera at position p, looking along yaw (about world z, 0 = +x) and pitch (up > 0),
 // optical axes (x right, y down, z forward), world z up.
 Eigen::Isometry3d LookFrom(const Eigen::Vector3d& p, double yaw, double pitch);

@@ -15,7 +15,7 @@
 namespace relume::geometry {
 namespace {
 
-std::shared_ptr<EmbreeScene> Scene(const TriangleMesh& m) {
+std::shared_ptr<EmbreeScene> Scene(const core::TriangleMesh& m) {
   auto s = std::make_shared<EmbreeScene>(std::make_shared<const EmbreeDevice>());
   s->AddMesh(m);
   s->Commit();
@@ -87,7 +87,7 @@ TEST(Relocalizer, FindsTheCameraAnywhereInTheRoomAndIcpFinishesTheJob) {
   // No starting guess at all: the global search proposes, ICP refines; the best result that
   // passes the loss test must be the true pose.
   auto scene = Scene(test::FurnishedRoom());
-  const io::CameraIntrinsics K{640, 480, 525, 525, 319.5, 239.5, {}};
+  const core::CameraIntrinsics K{640, 480, 525, 525, 319.5, 239.5, {}};
   PixelRayTable table(K);
   const Relocalizer reloc(*scene, K);
   EXPECT_GT(reloc.poses(), 1000u);
@@ -113,7 +113,7 @@ TEST(Relocalizer, FindsTheCameraAnywhereInTheRoomAndIcpFinishesTheJob) {
 
 TEST(MeshIcp, ConvergesFarFromTheWorldOrigin) {
   // The same room moved 10 km away: the twist about the camera centre keeps it conditioned.
-  TriangleMesh room = test::FurnishedRoom();
+  core::TriangleMesh room = test::FurnishedRoom();
   const Eigen::Vector3f offset(1e4f, -5e3f, 0);
   for (auto& v : room.vertices) v += offset;
   auto scene = Scene(room);
@@ -133,7 +133,7 @@ TEST(MeshIcp, ConvergesFarFromTheWorldOrigin) {
 TEST(MeshIcp, ReportsLossWhenTheDepthShowsAnotherScene) {
   auto scene = Scene(test::FurnishedRoom());
   // Another scene: a domed cave (the inside of a sphere) with a few rocks; no flat walls.
-  TriangleMesh other = test::UvSphere({0.5f, -1.0f, 1.5f}, 2.2f, 64);
+  core::TriangleMesh other = test::UvSphere({0.5f, -1.0f, 1.5f}, 2.2f, 64);
   for (auto& t : other.triangles) std::swap(t[1], t[2]);
   test::AddBox(&other, {0.9f, -0.2f, 0.8f}, {1.3f, 0.3f, 1.6f});
   test::AddBox(&other, {1.2f, 0.4f, 1.9f}, {1.6f, 0.7f, 2.3f});
@@ -250,13 +250,13 @@ std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = fa
   fs::create_directories(root / "depth");
   fs::create_directories(root / "calib");
   fs::create_directories(root / "mesh");
-  const TriangleMesh room = test::FurnishedRoom();
+  const core::TriangleMesh room = test::FurnishedRoom();
   SaveMeshPly(room, (root / "mesh" / "scene.ply").string());
-  io::CameraCalibration calib;
+  core::CameraCalibration calib;
   calib.intrinsics = {320, 240, 262.5, 262.5, 159.5, 119.5, {}};
   io::SaveCalibration(calib, (root / "calib" / "camera.yaml").string());
   auto scene = Scene(room);
-  TriangleMesh cave = test::UvSphere({0.0f, -1.0f, 1.4f}, 2.0f, 48);
+  core::TriangleMesh cave = test::UvSphere({0.0f, -1.0f, 1.4f}, 2.0f, 48);
   for (auto& t : cave.triangles) std::swap(t[1], t[2]);
   auto cave_scene = Scene(cave);
   PixelRayTable table(calib.intrinsics);
@@ -330,7 +330,7 @@ TEST(PoseTrackerNode, RelocalizesAfterACutWithoutAPrior) {
 
 // Brute force, for the raycaster test: the nearest hit of a ray over every triangle
 // (Moeller-Trumbore, double).
-bool NearestHit(const TriangleMesh& mesh, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+bool NearestHit(const core::TriangleMesh& mesh, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                 double* t_hit, Eigen::Vector3d* n_hit) {
   double best = INFINITY;
   for (const auto& tri : mesh.triangles) {
@@ -374,13 +374,14 @@ TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejecte
   ASSERT_TRUE(r.ok) << r.error;
   const auto kept = test::TestLog::Get().Kept("sink");
   ASSERT_EQ(kept.size(), 10u);
-  const TriangleMesh room = test::FurnishedRoom();
+  const core::TriangleMesh room = test::FurnishedRoom();
   const double fx = 262.5, fy = 262.5, cx = 159.5, cy = 119.5;
   for (size_t k = 0; k < kept.size(); ++k) {
-    const auto& s = *std::static_pointer_cast<const msgs::SurfaceSamples>(kept[k]);
-    ASSERT_EQ(s.header.stamp_ns, 1000000000LL + static_cast<int64_t>(k) * 33333333LL);
+    const auto& msg = *std::static_pointer_cast<const msgs::SurfaceSamples>(kept[k]);
+    const core::SurfaceSampleSet& s = msg.samples;
+    ASSERT_EQ(msg.header.stamp_ns, 1000000000LL + static_cast<int64_t>(k) * 33333333LL);
     ASSERT_EQ(s.size(), 320u * 240u);
-    const SampleCounts& c = s.counts;
+    const core::SampleCounts& c = s.counts;
     EXPECT_EQ(c.used + c.no_hit + c.depth_mismatch + c.grazing + c.invalid, c.pixels);
     const uint32_t hits = c.pixels - c.no_hit;
     if (k == 5 || k == 6) {
@@ -393,7 +394,7 @@ TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejecte
     const Eigen::Isometry3d camera_from_world = truth[k].inverse();
     int checked = 0;
     for (size_t i = 0; i < s.size(); i += 97) {
-      if (s.flags[i] & kSampleRejectMask) continue;
+      if (s.flags[i] & core::kSampleRejectMask) continue;
       const double u = s.pixel_index[i] % 320, v = s.pixel_index[i] / 320;
       // At its own pixel: reprojected through the calibration, independently of the ray table.
       const Eigen::Vector3d p = camera_from_world * s.position_world[i].cast<double>();

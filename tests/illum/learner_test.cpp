@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
-#include "lib/geometry/sample_flags.h"
+#include "lib/core/sample_flags.h"
 #include "tests/illum/fig6_plane.h"
 #include "tests/illum/synthetic.h"
 
@@ -232,7 +232,7 @@ TEST(LearnerStability, AllSaturatedAndAllBlackInput) {
       auto s = PlaneSamples(
           Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [&](double, double) { return Grey(value); },
           0.0, rng);
-      s.flags.assign(s.x.size(), value == 1.0f ? geometry::kSampleSaturated : 0);
+      s.flags.assign(s.x.size(), value == 1.0f ? core::kSampleSaturated : 0);
       l.LearnFrame(s.Batch());
     }
     ASSERT_GT(l.models(), 0u);
@@ -261,7 +261,7 @@ TEST(LearnerStability, NanAndInfSamplesAreRejectedAndCounted) {
   s.n[20] = Eigen::Vector3f(NAN, 0, 1);
   s.n[21] = Eigen::Vector3f(0, 0, 0);  // not a unit normal
   s.flags.assign(n, 0);
-  s.flags[30] = geometry::kSampleRejectNoHit;
+  s.flags[30] = core::kSampleRejectNoHit;
   LearnStats st = l.LearnFrame(s.Batch());
   EXPECT_EQ(st.rejected_nonfinite, 4u);
   EXPECT_EQ(st.rejected_flagged, 1u);

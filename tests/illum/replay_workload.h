@@ -12,7 +12,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include "lib/geometry/sample_flags.h"
+#include "lib/core/sample_flags.h"
 #include "lib/illum/local_model.h"
 #include "lib/illum/model_replay.h"
 
@@ -62,7 +62,7 @@ inline ReplayWorkload MakeReplayWorkload(size_t models, int min_samples, int max
       uint8_t f = 0;
       if (k % 13 == 0 && j % 3 == 0) {
         L = 1.0;
-        f = geometry::kSampleSaturated;
+        f = core::kSampleSaturated;
       }
       w.list.push_back(static_cast<uint32_t>(w.position_world.size()));
       w.position_world.push_back(x.cast<float>());

@@ -57,7 +57,7 @@ std::string ErrorOf(const std::string& text) {
 }
 
 TEST(Calibration, LoadsEveryField) {
-  CameraCalibration c = LoadCalibration(WriteCalib("good.yaml", kGood).string());
+  core::CameraCalibration c = LoadCalibration(WriteCalib("good.yaml", kGood).string());
   EXPECT_EQ(c.intrinsics.width, 640);
   EXPECT_EQ(c.intrinsics.height, 480);
   EXPECT_DOUBLE_EQ(c.intrinsics.fx, 500);
@@ -67,19 +67,19 @@ TEST(Calibration, LoadsEveryField) {
   ASSERT_EQ(c.intrinsics.distortion.size(), 5u);
   EXPECT_DOUBLE_EQ(c.intrinsics.distortion[4], 0.05);
   EXPECT_DOUBLE_EQ(c.depth_scale, 1000);
-  EXPECT_EQ(c.response.kind(), CameraResponse::Kind::kGamma);
+  EXPECT_EQ(c.response.kind(), core::CameraResponse::Kind::kGamma);
   EXPECT_DOUBLE_EQ(c.response.gamma(), 2.2);
   EXPECT_DOUBLE_EQ(c.exposure, 2.0);
 }
 
 TEST(Calibration, SaveThenLoadRoundTrips) {
-  CameraCalibration c = LoadCalibration(WriteCalib("good.yaml", kGood).string());
+  core::CameraCalibration c = LoadCalibration(WriteCalib("good.yaml", kGood).string());
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translate(Eigen::Vector3d(0.025, 0, 0));
   c.color_from_depth = T;
   fs::path out = WriteCalib("saved.yaml", "");
   SaveCalibration(c, out.string());
-  CameraCalibration d = LoadCalibration(out.string());
+  core::CameraCalibration d = LoadCalibration(out.string());
   EXPECT_EQ(d.intrinsics.width, c.intrinsics.width);
   EXPECT_EQ(d.intrinsics.distortion, c.intrinsics.distortion);
   EXPECT_DOUBLE_EQ(d.response.gamma(), 2.2);
@@ -160,7 +160,7 @@ TEST(Calibration, ShippedCalibrationsLoad) {
     const std::string path = std::string(RELUME_SOURCE_DIR) + "/calib/" + name;
     EXPECT_NO_THROW(LoadCalibration(path)) << path;
   }
-  CameraCalibration fr1 = LoadCalibration(std::string(RELUME_SOURCE_DIR) + "/calib/tum_fr1.yaml");
+  core::CameraCalibration fr1 = LoadCalibration(std::string(RELUME_SOURCE_DIR) + "/calib/tum_fr1.yaml");
   EXPECT_DOUBLE_EQ(fr1.intrinsics.fx, 517.3);  // TUM's published freiburg1 intrinsics
   EXPECT_DOUBLE_EQ(fr1.intrinsics.cy, 255.3);
   ASSERT_EQ(fr1.intrinsics.distortion.size(), 5u);
@@ -169,8 +169,8 @@ TEST(Calibration, ShippedCalibrationsLoad) {
 
 // sRGB decode against the IEC 61966-2-1 closed form, and exposure division, at every code.
 TEST(ColorLinearizer, SrgbMatchesTheClosedForm) {
-  CameraCalibration c;
-  c.response = CameraResponse::Srgb();
+  core::CameraCalibration c;
+  c.response = core::CameraResponse::Srgb();
   c.exposure = 0.5;
   ColorLinearizer lin(c);
   for (int code = 0; code < 256; ++code) {
@@ -184,7 +184,7 @@ TEST(ColorLinearizer, SrgbMatchesTheClosedForm) {
 }
 
 TEST(ColorLinearizer, FlagsSaturationAndRoundTripsCodes) {
-  CameraCalibration c;
+  core::CameraCalibration c;
   ColorLinearizer lin(c);
   cv::Mat img(1, 3, CV_8UC3);
   img.at<cv::Vec3b>(0, 0) = {10, 20, 30};
@@ -204,17 +204,17 @@ TEST(ColorLinearizer, FlagsSaturationAndRoundTripsCodes) {
 }
 
 TEST(CameraResponse, GammaAndTableInvert) {
-  CameraResponse g = CameraResponse::Gamma(2.2);
+  core::CameraResponse g = core::CameraResponse::Gamma(2.2);
   for (int code : {0, 1, 17, 128, 254, 255}) {
     EXPECT_NEAR(g.ToLinear(static_cast<uint8_t>(code)), std::pow(code / 255.0, 2.2), 1e-6);
     EXPECT_EQ(g.ToCode(g.ToLinear(static_cast<uint8_t>(code))), code);
   }
   std::array<float, 256> t{};
   for (int i = 0; i < 256; ++i) t[i] = static_cast<float>(i * i) / (255.0f * 255.0f);
-  CameraResponse tab = CameraResponse::Table(t);
+  core::CameraResponse tab = core::CameraResponse::Table(t);
   for (int code : {0, 3, 100, 255}) EXPECT_EQ(tab.ToCode(t[code]), code);
-  EXPECT_EQ(CameraResponse::Srgb().ToCode(std::nanf("")), 0);
-  EXPECT_EQ(CameraResponse::Srgb().ToCode(1e30f), 255);
+  EXPECT_EQ(core::CameraResponse::Srgb().ToCode(std::nanf("")), 0);
+  EXPECT_EQ(core::CameraResponse::Srgb().ToCode(1e30f), 255);
 }
 
 }  // namespace

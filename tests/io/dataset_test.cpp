@@ -26,7 +26,7 @@ fs::path Fresh(const std::string& name) {
 }
 
 void WriteCalib(const fs::path& root, int w, int h) {
-  CameraCalibration c;
+  core::CameraCalibration c;
   c.intrinsics = {w, h, 10, 10, (w - 1) / 2.0, (h - 1) / 2.0, {}};
   fs::create_directories(root / "calib");
   SaveCalibration(c, (root / "calib" / "camera.yaml").string());
@@ -271,7 +271,7 @@ TEST(RoundTrip, RecordThenReplayReproducesASyntheticSequence) {
                                  {{"dataset", root.string()}, {"out", out.string()}});
   ASSERT_TRUE(r.ok) << r.error;
   ExpectSameSequence(OpenRgbdDataset(root.string()), OpenRgbdDataset(out.string()), 8, 6);
-  CameraCalibration c = LoadCalibration((out / "calib" / "camera.yaml").string());
+  core::CameraCalibration c = LoadCalibration((out / "calib" / "camera.yaml").string());
   EXPECT_EQ(c.intrinsics.width, 8);
 }
 

@@ -16,7 +16,7 @@
 #include "lib/render/denoiser.h"
 #include "lib/render/differential_renderer.h"
 #include "lib/render/hdr_fit.h"
-#include "lib/render/material.h"
+#include "lib/render/bsdf.h"
 #include "lib/render/sampling.h"
 #include "lib/render/virtual_scene.h"
 
@@ -40,28 +40,28 @@ class FunctionRadiance final : public DistantRadiance {
   std::function<Eigen::Vector3f(const Eigen::Vector3f&)> f_;
 };
 
-std::shared_ptr<const geometry::TriangleMesh> Room() {
-  auto m = std::make_shared<geometry::TriangleMesh>();
+std::shared_ptr<const core::TriangleMesh> Room() {
+  auto m = std::make_shared<core::TriangleMesh>();
   geometry::AddBox(m.get(), {-2, -2, 0}, {2, 2, 2.5});
   for (auto& t : m->triangles) std::swap(t[1], t[2]);
   return m;
 }
 
-VirtualObject Object(geometry::TriangleMesh mesh, Material mat, const char* name = "obj") {
-  VirtualObject o;
+core::VirtualObject Object(core::TriangleMesh mesh, core::Material mat, const char* name = "obj") {
+  core::VirtualObject o;
   o.name = name;
-  o.mesh = std::make_shared<const geometry::TriangleMesh>(std::move(mesh));
+  o.mesh = std::make_shared<const core::TriangleMesh>(std::move(mesh));
   o.material = mat;
   return o;
 }
 
-geometry::TriangleMesh Cube(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
-  geometry::TriangleMesh m;
+core::TriangleMesh Cube(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  core::TriangleMesh m;
   geometry::AddBox(&m, lo, hi);
   return m;
 }
 
-io::CameraIntrinsics Intrinsics(int w = 96, int h = 72) {
+core::CameraIntrinsics Intrinsics(int w = 96, int h = 72) {
   return {w, h, 80.0, 80.0, (w - 1) / 2.0, (h - 1) / 2.0, {}};
 }
 
@@ -85,7 +85,7 @@ Eigen::Vector3f At(const cv::Mat& bgr, int v, int u) {
 
 TEST(Furnace, LambertianSphereReturnsRhoTimesL) {
   const Eigen::Vector3f rho(0.7f, 0.5f, 0.3f), L(2.0f, 1.5f, 1.0f);
-  Material m;
+  core::Material m;
   m.albedo = rho;
   const ArScene scene(Room(), {Object(geometry::UvSphere({0, 0, 1}, 0.3f, 64), m)});
   const FunctionRadiance uniform([&](const Eigen::Vector3f&) { return L; });
@@ -112,8 +112,8 @@ TEST(Furnace, GgxReflectsNoMoreThanItReceives) {
   std::uniform_real_distribution<float> U(0, 1);
   for (float roughness : {0.2f, 0.5f, 0.9f}) {
     for (float metallic : {0.0f, 1.0f}) {
-      Material m;
-      m.type = MaterialType::kGlossy;
+      core::Material m;
+      m.type = core::MaterialType::kGlossy;
       m.albedo = Eigen::Vector3f::Ones();
       m.roughness = roughness;
       m.metallic = metallic;
@@ -141,12 +141,12 @@ TEST(Furnace, GgxReflectsNoMoreThanItReceives) {
 TEST(Mirror, ReflectionIsExact) {
   // A horizontal mirror square; the room's radiance varies with position, so any error in the
   // reflected direction shows.
-  geometry::TriangleMesh quad;
+  core::TriangleMesh quad;
   quad.vertices = {
       {-0.5f, -0.5f, 0.5f}, {0.5f, -0.5f, 0.5f}, {0.5f, 0.5f, 0.5f}, {-0.5f, 0.5f, 0.5f}};
   quad.triangles = {{0, 1, 2}, {0, 2, 3}};
-  Material m;
-  m.type = MaterialType::kMirror;
+  core::Material m;
+  m.type = core::MaterialType::kMirror;
   m.albedo = Eigen::Vector3f(0.9f, 0.8f, 0.7f);
   const ArScene scene(Room(), {Object(quad, m)});
   auto f = [](const Eigen::Vector3f& x) {
@@ -190,22 +190,22 @@ cv::Mat NoiseFrame(int w, int h) {
 }
 
 TEST(Composite, WithoutObjectsEqualsTheFrameBitForBit) {
-  io::CameraCalibration calib;
+  core::CameraCalibration calib;
   calib.intrinsics = Intrinsics();
   ArRenderer r(Room(), {});
   const cv::Mat bgr = NoiseFrame(96, 72);
   const FunctionRadiance unused([](const Eigen::Vector3f&) { return Eigen::Vector3f::Ones(); });
-  auto field = std::shared_ptr<const illum::RadianceField>();  // not even a field is needed
+  auto field = std::shared_ptr<const core::RadianceField>();  // not even a field is needed
   const ArFrame f = r.Render(bgr, calib, LookAt({0, -1.5, 1}, {0, 0, 1}), field, 0);
   EXPECT_FALSE(f.traced);
   EXPECT_EQ(cv::norm(f.composite_bgr8, bgr, cv::NORM_INF), 0);
 }
 
 TEST(Composite, PixelsTheObjectsDoNotReachKeepTheirCodes) {
-  Material m;
+  core::Material m;
   const ArScene scene(Room(), {Object(Cube({-0.1f, -0.1f, 0}, {0.1f, 0.1f, 0.2f}), m)});
   const FunctionRadiance field([](const Eigen::Vector3f&) { return Eigen::Vector3f::Ones(); });
-  io::CameraCalibration calib;
+  core::CameraCalibration calib;
   calib.intrinsics = Intrinsics();
   const geometry::PixelRayTable rays(calib.intrinsics);
   const Eigen::Isometry3d T = LookAt({0, -1.5, 1.0}, {0, 0, 0.1});
@@ -233,7 +233,7 @@ Eigen::Vector3f OneSided(const Eigen::Vector3f& x) {
 }
 
 DifferentialImage Occluder(float albedo, int spp) {
-  Material m;
+  core::Material m;
   m.albedo = Eigen::Vector3f::Constant(albedo);
   // Floor-standing cube; the local box (x 1.6) covers the floor around it.
   const ArScene scene(Room(), {Object(Cube({-0.15f, -0.15f, 0}, {0.15f, 0.15f, 0.3f}), m)}, 1.6);
@@ -265,8 +265,8 @@ TEST(Occluder, BlackOnlyDarkensWhiteAlsoBrightens) {
 }
 
 TEST(Culling, OnlyPixelsThatCanSeeTheLocalRegionAreTraced) {
-  Material diffuse;
-  const std::vector<VirtualObject> objs = {
+  core::Material diffuse;
+  const std::vector<core::VirtualObject> objs = {
       Object(Cube({-0.1f, -0.1f, 0}, {0.1f, 0.1f, 0.2f}), diffuse)};
   const ArScene scene(Room(), objs);
   const FunctionRadiance field([](const Eigen::Vector3f&) { return Eigen::Vector3f::Ones(); });
@@ -302,14 +302,14 @@ TEST(Culling, OnlyPixelsThatCanSeeTheLocalRegionAreTraced) {
     }
   }
   EXPECT_GT(enter, 100u);
-  Material mirror;
-  mirror.type = MaterialType::kMirror;
+  core::Material mirror;
+  mirror.type = core::MaterialType::kMirror;
   const ArScene shiny(Room(), {Object(Cube({-0.1f, -0.1f, 0}, {0.1f, 0.1f, 0.2f}), mirror)});
   EXPECT_GT(RenderDifferential(shiny, field, rays, T, RenderParams{}).stats.specular_events, 0u);
 }
 
 TEST(RenderStability, ExtremeViewsAndANonFiniteFieldStayFinite) {
-  Material m;
+  core::Material m;
   const ArScene scene(Room(), {Object(Cube({-0.1f, -0.1f, 0}, {0.1f, 0.1f, 0.2f}), m)});
   const geometry::PixelRayTable rays(Intrinsics());
   const FunctionRadiance ok([](const Eigen::Vector3f&) { return Eigen::Vector3f::Ones(); });
@@ -416,7 +416,7 @@ TEST(Denoiser, LowersTheErrorAgainstAConvergedReference) {
   EXPECT_LT(after, 0.6 * before) << "a-trous: " << before << " -> " << after;
   std::cout << "rmse: noisy " << before << ", a-trous " << after << "\n";
   // Temporal accumulation over a static camera: new numbers each frame.
-  Material m;
+  core::Material m;
   m.albedo = Eigen::Vector3f::Constant(0.8f);
   const ArScene scene(Room(), {Object(Cube({-0.15f, -0.15f, 0}, {0.15f, 0.15f, 0.3f}), m)}, 1.6);
   const FunctionRadiance field(OneSided);
@@ -469,7 +469,7 @@ TEST(VirtualSceneFile, ErrorsNameTheFileTheObjectAndTheField) {
   const auto objs =
       LoadVirtualScene(std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/objects.yaml");
   ASSERT_EQ(objs.size(), 3u);
-  EXPECT_EQ(objs[0].material.type, MaterialType::kMirror);
+  EXPECT_EQ(objs[0].material.type, core::MaterialType::kMirror);
   EXPECT_NEAR(objs[1].world_from_object.translation().z(), 0.83, 1e-9);
 }
 
@@ -478,9 +478,9 @@ TEST(VirtualSceneFile, ReadsTheReferenceDatasetsObjectsJson) {
   if (!fs::exists(p)) GTEST_SKIP() << "reference data not found at " << p;
   const auto objs = LoadVirtualScene(p.string());
   ASSERT_EQ(objs.size(), 3u);
-  EXPECT_EQ(objs[0].material.type, MaterialType::kMirror);
-  EXPECT_EQ(objs[1].material.type, MaterialType::kDiffuse);
-  EXPECT_EQ(objs[2].material.type, MaterialType::kGlossy);
+  EXPECT_EQ(objs[0].material.type, core::MaterialType::kMirror);
+  EXPECT_EQ(objs[1].material.type, core::MaterialType::kDiffuse);
+  EXPECT_EQ(objs[2].material.type, core::MaterialType::kGlossy);
   EXPECT_FLOAT_EQ(objs[2].material.roughness, 0.25f);
   EXPECT_FLOAT_EQ(objs[2].material.metallic, 1.0f);
   EXPECT_GT(objs[1].mesh->triangles.size(), 10000u);

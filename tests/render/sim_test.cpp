@@ -55,12 +55,12 @@ TEST(SimPathTracer, FurnaceOfEmittersSumsTheBounces) {
 
 TEST(SimScene, ShippedRoomMeshIsTheScenesGeometry) {
   const SimScene s = LoadSimScene(kScene);
-  const geometry::TriangleMesh ply =
+  const core::TriangleMesh ply =
       geometry::LoadMesh(std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/room.ply");
   ASSERT_EQ(ply.triangles.size(), s.mesh.triangles.size())
       << "regenerate with: relume sim-mesh launch/default_scene/scene.yaml "
          "launch/default_scene/room.ply";
-  auto centroids = [](const geometry::TriangleMesh& m) {
+  auto centroids = [](const core::TriangleMesh& m) {
     std::vector<std::array<float, 3>> c;
     for (const auto& t : m.triangles) {
       const Eigen::Vector3f x = (m.vertices[t[0]] + m.vertices[t[1]] + m.vertices[t[2]]) / 3;

@@ -7,7 +7,7 @@
 
 #include <Eigen/Core>
 
-namespace relume::illum {
+namespace relume::core {
 
 class RadianceField {
  public:
@@ -31,4 +31,4 @@ class RadianceField {
   virtual size_t SaturatedModels(float /*tau_max*/) const { return 0; }
 };
 
-}  // namespace relume::illum
+}  // namespace relume::core

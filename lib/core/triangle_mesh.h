@@ -6,7 +6,7 @@
 
 #include <Eigen/Core>
 
-namespace relume::geometry {
+namespace relume::core {
 
 struct TriangleMesh {
   std::string source;  // file it came from, for messages
@@ -16,4 +16,4 @@ struct TriangleMesh {
   std::vector<Eigen::Vector3f> vertex_colors;
 };
 
-}  // namespace relume::geometry
+}  // namespace relume::core

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <string>
 
-namespace relume::io {
+namespace relume::core {
 
 class CameraResponse {
  public:
@@ -40,4 +40,4 @@ class CameraResponse {
 double SrgbDecode(double v);
 double SrgbEncode(double linear);
 
-}  // namespace relume::io
+}  // namespace relume::core

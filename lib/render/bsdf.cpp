@@ -1,4 +1,4 @@
-#include "lib/render/material.h"
+#include "lib/render/bsdf.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,16 +8,16 @@ namespace {
 
 constexpr float kPi = static_cast<float>(M_PI);
 
-float Alpha(const Material& m) {
+float Alpha(const core::Material& m) {
   return std::max(m.roughness * m.roughness, 1e-3f);
 }
 
 // Probability of taking the GGX branch: all of it for a metal, some of it for a dielectric.
-float SpecularProbability(const Material& m) {
+float SpecularProbability(const core::Material& m) {
   return m.metallic + (1.0f - m.metallic) * 0.5f;
 }
 
-Eigen::Vector3f F0(const Material& m) {
+Eigen::Vector3f F0(const core::Material& m) {
   return Eigen::Vector3f::Constant(0.04f) * (1.0f - m.metallic) + m.albedo * m.metallic;
 }
 
@@ -53,18 +53,6 @@ float SpecularPdf(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi, float al
 
 }  // namespace
 
-const char* ToString(MaterialType type) {
-  switch (type) {
-    case MaterialType::kDiffuse:
-      return "diffuse";
-    case MaterialType::kMirror:
-      return "mirror";
-    case MaterialType::kGlossy:
-      return "glossy";
-  }
-  return "?";
-}
-
 float GgxD(const Eigen::Vector3f& h, float alpha) {
   if (h.z() <= 0) return 0.0f;
   const float a2 = alpha * alpha;
@@ -80,14 +68,14 @@ float GgxLambda(const Eigen::Vector3f& w, float alpha) {
   return 0.5f * (std::sqrt(1.0f + alpha * alpha * t2) - 1.0f);
 }
 
-Eigen::Vector3f EvalBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) {
+Eigen::Vector3f EvalBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) {
   if (wo.z() <= 0 || wi.z() <= 0) return Eigen::Vector3f::Zero();
   switch (m.type) {
-    case MaterialType::kDiffuse:
+    case core::MaterialType::kDiffuse:
       return m.albedo / kPi;
-    case MaterialType::kMirror:
+    case core::MaterialType::kMirror:
       return Eigen::Vector3f::Zero();
-    case MaterialType::kGlossy:
+    case core::MaterialType::kGlossy:
       break;
   }
   const float alpha = Alpha(m);
@@ -100,25 +88,25 @@ Eigen::Vector3f EvalBsdf(const Material& m, const Eigen::Vector3f& wo, const Eig
   return spec + m.albedo.cwiseProduct(transmitted) * ((1.0f - m.metallic) / kPi);
 }
 
-float PdfBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) {
+float PdfBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) {
   if (wo.z() <= 0 || wi.z() <= 0) return 0.0f;
   switch (m.type) {
-    case MaterialType::kDiffuse:
+    case core::MaterialType::kDiffuse:
       return wi.z() / kPi;
-    case MaterialType::kMirror:
+    case core::MaterialType::kMirror:
       return 0.0f;
-    case MaterialType::kGlossy:
+    case core::MaterialType::kGlossy:
       break;
   }
   const float ps = SpecularProbability(m);
   return ps * SpecularPdf(wo, wi, Alpha(m)) + (1.0f - ps) * wi.z() / kPi;
 }
 
-bool SampleBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& u,
+bool SampleBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& u,
                 BsdfSample* out) {
   if (wo.z() <= 0) return false;
   switch (m.type) {
-    case MaterialType::kDiffuse: {
+    case core::MaterialType::kDiffuse: {
       const float r = std::sqrt(u.y());
       const float phi = 2.0f * kPi * u.z();
       out->wi = Eigen::Vector3f(r * std::cos(phi), r * std::sin(phi),
@@ -129,13 +117,13 @@ bool SampleBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vecto
       out->specular = false;
       return true;
     }
-    case MaterialType::kMirror:
+    case core::MaterialType::kMirror:
       out->wi = Eigen::Vector3f(-wo.x(), -wo.y(), wo.z());
       out->pdf = 0.0f;
       out->weight = m.albedo;
       out->specular = true;
       return true;
-    case MaterialType::kGlossy:
+    case core::MaterialType::kGlossy:
       break;
   }
   const float alpha = Alpha(m);

@@ -1,10 +1,10 @@
-#include "lib/io/camera_response.h"
+#include "lib/core/camera_response.h"
 
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
-namespace relume::io {
+namespace relume::core {
 
 double SrgbDecode(double v) {
   return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
@@ -78,4 +78,4 @@ std::string CameraResponse::Describe() const {
   return "unknown";
 }
 
-}  // namespace relume::io
+}  // namespace relume::core

@@ -7,9 +7,9 @@
 
 #include <Eigen/Geometry>
 
-#include "lib/io/camera_response.h"
+#include "lib/core/camera_response.h"
 
-namespace relume::io {
+namespace relume::core {
 
 // Pinhole intrinsics with OpenCV's distortion model. Pixel centres sit at integer coordinates:
 // pixel (u, v) covers [u - 0.5, u + 0.5).
@@ -21,6 +21,12 @@ struct CameraIntrinsics {
   std::vector<double> distortion;
 };
 
+// The focal length a pixel's footprint is measured with: a pixel at depth d spans about
+// d / MeanFocalPx metres. The one definition, so that every user sizes pixels alike.
+inline double MeanFocalPx(const CameraIntrinsics& k) {
+  return 0.5 * (k.fx + k.fy);
+}
+
 struct CameraCalibration {
   std::string source;  // file it came from, for messages
   CameraIntrinsics intrinsics;
@@ -31,4 +37,4 @@ struct CameraCalibration {
   std::optional<Eigen::Isometry3d> color_from_depth;
 };
 
-}  // namespace relume::io
+}  // namespace relume::core

@@ -1,5 +1,6 @@
 #pragma once
-// Materials of virtual objects, and their BSDF sampling (pbrt-v4 style: sample, evaluate, pdf).
+// The BSDFs of virtual objects' materials (lib/core/material.h), pbrt-v4 style: sample,
+// evaluate, pdf.
 //   kDiffuse: Lambertian, f = albedo / pi.
 //   kMirror:  perfect specular reflection tinted by albedo.
 //   kGlossy:  a Disney-principled subset: base colour, roughness, metallic. A GGX microfacet
@@ -13,19 +14,9 @@
 
 #include <Eigen/Geometry>
 
+#include "lib/core/material.h"
+
 namespace relume::render {
-
-enum class MaterialType : uint8_t { kDiffuse, kMirror, kGlossy };
-const char* ToString(MaterialType type);
-
-struct Material {
-  MaterialType type = MaterialType::kDiffuse;
-  Eigen::Vector3f albedo = Eigen::Vector3f::Constant(0.8f);  // linear RGB base colour
-  float roughness = 0.5f;                                    // GGX alpha = roughness^2
-  float metallic = 0.0f;
-  // True where sampling may take a specular (mirror or GGX) branch.
-  bool HasSpecular() const { return type != MaterialType::kDiffuse; }
-};
 
 struct BsdfSample {
   Eigen::Vector3f wi;      // local frame
@@ -36,11 +27,11 @@ struct BsdfSample {
 
 // u: three uniforms (lobe choice, then the direction). Returns false where no direction leaves
 // the surface (wo below it, or a GGX sample under the horizon).
-bool SampleBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& u,
+bool SampleBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& u,
                 BsdfSample* out);
 // f(wo, wi) and the sampling pdf of wi; zero for the mirror (a delta lobe).
-Eigen::Vector3f EvalBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi);
-float PdfBsdf(const Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi);
+Eigen::Vector3f EvalBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi);
+float PdfBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi);
 
 // GGX pieces, exposed for the energy tests.
 float GgxD(const Eigen::Vector3f& h, float alpha);

@@ -1,0 +1,33 @@
+#pragma once
+// SurfaceSampleSet: one frame's ray-cast surface samples (method.md section 1), one entry per
+// considered pixel, structure of arrays: index i of every vector describes the same pixel.
+// Rejected pixels keep their entry and their flags, so that per-pixel outputs (live feedback)
+// can be laid out without a second index. It also says where the camera was and how large a
+// pixel is, which is all a learner needs to size a new model.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lib/core/sample_flags.h"
+
+namespace relume::core {
+
+struct SurfaceSampleSet {
+  int image_width = 0;
+  int image_height = 0;
+  // Mean focal length, for pixel footprints: a pixel at distance d spans d / focal_px metres.
+  double focal_px = 0;
+  Eigen::Vector3d camera_centre_world = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3f> position_world;
+  std::vector<Eigen::Vector3f> normal_world;     // unit, facing the camera
+  std::vector<Eigen::Vector3f> radiance_linear;  // RGB, camera units after exposure
+  std::vector<uint32_t> pixel_index;             // y * image_width + x
+  std::vector<uint8_t> flags;                    // SampleFlags bits
+  SampleCounts counts;
+
+  size_t size() const { return pixel_index.size(); }
+};
+
+}  // namespace relume::core

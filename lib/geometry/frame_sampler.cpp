@@ -1,0 +1,38 @@
+#include "lib/geometry/frame_sampler.h"
+
+#include <stdexcept>
+
+namespace relume::geometry {
+namespace {
+
+bool SameCalibration(const core::CameraCalibration& a, const core::CameraCalibration& b) {
+  const core::CameraIntrinsics &p = a.intrinsics, &q = b.intrinsics;
+  return p.width == q.width && p.height == q.height && p.fx == q.fx && p.fy == q.fy &&
+         p.cx == q.cx && p.cy == q.cy && p.distortion == q.distortion &&
+         a.exposure == b.exposure && a.response.table() == b.response.table();
+}
+
+}  // namespace
+
+FrameSampler::FrameSampler(std::shared_ptr<const EmbreeScene> room,
+                           const SurfaceSamplerParams& params)
+    : room_(std::move(room)), params_(params) {
+  if (!room_) throw std::invalid_argument("FrameSampler: no room scene");
+}
+
+void FrameSampler::UseCalibration(const core::CameraCalibration& calibration) {
+  if (calibration_ && SameCalibration(*calibration_, calibration)) return;
+  calibration_ = std::make_unique<core::CameraCalibration>(calibration);
+  rays_ = std::make_unique<PixelRayTable>(calibration.intrinsics);
+  lin_ = std::make_unique<io::ColorLinearizer>(calibration);
+}
+
+core::SurfaceSampleSet FrameSampler::Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
+                                            const core::CameraCalibration& calibration,
+                                            const Eigen::Isometry3d& world_from_camera) {
+  UseCalibration(calibration);
+  return SampleSurface(*room_, *rays_, *lin_, world_from_camera, color_bgr8, depth_raw,
+                       calibration.depth_scale, params_);
+}
+
+}  // namespace relume::geometry
