@@ -11,6 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "lib/graph/serial_turn.h"
+
 namespace relume::graph {
 
 namespace {
@@ -18,6 +20,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 struct Shared {
+  SerialTurn turn;  // taken around every hook in a serial graph
   std::atomic<bool> stop_sources{false};
   std::atomic<bool> abort{false};
   std::mutex mutex;
@@ -75,16 +78,20 @@ int ChooseInput(const Node& node, bool lockstep, bool* all_finished) {
   return best;
 }
 
-void RunNode(NodeSlot* slot, Shared* shared, ThreadState* state, RunMode mode) {
+void RunNode(NodeSlot* slot, Shared* shared, ThreadState* state, RunMode mode, SerialTurn* turn) {
   Node& node = *slot->node;
   auto timed = [&](auto&& fn) {
+    ScopedTurn hold(turn);
     auto t0 = Clock::now();
     fn();
     state->durations_ms.push_back(
         std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   };
   try {
-    node.Start();
+    {
+      ScopedTurn hold(turn);
+      node.Start();
+    }
     if (node.is_source()) {
       bool more = true;
       while (more && !node.StopRequested()) timed([&] { more = node.Tick(); });
@@ -109,7 +116,10 @@ void RunNode(NodeSlot* slot, Shared* shared, ThreadState* state, RunMode mode) {
         timed([&] { node.inputs()[chosen]->Dispatch(*e); });
       }
     }
-    if (!shared->abort.load()) node.OnEndOfStream();
+    if (!shared->abort.load()) {
+      ScopedTurn hold(turn);
+      node.OnEndOfStream();
+    }
   } catch (const std::exception& ex) {
     shared->Fail(node.name(), ex.what());
   } catch (...) {
@@ -165,7 +175,8 @@ RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& option
     states.push_back(state);
     // The thread keeps the graph and its bookkeeping alive, in case it must be detached.
     threads.emplace_back([graph, shared, state, slot = graph->slots[i].get()] {
-      RunNode(slot, shared.get(), state.get(), graph->mode);
+      RunNode(slot, shared.get(), state.get(), graph->mode,
+              graph->serial ? &shared->turn : nullptr);
     });
   }
 

@@ -22,6 +22,7 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
   auto graph = std::make_shared<Graph>();
   graph->file = launch.file;
   graph->mode = launch.mode;
+  graph->serial = launch.serial;
 
   // 1. Create the nodes; their constructors validate their own parameters.
   for (const auto& entry : launch.nodes) {

@@ -148,7 +148,7 @@ class Loader {
       throw LaunchError(SourceLocation{name, 1, 1}, "launch file is empty");
     }
     RequireMap(scope, root, "a launch file");
-    CheckKeys(scope, root, {"mode", "args", "include", "nodes"}, "the launch file");
+    CheckKeys(scope, root, {"mode", "serial", "args", "include", "nodes"}, "the launch file");
 
     ResolveArgs(scope, root["args"], given_args, top, included_from, &scope.args);
     if (top) out->args = scope.args;
@@ -162,6 +162,21 @@ class Loader {
       } else {
         throw LaunchError(At(scope, root["mode"]),
                           "'mode' must be 'lockstep' or 'realtime', got '" + mode + "'");
+      }
+    }
+
+    if (top && root["serial"]) {
+      const std::string serial = ScalarOf(scope, root["serial"], "'serial'");
+      if (serial == "true") {
+        out->serial = true;
+      } else if (serial != "false") {
+        throw LaunchError(At(scope, root["serial"]),
+                          "'serial' must be true or false, got '" + serial + "'");
+      }
+      if (out->serial && out->mode != RunMode::kLockstep) {
+        throw LaunchError(At(scope, root["serial"]),
+                          "'serial: true' needs 'mode: lockstep' (a realtime graph must overlap "
+                          "its nodes)");
       }
     }
 

@@ -2,6 +2,7 @@
 // Launch files: YAML graphs that name nodes, set their parameters and wire their ports.
 //
 //   mode: lockstep                 # or realtime; may be $(arg mode)
+//   serial: false                  # true (lockstep only): one node's code runs at a time
 //   args:                          # overridable on the command line as key=value
 //     dataset: {default: data/default, doc: "TUM-layout folder"}
 //     out: /tmp/relume             # shorthand for {default: /tmp/relume}
@@ -52,6 +53,10 @@ struct NodeEntry {
 struct LaunchDescription {
   std::string file;
   RunMode mode = RunMode::kLockstep;
+  // One node's code at a time, each with the whole machine to itself: what each costs is then
+  // measured alone, as a benchmark would, instead of sharing the cores with the rest of the
+  // graph. Results are those of the same graph without it (lockstep is deterministic either way).
+  bool serial = false;
   std::vector<NodeEntry> nodes;
   std::map<std::string, std::string> args;  // resolved values of the top file's args
 };

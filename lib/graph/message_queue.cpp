@@ -1,5 +1,7 @@
 #include "lib/graph/message_queue.h"
 
+#include "lib/graph/serial_turn.h"
+
 namespace relume::graph {
 
 MessageQueue::MessageQueue(std::string topic, std::type_index type, QueuePolicy policy,
@@ -20,8 +22,23 @@ bool MessageQueue::Push(Envelope e, std::atomic<bool>* waiting) {
         ++stats_.dropped;
       } else {
         if (waiting) waiting->store(true);
-        not_full_.wait(lock,
-                       [&] { return items_.size() < policy_.capacity || closed_ || aborted_; });
+        SerialTurn* turn = HeldTurn();
+        while (items_.size() >= policy_.capacity && !closed_ && !aborted_) {
+          // The turn is given up and taken back with the queue unlocked: the consumer takes the
+          // queue's lock while it holds the turn.
+          if (turn) {
+            lock.unlock();
+            turn->Give();
+            lock.lock();
+          }
+          not_full_.wait(lock,
+                         [&] { return items_.size() < policy_.capacity || closed_ || aborted_; });
+          if (turn) {
+            lock.unlock();
+            turn->Take();
+            lock.lock();
+          }
+        }
         if (waiting) waiting->store(false);
         if (closed_ || aborted_) return false;
       }

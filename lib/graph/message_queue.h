@@ -6,7 +6,8 @@
 // so any number of consumers may read one concurrently. A payload lives until the last queue and
 // the last consumer have let go of it.
 //
-// Policy. See QueuePolicy: keep_last drops the oldest and counts it; blocking makes Push wait.
+// Policy. See QueuePolicy: keep_last drops the oldest and counts it; blocking makes Push wait
+// (giving up the graph's turn meanwhile in a serial graph: lib/graph/serial_turn.h).
 //
 // Threads. Any number of publisher threads may Push; exactly one consumer thread Pops. All
 // methods are thread safe. Push allocates only when the deque grows; capacity is bounded.

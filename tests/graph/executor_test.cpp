@@ -65,6 +65,33 @@ TEST_F(ExecutorTest, LockstepGivesIdenticalOutputTwiceWhateverTheTiming) {
   EXPECT_EQ(TestLog::Get().Entries("sink").size(), 70u);
 }
 
+// A serial graph runs one node's code at a time, yet merges exactly as the overlapping graph
+// does; the same graph without `serial` overlaps (so the check could fail). Blocking queues of
+// capacity 1 and 2 make publishers wait on consumers, which must not deadlock the turn.
+TEST_F(ExecutorTest, SerialGraphRunsOneNodeAtATimeWithTheSameResult) {
+  const std::string graph = MergeGraph(1.0);
+  RunResult overlapping = RunYaml(graph);
+  ASSERT_TRUE(overlapping.ok) << overlapping.error;
+  const auto expected = MergeOrder();
+  EXPECT_GE(TestLog::Get().MaxActive(), 2) << "without serial, the nodes should overlap";
+  TestLog::Get().Clear();
+  RunResult serial = RunYaml("serial: true\n" + graph);
+  ASSERT_TRUE(serial.ok) << serial.error;
+  EXPECT_EQ(MergeOrder(), expected);
+  EXPECT_EQ(TestLog::Get().MaxActive(), 1);
+  EXPECT_EQ(TestLog::Get().Entries("sink").size(), 70u);
+}
+
+TEST_F(ExecutorTest, SerialNeedsLockstep) {
+  try {
+    LoadLaunchString("mode: realtime\nserial: true\nnodes: []\n", "g.yaml");
+    FAIL() << "serial realtime graph accepted";
+  } catch (const LaunchError& e) {
+    EXPECT_NE(std::string(e.what()).find("g.yaml:2"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("lockstep"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(ExecutorTest, EndOfStreamDrainsEveryMessageAndExits) {
   RunResult r = RunYaml(
       "nodes:\n  - {type: test_source, name: src, params: {count: 25}}\n"

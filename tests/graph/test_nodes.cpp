@@ -1,5 +1,6 @@
 #include "tests/graph/test_nodes.h"
 
+#include <algorithm>
 #include <stdexcept>
 #include <thread>
 
@@ -38,8 +39,21 @@ std::vector<std::shared_ptr<const void>> TestLog::Kept(const std::string& node) 
   std::lock_guard<std::mutex> lock(mutex_);
   return kept_[node];
 }
+void TestLog::Enter() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  max_active_ = std::max(max_active_, ++active_);
+}
+void TestLog::Exit() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  --active_;
+}
+int TestLog::MaxActive() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return max_active_;
+}
 void TestLog::Clear() {
   std::lock_guard<std::mutex> lock(mutex_);
+  active_ = max_active_ = 0;
   entries_.clear();
   flags_.clear();
   kept_.clear();
@@ -66,6 +80,7 @@ class TestSource : public graph::Node {
     if (!endless_ && i_ >= count_) return false;
     if (i_ == throw_at_)
       throw std::runtime_error("injected failure at message " + std::to_string(i_));
+    TestLog::Get().Enter();
     if (period_ms_ > 0)
       std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(period_ms_));
     auto msg = std::make_shared<ImageMsg>();
@@ -79,6 +94,7 @@ class TestSource : public graph::Node {
       msg->image = cv::Mat(2, 3, CV_8UC1, cv::Scalar(i_ % 256));
     }
     TestLog::Get().Add(name(), {msg->header.stamp_ns, msg.get(), msg->image.data, "out"});
+    TestLog::Get().Exit();
     out_.Publish(std::shared_ptr<const ImageMsg>(std::move(msg)));
     ++i_;
     return true;
@@ -111,9 +127,11 @@ class TestRelay : public graph::Node {
  private:
   void On(const std::shared_ptr<const ImageMsg>& m) {
     if (n_++ == throw_at_) throw std::runtime_error("injected failure in relay");
+    TestLog::Get().Enter();
     if (sleep_ms_ > 0)
       std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(sleep_ms_));
     TestLog::Get().Add(name(), {m->header.stamp_ns, m.get(), m->image.data, "in"});
+    TestLog::Get().Exit();
     out_.Publish(m);
   }
   int throw_at_;
@@ -147,10 +165,12 @@ class TestSink : public graph::Node {
     DeclareInput<ImageMsg>(
         "in",
         [this](const std::shared_ptr<const ImageMsg>& m) {
+          TestLog::Get().Enter();
           if (sleep_ms_ > 0) {
             std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(sleep_ms_));
           }
           TestLog::Get().Add(name(), {m->header.stamp_ns, m.get(), m->image.data, "in"});
+          TestLog::Get().Exit();
         },
         "images");
   }

@@ -36,6 +36,11 @@ class TestLog {
   // Messages a sink keeps alive for the test to read after the run.
   void Keep(const std::string& node, std::shared_ptr<const void> message);
   std::vector<std::shared_ptr<const void>> Kept(const std::string& node);
+  // Brackets a test node's own work (never its publishing, which may wait on another node), so
+  // that a test can see how many nodes worked at once.
+  void Enter();
+  void Exit();
+  int MaxActive();
   void Clear();
 
  private:
@@ -43,6 +48,7 @@ class TestLog {
   std::map<std::string, std::vector<LogEntry>> entries_;
   std::map<std::string, bool> flags_;
   std::map<std::string, std::vector<std::shared_ptr<const void>>> kept_;
+  int active_ = 0, max_active_ = 0;
 };
 
 }  // namespace relume::test
