@@ -147,7 +147,7 @@ target_link_libraries(relume_render PUBLIC relume_illum relume_geometry
                       opencv_calib3d)
 
 # lib/eval: scoring against held-out views, and the report.
-relume_layer(relume_eval lib/eval/scoring.cpp)
+relume_layer(relume_eval lib/eval/eval_views.cpp lib/eval/report.cpp lib/eval/scoring.cpp)
 target_link_libraries(relume_eval PUBLIC relume_render nlohmann_json::nlohmann_json
                       PRIVATE TBB::tbb)
 
@@ -172,7 +172,11 @@ target_link_libraries(relume_lib INTERFACE relume_eval relume_render relume_illu
 # ---- nodes/: one folder per node; an object library keeps their registrations ----
 set(RELUME_NODE_SOURCES
   nodes/ar_renderer/ar_renderer.cpp
+  nodes/ar_scorer/ar_scorer.cpp
   nodes/dataset_replay/dataset_replay.cpp
+  nodes/estimate_scorer/estimate_scorer.cpp
+  nodes/eval_report/eval_report.cpp
+  nodes/eval_views/eval_views.cpp
   nodes/illumination_learner/illumination_learner.cpp
   nodes/image_writer/image_writer.cpp
   nodes/pose_tracker/pose_tracker.cpp
@@ -182,6 +186,7 @@ set(RELUME_NODE_SOURCES
   nodes/test_pattern_camera/test_pattern_camera.cpp
   nodes/trajectory_writer/trajectory_writer.cpp
   nodes/virtual_scene_loader/virtual_scene_loader.cpp
+  nodes/voxel_learner/voxel_learner.cpp
 )
 if(RELUME_WITH_V4L2)
   list(APPEND RELUME_NODE_SOURCES nodes/v4l2_camera/v4l2_camera.cpp)
@@ -197,7 +202,8 @@ target_link_libraries(relume_nodes PUBLIC relume_lib opencv_highgui)
 add_dependencies(relume_nodes relume_layer_check)
 
 # ---- apps/relume: the CLI ----
-add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp)
+add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp
+            apps/relume/evaluate_graph.cpp apps/relume/run_launch.cpp)
 target_link_libraries(relume_cli PUBLIC relume_lib CLI11::CLI11)
 add_executable(relume apps/relume/main.cpp)
 target_link_libraries(relume PRIVATE relume_cli relume_nodes)

@@ -1,7 +1,11 @@
 #pragma once
 // IlluminationSnapshot: a read-only, versioned view of the learned radiance. The field behind the
 // pointer is immutable; the learner publishes a new snapshot instead of mutating an old one, so a
-// renderer may hold it for as long as it likes while learning goes on.
+// renderer may hold it for as long as it likes while learning goes on (at the price of the
+// learner copying what it then changes).
+// A learner publishes one message per frame it takes in (the lockstep contract); when it was asked
+// for fields only every so many frames, the others carry none (field null): the last field
+// published stands.
 
 #include <cstdint>
 #include <memory>

@@ -9,13 +9,15 @@ namespace relume::msgs {
 
 struct LearningStats {
   static constexpr const char* kTypeName = "LearningStats";
-  Header header;  // stamp of the frame learned from
+  Header header;         // stamp of the frame learned from
+  bool learned = false;  // false: the frame was skipped (its pose was not ok, or no samples)
   uint64_t models = 0;
   uint64_t created = 0;
   uint64_t samples_used = 0;
   uint64_t samples_rejected_nonfinite = 0;
   uint64_t pairs = 0;  // (model, sample) updates
   double learn_ms = 0;
+  double raycast_ms = 0;  // what the frame's samples cost upstream (SurfaceSamples)
   uint64_t model_bytes = 0;
 };
 

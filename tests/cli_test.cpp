@@ -171,6 +171,22 @@ TEST(Evaluate, EndToEndOnASimulatedSequenceAndAnIndependentScorer) {
   }
   EXPECT_GT(r["learning"]["models"].get<int>(), 500);
   EXPECT_FALSE(r.contains("ar")) << "no virtual objects: no AR section";
+  EXPECT_TRUE(r.contains("ar_left_out")) << "the report says why it has no AR";
+  for (const auto& point : r["learning"]["curve"]) {
+    ASSERT_TRUE(point["psnr_mean"].is_number()) << point.dump();
+    EXPECT_LT(point["psnr_mean"].get<double>(), 100.0) << "a point without coverage was plotted";
+  }
+  // What was scored is a graph a user can run: running it again gives the same figures.
+  ASSERT_TRUE(fs::exists(out / "evaluate.launch.yaml"));
+  ASSERT_EQ(RunCli({"run", (out / "evaluate.launch.yaml").string(), "-q", "--stats", ""}), 0);
+  nlohmann::json again;
+  std::ifstream(out / "report.json") >> again;
+  EXPECT_EQ(again["estimate"]["psnr_mean"], r["estimate"]["psnr_mean"]);
+  EXPECT_EQ(again["learning"]["models"], r["learning"]["models"]);
+  for (size_t k = 0; k < r["baselines"].size(); ++k) {
+    EXPECT_EQ(again["baselines"][k]["name"], r["baselines"][k]["name"]);
+    EXPECT_EQ(again["baselines"][k]["psnr_mean"], r["baselines"][k]["psnr_mean"]);
+  }
   ASSERT_GE(r["baselines"].size(), 5u);
   for (const auto& b : r["baselines"]) {
     for (const char* key : {"name", "psnr_mean", "bytes", "ms_per_frame_median"}) {

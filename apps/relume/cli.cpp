@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/relume/evaluate.h"
+#include "apps/relume/run_launch.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/trajectory_metrics.h"
 #include "lib/graph/executor.h"
@@ -19,68 +20,6 @@
 #include "lib/render/sim_scene.h"
 
 namespace relume::cli {
-
-namespace {
-
-std::atomic<int> g_interrupts{0};
-
-extern "C" void OnSigint(int) {
-  g_interrupts.fetch_add(1);
-}
-
-int RunCommand(const std::string& launch_path, const std::vector<std::string>& overrides,
-               const std::string& stats_path, double deadlock_timeout_s, bool quiet) {
-  std::shared_ptr<graph::Graph> graph;
-  try {
-    auto args = graph::ParseArgOverrides(overrides);
-    graph::LaunchDescription launch = graph::LoadLaunchFile(launch_path, args);
-    graph = graph::BuildGraph(launch);
-  } catch (const std::exception& e) {
-    std::cerr << "relume: error: " << e.what() << "\n";
-    return 2;
-  }
-  if (!quiet) {
-    std::cerr << "relume: running " << launch_path << " (" << graph->slots.size() << " nodes, "
-              << graph::ToString(graph->mode) << ")\n";
-  }
-  g_interrupts.store(0);
-  auto previous = std::signal(SIGINT, OnSigint);
-  graph::RunOptions options;
-  options.deadlock_timeout_s = deadlock_timeout_s;
-  options.interrupts = &g_interrupts;
-  graph::RunResult result = graph::RunGraph(graph, options);
-  std::signal(SIGINT, previous);
-
-  if (!quiet) std::cerr << graph::FormatStats(result);
-  if (!stats_path.empty()) {
-    std::ofstream out(stats_path);
-    if (!out) {
-      std::cerr << "relume: error: cannot write statistics to '" << stats_path << "'\n";
-    } else {
-      out << graph::StatsToJson(result).dump(2) << "\n";
-      if (!quiet) std::cerr << "relume: statistics written to " << stats_path << "\n";
-    }
-  }
-  if (!result.ok) {
-    std::cerr << "relume: error: "
-              << (result.failed_node.empty() ? std::string("graph")
-                                             : "node '" + result.failed_node + "'")
-              << ": " << result.error << "\n";
-    if (!result.stuck_nodes.empty()) {
-      std::cerr << "relume: these nodes did not stop within the grace period:";
-      for (const auto& n : result.stuck_nodes) std::cerr << " " << n;
-      std::cerr << "\n";
-      std::cerr.flush();
-      std::fflush(stdout);
-      // Their threads cannot be joined; leave without running static destructors under them.
-      std::_Exit(1);
-    }
-    return g_interrupts.load() >= 2 ? 130 : 1;
-  }
-  return 0;
-}
-
-}  // namespace
 
 int RelumeMain(int argc, char** argv) {
   CLI::App app{"relume: online illumination learning and AR rendering, as a node graph"};
@@ -146,7 +85,7 @@ int RelumeMain(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
 
-  if (*run) return RunCommand(launch_path, overrides, stats_path, deadlock_timeout_s, quiet);
+  if (*run) return RunLaunch(launch_path, overrides, stats_path, deadlock_timeout_s, quiet);
   if (*metrics) {
     geometry::TrajectoryMetrics m;
     try {

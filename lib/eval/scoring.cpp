@@ -47,7 +47,11 @@ EstimateScore ScoreEstimate(const cv::Mat& est, const cv::Mat& truth) {
     }
   }
   s.coverage = s.pixels ? static_cast<double>(covered) / s.pixels : 0.0;
-  s.rmse = covered ? std::sqrt(sq / (3.0 * covered)) : std::numeric_limits<double>::quiet_NaN();
+  if (covered == 0) {
+    s.rmse = s.psnr = std::numeric_limits<double>::quiet_NaN();
+    return s;
+  }
+  s.rmse = std::sqrt(sq / (3.0 * covered));
   s.psnr = 20 * std::log10(1.0 / std::max(1e-12, s.rmse));
   return s;
 }

@@ -17,7 +17,7 @@
 namespace relume::eval {
 
 struct EstimateScore {
-  double rmse = 0, psnr = 0, coverage = 0;
+  double rmse = 0, psnr = 0, coverage = 0;  // rmse and psnr NaN where nothing is covered
   size_t pixels = 0;  // unsaturated ground-truth pixels
 };
 

@@ -9,6 +9,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_group.h>
 
+#include "lib/core/param_error.h"
 #include "lib/core/sample_flags.h"
 #include "lib/illum/model_replay.h"
 
@@ -48,12 +49,43 @@ struct IlluminationLearner::FrameScratch {
   }
 };
 
+void Validate(const LearnerParams& p) {
+  auto need = [](bool ok, const char* name, const std::string& what) {
+    if (!ok) throw core::ParamError(name, what);
+  };
+  const RlsParams& r = p.rls;
+  need(r.lambda_initial > 0 && r.lambda_initial <= 1, "lambda_initial", "must be in (0, 1]");
+  need(r.lambda_final > 0 && r.lambda_final <= 1, "lambda_final", "must be in (0, 1]");
+  need(r.lambda_tau >= 0 && r.lambda_tau < 1, "lambda_tau", "must be in [0, 1)");
+  need(r.p_initial > 0, "p_initial", "must be > 0");
+  need(r.p_max > 0, "p_max", "must be > 0");
+  const BandwidthParams& b = p.bandwidth;
+  need(b.learning_rate >= 0, "learning_rate", "must be >= 0");
+  need(b.gamma2 >= 0, "gamma2", "must be >= 0");
+  need(b.b_min > 0, "b_min", "must be > 0");
+  need(b.b_max >= b.b_min, "b_max", "must be >= b_min");
+  need(p.gate.max_normal_angle_deg > 0 && p.gate.max_normal_angle_deg <= 90,
+       "max_normal_angle_deg", "must be in (0, 90]");
+  need(p.gate.plane_distance_bandwidths > 0, "plane_distance_bandwidths", "must be > 0");
+  need(p.eps > 0 && p.eps < 1, "eps", "must be in (0, 1)");
+  need(p.query_eps > 0 && p.query_eps <= p.eps, "query_eps", "must be in (0, eps]");
+  need(p.search_radius_m > 0, "search_radius_m", "must be > 0");
+  need(b.b_max * std::sqrt(2 * std::log(1 / p.eps)) <= p.search_radius_m, "b_max",
+       "reaches beyond search_radius_m at weight eps (b_max * sqrt(2 ln(1/eps)) must be <= "
+       "search_radius_m)");
+  need(p.initial_bandwidth_px > 0, "initial_bandwidth_px", "must be > 0");
+  need(p.initial_bandwidth_m > 0, "initial_bandwidth_m", "must be > 0");
+  need(p.tau_max > 0, "tau_max", "must be > 0");
+  need(p.change_ratio >= 0, "change_ratio", "must be >= 0 (0 = off)");
+  need(p.change_run >= 1, "change_run", "must be >= 1");
+}
+
 IlluminationLearner::~IlluminationLearner() = default;
 IlluminationLearner::IlluminationLearner(IlluminationLearner&&) noexcept = default;
 IlluminationLearner& IlluminationLearner::operator=(IlluminationLearner&&) noexcept = default;
 
 IlluminationLearner::IlluminationLearner(const LearnerParams& p)
-    : params_(p),
+    : params_((Validate(p), p)),
       cos_gate_(std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0)),
       // Where the weight falls to query_eps (2 ln(1/eps) bandwidths^2 in the tangent plane),
       // widened by the plane-distance gate.
@@ -62,19 +94,6 @@ IlluminationLearner::IlluminationLearner(const LearnerParams& p)
                     p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths)),
       reach_(p.gate, p.eps) {
   scratch_ = std::make_unique<FrameScratch>();
-  if (!(p.eps > 0 && p.eps < 1)) throw std::invalid_argument("eps must be in (0, 1)");
-  if (!(p.query_eps > 0 && p.query_eps <= p.eps))
-    throw std::invalid_argument("query_eps must be in (0, eps]");
-  if (!(p.search_radius_m > 0)) throw std::invalid_argument("search_radius_m must be > 0");
-  if (!(p.bandwidth.b_min > 0) || !(p.bandwidth.b_max >= p.bandwidth.b_min)) {
-    throw std::invalid_argument("need 0 < b_min <= b_max");
-  }
-  if (params_.bandwidth.b_max * std::sqrt(2 * std::log(1 / p.eps)) > p.search_radius_m) {
-    throw std::invalid_argument("b_max reaches beyond the search radius at weight eps");
-  }
-  if (!(p.initial_bandwidth_px > 0) || !(p.initial_bandwidth_m > 0)) {
-    throw std::invalid_argument("initial bandwidths must be > 0");
-  }
 }
 
 double IlluminationLearner::SupportRadius(double b) const {

@@ -67,6 +67,10 @@ struct LearnerParams {
       true;  // replay a model's samples in golden-ratio stride, not raster, order
 };
 
+// Throws core::ParamError naming the first parameter (by its own name, e.g. "b_max") that the
+// learner cannot work with.
+void Validate(const LearnerParams& params);
+
 // One frame of samples, structure of arrays (as msgs::SurfaceSamples carries them).
 struct SampleBatch {
   const Eigen::Vector3f* position_world = nullptr;
@@ -93,6 +97,7 @@ struct LearnStats {
 
 class IlluminationLearner {
  public:
+  // Throws core::ParamError (Validate).
   explicit IlluminationLearner(const LearnerParams& params = {});
   ~IlluminationLearner();
   IlluminationLearner(IlluminationLearner&&) noexcept;

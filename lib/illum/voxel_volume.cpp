@@ -3,10 +3,18 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "lib/core/param_error.h"
+
 namespace relume::illum {
 
 VoxelVolume::VoxelVolume(double voxel_m) : voxel_m_(voxel_m) {
-  if (!(voxel_m > 0)) throw std::invalid_argument("VoxelVolume: voxel size must be > 0");
+  if (!(voxel_m > 0)) throw core::ParamError("voxel_m", "must be > 0");
+}
+
+void VoxelVolume::AddSamples(const core::SurfaceSampleSet& s) {
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (!(s.flags[i] & core::kSampleRejectMask)) Add(s.position_world[i], s.radiance_linear[i]);
+  }
 }
 
 uint64_t VoxelVolume::Key(const Eigen::Vector3f& x) const {

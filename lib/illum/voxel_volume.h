@@ -7,13 +7,17 @@
 #include <unordered_map>
 
 #include "lib/core/radiance_field.h"
+#include "lib/core/surface_sample_set.h"
 
 namespace relume::illum {
 
 class VoxelVolume final : public core::RadianceField {
  public:
+  // Throws core::ParamError("voxel_m") unless voxel_m > 0.
   explicit VoxelVolume(double voxel_m);
   void Add(const Eigen::Vector3f& x, const Eigen::Vector3f& L);
+  // Every sample of a frame that carries no rejection flag.
+  void AddSamples(const core::SurfaceSampleSet& samples);
   bool Query(const Eigen::Vector3f& x, const Eigen::Vector3f& n, Eigen::Vector3f* L) const override;
   size_t MemoryBytes() const override;
   size_t voxels() const { return cells_.size(); }

@@ -20,10 +20,18 @@ ArRenderer::ArRenderer(std::shared_ptr<const core::TriangleMesh> room_world,
 void ArRenderer::Place(const std::vector<core::VirtualObject>& objects) {
   scene_ = std::make_unique<ArScene>(room_, objects, params_.local_margin);
   skip_filter_.clear();
-  for (const auto& o : objects) skip_filter_.push_back(o.material.type == core::MaterialType::kMirror);
+  max_view_change_deg_.clear();
+  for (const auto& o : objects) {
+    const core::MaterialType t = o.material.type;
+    skip_filter_.push_back(t == core::MaterialType::kMirror);
+    max_view_change_deg_.push_back(t == core::MaterialType::kMirror   ? 0.0f
+                                   : t == core::MaterialType::kGlossy ? params_.temporal_params.glossy_max_view_change_deg
+                                                                      : 180.0f);
+  }
   fit_.reset();
   next_fit_frame_ = 0;
   temporal_.Reset();
+  envmap_.reset();
 }
 
 HdrCompensation ArRenderer::hdr() const {
@@ -34,6 +42,51 @@ HdrCompensation ArRenderer::hdr() const {
     h.alpha_loss = fit_->alpha_loss;
   }
   return h;
+}
+
+void ArRenderer::FitIfDue(const cv::Mat& background_bgr8,
+                          const Eigen::Isometry3d& world_from_camera,
+                          const core::RadianceField& field, uint64_t frame_index, ArFrame* out) {
+  if (fit_ || frame_index < next_fit_frame_) return;
+  const auto tf = std::chrono::steady_clock::now();
+  cv::Mat linear, saturated;
+  linearizer_->LinearizeImage(background_bgr8, &linear, &saturated);
+  const auto obs = GatherHdrObservations(*scene_, field, *rays_, world_from_camera, linear,
+                                         saturated, params_.fit);
+  if (!obs.empty()) {
+    const bool fit_alpha = params_.hdr && field.SaturatedModels(params_.fit.tau_max) > 0;
+    fit_ = FitRhoAlpha(obs, params_.fit, fit_alpha);
+    fit_->saturated_models = field.SaturatedModels(params_.fit.tau_max);
+    out->fitted = true;
+  } else {
+    next_fit_frame_ = frame_index + 8;
+  }
+  out->fit_ms = Ms(tf);
+}
+
+const EnvironmentMap& ArRenderer::CurrentEnvironmentMap(
+    const std::shared_ptr<const core::RadianceField>& field) {
+  const HdrCompensation h = hdr();
+  const bool same_field = !envmap_field_.expired() && !envmap_field_.owner_before(field) &&
+                          !field.owner_before(envmap_field_);
+  const bool same_hdr = h.enabled == envmap_hdr_.enabled && h.alpha_loss == envmap_hdr_.alpha_loss &&
+                        h.tau_max == envmap_hdr_.tau_max;
+  if (!envmap_ || !same_field || !same_hdr) {
+    Eigen::Vector3f centre;
+    if (params_.envmap_centre == EnvmapCentre::kObjects) {
+      centre = scene_->local_box().center();
+    } else {
+      Eigen::AlignedBox3f box;
+      box.setEmpty();
+      for (const auto& v : room_->vertices) box.extend(v);
+      centre = box.center();
+    }
+    envmap_ = EnvironmentMap::Capture(scene_->room(), FieldRadiance(field, h), centre,
+                                      params_.envmap_width);
+    envmap_field_ = field;
+    envmap_hdr_ = h;
+  }
+  return *envmap_;
 }
 
 ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCalibration& calib,
@@ -58,37 +111,28 @@ ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCal
   }
   RenderParams rp = params_.render;
   rp.frame = frame_index;
-  if (!fit_ && frame_index >= next_fit_frame_) {
-    const auto tf = std::chrono::steady_clock::now();
-    cv::Mat linear, saturated;
-    linearizer_->LinearizeImage(background_bgr8, &linear, &saturated);
-    const auto obs = GatherHdrObservations(*scene_, *field, *rays_, world_from_camera, linear,
-                                           saturated, params_.fit);
-    if (!obs.empty()) {
-      const bool fit_alpha = params_.hdr && field->SaturatedModels(params_.fit.tau_max) > 0;
-      fit_ = FitRhoAlpha(obs, params_.fit, fit_alpha);
-      fit_->saturated_models = field->SaturatedModels(params_.fit.tau_max);
-      out.fitted = true;
-    } else {
-      next_fit_frame_ = frame_index + 8;
-    }
-    out.fit_ms = Ms(tf);
-  }
+  FitIfDue(background_bgr8, world_from_camera, *field, frame_index, &out);
   if (params_.rho_fixed) {
     rp.rho = *params_.rho_fixed;
   } else if (fit_) {
     rp.rho = fit_->rho;
   }
-  const FieldRadiance distant(field, hdr());
-  out.diff = RenderDifferential(*scene_, distant_override ? *distant_override : distant, *rays_,
-                                world_from_camera, rp);
+  const FieldRadiance from_field(field, hdr());
+  const DistantRadiance* distant = distant_override;
+  if (!distant) {
+    distant = params_.distant == DistantSource::kEnvironmentMap
+                  ? static_cast<const DistantRadiance*>(&CurrentEnvironmentMap(field))
+                  : &from_field;
+  }
+  out.diff = RenderDifferential(*scene_, *distant, *rays_, world_from_camera, rp);
   out.render_ms = out.diff.stats.ms;
   out.traced = true;
   const auto td = std::chrono::steady_clock::now();
   out.added_filtered = out.diff.added;
   if (params_.temporal) {
     out.added_filtered =
-        temporal_.Accumulate(out.added_filtered, out.diff, calib.intrinsics, world_from_camera);
+        temporal_.Accumulate(out.added_filtered, out.diff, calib.intrinsics, world_from_camera,
+                             max_view_change_deg_);
   }
   if (params_.denoise) {
     ATrousParams atrous = params_.atrous;

@@ -20,12 +20,26 @@
 #include "lib/render/ar_scene.h"
 #include "lib/render/denoiser.h"
 #include "lib/render/differential_renderer.h"
+#include "lib/render/distant_radiance.h"
 #include "lib/render/hdr_fit.h"
 
 namespace relume::render {
 
+// What a path sees when it reaches the distant region.
+enum class DistantSource : uint8_t {
+  kField,           // the learned field at the hit point (the method)
+  kEnvironmentMap,  // one map of the field captured at a single point (the paper's baseline)
+};
+enum class EnvmapCentre : uint8_t { kRoomCentre, kObjects };
+
 struct ArRendererParams {
   RenderParams render;
+  DistantSource distant = DistantSource::kField;
+  // The environment map's capture point (the room's bounding-box centre, or the objects' local
+  // region's) and width in texels; it is captured again whenever the field or the HDR
+  // compensation changes.
+  EnvmapCentre envmap_centre = EnvmapCentre::kRoomCentre;
+  int envmap_width = 512;
   double local_margin = 0.1;
   bool hdr = true;  // fit alpha_loss where models saturate
   HdrFitParams fit;
@@ -50,8 +64,8 @@ class ArRenderer {
   ArRenderer(std::shared_ptr<const core::TriangleMesh> room_world, ArRendererParams params);
 
   void Place(const std::vector<core::VirtualObject>& objects);
-  // distant_override, when given, replaces the learned field at distant hits (the
-  // environment-map baseline); the HDR fit still uses the field.
+  // distant_override, when given, replaces what params().distant says paths see at distant hits;
+  // the HDR fit always uses the field.
   ArFrame Render(const cv::Mat& background_bgr8, const core::CameraCalibration& calibration,
                  const Eigen::Isometry3d& world_from_camera,
                  const std::shared_ptr<const core::RadianceField>& field, uint64_t frame_index,
@@ -59,18 +73,30 @@ class ArRenderer {
 
   const ArScene* scene() const { return scene_.get(); }
   const std::optional<HdrFitResult>& fit() const { return fit_; }
+  // The environment map in use (DistantSource::kEnvironmentMap, after a frame), or null.
+  const EnvironmentMap* environment_map() const { return envmap_ ? &*envmap_ : nullptr; }
   const ArRendererParams& params() const { return params_; }
   // The HDR compensation in use (from the fit).
   HdrCompensation hdr() const;
 
  private:
+  void FitIfDue(const cv::Mat& background_bgr8, const Eigen::Isometry3d& world_from_camera,
+                const core::RadianceField& field, uint64_t frame_index, ArFrame* out);
+  const EnvironmentMap& CurrentEnvironmentMap(
+      const std::shared_ptr<const core::RadianceField>& field);
+
   std::shared_ptr<const core::TriangleMesh> room_;
   ArRendererParams params_;
   std::unique_ptr<ArScene> scene_;
-  std::vector<bool> skip_filter_;  // mirrors
+  std::vector<bool> skip_filter_;            // mirrors
+  std::vector<float> max_view_change_deg_;  // per object, for the temporal filter
   std::optional<HdrFitResult> fit_;
   uint64_t next_fit_frame_ = 0;  // after a fit found no local pixel, wait before trying again
   TemporalAccumulator temporal_;
+  // The field and HDR compensation the environment map was captured from.
+  std::optional<EnvironmentMap> envmap_;
+  std::weak_ptr<const core::RadianceField> envmap_field_;
+  HdrCompensation envmap_hdr_;
   const core::CameraCalibration* calibration_ = nullptr;
   std::unique_ptr<geometry::PixelRayTable> rays_;
   std::unique_ptr<io::ColorLinearizer> linearizer_;

@@ -100,12 +100,21 @@ cv::Mat ATrousFilter(const cv::Mat& signal, const DifferentialImage& g, const AT
 
 cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const DifferentialImage& g,
                                         const core::CameraIntrinsics& K,
-                                        const Eigen::Isometry3d& world_from_camera) {
+                                        const Eigen::Isometry3d& world_from_camera,
+                                        const std::vector<float>& max_view_change_deg) {
   const int w = signal.cols, h = signal.rows;
   cv::Mat out = signal.clone();
   cv::Mat len(h, w, CV_32FC1, cv::Scalar(1));
   size_t active = 0, reused = 0;
   if (!history_.empty() && history_.size() == signal.size()) {
+    const Eigen::Vector3d c_prev = camera_from_world_prev_.inverse().translation();
+    const Eigen::Vector3d c_now = world_from_camera.translation();
+    std::vector<float> cos_view_min(max_view_change_deg.size());
+    for (size_t k = 0; k < cos_view_min.size(); ++k) {
+      cos_view_min[k] = max_view_change_deg[k] > 0
+                            ? static_cast<float>(std::cos(max_view_change_deg[k] * M_PI / 180.0))
+                            : 2.0f;  // never
+    }
     std::vector<cv::Point3f> pts;
     std::vector<cv::Point> where;
     for (int v = 0; v < h; ++v) {
@@ -134,6 +143,14 @@ cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const Differentia
         if (!(std::abs(d_prev - pts[i].z) <= params_.depth_tolerance_rel * pts[i].z)) continue;
         const cv::Vec3f n0 = normal_.at<cv::Vec3f>(qv, qu), n1 = g.normal_world.at<cv::Vec3f>(v, u);
         if (n0.dot(n1) < params_.normal_cos_min) continue;
+        // What a specular surface shows depends on where it is seen from.
+        const int id = g.object_id.at<int32_t>(v, u);
+        if (id >= 0 && static_cast<size_t>(id) < cos_view_min.size() && cos_view_min[id] > -1.0f) {
+          const cv::Vec3f xw = g.position_world.at<cv::Vec3f>(v, u);
+          const Eigen::Vector3d x(xw[0], xw[1], xw[2]);
+          const double c = (c_prev - x).normalized().dot((c_now - x).normalized());
+          if (!(c >= cos_view_min[id])) continue;
+        }
         const float l = history_len_.at<float>(qv, qu) + 1.0f;
         const float alpha = std::max(params_.alpha_min, 1.0f / l);
         out.at<cv::Vec3f>(v, u) =

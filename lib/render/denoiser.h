@@ -33,6 +33,9 @@ struct TemporalParams {
   float alpha_min = 0.2f;  // weight of the new frame once the history is long
   float depth_tolerance_rel = 0.05f;
   float normal_cos_min = 0.9f;
+  // Glossy objects reuse history while they are seen from within this angle of where the history
+  // saw them (what a glossy lobe shows moves with the view); mirrors never reuse it.
+  float glossy_max_view_change_deg = 2.0f;
 };
 
 // Keeps the accumulated history of one camera stream.
@@ -40,10 +43,14 @@ class TemporalAccumulator {
  public:
   explicit TemporalAccumulator(TemporalParams params = {}) : params_(params) {}
   // Blends signal with the history reprojected from the previous frame, where the validity
-  // tests pass; returns the blended signal and keeps it as the new history.
+  // tests pass; returns the blended signal and keeps it as the new history. On object k the
+  // history is reused only while the direction it is seen from has turned by at most
+  // max_view_change_deg[k] (180: always, as for diffuse objects; 0: never, as for mirrors);
+  // objects past the list's end, and the room, are tested for depth and normal alone.
   cv::Mat Accumulate(const cv::Mat& signal_bgr, const DifferentialImage& guides,
                      const core::CameraIntrinsics& intrinsics,
-                     const Eigen::Isometry3d& world_from_camera);
+                     const Eigen::Isometry3d& world_from_camera,
+                     const std::vector<float>& max_view_change_deg = {});
   void Reset() { history_ = cv::Mat(); }
   // Fraction of filtered pixels that reused history in the last call.
   double last_reuse() const { return last_reuse_; }

@@ -6,63 +6,25 @@
 
 #include <nlohmann/json.hpp>
 
+#include "lib/core/stats.h"
+#include "lib/eval/report.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/graph/node_registry.h"
 
 namespace relume::nodes {
-namespace {
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5)];
-}
-
-}  // namespace
 
 ArRendererNode::ArRendererNode(const graph::NodeConfig& config)
     : Node(config),
-      mesh_path_(DeclareRequiredParam<std::string>("mesh", "", "the real room's mesh")),
-      summary_path_(DeclareParam<std::string>("summary", "", "",
-                                              "JSON summary written at the end ('' = none)")),
-      start_seq_(static_cast<uint64_t>(DeclareParam<int64_t>(
-          "start_seq", 0, "", "frames with a smaller sequence number pass through"))),
       image_out_(DeclareOutput<msgs::ImageMsg>("image", "the AR frame, camera codes")),
       mask_M_out_(DeclareOutput<msgs::ImageMsg>("mask_M", "virtual object coverage M")),
-      mask_a_out_(DeclareOutput<msgs::ImageMsg>("mask_a", "local region coverage a")) {
-  auto& r = params_.render;
-  r.spp = DeclareParam<int>("spp", 2, "", "primary rays per pixel");
-  r.max_depth = DeclareParam<int>("max_depth", 4, "", "bounces after the primary hit");
-  r.seed = static_cast<uint64_t>(DeclareParam<int64_t>("seed", 1, "", "random stream"));
-  params_.denoise = DeclareParam<bool>("denoise", true, "", "a-trous filter the added image");
-  params_.temporal = DeclareParam<bool>("temporal", true, "", "temporal reprojection");
-  params_.atrous.iterations = DeclareParam<int>("atrous_iterations", 5, "", "a-trous passes");
-  params_.local_margin =
-      DeclareParam<double>("local_margin", 0.1, "", "Omega_L = objects' box scaled by 1 + this");
-  params_.hdr = DeclareParam<bool>("hdr", true, "", "fit alpha_loss where models saturate");
-  params_.fit.tau_max = static_cast<float>(
-      DeclareParam<double>("tau_max", 0.95, "", "saturation level of a model's intercept"));
-  params_.fit.n_t = DeclareParam<int>("n_t", 2048, "", "irradiance rays per fitted pixel");
-  params_.fit.max_pixels = DeclareParam<int>("fit_pixels", 256, "", "local pixels in the fit");
-  const auto rho =
-      DeclareParam<std::vector<double>>("rho", {}, "", "local reflectance [r, g, b]; [] = fitted");
-  if (r.spp < 1) ThrowParamError("spp", "must be >= 1");
-  if (r.max_depth < 1) ThrowParamError("max_depth", "must be >= 1");
-  if (params_.atrous.iterations < 0) ThrowParamError("atrous_iterations", "must be >= 0");
-  if (!(params_.local_margin >= 0)) ThrowParamError("local_margin", "must be >= 0");
-  if (!(params_.fit.tau_max > 0 && params_.fit.tau_max <= 1)) {
-    ThrowParamError("tau_max", "must be in (0, 1]");
-  }
-  if (params_.fit.n_t < 16) ThrowParamError("n_t", "must be >= 16");
-  if (params_.fit.max_pixels < 1) ThrowParamError("fit_pixels", "must be >= 1");
-  if (!rho.empty()) {
-    if (rho.size() != 3 || *std::min_element(rho.begin(), rho.end()) < 0 ||
-        *std::max_element(rho.begin(), rho.end()) > 1) {
-      ThrowParamError("rho", "must be [] or [r, g, b] in [0, 1]");
-    }
-    params_.rho_fixed = Eigen::Vector3f(static_cast<float>(rho[0]), static_cast<float>(rho[1]),
-                                        static_cast<float>(rho[2]));
-  }
+      mask_a_out_(DeclareOutput<msgs::ImageMsg>("mask_a", "local region coverage a")),
+      stats_out_(DeclareOutput<msgs::ArFrameStats>("render_stats", "what each frame did and cost")) {
+  node_.mesh = DeclareRequiredParam<std::string>("mesh", "", "the real room's mesh");
+  node_.summary =
+      DeclareParam("summary", node_.summary, "", "JSON summary written at the end ('' = none)");
+  node_.start_seq = DeclareParam("start_seq", node_.start_seq, "",
+                                 "frames with a smaller sequence number pass through");
+  DeclareRenderParams();
   // Declared first: at equal stamps a placement is taken before the frame it applies to.
   DeclareInput<msgs::VirtualScene>(
       "scene",
@@ -92,14 +54,73 @@ ArRendererNode::ArRendererNode(const graph::NodeConfig& config)
   DeclareInput<msgs::IlluminationSnapshot>(
       "snapshot",
       [this](const auto& s) {
-        snapshot_ = s;
+        if (s->field) field_ = s->field;
+        snapshot_stamp_ns_ = s->header.stamp_ns;
+        any_snapshot_ = true;
         Drain(false);
       },
       "learned radiance");
 }
 
+void ArRendererNode::DeclareRenderParams() {
+  render::ArRendererParams& p = params_;
+  auto& r = p.render;
+  r.spp = DeclareParam("spp", r.spp, "", "primary rays per pixel");
+  r.max_depth = DeclareParam("max_depth", r.max_depth, "", "bounces after the primary hit");
+  r.seed = static_cast<uint64_t>(
+      DeclareParam("seed", static_cast<int64_t>(r.seed), "", "random stream"));
+  p.denoise = DeclareParam("denoise", p.denoise, "", "a-trous filter the added image");
+  p.temporal = DeclareParam("temporal", p.temporal, "", "temporal reprojection");
+  p.atrous.iterations =
+      DeclareParam("atrous_iterations", p.atrous.iterations, "", "a-trous passes");
+  p.local_margin = DeclareParam("local_margin", p.local_margin, "",
+                                "Omega_L = objects' box scaled by 1 + this");
+  p.hdr = DeclareParam("hdr", p.hdr, "", "fit alpha_loss where models saturate");
+  p.fit.tau_max = static_cast<float>(DeclareParam("tau_max", static_cast<double>(p.fit.tau_max),
+                                                  "", "saturation level of a model's intercept"));
+  p.fit.n_t = DeclareParam("n_t", p.fit.n_t, "", "irradiance rays per fitted pixel");
+  p.fit.max_pixels = DeclareParam("fit_pixels", p.fit.max_pixels, "", "local pixels in the fit");
+  const auto rho = DeclareParam("rho", std::vector<double>{}, "",
+                                "local reflectance [r, g, b]; [] = fitted");
+  const auto distant = DeclareParam<std::string>(
+      "distant", "field", "", "what paths see in Omega_D: 'field' or 'environment_map'");
+  const auto envmap_at = DeclareParam<std::string>(
+      "envmap_at", "room_centre", "", "the map's capture point: 'room_centre' or 'objects'");
+  p.envmap_width = DeclareParam("envmap_width", p.envmap_width, "texels", "the map's width");
+  if (r.spp < 1) ThrowParamError("spp", "must be >= 1");
+  if (r.max_depth < 1) ThrowParamError("max_depth", "must be >= 1");
+  if (p.atrous.iterations < 0) ThrowParamError("atrous_iterations", "must be >= 0");
+  if (!(p.local_margin >= 0)) ThrowParamError("local_margin", "must be >= 0");
+  if (!(p.fit.tau_max > 0 && p.fit.tau_max <= 1)) ThrowParamError("tau_max", "must be in (0, 1]");
+  if (p.fit.n_t < 16) ThrowParamError("n_t", "must be >= 16");
+  if (p.fit.max_pixels < 1) ThrowParamError("fit_pixels", "must be >= 1");
+  if (p.envmap_width < 8) ThrowParamError("envmap_width", "must be >= 8");
+  if (!rho.empty()) {
+    if (rho.size() != 3 || *std::min_element(rho.begin(), rho.end()) < 0 ||
+        *std::max_element(rho.begin(), rho.end()) > 1) {
+      ThrowParamError("rho", "must be [] or [r, g, b] in [0, 1]");
+    }
+    p.rho_fixed = Eigen::Vector3f(static_cast<float>(rho[0]), static_cast<float>(rho[1]),
+                                  static_cast<float>(rho[2]));
+  }
+  if (distant == "field") {
+    p.distant = render::DistantSource::kField;
+  } else if (distant == "environment_map") {
+    p.distant = render::DistantSource::kEnvironmentMap;
+  } else {
+    ThrowParamError("distant", "must be 'field' or 'environment_map', got '" + distant + "'");
+  }
+  if (envmap_at == "room_centre") {
+    p.envmap_centre = render::EnvmapCentre::kRoomCentre;
+  } else if (envmap_at == "objects") {
+    p.envmap_centre = render::EnvmapCentre::kObjects;
+  } else {
+    ThrowParamError("envmap_at", "must be 'room_centre' or 'objects', got '" + envmap_at + "'");
+  }
+}
+
 void ArRendererNode::Start() {
-  auto room = std::make_shared<const core::TriangleMesh>(geometry::LoadMesh(mesh_path_));
+  auto room = std::make_shared<const core::TriangleMesh>(geometry::LoadMesh(node_.mesh));
   renderer_ = std::make_unique<render::ArRenderer>(room, params_);
   if (scene_) renderer_->Place(scene_->objects);
 }
@@ -108,12 +129,40 @@ void ArRendererNode::Drain(bool all) {
   while (!pending_.empty()) {
     const int64_t stamp = pending_.front().first->header.stamp_ns;
     // In lockstep the snapshot of this very frame is on its way: wait for it. A backlog (a slow
-    // learner in realtime) is rendered with the newest snapshot there is.
-    const bool ready = snapshot_ && snapshot_->header.stamp_ns >= stamp;
+    // learner in realtime) is rendered with the newest field there is.
+    const bool ready = any_snapshot_ && snapshot_stamp_ns_ >= stamp;
     if (!ready && !all && pending_.size() <= 4) return;
     Process(pending_.front());
     pending_.pop_front();
   }
+}
+
+msgs::ArFrameStats ArRendererNode::Stats(const msgs::Header& header,
+                                         const render::ArFrame& f) const {
+  msgs::ArFrameStats s;
+  s.header = header;
+  s.traced = f.traced;
+  s.fitted = f.fitted;
+  s.spp = params_.render.spp;
+  s.denoise = params_.denoise;
+  s.render_ms = f.render_ms;
+  s.denoise_ms = f.denoise_ms;
+  s.fit_ms = f.fit_ms;
+  s.total_ms = f.total_ms;
+  s.pixels = f.diff.stats.pixels;
+  s.pixels_traced = f.diff.stats.pixels_traced;
+  s.rays = f.diff.stats.rays;
+  s.missing_queries = f.diff.stats.missing_queries;
+  s.specular_events = f.diff.stats.specular_events;
+  if (const render::EnvironmentMap* env = renderer_->environment_map()) {
+    s.distant_bytes = env->MemoryBytes();
+  }
+  if (const auto& fit = renderer_->fit()) {
+    s.has_fit = true;
+    s.fit = {fit->rho, fit->alpha_loss, fit->alpha_identified, fit->saturated_models,
+             fit->observations, fit->ms};
+  }
+  return s;
 }
 
 void ArRendererNode::Process(const Pair& p) {
@@ -126,11 +175,11 @@ void ArRendererNode::Process(const Pair& p) {
   ma.name = "mask_a";
   mM.encoding = ma.encoding = msgs::ImageEncoding::kMono32F;
   const bool render = frame->calibration && pose->status == msgs::TrackingStatus::kOk &&
-                      frame->header.seq >= start_seq_ && snapshot_ && snapshot_->field;
+                      static_cast<int64_t>(frame->header.seq) >= node_.start_seq && field_;
+  render::ArFrame f;
   if (render) {
-    render::ArFrame f =
-        renderer_->Render(frame->color_bgr8, *frame->calibration, pose->world_from_camera,
-                          snapshot_->field, frame->header.seq);
+    f = renderer_->Render(frame->color_bgr8, *frame->calibration, pose->world_from_camera, field_,
+                          frame->header.seq);
     if (f.fitted) {
       const auto& fit = *renderer_->fit();
       std::cerr << "relume: " << Context() << ": fitted rho = (" << fit.rho.transpose()
@@ -160,40 +209,33 @@ void ArRendererNode::Process(const Pair& p) {
   image_out_.Publish(std::move(img));
   mask_M_out_.Publish(std::move(mM));
   mask_a_out_.Publish(std::move(ma));
+  stats_out_.Publish(Stats(frame->header, f));
 }
 
 void ArRendererNode::OnEndOfStream() {
   Drain(true);
-  const double med = Percentile(total_ms_, 0.5), p90 = Percentile(total_ms_, 0.9);
+  const double med = core::Percentile(total_ms_, 0.5), p90 = core::Percentile(total_ms_, 0.9);
   std::cerr << "relume: " << Context() << ": rendered " << total_ms_.size() << " AR frames ("
             << passed_through_ << " passed through), " << med << " ms median, " << p90
             << " ms p90; traced " << (pixels_ ? 100.0 * traced_pixels_ / pixels_ : 0.0)
             << "% of pixels\n";
-  if (summary_path_.empty()) return;
+  if (node_.summary.empty()) return;
   nlohmann::json j;
   j["frames_rendered"] = total_ms_.size();
   j["frames_passed_through"] = passed_through_;
   j["ms_per_frame_median"] = med;
   j["ms_per_frame_p90"] = p90;
-  j["render_ms_median"] = Percentile(render_ms_, 0.5);
-  j["denoise_ms_median"] = Percentile(denoise_ms_, 0.5);
+  j["render_ms_median"] = core::Percentile(render_ms_, 0.5);
+  j["denoise_ms_median"] = core::Percentile(denoise_ms_, 0.5);
   j["traced_pixel_fraction"] = pixels_ ? static_cast<double>(traced_pixels_) / pixels_ : 0.0;
   j["specular_events"] = specular_events_;
   j["spp"] = params_.render.spp;
   j["denoise"] = params_.denoise;
   j["objects"] = scene_ ? scene_->objects.size() : 0;
-  if (renderer_ && renderer_->fit()) {
-    const auto& f = *renderer_->fit();
-    j["hdr"] = {{"rho", {f.rho.x(), f.rho.y(), f.rho.z()}},
-                {"alpha_loss", f.alpha_loss},
-                {"alpha_identified", f.alpha_identified},
-                {"saturated_models", f.saturated_models},
-                {"pixels", f.observations},
-                {"ms", f.ms}};
-  }
-  std::ofstream out(summary_path_);
-  if (!out) throw std::runtime_error("cannot write summary '" + summary_path_ + "'");
+  if (renderer_ && renderer_->fit()) j["hdr"] = eval::HdrFitJson(*renderer_->fit());
+  std::ofstream out(node_.summary);
   out << j.dump(2) << "\n";
+  if (!out) throw std::runtime_error("cannot write summary '" + node_.summary + "'");
 }
 
 }  // namespace relume::nodes

@@ -1,29 +1,49 @@
 #pragma once
 // ar_renderer: composites virtual objects into camera frames with the learned light
-// (lib/render/ar_renderer.h; method.md section 4).
+// (lib/render/ar_renderer.h; method.md section 4). Its defaults are render::ArRendererParams'
+// and ArRendererNodeParams'.
 //
-//   inputs:   frame : RgbdFrame                 I_B
-//             pose : PoseStamped                paired with the frame by stamp
-//             snapshot : IlluminationSnapshot   the learned field; a frame is rendered with the
-//                                               first snapshot stamped at or after it
-//             scene : VirtualScene              a new message places the objects anew
-//   outputs:  image : ImageMsg    "ar", CV_8UC3, camera codes; I_B unchanged where nothing is
-//                                 traced (no objects, lost pose, before start_seq)
-//             mask_M : ImageMsg   "mask_M", CV_32FC1, object coverage M
-//             mask_a : ImageMsg   "mask_a", CV_32FC1, local coverage a
-//   params:   mesh (required)      the real room's mesh, world frame
-//             spp (2), max_depth (4), seed (1), denoise (true), temporal (true),
-//             atrous_iterations (5), local_margin (0.1), hdr (true), tau_max (0.95),
-//             n_t (2048), fit_pixels (256), rho ([] = fitted; else [r, g, b]),
-//             start_seq (0: frames before it pass through), summary ("" or a JSON path)
+//   inputs:
+//     scene : VirtualScene  a new message places the objects anew
+//     frame : RgbdFrame  I_B
+//     pose : PoseStamped  paired with the frame by stamp
+//     snapshot : IlluminationSnapshot  the learned field; a frame is rendered with the last field
+//                                      of the first snapshot stamped at or after it
+//   outputs:
+//     image : ImageMsg  "ar", CV_8UC3, camera codes; I_B unchanged where nothing is traced (no
+//                       objects, lost pose, before start_seq)
+//     mask_M : ImageMsg  "mask_M", CV_32FC1, object coverage M
+//     mask_a : ImageMsg  "mask_a", CV_32FC1, local coverage a
+//     render_stats : ArFrameStats  what each frame did and cost, with the HDR fit in use
+//   parameters:
+//     mesh : string (required)  the real room's mesh
+//     summary : string = ""  JSON summary written at the end ('' = none)
+//     start_seq : int = 0  frames with a smaller sequence number pass through
+//     spp : int = 2  primary rays per pixel
+//     max_depth : int = 4  bounces after the primary hit
+//     seed : int = 1  random stream
+//     denoise : bool = true  a-trous filter the added image
+//     temporal : bool = true  temporal reprojection
+//     atrous_iterations : int = 5  a-trous passes
+//     local_margin : double = 0.1  Omega_L = objects' box scaled by 1 + this
+//     hdr : bool = true  fit alpha_loss where models saturate
+//     tau_max : double = 0.95  saturation level of a model's intercept
+//     n_t : int = 2048  irradiance rays per fitted pixel
+//     fit_pixels : int = 256  local pixels in the fit
+//     rho : list of double = []  local reflectance [r, g, b]; [] = fitted
+//     distant : string = "field"  what paths see in Omega_D: 'field' or 'environment_map'
+//     envmap_at : string = "room_centre"  the map's capture point: 'room_centre' or 'objects'
+//     envmap_width : int = 512 [texels]  the map's width
 
 #include <deque>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "lib/graph/node.h"
 #include "lib/graph/stamp_pairer.h"
 #include "lib/render/ar_renderer.h"
+#include "msgs/ar_frame_stats.h"
 #include "msgs/illumination_snapshot.h"
 #include "msgs/image_msg.h"
 #include "msgs/pose_stamped.h"
@@ -31,6 +51,12 @@
 #include "msgs/virtual_scene.h"
 
 namespace relume::nodes {
+
+// What the node adds to the renderer.
+struct ArRendererNodeParams {
+  std::string mesh, summary;
+  int64_t start_seq = 0;
+};
 
 class ArRendererNode : public graph::Node {
  public:
@@ -41,18 +67,22 @@ class ArRendererNode : public graph::Node {
  private:
   using Pair =
       std::pair<std::shared_ptr<const msgs::RgbdFrame>, std::shared_ptr<const msgs::PoseStamped>>;
+  void DeclareRenderParams();
   void Drain(bool all);
   void Process(const Pair& p);
+  msgs::ArFrameStats Stats(const msgs::Header& header, const render::ArFrame& f) const;
 
-  std::string mesh_path_, summary_path_;
-  uint64_t start_seq_;
+  ArRendererNodeParams node_;
   render::ArRendererParams params_;
   graph::OutputPort<msgs::ImageMsg>& image_out_;
   graph::OutputPort<msgs::ImageMsg>& mask_M_out_;
   graph::OutputPort<msgs::ImageMsg>& mask_a_out_;
+  graph::OutputPort<msgs::ArFrameStats>& stats_out_;
   graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
   std::deque<Pair> pending_;
-  std::shared_ptr<const msgs::IlluminationSnapshot> snapshot_;
+  std::shared_ptr<const core::RadianceField> field_;  // the last field published
+  int64_t snapshot_stamp_ns_ = 0;                     // of the last snapshot message
+  bool any_snapshot_ = false;
   std::shared_ptr<const msgs::VirtualScene> scene_;
   std::unique_ptr<render::ArRenderer> renderer_;
   std::vector<double> total_ms_, render_ms_, denoise_ms_;

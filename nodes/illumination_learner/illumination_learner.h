@@ -1,22 +1,40 @@
 #pragma once
-// illumination_learner: learns the room's outgoing radiance online (lib/illum).
+// illumination_learner: learns the room's outgoing radiance online (lib/illum; method.md
+// sections 2 and 3). Its defaults are illum::LearnerParams' and IlluminationLearnerNodeParams'.
 //
-//   inputs:   samples : SurfaceSamples        [blocking(4)] frames with status != ok are skipped
-//   outputs:  snapshot : IlluminationSnapshot  one per input frame, versioned, copy-on-write
-//             feedback : ImageMsg              "feedback": the Eq. 4 estimate at this frame's
-//                                              pixels, linear BGR float, NaN where none; every
-//                                              feedback_every frames (0 = never)
-//             stats : LearningStats            one per input frame
-//   params (method.md section 2; defaults are the paper's where it gives them):
-//     eps (0.1), search_radius_m (0.2 m), lambda_initial (0.97), lambda_final (0.9999),
-//     lambda_tau (0.99), p_initial (1e5), p_max (1e5), gamma2 (1e-18 m^4: the paper's 1e-10 in cm^4),
-//     learning_rate (3), adaptive_bandwidth (true; false = the paper's ablation),
-//     initial_bandwidth_px (1.5 px footprints), b_min (1e-4 m), b_max (0.09 m),
-//     max_normal_angle_deg (30 deg), plane_distance_bandwidths (0.5), tau_max (0.95),
-//     change_ratio (25; 0 = off), feedback_every (1 frame),
-//     load ("" or a model file to start from), save ("" or a model file written at the end)
+//   inputs:
+//     samples : SurfaceSamples  [blocking(4)]  frames with status != ok are skipped
+//   outputs:
+//     snapshot : IlluminationSnapshot  one per input frame; a field every snapshot_every learned
+//                                      frames (the others null) and after the last one
+//     feedback : ImageMsg  "feedback": the Eq. 4 estimate at this frame's pixels, linear BGR
+//                          float, NaN where none; every feedback_every frames
+//     stats : LearningStats  one per input frame
+//   parameters:
+//     eps : double = 0.1  neighbour weight threshold
+//     search_radius_m : double = 0.2 [m]  neighbour search radius
+//     lambda_initial : double = 0.97  initial forgetting factor
+//     lambda_final : double = 0.9999  final forgetting factor
+//     lambda_tau : double = 0.99  forgetting schedule rate
+//     p_initial : double = 100000  initial P = p_initial I
+//     p_max : double = 100000  eigenvalue bound on P
+//     gamma2 : double = 1e-18 [m^4]  Eq. 8 penalty on small b (the paper's 1e-10 in cm^4)
+//     learning_rate : double = 1  bandwidth SGD rate
+//     adaptive_bandwidth : bool = true  false: constant bandwidth (the paper's ablation)
+//     initial_bandwidth_px : double = 1.5 [px]  initial b in pixel footprints
+//     b_min : double = 0.0001 [m]  smallest bandwidth
+//     b_max : double = 0.09 [m]  largest bandwidth
+//     max_normal_angle_deg : double = 30 [deg]  weight gate on normals
+//     plane_distance_bandwidths : double = 0.5 [b]  weight gate on the plane distance
+//     tau_max : double = 0.95  saturation threshold on intercepts
+//     change_ratio : double = 25  change detection; 0 = off
+//     feedback_every : int = 1 [frames]  feedback image rate; 0 = never
+//     snapshot_every : int = 1 [frames]  a field every n learned frames; 0 = only after the last
+//     load : string = ""  model file to start from
+//     save : string = ""  model file to write at the end
 
 #include <memory>
+#include <string>
 
 #include "lib/graph/node.h"
 #include "lib/illum/illumination_learner.h"
@@ -27,6 +45,13 @@
 
 namespace relume::nodes {
 
+// What the node adds to the learner.
+struct IlluminationLearnerNodeParams {
+  int feedback_every = 1;
+  int snapshot_every = 1;
+  std::string load, save;
+};
+
 class IlluminationLearnerNode : public graph::Node {
  public:
   explicit IlluminationLearnerNode(const graph::NodeConfig& config);
@@ -35,15 +60,17 @@ class IlluminationLearnerNode : public graph::Node {
 
  private:
   void OnSamples(const std::shared_ptr<const msgs::SurfaceSamples>& s);
+  void PublishFeedback(const msgs::SurfaceSamples& s, const illum::IlluminationField& field);
 
   illum::LearnerParams params_;
-  int feedback_every_;
-  std::string load_path_, save_path_;
+  IlluminationLearnerNodeParams node_;
   graph::OutputPort<msgs::IlluminationSnapshot>& snapshot_out_;
   graph::OutputPort<msgs::ImageMsg>& feedback_out_;
   graph::OutputPort<msgs::LearningStats>& stats_out_;
   std::unique_ptr<illum::IlluminationLearner> learner_;
   uint64_t frames_ = 0, skipped_ = 0;
+  uint64_t published_version_ = 0;  // of the last field published
+  msgs::Header last_header_;
   double total_ms_ = 0;
 };
 

@@ -438,6 +438,67 @@ TEST(Denoiser, LowersTheErrorAgainstAConvergedReference) {
   std::cout << "rmse: temporal (12 frames) " << temporal << "\n";
 }
 
+// What a mirror or glossy object shows moves with the view, so history from another viewpoint
+// must not be blended into it; a diffuse object's may. Reuse is read off the output: the first
+// frame's signal is marked by an offset, so a pixel that reused nothing is the new frame's value
+// exactly and one that did is not.
+TEST(Denoiser, TemporalReuseFollowsWhatEachMaterialShowsFromTheNewView) {
+  core::Material mirror, diffuse;
+  mirror.type = core::MaterialType::kMirror;
+  mirror.albedo = Eigen::Vector3f::Constant(0.9f);
+  diffuse.albedo = Eigen::Vector3f::Constant(0.8f);
+  const ArScene scene(Room(),
+                      {Object(Cube({-0.45f, -0.15f, 0}, {-0.15f, 0.15f, 0.3f}), mirror),
+                       Object(Cube({0.15f, -0.15f, 0}, {0.45f, 0.15f, 0.3f}), diffuse)},
+                      1.6);
+  const FunctionRadiance field(OneSided);
+  const geometry::PixelRayTable rays(Intrinsics());
+  auto render = [&](const Eigen::Isometry3d& T, uint64_t frame) {
+    RenderParams p;
+    p.spp = 2;
+    p.rho = Eigen::Vector3f::Constant(0.6f);
+    p.frame = frame;
+    return RenderDifferential(scene, field, rays, T, p);
+  };
+  // Fraction of object k's pixels whose output is not the new frame's own value.
+  auto reused = [](const cv::Mat& out, const DifferentialImage& img, int k) {
+    size_t n = 0, blended = 0;
+    for (int v = 0; v < out.rows; ++v) {
+      for (int u = 0; u < out.cols; ++u) {
+        if (img.object_id.at<int32_t>(v, u) != k) continue;
+        ++n;
+        blended += out.at<cv::Vec3f>(v, u) != img.added.at<cv::Vec3f>(v, u);
+      }
+    }
+    EXPECT_GT(n, 100u) << "object " << k << " barely in view";
+    return static_cast<double>(blended) / std::max<size_t>(1, n);
+  };
+  const Eigen::Isometry3d T0 = LookAt({0, -1.2, 1.2}, {0, 0, 0.1});
+  const Eigen::Isometry3d moved = LookAt({0.12, -1.2, 1.2}, {0, 0, 0.1});  // about 4 degrees
+  const Eigen::Isometry3d nudged = LookAt({0.005, -1.2, 1.2}, {0, 0, 0.1});
+  {
+    TemporalAccumulator acc;
+    const auto a = render(T0, 0), b = render(moved, 1);
+    acc.Accumulate(a.added + cv::Scalar::all(1.0), a, Intrinsics(), T0, {0.0f, 180.0f});
+    const cv::Mat out = acc.Accumulate(b.added, b, Intrinsics(), moved, {0.0f, 180.0f});
+    EXPECT_EQ(reused(out, b, 0), 0.0) << "the mirror blended another view's reflection";
+    EXPECT_GT(reused(out, b, 1), 0.5) << "the diffuse object lost its history";
+  }
+  for (const auto& [T, expect_reuse] :
+       {std::pair{moved, false}, std::pair{nudged, true}}) {
+    TemporalAccumulator acc;
+    const auto a = render(T0, 0), b = render(T, 1);
+    // Object 0 read as glossy.
+    acc.Accumulate(a.added + cv::Scalar::all(1.0), a, Intrinsics(), T0, {2.0f, 180.0f});
+    const cv::Mat out = acc.Accumulate(b.added, b, Intrinsics(), T, {2.0f, 180.0f});
+    if (expect_reuse) {
+      EXPECT_GT(reused(out, b, 0), 0.5) << "a glossy object seen from the same place";
+    } else {
+      EXPECT_EQ(reused(out, b, 0), 0.0) << "a glossy object seen from 4 degrees away";
+    }
+  }
+}
+
 TEST(VirtualSceneFile, ErrorsNameTheFileTheObjectAndTheField) {
   const fs::path dir = fs::temp_directory_path() / "relume_scene_file_test";
   fs::create_directories(dir);

@@ -1,0 +1,175 @@
+#include "apps/relume/evaluate_graph.h"
+
+#include <cmath>
+#include <sstream>
+#include <utility>
+
+namespace relume::cli {
+namespace {
+
+// A YAML double-quoted scalar.
+std::string Q(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+using Fields = std::vector<std::pair<std::string, std::string>>;
+
+std::string Map(const Fields& fields) {
+  std::string s = "{";
+  for (size_t i = 0; i < fields.size(); ++i) {
+    s += (i ? ", " : "") + fields[i].first + ": " + fields[i].second;
+  }
+  return s + "}";
+}
+
+class GraphText {
+ public:
+  void Comment(const std::string& text) { s_ << "  # " << text << "\n"; }
+  void Node(const std::string& type, const std::string& name, const Fields& params,
+            const Fields& remap = {}) {
+    s_ << "  - {type: " << type << ", name: " << name << ", params: " << Map(params);
+    if (!remap.empty()) s_ << ", remap: " << Map(remap);
+    s_ << "}\n";
+  }
+  std::string str() const { return s_.str(); }
+
+ private:
+  std::ostringstream s_;
+};
+
+std::string Bool(bool b) {
+  return b ? "true" : "false";
+}
+
+void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
+  const std::string every = std::to_string(o.eval_every);
+  g->Comment("estimators, fed the same samples, each scored at every field it publishes");
+  auto scored = [&](const std::string& name, const std::string& role, const Fields& extra) {
+    Fields score = {{"dataset", Q(o.dataset)}, {"mesh", Q(mesh)}, {"name", Q(name)},
+                    {"role", role}};
+    score.insert(score.end(), extra.begin(), extra.end());
+    g->Node("estimate_scorer", "score_" + name, score,
+            {{"stats", name + "/stats"}, {"snapshot", name + "/snapshot"}, {"section", "sections"}});
+  };
+  const Fields learner_out = {{"snapshot", "adaptive/snapshot"},
+                              {"stats", "adaptive/stats"},
+                              {"feedback", "adaptive/feedback"}};
+  g->Node("illumination_learner", "adaptive", {{"feedback_every", "0"}, {"snapshot_every", every}},
+          learner_out);
+  scored("adaptive", "main", {{"images", Q(o.out)}});
+  if (o.ablation) {
+    g->Node("illumination_learner", "constant_bandwidth",
+            {{"adaptive_bandwidth", "false"}, {"feedback_every", "0"}, {"snapshot_every", every}},
+            {{"snapshot", "constant_bandwidth/snapshot"},
+             {"stats", "constant_bandwidth/stats"},
+             {"feedback", "constant_bandwidth/feedback"}});
+    scored("constant_bandwidth", "baseline", {});
+  }
+  for (double mm : o.voxel_mm) {
+    char name[32];
+    std::snprintf(name, sizeof name, "voxels_%gmm", mm);
+    char metres[32];
+    std::snprintf(metres, sizeof metres, "%.9g", mm / 1000);
+    g->Node("voxel_learner", name, {{"voxel_m", metres}},
+            {{"snapshot", std::string(name) + "/snapshot"}, {"stats", std::string(name) + "/stats"}});
+    scored(name, "baseline", {});
+  }
+}
+
+void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
+  const std::string objects = o.dataset + "/virtual/objects.json";
+  g->Comment("AR: the held-out views through the renderer, with its real settings");
+  g->Node("eval_views", "views", {{"dataset", Q(o.dataset)}},
+          {{"frame", "views/frame"}, {"pose", "views/pose"}});
+  g->Node("virtual_scene_loader", "objects", {{"file", Q(objects)}}, {{"scene", "objects"}});
+  auto renderer = [&](const std::string& name, const std::string& views, Fields params) {
+    params.insert(params.begin(), {"mesh", Q(mesh)});
+    g->Node("ar_renderer", name, params,
+            {{"scene", "objects"},
+             {"frame", views + "/frame"},
+             {"pose", views + "/pose"},
+             {"snapshot", "adaptive/snapshot"},
+             {"image", name + "/image"},
+             {"render_stats", name + "/stats"},
+             {"mask_M", name + "/mask_M"},
+             {"mask_a", name + "/mask_a"}});
+  };
+  auto scorer = [&](const std::string& renderer_name, const std::string& name,
+                    const std::string& role, const Fields& extra) {
+    Fields p = {{"dataset", Q(o.dataset)}, {"name", Q(name)}, {"role", role}};
+    p.insert(p.end(), extra.begin(), extra.end());
+    g->Node("ar_scorer", "score_" + renderer_name, p,
+            {{"image", renderer_name + "/image"},
+             {"stats", renderer_name + "/stats"},
+             {"section", "sections"}});
+  };
+  const Fields quality = {{"spp", std::to_string(o.spp)}, {"denoise", Bool(o.denoise)}};
+  Fields main = quality;
+  main.push_back({"summary", Q(o.out + "/ar_summary.json")});
+  renderer("ar", "views", main);
+  scorer("ar", "relume", "main",
+         {{"write", Q(o.out + "/{view}_ar.png")},
+          {"write_reference", Q(o.out + "/{view}_ar_reference.png")}});
+  Fields env = quality;
+  env.push_back({"distant", "environment_map"});
+  env.push_back({"envmap_at", o.envmap_at});
+  renderer("ar_envmap", "views", env);
+  scorer("ar_envmap", "environment_map", "baseline",
+         {{"write", Q(o.out + "/{view}_ar_envmap.png")},
+          {"note", Q("one map of the field, captured at the " + o.envmap_at)}});
+  g->Node("ar_scorer", "score_background",
+          {{"dataset", Q(o.dataset)}, {"name", "background"}, {"role", "baseline"},
+           {"source", "frame"}},
+          {{"frame", "views/frame"}, {"section", "sections"}});
+
+  g->Comment("AR error against render time");
+  for (int spp = 1; spp <= o.max_spp; spp *= 2) {
+    for (bool dn : {false, true}) {
+      const std::string name = "sweep_spp" + std::to_string(spp) + (dn ? "_denoised" : "");
+      renderer(name, "views", {{"spp", std::to_string(spp)}, {"denoise", Bool(dn)}});
+      scorer(name, name, "sweep", {});
+    }
+  }
+}
+
+}  // namespace
+
+std::string EvaluationLaunchFile(const EvaluateOptions& o) {
+  const std::string mesh = o.dataset + "/mesh/scene.ply";
+  GraphText g;
+  g.Comment("the sequence, its poses and its samples");
+  g.Node("dataset_replay", "replay", {{"path", Q(o.dataset)}, {"stride", std::to_string(o.frame_stride)}},
+         {{"pose", "replay/pose"}});
+  if (o.tracker == "mesh_icp") {
+    g.Node("pose_tracker", "tracker",
+           {{"mode", "mesh_icp"}, {"mesh", Q(mesh)}, {"prior", "first"}, {"relocalize", "true"}},
+           {{"prior", "replay/pose"}});
+  } else {
+    g.Node("pose_tracker", "tracker", {{"mode", "passthrough"}}, {{"prior", "replay/pose"}});
+  }
+  g.Node("raycaster", "raycaster",
+         {{"mesh", Q(mesh)}, {"pixel_stride", std::to_string(o.pixel_stride)}});
+  Learners(o, mesh, &g);
+  if (o.ar) ArPart(o, mesh, &g);
+  g.Comment("the report");
+  Fields report = {{"out", Q(o.out)},
+                   {"dataset", Q(o.dataset)},
+                   {"tracker", o.tracker},
+                   {"pixel_stride", std::to_string(o.pixel_stride)}};
+  if (!o.ar_left_out.empty()) report.push_back({"ar_left_out", Q(o.ar_left_out)});
+  g.Node("eval_report", "report", report, {{"section", "sections"}});
+  return "# Written by relume evaluate: the whole evaluation of " + o.dataset +
+         " as one graph.\n# Run it again with: relume run " + o.out +
+         "/evaluate.launch.yaml\n"
+         "# Lockstep and serial: every node sees every message in stamp order, and runs with the\n"
+         "# machine to itself, so that its timings are its own.\n"
+         "mode: lockstep\nserial: true\nnodes:\n" +
+         g.str();
+}
+
+}  // namespace relume::cli

@@ -1,0 +1,39 @@
+#pragma once
+// The graph `relume evaluate` runs, as a launch file: the shipped nodes with their real settings,
+// wired so that every estimator and renderer is scored on the same frames.
+//
+//   dataset_replay -> pose_tracker -> raycaster -> illumination_learner ("adaptive")
+//                                              -> illumination_learner ("constant_bandwidth")
+//                                              -> voxel_learner (one per voxel size)
+//   each learner -> estimate_scorer -> eval_report
+//   eval_views -> ar_renderer (the field)           -> ar_scorer ("relume")          -> eval_report
+//              -> ar_renderer (an environment map)  -> ar_scorer ("environment_map") -> eval_report
+//              -> ar_scorer (the background alone)                                  -> eval_report
+//              -> ar_renderer (1 .. max_spp spp, with and without the denoiser) -> ar_scorer
+// The graph is lockstep and serial: each node is timed with the machine to itself.
+
+#include <string>
+#include <vector>
+
+namespace relume::cli {
+
+struct EvaluateOptions {
+  std::string dataset, out;  // absolute paths
+  std::string tracker = "groundtruth";  // or mesh_icp
+  int pixel_stride = 1;
+  int frame_stride = 1;
+  int eval_every = 10;  // learned frames between two points of the learning curve
+  int spp = 2;
+  bool denoise = true;
+  bool ablation = true;  // the constant-bandwidth learner
+  std::vector<double> voxel_mm = {5, 7, 10, 20, 40};
+  std::string envmap_at = "room_centre";
+  int max_spp = 64;
+  bool ar = true;           // the sequence has virtual objects and AR references
+  std::string ar_left_out;  // why not, when !ar
+};
+
+// The launch file's text.
+std::string EvaluationLaunchFile(const EvaluateOptions& options);
+
+}  // namespace relume::cli

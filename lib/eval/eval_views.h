@@ -1,0 +1,45 @@
+#pragma once
+// The held-out views of a reference sequence (shared/data/README.md): <dataset>/eval/views.json
+// lists each view's name and camera-to-world pose, and eval/ holds its images.
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+namespace relume::eval {
+
+class EvalDataError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct EvalView {
+  std::string name;
+  Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  cv::Mat truth_linear;  // <name>_real_linear.exr, CV_32FC3 linear BGR
+  cv::Mat real_bgr8;     // <name>_real.png, the background I_B
+  cv::Mat real_depth;    // <name>_real_depth.png, CV_16UC1; empty where the dataset has none
+  cv::Mat ar_bgr8;       // <name>_ar.png, the AR reference
+};
+
+// What to read besides views.json.
+struct EvalViewParts {
+  bool truth = false;
+  bool real = false;
+  bool ar_reference = false;
+};
+
+// Reads the views and the parts asked for, each checked to be width x height with the right
+// type. Throws EvalDataError naming the file (and the view) on anything missing or malformed.
+std::vector<EvalView> LoadEvalViews(const std::string& dataset_dir, const EvalViewParts& parts,
+                                    int width, int height);
+
+// True when <dataset>/virtual/objects.json lists at least one object: the sequence has an AR
+// part (and its views must then have AR references). A log without objects is scored for its
+// estimate only.
+bool HasVirtualObjects(const std::string& dataset_dir);
+
+}  // namespace relume::eval

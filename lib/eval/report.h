@@ -1,0 +1,93 @@
+#pragma once
+// The evaluation report (relume evaluate): what each scoring node gathered about one estimator or
+// one AR renderer becomes a section; the sections together become report.json, and WriteReport
+// draws the plots (gnuplot) and report.html beside it.
+//
+// report.json:
+//   dataset, tracker, frames {total, learned, lost}
+//   learning  {ms_per_frame_median, ms_per_frame_p90, models, model_bytes, curve, memory_curve}:
+//             the main estimator; curve points {frames, cumulative_s, psnr_mean, coverage_mean,
+//             models, bytes} only where some view is covered
+//   estimate  {psnr_mean}
+//   views     per view: estimate {rmse, psnr, coverage}, estimate_baselines {name: ...},
+//             ar {psnr_all, psnr_changed, changed_pixels, ms, ...}, ar_baselines {name: ...}
+//   render    {ms_per_frame_median, ms_per_frame_p90, first_frame_ms, spp, denoise, spp_curve}
+//             (with AR); spp_curve points {spp, denoise, ms, psnr_changed, psnr_all} are the
+//             sweep renderers' means over the views
+//   ar        {psnr_changed_mean, psnr_all_mean}; hdr (the fit, with AR); ar_left_out (without)
+//   baselines [{name, kind (estimate | ar), psnr_mean, bytes, ms_per_frame_median, ...}]
+// Timings are ray-cast plus update per learned frame for estimators, and the AR renderer's own
+// frame time (HDR fit excluded) for renderers, over the frames after its first (which pays the
+// one-time costs; first_frame_ms).
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "lib/eval/scoring.h"
+#include "lib/render/hdr_fit.h"
+
+namespace relume::eval {
+
+struct CurvePoint {
+  size_t frames = 0;  // learned so far
+  double cumulative_s = 0;
+  double psnr_mean = 0;  // over the views with some coverage
+  double coverage_mean = 0;
+  size_t models = 0, bytes = 0;
+};
+
+// What an estimate scorer gathered about one estimator over a run.
+struct EstimateRun {
+  std::string name;
+  std::string role = "main";       // "main" (the method) or "baseline"
+  std::optional<double> voxel_m;   // voxel volumes: their voxel size
+  std::vector<std::string> views;  // names, in views.json order
+  std::vector<EstimateScore> final_scores;  // per view, of the last field
+  std::vector<CurvePoint> curve;            // at each field the estimator published
+  std::vector<CurvePoint> memory;           // at each learned frame (psnr unset)
+  size_t frames_total = 0, frames_learned = 0;
+  std::vector<double> ms;  // ray-cast + update, per learned frame
+  size_t models = 0, bytes = 0;
+};
+
+struct ArViewResult {
+  std::string name;
+  bool first = false;  // the first frame its renderer rendered
+  ArScore score;
+  double ms = 0, render_ms = 0, denoise_ms = 0;
+  uint64_t pixels_traced = 0, rays = 0, missing_queries = 0;
+};
+
+// What an AR scorer gathered about one renderer (or the background alone) over the eval views.
+struct ArRun {
+  std::string name;
+  std::string role = "main";  // "main", "baseline" or "sweep" (the error-against-time curve)
+  std::vector<ArViewResult> views;
+  int spp = 0;
+  bool denoise = false;
+  std::optional<nlohmann::json> hdr;  // HdrFitJson of the renderer's fit
+  size_t bytes = 0;                   // what the renderer holds besides the field (envmap)
+  std::string note;                   // e.g. the environment map's capture point
+};
+
+nlohmann::json ToSection(const EstimateRun& run);
+nlohmann::json ToSection(const ArRun& run);
+
+// The fit as it is reported everywhere (report.json, ar_summary.json).
+nlohmann::json HdrFitJson(const render::HdrFitResult& fit);
+
+// The report from every section; `info` carries dataset, tracker and pixel_stride, and
+// ar_left_out when the sequence has no AR part. Throws std::invalid_argument without exactly one
+// main estimate section, or with AR sections but no main one.
+nlohmann::json AssembleReport(const std::vector<nlohmann::json>& sections,
+                              const nlohmann::json& info);
+
+// Writes report.json, the plots' data and script (gnuplot draws them; without gnuplot the report
+// says so and has no plots) and report.html into out_dir.
+void WriteReport(const nlohmann::json& report, const std::string& out_dir);
+
+}  // namespace relume::eval

@@ -1,0 +1,148 @@
+#include "nodes/estimate_scorer/estimate_scorer.h"
+
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "lib/geometry/mesh_io.h"
+#include "lib/graph/node_registry.h"
+#include "lib/illum/voxel_volume.h"
+#include "lib/io/calibration_io.h"
+#include "lib/io/image_file.h"
+
+namespace relume::nodes {
+namespace {
+namespace fs = std::filesystem;
+}  // namespace
+
+EstimateScorerNode::EstimateScorerNode(const graph::NodeConfig& config)
+    : Node(config),
+      section_out_(DeclareOutput<msgs::ReportSection>("section", "the report's estimate section")) {
+  auto& p = params_;
+  p.dataset = DeclareRequiredParam<std::string>(
+      "dataset", "", "the sequence folder: eval/views.json and its ground truth");
+  p.name = DeclareRequiredParam<std::string>("name", "", "the estimator's name in the report");
+  p.role = DeclareParam("role", p.role, "", "'main' (the method) or 'baseline'");
+  p.mesh = DeclareParam("mesh", p.mesh, "", "the room mesh; \"\" = <dataset>/mesh/scene.ply");
+  p.calibration = DeclareParam("calibration", p.calibration, "",
+                               "calibration file; \"\" = <dataset>/calib/camera.yaml");
+  p.images = DeclareParam("images", p.images, "",
+                          "folder for each view's estimate, truth and error images ('' = none)");
+  if (p.role != "main" && p.role != "baseline") {
+    ThrowParamError("role", "must be 'main' or 'baseline', got '" + p.role + "'");
+  }
+  run_.name = p.name;
+  run_.role = p.role;
+  // Stats first: at equal stamps a frame's cost is counted before its field is scored.
+  DeclareInput<msgs::LearningStats>(
+      "stats", [this](const auto& s) { OnStats(*s); }, "per-frame learning statistics",
+      graph::QueuePolicy::Blocking(8));
+  DeclareInput<msgs::IlluminationSnapshot>(
+      "snapshot",
+      [this](const auto& s) {
+        last_ = s->header;
+        if (s->field) Score(*s->field);
+      },
+      "fields to score", graph::QueuePolicy::Blocking(4));
+}
+
+void EstimateScorerNode::Start() {
+  const fs::path root(params_.dataset);
+  const std::string mesh = params_.mesh.empty() ? (root / "mesh" / "scene.ply").string() : params_.mesh;
+  const std::string calib =
+      params_.calibration.empty() ? (root / "calib" / "camera.yaml").string() : params_.calibration;
+  const core::CameraCalibration c = io::LoadCalibration(calib);
+  room_ = geometry::LoadMeshScene(mesh);
+  rays_ = std::make_unique<geometry::PixelRayTable>(c.intrinsics);
+  linearizer_ = std::make_unique<io::ColorLinearizer>(c);
+  views_ = eval::LoadEvalViews(params_.dataset, {.truth = true}, c.intrinsics.width,
+                               c.intrinsics.height);
+  for (const auto& v : views_) run_.views.push_back(v.name);
+  if (!params_.images.empty()) fs::create_directories(params_.images);
+}
+
+void EstimateScorerNode::OnStats(const msgs::LearningStats& s) {
+  last_ = s.header;
+  ++run_.frames_total;
+  models_ = s.models;
+  bytes_ = s.model_bytes;
+  if (!s.learned) return;
+  ++run_.frames_learned;
+  const double ms = s.raycast_ms + s.learn_ms;
+  run_.ms.push_back(ms);
+  cumulative_ms_ += ms;
+  eval::CurvePoint m;
+  m.frames = run_.frames_learned;
+  m.models = models_;
+  m.bytes = bytes_;
+  run_.memory.push_back(m);
+}
+
+void EstimateScorerNode::Score(const core::RadianceField& field) {
+  eval::CurvePoint p;
+  p.frames = run_.frames_learned;
+  p.cumulative_s = cumulative_ms_ / 1000;
+  p.models = models_;
+  p.bytes = bytes_;
+  run_.final_scores.clear();
+  last_estimates_.clear();
+  double psnr_sum = 0, coverage_sum = 0;
+  size_t covered = 0;
+  for (const eval::EvalView& v : views_) {
+    cv::Mat est = eval::RenderEstimate(*room_, *rays_, v.world_from_camera, field);
+    const eval::EstimateScore s = eval::ScoreEstimate(est, v.truth_linear);
+    run_.final_scores.push_back(s);
+    coverage_sum += s.coverage;
+    if (std::isfinite(s.psnr)) {
+      psnr_sum += s.psnr;
+      ++covered;
+    }
+    if (!params_.images.empty()) last_estimates_.push_back(std::move(est));
+  }
+  p.psnr_mean = covered ? psnr_sum / covered : NAN;
+  p.coverage_mean = views_.empty() ? 0 : coverage_sum / views_.size();
+  run_.curve.push_back(p);
+  if (const auto* vox = dynamic_cast<const illum::VoxelVolume*>(&field)) {
+    run_.voxel_m = vox->voxel_m();
+  }
+}
+
+void EstimateScorerNode::WriteImages() const {
+  const fs::path out(params_.images);
+  for (size_t k = 0; k < last_estimates_.size(); ++k) {
+    const eval::EvalView& v = views_[k];
+    const cv::Mat& est = last_estimates_[k];
+    io::WriteImage((out / (v.name + "_estimate.exr")).string(), est);
+    auto display = [&](const cv::Mat& linear) {
+      cv::Mat clean = linear.clone();
+      cv::patchNaNs(clean, 0.0);
+      return linearizer_->Encode(clean);
+    };
+    const auto write = [&](const std::string& file, const cv::Mat& image) {
+      if (!cv::imwrite((out / file).string(), image)) {
+        throw std::runtime_error((out / file).string() + ": cannot write the image");
+      }
+    };
+    write(v.name + "_estimate.png", display(est));
+    write(v.name + "_truth.png", display(v.truth_linear));
+    write(v.name + "_error.png", eval::ErrorHeatMap(est, v.truth_linear, 0.1));
+  }
+}
+
+void EstimateScorerNode::OnEndOfStream() {
+  if (run_.final_scores.empty()) {
+    throw std::runtime_error("no field to score: the estimator published none");
+  }
+  run_.models = models_;
+  run_.bytes = bytes_;
+  WriteImages();
+  msgs::ReportSection section;
+  section.header = last_;
+  section.body = eval::ToSection(run_);
+  section_out_.Publish(std::move(section));
+}
+
+}  // namespace relume::nodes
+
+RELUME_REGISTER_NODE(relume::nodes::EstimateScorerNode, "estimate_scorer",
+                     "Scores an estimator's fields against held-out views: a report section")
