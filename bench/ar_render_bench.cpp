@@ -5,25 +5,22 @@
 //
 //   ar_render_bench [dataset=../shared/data/room_a] [spp=2] [repeats=5] [frame_stride=3]
 
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-
+#include "lib/core/stats.h"
+#include "lib/eval/eval_views.h"
 #include "lib/eval/scoring.h"
+#include "lib/geometry/frame_sampler.h"
 #include "lib/geometry/mesh_io.h"
-#include "lib/geometry/surface_sampler.h"
 #include "lib/graph/process_setup.h"
 #include "lib/illum/illumination_learner.h"
 #include "lib/illum/sample_batch_view.h"
 #include "lib/io/calibration_io.h"
-#include "lib/io/color_linearizer.h"
 #include "lib/io/rgbd_dataset.h"
 #include "lib/render/ar_renderer.h"
+#include "lib/render/virtual_scene.h"
 
 using namespace relume;
 using Clock = std::chrono::steady_clock;
@@ -31,10 +28,6 @@ namespace fs = std::filesystem;
 
 static double Ms(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-static double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
 }
 
 int main(int argc, char** argv) {
@@ -51,29 +44,23 @@ int main(int argc, char** argv) {
   const core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
   auto mesh = std::make_shared<const core::TriangleMesh>(
       geometry::LoadMesh((fs::path(root) / "mesh" / "scene.ply").string()));
-  auto device = std::make_shared<const geometry::EmbreeDevice>();
-  geometry::EmbreeScene room(device);
-  room.AddMesh(*mesh);
-  room.Commit();
-  const geometry::PixelRayTable rays(calib.intrinsics);
-  const io::ColorLinearizer lin(calib);
+  // The raycaster node's and the learner node's calls, frame by frame.
+  geometry::FrameSampler sampler(geometry::MakeMeshScene(*mesh), {});
   illum::IlluminationLearner learner;
   for (size_t i = 0; i < ds.frames.size(); i += stride) {
     const auto& f = ds.frames[i];
     if (!f.world_from_camera) continue;
     const auto im =
         io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
-    const auto s = geometry::SampleSurface(room, rays, lin, *f.world_from_camera, im.color_bgr8,
-                                           im.depth_raw, calib.depth_scale, {});
-    const illum::SampleBatch b =
-        illum::BatchView(s);
-    learner.LearnFrame(b);
+    learner.LearnFrame(
+        illum::BatchView(sampler.Sample(im.color_bgr8, im.depth_raw, calib, *f.world_from_camera)));
   }
   std::shared_ptr<const core::RadianceField> field = learner.Snapshot();
   const auto objects =
       render::LoadVirtualScene((fs::path(root) / "virtual" / "objects.json").string());
-  nlohmann::json views;
-  std::ifstream(fs::path(root) / "eval" / "views.json") >> views;
+  const std::vector<eval::EvalView> views = eval::LoadEvalViews(
+      root, {.real = true}, calib.intrinsics.width, calib.intrinsics.height);
+  const geometry::PixelRayTable rays(calib.intrinsics);
   std::vector<double> base_ms, on_ms, off_ms, render_ms, traced;
   for (bool denoise : {true, false}) {
     render::ArRendererParams p;
@@ -82,18 +69,13 @@ int main(int argc, char** argv) {
     p.temporal = denoise;
     render::ArRenderer ar(mesh, p);
     ar.Place(objects);
-    for (size_t k = 0; k < views.size(); ++k) {
-      Eigen::Matrix4d M;
-      for (int r = 0; r < 4; ++r) {
-        for (int c = 0; c < 4; ++c) M(r, c) = views[k]["pose"][r][c].get<double>();
-      }
-      const Eigen::Isometry3d T(M);
-      const cv::Mat bg = cv::imread(
-          (fs::path(root) / "eval" / (views[k]["name"].get<std::string>() + "_real.png")).string());
+    for (const eval::EvalView& view : views) {
+      const Eigen::Isometry3d& T = view.world_from_camera;
+      const cv::Mat& bg = view.real_bgr8;
       ar.Render(bg, calib, T, field, 0);  // the HDR fit happens here, once per placement
       for (int r = 0; r < repeats; ++r) {
         auto t0 = Clock::now();
-        const cv::Mat est = eval::RenderEstimate(room, rays, T, *field);
+        const cv::Mat est = eval::RenderEstimate(sampler.room(), rays, T, *field);
         if (denoise) base_ms.push_back(Ms(t0));
         const render::ArFrame f = ar.Render(bg, calib, T, field, static_cast<uint64_t>(r + 1));
         (denoise ? on_ms : off_ms).push_back(f.total_ms);
@@ -104,7 +86,7 @@ int main(int argc, char** argv) {
       }
     }
   }
-  const double base = Median(base_ms);
+  const double base = core::Median(base_ms);
   std::printf("AR rendering on %s: %zu views x %d repeats, %dx%d, %d spp, %zu models\n",
               root.c_str(), views.size(), repeats, calib.intrinsics.width, calib.intrinsics.height,
               spp, learner.models());
@@ -112,10 +94,10 @@ int main(int argc, char** argv) {
   std::printf(
       "  AR frame, denoiser + temporal on:  %.1f ms median (ratio %.2f), of which path tracing "
       "%.1f ms\n",
-      Median(on_ms), Median(on_ms) / base, Median(render_ms));
-  std::printf("  AR frame, denoiser off:            %.1f ms median (ratio %.2f)\n", Median(off_ms),
-              Median(off_ms) / base);
+      core::Median(on_ms), core::Median(on_ms) / base, core::Median(render_ms));
+  std::printf("  AR frame, denoiser off:            %.1f ms median (ratio %.2f)\n",
+              core::Median(off_ms), core::Median(off_ms) / base);
   std::printf("  pixels traced: %.1f%% median (the rest cannot see the local region)\n",
-              100 * Median(traced));
+              100 * core::Median(traced));
   return 0;
 }

@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "lib/core/stats.h"
 #include "lib/graph/executor.h"
 #include "lib/graph/graph.h"
 #include "lib/graph/launch_file.h"
@@ -103,16 +104,6 @@ const char* kChain =
     "  - {type: bench_relay, name: n3, remap: {in: t2, out: t3}}\n"
     "  - {type: bench_sink, name: n4, remap: {in: t3}}\n";
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-double Percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(q * (v.size() - 1))];
-}
-
 struct ChainRun {
   double msgs_per_s;
   std::vector<double> latency_us;
@@ -179,7 +170,7 @@ double HandoffLatencyUs(int64_t rounds) {
     cv.wait(lock, [&] { return seen == i; });
   }
   consumer.join();
-  return Median(lat);
+  return relume::core::Median(lat);
 }
 
 }  // namespace
@@ -197,17 +188,17 @@ int main(int argc, char** argv) {
     chain_tp.push_back(RunChain(frames, false).msgs_per_s);
     direct_tp.push_back(DirectCalls(frames));
     ChainRun pp = RunChain(std::min<int64_t>(frames, 2000), true);
-    hop_p50.push_back(Percentile(pp.latency_us, 0.5) / 4);
-    hop_p99.push_back(Percentile(pp.latency_us, 0.99) / 4);
+    hop_p50.push_back(relume::core::Percentile(pp.latency_us, 0.5) / 4);
+    hop_p99.push_back(relume::core::Percentile(pp.latency_us, 0.99) / 4);
     handoff.push_back(HandoffLatencyUs(2000));
   }
   std::printf("five-node chain, 640x480 RgbdFrame, %lld frames, median of %d runs, %u hw threads\n",
               static_cast<long long>(frames), repeats, std::thread::hardware_concurrency());
   std::printf("  throughput        %10.0f msg/s   (direct calls %10.0f msg/s, ratio %.3f)\n",
-              Median(chain_tp), Median(direct_tp), Median(chain_tp) / Median(direct_tp));
+              relume::core::Median(chain_tp), relume::core::Median(direct_tp), relume::core::Median(chain_tp) / relume::core::Median(direct_tp));
   std::printf(
       "  per-hop latency   p50 %7.1f us  p99 %7.1f us   (bare cv hand-off %.1f us, p50 ratio "
       "%.2f)\n",
-      Median(hop_p50), Median(hop_p99), Median(handoff), Median(hop_p50) / Median(handoff));
+      relume::core::Median(hop_p50), relume::core::Median(hop_p99), relume::core::Median(handoff), relume::core::Median(hop_p50) / relume::core::Median(handoff));
   return 0;
 }

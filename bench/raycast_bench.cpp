@@ -13,6 +13,7 @@
 
 #include <tbb/global_control.h>
 
+#include "lib/core/stats.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
@@ -23,21 +24,14 @@
 
 using Clock = std::chrono::steady_clock;
 
-static double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 int main(int argc, char** argv) {
   using namespace relume;
   // RELUME_DEFAULT_MALLOC=1 measures the cost of glibc's defaults (see process_setup.h).
   if (!std::getenv("RELUME_DEFAULT_MALLOC")) graph::ConfigureProcessForStreaming();
   const int frames = argc > 2 ? std::atoi(argv[2]) : 30;
   core::TriangleMesh mesh = argc > 1 ? geometry::LoadMesh(argv[1]) : test::FurnishedRoom();
-  auto device = std::make_shared<const geometry::EmbreeDevice>();
-  geometry::EmbreeScene scene(device);
-  scene.AddMesh(mesh);
-  scene.Commit();
+  const auto room = geometry::MakeMeshScene(mesh);
+  const geometry::EmbreeScene& scene = *room;
   core::CameraCalibration calib;
   calib.intrinsics = {640, 480, 426.67, 426.67, 319.5, 239.5, {}};
   geometry::PixelRayTable table(calib.intrinsics);
@@ -71,9 +65,9 @@ int main(int argc, char** argv) {
   }
   std::printf("ray-casting 640x480 (%zu triangles), %d frames, %u hw threads\n",
               mesh.triangles.size(), frames, std::thread::hardware_concurrency());
-  std::printf("  SampleSurface        %7.2f ms/frame (median)\n", Median(full_ms));
-  std::printf("  packets, all cores   %7.2f ms/frame\n", Median(cast_ms));
+  std::printf("  SampleSurface        %7.2f ms/frame (median)\n", core::Median(full_ms));
+  std::printf("  packets, all cores   %7.2f ms/frame\n", core::Median(cast_ms));
   std::printf("  single rays, 1 core  %7.2f ms/frame   (packet speed-up x%.2f)\n",
-              Median(single_ms), Median(single_ms) / Median(cast_ms));
+              core::Median(single_ms), core::Median(single_ms) / core::Median(cast_ms));
   return 0;
 }

@@ -14,6 +14,7 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/rgbd.hpp>
 
+#include "lib/core/stats.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_icp.h"
 #include "lib/geometry/mesh_io.h"
@@ -31,17 +32,11 @@ struct Tally {
   std::vector<double> err_m, err_deg, ms;
 };
 
-static double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 static void Print(const char* name, const Tally& t, int frames) {
   std::printf("  %-34s tracked %2d/%d  error median %.4f m %.2f deg, max %.4f m  %.1f ms/frame\n",
-              name, t.tracked, frames, Median(t.err_m), Median(t.err_deg),
+              name, t.tracked, frames, core::Median(t.err_m), core::Median(t.err_deg),
               t.err_m.empty() ? NAN : *std::max_element(t.err_m.begin(), t.err_m.end()),
-              Median(t.ms));
+              core::Median(t.ms));
 }
 
 int main(int argc, char** argv) {
@@ -54,10 +49,7 @@ int main(int argc, char** argv) {
   }
   io::RgbdDataset ds = io::OpenRgbdDataset(root);
   core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
-  auto scene =
-      std::make_shared<geometry::EmbreeScene>(std::make_shared<const geometry::EmbreeDevice>());
-  scene->AddMesh(geometry::LoadMesh((fs::path(root) / "mesh" / "scene.ply").string()));
-  scene->Commit();
+  auto scene = geometry::LoadMeshScene((fs::path(root) / "mesh" / "scene.ply").string());
   geometry::PixelRayTable table(calib.intrinsics);
   const int n = std::min<int>(frames, static_cast<int>(ds.frames.size()));
   std::vector<io::FrameImages> images;

@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "lib/core/stats.h"
 #include "lib/graph/serial_turn.h"
 
 namespace relume::graph {
@@ -45,13 +46,6 @@ struct ThreadState {
   std::vector<double> durations_ms;
   std::atomic<bool> done{false};
 };
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  size_t k = static_cast<size_t>(q * (v.size() - 1) + 0.5);
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
 
 // Index of the input to pop next, or -1. Sets *all_finished when no input can ever deliver.
 int ChooseInput(const Node& node, bool lockstep, bool* all_finished) {
@@ -273,9 +267,9 @@ RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& option
       const auto& d = states[i]->durations_ms;
       st.calls = d.size();
       for (double x : d) st.total_ms += x;
-      st.p50_ms = Percentile(d, 0.5);
-      st.p90_ms = Percentile(d, 0.9);
-      st.p99_ms = Percentile(d, 0.99);
+      st.p50_ms = core::Percentile(d, 0.5);
+      st.p90_ms = core::Percentile(d, 0.9);
+      st.p99_ms = core::Percentile(d, 0.99);
       st.max_ms = d.empty() ? 0 : *std::max_element(d.begin(), d.end());
     }
     result.stats.push_back(std::move(st));
