@@ -195,10 +195,12 @@ int main(int argc, char** argv) {
   std::printf("five-node chain, 640x480 RgbdFrame, %lld frames, median of %d runs, %u hw threads\n",
               static_cast<long long>(frames), repeats, std::thread::hardware_concurrency());
   std::printf("  throughput        %10.0f msg/s   (direct calls %10.0f msg/s, ratio %.3f)\n",
-              relume::core::Median(chain_tp), relume::core::Median(direct_tp), relume::core::Median(chain_tp) / relume::core::Median(direct_tp));
+              relume::core::Median(chain_tp), relume::core::Median(direct_tp),
+              relume::core::Median(chain_tp) / relume::core::Median(direct_tp));
   std::printf(
       "  per-hop latency   p50 %7.1f us  p99 %7.1f us   (bare cv hand-off %.1f us, p50 ratio "
       "%.2f)\n",
-      relume::core::Median(hop_p50), relume::core::Median(hop_p99), relume::core::Median(handoff), relume::core::Median(hop_p50) / relume::core::Median(handoff));
+      relume::core::Median(hop_p50), relume::core::Median(hop_p99), relume::core::Median(handoff),
+      relume::core::Median(hop_p50) / relume::core::Median(handoff));
   return 0;
 }

@@ -47,8 +47,8 @@ int main(int argc, char** argv) {
   const core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
   const std::string mesh = (fs::path(root) / "mesh" / "scene.ply").string();
   // The raycaster node's and the learner node's calls, frame by frame.
-  geometry::FrameSampler sampler(geometry::LoadMeshScene(mesh), geometry::SurfaceSamplerParams{
-                                                                    .pixel_stride = stride});
+  geometry::FrameSampler sampler(geometry::LoadMeshScene(mesh),
+                                 geometry::SurfaceSamplerParams{.pixel_stride = stride});
   illum::LearnerParams lp;
   lp.bandwidth.adaptive = adaptive;
   if (argc > 4) lp.initial_bandwidth_px = std::atof(argv[4]);
@@ -85,8 +85,8 @@ int main(int argc, char** argv) {
   auto field = learner.Snapshot();
 
   // The held-out views, scored as the estimate_scorer node scores them.
-  const std::vector<eval::EvalView> views = eval::LoadEvalViews(
-      root, {.truth = true}, calib.intrinsics.width, calib.intrinsics.height);
+  const std::vector<eval::EvalView> views =
+      eval::LoadEvalViews(root, {.truth = true}, calib.intrinsics.width, calib.intrinsics.height);
   const geometry::PixelRayTable rays(calib.intrinsics);
   auto mean = [&](const core::RadianceField& f) {
     eval::EstimateScore m;
@@ -106,8 +106,8 @@ int main(int argc, char** argv) {
   std::printf(
       "  ms/frame median: ray-cast %.1f, learn %.1f, ray-cast + learn %.1f; voxel-volume update "
       "%.1f (ratio learn/voxel %.1f)\n",
-      core::Median(cast_ms), core::Median(learn_ms), core::Median(total_ms),
-      core::Median(voxel_ms), core::Median(learn_ms) / std::max(1e-9, core::Median(voxel_ms)));
+      core::Median(cast_ms), core::Median(learn_ms), core::Median(total_ms), core::Median(voxel_ms),
+      core::Median(learn_ms) / std::max(1e-9, core::Median(voxel_ms)));
   std::printf(
       "  learn phases, ms/frame median: neighbours %.1f, creation %.1f, bucketing %.1f, updates "
       "%.1f; %.2f (model, sample) pairs per sample, %.1f per updated model\n",

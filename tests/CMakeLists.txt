@@ -16,7 +16,7 @@ relume_test(graph_tests
   graph/launch_file_test.cpp
   graph/executor_test.cpp)
 
-relume_test(cli_tests cli_test.cpp)
+relume_test(cli_tests cli_test.cpp node_headers_test.cpp)
 target_link_libraries(cli_tests PRIVATE relume_cli relume_nodes)
 
 relume_test(io_tests io/calibration_test.cpp io/dataset_test.cpp io/v4l2_test.cpp)

@@ -148,7 +148,8 @@ TEST(Evaluate, EndToEndOnASimulatedSequenceAndAnIndependentScorer) {
   }
   views.push_back({{"name", "view0"}, {"pose", pose}});
   std::ofstream(ds / "eval" / "views.json") << views.dump();
-  const core::CameraCalibration calib = io::LoadCalibration((ds / "calib" / "camera.yaml").string());
+  const core::CameraCalibration calib =
+      io::LoadCalibration((ds / "calib" / "camera.yaml").string());
   const render::SimPathTracer tracer(std::make_shared<const render::SimScene>(
       render::LoadSimScene(std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml")));
   render::SimRenderParams sp;

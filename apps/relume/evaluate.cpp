@@ -102,8 +102,7 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
                        "ablation, voxel_mm, envmap_at, max_spp)");
     }
   }
-  if (o.pixel_stride < 1 || o.frame_stride < 1 || o.eval_every < 1 || o.spp < 1 ||
-      o.max_spp < 1) {
+  if (o.pixel_stride < 1 || o.frame_stride < 1 || o.eval_every < 1 || o.spp < 1 || o.max_spp < 1) {
     throw InputError("pixel_stride, frame_stride, eval_every, spp and max_spp must be >= 1");
   }
   return o;

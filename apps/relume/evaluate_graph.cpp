@@ -50,11 +50,12 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
   const std::string every = std::to_string(o.eval_every);
   g->Comment("estimators, fed the same samples, each scored at every field it publishes");
   auto scored = [&](const std::string& name, const std::string& role, const Fields& extra) {
-    Fields score = {{"dataset", Q(o.dataset)}, {"mesh", Q(mesh)}, {"name", Q(name)},
-                    {"role", role}};
+    Fields score = {
+        {"dataset", Q(o.dataset)}, {"mesh", Q(mesh)}, {"name", Q(name)}, {"role", role}};
     score.insert(score.end(), extra.begin(), extra.end());
-    g->Node("estimate_scorer", "score_" + name, score,
-            {{"stats", name + "/stats"}, {"snapshot", name + "/snapshot"}, {"section", "sections"}});
+    g->Node(
+        "estimate_scorer", "score_" + name, score,
+        {{"stats", name + "/stats"}, {"snapshot", name + "/snapshot"}, {"section", "sections"}});
   };
   const Fields learner_out = {{"snapshot", "adaptive/snapshot"},
                               {"stats", "adaptive/stats"},
@@ -75,8 +76,9 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
     std::snprintf(name, sizeof name, "voxels_%gmm", mm);
     char metres[32];
     std::snprintf(metres, sizeof metres, "%.9g", mm / 1000);
-    g->Node("voxel_learner", name, {{"voxel_m", metres}},
-            {{"snapshot", std::string(name) + "/snapshot"}, {"stats", std::string(name) + "/stats"}});
+    g->Node(
+        "voxel_learner", name, {{"voxel_m", metres}},
+        {{"snapshot", std::string(name) + "/snapshot"}, {"stats", std::string(name) + "/stats"}});
     scored(name, "baseline", {});
   }
 }
@@ -123,7 +125,9 @@ void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
          {{"write", Q(o.out + "/{view}_ar_envmap.png")},
           {"note", Q("one map of the field, captured at the " + o.envmap_at)}});
   g->Node("ar_scorer", "score_background",
-          {{"dataset", Q(o.dataset)}, {"name", "background"}, {"role", "baseline"},
+          {{"dataset", Q(o.dataset)},
+           {"name", "background"},
+           {"role", "baseline"},
            {"source", "frame"}},
           {{"frame", "views/frame"}, {"section", "sections"}});
 
@@ -143,7 +147,8 @@ std::string EvaluationLaunchFile(const EvaluateOptions& o) {
   const std::string mesh = o.dataset + "/mesh/scene.ply";
   GraphText g;
   g.Comment("the sequence, its poses and its samples");
-  g.Node("dataset_replay", "replay", {{"path", Q(o.dataset)}, {"stride", std::to_string(o.frame_stride)}},
+  g.Node("dataset_replay", "replay",
+         {{"path", Q(o.dataset)}, {"stride", std::to_string(o.frame_stride)}},
          {{"pose", "replay/pose"}});
   if (o.tracker == "mesh_icp") {
     g.Node("pose_tracker", "tracker",

@@ -18,7 +18,7 @@
 namespace relume::cli {
 
 struct EvaluateOptions {
-  std::string dataset, out;  // absolute paths
+  std::string dataset, out;             // absolute paths
   std::string tracker = "groundtruth";  // or mesh_icp
   int pixel_stride = 1;
   int frame_stride = 1;

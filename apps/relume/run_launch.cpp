@@ -24,7 +24,7 @@ extern "C" void OnSigint(int) {
 }  // namespace
 
 int RunLaunch(const std::string& launch_path, const std::vector<std::string>& overrides,
-               const std::string& stats_path, double deadlock_timeout_s, bool quiet) {
+              const std::string& stats_path, double deadlock_timeout_s, bool quiet) {
   std::shared_ptr<graph::Graph> graph;
   try {
     auto args = graph::ParseArgOverrides(overrides);

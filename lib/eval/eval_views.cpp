@@ -13,17 +13,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
-cv::Mat ReadChecked(const fs::path& path, const std::string& what, int type, int width,
-                    int height, bool required) {
+cv::Mat ReadChecked(const fs::path& path, const std::string& what, int type, int width, int height,
+                    bool required) {
   if (!fs::exists(path)) {
     if (!required) return cv::Mat();
     throw EvalDataError("the dataset lacks " + path.string() + " (" + what + ")");
   }
   cv::Mat m;
   try {
-    m = type == CV_32FC3 ? io::ReadImage(path.string())
-                         : cv::imread(path.string(), type == CV_16UC1 ? cv::IMREAD_UNCHANGED
-                                                                      : cv::IMREAD_COLOR);
+    m = type == CV_32FC3
+            ? io::ReadImage(path.string())
+            : cv::imread(path.string(), type == CV_16UC1 ? cv::IMREAD_UNCHANGED : cv::IMREAD_COLOR);
   } catch (const std::exception& e) {
     throw EvalDataError(path.string() + ": cannot read the " + what + ": " + e.what());
   }
@@ -80,14 +80,14 @@ std::vector<EvalView> LoadEvalViews(const std::string& dataset_dir, const EvalVi
                                    width, height, true);
     }
     if (parts.real) {
-      v.real_bgr8 = ReadChecked(base.string() + "_real.png", "AR background", CV_8UC3, width,
-                                height, true);
-      v.real_depth = ReadChecked(base.string() + "_real_depth.png", "background depth",
-                                 CV_16UC1, width, height, false);
+      v.real_bgr8 =
+          ReadChecked(base.string() + "_real.png", "AR background", CV_8UC3, width, height, true);
+      v.real_depth = ReadChecked(base.string() + "_real_depth.png", "background depth", CV_16UC1,
+                                 width, height, false);
     }
     if (parts.ar_reference) {
-      v.ar_bgr8 = ReadChecked(base.string() + "_ar.png", "AR reference", CV_8UC3, width, height,
-                              true);
+      v.ar_bgr8 =
+          ReadChecked(base.string() + "_ar.png", "AR reference", CV_8UC3, width, height, true);
     }
     views.push_back(std::move(v));
   }

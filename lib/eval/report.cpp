@@ -163,9 +163,12 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
   auto rank = [](const json& s) {
     const std::string role = s.value("role", std::string());
     return std::make_tuple(s.value("kind", std::string()) == "estimate" ? 0 : 1,
-                           role == "main" ? 0 : role == "baseline" ? 1 : 2,
+                           role == "main"       ? 0
+                           : role == "baseline" ? 1
+                                                : 2,
                            s.contains("voxel_m") ? s["voxel_m"].get<double>() : -1.0,
-                           s.value("spp", 0), s.value("denoise", false), s.value("name", std::string()));
+                           s.value("spp", 0), s.value("denoise", false),
+                           s.value("name", std::string()));
   };
   std::stable_sort(sections.begin(), sections.end(),
                    [&](const json& a, const json& b) { return rank(a) < rank(b); });
@@ -189,9 +192,10 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
 
   json views = json::array();
   for (const json& v : (*main)["views"]) {
-    views.push_back({{"name", v["name"]},
-                     {"estimate", {{"rmse", v["rmse"]}, {"psnr", v["psnr"]}, {"coverage", v["coverage"]}}},
-                     {"estimate_baselines", json::object()}});
+    views.push_back(
+        {{"name", v["name"]},
+         {"estimate", {{"rmse", v["rmse"]}, {"psnr", v["psnr"]}, {"coverage", v["coverage"]}}},
+         {"estimate_baselines", json::object()}});
   }
   auto view_of = [&](const json& name) -> json* {
     for (json& v : views) {
@@ -284,7 +288,8 @@ void WriteData(const json& r, const fs::path& out) {
   std::ofstream d(out / "learning_curve.dat");
   auto curve = [&](const std::string& name, const json& c) {
     d << "# " << name << "\n";
-    for (const auto& p : c) d << p["cumulative_s"] << " " << p["psnr_mean"] << " " << p["frames"] << "\n";
+    for (const auto& p : c)
+      d << p["cumulative_s"] << " " << p["psnr_mean"] << " " << p["frames"] << "\n";
     d << "\n\n";
   };
   curve(r["learning"]["name"].get<std::string>(), r["learning"]["curve"]);
@@ -294,8 +299,8 @@ void WriteData(const json& r, const fs::path& out) {
   std::ofstream vx(out / "voxels.dat");
   for (const auto& b : r["baselines"]) {
     if (b.contains("voxel_m") && b["psnr_mean"].is_number()) {
-      vx << b["bytes"].get<double>() / 1e6 << " " << b["psnr_mean"] << " " << b["name"].get<std::string>()
-         << "\n";
+      vx << b["bytes"].get<double>() / 1e6 << " " << b["psnr_mean"] << " "
+         << b["name"].get<std::string>() << "\n";
     }
   }
   std::ofstream m(out / "memory.dat");
@@ -334,21 +339,23 @@ std::string GnuplotScript(const json& r) {
   char model_point[96];
   std::snprintf(model_point, sizeof model_point, "%.6f %.6f\n",
                 r["learning"]["model_bytes"].get<double>() / 1e6, Get(r["estimate"], "psnr_mean"));
-  gp += "\nset output 'plot_voxels.png'\nset title 'Accuracy against memory'\n"
-        "set xlabel 'memory (MB)'\nset logscale x\n"
-        "plot 'voxels.dat' using 1:2:3 with labels point pt 7 offset 0,1 title 'voxel volumes', "
-        "'-' using 1:2 with points pt 5 ps 2 title 'local linear models'\n" +
-        std::string(model_point) +
-        "e\nunset logscale x\n"
-        "set output 'plot_memory.png'\nset title 'Model memory against frames'\n"
-        "set xlabel 'frames learned'\nset ylabel 'memory (MB)'\n"
-        "plot 'memory.dat' with lines lw 2 title 'local linear models'\n";
+  gp +=
+      "\nset output 'plot_voxels.png'\nset title 'Accuracy against memory'\n"
+      "set xlabel 'memory (MB)'\nset logscale x\n"
+      "plot 'voxels.dat' using 1:2:3 with labels point pt 7 offset 0,1 title 'voxel volumes', "
+      "'-' using 1:2 with points pt 5 ps 2 title 'local linear models'\n" +
+      std::string(model_point) +
+      "e\nunset logscale x\n"
+      "set output 'plot_memory.png'\nset title 'Model memory against frames'\n"
+      "set xlabel 'frames learned'\nset ylabel 'memory (MB)'\n"
+      "plot 'memory.dat' with lines lw 2 title 'local linear models'\n";
   if (r.contains("render")) {
-    gp += "set output 'plot_render.png'\nset title 'AR error against render time'\n"
-          "set xlabel 'ms per frame'\nset ylabel 'PSNR over changed pixels (dB)'\n"
-          "set logscale x\n"
-          "plot 'render_curve.dat' index 0 using 1:2:3 with linespoints title 'no denoiser', "
-          "'' index 1 using 1:2:3 with linespoints title 'denoiser'\n";
+    gp +=
+        "set output 'plot_render.png'\nset title 'AR error against render time'\n"
+        "set xlabel 'ms per frame'\nset ylabel 'PSNR over changed pixels (dB)'\n"
+        "set logscale x\n"
+        "plot 'render_curve.dat' index 0 using 1:2:3 with linespoints title 'no denoiser', "
+        "'' index 1 using 1:2:3 with linespoints title 'denoiser'\n";
   }
   return gp;
 }
@@ -373,11 +380,12 @@ void WriteHtml(const json& r, const fs::path& out) {
   h << "<h1>relume evaluation</h1><p>Dataset <code>" << r.value("dataset", std::string("?"))
     << "</code>, " << fr["learned"] << " frames learned (" << fr["lost"] << " lost), tracker "
     << r.value("tracker", std::string("?")) << ".</p>\n";
-  if (r.contains("ar_left_out")) h << "<p>AR left out: " << r["ar_left_out"].get<std::string>() << "</p>\n";
+  if (r.contains("ar_left_out"))
+    h << "<p>AR left out: " << r["ar_left_out"].get<std::string>() << "</p>\n";
   const json& l = r["learning"];
   h << "<h2>Summary</h2><table><tr><th>figure</th><th>value</th></tr>"
-    << "<tr><td>learning ms/frame (median, p90)</td><td>" << Fmt(Get(l, "ms_per_frame_median")) << ", "
-    << Fmt(Get(l, "ms_per_frame_p90")) << "</td></tr>"
+    << "<tr><td>learning ms/frame (median, p90)</td><td>" << Fmt(Get(l, "ms_per_frame_median"))
+    << ", " << Fmt(Get(l, "ms_per_frame_p90")) << "</td></tr>"
     << "<tr><td>models, memory</td><td>" << l["models"] << ", " << Fmt(Get(l, "model_bytes") / 1e6)
     << " MB</td></tr>"
     << "<tr><td>estimate PSNR (mean over views)</td><td>" << Fmt(Get(r["estimate"], "psnr_mean"))
@@ -408,7 +416,8 @@ void WriteHtml(const json& r, const fs::path& out) {
   for (const auto& v : r["views"]) {
     const std::string n = v["name"].get<std::string>();
     h << "<h3>" << n << ": estimate " << Fmt(Get(v["estimate"], "psnr")) << " dB";
-    if (has_ar && v.contains("ar")) h << ", AR changed " << Fmt(Get(v["ar"], "psnr_changed")) << " dB";
+    if (has_ar && v.contains("ar"))
+      h << ", AR changed " << Fmt(Get(v["ar"], "psnr_changed")) << " dB";
     h << "</h3><div><img src='" << n << "_estimate.png'><img src='" << n << "_truth.png'><img src='"
       << n << "_error.png'>";
     if (has_ar) h << "<img src='" << n << "_ar.png'><img src='" << n << "_ar_reference.png'>";

@@ -43,9 +43,9 @@ struct CurvePoint {
 // What an estimate scorer gathered about one estimator over a run.
 struct EstimateRun {
   std::string name;
-  std::string role = "main";       // "main" (the method) or "baseline"
-  std::optional<double> voxel_m;   // voxel volumes: their voxel size
-  std::vector<std::string> views;  // names, in views.json order
+  std::string role = "main";                // "main" (the method) or "baseline"
+  std::optional<double> voxel_m;            // voxel volumes: their voxel size
+  std::vector<std::string> views;           // names, in views.json order
   std::vector<EstimateScore> final_scores;  // per view, of the last field
   std::vector<CurvePoint> curve;            // at each field the estimator published
   std::vector<CurvePoint> memory;           // at each learned frame (psnr unset)

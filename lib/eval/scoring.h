@@ -10,15 +10,15 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "lib/core/radiance_field.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/core/radiance_field.h"
 
 namespace relume::eval {
 
 struct EstimateScore {
   double rmse = 0, psnr = 0, coverage = 0;  // rmse and psnr NaN where nothing is covered
-  size_t pixels = 0;  // unsaturated ground-truth pixels
+  size_t pixels = 0;                        // unsaturated ground-truth pixels
 };
 
 // The Eq. 4 estimate of a view: CV_32FC3 linear BGR, NaN where there is no hit or no estimate.

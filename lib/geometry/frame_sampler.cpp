@@ -8,8 +8,8 @@ namespace {
 bool SameCalibration(const core::CameraCalibration& a, const core::CameraCalibration& b) {
   const core::CameraIntrinsics &p = a.intrinsics, &q = b.intrinsics;
   return p.width == q.width && p.height == q.height && p.fx == q.fx && p.fy == q.fy &&
-         p.cx == q.cx && p.cy == q.cy && p.distortion == q.distortion &&
-         a.exposure == b.exposure && a.response.table() == b.response.table();
+         p.cx == q.cx && p.cy == q.cy && p.distortion == q.distortion && a.exposure == b.exposure &&
+         a.response.table() == b.response.table();
 }
 
 }  // namespace

@@ -5,7 +5,6 @@
 
 #include <tbb/parallel_for.h>
 
-
 namespace relume::geometry {
 
 Relocalizer::Relocalizer(const EmbreeScene& scene, const core::CameraIntrinsics& K,
@@ -121,7 +120,8 @@ RelocalizationOutcome Relocalize(const Relocalizer& relocalizer, const EmbreeSce
   }
   if (ok.empty()) return RelocalizationOutcome::kNoFit;
   std::sort(ok.begin(), ok.end(), [](const IcpResult& a, const IcpResult& b) {
-    return a.inlier_ratio > b.inlier_ratio || (a.inlier_ratio == b.inlier_ratio && a.rms_m < b.rms_m);
+    return a.inlier_ratio > b.inlier_ratio ||
+           (a.inlier_ratio == b.inlier_ratio && a.rms_m < b.rms_m);
   });
   for (size_t k = 1; k < ok.size(); ++k) {
     const Eigen::Isometry3d d = ok[0].world_from_camera.inverse() * ok[k].world_from_camera;

@@ -13,10 +13,10 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "lib/core/camera_calibration.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_icp.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/core/camera_calibration.h"
 
 namespace relume::geometry {
 

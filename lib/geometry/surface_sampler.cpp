@@ -32,10 +32,10 @@ void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& table,
 }
 
 core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& table,
-                               const io::ColorLinearizer& lin,
-                               const Eigen::Isometry3d& world_from_camera, const cv::Mat& color,
-                               const cv::Mat& depth_raw, double depth_scale,
-                               const SurfaceSamplerParams& p) {
+                                     const io::ColorLinearizer& lin,
+                                     const Eigen::Isometry3d& world_from_camera,
+                                     const cv::Mat& color, const cv::Mat& depth_raw,
+                                     double depth_scale, const SurfaceSamplerParams& p) {
   const int W = table.width(), H = table.height();
   if (color.cols != W || color.rows != H || color.type() != CV_8UC3) {
     throw std::invalid_argument("SampleSurface: colour must be CV_8UC3 of the calibration's size");

@@ -28,10 +28,10 @@ struct SurfaceSamplerParams {
 };
 
 core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& rays,
-                               const io::ColorLinearizer& linearizer,
-                               const Eigen::Isometry3d& world_from_camera,
-                               const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
-                               double depth_scale, const SurfaceSamplerParams& params);
+                                     const io::ColorLinearizer& linearizer,
+                                     const Eigen::Isometry3d& world_from_camera,
+                                     const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
+                                     double depth_scale, const SurfaceSamplerParams& params);
 
 // Ray-casts pixels from a pose: the rays SampleSurface and the ICP tracker both use.
 void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& rays,

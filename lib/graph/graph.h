@@ -32,7 +32,7 @@ struct NodeSlot {
 struct Graph {
   std::string file;
   RunMode mode = RunMode::kLockstep;
-  bool serial = false;  // LaunchDescription::serial
+  bool serial = false;                           // LaunchDescription::serial
   std::vector<std::unique_ptr<NodeSlot>> slots;  // launch-file order
   std::map<std::string, std::shared_ptr<Topic>> topics;
   std::atomic<uint64_t> progress{0};  // pushes and pops, read by the deadlock watchdog

@@ -31,6 +31,19 @@ std::vector<const NodeTypeInfo*> NodeRegistry::All() const {
   return out;
 }
 
+std::string DescribeParam(const ParamSpec& p) {
+  std::ostringstream s;
+  s << p.name << " : " << ToString(p.type);
+  if (p.required) {
+    s << " (required)";
+  } else {
+    s << " = " << p.default_text;
+  }
+  if (!p.unit.empty()) s << " [" << p.unit << "]";
+  s << "  " << p.description;
+  return s.str();
+}
+
 std::string DescribeNodeType(const NodeTypeInfo& info) {
   NodeConfig config;
   config.type = info.type;
@@ -60,16 +73,7 @@ std::string DescribeNodeType(const NodeTypeInfo& info) {
   }
   s << "  parameters:\n";
   if (node->param_specs().empty()) s << "    (none)\n";
-  for (const auto& p : node->param_specs()) {
-    s << "    " << p.name << " : " << ToString(p.type);
-    if (p.required) {
-      s << " (required)";
-    } else {
-      s << " = " << p.default_text;
-    }
-    if (!p.unit.empty()) s << " [" << p.unit << "]";
-    s << "  " << p.description << "\n";
-  }
+  for (const auto& p : node->param_specs()) s << "    " << DescribeParam(p) << "\n";
   return s.str();
 }
 

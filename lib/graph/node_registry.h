@@ -39,8 +39,12 @@ struct NodeRegistrar {
   }
 };
 
-// Human-readable listing of one type's ports and parameters, from its declarations.
+// Human-readable listing of one type's ports and parameters, from its declarations: what
+// `relume nodes` prints. Each parameter is one DescribeParam line,
+//   name : type = default [unit]  description      (or "name : type (required) ...")
+// which is also how a node's header tables it.
 std::string DescribeNodeType(const NodeTypeInfo& info);
+std::string DescribeParam(const ParamSpec& spec);
 
 }  // namespace relume::graph
 

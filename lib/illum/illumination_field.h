@@ -7,9 +7,9 @@
 #include <memory>
 #include <vector>
 
+#include "lib/core/radiance_field.h"
 #include "lib/illum/model_grid.h"
 #include "lib/illum/model_store.h"
-#include "lib/core/radiance_field.h"
 
 namespace relume::illum {
 

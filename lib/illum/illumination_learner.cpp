@@ -64,8 +64,8 @@ void Validate(const LearnerParams& p) {
   need(b.gamma2 >= 0, "gamma2", "must be >= 0");
   need(b.b_min > 0, "b_min", "must be > 0");
   need(b.b_max >= b.b_min, "b_max", "must be >= b_min");
-  need(p.gate.max_normal_angle_deg > 0 && p.gate.max_normal_angle_deg <= 90,
-       "max_normal_angle_deg", "must be in (0, 90]");
+  need(p.gate.max_normal_angle_deg > 0 && p.gate.max_normal_angle_deg <= 90, "max_normal_angle_deg",
+       "must be in (0, 90]");
   need(p.gate.plane_distance_bandwidths > 0, "plane_distance_bandwidths", "must be > 0");
   need(p.eps > 0 && p.eps < 1, "eps", "must be in (0, 1)");
   need(p.query_eps > 0 && p.query_eps <= p.eps, "query_eps", "must be in (0, eps]");

@@ -220,7 +220,8 @@ void SaveCalibration(const core::CameraCalibration& c, const std::string& path) 
   }
 }
 
-core::CameraCalibration NominalCalibration(int width, int height, double hfov_deg, double depth_scale) {
+core::CameraCalibration NominalCalibration(int width, int height, double hfov_deg,
+                                           double depth_scale) {
   core::CameraCalibration c;
   c.source = "nominal";
   const double f = 0.5 * width / std::tan(0.5 * hfov_deg * M_PI / 180.0);
@@ -230,7 +231,7 @@ core::CameraCalibration NominalCalibration(int width, int height, double hfov_de
 }
 
 core::CameraCalibration CalibrationForStream(const std::string& path, int width, int height,
-                                       double depth_scale) {
+                                             double depth_scale) {
   if (path.empty()) return NominalCalibration(width, height, 60.0, depth_scale);
   core::CameraCalibration c = LoadCalibration(path);
   if (c.intrinsics.width != width || c.intrinsics.height != height) {

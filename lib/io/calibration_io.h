@@ -30,11 +30,11 @@ void SaveCalibration(const core::CameraCalibration& calibration, const std::stri
 // A pinhole guess for an uncalibrated camera: centred principal point, the given horizontal
 // field of view, no distortion, sRGB response. Good enough to record; calibrate before learning.
 core::CameraCalibration NominalCalibration(int width, int height, double horizontal_fov_deg,
-                                     double depth_scale);
+                                           double depth_scale);
 
 // The calibration file if one is named, else the nominal guess; either way it must match the
 // stream's size. Throws CalibrationError naming the file.
 core::CameraCalibration CalibrationForStream(const std::string& path, int width, int height,
-                                       double depth_scale);
+                                             double depth_scale);
 
 }  // namespace relume::io

@@ -46,7 +46,11 @@ struct RgbdDataset {
   std::string calibration_path;  // <root>/calib/camera.yaml when present, else empty
 };
 
-RgbdDataset OpenRgbdDataset(const std::string& root, double max_difference_s = 0.02);
+// Colour, depth and pose stamps further apart than this are not associated (the TUM tools').
+inline constexpr double kAssociationToleranceS = 0.02;
+
+RgbdDataset OpenRgbdDataset(const std::string& root,
+                            double max_difference_s = kAssociationToleranceS);
 
 struct StampedPath {
   int64_t stamp_ns;

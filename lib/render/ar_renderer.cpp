@@ -24,9 +24,10 @@ void ArRenderer::Place(const std::vector<core::VirtualObject>& objects) {
   for (const auto& o : objects) {
     const core::MaterialType t = o.material.type;
     skip_filter_.push_back(t == core::MaterialType::kMirror);
-    max_view_change_deg_.push_back(t == core::MaterialType::kMirror   ? 0.0f
-                                   : t == core::MaterialType::kGlossy ? params_.temporal_params.glossy_max_view_change_deg
-                                                                      : 180.0f);
+    max_view_change_deg_.push_back(t == core::MaterialType::kMirror ? 0.0f
+                                   : t == core::MaterialType::kGlossy
+                                       ? params_.temporal_params.glossy_max_view_change_deg
+                                       : 180.0f);
   }
   fit_.reset();
   next_fit_frame_ = 0;
@@ -42,6 +43,31 @@ HdrCompensation ArRenderer::hdr() const {
     h.alpha_loss = fit_->alpha_loss;
   }
   return h;
+}
+
+const char* ToString(DistantSource s) {
+  return s == DistantSource::kEnvironmentMap ? "environment_map" : "field";
+}
+const char* ToString(EnvmapCentre c) {
+  return c == EnvmapCentre::kObjects ? "objects" : "room_centre";
+}
+bool Parse(const std::string& text, DistantSource* out) {
+  for (DistantSource s : {DistantSource::kField, DistantSource::kEnvironmentMap}) {
+    if (text == ToString(s)) {
+      *out = s;
+      return true;
+    }
+  }
+  return false;
+}
+bool Parse(const std::string& text, EnvmapCentre* out) {
+  for (EnvmapCentre c : {EnvmapCentre::kRoomCentre, EnvmapCentre::kObjects}) {
+    if (text == ToString(c)) {
+      *out = c;
+      return true;
+    }
+  }
+  return false;
 }
 
 void ArRenderer::FitIfDue(const cv::Mat& background_bgr8,
@@ -69,8 +95,8 @@ const EnvironmentMap& ArRenderer::CurrentEnvironmentMap(
   const HdrCompensation h = hdr();
   const bool same_field = !envmap_field_.expired() && !envmap_field_.owner_before(field) &&
                           !field.owner_before(envmap_field_);
-  const bool same_hdr = h.enabled == envmap_hdr_.enabled && h.alpha_loss == envmap_hdr_.alpha_loss &&
-                        h.tau_max == envmap_hdr_.tau_max;
+  const bool same_hdr = h.enabled == envmap_hdr_.enabled &&
+                        h.alpha_loss == envmap_hdr_.alpha_loss && h.tau_max == envmap_hdr_.tau_max;
   if (!envmap_ || !same_field || !same_hdr) {
     Eigen::Vector3f centre;
     if (params_.envmap_centre == EnvmapCentre::kObjects) {
@@ -130,9 +156,8 @@ ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCal
   const auto td = std::chrono::steady_clock::now();
   out.added_filtered = out.diff.added;
   if (params_.temporal) {
-    out.added_filtered =
-        temporal_.Accumulate(out.added_filtered, out.diff, calib.intrinsics, world_from_camera,
-                             max_view_change_deg_);
+    out.added_filtered = temporal_.Accumulate(out.added_filtered, out.diff, calib.intrinsics,
+                                              world_from_camera, max_view_change_deg_);
   }
   if (params_.denoise) {
     ATrousParams atrous = params_.atrous;

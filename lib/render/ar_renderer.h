@@ -10,6 +10,7 @@
 
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -31,6 +32,11 @@ enum class DistantSource : uint8_t {
   kEnvironmentMap,  // one map of the field captured at a single point (the paper's baseline)
 };
 enum class EnvmapCentre : uint8_t { kRoomCentre, kObjects };
+// "field", "environment_map"; "room_centre", "objects". The parsers return false for anything else.
+const char* ToString(DistantSource s);
+const char* ToString(EnvmapCentre c);
+bool Parse(const std::string& text, DistantSource* out);
+bool Parse(const std::string& text, EnvmapCentre* out);
 
 struct ArRendererParams {
   RenderParams render;
@@ -88,7 +94,7 @@ class ArRenderer {
   std::shared_ptr<const core::TriangleMesh> room_;
   ArRendererParams params_;
   std::unique_ptr<ArScene> scene_;
-  std::vector<bool> skip_filter_;            // mirrors
+  std::vector<bool> skip_filter_;           // mirrors
   std::vector<float> max_view_change_deg_;  // per object, for the temporal filter
   std::optional<HdrFitResult> fit_;
   uint64_t next_fit_frame_ = 0;  // after a fit found no local pixel, wait before trying again

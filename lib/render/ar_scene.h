@@ -13,8 +13,8 @@
 
 #include <Eigen/Geometry>
 
-#include "lib/geometry/embree_scene.h"
 #include "lib/core/triangle_mesh.h"
+#include "lib/geometry/embree_scene.h"
 #include "lib/render/bsdf.h"
 #include "lib/render/virtual_scene.h"
 
@@ -68,7 +68,6 @@ class ArScene {
 
 // Per-corner normals of a mesh: for each triangle corner, the area-weighted mean of the normals
 // of the faces at that vertex within crease_angle of this face.
-std::vector<Eigen::Vector3f> CornerNormals(const core::TriangleMesh& mesh,
-                                           double crease_angle_deg);
+std::vector<Eigen::Vector3f> CornerNormals(const core::TriangleMesh& mesh, double crease_angle_deg);
 
 }  // namespace relume::render

@@ -68,7 +68,8 @@ float GgxLambda(const Eigen::Vector3f& w, float alpha) {
   return 0.5f * (std::sqrt(1.0f + alpha * alpha * t2) - 1.0f);
 }
 
-Eigen::Vector3f EvalBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) {
+Eigen::Vector3f EvalBsdf(const core::Material& m, const Eigen::Vector3f& wo,
+                         const Eigen::Vector3f& wi) {
   if (wo.z() <= 0 || wi.z() <= 0) return Eigen::Vector3f::Zero();
   switch (m.type) {
     case core::MaterialType::kDiffuse:

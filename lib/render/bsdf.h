@@ -30,7 +30,8 @@ struct BsdfSample {
 bool SampleBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& u,
                 BsdfSample* out);
 // f(wo, wi) and the sampling pdf of wi; zero for the mirror (a delta lobe).
-Eigen::Vector3f EvalBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi);
+Eigen::Vector3f EvalBsdf(const core::Material& m, const Eigen::Vector3f& wo,
+                         const Eigen::Vector3f& wi);
 float PdfBsdf(const core::Material& m, const Eigen::Vector3f& wo, const Eigen::Vector3f& wi);
 
 // GGX pieces, exposed for the energy tests.

@@ -10,8 +10,8 @@
 
 #include <Eigen/Core>
 
-#include "lib/geometry/embree_scene.h"
 #include "lib/core/radiance_field.h"
+#include "lib/geometry/embree_scene.h"
 
 namespace relume::render {
 

@@ -19,8 +19,8 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "lib/geometry/pixel_rays.h"
 #include "lib/core/radiance_field.h"
+#include "lib/geometry/pixel_rays.h"
 #include "lib/render/ar_scene.h"
 
 namespace relume::render {

@@ -12,9 +12,9 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "lib/core/camera_calibration.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/core/camera_calibration.h"
 #include "lib/render/sim_scene.h"
 
 namespace relume::render {

@@ -38,7 +38,7 @@ struct SimSurface {
 
 struct SimScene {
   std::string source;
-  core::TriangleMesh mesh;          // all parts, world frame
+  core::TriangleMesh mesh;              // all parts, world frame
   std::vector<uint32_t> triangle_part;  // part of each triangle
   std::vector<SimSurface> parts;
 };

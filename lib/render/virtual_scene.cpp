@@ -59,8 +59,8 @@ void CheckMaterial(const core::Material& m, const std::string& context) {
 }
 
 std::shared_ptr<const core::TriangleMesh> LoadObjectMesh(const fs::path& dir,
-                                                             const std::string& file,
-                                                             const std::string& context) {
+                                                         const std::string& file,
+                                                         const std::string& context) {
   const fs::path p = fs::path(file).is_absolute() ? fs::path(file) : dir / file;
   try {
     return std::make_shared<const core::TriangleMesh>(geometry::LoadMesh(p.string()));

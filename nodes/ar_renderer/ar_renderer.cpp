@@ -18,7 +18,8 @@ ArRendererNode::ArRendererNode(const graph::NodeConfig& config)
       image_out_(DeclareOutput<msgs::ImageMsg>("image", "the AR frame, camera codes")),
       mask_M_out_(DeclareOutput<msgs::ImageMsg>("mask_M", "virtual object coverage M")),
       mask_a_out_(DeclareOutput<msgs::ImageMsg>("mask_a", "local region coverage a")),
-      stats_out_(DeclareOutput<msgs::ArFrameStats>("render_stats", "what each frame did and cost")) {
+      stats_out_(
+          DeclareOutput<msgs::ArFrameStats>("render_stats", "what each frame did and cost")) {
   node_.mesh = DeclareRequiredParam<std::string>("mesh", "", "the real room's mesh");
   node_.summary =
       DeclareParam("summary", node_.summary, "", "JSON summary written at the end ('' = none)");
@@ -73,19 +74,20 @@ void ArRendererNode::DeclareRenderParams() {
   p.temporal = DeclareParam("temporal", p.temporal, "", "temporal reprojection");
   p.atrous.iterations =
       DeclareParam("atrous_iterations", p.atrous.iterations, "", "a-trous passes");
-  p.local_margin = DeclareParam("local_margin", p.local_margin, "",
-                                "Omega_L = objects' box scaled by 1 + this");
+  p.local_margin =
+      DeclareParam("local_margin", p.local_margin, "", "Omega_L = objects' box scaled by 1 + this");
   p.hdr = DeclareParam("hdr", p.hdr, "", "fit alpha_loss where models saturate");
-  p.fit.tau_max = static_cast<float>(DeclareParam("tau_max", static_cast<double>(p.fit.tau_max),
-                                                  "", "saturation level of a model's intercept"));
+  p.fit.tau_max = static_cast<float>(DeclareParam("tau_max", static_cast<double>(p.fit.tau_max), "",
+                                                  "saturation level of a model's intercept"));
   p.fit.n_t = DeclareParam("n_t", p.fit.n_t, "", "irradiance rays per fitted pixel");
   p.fit.max_pixels = DeclareParam("fit_pixels", p.fit.max_pixels, "", "local pixels in the fit");
-  const auto rho = DeclareParam("rho", std::vector<double>{}, "",
-                                "local reflectance [r, g, b]; [] = fitted");
-  const auto distant = DeclareParam<std::string>(
-      "distant", "field", "", "what paths see in Omega_D: 'field' or 'environment_map'");
-  const auto envmap_at = DeclareParam<std::string>(
-      "envmap_at", "room_centre", "", "the map's capture point: 'room_centre' or 'objects'");
+  std::vector<double> fitted;  // ArRendererParams::rho_fixed is empty: fit rho
+  if (p.rho_fixed) fitted = {p.rho_fixed->x(), p.rho_fixed->y(), p.rho_fixed->z()};
+  const auto rho = DeclareParam("rho", fitted, "", "local reflectance [r, g, b]; [] = fitted");
+  const auto distant = DeclareParam("distant", std::string(render::ToString(p.distant)), "",
+                                    "what paths see in Omega_D: 'field' or 'environment_map'");
+  const auto envmap_at = DeclareParam("envmap_at", std::string(render::ToString(p.envmap_centre)),
+                                      "", "the map's capture point: 'room_centre' or 'objects'");
   p.envmap_width = DeclareParam("envmap_width", p.envmap_width, "texels", "the map's width");
   if (r.spp < 1) ThrowParamError("spp", "must be >= 1");
   if (r.max_depth < 1) ThrowParamError("max_depth", "must be >= 1");
@@ -103,18 +105,10 @@ void ArRendererNode::DeclareRenderParams() {
     p.rho_fixed = Eigen::Vector3f(static_cast<float>(rho[0]), static_cast<float>(rho[1]),
                                   static_cast<float>(rho[2]));
   }
-  if (distant == "field") {
-    p.distant = render::DistantSource::kField;
-  } else if (distant == "environment_map") {
-    p.distant = render::DistantSource::kEnvironmentMap;
-  } else {
+  if (!render::Parse(distant, &p.distant)) {
     ThrowParamError("distant", "must be 'field' or 'environment_map', got '" + distant + "'");
   }
-  if (envmap_at == "room_centre") {
-    p.envmap_centre = render::EnvmapCentre::kRoomCentre;
-  } else if (envmap_at == "objects") {
-    p.envmap_centre = render::EnvmapCentre::kObjects;
-  } else {
+  if (!render::Parse(envmap_at, &p.envmap_centre)) {
     ThrowParamError("envmap_at", "must be 'room_centre' or 'objects', got '" + envmap_at + "'");
   }
 }
@@ -159,7 +153,7 @@ msgs::ArFrameStats ArRendererNode::Stats(const msgs::Header& header,
   }
   if (const auto& fit = renderer_->fit()) {
     s.has_fit = true;
-    s.fit = {fit->rho, fit->alpha_loss, fit->alpha_identified, fit->saturated_models,
+    s.fit = {fit->rho,          fit->alpha_loss, fit->alpha_identified, fit->saturated_models,
              fit->observations, fit->ms};
   }
   return s;

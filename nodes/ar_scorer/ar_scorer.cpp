@@ -90,8 +90,8 @@ void ArScorerNode::Start() {
 
 const eval::EvalView& ArScorerNode::ViewOf(const msgs::Header& h) const {
   if (h.seq >= views_.size()) {
-    throw std::runtime_error("seq " + std::to_string(h.seq) + " is no view of " +
-                             params_.dataset + " (it has " + std::to_string(views_.size()) + ")");
+    throw std::runtime_error("seq " + std::to_string(h.seq) + " is no view of " + params_.dataset +
+                             " (it has " + std::to_string(views_.size()) + ")");
   }
   return views_[h.seq];
 }

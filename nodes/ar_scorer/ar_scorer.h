@@ -38,8 +38,8 @@
 namespace relume::nodes {
 
 struct ArScorerNodeParams {
-  std::string dataset, name, role = "main", source = "image", calibration, write,
-                              write_reference, note;
+  std::string dataset, name, role = "main", source = "image", calibration, write, write_reference,
+                             note;
 };
 
 class ArScorerNode : public graph::Node {

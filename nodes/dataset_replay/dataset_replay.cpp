@@ -7,21 +7,26 @@
 #include "lib/io/calibration_io.h"
 
 namespace relume::nodes {
+namespace {
+const DatasetReplayParams kDefaults;
+}  // namespace
 
 DatasetReplay::DatasetReplay(const graph::NodeConfig& config)
     : Node(config),
       path_(DeclareRequiredParam<std::string>("path", "", "dataset folder (TUM or 7-Scenes)")),
-      calibration_path_(DeclareParam<std::string>(
-          "calibration", "", "", "calibration file; empty = <path>/calib/camera.yaml")),
-      on_bad_frame_(DeclareParam<std::string>("on_bad_frame", "skip", "",
-                                              "'skip' (report and go on) or 'stop' (fail)")),
-      start_(DeclareParam<int64_t>("start", 0, "frames", "first frame index")),
-      end_(DeclareParam<int64_t>("end", -1, "frames", "one past the last frame; -1 = all")),
-      stride_(DeclareParam<int64_t>("stride", 1, "frames", "play every stride-th frame")),
-      rate_(DeclareParam<double>("rate", 1.0, "x", "realtime pacing factor on the log's stamps")),
-      max_difference_s_(DeclareParam<double>("max_difference_s", 0.02, "s",
-                                             "colour/depth/pose association tolerance")),
-      loop_(DeclareParam<bool>("loop", false, "", "start over at the end")),
+      calibration_path_(DeclareParam("calibration", kDefaults.calibration, "",
+                                     "calibration file; empty = <path>/calib/camera.yaml")),
+      on_bad_frame_(DeclareParam("on_bad_frame", kDefaults.on_bad_frame, "",
+                                 "'skip' (report and go on) or 'stop' (fail)")),
+      start_(DeclareParam("start", kDefaults.start, "frames", "first frame index")),
+      end_(DeclareParam("end", kDefaults.end, "frames", "one past the last frame; -1 = all")),
+      stride_(DeclareParam("stride", kDefaults.stride, "frames", "play every stride-th frame")),
+      rate_(DeclareParam("rate", kDefaults.rate, "x",
+                         "realtime pacing factor on the log's stamps (2 = twice as fast)")),
+      max_difference_s_(DeclareParam("max_difference_s", kDefaults.max_difference_s, "s",
+                                     "colour/depth/pose association tolerance")),
+      loop_(DeclareParam("loop", kDefaults.loop, "",
+                         "start over at the end; stamps keep increasing")),
       frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "colour and depth")),
       pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "ground-truth pose per frame")) {
   if (on_bad_frame_ != "skip" && on_bad_frame_ != "stop") {

@@ -4,13 +4,16 @@
 //   outputs:  frame : RgbdFrame     colour + associated depth, stamped with the colour stamp
 //             pose  : PoseStamped   ground truth at the frame's stamp; status kUninitialized
 //                                   where the log has none (one per frame, lockstep contract)
-//   params:   path (required)            dataset folder
-//             calibration ("")           calibration file; "" = <path>/calib/camera.yaml
-//             start (0), end (-1), stride (1)   frame range [start, end) and step; -1 = to the end
-//             rate (1.0)                 realtime pacing factor on the log's stamps (2 = twice as
-//             fast) loop (false)               start over at the end; stamps keep increasing
-//             on_bad_frame ("skip")      "skip": report the file and go on; "stop": fail the graph
-//             max_difference_s (0.02 s)  colour/depth/pose association tolerance
+//   parameters:
+//     path : string (required)  dataset folder (TUM or 7-Scenes)
+//     calibration : string = ""  calibration file; empty = <path>/calib/camera.yaml
+//     on_bad_frame : string = "skip"  'skip' (report and go on) or 'stop' (fail)
+//     start : int = 0 [frames]  first frame index
+//     end : int = -1 [frames]  one past the last frame; -1 = all
+//     stride : int = 1 [frames]  play every stride-th frame
+//     rate : double = 1 [x]  realtime pacing factor on the log's stamps (2 = twice as fast)
+//     max_difference_s : double = 0.02 [s]  colour/depth/pose association tolerance
+//     loop : bool = false  start over at the end; stamps keep increasing
 
 #include <memory>
 
@@ -20,6 +23,15 @@
 #include "msgs/rgbd_frame.h"
 
 namespace relume::nodes {
+
+struct DatasetReplayParams {
+  std::string calibration;  // "" = <path>/calib/camera.yaml
+  std::string on_bad_frame = "skip";
+  int64_t start = 0, end = -1, stride = 1;
+  double rate = 1.0;
+  double max_difference_s = io::kAssociationToleranceS;
+  bool loop = false;
+};
 
 class DatasetReplay : public graph::Node {
  public:

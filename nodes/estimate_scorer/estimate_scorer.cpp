@@ -48,7 +48,8 @@ EstimateScorerNode::EstimateScorerNode(const graph::NodeConfig& config)
 
 void EstimateScorerNode::Start() {
   const fs::path root(params_.dataset);
-  const std::string mesh = params_.mesh.empty() ? (root / "mesh" / "scene.ply").string() : params_.mesh;
+  const std::string mesh =
+      params_.mesh.empty() ? (root / "mesh" / "scene.ply").string() : params_.mesh;
   const std::string calib =
       params_.calibration.empty() ? (root / "calib" / "camera.yaml").string() : params_.calibration;
   const core::CameraCalibration c = io::LoadCalibration(calib);

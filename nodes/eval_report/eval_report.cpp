@@ -13,19 +13,20 @@ EvalReportNode::EvalReportNode(const graph::NodeConfig& config) : Node(config) {
   p.dataset = DeclareParam("dataset", p.dataset, "", "the sequence, as the report names it");
   p.tracker =
       DeclareParam("tracker", p.tracker, "", "where the poses came from, as the report names it");
-  p.pixel_stride =
-      DeclareParam("pixel_stride", p.pixel_stride, "px", "the ray-caster's, as the report states it");
+  p.pixel_stride = DeclareParam("pixel_stride", p.pixel_stride, "px",
+                                "the ray-caster's, as the report states it");
   p.ar_left_out = DeclareParam("ar_left_out", p.ar_left_out, "",
                                "why the report has no AR part ('' = it has one, or none was "
                                "asked for)");
   DeclareInput<msgs::ReportSection>(
-      "section", [this](const auto& s) { sections_.push_back(s->body); },
-      "every scorer's section", graph::QueuePolicy::Blocking(64));
+      "section", [this](const auto& s) { sections_.push_back(s->body); }, "every scorer's section",
+      graph::QueuePolicy::Blocking(64));
 }
 
 void EvalReportNode::OnEndOfStream() {
-  nlohmann::json info = {
-      {"dataset", params_.dataset}, {"tracker", params_.tracker}, {"pixel_stride", params_.pixel_stride}};
+  nlohmann::json info = {{"dataset", params_.dataset},
+                         {"tracker", params_.tracker},
+                         {"pixel_stride", params_.pixel_stride}};
   if (!params_.ar_left_out.empty()) info["ar_left_out"] = params_.ar_left_out;
   nlohmann::json report;
   try {

@@ -21,8 +21,7 @@ EvalViewsNode::EvalViewsNode(const graph::NodeConfig& config)
 
 void EvalViewsNode::Start() {
   const io::RgbdDataset ds = io::OpenRgbdDataset(params_.dataset);
-  const std::string calib =
-      params_.calibration.empty() ? ds.calibration_path : params_.calibration;
+  const std::string calib = params_.calibration.empty() ? ds.calibration_path : params_.calibration;
   if (calib.empty()) {
     throw std::runtime_error(params_.dataset +
                              ": no calib/camera.yaml in the dataset; set 'calibration'");

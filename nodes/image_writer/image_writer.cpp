@@ -7,29 +7,30 @@
 
 namespace relume::nodes {
 
-ImageWriter::ImageWriter(const graph::NodeConfig& config)
-    : Node(config),
-      pattern_(DeclareParam<std::string>("pattern", "out/{name}_{seq:06}.png", "",
-                                         "file pattern; extension picks PNG or EXR")),
-      only_name_(DeclareParam<std::string>("only_name", "", "", "only images of this name")) {
+ImageWriter::ImageWriter(const graph::NodeConfig& config) : Node(config) {
+  params_.pattern = DeclareParam(
+      "pattern", params_.pattern, "",
+      "fields {name} {seq} {seq:0N} {stamp} {stamp_ns}; .png: 8-bit, .exr: linear float");
+  params_.only_name = DeclareParam("only_name", params_.only_name, "", "only images of this name");
   DeclareInput<msgs::ImageMsg>(
       "image", [this](const auto& m) { OnImage(m); }, "images to save",
       graph::QueuePolicy::Blocking(8));
-  const std::string probe = io::ExpandPattern(pattern_, "x", 0, 0);
+  const std::string probe = io::ExpandPattern(params_.pattern, "x", 0, 0);
   if (probe.find('{') != std::string::npos) {
-    ThrowParamError("pattern", "unknown field in '" + pattern_ +
+    ThrowParamError("pattern", "unknown field in '" + params_.pattern +
                                    "'; fields are {name} {seq} {seq:0N} {stamp} {stamp_ns}");
   }
-  if (io::ExpandPattern(pattern_, "x", 0, 0) == io::ExpandPattern(pattern_, "x", 1, 1)) {
+  if (io::ExpandPattern(params_.pattern, "x", 0, 0) ==
+      io::ExpandPattern(params_.pattern, "x", 1, 1)) {
     ThrowParamError("pattern",
-                    "'" + pattern_ + "' names every image the same; add {seq} or {stamp}");
+                    "'" + params_.pattern + "' names every image the same; add {seq} or {stamp}");
   }
 }
 
 void ImageWriter::OnImage(const std::shared_ptr<const msgs::ImageMsg>& image) {
-  if (!only_name_.empty() && image->name != only_name_) return;
+  if (!params_.only_name.empty() && image->name != params_.only_name) return;
   io::WriteImage(
-      io::ExpandPattern(pattern_, image->name, image->header.seq, image->header.stamp_ns),
+      io::ExpandPattern(params_.pattern, image->name, image->header.seq, image->header.stamp_ns),
       image->image);
   ++written_;
 }

@@ -2,9 +2,10 @@
 // image_writer: saves every ImageMsg of a stream to a file named by a pattern.
 //
 //   inputs:   image : ImageMsg      [blocking(8)]
-//   params:   pattern ("out/{name}_{seq:06}.png")  fields {name} {seq} {seq:0N} {stamp} {stamp_ns};
-//                                   the extension picks PNG (8-bit) or EXR (linear float)
-//             only_name ("")        write only images with this name; "" = all
+//   parameters:
+//     pattern : string = "out/{name}_{seq:06}.png"  fields {name} {seq} {seq:0N} {stamp}
+//       {stamp_ns}; .png: 8-bit, .exr: linear float
+//     only_name : string = ""  only images of this name
 
 #include <memory>
 
@@ -13,6 +14,11 @@
 
 namespace relume::nodes {
 
+struct ImageWriterParams {
+  std::string pattern = "out/{name}_{seq:06}.png";
+  std::string only_name;  // "" = every image
+};
+
 class ImageWriter : public graph::Node {
  public:
   explicit ImageWriter(const graph::NodeConfig& config);
@@ -20,7 +26,7 @@ class ImageWriter : public graph::Node {
 
  private:
   void OnImage(const std::shared_ptr<const msgs::ImageMsg>& image);
-  std::string pattern_, only_name_;
+  ImageWriterParams params_;
   uint64_t written_ = 0;
 };
 

@@ -7,16 +7,17 @@ namespace relume::nodes {
 
 LibcameraCamera::LibcameraCamera(const graph::NodeConfig& config)
     : Node(config),
-      calibration_path_(DeclareParam<std::string>("calibration", "", "",
-                                                  "calibration file; '' = nominal pinhole")),
-      frames_(DeclareParam<int64_t>("frames", 0, "", "frames to capture; 0 = endless")),
+      calibration_path_(DeclareParam("calibration", std::string(), "",
+                                     "calibration file; '' = a nominal 60-degree pinhole")),
+      frames_(DeclareParam("frames", int64_t{0}, "", "frames to capture; 0 = endless")),
       frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "captured colour frames")) {
-  camera_config_.camera_id = DeclareParam<std::string>("camera_id", "", "", "'' = first camera");
-  camera_config_.width = DeclareParam<int>("width", 640, "px", "image width");
-  camera_config_.height = DeclareParam<int>("height", 480, "px", "image height");
-  camera_config_.fps = DeclareParam<double>("fps", 30.0, "Hz", "frame rate");
-  camera_config_.timeout_s =
-      DeclareParam<double>("timeout_s", 2.0, "s", "longest wait for a frame before failing");
+  auto& c = camera_config_;
+  c.camera_id = DeclareParam("camera_id", c.camera_id, "", "'' = first camera");
+  c.width = DeclareParam("width", c.width, "px", "image width");
+  c.height = DeclareParam("height", c.height, "px", "image height");
+  c.fps = DeclareParam("fps", c.fps, "Hz", "frame rate");
+  c.timeout_s =
+      DeclareParam("timeout_s", c.timeout_s, "s", "a stall longer than this fails the graph");
   if (camera_config_.width < 1) ThrowParamError("width", "must be >= 1");
   if (camera_config_.height < 1) ThrowParamError("height", "must be >= 1");
   if (!(camera_config_.fps > 0)) ThrowParamError("fps", "must be > 0");

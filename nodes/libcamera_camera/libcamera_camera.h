@@ -3,9 +3,14 @@
 // The same contract as v4l2_camera, without depth.
 //
 //   outputs:  frame : RgbdFrame   colour only (depth_raw empty); stamps are sensor timestamps
-//   params:   camera_id ("" = first camera), width (640 px), height (480 px), fps (30 Hz),
-//             calibration ("" = nominal 60-degree pinhole), frames (0 = endless),
-//             timeout_s (2 s: a stall longer than this fails the graph)
+//   parameters:
+//     calibration : string = ""  calibration file; '' = a nominal 60-degree pinhole
+//     frames : int = 0  frames to capture; 0 = endless
+//     camera_id : string = ""  '' = first camera
+//     width : int = 640 [px]  image width
+//     height : int = 480 [px]  image height
+//     fps : double = 30 [Hz]  frame rate
+//     timeout_s : double = 2 [s]  a stall longer than this fails the graph
 
 #include <memory>
 

@@ -6,12 +6,15 @@
 #include "lib/graph/node_registry.h"
 
 namespace relume::nodes {
+namespace {
+const PoseTrackerNodeParams kDefaults;
+}  // namespace
 
 PoseTracker::PoseTracker(const graph::NodeConfig& config)
     : Node(config),
-      mode_(DeclareParam<std::string>("mode", "passthrough", "", "'passthrough' or 'mesh_icp'")),
-      mesh_path_(DeclareParam<std::string>("mesh", "", "", "room mesh (mesh_icp)")),
-      prior_mode_(DeclareParam<std::string>("prior", "first", "", "'first', 'every' or 'none'")),
+      mode_(DeclareParam("mode", kDefaults.mode, "", "'passthrough' or 'mesh_icp'")),
+      mesh_path_(DeclareParam("mesh", kDefaults.mesh, "", "room mesh (mesh_icp)")),
+      prior_mode_(DeclareParam("prior", kDefaults.prior, "", "'first', 'every' or 'none'")),
       pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "camera pose per frame")) {
   const auto init = DeclareParam<std::vector<double>>(
       "initial_pose", {}, "m, quaternion", "[tx, ty, tz, qx, qy, qz, qw] when prior = none");
@@ -22,17 +25,17 @@ PoseTracker::PoseTracker(const graph::NodeConfig& config)
   params_.icp.min_conditioning = DeclareParam<double>(
       "min_conditioning", params_.icp.min_conditioning, "",
       "loss test: smallest eigenvalue ratio; below it the view cannot fix the pose");
-  params_.max_correction_m = DeclareParam<double>(
-      "max_correction_m", 0.5, "m", "loss test: largest move away from the starting guess");
-  params_.max_correction_deg = DeclareParam<double>(
-      "max_correction_deg", 30.0, "deg", "loss test: largest turn away from the starting guess");
+  params_.max_correction_m = DeclareParam("max_correction_m", params_.max_correction_m, "m",
+                                          "loss test: largest move away from the starting guess");
+  params_.max_correction_deg = DeclareParam("max_correction_deg", params_.max_correction_deg, "deg",
+                                            "loss test: largest turn away from the starting guess");
   params_.reseed =
-      DeclareParam<bool>("reseed_from_prior", false, "",
-                         "after a loss, restart from the prior stream (an external relocaliser)");
-  params_.relocalize = DeclareParam<bool>("relocalize", false, "",
-                                          "after a loss, search the whole room for the pose");
-  params_.relocalize_every =
-      DeclareParam<int>("relocalize_every", 5, "frames", "lost frames between two searches");
+      DeclareParam("reseed_from_prior", params_.reseed, "",
+                   "after a loss, restart from the prior stream (an external relocaliser)");
+  params_.relocalize = DeclareParam("relocalize", params_.relocalize, "",
+                                    "after a loss, search the whole room for the pose");
+  params_.relocalize_every = DeclareParam("relocalize_every", params_.relocalize_every, "frames",
+                                          "lost frames between two searches");
   if (params_.relocalize_every < 1) ThrowParamError("relocalize_every", "must be >= 1");
   params_.prior_every = prior_mode_ == "every";
   if (mode_ != "passthrough" && mode_ != "mesh_icp") {

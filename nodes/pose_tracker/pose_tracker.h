@@ -8,18 +8,28 @@
 //     lib/geometry/frame_tracker.h: frame-to-mesh ICP from the best of the constant-velocity
 //     prediction, the last good pose and (prior = "every") the prior. After a loss it keeps
 //     trying from the last good pose, so it re-acquires when the camera comes back.
-//   params:   mode ("passthrough"), mesh ("" ; required for mesh_icp),
-//             prior ("first": the first ok pose on the prior input seeds the tracker;
-//                    "every": each prior pose is also a starting guess; "none": initial_pose seeds
-//                    it),
-//             initial_pose ([] or [tx, ty, tz, qx, qy, qz, qw], world_from_camera),
-//             min_inlier_ratio (0.5), max_rms_m (0.015 m), min_conditioning (0 = off),
-//             max_correction_m (0.5 m), max_correction_deg (30 deg): the loss test;
-//             reseed_from_prior (false): after a loss, restart from the prior stream instead of
-//             waiting for the camera to come back near the last good pose
-//             relocalize (false): after a loss, search the whole room (lib/geometry/
-//             relocalizer.h) every relocalize_every (5) lost frames; a result is taken only when
-//             no second, distinct pose explains the depth as well (symmetric rooms alias)
+//   prior "first": the first ok pose on the prior input seeds the tracker; "every": each prior
+//     pose is also a starting guess; "none": initial_pose seeds it.
+//   reseed_from_prior: after a loss, restart from the prior stream instead of waiting for the
+//     camera to come back near the last good pose. relocalize: after a loss, search the whole room
+//     (lib/geometry/relocalizer.h) every relocalize_every lost frames; a result is taken only when
+//     no second, distinct pose explains the depth as well (symmetric rooms alias).
+//   parameters:
+//     mode : string = "passthrough"  'passthrough' or 'mesh_icp'
+//     mesh : string = ""  room mesh (mesh_icp)
+//     prior : string = "first"  'first', 'every' or 'none'
+//     initial_pose : list of double = [] [m, quaternion]  [tx, ty, tz, qx, qy, qz, qw] when prior =
+//       none
+//     min_inlier_ratio : double = 0.5  loss test: smallest inlier fraction
+//     max_rms_m : double = 0.015 [m]  loss test: largest RMS
+//     min_conditioning : double = 0  loss test: smallest eigenvalue ratio; below it the view cannot
+//       fix the pose
+//     max_correction_m : double = 0.5 [m]  loss test: largest move away from the starting guess
+//     max_correction_deg : double = 30 [deg]  loss test: largest turn away from the starting guess
+//     reseed_from_prior : bool = false  after a loss, restart from the prior stream (an external
+//       relocaliser)
+//     relocalize : bool = false  after a loss, search the whole room for the pose
+//     relocalize_every : int = 5 [frames]  lost frames between two searches
 
 #include <deque>
 #include <memory>
@@ -33,6 +43,13 @@
 #include "msgs/rgbd_frame.h"
 
 namespace relume::nodes {
+
+// What the node adds to geometry::FrameTrackerParams.
+struct PoseTrackerNodeParams {
+  std::string mode = "passthrough";
+  std::string mesh;  // needed by mesh_icp
+  std::string prior = "first";
+};
 
 class PoseTracker : public graph::Node {
  public:

@@ -12,17 +12,18 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
     : Node(config),
       mesh_path_(DeclareRequiredParam<std::string>("mesh", "", "room mesh, world frame")),
       samples_out_(DeclareOutput<msgs::SurfaceSamples>("samples", "surface samples per frame")) {
-  params_.pixel_stride = DeclareParam<int>("pixel_stride", 1, "px", "use every n-th pixel");
-  const auto roi =
-      DeclareParam<std::vector<double>>("roi", {}, "px", "[x, y, width, height]; [] = all");
-  params_.check_depth =
-      DeclareParam<bool>("check_depth", true, "", "reject hits the depth disagrees with");
-  params_.depth_tolerance_m =
-      DeclareParam<double>("depth_tolerance_m", 0.02, "m", "absolute depth tolerance");
-  params_.depth_tolerance_rel =
-      DeclareParam<double>("depth_tolerance_rel", 0.02, "", "depth tolerance per metre of depth");
-  params_.grazing_limit_deg =
-      DeclareParam<double>("grazing_limit_deg", 80.0, "deg", "largest view-to-normal angle");
+  auto& p = params_;
+  p.pixel_stride = DeclareParam("pixel_stride", p.pixel_stride, "px", "use every n-th pixel");
+  const std::vector<double> whole_image;  // SurfaceSamplerParams::roi is empty: all of it
+  const auto roi = DeclareParam("roi", whole_image, "px", "[x, y, width, height]; [] = all");
+  p.check_depth =
+      DeclareParam("check_depth", p.check_depth, "", "reject hits the depth disagrees with");
+  p.depth_tolerance_m =
+      DeclareParam("depth_tolerance_m", p.depth_tolerance_m, "m", "absolute depth tolerance");
+  p.depth_tolerance_rel = DeclareParam("depth_tolerance_rel", p.depth_tolerance_rel, "",
+                                       "depth tolerance per metre of depth");
+  p.grazing_limit_deg =
+      DeclareParam("grazing_limit_deg", p.grazing_limit_deg, "deg", "largest view-to-normal angle");
   if (params_.pixel_stride < 1) ThrowParamError("pixel_stride", "must be >= 1");
   if (!roi.empty()) {
     if (roi.size() != 4 || roi[2] < 1 || roi[3] < 1 || roi[0] < 0 || roi[1] < 0) {

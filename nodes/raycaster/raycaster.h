@@ -1,14 +1,22 @@
 #pragma once
 // raycaster: RgbdFrame + PoseStamped -> SurfaceSamples. Casts a ray through each used pixel onto
-// the known mesh (lib/geometry/surface_sampler.h); rejected pixels keep their flags.
+// the known mesh (lib/geometry/frame_sampler.h); rejected pixels keep their flags. Its defaults
+// are geometry::SurfaceSamplerParams'.
 //
-//   inputs:   frame : RgbdFrame, pose : PoseStamped   paired by equal stamps
-//   outputs:  samples : SurfaceSamples   one per frame; empty with the pose's status when the
-//                                        pose is not ok (lockstep contract)
-//   params:   mesh (required)             room mesh (PLY, OBJ, glTF), world frame
-//             pixel_stride (1 px), roi ([] = whole image, else [x, y, width, height] px)
-//             check_depth (true), depth_tolerance_m (0.02 m), depth_tolerance_rel (0.02)
-//             grazing_limit_deg (80 deg)
+//   inputs:
+//     frame : RgbdFrame  paired with the pose by equal stamps
+//     pose : PoseStamped  the camera pose per frame
+//   outputs:
+//     samples : SurfaceSamples  one per frame; empty with the pose's status when the pose is not
+//                               ok (lockstep contract)
+//   parameters:
+//     mesh : string (required)  room mesh, world frame
+//     pixel_stride : int = 1 [px]  use every n-th pixel
+//     roi : list of double = [] [px]  [x, y, width, height]; [] = all
+//     check_depth : bool = true  reject hits the depth disagrees with
+//     depth_tolerance_m : double = 0.02 [m]  absolute depth tolerance
+//     depth_tolerance_rel : double = 0.02  depth tolerance per metre of depth
+//     grazing_limit_deg : double = 80 [deg]  largest view-to-normal angle
 
 #include <memory>
 

@@ -6,10 +6,10 @@
 
 namespace relume::nodes {
 
-Recorder::Recorder(const graph::NodeConfig& config)
-    : Node(config),
-      out_(DeclareRequiredParam<std::string>("out", "", "output folder")),
-      record_poses_(DeclareParam<bool>("record_poses", true, "", "record a pose stream too")) {
+Recorder::Recorder(const graph::NodeConfig& config) : Node(config) {
+  out_ = DeclareRequiredParam<std::string>("out", "", "output folder");
+  record_poses_ =
+      DeclareParam("record_poses", RecorderParams{}.record_poses, "", "record a pose stream too");
   // A recorder that drops frames is no recorder: its queues block even in realtime mode.
   DeclareInput<msgs::RgbdFrame>(
       "frame", [this](const auto& m) { OnFrame(m); }, "frames to write",

@@ -4,8 +4,9 @@
 //
 //   inputs:   frame : RgbdFrame     [blocking(8)] every frame is written
 //             pose  : PoseStamped   [blocking(8)] only with record_poses; status ok only
-//   params:   out (required)        output folder, created if needed
-//             record_poses (true)   declare the pose input and write groundtruth.txt
+//   parameters:
+//     out : string (required)  output folder
+//     record_poses : bool = true  record a pose stream too
 
 #include <memory>
 
@@ -15,6 +16,10 @@
 #include "msgs/rgbd_frame.h"
 
 namespace relume::nodes {
+
+struct RecorderParams {
+  bool record_poses = true;
+};
 
 class Recorder : public graph::Node {
  public:

@@ -18,30 +18,33 @@ Eigen::Isometry3d LookAlong(const Eigen::Vector3d& p, const Eigen::Vector3d& for
   return T;
 }
 
+const SimCameraParams kDefaults;
+
 }  // namespace
 
 SimCamera::SimCamera(const graph::NodeConfig& config)
     : Node(config),
-      scene_path_(DeclareRequiredParam<std::string>("scene", "", "scene file (YAML)")),
-      frames_(DeclareParam<int64_t>("frames", 60, "", "frames to render")),
-      learn_frames_(DeclareParam<int64_t>("learn_frames", 30, "",
-                                          "frames of the outward-looking first phase")),
-      rate_hz_(DeclareParam<double>("rate_hz", 30.0, "Hz", "frame rate of stamps and pacing")),
-      orbit_radius_m_(
-          DeclareParam<double>("orbit_radius_m", 0.9, "m", "radius of the outward-looking circle")),
-      inner_radius_m_(
-          DeclareParam<double>("inner_radius_m", 1.5, "m", "radius of the inward-looking circle")),
-      height_m_(DeclareParam<double>("height_m", 1.4, "m", "camera height")),
+      scene_path_(DeclareRequiredParam<std::string>("scene", "", "scene file (YAML), world frame")),
+      frames_(DeclareParam("frames", kDefaults.frames, "", "frames to render")),
+      learn_frames_(DeclareParam("learn_frames", kDefaults.learn_frames, "",
+                                 "frames of the outward-looking first phase")),
+      rate_hz_(DeclareParam("rate_hz", kDefaults.rate_hz, "Hz", "frame rate of stamps and pacing")),
+      orbit_radius_m_(DeclareParam("orbit_radius_m", kDefaults.orbit_radius_m, "m",
+                                   "radius of the outward-looking circle")),
+      inner_radius_m_(DeclareParam("inner_radius_m", kDefaults.inner_radius_m, "m",
+                                   "radius of the inward-looking circle")),
+      height_m_(DeclareParam("height_m", kDefaults.height_m, "m", "camera height")),
       frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "simulated colour and depth")),
       pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "ground-truth pose per frame")) {
-  const int w = DeclareParam<int>("width", 320, "px", "image width");
-  const int h = DeclareParam<int>("height", 240, "px", "image height");
-  const double f = DeclareParam<double>("focal_px", 260.0, "px", "focal length");
-  const double exposure = DeclareParam<double>("exposure", 1.0, "", "linear = code / exposure");
-  render_.spp = DeclareParam<int>("spp", 8, "", "path samples per pixel");
-  render_.max_bounces = DeclareParam<int>("max_bounces", 3, "", "bounces per path");
-  const auto target = DeclareParam<std::vector<double>>("target_m", {0, 0, 0.8}, "m",
-                                                        "point the second phase looks at");
+  const int w = DeclareParam("width", kDefaults.width, "px", "image width");
+  const int h = DeclareParam("height", kDefaults.height, "px", "image height");
+  const double f = DeclareParam("focal_px", kDefaults.focal_px, "px", "focal length");
+  const double exposure =
+      DeclareParam("exposure", core::CameraCalibration{}.exposure, "", "linear = code / exposure");
+  render_.spp = DeclareParam("spp", render_.spp, "", "path samples per pixel");
+  render_.max_bounces = DeclareParam("max_bounces", render_.max_bounces, "", "bounces per path");
+  const auto target =
+      DeclareParam("target_m", kDefaults.target_m, "m", "point the second phase looks at");
   if (frames_ < 1) ThrowParamError("frames", "must be >= 1");
   if (learn_frames_ < 0 || learn_frames_ > frames_) {
     ThrowParamError("learn_frames", "must be in [0, frames]");

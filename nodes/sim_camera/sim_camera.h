@@ -9,11 +9,21 @@
 //
 //   outputs:  frame : RgbdFrame     sRGB colour (lamp and window saturate), 16-bit depth
 //             pose  : PoseStamped   ground truth, same stamp
-//   params:   scene (required)      scene file (YAML), world frame
-//             frames (60), learn_frames (30), width (320 px), height (240 px), focal_px (260 px),
-//             rate_hz (30 Hz), exposure (1.0), spp (8), max_bounces (3),
-//             orbit_radius_m (0.9 m), inner_radius_m (1.5 m), height_m (1.4 m),
-//             target_m ([0, 0, 0.8] m: what the second phase looks at)
+//   parameters:
+//     scene : string (required)  scene file (YAML), world frame
+//     frames : int = 60  frames to render
+//     learn_frames : int = 30  frames of the outward-looking first phase
+//     rate_hz : double = 30 [Hz]  frame rate of stamps and pacing
+//     orbit_radius_m : double = 0.9 [m]  radius of the outward-looking circle
+//     inner_radius_m : double = 1.5 [m]  radius of the inward-looking circle
+//     height_m : double = 1.4 [m]  camera height
+//     width : int = 320 [px]  image width
+//     height : int = 240 [px]  image height
+//     focal_px : double = 260 [px]  focal length
+//     exposure : double = 1  linear = code / exposure
+//     spp : int = 8  path samples per pixel
+//     max_bounces : int = 3  bounces per path
+//     target_m : list of double = [0, 0, 0.8] [m]  point the second phase looks at
 
 #include <chrono>
 #include <memory>
@@ -27,6 +37,15 @@
 #include "msgs/rgbd_frame.h"
 
 namespace relume::nodes {
+
+struct SimCameraParams {
+  int64_t frames = 60, learn_frames = 30;
+  double rate_hz = 30;
+  double orbit_radius_m = 0.9, inner_radius_m = 1.5, height_m = 1.4;
+  int width = 320, height = 240;
+  double focal_px = 260;
+  std::vector<double> target_m = {0, 0, 0.8};
+};
 
 class SimCamera : public graph::Node {
  public:

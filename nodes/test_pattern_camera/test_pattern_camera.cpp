@@ -4,18 +4,21 @@
 #include "lib/io/test_pattern.h"
 
 namespace relume::nodes {
+namespace {
+const TestPatternCameraParams kDefaults;
+}  // namespace
 
 TestPatternCamera::TestPatternCamera(const graph::NodeConfig& config)
     : Node(config),
-      width_(DeclareParam<int>("width", 640, "px", "image width")),
-      height_(DeclareParam<int>("height", 480, "px", "image height")),
-      frames_(DeclareParam<int64_t>("frames", 30, "", "frames to emit; 0 = endless")),
-      rate_hz_(DeclareParam<double>("rate_hz", 30.0, "Hz", "frame rate of stamps and pacing")),
+      width_(DeclareParam("width", kDefaults.width, "px", "image width")),
+      height_(DeclareParam("height", kDefaults.height, "px", "image height")),
+      frames_(DeclareParam("frames", kDefaults.frames, "", "frames to emit; 0 = endless")),
+      rate_hz_(DeclareParam("rate_hz", kDefaults.rate_hz, "Hz", "frame rate of stamps and pacing")),
       frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "synthetic colour and depth")),
       pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "identity pose per frame")) {
-  const double f = DeclareParam<double>("focal_px", 525.0, "px", "focal length fx = fy");
-  const double depth_scale =
-      DeclareParam<double>("depth_scale", 5000.0, "raw/m", "raw depth units per metre");
+  const double f = DeclareParam("focal_px", kDefaults.focal_px, "px", "focal length fx = fy");
+  const double depth_scale = DeclareParam("depth_scale", core::CameraCalibration{}.depth_scale,
+                                          "raw/m", "raw depth units per metre");
   if (width_ < 1 || width_ > 16384) ThrowParamError("width", "must be in [1, 16384]");
   if (height_ < 1 || height_ > 16384) ThrowParamError("height", "must be in [1, 16384]");
   if (frames_ < 0) ThrowParamError("frames", "must be >= 0");

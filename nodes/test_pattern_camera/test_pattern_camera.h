@@ -3,9 +3,13 @@
 //
 //   outputs:  frame : RgbdFrame     synthetic colour + depth (lib/io/test_pattern.h)
 //             pose  : PoseStamped   identity pose, status ok, same stamp as the frame
-//   params:   width (px, 640), height (px, 480), frames (count, 30; 0 = endless),
-//             rate_hz (Hz, 30; pacing in realtime mode, stamps in both),
-//             fx, fy (px, 525), depth_scale (raw units per m, 5000)
+//   parameters:
+//     width : int = 640 [px]  image width
+//     height : int = 480 [px]  image height
+//     frames : int = 30  frames to emit; 0 = endless
+//     rate_hz : double = 30 [Hz]  frame rate of stamps and pacing
+//     focal_px : double = 525 [px]  focal length fx = fy
+//     depth_scale : double = 5000 [raw/m]  raw depth units per metre
 
 #include <memory>
 
@@ -14,6 +18,13 @@
 #include "msgs/rgbd_frame.h"
 
 namespace relume::nodes {
+
+struct TestPatternCameraParams {
+  int width = 640, height = 480;
+  int64_t frames = 30;  // 0 = endless
+  double rate_hz = 30;
+  double focal_px = 525;
+};
 
 class TestPatternCamera : public graph::Node {
  public:

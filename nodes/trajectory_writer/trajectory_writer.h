@@ -5,7 +5,8 @@
 // and counted.
 //
 //   inputs:   pose : PoseStamped   [blocking(8)]
-//   params:   out (required)       trajectory file
+//   parameters:
+//     out : string (required)  trajectory file (TUM format)
 
 #include <fstream>
 #include <memory>

@@ -4,24 +4,28 @@
 #include "lib/io/calibration_io.h"
 
 namespace relume::nodes {
+namespace {
+const V4l2CameraParams kDefaults;
+}  // namespace
 
 V4l2Camera::V4l2Camera(const graph::NodeConfig& config)
     : Node(config),
       depth_device_(
-          DeclareParam<std::string>("depth_device", "", "", "Z16 depth device; '' = none")),
-      calibration_path_(DeclareParam<std::string>("calibration", "", "",
-                                                  "calibration file; '' = nominal pinhole")),
-      depth_scale_(DeclareParam<double>("depth_scale", 1000.0, "raw/m", "Z16 units per metre")),
-      frames_(DeclareParam<int64_t>("frames", 0, "", "frames to capture; 0 = endless")),
+          DeclareParam("depth_device", kDefaults.depth_device, "", "Z16 depth device; '' = none")),
+      calibration_path_(DeclareParam("calibration", kDefaults.calibration, "",
+                                     "calibration file; '' = a nominal 60-degree pinhole")),
+      depth_scale_(
+          DeclareParam("depth_scale", kDefaults.depth_scale, "raw/m", "Z16 units per metre")),
+      frames_(DeclareParam("frames", kDefaults.frames, "", "frames to capture; 0 = endless")),
       frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "captured frames")) {
-  color_config_.device = DeclareParam<std::string>("device", "/dev/video0", "", "colour device");
-  color_config_.width = DeclareParam<int>("width", 640, "px", "image width");
-  color_config_.height = DeclareParam<int>("height", 480, "px", "image height");
-  color_config_.fps = DeclareParam<double>("fps", 30.0, "Hz", "frame rate");
-  color_config_.pixel_format =
-      DeclareParam<std::string>("pixel_format", "auto", "", "'auto', 'YUYV' or 'MJPG'");
-  color_config_.timeout_s =
-      DeclareParam<double>("timeout_s", 2.0, "s", "longest wait for a frame before failing");
+  auto& c = color_config_;
+  c.device = DeclareParam("device", c.device, "", "colour device");
+  c.width = DeclareParam("width", c.width, "px", "image width");
+  c.height = DeclareParam("height", c.height, "px", "image height");
+  c.fps = DeclareParam("fps", c.fps, "Hz", "frame rate");
+  c.pixel_format = DeclareParam("pixel_format", c.pixel_format, "", "'auto', 'YUYV' or 'MJPG'");
+  c.timeout_s =
+      DeclareParam("timeout_s", c.timeout_s, "s", "a stall longer than this fails the graph");
   const auto& pf = color_config_.pixel_format;
   if (pf != "auto" && pf != "YUYV" && pf != "MJPG") {
     ThrowParamError("pixel_format", "must be 'auto', 'YUYV' or 'MJPG', got '" + pf + "'");

@@ -4,10 +4,17 @@
 //
 //   outputs:  frame : RgbdFrame   colour (YUYV or MJPG, converted to BGR) and, with depth_device,
 //                                 the depth frame grabbed right after it; stamps on CLOCK_MONOTONIC
-//   params:   device ("/dev/video0"), width (640 px), height (480 px), fps (30 Hz),
-//             pixel_format ("auto" | "YUYV" | "MJPG"), depth_device ("" = none),
-//             calibration ("" = nominal 60-degree pinhole), depth_scale (1000 raw/m, for Z16),
-//             frames (0 = endless), timeout_s (2 s: a stall longer than this fails the graph)
+//   parameters:
+//     depth_device : string = ""  Z16 depth device; '' = none
+//     calibration : string = ""  calibration file; '' = a nominal 60-degree pinhole
+//     depth_scale : double = 1000 [raw/m]  Z16 units per metre
+//     frames : int = 0  frames to capture; 0 = endless
+//     device : string = "/dev/video0"  colour device
+//     width : int = 640 [px]  image width
+//     height : int = 480 [px]  image height
+//     fps : double = 30 [Hz]  frame rate
+//     pixel_format : string = "auto"  'auto', 'YUYV' or 'MJPG'
+//     timeout_s : double = 2 [s]  a stall longer than this fails the graph
 
 #include <memory>
 
@@ -16,6 +23,14 @@
 #include "msgs/rgbd_frame.h"
 
 namespace relume::nodes {
+
+// What the node adds to io::V4l2Config.
+struct V4l2CameraParams {
+  std::string depth_device;   // "" = no depth
+  std::string calibration;    // "" = a nominal pinhole
+  double depth_scale = 1000;  // Z16 cameras report millimetres
+  int64_t frames = 0;         // 0 = endless
+};
 
 class V4l2Camera : public graph::Node {
  public:

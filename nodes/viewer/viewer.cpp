@@ -6,14 +6,17 @@
 #include "lib/io/display.h"
 
 namespace relume::nodes {
+namespace {
+const ViewerParams kDefaults;
+}  // namespace
 
 Viewer::Viewer(const graph::NodeConfig& config)
     : Node(config),
-      source_(DeclareParam<std::string>("source", "image", "",
-                                        "'image' (ImageMsg) or 'frame' (RgbdFrame)")),
-      title_(DeclareParam<std::string>("title", "relume", "", "window title")),
-      only_name_(DeclareParam<std::string>("only_name", "", "", "only images of this name")),
-      max_fps_(DeclareParam<double>("max_fps", 30.0, "Hz", "redraw rate limit")) {
+      source_(DeclareParam("source", kDefaults.source, "",
+                           "'image' (ImageMsg) or 'frame' (RgbdFrame)")),
+      title_(DeclareParam("title", kDefaults.title, "", "window title")),
+      only_name_(DeclareParam("only_name", kDefaults.only_name, "", "only images of this name")),
+      max_fps_(DeclareParam("max_fps", kDefaults.max_fps, "Hz", "redraw rate limit")) {
   if (source_ == "image") {
     DeclareInput<msgs::ImageMsg>(
         "image",

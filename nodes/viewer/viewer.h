@@ -5,8 +5,11 @@
 //
 //   inputs:   image : ImageMsg   (source = "image") or
 //             frame : RgbdFrame  (source = "frame"), colour shown as captured
-//   params:   source ("image"), title ("relume"), only_name ("": all images),
-//             max_fps (30 Hz: frames arriving faster are not redrawn)
+//   parameters:
+//     source : string = "image"  'image' (ImageMsg) or 'frame' (RgbdFrame)
+//     title : string = "relume"  window title
+//     only_name : string = ""  only images of this name
+//     max_fps : double = 30 [Hz]  redraw rate limit
 
 #include <chrono>
 #include <memory>
@@ -16,6 +19,13 @@
 #include "msgs/rgbd_frame.h"
 
 namespace relume::nodes {
+
+struct ViewerParams {
+  std::string source = "image";
+  std::string title = "relume";
+  std::string only_name;  // "" = every image
+  double max_fps = 30;
+};
 
 class Viewer : public graph::Node {
  public:

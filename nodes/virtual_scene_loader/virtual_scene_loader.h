@@ -3,7 +3,8 @@
 // publishes it once, at stamp 0: the objects' placement for the AR renderer.
 //
 //   outputs:  scene : VirtualScene
-//   params:   file (required)   scene file, .yaml or .json
+//   parameters:
+//     file : string (required)  virtual scene file (.yaml or .json)
 
 #include "lib/graph/node.h"
 #include "msgs/virtual_scene.h"

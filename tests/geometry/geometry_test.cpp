@@ -7,10 +7,10 @@
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 
+#include "lib/core/sample_flags.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
-#include "lib/core/sample_flags.h"
 #include "lib/geometry/surface_sampler.h"
 #include "lib/io/color_linearizer.h"
 #include "tests/geometry/scenes.h"
@@ -37,7 +37,8 @@ struct BruteHit {
   double t = INFINITY;
   Eigen::Vector3d n;
 };
-BruteHit BruteForce(const core::TriangleMesh& m, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+BruteHit BruteForce(const core::TriangleMesh& m, const Eigen::Vector3d& o,
+                    const Eigen::Vector3d& d) {
   BruteHit best;
   for (const auto& tri : m.triangles) {
     const Eigen::Vector3d a = m.vertices[tri[0]].cast<double>(),
@@ -194,7 +195,7 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
   cv::Mat color(480, 640, CV_8UC3, cv::Scalar(60, 70, 80));
   color.at<cv::Vec3b>(5, 5) = {255, 10, 10};
   core::SurfaceSampleSet s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color,
-                                     depth, 5000, SurfaceSamplerParams{});
+                                           depth, 5000, SurfaceSamplerParams{});
   EXPECT_EQ(s.counts.pixels, 640u * 480u);
   EXPECT_EQ(s.counts.depth_mismatch, 100u * 100u);
   EXPECT_EQ(s.counts.used, 640u * 480u - 100u * 100u);

@@ -3,8 +3,8 @@
 
 #include <Eigen/Geometry>
 
-#include "lib/geometry/primitive_meshes.h"
 #include "lib/core/triangle_mesh.h"
+#include "lib/geometry/primitive_meshes.h"
 
 namespace relume::test {
 

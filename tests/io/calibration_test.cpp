@@ -160,7 +160,8 @@ TEST(Calibration, ShippedCalibrationsLoad) {
     const std::string path = std::string(RELUME_SOURCE_DIR) + "/calib/" + name;
     EXPECT_NO_THROW(LoadCalibration(path)) << path;
   }
-  core::CameraCalibration fr1 = LoadCalibration(std::string(RELUME_SOURCE_DIR) + "/calib/tum_fr1.yaml");
+  core::CameraCalibration fr1 =
+      LoadCalibration(std::string(RELUME_SOURCE_DIR) + "/calib/tum_fr1.yaml");
   EXPECT_DOUBLE_EQ(fr1.intrinsics.fx, 517.3);  // TUM's published freiburg1 intrinsics
   EXPECT_DOUBLE_EQ(fr1.intrinsics.cy, 255.3);
   ASSERT_EQ(fr1.intrinsics.distortion.size(), 5u);

@@ -4,6 +4,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -95,12 +97,18 @@ TEST(Viewer, ShowsTheStreamUnderXvfb) {
                               "50, bgr: [200, 30, 90], size: [64, 48]}}\n"
                               "  - {type: viewer, name: view, remap: {image: out}}\n",
                               "viewer.yaml"));
+  // Look at the screen until the stream ends: a loaded machine may take a while to map the
+  // window, which is not what this test is about.
   int seen = -1;
+  std::atomic<bool> running{true};
   std::thread probe([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1200));
-    seen = CountColour(":87", 200, 30, 90);
+    while (running.load() && seen < 64 * 48) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      seen = std::max(seen, CountColour(":87", 200, 30, 90));
+    }
   });
   graph::RunResult r = graph::RunGraph(graph);
+  running.store(false);
   probe.join();
   unsetenv("DISPLAY");
   ASSERT_TRUE(r.ok) << r.error;

@@ -12,11 +12,11 @@
 #include "lib/geometry/primitive_meshes.h"
 #include "lib/io/calibration_io.h"
 #include "lib/render/ar_renderer.h"
+#include "lib/render/bsdf.h"
 #include "lib/render/compositor.h"
 #include "lib/render/denoiser.h"
 #include "lib/render/differential_renderer.h"
 #include "lib/render/hdr_fit.h"
-#include "lib/render/bsdf.h"
 #include "lib/render/sampling.h"
 #include "lib/render/virtual_scene.h"
 
@@ -484,8 +484,7 @@ TEST(Denoiser, TemporalReuseFollowsWhatEachMaterialShowsFromTheNewView) {
     EXPECT_EQ(reused(out, b, 0), 0.0) << "the mirror blended another view's reflection";
     EXPECT_GT(reused(out, b, 1), 0.5) << "the diffuse object lost its history";
   }
-  for (const auto& [T, expect_reuse] :
-       {std::pair{moved, false}, std::pair{nudged, true}}) {
+  for (const auto& [T, expect_reuse] : {std::pair{moved, false}, std::pair{nudged, true}}) {
     TemporalAccumulator acc;
     const auto a = render(T0, 0), b = render(T, 1);
     // Object 0 read as glossy.
