@@ -30,6 +30,7 @@ struct Pair {
 }  // namespace
 
 struct IlluminationLearner::FrameScratch {
+  size_t blocks = 0;  // of kBlock samples, this frame
   std::vector<std::vector<Pair>> block_pairs;
   std::vector<std::vector<uint32_t>> block_orphans;
   std::vector<Pair> new_pairs;
@@ -139,6 +140,23 @@ void IlluminationLearner::EnsureGrid(const SampleBatch& batch) {
   grid_ = std::make_shared<ModelGrid>(cell);
 }
 
+// LearnFrame's phases, and what may run beside what. Each phase's results are independent of the
+// thread count: work is split into fixed sample blocks or into whole models, and merged in pixel
+// or model order.
+//   1. FindNeighbours, on all cores: for each sample, the existing models whose gated weight
+//      exceeds eps. It reads the grid and the reach keys, and writes only its own block's pairs
+//      and orphans (samples with no neighbour).
+//   2. CreateModels, on one core, beside 3 and 4 for the models that existed: each orphan, in
+//      pixel order, either pairs with a model created earlier in this frame or creates one. It
+//      appends to the store, the keys and the grid, and reads only models it created.
+//   3. BucketPairs: each model's samples, in pixel order (a counting sort, serial).
+//   4. ReplayModels, on all cores, one model per task: weighted RLS, change detection, bandwidth
+//      step. It writes only its models' records (held by pointer) and their keys.
+//   2 beside 3-4 is safe because the store and the key array are reserved for every orphan
+//   first (nothing moves), the old models' records are made unique before the replay (a
+//   snapshot shares none of them), and the grid was made unique before phase 1 (creation keeps
+//   pointers into its lists). The new models are then bucketed and replayed (3-4 again), and the
+//   models whose support outgrew their grid entry are inserted again, serially.
 LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   LearnStats stats;
   stats.samples = batch.count;
@@ -157,21 +175,65 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       }
     }
   }
-
-  // 1. Neighbours among the models that exist at the start of the frame.
-  auto t0 = std::chrono::steady_clock::now();
-  const size_t blocks = (batch.count + kBlock - 1) / kBlock;
   if (!scratch_) scratch_ = std::make_unique<FrameScratch>();  // moved from
-  FrameScratch& scratch = *scratch_;
-  auto& block_pairs = scratch.block_pairs;
-  auto& block_orphans = scratch.block_orphans;
-  block_pairs.resize(std::max(blocks, block_pairs.size()));
-  block_orphans.resize(std::max(blocks, block_orphans.size()));
-  std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
+  FrameScratch& f = *scratch_;
+
+  auto t0 = std::chrono::steady_clock::now();
   // The grid this frame inserts into, copied now if a snapshot shares it: creation keeps
   // pointers to its cell lists across insertions, which must not land in a copy made midway
   // (it then missed the models it had just created, and created more where a snapshot was held).
-  const ModelGrid& grid = MutableGrid();
+  MutableGrid();
+  FindNeighbours(batch, &stats);
+  stats.neighbours_ms = MsSince(t0);
+  t0 = std::chrono::steady_clock::now();
+
+  const ReplayParams rp = ReplaySettings();
+  const ReplaySamples rs{batch.position_world, batch.normal_world, batch.radiance, batch.flags};
+  const size_t first_new = store_.size();
+  f.touched.clear();
+  f.offset.assign(1, 0);
+  f.samples.clear();
+  size_t orphans = 0;
+  for (size_t b = 0; b < f.blocks; ++b) orphans += f.block_orphans[b].size();
+  keys_.reserve(keys_.size() + orphans);
+  store_.Reserve(orphans);
+  f.new_pairs.clear();
+  tbb::task_group creation;
+  creation.run([&] { CreateModels(batch, first_new, &stats); });
+  size_t n_old = 0;
+  try {
+    BucketPairs(first_new, /*new_models=*/false);
+    n_old = f.touched.size();
+    stats.bucket_ms = MsSince(t0);
+    t0 = std::chrono::steady_clock::now();
+    Replay(rp, rs, 0, n_old);
+  } catch (...) {
+    creation.wait();
+    throw;
+  }
+  creation.wait();
+  BucketPairs(store_.size(), /*new_models=*/true);
+  Replay(rp, rs, n_old, f.touched.size());
+  stats.pairs = f.samples.size();
+  stats.updated_models = f.touched.size();
+  for (size_t k = 0; k < f.touched.size(); ++k) {
+    if (f.grew[k]) Insert(f.touched[k]);
+  }
+  stats.update_ms = MsSince(t0);
+  ++version_;
+  return stats;
+}
+
+void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* stats) {
+  FrameScratch& f = *scratch_;
+  f.blocks = (batch.count + kBlock - 1) / kBlock;
+  const size_t blocks = f.blocks;
+  auto& block_pairs = f.block_pairs;
+  auto& block_orphans = f.block_orphans;
+  block_pairs.resize(std::max(blocks, block_pairs.size()));
+  block_orphans.resize(std::max(blocks, block_orphans.size()));
+  std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
+  const ModelGrid& grid = *grid_;
   const ReachKey* keys = keys_.data();
   constexpr size_t kNearChunk = 64;
   tbb::parallel_for(size_t{0}, blocks, [&](size_t blk) {
@@ -229,50 +291,45 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
       const Eigen::Vector3f x_rel =
           (batch.position_world[i].cast<double>() - key_origin_).cast<float>();
       bool found = false;
-      {
-        // The reach test passes about one candidate in six, in no pattern a branch predictor
-        // could learn: the survivors are compacted without a branch, then weighed.
-        const uint32_t* ids = cand->data();
-        for (size_t k0 = 0; k0 < cand->size(); k0 += kNearChunk) {
-          const size_t k1 = std::min(cand->size(), k0 + kNearChunk);
-          uint32_t near[kNearChunk];
-          size_t nn = 0;
-          for (size_t k = k0; k < k1; ++k) {
-            near[nn] = ids[k];
-            nn += reach_.MayReach(keys[ids[k]], x_rel);
-          }
-          // Half of them pass the weight test: compacted without a branch too.
-          Pair out[kNearChunk];
-          size_t no = 0;
-          for (size_t k = 0; k < nn; ++k) {
-            const uint32_t id = near[k];
-            out[no] = {id, static_cast<uint32_t>(i)};
-            no += reach_.Exceeds(keys[id], x_rel, nf);
-          }
-          pairs.insert(pairs.end(), out, out + no);
-          found |= no > 0;
+      // The reach test passes about one candidate in six, in no pattern a branch predictor
+      // could learn: the survivors are compacted without a branch, then weighed.
+      const uint32_t* ids = cand->data();
+      for (size_t k0 = 0; k0 < cand->size(); k0 += kNearChunk) {
+        const size_t k1 = std::min(cand->size(), k0 + kNearChunk);
+        uint32_t near[kNearChunk];
+        size_t nn = 0;
+        for (size_t k = k0; k < k1; ++k) {
+          near[nn] = ids[k];
+          nn += reach_.MayReach(keys[ids[k]], x_rel);
         }
+        // Half of them pass the weight test: compacted without a branch too.
+        Pair out[kNearChunk];
+        size_t no = 0;
+        for (size_t k = 0; k < nn; ++k) {
+          const uint32_t id = near[k];
+          out[no] = {id, static_cast<uint32_t>(i)};
+          no += reach_.Exceeds(keys[id], x_rel, nf);
+        }
+        pairs.insert(pairs.end(), out, out + no);
+        found |= no > 0;
       }
       if (!found) block_orphans[blk].push_back(static_cast<uint32_t>(i));
     }
   });
   for (size_t b = 0; b < blocks; ++b) {
-    stats.rejected_flagged += block_flagged[b];
-    stats.rejected_nonfinite += block_nonfinite[b];
+    stats->rejected_flagged += block_flagged[b];
+    stats->rejected_nonfinite += block_nonfinite[b];
   }
-  total_nonfinite_ += stats.rejected_nonfinite;
-  stats.used = batch.count - stats.rejected_flagged - stats.rejected_nonfinite;
+  total_nonfinite_ += stats->rejected_nonfinite;
+  stats->used = batch.count - stats->rejected_flagged - stats->rejected_nonfinite;
+}
 
-  stats.neighbours_ms = MsSince(t0);
-  t0 = std::chrono::steady_clock::now();
-
-  // The replay's settings. The grid was sized for the bandwidths of the first frame; a model may
-  // reach at most kMaxCellReach cells beyond its own (with the default cells, 6.4 times the
-  // first frame's median bandwidth), which bounds both insertion work and query fan-in (a
-  // millimetre-scale room must not let b grow to the absolute b_max).
+ReplayParams IlluminationLearner::ReplaySettings() const {
+  // The grid was sized for the bandwidths of the first frame; a model may reach at most
+  // kMaxCellReach cells beyond its own (with the default cells, 6.4 times the first frame's
+  // median bandwidth), which bounds both insertion work and query fan-in (a millimetre-scale room
+  // must not let b grow to the absolute b_max).
   constexpr double kMaxCellReach = 8.0 / 3.0;
-  const double b_cap = std::min(params_.bandwidth.b_max,
-                                kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
   ReplayParams rp;
   rp.rls = params_.rls;
   rp.bandwidth = params_.bandwidth;
@@ -280,164 +337,132 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   rp.cos_gate = cos_gate_;
   rp.change_ratio = params_.change_ratio;
   rp.change_run = params_.change_run;
-  rp.b_cap = b_cap;
+  rp.b_cap = std::min(params_.bandwidth.b_max,
+                      kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));
   rp.golden_stride = params_.shuffle_samples;
-  const ReplaySamples rs{batch.position_world, batch.normal_world, batch.radiance, batch.flags};
+  return rp;
+}
 
-  // 2. Bucket the pairs by model, each model's samples in pixel order (a counting sort, serial:
-  // atomics measured slower on two cores, and pixel order keeps the result deterministic).
+void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_new,
+                                       LearnStats* stats) {
+  FrameScratch& f = *scratch_;
+  const auto tc = std::chrono::steady_clock::now();
+  // The orphans' candidate lists, all looked up before any is weighed, so that the lookups'
+  // cache misses overlap (as in the neighbour pass). Cells are nodes of the grid's table, so a
+  // list stays where it is while this phase inserts (and is read afresh, grown); a cell that
+  // did not exist is looked up again when its orphan is reached.
+  auto& lists = f.orphan_lists;
+  lists.clear();
+  {
+    ModelGrid::Cell cell;
+    const std::vector<uint32_t>* cand = nullptr;
+    for (size_t b = 0; b < f.blocks; ++b) {
+      for (uint32_t i : f.block_orphans[b]) {
+        const ModelGrid::Cell c = grid_->CellOf(batch.position_world[i].cast<double>());
+        if (!(c == cell)) {
+          cell = c;
+          cand = grid_->Candidates(c);
+        }
+        lists.push_back(cand);
+      }
+    }
+  }
+  size_t j = 0;
+  for (size_t b = 0; b < f.blocks; ++b) {
+    for (uint32_t i : f.block_orphans[b]) {
+      const Eigen::Vector3d x = batch.position_world[i].cast<double>();
+      const Eigen::Vector3f& nf = batch.normal_world[i];
+      const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
+      const std::vector<uint32_t>* cand = lists[j++];
+      if (!cand) cand = grid_->Candidates(grid_->CellOf(x));
+      bool found = false;
+      if (cand) {
+        // This phase only appends new models to the lists, so they are each list's suffix:
+        // read it from the back (room_a: ~59k orphans a frame, each once scanned ~15 ids).
+        const uint32_t* ids = cand->data();
+        size_t k0 = cand->size();
+        while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
+        for (size_t k = k0; k < cand->size(); ++k) {
+          const uint32_t id = ids[k];
+          if (reach_.MayReach(keys_[id], x_rel) && reach_.Exceeds(keys_[id], x_rel, nf)) {
+            f.new_pairs.push_back({id, i});
+            found = true;
+          }
+        }
+      }
+      if (found) continue;
+      const double dist = (x - batch.camera_centre_world).norm();
+      double b0 = batch.focal_px > 0 ? params_.initial_bandwidth_px * dist / batch.focal_px
+                                     : params_.initial_bandwidth_m;
+      if (!std::isfinite(b0)) b0 = params_.initial_bandwidth_m;
+      b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
+      const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
+      keys_.push_back(reach_.Key(store_[id], key_origin_, params_.search_radius_m));
+      Insert(id, /*fresh=*/true);
+      f.new_pairs.push_back({id, i});
+      ++stats->created;
+    }
+  }
+  stats->create_ms = MsSince(tc);
+}
+
+void IlluminationLearner::BucketPairs(size_t n_models, bool new_models) {
   // Models in the order of their first sample's pixel: neighbouring models share pixels, so in
   // this order a model's samples are mostly still in cache from the one before (in id order,
   // each model of a later frame fetched its pixels afresh). `from` .. the end of `touched` are
   // the models this call adds.
-  const size_t first_new = store_.size();
-  auto& touched = scratch.touched;
-  auto& offset = scratch.offset;
-  auto& samples = scratch.samples;
-  auto& records = scratch.records;
-  auto& grew = scratch.grew;
-  touched.clear();
-  offset.assign(1, 0);
-  samples.clear();
-  auto bucket = [&](size_t n_models, auto&& for_each_pair) {
-    slot_.resize(n_models, 0);  // zero for every model; first counts, then fill positions
-    auto& count = slot_;
-    const size_t from = touched.size();
-    for_each_pair([&](const Pair& p) {
-      if (count[p.model]++ == 0) touched.push_back(p.model);
-    });
-    for (size_t k = from; k < touched.size(); ++k) {
-      const uint32_t id = touched[k];
-      offset.push_back(offset.back() + static_cast<uint32_t>(count[id]));
-      count[id] = static_cast<int32_t>(offset[k]);
+  FrameScratch& f = *scratch_;
+  auto for_each_pair = [&](auto&& fn) {
+    if (new_models) {
+      for (const Pair& p : f.new_pairs) fn(p);
+    } else {
+      for (size_t b = 0; b < f.blocks; ++b) {
+        for (const Pair& p : f.block_pairs[b]) fn(p);
+      }
     }
-    samples.resize(offset.back());
-    for_each_pair([&](const Pair& p) { samples[count[p.model]++] = p.sample; });
-    for (size_t k = from; k < touched.size(); ++k) {
-      count[touched[k]] = 0;
-      store_.Own(touched[k]);
-    }
-    records.resize(touched.size());
-    for (size_t k = from; k < touched.size(); ++k) records[k] = &store_.Write(touched[k]);
-    grew.resize(touched.size(), 0);
-    std::fill(grew.begin() + from, grew.end(), 0);
   };
-  // 4. Updates: models are independent, so they run on all cores. Each replays its samples in a
-  // golden-ratio stride through its pixel-ordered list, a fixed permutation: pixel order is a
-  // raster sweep across the model, so its a-priori errors would grow with the sweep rather than
-  // with distance from the centre and bias the bandwidth gradient, while the stride spreads even
-  // the first few samples over the whole support (and costs no sort).
-  auto replay = [&](size_t from, size_t to) {
-    tbb::parallel_for(
-        tbb::blocked_range<size_t>(from, to, 256), [&](const tbb::blocked_range<size_t>& range) {
-          ReplayModels(rp, rs, records.data(), samples.data(), offset.data(), range.begin(),
-                       range.end());
-          for (size_t k = range.begin(); k != range.end(); ++k) {
-            keys_[touched[k]] = reach_.Key(*records[k], key_origin_, params_.search_radius_m);
-            if (SupportRadius(records[k]->b) > records[k]->inserted_radius) grew[k] = 1;
-          }
-        });
-  };
-  // 3. Creation, in pixel order, against the models created so far in this frame, on one core
-  // while the existing models are bucketed and updated on the others: it reads and writes no
-  // existing model (the updates hold their records by pointer; the store, the keys and the
-  // bucketing's counters have room for every orphan), and the updates touch neither the grid
-  // nor the new models, so the result is that of running one after the other.
-  size_t orphans = 0;
-  for (size_t b = 0; b < blocks; ++b) orphans += block_orphans[b].size();
-  keys_.reserve(keys_.size() + orphans);
-  store_.Reserve(orphans);
-  auto& new_pairs = scratch.new_pairs;
-  new_pairs.clear();
-  tbb::task_group creation;
-  creation.run([&] {
-    const auto tc = std::chrono::steady_clock::now();
-    // The orphans' candidate lists, all looked up before any is weighed, so that the lookups'
-    // cache misses overlap (as in the neighbour pass). Cells are nodes of the grid's table, so a
-    // list stays where it is while this phase inserts (and is read afresh, grown); a cell that
-    // did not exist is looked up again when its orphan is reached.
-    auto& lists = scratch.orphan_lists;
-    lists.clear();
-    {
-      ModelGrid::Cell cell;
-      const std::vector<uint32_t>* cand = nullptr;
-      for (size_t b = 0; b < blocks; ++b) {
-        for (uint32_t i : block_orphans[b]) {
-          const ModelGrid::Cell c = grid_->CellOf(batch.position_world[i].cast<double>());
-          if (!(c == cell)) {
-            cell = c;
-            cand = grid_->Candidates(c);
-          }
-          lists.push_back(cand);
-        }
-      }
-    }
-    size_t j = 0;
-    for (size_t b = 0; b < blocks; ++b) {
-      for (uint32_t i : block_orphans[b]) {
-        const Eigen::Vector3d x = batch.position_world[i].cast<double>();
-        const Eigen::Vector3f& nf = batch.normal_world[i];
-        const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
-        const std::vector<uint32_t>* cand = lists[j++];
-        if (!cand) cand = grid_->Candidates(grid_->CellOf(x));
-        bool found = false;
-        if (cand) {
-          // This phase only appends new models to the lists, so they are each list's suffix:
-          // read it from the back (room_a: ~59k orphans a frame, each once scanned ~15 ids).
-          const uint32_t* ids = cand->data();
-          size_t k0 = cand->size();
-          while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
-          for (size_t k = k0; k < cand->size(); ++k) {
-            const uint32_t id = ids[k];
-            if (reach_.MayReach(keys_[id], x_rel) && reach_.Exceeds(keys_[id], x_rel, nf)) {
-              new_pairs.push_back({id, i});
-              found = true;
-            }
-          }
-        }
-        if (found) continue;
-        const double dist = (x - batch.camera_centre_world).norm();
-        double b0 = batch.focal_px > 0 ? params_.initial_bandwidth_px * dist / batch.focal_px
-                                       : params_.initial_bandwidth_m;
-        if (!std::isfinite(b0)) b0 = params_.initial_bandwidth_m;
-        b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
-        const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
-        keys_.push_back(reach_.Key(store_[id], key_origin_, params_.search_radius_m));
-        Insert(id, /*fresh=*/true);
-        new_pairs.push_back({id, i});
-        ++stats.created;
-      }
-    }
-    stats.create_ms = MsSince(tc);
+  slot_.resize(n_models, 0);  // zero for every model; first counts, then fill positions
+  auto& count = slot_;
+  auto& touched = f.touched;
+  auto& offset = f.offset;
+  const size_t from = touched.size();
+  for_each_pair([&](const Pair& p) {
+    if (count[p.model]++ == 0) touched.push_back(p.model);
   });
-  size_t n_old = 0;
-  try {
-    bucket(first_new, [&](auto&& f) {
-      for (size_t b = 0; b < blocks; ++b) {
-        for (const Pair& p : block_pairs[b]) f(p);
-      }
-    });
-    n_old = touched.size();
-    stats.bucket_ms = MsSince(t0);
-    t0 = std::chrono::steady_clock::now();
-    replay(0, n_old);
-  } catch (...) {
-    creation.wait();
-    throw;
+  for (size_t k = from; k < touched.size(); ++k) {
+    const uint32_t id = touched[k];
+    offset.push_back(offset.back() + static_cast<uint32_t>(count[id]));
+    count[id] = static_cast<int32_t>(offset[k]);
   }
-  creation.wait();
-  bucket(store_.size(), [&](auto&& f) {
-    for (const Pair& p : new_pairs) f(p);
-  });
-  replay(n_old, touched.size());
-  stats.pairs = samples.size();
-  stats.updated_models = touched.size();
-  for (size_t k = 0; k < touched.size(); ++k) {
-    if (grew[k]) Insert(touched[k]);
+  f.samples.resize(offset.back());
+  for_each_pair([&](const Pair& p) { f.samples[count[p.model]++] = p.sample; });
+  for (size_t k = from; k < touched.size(); ++k) {
+    count[touched[k]] = 0;
+    store_.Own(touched[k]);
   }
-  stats.update_ms = MsSince(t0);
-  ++version_;
-  return stats;
+  f.records.resize(touched.size());
+  for (size_t k = from; k < touched.size(); ++k) f.records[k] = &store_.Write(touched[k]);
+  f.grew.resize(touched.size(), 0);
+  std::fill(f.grew.begin() + from, f.grew.end(), 0);
+}
+
+void IlluminationLearner::Replay(const ReplayParams& rp, const ReplaySamples& rs, size_t from,
+                                 size_t to) {
+  // Each model replays its samples in a golden-ratio stride through its pixel-ordered list, a
+  // fixed permutation: pixel order is a raster sweep across the model, so its a-priori errors
+  // would grow with the sweep rather than with distance from the centre and bias the bandwidth
+  // gradient, while the stride spreads even the first few samples over the whole support (and
+  // costs no sort).
+  FrameScratch& f = *scratch_;
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(from, to, 256), [&](const tbb::blocked_range<size_t>& range) {
+        ReplayModels(rp, rs, f.records.data(), f.samples.data(), f.offset.data(), range.begin(),
+                     range.end());
+        for (size_t k = range.begin(); k != range.end(); ++k) {
+          keys_[f.touched[k]] = reach_.Key(*f.records[k], key_origin_, params_.search_radius_m);
+          if (SupportRadius(f.records[k]->b) > f.records[k]->inserted_radius) f.grew[k] = 1;
+        }
+      });
 }
 
 std::shared_ptr<const IlluminationField> IlluminationLearner::Snapshot() {

@@ -28,6 +28,7 @@
 #include "lib/illum/illumination_field.h"
 #include "lib/illum/local_model.h"
 #include "lib/illum/model_grid.h"
+#include "lib/illum/model_replay.h"
 #include "lib/illum/model_store.h"
 #include "lib/illum/reach_key.h"
 #include "lib/illum/rls.h"
@@ -125,6 +126,12 @@ class IlluminationLearner {
 
  private:
   double SupportRadius(double b) const;
+  // LearnFrame's phases; illumination_learner.cpp states what may run beside what.
+  void FindNeighbours(const SampleBatch& batch, LearnStats* stats);
+  ReplayParams ReplaySettings() const;
+  void CreateModels(const SampleBatch& batch, size_t first_new, LearnStats* stats);
+  void BucketPairs(size_t n_models, bool new_models);
+  void Replay(const ReplayParams& rp, const ReplaySamples& rs, size_t from, size_t to);
   void Insert(uint32_t id, bool fresh = false);
   void EnsureGrid(const SampleBatch& batch);
   ModelGrid& MutableGrid();
