@@ -44,3 +44,21 @@ target_link_libraries(illum_tests PRIVATE relume_nodes relume_test_scenes_t)
 
 relume_test(render_tests render/render_test.cpp render/sim_test.cpp)
 target_link_libraries(render_tests PRIVATE relume_nodes)
+
+# The layering check (cmake/check_layers.cmake) on small trees: each crossing is refused with the
+# file and the include it names, and a tree of allowed includes passes.
+function(relume_layer_test name tree expected)
+  add_test(NAME LayerCheck.${name}
+           COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layers/${tree}
+                   -P ${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake)
+  set_tests_properties(LayerCheck.${name} PROPERTIES PASS_REGULAR_EXPRESSION "${expected}")
+endfunction()
+relume_layer_test(RefusesAMessageIncludingAnAlgorithm msgs_up
+                  "msgs/bad.h includes lib/geometry/embree_scene.h \\(layer msgs may not include geometry\\)")
+relume_layer_test(RefusesALayerIncludingOneAboveIt lib_up
+                  "lib/illum/bad.h includes lib/render/ar_renderer.h \\(layer illum may not include render\\)")
+relume_layer_test(RefusesANodeIncludingAnotherNode node_to_node
+                  "nodes/a/a.h includes nodes/b/b.h")
+add_test(NAME LayerCheck.AcceptsIncludesDownTheLayers
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layers/allowed
+                 -P ${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake)

@@ -33,8 +33,8 @@ struct IcpParams {
   double max_rms_m = 0.015;
   // Loss test: a view whose geometry leaves a direction unconstrained (a bare wall, a floor and a
   // wall) cannot fix the pose along it, which then stays where the starting guess put it. Above
-  // 0, such frames are reported lost instead. Off by default: on room_a, refusing them (at 2e-3)
-  // lost 81 of 90 frames, while keeping them tracked the whole first segment within 2 cm.
+  // 0, such frames are reported lost instead. Off by default: a hand-held scan meets such views
+  // often, and keeping them tracks through them (bench/README.md).
   double min_conditioning = 0.0;
 };
 

@@ -4,8 +4,8 @@
 // glibc serves blocks above its mmap threshold (at most 32 MiB, adapted at run time) straight
 // from the kernel and unmaps them on free, and trims the heap top eagerly. A 640x480 frame
 // pipeline allocates and frees several megabytes per frame, so every frame faults its buffers in
-// afresh: on this project's VMs that was ~8,000 page faults and ~80 ms per ray-cast frame, ten
-// times the ray-casting itself. Keeping freed memory in the heap makes the next frame reuse it.
+// afresh, at many times the cost of the work itself (bench/README.md). Keeping freed memory in
+// the heap makes the next frame reuse it.
 namespace relume::graph {
 
 void ConfigureProcessForStreaming();

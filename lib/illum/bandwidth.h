@@ -7,17 +7,15 @@
 //   d/db (sum w e^2 / W) = sum (dw/db) (e^2 - E) / W,   dw/db = w |xbar|^2 / b^3,
 // so one sample's share of dJ/dlog b is g = (w / W) ((|xbar|^2 / b^2) (e^2 - E) - 4 gamma2 b^-4),
 // and the step is -learning_rate * g (optionally divided by E, which keeps the minimiser but
-// measured worse: where the fit is poor E is large and the signal to shrink is damped). The error
+// damps the signal to shrink where the fit is poor and E is large). The error
 // used is the a-priori one (before the sample's own update), which is RFWR's leave-one-out
 // residual e_cv. gamma1 beta^T beta depends on b only through the fit; its derivative is left
 // out, as RFWR does for its ridge terms.
 //
 // RFWR's full derivative also keeps the fit's own dependence on w, through two more traces
-// (H = sum w xt e_cv^T / (1 - h), R = sum w^2 |e_cv|^2 xt xt^T / (1 - h), 15 floats a model).
-// It was implemented and measured, and left out: room_a 34.87 against 34.97 dB, records
-// 184 -> 248 bytes, updates 40 -> 61 ms/frame, and on the Fig. 6 plane it widened b on the
-// stripes as well. Neither form can shrink b across a step edge: a linear fit's weighted error
-// there does not change with b.
+// (H = sum w xt e_cv^T / (1 - h), R = sum w^2 |e_cv|^2 xt xt^T / (1 - h), 15 floats a model);
+// it is left out, for accuracy, memory and time (bench/README.md). Neither form can shrink b
+// across a step edge: a linear fit's weighted error there does not change with b.
 //
 // Stability: steps are taken on log b (so b > 0), clipped per sample, b is clamped to
 // [b_min, b_max], and nothing moves until the model has min_samples updates.
@@ -31,18 +29,15 @@ namespace relume::illum {
 
 struct BandwidthParams {
   bool adaptive = true;  // false: the paper's constant-bandwidth ablation
-  // Chosen on bench/bandwidth_bench's Fig. 6 plane (60 frames), not on room_a: adaptive /
-  // constant RMSE at a matched model count is 0.990 at rate 0.3, 0.980 at 1, 1.017 at 3. Faster
-  // rates let the gradient's noise, and its scale-free pull at a step edge (a linear fit's error
-  // across a step does not change with b), widen b. room_a: 35.07 dB at 1, 34.97 at 3.
+  // Chosen on bench/bandwidth_bench's Fig. 6 plane, not on a reference room (bench/README.md):
+  // faster rates let the gradient's noise, and its scale-free pull at a step edge, widen b.
   double learning_rate = 1.0;
   double error_floor = 1e-8;        // radiance^2; E below it counts as this
   bool normalize_by_error = false;  // true: divide the step by E (rate independent of units)
   double max_log_step = 0.05;       // per sample, in log b
   // Eq. 8 penalty on small b, in m^4: the paper's 1e-10 read in cm^4. Read in m^4 it is 0.04 at
-  // b = 1 cm, ten to forty times the data term on room_a, so every bandwidth grew and blurred
-  // (room_a: 31.21 dB with 1e-10 m^4, 31.88 with 1e-18 m^4, the constant-bandwidth figure; and
-  // fewer overlapping models, 190 -> 115 ms/frame). At b_min (0.1 mm) it still pushes up.
+  // b = 1 cm, many times the data term of an indoor scene, and every bandwidth grows and blurs
+  // (bench/README.md). At b_min (0.1 mm) it still pushes up.
   double gamma2 = 1e-18;
   double b_min = 1e-4;  // m
   double b_max = 0.09;  // m; its weight-eps reach (2.15 b) stays inside the 0.2 m search radius

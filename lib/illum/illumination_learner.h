@@ -46,15 +46,13 @@ struct LearnerParams {
   double query_eps = 0.1;
   // Initial bandwidth: initial_bandwidth_px pixel footprints at the sample's distance, or
   // initial_bandwidth_m when the frame carries no focal length. It sets the model density, so
-  // memory against accuracy; on room_a (full resolution, 90 frames) 4 px gave 18 MB / 29.5 dB,
-  // 2.5 px 50 MB / 31.9 dB, 2 px 73 MB / 33.3 dB, 1.5 px 128 MB / 35.1 dB, 1 px 252 MB / 36.8 dB,
-  // at nearly the same learning time. 1.5 px keeps a long sequence well inside a 400 MB budget.
+  // memory against accuracy, at nearly the same learning time (bench/README.md); 1.5 px keeps a
+  // long sequence well inside a 400 MB budget.
   double initial_bandwidth_px = 1.5;
   double initial_bandwidth_m = 0.01;
   // 0: three times the support radius of the first frame's median bandwidth. Larger cells list
-  // each model in fewer cells, and the reach keys reject the extra candidates cheaply; room_a,
-  // 90 frames: 2x 134.8 MB (132 B of index a model), 3x 105.8 MB (59 B), 4x 99.3 MB, 6x 89.8 MB,
-  // at the same learning time, and AR frames at 3x no slower than at 2x (ar_render_bench).
+  // each model in fewer cells, and the reach keys reject the extra candidates cheaply; beyond 3x
+  // the index shrinks little more (bench/README.md).
   double grid_cell_m = 0;
   double tau_max = 0.95;  // a model whose intercept exceeds it (any channel) is saturated
   // Change detection (our addition; the paper's lambda -> 0.9999 forgets over ~10^4 samples):
@@ -144,9 +142,8 @@ class IlluminationLearner {
   uint64_t version_ = 0;
   uint64_t total_nonfinite_ = 0;
   std::vector<int32_t> slot_;  // per model, this frame: its sample count, then its fill position
-  // LearnFrame's other buffers, kept between frames: memory fresh from the OS every frame cost
-  // more than the work done in it (room_a: bucketing 2.5 -> 12.8 ms, once the ray-caster
-  // stopped freeing 22 MB a frame for the learner to reuse).
+  // LearnFrame's other buffers, kept between frames: memory fresh from the OS every frame costs
+  // more than the work done in it.
   struct FrameScratch;
   std::unique_ptr<FrameScratch> scratch_;
   ReachTest reach_;  // per model, the neighbour search's tests (lib/illum/reach_key.h)

@@ -3,8 +3,7 @@
 // centre relative to a fixed origin in float, the squared reach of its eps support (padded for
 // that rounding), the normal and the bandwidth. A candidate costs a 16-byte read for the reach
 // test, and the ~20% inside their reach take the weight test from the rest of the line, never
-// from the 184-byte record (room_a: that record read was a cache miss, a fifth of the
-// neighbour pass).
+// from the 184-byte record, whose read would be a cache miss.
 
 #include <cmath>
 

@@ -1,0 +1,3 @@
+#pragma once
+#include "lib/core/camera_calibration.h"
+#include "msgs/header.h"
