@@ -34,7 +34,10 @@ class Xvfb {
     }
     if (binary_.empty()) return;
     std::string screen = "1024x768x24";
-    std::vector<std::string> args = {binary_, display_, "-screen", "0", screen, "-nolisten", "tcp"};
+    // -noreset: an X server resets when its last client leaves, and refuses connections while it
+    // does; the readiness probe below is such a client, and the viewer connected mid-reset.
+    std::vector<std::string> args = {binary_, display_,    "-screen", "0",
+                                     screen,  "-nolisten", "tcp",     "-noreset"};
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
