@@ -5,7 +5,8 @@
 // learner copying what it then changes).
 // A learner publishes one message per frame it takes in (the lockstep contract); when it was asked
 // for fields only every so many frames, the others carry none (field null): the last field
-// published stands.
+// published stands. A consumer that needs only the final field (an offline renderer) should hold
+// no other: a held field makes the learner copy what it changes.
 
 #include <cstdint>
 #include <memory>
@@ -20,6 +21,9 @@ struct IlluminationSnapshot {
   Header header;  // stamp of the last frame learned from
   uint64_t version = 0;
   std::shared_ptr<const core::RadianceField> field;
+  // The learner's last field: its input has ended and it learns no more. Published once, after
+  // the last frame, whether or not the same field went out with it.
+  bool last = false;
 };
 
 }  // namespace relume::msgs

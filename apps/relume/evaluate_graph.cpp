@@ -58,6 +58,7 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
         {{"stats", name + "/stats"}, {"snapshot", name + "/snapshot"}, {"section", "sections"}});
   };
   const Fields learner_out = {{"snapshot", "adaptive/snapshot"},
+                              {"last", "adaptive/last"},
                               {"stats", "adaptive/stats"},
                               {"feedback", "adaptive/feedback"}};
   g->Node("illumination_learner", "adaptive", {{"feedback_every", "0"}, {"snapshot_every", every}},
@@ -67,6 +68,7 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
     g->Node("illumination_learner", "constant_bandwidth",
             {{"adaptive_bandwidth", "false"}, {"feedback_every", "0"}, {"snapshot_every", every}},
             {{"snapshot", "constant_bandwidth/snapshot"},
+             {"last", "constant_bandwidth/last"},
              {"stats", "constant_bandwidth/stats"},
              {"feedback", "constant_bandwidth/feedback"}});
     scored("constant_bandwidth", "baseline", {});
@@ -78,7 +80,9 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
     std::snprintf(metres, sizeof metres, "%.9g", mm / 1000);
     g->Node(
         "voxel_learner", name, {{"voxel_m", metres}},
-        {{"snapshot", std::string(name) + "/snapshot"}, {"stats", std::string(name) + "/stats"}});
+        {{"snapshot", std::string(name) + "/snapshot"},
+         {"last", std::string(name) + "/last"},
+         {"stats", std::string(name) + "/stats"}});
     scored(name, "baseline", {});
   }
 }
@@ -89,13 +93,15 @@ void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
   g->Node("eval_views", "views", {{"dataset", Q(o.dataset)}},
           {{"frame", "views/frame"}, {"pose", "views/pose"}});
   g->Node("virtual_scene_loader", "objects", {{"file", Q(objects)}}, {{"scene", "objects"}});
+  // The views are rendered once learning is over, with its last field only (a renderer that held
+  // earlier fields would make the learner copy what it changes, and time that).
   auto renderer = [&](const std::string& name, const std::string& views, Fields params) {
     params.insert(params.begin(), {"mesh", Q(mesh)});
     g->Node("ar_renderer", name, params,
             {{"scene", "objects"},
              {"frame", views + "/frame"},
              {"pose", views + "/pose"},
-             {"snapshot", "adaptive/snapshot"},
+             {"snapshot", "adaptive/last"},
              {"image", name + "/image"},
              {"render_stats", name + "/stats"},
              {"mask_M", name + "/mask_M"},

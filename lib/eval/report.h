@@ -51,6 +51,7 @@ struct EstimateRun {
   std::vector<CurvePoint> memory;           // at each learned frame (psnr unset)
   size_t frames_total = 0, frames_learned = 0;
   std::vector<double> ms;  // ray-cast + update, per learned frame
+  std::vector<double> raycast_ms, update_ms;  // its two parts
   size_t models = 0, bytes = 0;
 };
 

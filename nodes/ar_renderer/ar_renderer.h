@@ -7,8 +7,10 @@
 //     scene : VirtualScene  a new message places the objects anew
 //     frame : RgbdFrame  I_B
 //     pose : PoseStamped  paired with the frame by stamp
-//     snapshot : IlluminationSnapshot  the learned field; a frame is rendered with the last field
-//                                      of the first snapshot stamped at or after it
+//     snapshot : IlluminationSnapshot  the learned field; a frame is rendered with the field of
+//                                      the first snapshot stamped at or after it (or the newest
+//                                      one, for a backlog and at the end); fed from a learner's
+//                                      'last' port, it renders once learning is over
 //   outputs:
 //     image : ImageMsg  "ar", CV_8UC3, camera codes; I_B unchanged where nothing is traced (no
 //                       objects, lost pose, before start_seq)

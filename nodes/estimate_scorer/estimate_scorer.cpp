@@ -41,7 +41,12 @@ EstimateScorerNode::EstimateScorerNode(const graph::NodeConfig& config)
       "snapshot",
       [this](const auto& s) {
         last_ = s->header;
-        if (s->field) Score(*s->field);
+        // The last field is often the one published with the last frame, sent again.
+        if (s->field && !(scored_any_ && s->version == scored_version_)) {
+          Score(*s->field);
+          scored_any_ = true;
+          scored_version_ = s->version;
+        }
       },
       "fields to score", graph::QueuePolicy::Blocking(4));
 }
@@ -71,6 +76,8 @@ void EstimateScorerNode::OnStats(const msgs::LearningStats& s) {
   ++run_.frames_learned;
   const double ms = s.raycast_ms + s.learn_ms;
   run_.ms.push_back(ms);
+  run_.raycast_ms.push_back(s.raycast_ms);
+  run_.update_ms.push_back(s.learn_ms);
   cumulative_ms_ += ms;
   eval::CurvePoint m;
   m.frames = run_.frames_learned;

@@ -59,6 +59,8 @@ class EstimateScorerNode : public graph::Node {
   double cumulative_ms_ = 0;
   size_t models_ = 0, bytes_ = 0;
   msgs::Header last_;
+  bool scored_any_ = false;
+  uint64_t scored_version_ = 0;
   std::vector<cv::Mat> last_estimates_;  // per view, of the last field (with images only)
 };
 

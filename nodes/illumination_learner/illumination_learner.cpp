@@ -15,6 +15,8 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
     : Node(config),
       snapshot_out_(DeclareOutput<msgs::IlluminationSnapshot>(
           "snapshot", "learned radiance; a field every snapshot_every learned frames")),
+      last_out_(DeclareOutput<msgs::IlluminationSnapshot>(
+          "last", "the last field alone, once the input has ended")),
       feedback_out_(
           DeclareOutput<msgs::ImageMsg>("feedback", "Eq. 4 estimate at this frame's pixels")),
       stats_out_(DeclareOutput<msgs::LearningStats>("stats", "per-frame learning statistics")) {
@@ -120,10 +122,7 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
   msgs::IlluminationSnapshot snap;
   snap.header = s->header;
   snap.version = learner_->version();
-  if (due) {
-    snap.field = field;
-    published_version_ = snap.version;
-  }
+  if (due) snap.field = field;
   snapshot_out_.Publish(std::move(snap));
   if (feedback) PublishFeedback(*s, *field);
   stats_out_.Publish(std::move(st));
@@ -149,14 +148,14 @@ void IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
 }
 
 void IlluminationLearnerNode::OnEndOfStream() {
-  // The field after the last frame, unless it went out already.
-  if (learner_->version() != published_version_) {
-    msgs::IlluminationSnapshot snap;
-    snap.header = last_header_;
-    snap.version = learner_->version();
-    snap.field = learner_->Snapshot();
-    snapshot_out_.Publish(std::move(snap));
-  }
+  msgs::IlluminationSnapshot snap;
+  snap.header = last_header_;
+  snap.version = learner_->version();
+  snap.field = learner_->Snapshot();
+  snap.last = true;
+  auto last = std::make_shared<const msgs::IlluminationSnapshot>(std::move(snap));
+  snapshot_out_.Publish(last);
+  last_out_.Publish(last);
   if (!node_.save.empty()) illum::SaveModels(*learner_, learner_->grid_cell_m(), node_.save);
   std::cerr << "relume: " << Context() << ": learned " << frames_ << " frames (" << skipped_
             << " skipped), " << learner_->models() << " models, " << learner_->MemoryBytes() / 1e6

@@ -5,8 +5,11 @@
 //   inputs:
 //     samples : SurfaceSamples  [blocking(4)]  frames with status != ok are skipped
 //   outputs:
-//     snapshot : IlluminationSnapshot  one per input frame; a field every snapshot_every learned
-//                                      frames (the others null) and after the last one
+//     snapshot : IlluminationSnapshot  one per input frame, a field every snapshot_every learned
+//                                      frames (the others null); then the last field, marked last
+//     last : IlluminationSnapshot  the last field alone, once, after the input has ended: for
+//                                  consumers that need only the learned result (an offline
+//                                  renderer), so that they hold no field while learning goes on
 //     feedback : ImageMsg  "feedback": the Eq. 4 estimate at this frame's pixels, linear BGR
 //                          float, NaN where none; every feedback_every frames
 //     stats : LearningStats  one per input frame
@@ -65,11 +68,11 @@ class IlluminationLearnerNode : public graph::Node {
   illum::LearnerParams params_;
   IlluminationLearnerNodeParams node_;
   graph::OutputPort<msgs::IlluminationSnapshot>& snapshot_out_;
+  graph::OutputPort<msgs::IlluminationSnapshot>& last_out_;
   graph::OutputPort<msgs::ImageMsg>& feedback_out_;
   graph::OutputPort<msgs::LearningStats>& stats_out_;
   std::unique_ptr<illum::IlluminationLearner> learner_;
   uint64_t frames_ = 0, skipped_ = 0;
-  uint64_t published_version_ = 0;  // of the last field published
   msgs::Header last_header_;
   double total_ms_ = 0;
 };

@@ -11,6 +11,8 @@ VoxelLearnerNode::VoxelLearnerNode(const graph::NodeConfig& config)
     : Node(config),
       snapshot_out_(DeclareOutput<msgs::IlluminationSnapshot>(
           "snapshot", "the volume; a copy every snapshot_every learned frames")),
+      last_out_(DeclareOutput<msgs::IlluminationSnapshot>(
+          "last", "the volume alone, once the input has ended")),
       stats_out_(DeclareOutput<msgs::LearningStats>("stats", "per-frame statistics")) {
   params_.voxel_m = DeclareParam("voxel_m", params_.voxel_m, "m", "voxel edge");
   params_.snapshot_every = DeclareParam("snapshot_every", params_.snapshot_every, "frames",
@@ -47,19 +49,20 @@ void VoxelLearnerNode::OnSamples(const std::shared_ptr<const msgs::SurfaceSample
   if (params_.snapshot_every > 0 && st.learned &&
       frames_ % static_cast<uint64_t>(params_.snapshot_every) == 0) {
     snap.field = std::make_shared<const illum::VoxelVolume>(*volume_);
-    published_at_ = frames_;
   }
   snapshot_out_.Publish(std::move(snap));
   stats_out_.Publish(std::move(st));
 }
 
 void VoxelLearnerNode::OnEndOfStream() {
-  if (frames_ == published_at_ && frames_ > 0) return;
   msgs::IlluminationSnapshot snap;
+  snap.last = true;
   snap.header = last_header_;
   snap.version = frames_;
   snap.field = std::shared_ptr<const illum::VoxelVolume>(std::move(volume_));
-  snapshot_out_.Publish(std::move(snap));
+  auto last = std::make_shared<const msgs::IlluminationSnapshot>(std::move(snap));
+  snapshot_out_.Publish(last);
+  last_out_.Publish(last);
 }
 
 }  // namespace relume::nodes

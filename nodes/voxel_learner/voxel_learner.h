@@ -6,9 +6,10 @@
 //   inputs:
 //     samples : SurfaceSamples  [blocking(4)]  frames with status != ok are skipped
 //   outputs:
-//     snapshot : IlluminationSnapshot  one per input frame; a copy of the volume every
-//                                      snapshot_every learned frames (the others null), and the
-//                                      volume itself after the last frame
+//     snapshot : IlluminationSnapshot  one per input frame, a copy of the volume every
+//                                      snapshot_every learned frames (the others null); then the
+//                                      volume itself, marked last
+//     last : IlluminationSnapshot  the volume alone, once, after the input has ended
 //     stats : LearningStats  one per input frame
 //   parameters:
 //     voxel_m : double = 0.01 [m]  voxel edge
@@ -40,9 +41,10 @@ class VoxelLearnerNode : public graph::Node {
 
   VoxelLearnerNodeParams params_;
   graph::OutputPort<msgs::IlluminationSnapshot>& snapshot_out_;
+  graph::OutputPort<msgs::IlluminationSnapshot>& last_out_;
   graph::OutputPort<msgs::LearningStats>& stats_out_;
   std::unique_ptr<illum::VoxelVolume> volume_;
-  uint64_t frames_ = 0, published_at_ = 0;
+  uint64_t frames_ = 0;
   msgs::Header last_header_;
 };
 

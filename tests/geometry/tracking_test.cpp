@@ -439,7 +439,9 @@ TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
                                                               {"feedback_every", "5"},
                                                               {"pixel_stride", "2"}})));
   ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_EQ(r.stats[2].outputs[0].messages, 10u) << "one snapshot per frame";
+  EXPECT_EQ(r.stats[2].outputs[0].messages, 11u) << "one snapshot per frame, then the last field";
+  EXPECT_EQ(r.stats[2].outputs[1].port, "last");
+  EXPECT_EQ(r.stats[2].outputs[1].messages, 1u) << "the last field alone, once";
   EXPECT_TRUE(fs::exists(out / "feedback_0000.png"));
   EXPECT_TRUE(fs::exists(out / "feedback_0005.png"));
   illum::IlluminationLearner l;
