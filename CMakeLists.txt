@@ -113,6 +113,7 @@ target_link_libraries(relume_geometry PUBLIC relume_io
 
 # lib/illum: the local linear models and the voxel baseline.
 relume_layer(relume_illum
+  lib/illum/emitter_fit.cpp
   lib/illum/illumination_field.cpp
   lib/illum/illumination_learner.cpp
   lib/illum/local_model.cpp
@@ -122,7 +123,7 @@ relume_layer(relume_illum
   lib/illum/model_store.cpp
   lib/illum/rls.cpp
   lib/illum/voxel_volume.cpp)
-target_link_libraries(relume_illum PUBLIC relume_core PRIVATE TBB::tbb)
+target_link_libraries(relume_illum PUBLIC relume_geometry PRIVATE TBB::tbb Ceres::ceres)
 # The lockstep replay must agree to the bit with the one-model-at-a-time definition: no fused
 # multiply-adds (on a target with FMA, GCC would fuse some and not others). Its lane vectors
 # are wider than SSE2 registers, which only changes how they would be passed, never done here.
@@ -138,6 +139,7 @@ relume_layer(relume_render
   lib/render/denoiser.cpp
   lib/render/differential_renderer.cpp
   lib/render/distant_radiance.cpp
+  lib/render/emitter_sampler.cpp
   lib/render/hdr_fit.cpp
   lib/render/sim_path_tracer.cpp
   lib/render/sim_scene.cpp
@@ -174,6 +176,7 @@ set(RELUME_NODE_SOURCES
   nodes/ar_renderer/ar_renderer.cpp
   nodes/ar_scorer/ar_scorer.cpp
   nodes/dataset_replay/dataset_replay.cpp
+  nodes/emitter_fitter/emitter_fitter.cpp
   nodes/estimate_scorer/estimate_scorer.cpp
   nodes/eval_report/eval_report.cpp
   nodes/eval_views/eval_views.cpp

@@ -2,8 +2,11 @@
 // ArFrameStats: what rendering one AR frame did and cost, beside the frame itself.
 
 #include <cstdint>
+#include <memory>
 
 #include <Eigen/Core>
+
+#include "lib/core/emitter.h"
 
 #include "msgs/header.h"
 
@@ -31,6 +34,10 @@ struct ArFrameStats {
   double render_ms = 0, denoise_ms = 0, fit_ms = 0, total_ms = 0;
   uint64_t pixels = 0, pixels_traced = 0, rays = 0, missing_queries = 0, specular_events = 0;
   uint64_t distant_bytes = 0;  // what the distant radiance holds besides the field (envmap)
+  uint64_t shadow_rays = 0;    // towards emitters
+  // The emitters the frame was lit by; null where none. Their reflectances include the local
+  // surfaces'.
+  std::shared_ptr<const core::EmitterSet> emitters;
 };
 
 }  // namespace relume::msgs

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <memory>
 
+#include "lib/core/emitter.h"
 #include "lib/core/radiance_field.h"
 #include "msgs/header.h"
 
@@ -21,6 +22,9 @@ struct IlluminationSnapshot {
   Header header;  // stamp of the last frame learned from
   uint64_t version = 0;
   std::shared_ptr<const core::RadianceField> field;
+  // The emitters fitted to this field or an earlier one (emitter_fitter); null where none was
+  // fitted. An empty set means: fitted, and none found.
+  std::shared_ptr<const core::EmitterSet> emitters;
   // The learner's last field: its input has ended and it learns no more. Published once, after
   // the last frame, whether or not the same field went out with it.
   bool last = false;

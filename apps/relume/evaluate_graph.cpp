@@ -93,6 +93,8 @@ void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
   g->Node("eval_views", "views", {{"dataset", Q(o.dataset)}},
           {{"frame", "views/frame"}, {"pose", "views/pose"}});
   g->Node("virtual_scene_loader", "objects", {{"file", Q(objects)}}, {{"scene", "objects"}});
+  g->Node("emitter_fitter", "emitters", {{"mesh", Q(mesh)}},
+          {{"snapshot", "adaptive/last"}, {"lit", "adaptive/lit"}});
   // The views are rendered once learning is over, with its last field only (a renderer that held
   // earlier fields would make the learner copy what it changes, and time that).
   auto renderer = [&](const std::string& name, const std::string& views, Fields params) {
@@ -101,7 +103,7 @@ void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
             {{"scene", "objects"},
              {"frame", views + "/frame"},
              {"pose", views + "/pose"},
-             {"snapshot", "adaptive/last"},
+             {"snapshot", "adaptive/lit"},
              {"image", name + "/image"},
              {"render_stats", name + "/stats"},
              {"mask_M", name + "/mask_M"},

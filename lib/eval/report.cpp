@@ -146,6 +146,8 @@ json ToSection(const ArRun& run) {
             {"denoise", run.denoise},
             {"bytes", run.bytes}};
   if (run.hdr) j["hdr"] = *run.hdr;
+  if (run.emitters) j["emitters"] = *run.emitters;
+  j["shadow_rays"] = run.shadow_rays;
   if (!run.note.empty()) j["note"] = run.note;
   return j;
 }
@@ -157,6 +159,29 @@ json HdrFitJson(const render::HdrFitResult& f) {
           {"saturated_models", f.saturated_models},
           {"pixels", f.observations},
           {"ms", f.ms}};
+}
+
+json EmittersJson(const core::EmitterSet& set) {
+  auto v3 = [](const Eigen::Vector3f& v) { return json::array({Num(v.x()), Num(v.y()), Num(v.z())}); };
+  json list = json::array();
+  for (const core::Emitter& e : set.emitters) {
+    list.push_back({{"area_m2", e.area_m2},
+                    {"centroid_m", v3(e.centroid_world)},
+                    {"normal", v3(e.normal_world)},
+                    {"radiance_rgb", v3(e.radiance_rgb)},
+                    {"radiance_lower_rgb", v3(e.radiance_lower_rgb)},
+                    {"identified", e.identified},
+                    {"relative_uncertainty", Num(e.relative_uncertainty)},
+                    {"max_irradiance_share", e.max_irradiance_share},
+                    {"saturated_models", e.saturated_models},
+                    {"triangles", e.triangles.size()},
+                    {"why", e.why}});
+  }
+  return {{"fit_ms", set.fit_ms},
+          {"points", set.points},
+          {"median_rho", v3(set.median_rho)},
+          {"rms_relative_residual", set.rms_relative_residual},
+          {"emitters", list}};
 }
 
 json AssembleReport(const std::vector<json>& unordered, const json& info) {
@@ -278,8 +303,10 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
                    {"denoise", (*ar)["denoise"]},
                    {"spp_curve", spp_curve}};
     r["ar"] = {{"psnr_changed_mean", (*ar)["psnr_changed_mean"]},
-               {"psnr_all_mean", (*ar)["psnr_all_mean"]}};
+               {"psnr_all_mean", (*ar)["psnr_all_mean"]},
+               {"shadow_rays", (*ar)["shadow_rays"]}};
     if (ar->contains("hdr")) r["hdr"] = (*ar)["hdr"];
+    if (ar->contains("emitters")) r["emitters"] = (*ar)["emitters"];
   }
   r["views"] = views;
   r["baselines"] = baselines;

@@ -14,7 +14,8 @@
 //   render    {ms_per_frame_median, ms_per_frame_p90, first_frame_ms, spp, denoise, spp_curve}
 //             (with AR); spp_curve points {spp, denoise, ms, psnr_changed, psnr_all} are the
 //             sweep renderers' means over the views
-//   ar        {psnr_changed_mean, psnr_all_mean}; hdr (the fit, with AR); ar_left_out (without)
+//   ar        {psnr_changed_mean, psnr_all_mean, shadow_rays}; hdr (the fit, when there are no
+//             emitters); emitters (EmittersJson, when some saturated); ar_left_out (no AR)
 //   baselines [{name, kind (estimate | ar), psnr_mean, bytes, ms_per_frame_median, ...}]
 // Timings are ray-cast plus update per learned frame for estimators, and the AR renderer's own
 // frame time (HDR fit excluded) for renderers, over the frames after its first (which pays the
@@ -27,6 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "lib/core/emitter.h"
 #include "lib/eval/scoring.h"
 #include "lib/render/hdr_fit.h"
 
@@ -70,7 +72,9 @@ struct ArRun {
   std::vector<ArViewResult> views;
   int spp = 0;
   bool denoise = false;
-  std::optional<nlohmann::json> hdr;  // HdrFitJson of the renderer's fit
+  std::optional<nlohmann::json> hdr;       // HdrFitJson of the renderer's fit
+  std::optional<nlohmann::json> emitters;  // EmittersJson of what lit its frames
+  uint64_t shadow_rays = 0;                // over all its frames
   size_t bytes = 0;                   // what the renderer holds besides the field (envmap)
   std::string note;                   // e.g. the environment map's capture point
 };
@@ -80,6 +84,10 @@ nlohmann::json ToSection(const ArRun& run);
 
 // The fit as it is reported everywhere (report.json, ar_summary.json).
 nlohmann::json HdrFitJson(const render::HdrFitResult& fit);
+// The emitters, likewise: {fit_ms, points, median_rho, emitters: [{area_m2, centroid_m,
+// normal, radiance_rgb, radiance_lower_rgb, identified, relative_uncertainty,
+// max_irradiance_share, saturated_models, triangles, why}]}.
+nlohmann::json EmittersJson(const core::EmitterSet& set);
 
 // The report from every section; `info` carries dataset, tracker and pixel_stride, and
 // ar_left_out when the sequence has no AR part. Throws std::invalid_argument without exactly one

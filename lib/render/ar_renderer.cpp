@@ -35,9 +35,19 @@ void ArRenderer::Place(const std::vector<core::VirtualObject>& objects) {
   envmap_.reset();
 }
 
+void ArRenderer::SetEmitters(std::shared_ptr<const core::EmitterSet> set) {
+  if (emitters_ && set && emitters_->shared_set() == set) return;
+  if (!emitters_ && (!set || set->empty())) return;
+  emitters_ = set && !set->empty() ? std::make_unique<EmitterSampler>(*room_, set) : nullptr;
+  // The light changed: what the history holds was lit by the old one.
+  temporal_.Reset();
+  envmap_.reset();
+}
+
 HdrCompensation ArRenderer::hdr() const {
   HdrCompensation h;
   h.tau_max = params_.fit.tau_max;
+  if (emitters_ && !emitters_->empty()) return h;  // the emitters stand in for alpha_loss
   if (fit_ && fit_->alpha_identified) {
     h.enabled = true;
     h.alpha_loss = fit_->alpha_loss;
@@ -108,7 +118,7 @@ const EnvironmentMap& ArRenderer::CurrentEnvironmentMap(
       centre = box.center();
     }
     envmap_ = EnvironmentMap::Capture(scene_->room(), FieldRadiance(field, h), centre,
-                                      params_.envmap_width);
+                                      params_.envmap_width, emitters_.get());
     envmap_field_ = field;
     envmap_hdr_ = h;
   }
@@ -137,9 +147,14 @@ ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCal
   }
   RenderParams rp = params_.render;
   rp.frame = frame_index;
-  FitIfDue(background_bgr8, world_from_camera, *field, frame_index, &out);
+  // With emitters the emitter fit has the local reflectance, and their radiance replaces the HDR
+  // compensation; without, the local pixels give rho (and alpha_loss where models saturate).
+  const bool lit = emitters_ && !emitters_->empty();
+  if (!lit) FitIfDue(background_bgr8, world_from_camera, *field, frame_index, &out);
   if (params_.rho_fixed) {
     rp.rho = *params_.rho_fixed;
+  } else if (lit) {
+    rp.rho = emitters_->set().median_rho;
   } else if (fit_) {
     rp.rho = fit_->rho;
   }
@@ -150,19 +165,24 @@ ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCal
                   ? static_cast<const DistantRadiance*>(&CurrentEnvironmentMap(field))
                   : &from_field;
   }
-  out.diff = RenderDifferential(*scene_, *distant, *rays_, world_from_camera, rp);
+  // An environment map holds the emitters' light in its texels: no light is sampled beside it.
+  const bool sample_lights = lit && distant == &from_field;
+  out.diff = RenderDifferential(*scene_, *distant, *rays_, world_from_camera, rp,
+                                sample_lights ? emitters_.get() : nullptr);
   out.render_ms = out.diff.stats.ms;
   out.traced = true;
   const auto td = std::chrono::steady_clock::now();
   out.added_filtered = out.diff.added;
+  cv::Mat variance = out.diff.variance;
   if (params_.temporal) {
     out.added_filtered = temporal_.Accumulate(out.added_filtered, out.diff, calib.intrinsics,
-                                              world_from_camera, max_view_change_deg_);
+                                              world_from_camera, max_view_change_deg_, &variance);
   }
   if (params_.denoise) {
     ATrousParams atrous = params_.atrous;
-    atrous.focal_px = static_cast<float>(0.5 * (calib.intrinsics.fx + calib.intrinsics.fy));
-    out.added_filtered = ATrousFilter(out.added_filtered, out.diff, atrous, skip_filter_);
+    atrous.focal_px = static_cast<float>(core::MeanFocalPx(calib.intrinsics));
+    out.added_filtered =
+        ATrousFilter(out.added_filtered, out.diff, atrous, skip_filter_, &variance);
   }
   out.denoise_ms = Ms(td);
   out.composite_bgr8 =

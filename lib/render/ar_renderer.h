@@ -22,6 +22,7 @@
 #include "lib/render/denoiser.h"
 #include "lib/render/differential_renderer.h"
 #include "lib/render/distant_radiance.h"
+#include "lib/render/emitter_sampler.h"
 #include "lib/render/hdr_fit.h"
 
 namespace relume::render {
@@ -70,6 +71,10 @@ class ArRenderer {
   ArRenderer(std::shared_ptr<const core::TriangleMesh> room_world, ArRendererParams params);
 
   void Place(const std::vector<core::VirtualObject>& objects);
+  // The emitters (from the emitter fit) to sample, and whose radiance stands in for the HDR
+  // compensation; null or empty: none. A new set drops the temporal history.
+  void SetEmitters(std::shared_ptr<const core::EmitterSet> set);
+  const EmitterSampler* emitters() const { return emitters_.get(); }
   // distant_override, when given, replaces what params().distant says paths see at distant hits;
   // the HDR fit always uses the field.
   ArFrame Render(const cv::Mat& background_bgr8, const core::CameraCalibration& calibration,
@@ -97,6 +102,7 @@ class ArRenderer {
   std::vector<bool> skip_filter_;           // mirrors
   std::vector<float> max_view_change_deg_;  // per object, for the temporal filter
   std::optional<HdrFitResult> fit_;
+  std::unique_ptr<EmitterSampler> emitters_;
   uint64_t next_fit_frame_ = 0;  // after a fit found no local pixel, wait before trying again
   TemporalAccumulator temporal_;
   // The field and HDR compensation the environment map was captured from.

@@ -94,8 +94,13 @@ SurfaceHit ArScene::Read(const geometry::Ray& ray, const geometry::Hit& h) const
     s.Ns = ns.dot(s.Ng) < 0 ? -ns : ns;
   } else {
     s.Ns = s.Ng;
+    s.triangle = static_cast<int>(h.prim_id);
   }
   return s;
+}
+
+bool ArScene::Occluded(const geometry::Ray& ray, bool with_virtual) const {
+  return (with_virtual ? *combined_ : *room_).Occluded(ray);
 }
 
 SurfaceHit ArScene::Trace(const geometry::Ray& ray, bool with_virtual) const {

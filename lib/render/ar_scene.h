@@ -27,6 +27,7 @@ struct SurfaceHit {
   Eigen::Vector3f Ng;  // geometric normal, facing the incoming ray
   Eigen::Vector3f Ns;  // shading normal, same hemisphere as Ng
   int object = -1;     // index of the virtual object; -1 for the real room
+  int triangle = -1;   // the room mesh's triangle, for a room hit
   bool is_virtual() const { return object >= 0; }
 };
 
@@ -38,6 +39,8 @@ class ArScene {
 
   // Closest hit, in the room with the objects (with_virtual) or in the room alone.
   SurfaceHit Trace(const geometry::Ray& ray, bool with_virtual) const;
+  // Anything between ray.t_near and ray.t_far, in the same two rooms.
+  bool Occluded(const geometry::Ray& ray, bool with_virtual) const;
   bool IsLocal(const Eigen::Vector3f& x_world) const {
     return has_virtual() && local_box_.contains(x_world);
   }

@@ -19,22 +19,23 @@ float Lum(const cv::Vec3f& c) {
 }  // namespace
 
 cv::Mat ATrousFilter(const cv::Mat& signal, const DifferentialImage& g, const ATrousParams& p,
-                     const std::vector<bool>& skip_object) {
+                     const std::vector<bool>& skip_object, const cv::Mat* variance) {
   CV_Assert(signal.type() == CV_32FC3);
   const int w = signal.cols, h = signal.rows;
   auto skipped = [&](int v, int u) {
     const int id = g.object_id.at<int32_t>(v, u);
     return id >= 0 && id < static_cast<int>(skip_object.size()) && skip_object[id];
   };
-  // Colour stop from the noise itself (as SVGF does where it has no history): the standard
-  // deviation of luminance over each pixel's 5x5 neighbourhood of the same surface.
-  cv::Mat sigma_c(h, w, CV_32FC1, cv::Scalar(0));
+  // The noise's variance per pixel: its samples' spread, averaged over the 5x5 neighbourhood of
+  // the same surface (two samples alone say little), or, where that is unknown, the spread of
+  // the signal itself over that neighbourhood.
+  cv::Mat var(h, w, CV_32FC1, cv::Scalar(0));
   tbb::parallel_for(0, h, [&](int v) {
     for (int u = 0; u < w; ++u) {
       if (!Active(g, v, u)) continue;
       const int id = g.object_id.at<int32_t>(v, u);
-      double s1 = 0, s2 = 0;
-      int n = 0;
+      double s1 = 0, s2 = 0, known = 0;
+      int n = 0, nk = 0;
       for (int j = -2; j <= 2; ++j) {
         for (int i = -2; i <= 2; ++i) {
           const int vv = v + j, uu = u + i;
@@ -46,14 +47,17 @@ cv::Mat ATrousFilter(const cv::Mat& signal, const DifferentialImage& g, const AT
           s1 += l;
           s2 += l * l;
           ++n;
+          const float vq = variance ? variance->at<float>(vv, uu) : -1.0f;
+          if (vq >= 0) known += vq, ++nk;
         }
       }
-      const double var = n > 1 ? std::max(0.0, (s2 - s1 * s1 / n) / (n - 1)) : 0.0;
-      sigma_c.at<float>(v, u) = static_cast<float>(p.sigma_color * std::sqrt(var)) + 1e-6f;
+      var.at<float>(v, u) = static_cast<float>(
+          nk > 0 ? known / nk : (n > 1 ? std::max(0.0, (s2 - s1 * s1 / n) / (n - 1)) : 0.0));
     }
   });
   static const float kB3[5] = {1.0f / 16, 1.0f / 4, 3.0f / 8, 1.0f / 4, 1.0f / 16};
   cv::Mat cur = signal.clone(), next = signal.clone();
+  cv::Mat var_next = var.clone();
   for (int it = 0; it < p.iterations; ++it) {
     const int step = 1 << it;
     tbb::parallel_for(0, h, [&](int v) {
@@ -63,12 +67,12 @@ cv::Mat ATrousFilter(const cv::Mat& signal, const DifferentialImage& g, const AT
         const cv::Vec3f np = g.normal_world.at<cv::Vec3f>(v, u);
         const cv::Vec3f xp = g.position_world.at<cv::Vec3f>(v, u);
         const int idp = g.object_id.at<int32_t>(v, u);
-        const float sc = sigma_c.at<float>(v, u);
+        const float sc = p.sigma_color * std::sqrt(var.at<float>(v, u)) + 1e-6f;
         // Expected spacing of taps on a surface facing the camera: step pixels at this depth.
         const float spacing =
             std::max(1e-6f, step * g.depth_m.at<float>(v, u) / p.focal_px) * p.sigma_position;
         cv::Vec3f acc(0, 0, 0);
-        float wsum = 0;
+        float wsum = 0, vsum = 0;
         for (int j = -2; j <= 2; ++j) {
           const int vv = v + j * step;
           if (vv < 0 || vv >= h) continue;
@@ -88,12 +92,16 @@ cv::Mat ATrousFilter(const cv::Mat& signal, const DifferentialImage& g, const AT
                          (i || j ? dist * dist : 0.0f));
             acc += wgt * cq;
             wsum += wgt;
+            vsum += wgt * wgt * var.at<float>(vv, uu);
           }
         }
         next.at<cv::Vec3f>(v, u) = wsum > 0 ? acc / wsum : cp;
+        // What is left of the noise after this pass: the next, coarser one stops at less.
+        var_next.at<float>(v, u) = wsum > 0 ? vsum / (wsum * wsum) : var.at<float>(v, u);
       }
     });
     std::swap(cur, next);
+    std::swap(var, var_next);
   }
   return cur;
 }
@@ -101,9 +109,11 @@ cv::Mat ATrousFilter(const cv::Mat& signal, const DifferentialImage& g, const AT
 cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const DifferentialImage& g,
                                         const core::CameraIntrinsics& K,
                                         const Eigen::Isometry3d& world_from_camera,
-                                        const std::vector<float>& max_view_change_deg) {
+                                        const std::vector<float>& max_view_change_deg,
+                                        cv::Mat* variance) {
   const int w = signal.cols, h = signal.rows;
   cv::Mat out = signal.clone();
+  cv::Mat out_var = g.variance.empty() ? cv::Mat(h, w, CV_32FC1, cv::Scalar(-1)) : g.variance.clone();
   cv::Mat len(h, w, CV_32FC1, cv::Scalar(1));
   size_t active = 0, reused = 0;
   if (!history_.empty() && history_.size() == signal.size()) {
@@ -155,6 +165,9 @@ cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const Differentia
         const float alpha = std::max(params_.alpha_min, 1.0f / l);
         out.at<cv::Vec3f>(v, u) =
             alpha * signal.at<cv::Vec3f>(v, u) + (1.0f - alpha) * history_.at<cv::Vec3f>(qv, qu);
+        const float vs = out_var.at<float>(v, u), vh = history_var_.at<float>(qv, qu);
+        out_var.at<float>(v, u) =
+            vs >= 0 && vh >= 0 ? alpha * alpha * vs + (1 - alpha) * (1 - alpha) * vh : -1.0f;
         len.at<float>(v, u) = l;
         ++reused;
       }
@@ -163,6 +176,8 @@ cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const Differentia
   last_reuse_ = active ? static_cast<double>(reused) / static_cast<double>(active) : 0.0;
   history_ = out.clone();
   history_len_ = len;
+  history_var_ = out_var.clone();
+  if (variance) *variance = out_var;
   depth_ = g.depth_m.clone();
   normal_ = g.normal_world.clone();
   object_ = g.object_id.clone();

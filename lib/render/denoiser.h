@@ -19,15 +19,21 @@ namespace relume::render {
 
 struct ATrousParams {
   int iterations = 5;
-  float sigma_color = 8.0f;     // colour stop, in local standard deviations of the noise
+  // Colour stop, in standard deviations of each pixel's noise: from the spread of its samples
+  // where the variance is given (as SVGF does, the variance is filtered along with the signal,
+  // so later passes stop at less), else from the spread over its 5x5 neighbourhood, which also
+  // holds real structure and so smooths more.
+  float sigma_color = 4.0f;
   float sigma_normal = 0.3f;    // on |n_p - n_q|
   float sigma_position = 4.0f;  // in tap spacings: step pixels at the pixel's depth
   float focal_px = 500.0f;      // the camera's, to turn pixels into metres
 };
 
-// skip[k] = true leaves the pixels of object k unfiltered.
+// skip[k] = true leaves the pixels of object k unfiltered. variance (CV_32FC1, the signal's
+// luminance variance per pixel, negative where unknown) may be null.
 cv::Mat ATrousFilter(const cv::Mat& signal_bgr, const DifferentialImage& guides,
-                     const ATrousParams& params, const std::vector<bool>& skip_object = {});
+                     const ATrousParams& params, const std::vector<bool>& skip_object = {},
+                     const cv::Mat* variance = nullptr);
 
 struct TemporalParams {
   float alpha_min = 0.2f;  // weight of the new frame once the history is long
@@ -47,17 +53,20 @@ class TemporalAccumulator {
   // history is reused only while the direction it is seen from has turned by at most
   // max_view_change_deg[k] (180: always, as for diffuse objects; 0: never, as for mirrors);
   // objects past the list's end, and the room, are tested for depth and normal alone.
+  // The variance of what it returns goes to *variance when given: the blend's, from the new
+  // frame's (guides.variance) and the history's.
   cv::Mat Accumulate(const cv::Mat& signal_bgr, const DifferentialImage& guides,
                      const core::CameraIntrinsics& intrinsics,
                      const Eigen::Isometry3d& world_from_camera,
-                     const std::vector<float>& max_view_change_deg = {});
+                     const std::vector<float>& max_view_change_deg = {},
+                     cv::Mat* variance = nullptr);
   void Reset() { history_ = cv::Mat(); }
   // Fraction of filtered pixels that reused history in the last call.
   double last_reuse() const { return last_reuse_; }
 
  private:
   TemporalParams params_;
-  cv::Mat history_, history_len_, depth_, normal_, object_;
+  cv::Mat history_, history_len_, history_var_, depth_, normal_, object_;
   Eigen::Isometry3d camera_from_world_prev_;
   double last_reuse_ = 0;
 };

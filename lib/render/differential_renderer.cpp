@@ -5,6 +5,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "lib/render/bsdf.h"
 #include "lib/render/sampling.h"
 
 namespace relume::render {
@@ -13,13 +14,49 @@ namespace {
 constexpr float kOffset = 1e-4f;
 
 struct Counters {
-  uint64_t rays = 0, specular = 0, divergent = 0, queries = 0, missing = 0, escaped = 0;
+  uint64_t rays = 0, shadow_rays = 0, specular = 0, divergent = 0, queries = 0, missing = 0,
+           escaped = 0;
+};
+
+// Random-number dimensions of a vertex's light sample, apart from the BSDF's so that the numbers
+// of a scene without emitters do not change.
+inline uint32_t LightDim(int depth, uint32_t k) {
+  return 0x10000u + static_cast<uint32_t>(depth) * 3u + k;
+}
+
+float PowerHeuristic(float a, float b) {
+  const float a2 = a * a, b2 = b * b;
+  return a2 + b2 > 0 ? a2 / (a2 + b2) : 0.0f;
+}
+
+// A BSDF at a path vertex: a virtual object's material, or a local real surface (Lambertian
+// with rho).
+struct Shading {
+  const core::Material* material = nullptr;  // null: Lambertian with rho
+  Eigen::Vector3f rho = Eigen::Vector3f::Zero();
+  ShadingFrame frame;
+  Eigen::Vector3f wo;  // local
+
+  bool Delta() const { return material && material->type == core::MaterialType::kMirror; }
+  Eigen::Vector3f F(const Eigen::Vector3f& wi_local) const {
+    if (material) return EvalBsdf(*material, wo, wi_local);
+    return wi_local.z() > 0 ? Eigen::Vector3f(rho / static_cast<float>(M_PI))
+                            : Eigen::Vector3f::Zero();
+  }
+  float Pdf(const Eigen::Vector3f& wi_local) const {
+    if (material) return PdfBsdf(*material, wo, wi_local);
+    return wi_local.z() > 0 ? wi_local.z() / static_cast<float>(M_PI) : 0.0f;
+  }
 };
 
 class Tracer {
  public:
-  Tracer(const ArScene& scene, const DistantRadiance& distant, const RenderParams& p)
-      : scene_(scene), distant_(distant), p_(p) {}
+  Tracer(const ArScene& scene, const DistantRadiance& distant, const RenderParams& p,
+         const EmitterSampler* emitters)
+      : scene_(scene),
+        distant_(distant),
+        p_(p),
+        emitters_(emitters && !emitters->empty() ? emitters : nullptr) {}
 
   SurfaceHit Cast(const Eigen::Vector3f& x, const Eigen::Vector3f& n, const Eigen::Vector3f& d,
                   bool with_virtual, Counters* c) const {
@@ -42,35 +79,48 @@ class Tracer {
   }
 
   // Radiance arriving back along d from hit, tracing in one of the two rooms from path vertex
-  // `depth` on.
+  // `depth` on. pdf_d is the density the previous vertex's BSDF chose d with (0 where no light
+  // was sampled there: the camera, a mirror), for multiple importance sampling at an emitter.
   Eigen::Vector3f Radiance(SurfaceHit hit, Eigen::Vector3f d, int depth, bool with_virtual,
-                           const SampleStream& rng, Counters* c) const {
+                           float pdf_d, const SampleStream& rng, Counters* c) const {
     Eigen::Vector3f throughput = Eigen::Vector3f::Ones();
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
     bool after_specular = false;
     for (;; ++depth) {
       if (!hit.valid) {
         ++c->escaped;
-        return Eigen::Vector3f::Zero();
+        return sum;
       }
+      Eigen::Vector3f Le;
+      if (EmitterHit(hit, d, pdf_d, &Le)) return sum + throughput.cwiseProduct(Le);
       if (!hit.is_virtual() &&
           (!scene_.IsLocal(hit.x_world) || depth >= p_.max_depth || after_specular)) {
         // Distant, or the last vertex: the learned field knows the room's radiance there. So it
         // does for a local surface seen in a mirror or a glossy lobe: tracing on from there would
         // put a diffuse bounce's noise into a sharp reflection, which the denoiser must leave
-        // alone; the objects' own shadows in their reflections are what this gives up.
+        // alone. What the objects take from that surface's direct light (their shadow in the
+        // reflection) is subtracted by a light sample instead.
         Eigen::Vector3f L;
-        if (Query(hit, d, c, &L)) return throughput.cwiseProduct(L);
+        if (Query(hit, d, c, &L)) {
+          if (with_virtual && scene_.IsLocal(hit.x_world)) {
+            L += BlockedDirect(hit, d, depth, rng, c);
+            L = L.cwiseMax(0.0f);
+          }
+          return sum + throughput.cwiseProduct(L);
+        }
         // Where it does not (a spot the camera never saw), the surface is taken as Lambertian
         // with the local rho and the path looks further, rather than reading black.
-        if (depth >= p_.max_depth) return Eigen::Vector3f::Zero();
+        if (depth >= p_.max_depth) return sum;
       }
-      if (depth >= p_.max_depth) return Eigen::Vector3f::Zero();
+      if (depth >= p_.max_depth) return sum;
+      const Shading sh = ShadingAt(hit, d);
+      if (!sh.Delta()) {
+        sum += throughput.cwiseProduct(Direct(hit, sh, depth, with_virtual, rng, c));
+      }
       Eigen::Vector3f wi_world, weight;
-      if (!Scatter(hit, d, depth, rng, c, &wi_world, &weight, &after_specular)) {
-        return Eigen::Vector3f::Zero();
-      }
+      if (!Scatter(hit, sh, depth, rng, c, &wi_world, &weight, &after_specular, &pdf_d)) return sum;
       throughput = throughput.cwiseProduct(weight);
-      if (throughput.maxCoeff() <= 0) return Eigen::Vector3f::Zero();
+      if (throughput.maxCoeff() <= 0) return sum;
       d = wi_world;
       hit = Cast(hit.x_world, hit.Ng, d, with_virtual, c);
     }
@@ -80,51 +130,158 @@ class Tracer {
   Eigen::Vector3f Delta(SurfaceHit hit, Eigen::Vector3f d, const SampleStream& rng,
                         Counters* c) const {
     Eigen::Vector3f throughput = Eigen::Vector3f::Ones();
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
     for (int depth = 0; depth < p_.max_depth; ++depth) {
+      const Shading sh = ShadingAt(hit, d);
+      // The objects' shadow: the light sample both rooms draw, which only the room with the
+      // objects may find blocked.
+      sum += throughput.cwiseProduct(DirectDifference(hit, sh, depth, rng, c));
       Eigen::Vector3f wi, weight;
       bool specular = false;
-      if (!Scatter(hit, d, depth, rng, c, &wi, &weight, &specular)) return Eigen::Vector3f::Zero();
+      float pdf = 0;
+      if (!Scatter(hit, sh, depth, rng, c, &wi, &weight, &specular, &pdf)) return sum;
       throughput = throughput.cwiseProduct(weight);
-      if (throughput.maxCoeff() <= 0) return Eigen::Vector3f::Zero();
+      if (throughput.maxCoeff() <= 0) return sum;
       const SurfaceHit with = Cast(hit.x_world, hit.Ng, wi, true, c);
-      if (!with.valid) return Eigen::Vector3f::Zero();
+      if (!with.valid) return sum;
       if (with.is_virtual()) {
         ++c->divergent;
         const SurfaceHit without = Cast(hit.x_world, hit.Ng, wi, false, c);
-        return throughput.cwiseProduct(Radiance(with, wi, depth + 1, true, rng, c) -
-                                       Radiance(without, wi, depth + 1, false, rng, c));
+        return sum + throughput.cwiseProduct(Radiance(with, wi, depth + 1, true, pdf, rng, c) -
+                                             Radiance(without, wi, depth + 1, false, pdf, rng, c));
       }
-      if (!scene_.IsLocal(with.x_world)) return Eigen::Vector3f::Zero();
+      if (!scene_.IsLocal(with.x_world)) return sum;
       hit = with;
       d = wi;
     }
-    return Eigen::Vector3f::Zero();  // both rooms query the same field at the same point
+    return sum;  // both rooms query the same field at the same point
   }
 
  private:
-  bool Scatter(const SurfaceHit& hit, const Eigen::Vector3f& d, int depth, const SampleStream& rng,
-               Counters* c, Eigen::Vector3f* wi_world, Eigen::Vector3f* weight,
-               bool* specular) const {
+  Eigen::Vector3f LocalRho(const SurfaceHit& hit) const {
+    return emitters_ ? emitters_->Rho(hit.triangle, p_.rho) : p_.rho;
+  }
+
+  Shading ShadingAt(const SurfaceHit& hit, const Eigen::Vector3f& d) const {
     // Interpolated normals can face away from the viewer near silhouettes: there, shade with the
     // geometric normal instead.
     const Eigen::Vector3f& n = hit.Ns.dot(-d) > 1e-4f ? hit.Ns : hit.Ng;
-    const ShadingFrame frame(n);
-    const Eigen::Vector3f wo = frame.ToLocal(-d);
+    Shading sh{nullptr, Eigen::Vector3f::Zero(), ShadingFrame(n), Eigen::Vector3f::Zero()};
+    sh.wo = sh.frame.ToLocal(-d);
+    if (hit.is_virtual()) {
+      sh.material = &scene_.material(hit.object);
+    } else {
+      sh.rho = LocalRho(hit);
+    }
+    return sh;
+  }
+
+  // An emitter met along d: its radiance, weighted against the light sample of the vertex d left
+  // (power heuristic), or whole where that vertex sampled no light.
+  bool EmitterHit(const SurfaceHit& hit, const Eigen::Vector3f& d, float pdf_d,
+                  Eigen::Vector3f* Le) const {
+    if (!emitters_ || hit.is_virtual()) return false;
+    float pdf_area = 0;
+    if (!emitters_->Emits(hit.triangle, d, Le, &pdf_area)) return false;
+    if (pdf_d > 0) {
+      const float cos_e = std::abs(hit.Ng.dot(d));
+      const float pdf_light = pdf_area * hit.t * hit.t / std::max(1e-6f, cos_e);
+      *Le *= PowerHeuristic(pdf_d, pdf_light);
+    }
+    return true;
+  }
+
+  struct LightSample {
+    bool ok = false;
+    geometry::Ray shadow;
+    Eigen::Vector3f contribution = Eigen::Vector3f::Zero();  // f L G / pdf, unweighted
+    float pdf_solid_angle = 0;
+    Eigen::Vector3f wi_local = Eigen::Vector3f::Zero();
+  };
+
+  LightSample DrawLight(const SurfaceHit& hit, const Shading& sh, int depth,
+                        const SampleStream& rng) const {
+    LightSample ls;
+    const EmitterSampler::Sample e =
+        emitters_->Draw(rng.Get(LightDim(depth, 0)), rng.Get(LightDim(depth, 1)),
+                        rng.Get(LightDim(depth, 2)));
+    const Eigen::Vector3f to = e.y - hit.x_world;
+    const float r2 = to.squaredNorm(), r = std::sqrt(r2);
+    if (!(r > 1e-5f)) return ls;
+    const Eigen::Vector3f wi = to / r;
+    const float cos_e = -e.n.dot(wi);
+    if (!(cos_e > 0) || wi.dot(hit.Ng) <= 0) return ls;
+    ls.wi_local = sh.frame.ToLocal(wi);
+    const Eigen::Vector3f f = sh.F(ls.wi_local);
+    const float cos_x = std::abs(ls.wi_local.z());
+    if (f.maxCoeff() <= 0 || !(cos_x > 0)) return ls;
+    ls.pdf_solid_angle = e.pdf_area * r2 / cos_e;
+    ls.contribution = f.cwiseProduct(e.L) * (cos_x / ls.pdf_solid_angle);
+    ls.shadow = geometry::Ray{hit.x_world + kOffset * hit.Ng, wi, 0.0f, r * (1 - 1e-3f)};
+    ls.ok = true;
+    return ls;
+  }
+
+  // Next-event estimation at a vertex, weighted against its BSDF sample.
+  Eigen::Vector3f Direct(const SurfaceHit& hit, const Shading& sh, int depth, bool with_virtual,
+                         const SampleStream& rng, Counters* c) const {
+    if (!emitters_) return Eigen::Vector3f::Zero();
+    const LightSample ls = DrawLight(hit, sh, depth, rng);
+    if (!ls.ok) return Eigen::Vector3f::Zero();
+    ++c->shadow_rays;
+    if (scene_.Occluded(ls.shadow, with_virtual)) return Eigen::Vector3f::Zero();
+    return ls.contribution * PowerHeuristic(ls.pdf_solid_angle, sh.Pdf(ls.wi_local));
+  }
+
+  // The same light sample in both rooms: minus what the objects block.
+  Eigen::Vector3f DirectDifference(const SurfaceHit& hit, const Shading& sh, int depth,
+                                   const SampleStream& rng, Counters* c) const {
+    if (!emitters_) return Eigen::Vector3f::Zero();
+    const LightSample ls = DrawLight(hit, sh, depth, rng);
+    if (!ls.ok) return Eigen::Vector3f::Zero();
+    ++c->shadow_rays;
+    if (!scene_.Occluded(ls.shadow, true)) return Eigen::Vector3f::Zero();
+    ++c->shadow_rays;
+    if (scene_.Occluded(ls.shadow, false)) return Eigen::Vector3f::Zero();
+    return -ls.contribution * PowerHeuristic(ls.pdf_solid_angle, sh.Pdf(ls.wi_local));
+  }
+
+  // What the objects block of a local real surface's direct light, seen from d (a reflection):
+  // an unweighted light sample, since the field it corrects holds all of that light.
+  Eigen::Vector3f BlockedDirect(const SurfaceHit& hit, const Eigen::Vector3f& d, int depth,
+                                const SampleStream& rng, Counters* c) const {
+    if (!emitters_) return Eigen::Vector3f::Zero();
+    const Shading sh = ShadingAt(hit, d);
+    const LightSample ls = DrawLight(hit, sh, depth, rng);
+    if (!ls.ok) return Eigen::Vector3f::Zero();
+    ++c->shadow_rays;
+    if (!scene_.Occluded(ls.shadow, true)) return Eigen::Vector3f::Zero();
+    ++c->shadow_rays;
+    if (scene_.Occluded(ls.shadow, false)) return Eigen::Vector3f::Zero();
+    return -ls.contribution;
+  }
+
+  bool Scatter(const SurfaceHit& hit, const Shading& sh, int depth, const SampleStream& rng,
+               Counters* c, Eigen::Vector3f* wi_world, Eigen::Vector3f* weight, bool* specular,
+               float* pdf) const {
     const Eigen::Vector3f u(rng.Get(BounceDim(depth, 0)), rng.Get(BounceDim(depth, 1)),
                             rng.Get(BounceDim(depth, 2)));
     BsdfSample s;
-    if (hit.is_virtual()) {
-      if (!SampleBsdf(scene_.material(hit.object), wo, u, &s)) return false;
+    if (sh.material) {
+      if (!SampleBsdf(*sh.material, sh.wo, u, &s)) return false;
       c->specular += s.specular;
       *specular = s.specular;
       *weight = s.weight;
+      // A delta lobe samples no light at its vertex: what it finds counts whole.
+      *pdf = sh.Delta() ? 0.0f : PdfBsdf(*sh.material, sh.wo, s.wi);
     } else {
       // Local real surfaces: Lambertian with reflectance rho, cosine-sampled (weight = rho).
       s.wi = SampleCosineHemisphere(u.y(), u.z());
-      *weight = p_.rho;
+      *weight = sh.rho;
       *specular = false;
+      *pdf = s.wi.z() / static_cast<float>(M_PI);
     }
-    *wi_world = frame.ToWorld(s.wi);
+    *wi_world = sh.frame.ToWorld(s.wi);
     // A direction below the true surface (shading and geometric normals disagree) is folded
     // back above it rather than lost, which would darken every tessellated silhouette.
     const float below = wi_world->dot(hit.Ng);
@@ -135,6 +292,7 @@ class Tracer {
   const ArScene& scene_;
   const DistantRadiance& distant_;
   const RenderParams& p_;
+  const EmitterSampler* emitters_;  // null: none, and no light sample is ever drawn
 };
 
 }  // namespace
@@ -210,7 +368,7 @@ cv::Mat LocalCoverage(const ArScene& scene, const geometry::PixelRayTable& rays,
 DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance& distant,
                                      const geometry::PixelRayTable& rays,
                                      const Eigen::Isometry3d& world_from_camera,
-                                     const RenderParams& params) {
+                                     const RenderParams& params, const EmitterSampler* emitters) {
   const auto t0 = std::chrono::steady_clock::now();
   const int w = rays.width(), h = rays.height();
   DifferentialImage out;
@@ -221,6 +379,7 @@ DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance
   out.position_world = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
   out.depth_m = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
   out.object_id = cv::Mat(h, w, CV_32SC1, cv::Scalar(-2));
+  out.variance = cv::Mat(h, w, CV_32FC1, cv::Scalar(-1));
   out.stats.pixels = static_cast<uint64_t>(w) * h;
   if (!scene.has_virtual() || params.spp < 1) {
     out.stats.ms =
@@ -230,8 +389,9 @@ DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance
   const cv::Mat coverage = LocalCoverage(scene, rays, world_from_camera);
   const Eigen::Matrix3f R = world_from_camera.linear().cast<float>();
   const Eigen::Vector3f o = world_from_camera.translation().cast<float>();
-  const Tracer tracer(scene, distant, params);
-  std::atomic<uint64_t> traced{0}, paths{0}, nrays{0}, spec{0}, div{0}, q{0}, miss{0}, esc{0};
+  const Tracer tracer(scene, distant, params, emitters);
+  std::atomic<uint64_t> traced{0}, paths{0}, nrays{0}, nshadow{0}, spec{0}, div{0}, q{0}, miss{0},
+      esc{0};
   const float inv_spp = 1.0f / static_cast<float>(params.spp);
 
   tbb::parallel_for(0, h, [&](int v) {
@@ -262,6 +422,7 @@ DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance
         }
       }
       Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      double lum_sum = 0, lum_sq = 0;
       int n_virtual = 0, n_local = 0;
       for (int s = 0; s < params.spp; ++s) {
         const SampleStream rng(params.seed, params.frame, pixel, static_cast<uint64_t>(s));
@@ -274,22 +435,33 @@ DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance
         ++c.rays;
         const SurfaceHit hit = scene.Trace(r, true);
         if (!hit.valid) continue;
+        Eigen::Vector3f one = Eigen::Vector3f::Zero();
         if (hit.is_virtual()) {
           ++n_virtual;
-          sum += tracer.Radiance(hit, d_world, 0, true, rng, &c);
+          one = tracer.Radiance(hit, d_world, 0, true, 0.0f, rng, &c);
         } else if (scene.IsLocal(hit.x_world)) {
           ++n_local;
-          sum += tracer.Delta(hit, d_world, rng, &c);
+          one = tracer.Delta(hit, d_world, rng, &c);
         }
+        sum += one;
+        const double l = Luminance(one);
+        lum_sum += l;
+        lum_sq += l * l;
       }
       if (n_virtual + n_local == 0) continue;
       out.added.at<cv::Vec3f>(v, u) = {sum.z() * inv_spp, sum.y() * inv_spp, sum.x() * inv_spp};
+      if (params.spp > 1) {
+        const double n = params.spp, mean = lum_sum / n;
+        out.variance.at<float>(v, u) =
+            static_cast<float>(std::max(0.0, (lum_sq - n * mean * mean) / (n - 1)) / n);
+      }
       out.M.at<float>(v, u) = n_virtual * inv_spp;
       out.a.at<float>(v, u) = (n_virtual + n_local) * inv_spp;
     }
     traced += row_traced;
     paths += row_traced * static_cast<uint64_t>(params.spp);
     nrays += c.rays;
+    nshadow += c.shadow_rays;
     spec += c.specular;
     div += c.divergent;
     q += c.queries;
@@ -298,7 +470,8 @@ DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance
   });
   out.stats.pixels_traced = traced;
   out.stats.paths = paths;
-  out.stats.rays = nrays;
+  out.stats.rays = nrays + nshadow;
+  out.stats.shadow_rays = nshadow;
   out.stats.specular_events = spec;
   out.stats.divergent_paths = div;
   out.stats.distant_queries = q;

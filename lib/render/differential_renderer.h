@@ -27,6 +27,7 @@
 #include "lib/geometry/pixel_rays.h"
 #include "lib/render/ar_scene.h"
 #include "lib/render/distant_radiance.h"
+#include "lib/render/emitter_sampler.h"
 
 namespace relume::render {
 
@@ -43,7 +44,8 @@ struct RenderStats {
   uint64_t pixels = 0;           // in the image
   uint64_t pixels_traced = 0;    // whose rays can reach Omega_L
   uint64_t paths = 0;            // primary rays cast
-  uint64_t rays = 0;             // every ray cast, primary included
+  uint64_t rays = 0;             // every ray cast, primary and shadow rays included
+  uint64_t shadow_rays = 0;      // towards emitters (next-event estimation)
   uint64_t specular_events = 0;  // bounces that took a mirror or GGX branch
   uint64_t divergent_paths = 0;  // local paths that met an object (traced in both rooms)
   uint64_t distant_queries = 0, missing_queries = 0, escaped = 0;
@@ -58,13 +60,21 @@ struct DifferentialImage {
   cv::Mat position_world;  // CV_32FC3
   cv::Mat depth_m;         // CV_32FC1, along the optical axis; 0 where none
   cv::Mat object_id;       // CV_32SC1: -2 not traced / no hit, -1 room, k object k
+  // CV_32FC1: the variance of each traced pixel's added luminance (of the mean over its samples),
+  // from the samples' spread; -1 where it cannot be told (one sample, or nothing traced).
+  cv::Mat variance;
   RenderStats stats;
 };
 
+// emitters, when given and not empty, are sampled at every non-specular vertex (next-event
+// estimation, weighted against the BSDF sample by the power heuristic), and paths that meet one
+// take its radiance rather than the field's; local real surfaces take its reflectance per
+// triangle. Null or empty: no light sample, no extra ray.
 DifferentialImage RenderDifferential(const ArScene& scene, const DistantRadiance& distant,
                                      const geometry::PixelRayTable& rays,
                                      const Eigen::Isometry3d& world_from_camera,
-                                     const RenderParams& params);
+                                     const RenderParams& params,
+                                     const EmitterSampler* emitters = nullptr);
 
 // Which pixels can see Omega_L: CV_8UC1, 255 where a ray through any point of the pixel may enter
 // the local box. Exact for the pinhole model after undistortion (a box projects to the convex

@@ -28,7 +28,7 @@ Eigen::Vector3f Direction(int i, int j, int w, int h) {
 
 EnvironmentMap EnvironmentMap::Capture(const geometry::EmbreeScene& room,
                                        const DistantRadiance& field, const Eigen::Vector3f& centre,
-                                       int width) {
+                                       int width, const EmitterSampler* emitters) {
   EnvironmentMap map;
   map.width_ = std::max(8, width);
   map.height_ = map.width_ / 2;
@@ -44,6 +44,11 @@ EnvironmentMap EnvironmentMap::Capture(const geometry::EmbreeScene& room,
       if (!h.valid()) continue;
       const Eigen::Vector3f n = h.Ng.dot(r.direction) > 0 ? -h.Ng : h.Ng;
       Eigen::Vector3f L;
+      float pdf = 0;
+      if (emitters && emitters->Emits(static_cast<int>(h.prim_id), r.direction, &L, &pdf)) {
+        map.texels_[static_cast<size_t>(j) * map.width_ + i] = L;
+        continue;
+      }
       if (field.Radiance(centre + h.t * r.direction, n, r.direction, &L)) {
         map.texels_[static_cast<size_t>(j) * map.width_ + i] = L;
       }

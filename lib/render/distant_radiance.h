@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "lib/core/radiance_field.h"
+#include "lib/render/emitter_sampler.h"
 #include "lib/geometry/embree_scene.h"
 
 namespace relume::render {
@@ -47,8 +48,10 @@ class EnvironmentMap final : public DistantRadiance {
  public:
   // Casts width x width/2 rays from centre_world through the room and queries the field (HDR
   // compensation as given) at each hit. Directions with no estimate are filled from the mean.
+  // Texels that see an emitter take its radiance.
   static EnvironmentMap Capture(const geometry::EmbreeScene& room, const DistantRadiance& field,
-                                const Eigen::Vector3f& centre_world, int width);
+                                const Eigen::Vector3f& centre_world, int width,
+                                const EmitterSampler* emitters = nullptr);
   bool Radiance(const Eigen::Vector3f& x, const Eigen::Vector3f& n, const Eigen::Vector3f& dir,
                 Eigen::Vector3f* L) const override;
   size_t MemoryBytes() const { return texels_.size() * sizeof(Eigen::Vector3f); }

@@ -56,6 +56,7 @@ ArRendererNode::ArRendererNode(const graph::NodeConfig& config)
       "snapshot",
       [this](const auto& s) {
         if (s->field) field_ = s->field;
+        if (s->emitters) emitters_ = s->emitters;
         snapshot_stamp_ns_ = s->header.stamp_ns;
         any_snapshot_ = true;
         Drain(false);
@@ -148,6 +149,8 @@ msgs::ArFrameStats ArRendererNode::Stats(const msgs::Header& header,
   s.rays = f.diff.stats.rays;
   s.missing_queries = f.diff.stats.missing_queries;
   s.specular_events = f.diff.stats.specular_events;
+  s.shadow_rays = f.diff.stats.shadow_rays;
+  if (const render::EmitterSampler* e = renderer_->emitters()) s.emitters = e->shared_set();
   if (const render::EnvironmentMap* env = renderer_->environment_map()) {
     s.distant_bytes = env->MemoryBytes();
   }
@@ -172,6 +175,7 @@ void ArRendererNode::Process(const Pair& p) {
                       static_cast<int64_t>(frame->header.seq) >= node_.start_seq && field_;
   render::ArFrame f;
   if (render) {
+    renderer_->SetEmitters(emitters_);
     f = renderer_->Render(frame->color_bgr8, *frame->calibration, pose->world_from_camera, field_,
                           frame->header.seq);
     if (f.fitted) {
@@ -227,6 +231,9 @@ void ArRendererNode::OnEndOfStream() {
   j["denoise"] = params_.denoise;
   j["objects"] = scene_ ? scene_->objects.size() : 0;
   if (renderer_ && renderer_->fit()) j["hdr"] = eval::HdrFitJson(*renderer_->fit());
+  if (renderer_ && renderer_->emitters()) {
+    j["emitters"] = eval::EmittersJson(renderer_->emitters()->set());
+  }
   std::ofstream out(node_.summary);
   out << j.dump(2) << "\n";
   if (!out) throw std::runtime_error("cannot write summary '" + node_.summary + "'");

@@ -7,7 +7,8 @@
 //     scene : VirtualScene  a new message places the objects anew
 //     frame : RgbdFrame  I_B
 //     pose : PoseStamped  paired with the frame by stamp
-//     snapshot : IlluminationSnapshot  the learned field; a frame is rendered with the field of
+//     snapshot : IlluminationSnapshot  the learned field, and its emitters where an
+//                                      emitter_fitter gave them; a frame is rendered with the field of
 //                                      the first snapshot stamped at or after it (or the newest
 //                                      one, for a backlog and at the end); fed from a learner's
 //                                      'last' port, it renders once learning is over
@@ -83,6 +84,7 @@ class ArRendererNode : public graph::Node {
   graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
   std::deque<Pair> pending_;
   std::shared_ptr<const core::RadianceField> field_;  // the last field published
+  std::shared_ptr<const core::EmitterSet> emitters_;  // the last emitters fitted
   int64_t snapshot_stamp_ns_ = 0;                     // of the last snapshot message
   bool any_snapshot_ = false;
   std::shared_ptr<const msgs::VirtualScene> scene_;

@@ -110,6 +110,8 @@ void ArScorerNode::OnStats(const msgs::ArFrameStats& s) {
   run_.spp = s.spp;
   run_.denoise = s.denoise;
   run_.bytes = std::max<size_t>(run_.bytes, s.distant_bytes);
+  run_.shadow_rays += s.shadow_rays;
+  if (s.emitters) run_.emitters = eval::EmittersJson(*s.emitters);
   if (s.has_fit) {
     render::HdrFitResult f;
     f.rho = s.fit.rho;

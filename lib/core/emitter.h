@@ -1,0 +1,48 @@
+#pragma once
+// Emitters: the parts of the room whose light saturates the camera (method.md section 6). Their
+// radiance is above what a pixel can hold, so the learned field only bounds it from below; an
+// emitter fit (lib/illum/emitter_fit.h) recovers it from the light the rest of the room
+// reflects. An EmitterSet travels with the illumination snapshot it was fitted to.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace relume::core {
+
+struct Emitter {
+  std::vector<uint32_t> triangles;  // room-mesh triangles that emit, towards normal_world
+  double area_m2 = 0;
+  Eigen::Vector3f normal_world = Eigen::Vector3f::UnitZ();  // area-weighted, into the room
+  Eigen::Vector3f centroid_world = Eigen::Vector3f::Zero();
+  // Linear RGB, camera units (the learned field's). Where !identified, it is the lower bound.
+  Eigen::Vector3f radiance_rgb = Eigen::Vector3f::Zero();
+  Eigen::Vector3f radiance_lower_rgb = Eigen::Vector3f::Zero();  // what saturation alone says
+  bool identified = false;
+  // One standard deviation over the estimate, from the fit's curvature (largest channel).
+  double relative_uncertainty = 0;
+  // The share of the fitted points' irradiance this emitter gives, at the point where it gives
+  // the most: a measure of how much the data can say about it.
+  double max_irradiance_share = 0;
+  size_t saturated_models = 0;
+  std::string why;  // why it is not identified, plainly
+};
+
+struct EmitterSet {
+  uint64_t field_version = 0;  // of the field it was fitted to
+  std::vector<Emitter> emitters;
+  std::vector<int32_t> triangle_emitter;  // per room-mesh triangle: its emitter, or -1
+  // Per room-mesh triangle, its fitted Lambertian reflectance (linear RGB); NaN where the fit had
+  // no point on it.
+  std::vector<Eigen::Vector3f> triangle_rho;
+  Eigen::Vector3f median_rho = Eigen::Vector3f::Constant(0.5f);  // over fitted triangles
+  size_t points = 0;   // measurements the fit used
+  double fit_ms = 0;   // gathering them and solving
+  double rms_relative_residual = 0;
+
+  bool empty() const { return emitters.empty(); }
+};
+
+}  // namespace relume::core

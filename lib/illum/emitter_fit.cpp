@@ -1,0 +1,473 @@
+#include "lib/illum/emitter_fit.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <random>
+#include <tuple>
+
+#include <ceres/ceres.h>
+#include <tbb/parallel_for.h>
+
+#include "lib/core/param_error.h"
+
+namespace relume::illum {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+void Validate(const EmitterFitParams& p) {
+  auto need = [](bool ok, const char* name, const char* what) {
+    if (!ok) throw core::ParamError(name, what);
+  };
+  need(p.tau_max > 0, "tau_max", "must be > 0");
+  need(p.min_saturated_share > 0 && p.min_saturated_share <= 1, "min_saturated_share",
+       "must be in (0, 1]");
+  need(p.points >= 8, "points", "must be >= 8");
+  need(p.irradiance_rays >= 4, "irradiance_rays", "must be >= 4");
+  need(p.emitter_samples >= 1, "emitter_samples", "must be >= 1");
+  need(p.rho_prior > 0 && p.rho_prior <= 1, "rho_prior", "must be in (0, 1]");
+  need(p.rho_prior_weight >= 0, "rho_prior_weight", "must be >= 0");
+  need(p.cauchy_scale > 0, "cauchy_scale", "must be > 0");
+  need(p.saturation_level > 0, "saturation_level", "must be > 0");
+}
+
+namespace {
+
+Eigen::Vector3f TriangleNormal(const core::TriangleMesh& m, uint32_t t, float* area) {
+  const Eigen::Vector3i& f = m.triangles[t];
+  const Eigen::Vector3f c =
+      (m.vertices[f[1]] - m.vertices[f[0]]).cross(m.vertices[f[2]] - m.vertices[f[0]]);
+  *area = 0.5f * c.norm();
+  return c.normalized();
+}
+
+// The room-mesh triangle under each model: a short ray down its normal.
+std::vector<int32_t> TrianglesUnder(const geometry::EmbreeScene& scene, const IlluminationField& f,
+                                    const std::vector<uint32_t>& ids) {
+  std::vector<geometry::Ray> rays(ids.size());
+  for (size_t k = 0; k < ids.size(); ++k) {
+    const LocalModel& m = f.model(ids[k]);
+    const Eigen::Vector3f x = m.x_c.cast<float>();
+    rays[k] = {x + 2e-3f * m.N_c, -m.N_c, 0.0f, 6e-3f};
+  }
+  std::vector<geometry::Hit> hits(ids.size());
+  scene.Intersect(rays.data(), hits.data(), rays.size());
+  std::vector<int32_t> tri(ids.size(), -1);
+  for (size_t k = 0; k < ids.size(); ++k) {
+    if (hits[k].valid()) tri[k] = static_cast<int32_t>(hits[k].prim_id);
+  }
+  return tri;
+}
+
+struct UnionFind {
+  std::vector<uint32_t> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
+  uint32_t Find(uint32_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  }
+  void Join(uint32_t a, uint32_t b) { parent[Find(a)] = Find(b); }
+};
+
+// Emitters from the saturated models: triangles where they are the majority, joined where
+// triangles share a vertex (welded at 0.1 mm).
+void Detect(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
+            const IlluminationField& field, const EmitterFitParams& p, core::EmitterSet* out,
+            std::vector<uint32_t>* unsaturated) {
+  const size_t n = field.models();
+  std::vector<uint32_t> saturated;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d c = field.model(i).Intercept();
+    if (!c.allFinite()) continue;
+    (c.maxCoeff() > p.tau_max ? saturated : *unsaturated).push_back(static_cast<uint32_t>(i));
+  }
+  out->triangle_emitter.assign(room.triangles.size(), -1);
+  if (saturated.empty()) return;
+  // Unsaturated models are many and alike: a stride of them, each counted for the stride.
+  const size_t stride = std::max<size_t>(1, unsaturated->size() / (8 * saturated.size() + 1));
+  std::vector<uint32_t> sampled;
+  for (size_t k = 0; k < unsaturated->size(); k += stride) sampled.push_back((*unsaturated)[k]);
+  const std::vector<int32_t> sat_tri = TrianglesUnder(scene, field, saturated);
+  const std::vector<int32_t> uns_tri = TrianglesUnder(scene, field, sampled);
+  std::vector<double> sat_count(room.triangles.size(), 0), all_count(room.triangles.size(), 0);
+  for (int32_t t : sat_tri) {
+    if (t >= 0) ++sat_count[t], ++all_count[t];
+  }
+  for (int32_t t : uns_tri) {
+    if (t >= 0) all_count[t] += static_cast<double>(stride);
+  }
+  std::vector<uint32_t> emitting;
+  for (size_t t = 0; t < room.triangles.size(); ++t) {
+    if (sat_count[t] >= static_cast<double>(p.min_saturated_models) &&
+        sat_count[t] >= p.min_saturated_share * all_count[t]) {
+      emitting.push_back(static_cast<uint32_t>(t));
+    }
+  }
+  if (emitting.empty()) return;
+  // Join through shared (welded) vertices.
+  UnionFind uf(emitting.size());
+  std::map<std::tuple<int64_t, int64_t, int64_t>, uint32_t> first_at;
+  for (uint32_t e = 0; e < emitting.size(); ++e) {
+    for (int c = 0; c < 3; ++c) {
+      const Eigen::Vector3f& v = room.vertices[room.triangles[emitting[e]][c]];
+      const auto key = std::make_tuple(std::llround(v.x() * 1e4), std::llround(v.y() * 1e4),
+                                       std::llround(v.z() * 1e4));
+      auto [it, fresh] = first_at.emplace(key, e);
+      if (!fresh) uf.Join(e, it->second);
+    }
+  }
+  std::map<uint32_t, size_t> component;
+  for (uint32_t e = 0; e < emitting.size(); ++e) {
+    const uint32_t root = uf.Find(e);
+    if (!component.count(root)) {
+      component[root] = out->emitters.size();
+      out->emitters.emplace_back();
+    }
+    const size_t k = component[root];
+    out->emitters[k].triangles.push_back(emitting[e]);
+    out->triangle_emitter[emitting[e]] = static_cast<int32_t>(k);
+  }
+  // Which side each emitter faces, and what saturation says about it: from its models.
+  std::vector<Eigen::Vector3d> facing(out->emitters.size(), Eigen::Vector3d::Zero());
+  std::vector<std::vector<Eigen::Vector3d>> intercepts(out->emitters.size());
+  for (size_t s = 0; s < saturated.size(); ++s) {
+    if (sat_tri[s] < 0 || out->triangle_emitter[sat_tri[s]] < 0) continue;
+    const size_t k = static_cast<size_t>(out->triangle_emitter[sat_tri[s]]);
+    const LocalModel& m = field.model(saturated[s]);
+    facing[k] += m.N_c.cast<double>();
+    intercepts[k].push_back(m.Intercept());
+    ++out->emitters[k].saturated_models;
+  }
+  for (size_t k = 0; k < out->emitters.size(); ++k) {
+    core::Emitter& em = out->emitters[k];
+    Eigen::Vector3d n = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+    for (uint32_t t : em.triangles) {
+      float a = 0;
+      Eigen::Vector3f tn = TriangleNormal(room, t, &a);
+      if (tn.cast<double>().dot(facing[k]) < 0) tn = -tn;
+      const Eigen::Vector3i& f = room.triangles[t];
+      const Eigen::Vector3f centre = (room.vertices[f[0]] + room.vertices[f[1]] + room.vertices[f[2]]) / 3;
+      em.area_m2 += a;
+      n += a * tn.cast<double>();
+      c += a * centre.cast<double>();
+    }
+    em.normal_world = n.normalized().cast<float>();
+    em.centroid_world = (c / std::max(1e-12, em.area_m2)).cast<float>();
+    // Per channel: saturated in most of its models, the channel is at least the saturation
+    // level; otherwise it was measured, and its median is the answer.
+    for (int ch = 0; ch < 3; ++ch) {
+      std::vector<double> v;
+      for (const auto& i : intercepts[k]) v.push_back(i[ch]);
+      std::sort(v.begin(), v.end());
+      const size_t over = static_cast<size_t>(
+          std::count_if(v.begin(), v.end(), [&](double x) { return x > p.tau_max; }));
+      const double median = v.empty() ? 0 : v[v.size() / 2];
+      em.radiance_lower_rgb[ch] = static_cast<float>(
+          2 * over >= v.size() ? std::max(p.saturation_level, median) : median);
+    }
+  }
+}
+
+struct Point {
+  Eigen::Vector3f x, n;
+  Eigen::Vector3f L;   // its radiance (the model's intercept)
+  Eigen::Vector3f E;   // irradiance from the rest of the room
+  std::vector<float> F;  // per emitter
+  int32_t triangle = -1;
+};
+
+// Points evenly spread over the unsaturated models, off the emitters, with their irradiance.
+std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
+                           const IlluminationField& field, const EmitterFitParams& p,
+                           const core::EmitterSet& set, const std::vector<uint32_t>& unsaturated) {
+  std::vector<Point> points;
+  if (unsaturated.empty()) return points;
+  const size_t want = static_cast<size_t>(p.points);
+  const double step = std::max(1.0, static_cast<double>(unsaturated.size()) / want);
+  std::vector<uint32_t> ids;
+  for (double k = 0; k < static_cast<double>(unsaturated.size()) && ids.size() < want; k += step) {
+    ids.push_back(unsaturated[static_cast<size_t>(k)]);
+  }
+  const std::vector<int32_t> tri = TrianglesUnder(scene, field, ids);
+  for (size_t k = 0; k < ids.size(); ++k) {
+    if (tri[k] < 0 || set.triangle_emitter[tri[k]] >= 0) continue;
+    const LocalModel& m = field.model(ids[k]);
+    Point pt;
+    pt.x = m.x_c.cast<float>();
+    pt.n = m.N_c;
+    pt.L = m.Intercept().cast<float>().cwiseMax(0.0f);
+    pt.triangle = tri[k];
+    points.push_back(std::move(pt));
+  }
+  // Area samples on each emitter, shared by every point: stratified over the triangles' areas.
+  struct AreaSample {
+    Eigen::Vector3f y, n;
+    float weight;  // area / samples
+  };
+  std::vector<std::vector<AreaSample>> samples(set.emitters.size());
+  std::mt19937_64 gen(p.seed);
+  std::uniform_real_distribution<float> U(0, 1);
+  for (size_t k = 0; k < set.emitters.size(); ++k) {
+    const core::Emitter& em = set.emitters[k];
+    std::vector<float> cdf;
+    float total = 0;
+    for (uint32_t t : em.triangles) {
+      float a = 0;
+      TriangleNormal(room, t, &a);
+      cdf.push_back(total += a);
+    }
+    const int S = p.emitter_samples;
+    for (int s = 0; s < S; ++s) {
+      const float u = (s + U(gen)) / S * total;
+      const size_t j = static_cast<size_t>(std::lower_bound(cdf.begin(), cdf.end(), u) - cdf.begin());
+      const Eigen::Vector3i& f = room.triangles[em.triangles[std::min(j, cdf.size() - 1)]];
+      float a = U(gen), b = U(gen);
+      if (a + b > 1) a = 1 - a, b = 1 - b;
+      const Eigen::Vector3f y = room.vertices[f[0]] + a * (room.vertices[f[1]] - room.vertices[f[0]]) +
+                                b * (room.vertices[f[2]] - room.vertices[f[0]]);
+      samples[k].push_back({y, em.normal_world, total / S});
+    }
+  }
+  const int H = p.irradiance_rays;
+  tbb::parallel_for(size_t{0}, points.size(), [&](size_t i) {
+    Point& pt = points[i];
+    pt.F.assign(set.emitters.size(), 0.0f);
+    const Eigen::Vector3f origin = pt.x + 1e-3f * pt.n;
+    for (size_t k = 0; k < samples.size(); ++k) {
+      for (const AreaSample& s : samples[k]) {
+        const Eigen::Vector3f d = s.y - pt.x;
+        const float r2 = d.squaredNorm(), r = std::sqrt(r2);
+        const float cos_x = pt.n.dot(d) / r, cos_e = -s.n.dot(d) / r;
+        if (!(cos_x > 0 && cos_e > 0)) continue;
+        const geometry::Ray ray{origin, d / r, 0.0f, r * (1 - 1e-3f)};
+        if (scene.Occluded(ray)) continue;
+        pt.F[k] += cos_x * cos_e / r2 * s.weight;
+      }
+    }
+    // E_u by cosine-weighted directions (pdf cos / pi): E = pi / H * sum L, emitters left out.
+    const Eigen::Vector3f a = std::abs(pt.n.x()) > 0.9f ? Eigen::Vector3f::UnitY()
+                                                          : Eigen::Vector3f::UnitX();
+    const Eigen::Vector3f t1 = pt.n.cross(a).normalized(), t2 = pt.n.cross(t1);
+    std::mt19937 local(static_cast<uint32_t>(p.seed * 7919 + i));
+    std::uniform_real_distribution<float> u01(0, 1);
+    const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(H))));
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero(), fill = Eigen::Vector3f::Zero();
+    int found = 0, missing = 0, cast = 0;
+    for (int s = 0; s < side * side; ++s) {
+      const float u1 = ((s % side) + u01(local)) / side, u2 = ((s / side) + u01(local)) / side;
+      const float r = std::sqrt(u1), phi = 2 * static_cast<float>(M_PI) * u2;
+      const Eigen::Vector3f d =
+          (r * std::cos(phi) * t1 + r * std::sin(phi) * t2 + std::sqrt(1 - u1) * pt.n).normalized();
+      ++cast;
+      const geometry::Hit h = scene.Intersect(geometry::Ray{origin, d, 0.0f, 1e30f});
+      if (!h.valid() || set.triangle_emitter[h.prim_id] >= 0) continue;
+      const Eigen::Vector3f hn = h.Ng.dot(d) > 0 ? Eigen::Vector3f(-h.Ng) : h.Ng;
+      Eigen::Vector3f L;
+      if (field.Query(origin + h.t * d, hn, &L) && L.allFinite()) {
+        sum += L.cwiseMax(0.0f);
+        fill += L.cwiseMax(0.0f);
+        ++found;
+      } else {
+        ++missing;
+      }
+    }
+    // A direction with no estimate (a spot the camera never saw) takes the mean of the others.
+    if (found > 0) sum += static_cast<float>(missing) * fill / static_cast<float>(found);
+    pt.E = static_cast<float>(M_PI) * sum / static_cast<float>(std::max(1, cast));
+  });
+  return points;
+}
+
+struct PointResidual {
+  PointResidual(double piL, double E, std::vector<double> F, double scale)
+      : piL(piL), E(E), F(std::move(F)), scale(scale) {}
+  template <class T>
+  bool operator()(T const* const* params, T* residual) const {
+    const T& rho = params[0][0];
+    T irradiance = T(E);
+    for (size_t k = 0; k < F.size(); ++k) irradiance += T(F[k]) * params[1 + k][0];
+    residual[0] = (rho * irradiance - T(piL)) / T(scale);
+    return true;
+  }
+  double piL, E;
+  std::vector<double> F;
+  double scale;
+};
+
+struct RhoPrior {
+  RhoPrior(double target, double weight) : target(target), weight(weight) {}
+  template <class T>
+  bool operator()(const T* rho, T* r) const {
+    r[0] = T(weight) * (rho[0] - T(target));
+    return true;
+  }
+  double target, weight;
+};
+
+// One channel: each fitted triangle's rho and each emitter's radiance.
+void SolveChannel(int ch, const std::vector<Point>& points, const EmitterFitParams& p,
+                  core::EmitterSet* set, std::vector<double>* rel_sigma, double* rms) {
+  const size_t K = set->emitters.size();
+  std::vector<double> L(K);
+  std::vector<bool> fitted(K);
+  for (size_t k = 0; k < K; ++k) {
+    const core::Emitter& em = set->emitters[k];
+    L[k] = em.radiance_lower_rgb[ch];
+    fitted[k] = L[k] >= p.saturation_level;  // a measured channel stays as measured
+    if (!fitted[k]) continue;
+    // Start above the bound rho <= 1 sets: the largest (pi L - E) / F over the points.
+    double bound = L[k];
+    for (const Point& pt : points) {
+      if (pt.F[k] > 1e-4f) bound = std::max(bound, (M_PI * pt.L[ch] - pt.E[ch]) / pt.F[k]);
+    }
+    L[k] = std::max(L[k], 1.5 * bound);
+  }
+  std::map<int32_t, double> rho;
+  for (const Point& pt : points) rho.emplace(pt.triangle, p.rho_prior);
+  ceres::Problem problem;
+  for (const Point& pt : points) {
+    std::vector<double> F(K);
+    double fixed = pt.E[ch];
+    for (size_t k = 0; k < K; ++k) {
+      F[k] = pt.F[k];
+      if (!fitted[k]) fixed += F[k] * L[k], F[k] = 0;
+    }
+    const double piL = M_PI * pt.L[ch];
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<PointResidual>(
+        new PointResidual(piL, fixed, F, piL + 0.01));
+    cost->AddParameterBlock(1);
+    std::vector<double*> blocks = {&rho[pt.triangle]};
+    for (size_t k = 0; k < K; ++k) {
+      cost->AddParameterBlock(1);
+      blocks.push_back(&L[k]);
+    }
+    cost->SetNumResiduals(1);
+    problem.AddResidualBlock(cost, new ceres::CauchyLoss(p.cauchy_scale), blocks);
+  }
+  for (auto& [t, r] : rho) {
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<RhoPrior, 1, 1>(new RhoPrior(p.rho_prior, p.rho_prior_weight)),
+        nullptr, &r);
+    problem.SetParameterLowerBound(&r, 0, 0.0);
+    problem.SetParameterUpperBound(&r, 0, 1.0);
+  }
+  for (size_t k = 0; k < K; ++k) {
+    if (!problem.HasParameterBlock(&L[k])) continue;
+    if (!fitted[k]) {
+      problem.SetParameterBlockConstant(&L[k]);
+    } else {
+      problem.SetParameterLowerBound(&L[k], 0, set->emitters[k].radiance_lower_rgb[ch]);
+    }
+  }
+  ceres::Solver::Options opt;
+  opt.max_num_iterations = 100;
+  opt.linear_solver_type = ceres::DENSE_QR;
+  opt.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(opt, &problem, &summary);
+  // Uncertainty of each fitted radiance, from the curvature at the solution.
+  std::vector<const double*> fitted_blocks;
+  for (size_t k = 0; k < K; ++k) {
+    if (fitted[k] && problem.HasParameterBlock(&L[k])) fitted_blocks.push_back(&L[k]);
+  }
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (const double* b : fitted_blocks) pairs.emplace_back(b, b);
+  ceres::Covariance::Options copt;
+  copt.algorithm_type = ceres::DENSE_SVD;
+  copt.null_space_rank = -1;
+  ceres::Covariance cov(copt);
+  const bool have_cov = !pairs.empty() && cov.Compute(pairs, &problem);
+  // The solve's cost is over scaled residuals; their spread sets the covariance's scale.
+  const double dof = std::max<double>(1, static_cast<double>(points.size()) - rho.size() - K);
+  const double sigma2 = 2 * summary.final_cost / dof;
+  for (size_t k = 0; k < K; ++k) {
+    set->emitters[k].radiance_rgb[ch] = static_cast<float>(L[k]);
+    if (!fitted[k]) continue;
+    double var = std::numeric_limits<double>::infinity();
+    if (have_cov && problem.HasParameterBlock(&L[k])) {
+      cov.GetCovarianceBlock(&L[k], &L[k], &var);
+      var *= sigma2;
+    }
+    (*rel_sigma)[k] = std::max((*rel_sigma)[k], std::sqrt(std::max(0.0, var)) / std::max(1e-9, L[k]));
+  }
+  for (const auto& [t, r] : rho) set->triangle_rho[t][ch] = static_cast<float>(r);
+  *rms = std::sqrt(2 * summary.final_cost / std::max<size_t>(1, points.size()));
+}
+
+}  // namespace
+
+core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
+                             const IlluminationField& field, const EmitterFitParams& p) {
+  Validate(p);
+  const auto t0 = Clock::now();
+  core::EmitterSet set;
+  set.field_version = field.version();
+  std::vector<uint32_t> unsaturated;
+  Detect(room, scene, field, p, &set, &unsaturated);
+  set.triangle_rho.assign(room.triangles.size(), Eigen::Vector3f::Constant(NAN));
+  if (set.empty()) {
+    set.fit_ms = MsSince(t0);
+    return set;
+  }
+  const std::vector<Point> points = Measure(room, scene, field, p, set, unsaturated);
+  set.points = points.size();
+  std::vector<double> rel_sigma(set.emitters.size(), 0.0);
+  double rms = 0;
+  for (auto& em : set.emitters) em.radiance_rgb = em.radiance_lower_rgb;
+  if (points.size() >= 8) {
+    for (int ch = 0; ch < 3; ++ch) {
+      double r = 0;
+      SolveChannel(ch, points, p, &set, &rel_sigma, &r);
+      rms = std::max(rms, r);
+    }
+  }
+  set.rms_relative_residual = rms;
+  // How much each emitter's light matters to the points, at the one where it matters most.
+  for (size_t k = 0; k < set.emitters.size(); ++k) {
+    core::Emitter& em = set.emitters[k];
+    for (const Point& pt : points) {
+      const double own = pt.F[k] * em.radiance_rgb.mean();
+      double total = pt.E.mean();
+      for (size_t j = 0; j < set.emitters.size(); ++j) total += pt.F[j] * set.emitters[j].radiance_rgb.mean();
+      if (total > 0) em.max_irradiance_share = std::max(em.max_irradiance_share, own / total);
+    }
+    em.relative_uncertainty = rel_sigma[k];
+    const bool at_bound =
+        (em.radiance_rgb - em.radiance_lower_rgb).maxCoeff() <= 1e-3f * em.radiance_rgb.maxCoeff();
+    if (points.size() < 8) {
+      em.why = "too few measured surfaces to fit anything";
+    } else if (em.max_irradiance_share < p.min_irradiance_share) {
+      em.why = "its light reaches no measured surface in a share that matters";
+    } else if (at_bound) {
+      em.why = "the fit leaves it at its lower bound";
+    } else if (!(em.relative_uncertainty <= p.max_relative_uncertainty)) {
+      em.why = "its radiance is uncertain beyond the limit";
+    } else {
+      em.identified = true;
+    }
+    if (!em.identified) em.radiance_rgb = em.radiance_lower_rgb;
+  }
+  std::vector<float> r[3];
+  for (const auto& t : set.triangle_rho) {
+    if (!t.allFinite()) continue;
+    for (int ch = 0; ch < 3; ++ch) r[ch].push_back(t[ch]);
+  }
+  for (int ch = 0; ch < 3; ++ch) {
+    if (r[ch].empty()) continue;
+    std::nth_element(r[ch].begin(), r[ch].begin() + r[ch].size() / 2, r[ch].end());
+    set.median_rho[ch] = r[ch][r[ch].size() / 2];
+  }
+  set.fit_ms = MsSince(t0);
+  return set;
+}
+
+}  // namespace relume::illum

@@ -1,0 +1,61 @@
+#pragma once
+// Emitter fit (method.md section 6): find the parts of the room whose light saturated the camera,
+// and recover their radiance from the light the rest of the room reflects.
+//
+// Detection. A model whose intercept exceeds tau_max in some channel saturated. A room-mesh
+// triangle emits when most of the models on it saturated; emitting triangles that share a vertex
+// form one emitter (core::Emitter), facing the side its models were seen from.
+//
+// Recovery. Every unsaturated model i, at x_i with radiance L_i, is a measurement
+//   pi L_i = rho(x_i) (E_u(x_i) + sum_k F_k(x_i) L_k),
+// where E_u is the irradiance from the rest of the room (cosine-sampled rays, the field at their
+// hits, emitters left out), F_k = integral over emitter k of cos_x cos_e / r^2 V dA (area samples,
+// visibility traced on the mesh) and L_k emitter k's radiance. One reflectance per mesh
+// triangle, rho_t in [0, 1], couples the points of a surface: where a surface has points at
+// different ratios F_k / E_u, rho_t and L_k separate (and rho <= 1 bounds L_k from below
+// everywhere). Each channel is solved on its own by Ceres, with a Cauchy loss on the relative
+// residuals and a weak prior pulling each rho_t towards 0.5. A channel whose models mostly did
+// not saturate is measured, not fitted. An emitter is reported as not identified, with why,
+// where the data cannot fix it: its light reaches no measured surface in a share that matters,
+// the fit leaves it at its lower bound, or its uncertainty is too large; its radiance is then
+// the lower bound, never a silent guess.
+
+#include "lib/core/emitter.h"
+#include "lib/core/triangle_mesh.h"
+#include "lib/geometry/embree_scene.h"
+#include "lib/illum/illumination_field.h"
+
+namespace relume::illum {
+
+struct EmitterFitParams {
+  float tau_max = 0.95f;  // a model whose intercept exceeds it (some channel) saturated
+  // A triangle emits when at least this share of the models on it saturated, and at least
+  // min_saturated_models did.
+  double min_saturated_share = 0.5;
+  size_t min_saturated_models = 3;
+  int points = 1200;           // unsaturated models measured
+  int irradiance_rays = 64;    // per point, for E_u
+  int emitter_samples = 16;    // per point and emitter, for F_k
+  double rho_prior = 0.5;      // where the weak prior pulls each triangle's reflectance
+  double rho_prior_weight = 0.05;
+  double cauchy_scale = 0.1;   // of the relative residuals
+  // Identification: an emitter whose largest share of a point's irradiance stays below
+  // min_irradiance_share, or whose relative uncertainty exceeds max_relative_uncertainty, is
+  // not identified.
+  double min_irradiance_share = 0.05;
+  double max_relative_uncertainty = 0.3;
+  // The radiance of the top camera code, in the field's units (1 / exposure): no emitter is
+  // dimmer.
+  double saturation_level = 1.0;
+  uint64_t seed = 3;
+};
+
+// Throws core::ParamError naming the first parameter it cannot work with.
+void Validate(const EmitterFitParams& params);
+
+// Throws core::ParamError for parameters it cannot work with. The mesh is the one room_scene was
+// built from (its triangle ids are the scene's primitive ids).
+core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::EmbreeScene& room_scene,
+                             const IlluminationField& field, const EmitterFitParams& params);
+
+}  // namespace relume::illum
