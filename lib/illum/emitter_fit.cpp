@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <random>
@@ -155,7 +156,8 @@ void Detect(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
       Eigen::Vector3f tn = TriangleNormal(room, t, &a);
       if (tn.cast<double>().dot(facing[k]) < 0) tn = -tn;
       const Eigen::Vector3i& f = room.triangles[t];
-      const Eigen::Vector3f centre = (room.vertices[f[0]] + room.vertices[f[1]] + room.vertices[f[2]]) / 3;
+      const Eigen::Vector3f centre =
+          (room.vertices[f[0]] + room.vertices[f[1]] + room.vertices[f[2]]) / 3;
       em.area_m2 += a;
       n += a * tn.cast<double>();
       c += a * centre.cast<double>();
@@ -171,16 +173,16 @@ void Detect(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
       const size_t over = static_cast<size_t>(
           std::count_if(v.begin(), v.end(), [&](double x) { return x > p.tau_max; }));
       const double median = v.empty() ? 0 : v[v.size() / 2];
-      em.radiance_lower_rgb[ch] = static_cast<float>(
-          2 * over >= v.size() ? std::max(p.saturation_level, median) : median);
+      em.radiance_lower_rgb[ch] =
+          static_cast<float>(2 * over >= v.size() ? std::max(p.saturation_level, median) : median);
     }
   }
 }
 
 struct Point {
   Eigen::Vector3f x, n;
-  Eigen::Vector3f L;   // its radiance (the model's intercept)
-  Eigen::Vector3f E;   // irradiance from the rest of the room
+  Eigen::Vector3f L;     // its radiance (the model's intercept)
+  Eigen::Vector3f E;     // irradiance from the rest of the room
   std::vector<float> F;  // per emitter
   int32_t triangle = -1;
 };
@@ -228,11 +230,13 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
     const int S = p.emitter_samples;
     for (int s = 0; s < S; ++s) {
       const float u = (s + U(gen)) / S * total;
-      const size_t j = static_cast<size_t>(std::lower_bound(cdf.begin(), cdf.end(), u) - cdf.begin());
+      const size_t j =
+          static_cast<size_t>(std::lower_bound(cdf.begin(), cdf.end(), u) - cdf.begin());
       const Eigen::Vector3i& f = room.triangles[em.triangles[std::min(j, cdf.size() - 1)]];
       float a = U(gen), b = U(gen);
       if (a + b > 1) a = 1 - a, b = 1 - b;
-      const Eigen::Vector3f y = room.vertices[f[0]] + a * (room.vertices[f[1]] - room.vertices[f[0]]) +
+      const Eigen::Vector3f y = room.vertices[f[0]] +
+                                a * (room.vertices[f[1]] - room.vertices[f[0]]) +
                                 b * (room.vertices[f[2]] - room.vertices[f[0]]);
       samples[k].push_back({y, em.normal_world, total / S});
     }
@@ -254,8 +258,8 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
       }
     }
     // E_u by cosine-weighted directions (pdf cos / pi): E = pi / H * sum L, emitters left out.
-    const Eigen::Vector3f a = std::abs(pt.n.x()) > 0.9f ? Eigen::Vector3f::UnitY()
-                                                          : Eigen::Vector3f::UnitX();
+    const Eigen::Vector3f a =
+        std::abs(pt.n.x()) > 0.9f ? Eigen::Vector3f::UnitY() : Eigen::Vector3f::UnitX();
     const Eigen::Vector3f t1 = pt.n.cross(a).normalized(), t2 = pt.n.cross(t1);
     std::mt19937 local(static_cast<uint32_t>(p.seed * 7919 + i));
     std::uniform_real_distribution<float> u01(0, 1);
@@ -287,20 +291,34 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
   return points;
 }
 
-struct PointResidual {
+// (rho (E + sum_k F_k L_k) - pi L) / scale, with its derivatives: written out, since autodiff
+// over a variable number of emitters costs most of the fit.
+class PointResidual final : public ceres::CostFunction {
+ public:
   PointResidual(double piL, double E, std::vector<double> F, double scale)
-      : piL(piL), E(E), F(std::move(F)), scale(scale) {}
-  template <class T>
-  bool operator()(T const* const* params, T* residual) const {
-    const T& rho = params[0][0];
-    T irradiance = T(E);
-    for (size_t k = 0; k < F.size(); ++k) irradiance += T(F[k]) * params[1 + k][0];
-    residual[0] = (rho * irradiance - T(piL)) / T(scale);
+      : piL_(piL), E_(E), F_(std::move(F)), scale_(scale) {
+    set_num_residuals(1);
+    mutable_parameter_block_sizes()->push_back(1);
+    for (size_t k = 0; k < F_.size(); ++k) mutable_parameter_block_sizes()->push_back(1);
+  }
+  bool Evaluate(double const* const* params, double* residual, double** jacobians) const override {
+    const double rho = params[0][0];
+    double irradiance = E_;
+    for (size_t k = 0; k < F_.size(); ++k) irradiance += F_[k] * params[1 + k][0];
+    residual[0] = (rho * irradiance - piL_) / scale_;
+    if (jacobians) {
+      if (jacobians[0]) jacobians[0][0] = irradiance / scale_;
+      for (size_t k = 0; k < F_.size(); ++k) {
+        if (jacobians[1 + k]) jacobians[1 + k][0] = rho * F_[k] / scale_;
+      }
+    }
     return true;
   }
-  double piL, E;
-  std::vector<double> F;
-  double scale;
+
+ private:
+  double piL_, E_;
+  std::vector<double> F_;
+  double scale_;
 };
 
 struct RhoPrior {
@@ -313,15 +331,23 @@ struct RhoPrior {
   double target, weight;
 };
 
+struct ChannelFit {
+  std::vector<double> L, rel_sigma;
+  std::map<int32_t, double> rho;
+  double rms = 0;
+};
+
 // One channel: each fitted triangle's rho and each emitter's radiance.
-void SolveChannel(int ch, const std::vector<Point>& points, const EmitterFitParams& p,
-                  core::EmitterSet* set, std::vector<double>* rel_sigma, double* rms) {
-  const size_t K = set->emitters.size();
-  std::vector<double> L(K);
+ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterFitParams& p,
+                        const core::EmitterSet& set) {
+  const size_t K = set.emitters.size();
+  ChannelFit out;
+  std::vector<double>& L = out.L;
+  L.resize(K);
+  out.rel_sigma.assign(K, 0.0);
   std::vector<bool> fitted(K);
   for (size_t k = 0; k < K; ++k) {
-    const core::Emitter& em = set->emitters[k];
-    L[k] = em.radiance_lower_rgb[ch];
+    L[k] = set.emitters[k].radiance_lower_rgb[ch];
     fitted[k] = L[k] >= p.saturation_level;  // a measured channel stays as measured
     if (!fitted[k]) continue;
     // Start above the bound rho <= 1 sets: the largest (pi L - E) / F over the points.
@@ -331,8 +357,19 @@ void SolveChannel(int ch, const std::vector<Point>& points, const EmitterFitPara
     }
     L[k] = std::max(L[k], 1.5 * bound);
   }
-  std::map<int32_t, double> rho;
-  for (const Point& pt : points) rho.emplace(pt.triangle, p.rho_prior);
+  // Each triangle's rho starts where it fits those radiances best (least squares).
+  std::map<int32_t, std::pair<double, double>> moments;
+  for (const Point& pt : points) {
+    double g = pt.E[ch];
+    for (size_t k = 0; k < K; ++k) g += pt.F[k] * L[k];
+    auto& m = moments[pt.triangle];
+    m.first += M_PI * pt.L[ch] * g;
+    m.second += g * g;
+  }
+  std::map<int32_t, double>& rho = out.rho;
+  for (const auto& [t, m] : moments) {
+    rho[t] = m.second > 0 ? std::clamp(m.first / m.second, 0.02, 1.0) : p.rho_prior;
+  }
   ceres::Problem problem;
   for (const Point& pt : points) {
     std::vector<double> F(K);
@@ -342,21 +379,15 @@ void SolveChannel(int ch, const std::vector<Point>& points, const EmitterFitPara
       if (!fitted[k]) fixed += F[k] * L[k], F[k] = 0;
     }
     const double piL = M_PI * pt.L[ch];
-    auto* cost = new ceres::DynamicAutoDiffCostFunction<PointResidual>(
-        new PointResidual(piL, fixed, F, piL + 0.01));
-    cost->AddParameterBlock(1);
     std::vector<double*> blocks = {&rho[pt.triangle]};
-    for (size_t k = 0; k < K; ++k) {
-      cost->AddParameterBlock(1);
-      blocks.push_back(&L[k]);
-    }
-    cost->SetNumResiduals(1);
-    problem.AddResidualBlock(cost, new ceres::CauchyLoss(p.cauchy_scale), blocks);
+    for (size_t k = 0; k < K; ++k) blocks.push_back(&L[k]);
+    problem.AddResidualBlock(new PointResidual(piL, fixed, F, piL + 0.01),
+                             new ceres::CauchyLoss(p.cauchy_scale), blocks);
   }
   for (auto& [t, r] : rho) {
-    problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<RhoPrior, 1, 1>(new RhoPrior(p.rho_prior, p.rho_prior_weight)),
-        nullptr, &r);
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RhoPrior, 1, 1>(
+                                 new RhoPrior(p.rho_prior, p.rho_prior_weight)),
+                             nullptr, &r);
     problem.SetParameterLowerBound(&r, 0, 0.0);
     problem.SetParameterUpperBound(&r, 0, 1.0);
   }
@@ -365,7 +396,7 @@ void SolveChannel(int ch, const std::vector<Point>& points, const EmitterFitPara
     if (!fitted[k]) {
       problem.SetParameterBlockConstant(&L[k]);
     } else {
-      problem.SetParameterLowerBound(&L[k], 0, set->emitters[k].radiance_lower_rgb[ch]);
+      problem.SetParameterLowerBound(&L[k], 0, set.emitters[k].radiance_lower_rgb[ch]);
     }
   }
   ceres::Solver::Options opt;
@@ -375,12 +406,10 @@ void SolveChannel(int ch, const std::vector<Point>& points, const EmitterFitPara
   ceres::Solver::Summary summary;
   ceres::Solve(opt, &problem, &summary);
   // Uncertainty of each fitted radiance, from the curvature at the solution.
-  std::vector<const double*> fitted_blocks;
-  for (size_t k = 0; k < K; ++k) {
-    if (fitted[k] && problem.HasParameterBlock(&L[k])) fitted_blocks.push_back(&L[k]);
-  }
   std::vector<std::pair<const double*, const double*>> pairs;
-  for (const double* b : fitted_blocks) pairs.emplace_back(b, b);
+  for (size_t k = 0; k < K; ++k) {
+    if (fitted[k] && problem.HasParameterBlock(&L[k])) pairs.emplace_back(&L[k], &L[k]);
+  }
   ceres::Covariance::Options copt;
   copt.algorithm_type = ceres::DENSE_SVD;
   copt.null_space_rank = -1;
@@ -390,17 +419,16 @@ void SolveChannel(int ch, const std::vector<Point>& points, const EmitterFitPara
   const double dof = std::max<double>(1, static_cast<double>(points.size()) - rho.size() - K);
   const double sigma2 = 2 * summary.final_cost / dof;
   for (size_t k = 0; k < K; ++k) {
-    set->emitters[k].radiance_rgb[ch] = static_cast<float>(L[k]);
     if (!fitted[k]) continue;
     double var = std::numeric_limits<double>::infinity();
     if (have_cov && problem.HasParameterBlock(&L[k])) {
       cov.GetCovarianceBlock(&L[k], &L[k], &var);
       var *= sigma2;
     }
-    (*rel_sigma)[k] = std::max((*rel_sigma)[k], std::sqrt(std::max(0.0, var)) / std::max(1e-9, L[k]));
+    out.rel_sigma[k] = std::sqrt(std::max(0.0, var)) / std::max(1e-9, L[k]);
   }
-  for (const auto& [t, r] : rho) set->triangle_rho[t][ch] = static_cast<float>(r);
-  *rms = std::sqrt(2 * summary.final_cost / std::max<size_t>(1, points.size()));
+  out.rms = std::sqrt(2 * summary.final_cost / std::max<size_t>(1, points.size()));
+  return out;
 }
 
 }  // namespace
@@ -424,10 +452,16 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
   double rms = 0;
   for (auto& em : set.emitters) em.radiance_rgb = em.radiance_lower_rgb;
   if (points.size() >= 8) {
+    // The channels are independent problems.
+    ChannelFit fits[3];
+    tbb::parallel_for(0, 3, [&](int ch) { fits[ch] = SolveChannel(ch, points, p, set); });
     for (int ch = 0; ch < 3; ++ch) {
-      double r = 0;
-      SolveChannel(ch, points, p, &set, &rel_sigma, &r);
-      rms = std::max(rms, r);
+      for (size_t k = 0; k < set.emitters.size(); ++k) {
+        set.emitters[k].radiance_rgb[ch] = static_cast<float>(fits[ch].L[k]);
+        rel_sigma[k] = std::max(rel_sigma[k], fits[ch].rel_sigma[k]);
+      }
+      for (const auto& [t, r] : fits[ch].rho) set.triangle_rho[t][ch] = static_cast<float>(r);
+      rms = std::max(rms, fits[ch].rms);
     }
   }
   set.rms_relative_residual = rms;
@@ -437,7 +471,8 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
     for (const Point& pt : points) {
       const double own = pt.F[k] * em.radiance_rgb.mean();
       double total = pt.E.mean();
-      for (size_t j = 0; j < set.emitters.size(); ++j) total += pt.F[j] * set.emitters[j].radiance_rgb.mean();
+      for (size_t j = 0; j < set.emitters.size(); ++j)
+        total += pt.F[j] * set.emitters[j].radiance_rgb.mean();
       if (total > 0) em.max_irradiance_share = std::max(em.max_irradiance_share, own / total);
     }
     em.relative_uncertainty = rel_sigma[k];

@@ -34,7 +34,8 @@ Eigen::Vector3f SimPathTracer::Radiance(const geometry::Ray& primary, const SimR
   const auto& mesh = scene_->mesh;
   geometry::Ray ray = primary;
   Eigen::Vector3f L = Eigen::Vector3f::Zero(), throughput = Eigen::Vector3f::Ones();
-  for (int depth = 0; depth <= p.max_bounces; ++depth) {
+  const int last = p.russian_roulette ? std::max(p.max_bounces, p.max_path) : p.max_bounces;
+  for (int depth = 0; depth <= last; ++depth) {
     const geometry::Hit hit = embree_->Intersect(ray);
     if (!hit.valid()) break;
     const SimSurface& surf = scene_->parts[scene_->triangle_part[hit.prim_id]];
@@ -47,7 +48,7 @@ Eigen::Vector3f SimPathTracer::Radiance(const geometry::Ray& primary, const SimR
                                        .cross(mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
       if (face.dot(d) < 0) L += surf.emission;  // emitters light the side their normal faces
     }
-    if (depth == p.max_bounces) break;
+    if (depth == last) break;
     const Eigen::Vector3f rho = surf.Albedo(x);
     const uint32_t dim = 2 + 5 * static_cast<uint32_t>(depth);
     // Next-event estimation: one point on one emitter triangle.
@@ -89,6 +90,11 @@ Eigen::Vector3f SimPathTracer::Radiance(const geometry::Ray& primary, const SimR
         frame_n.ToWorld(SampleCosineHemisphere(rng.Get(dim + 3), rng.Get(dim + 4)));
     throughput = throughput.cwiseProduct(rho);
     if (throughput.maxCoeff() <= 0) break;
+    if (depth >= p.max_bounces) {
+      const float survive = std::clamp(throughput.maxCoeff(), 0.05f, 0.95f);
+      if (rng.Get(0x20000u + static_cast<uint32_t>(depth)) >= survive) break;
+      throughput /= survive;
+    }
     ray = geometry::Ray{x + 1e-4f * n, wi, 0.0f, 1e30f};
   }
   return L;

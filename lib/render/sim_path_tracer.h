@@ -22,6 +22,12 @@ namespace relume::render {
 struct SimRenderParams {
   int spp = 8;
   int max_bounces = 3;
+  // Past max_bounces a path goes on with the chance its throughput gives (Russian roulette), so
+  // that the light is converged, not cut off: a truncated room would hold less indirect light
+  // than its own surfaces show, and the emitter fit, like any inverse method, would read that as
+  // darker walls and brighter lamps. Off: exactly max_bounces.
+  bool russian_roulette = true;
+  int max_path = 32;  // bounces, roulette or not
   uint64_t seed = 11;
 };
 

@@ -32,9 +32,11 @@ TEST(SimPathTracer, FurnaceOfEmittersSumsTheBounces) {
   std::ofstream(p) << "parts:\n  - name: shell\n    box: {min_m: [-1, -1, -1], max_m: [1, 1, 1], "
                       "inward: true}\n    albedo: [0.5, 0.5, 0.5]\n    emission: [1, 1, 1]\n";
   const SimPathTracer tracer(std::make_shared<const SimScene>(LoadSimScene(p.string())));
-  for (int bounces : {0, 1, 3}) {
+  for (int bounces : {0, 1, 3, -1}) {
+    // -1: 3 bounces, then Russian roulette: the converged sum, Le / (1 - rho).
     SimRenderParams params;
-    params.max_bounces = bounces;
+    params.max_bounces = bounces < 0 ? 3 : bounces;
+    params.russian_roulette = bounces < 0;
     double sum = 0;
     const int n = 20000;
     for (int i = 0; i < n; ++i) {
@@ -48,7 +50,7 @@ TEST(SimPathTracer, FurnaceOfEmittersSumsTheBounces) {
               .x();
     }
     double expected = 0;
-    for (int k = 0; k <= bounces; ++k) expected += std::pow(0.5, k);
+    for (int k = 0; k <= (bounces < 0 ? 64 : bounces); ++k) expected += std::pow(0.5, k);
     EXPECT_NEAR(sum / n, expected, 0.02 * expected) << bounces << " bounces";
   }
 }
@@ -105,7 +107,9 @@ TEST(DefaultJob, LearnsTheSimulatedRoomAndRendersArFrames) {
   EXPECT_EQ(j["frames_rendered"].get<int>(), 4);
   EXPECT_EQ(j["frames_passed_through"].get<int>(), 12);
   EXPECT_EQ(j["objects"].get<int>(), 3);
-  ASSERT_TRUE(j.contains("hdr"));
+  // The lamp and the window saturate: the emitter fitter found them, and they lit the frames.
+  ASSERT_TRUE(j.contains("emitters"));
+  EXPECT_EQ(j["emitters"]["emitters"].size(), 2u);
   // Independent answer for the learning: the simulator's own path tracer, converged at each
   // sampled model's centre, seen along its normal.
   illum::IlluminationLearner l;
