@@ -149,7 +149,8 @@ target_link_libraries(relume_render PUBLIC relume_illum relume_geometry
                       opencv_calib3d)
 
 # lib/eval: scoring against held-out views, and the report.
-relume_layer(relume_eval lib/eval/eval_views.cpp lib/eval/report.cpp lib/eval/scoring.cpp)
+relume_layer(relume_eval lib/eval/eval_views.cpp lib/eval/report.cpp lib/eval/scoring.cpp
+             lib/eval/true_emitters.cpp)
 target_link_libraries(relume_eval PUBLIC relume_render nlohmann_json::nlohmann_json
                       PRIVATE TBB::tbb)
 
@@ -177,6 +178,7 @@ set(RELUME_NODE_SOURCES
   nodes/ar_scorer/ar_scorer.cpp
   nodes/dataset_replay/dataset_replay.cpp
   nodes/emitter_fitter/emitter_fitter.cpp
+  nodes/emitter_oracle/emitter_oracle.cpp
   nodes/estimate_scorer/estimate_scorer.cpp
   nodes/eval_report/eval_report.cpp
   nodes/eval_views/eval_views.cpp

@@ -1,9 +1,11 @@
 // AR frame time on a reference sequence: learn it (every frame_stride-th frame, ground-truth
-// poses), fit HDR once, then time 640x480 AR frames at each eval view, with and without the
-// denoiser. Baseline in the same run: one primary ray per pixel through the same room (the
-// cheapest possible full-frame pass), so the printed ratio survives a noisy, shared machine.
+// poses), fit the emitters (or, with emitters=0, HDR compensation once), then time 640x480 AR
+// frames at each eval view, with and without the denoiser. Baseline in the same run: one primary
+// ray per pixel through the same room (the cheapest possible full-frame pass), so the printed ratio
+// survives a noisy, shared machine.
 //
 //   ar_render_bench [dataset=../shared/data/room_a] [spp=2] [repeats=5] [frame_stride=3]
+//                   [emitters=1]
 
 #include <chrono>
 #include <cstdio>
@@ -15,6 +17,7 @@
 #include "lib/geometry/frame_sampler.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/graph/process_setup.h"
+#include "lib/illum/emitter_fit.h"
 #include "lib/illum/illumination_learner.h"
 #include "lib/illum/sample_batch_view.h"
 #include "lib/io/calibration_io.h"
@@ -36,6 +39,7 @@ int main(int argc, char** argv) {
   const int spp = argc > 2 ? std::atoi(argv[2]) : 2;
   const int repeats = argc > 3 ? std::atoi(argv[3]) : 5;
   const int stride = argc > 4 ? std::atoi(argv[4]) : 3;
+  const bool with_emitters = argc > 5 ? std::atoi(argv[5]) != 0 : true;
   if (!fs::exists(fs::path(root) / "virtual" / "objects.json")) {
     std::fprintf(stderr, "ar_render_bench: no dataset with virtual objects at %s\n", root.c_str());
     return 2;
@@ -55,7 +59,15 @@ int main(int argc, char** argv) {
     learner.LearnFrame(
         illum::BatchView(sampler.Sample(im.color_bgr8, im.depth_raw, calib, *f.world_from_camera)));
   }
-  std::shared_ptr<const core::RadianceField> field = learner.Snapshot();
+  const auto learned = learner.Snapshot();
+  const std::shared_ptr<const core::RadianceField> field = learned;
+  std::shared_ptr<const core::EmitterSet> emitters;
+  if (with_emitters) {
+    illum::EmitterFitParams fp;
+    fp.saturation_level = 1.0 / calib.exposure;
+    emitters = std::make_shared<const core::EmitterSet>(
+        illum::FitEmitters(*mesh, sampler.room(), *learned, fp));
+  }
   const auto objects =
       render::LoadVirtualScene((fs::path(root) / "virtual" / "objects.json").string());
   const std::vector<eval::EvalView> views =
@@ -69,6 +81,7 @@ int main(int argc, char** argv) {
     p.temporal = denoise;
     render::ArRenderer ar(mesh, p);
     ar.Place(objects);
+    ar.SetEmitters(emitters);
     for (const eval::EvalView& view : views) {
       const Eigen::Isometry3d& T = view.world_from_camera;
       const cv::Mat& bg = view.real_bgr8;
@@ -87,9 +100,11 @@ int main(int argc, char** argv) {
     }
   }
   const double base = core::Median(base_ms);
-  std::printf("AR rendering on %s: %zu views x %d repeats, %dx%d, %d spp, %zu models\n",
+  std::printf("AR rendering on %s: %zu views x %d repeats, %dx%d, %d spp, %zu models, %s\n",
               root.c_str(), views.size(), repeats, calib.intrinsics.width, calib.intrinsics.height,
-              spp, learner.models());
+              spp, learner.models(),
+              emitters ? (std::to_string(emitters->emitters.size()) + " emitters (NEE)").c_str()
+                       : "no emitters (HDR compensation)");
   std::printf("  baseline (1 primary ray/pixel + Eq. 4 query, whole frame): %.1f ms\n", base);
   std::printf(
       "  AR frame, denoiser + temporal on:  %.1f ms median (ratio %.2f), of which path tracing "

@@ -35,7 +35,8 @@ int main(int argc, char** argv) {
   }
   io::RgbdDataset ds = io::OpenRgbdDataset(root);
   const core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
-  const core::TriangleMesh mesh = geometry::LoadMesh((fs::path(root) / "mesh" / "scene.ply").string());
+  const core::TriangleMesh mesh =
+      geometry::LoadMesh((fs::path(root) / "mesh" / "scene.ply").string());
   auto scene = geometry::MakeMeshScene(mesh);
   geometry::FrameSampler sampler(scene, {});
   illum::IlluminationLearner learner;
@@ -43,7 +44,8 @@ int main(int argc, char** argv) {
   for (size_t i = 0; i < ds.frames.size(); i += stride) {
     const auto& f = ds.frames[i];
     if (!f.world_from_camera) continue;
-    const auto im = io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
+    const auto im =
+        io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
     const auto s = sampler.Sample(im.color_bgr8, im.depth_raw, calib, *f.world_from_camera);
     const auto t0 = Clock::now();
     learner.LearnFrame(illum::BatchView(s));
@@ -55,9 +57,11 @@ int main(int argc, char** argv) {
   const core::EmitterSet set = illum::FitEmitters(mesh, *scene, *field, p);
   nlohmann::json meta;
   if (std::ifstream in{fs::path(root) / "meta.json"}) in >> meta;
-  std::printf("emitters of %s: %zu found, %zu points, fit %.1f ms (a learning frame: %.1f ms median), rms relative residual %.3f\n",
-              root.c_str(), set.emitters.size(), set.points, set.fit_ms, core::Median(learn_ms),
-              set.rms_relative_residual);
+  std::printf(
+      "emitters of %s: %zu found, %zu points, fit %.1f ms (a learning frame: %.1f ms median), rms "
+      "relative residual %.3f\n",
+      root.c_str(), set.emitters.size(), set.points, set.fit_ms, core::Median(learn_ms),
+      set.rms_relative_residual);
   std::printf("  median rho of the fitted triangles: %.3f %.3f %.3f\n", set.median_rho.x(),
               set.median_rho.y(), set.median_rho.z());
   for (const auto& e : set.emitters) {
@@ -78,14 +82,15 @@ int main(int argc, char** argv) {
         }
       }
     }
-    std::printf("  at (%.2f %.2f %.2f) %.3f m2, %zu triangles, %zu saturated models: L = (%.2f %.2f %.2f) "
-                ">= (%.2f %.2f %.2f), %s, share %.2f, sigma %.3f%s%s; truth %s\n",
-                e.centroid_world.x(), e.centroid_world.y(), e.centroid_world.z(), e.area_m2,
-                e.triangles.size(), e.saturated_models, e.radiance_rgb.x(), e.radiance_rgb.y(),
-                e.radiance_rgb.z(), e.radiance_lower_rgb.x(), e.radiance_lower_rgb.y(),
-                e.radiance_lower_rgb.z(), e.identified ? "identified" : "NOT identified",
-                e.max_irradiance_share, e.relative_uncertainty, e.why.empty() ? "" : ": ",
-                e.why.c_str(), truth.c_str());
+    std::printf(
+        "  at (%.2f %.2f %.2f) %.3f m2, %zu triangles, %zu saturated models: L = (%.2f %.2f %.2f) "
+        ">= (%.2f %.2f %.2f), %s, share %.2f, sigma %.3f%s%s; truth %s\n",
+        e.centroid_world.x(), e.centroid_world.y(), e.centroid_world.z(), e.area_m2,
+        e.triangles.size(), e.saturated_models, e.radiance_rgb.x(), e.radiance_rgb.y(),
+        e.radiance_rgb.z(), e.radiance_lower_rgb.x(), e.radiance_lower_rgb.y(),
+        e.radiance_lower_rgb.z(), e.identified ? "identified" : "NOT identified",
+        e.max_irradiance_share, e.relative_uncertainty, e.why.empty() ? "" : ": ", e.why.c_str(),
+        truth.c_str());
   }
   // The reflectance the fit gives each horizontal surface above the floor (tables, shelves).
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
@@ -95,8 +100,8 @@ int main(int argc, char** argv) {
                                   .cross(mesh.vertices[f[2]] - mesh.vertices[f[0]])
                                   .normalized();
     if (std::abs(n.z()) > 0.9f && c.z() > 0.2f && c.z() < 2.0f && set.triangle_rho[t].allFinite()) {
-      std::printf("  triangle %zu at (%.2f %.2f %.2f): rho %.3f %.3f %.3f\n", t, c.x(), c.y(), c.z(),
-                  set.triangle_rho[t].x(), set.triangle_rho[t].y(), set.triangle_rho[t].z());
+      std::printf("  triangle %zu at (%.2f %.2f %.2f): rho %.3f %.3f %.3f\n", t, c.x(), c.y(),
+                  c.z(), set.triangle_rho[t].x(), set.triangle_rho[t].y(), set.triangle_rho[t].z());
     }
   }
   return 0;

@@ -42,7 +42,8 @@ relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp illum/replay_t
             illum/reach_key_test.cpp illum/model_grid_test.cpp)
 target_link_libraries(illum_tests PRIVATE relume_nodes relume_test_scenes_t)
 
-relume_test(render_tests render/render_test.cpp render/sim_test.cpp render/emitter_test.cpp)
+relume_test(render_tests render/render_test.cpp render/sim_test.cpp render/emitter_test.cpp
+            render/sim_emitters_test.cpp)
 target_link_libraries(render_tests PRIVATE relume_nodes)
 
 # The layering check (cmake/check_layers.cmake) on small trees: each crossing is refused with the

@@ -1,5 +1,7 @@
 #include "apps/relume/evaluate_graph.h"
 
+#include "lib/eval/true_emitters.h"
+
 #include <cmath>
 #include <sstream>
 #include <utility>
@@ -78,11 +80,10 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
     std::snprintf(name, sizeof name, "voxels_%gmm", mm);
     char metres[32];
     std::snprintf(metres, sizeof metres, "%.9g", mm / 1000);
-    g->Node(
-        "voxel_learner", name, {{"voxel_m", metres}},
-        {{"snapshot", std::string(name) + "/snapshot"},
-         {"last", std::string(name) + "/last"},
-         {"stats", std::string(name) + "/stats"}});
+    g->Node("voxel_learner", name, {{"voxel_m", metres}},
+            {{"snapshot", std::string(name) + "/snapshot"},
+             {"last", std::string(name) + "/last"},
+             {"stats", std::string(name) + "/stats"}});
     scored(name, "baseline", {});
   }
 }
@@ -97,13 +98,14 @@ void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
           {{"snapshot", "adaptive/last"}, {"lit", "adaptive/lit"}});
   // The views are rendered once learning is over, with its last field only (a renderer that held
   // earlier fields would make the learner copy what it changes, and time that).
-  auto renderer = [&](const std::string& name, const std::string& views, Fields params) {
+  auto renderer = [&](const std::string& name, const std::string& views, Fields params,
+                      const std::string& snapshot = "adaptive/lit") {
     params.insert(params.begin(), {"mesh", Q(mesh)});
     g->Node("ar_renderer", name, params,
             {{"scene", "objects"},
              {"frame", views + "/frame"},
              {"pose", views + "/pose"},
-             {"snapshot", "adaptive/lit"},
+             {"snapshot", snapshot},
              {"image", name + "/image"},
              {"render_stats", name + "/stats"},
              {"mask_M", name + "/mask_M"},
@@ -132,6 +134,16 @@ void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
   scorer("ar_envmap", "environment_map", "baseline",
          {{"write", Q(o.out + "/{view}_ar_envmap.png")},
           {"note", Q("one map of the field, captured at the " + o.envmap_at)}});
+  if (!eval::LoadTrueEmitters(o.dataset).empty()) {
+    g->Comment(
+        "oracle: the fitted emitters at their true radiance (meta.json, read for this row only)");
+    g->Node("emitter_oracle", "oracle", {{"dataset", Q(o.dataset)}},
+            {{"snapshot", "adaptive/lit"}, {"oracle", "adaptive/oracle"}});
+    renderer("ar_oracle", "views", quality, "adaptive/oracle");
+    scorer("ar_oracle", "oracle_emitters", "baseline",
+           {{"write", Q(o.out + "/{view}_ar_oracle.png")},
+            {"note", Q("the fitted emitters at their true radiance: the ceiling of the fit")}});
+  }
   g->Node("ar_scorer", "score_background",
           {{"dataset", Q(o.dataset)},
            {"name", "background"},

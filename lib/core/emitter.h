@@ -38,9 +38,16 @@ struct EmitterSet {
   // no point on it.
   std::vector<Eigen::Vector3f> triangle_rho;
   Eigen::Vector3f median_rho = Eigen::Vector3f::Constant(0.5f);  // over fitted triangles
-  size_t points = 0;   // measurements the fit used
-  double fit_ms = 0;   // gathering them and solving
+  size_t points = 0;                                             // measurements the fit used
+  double fit_ms = 0;                                             // gathering them and solving
   double rms_relative_residual = 0;
+  // Light the found emitters cannot explain: the measured points that, lit by the room and the
+  // fitted emitters alone, would reflect more than they receive (reflectance > 1), and where
+  // they are. Many of them mean an emitter the camera has not seen (or one it saw too little to
+  // find); the fitted radiances are then too high, since they take its light for theirs.
+  size_t unexplained_points = 0;
+  Eigen::Vector3f unexplained_centroid_world = Eigen::Vector3f::Zero();
+  bool unexplained_light = false;  // more of them than noise explains
 
   bool empty() const { return emitters.empty(); }
 };

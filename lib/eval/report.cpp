@@ -162,7 +162,9 @@ json HdrFitJson(const render::HdrFitResult& f) {
 }
 
 json EmittersJson(const core::EmitterSet& set) {
-  auto v3 = [](const Eigen::Vector3f& v) { return json::array({Num(v.x()), Num(v.y()), Num(v.z())}); };
+  auto v3 = [](const Eigen::Vector3f& v) {
+    return json::array({Num(v.x()), Num(v.y()), Num(v.z())});
+  };
   json list = json::array();
   for (const core::Emitter& e : set.emitters) {
     list.push_back({{"area_m2", e.area_m2},
@@ -181,6 +183,9 @@ json EmittersJson(const core::EmitterSet& set) {
           {"points", set.points},
           {"median_rho", v3(set.median_rho)},
           {"rms_relative_residual", set.rms_relative_residual},
+          {"unexplained_light", set.unexplained_light},
+          {"unexplained_points", set.unexplained_points},
+          {"unexplained_centroid_m", v3(set.unexplained_centroid_world)},
           {"emitters", list}};
 }
 
@@ -400,6 +405,33 @@ void RunGnuplot(const fs::path& out, const std::string& script) {
   }
 }
 
+void WriteEmittersHtml(const json& e, std::ostream& h) {
+  auto v3 = [](const json& v) {
+    std::string out;
+    for (const auto& x : v)
+      out += (out.empty() ? "" : ", ") + Fmt(x.is_number() ? x.get<double>() : NAN);
+    return out;
+  };
+  h << "<h2>Emitters</h2><p>" << e["emitters"].size() << " found, fitted on " << e["points"]
+    << " points in " << Fmt(Get(e, "fit_ms")) << " ms; median reflectance (" << v3(e["median_rho"])
+    << ").";
+  if (e.value("unexplained_light", false)) {
+    h << " <b>Unexplained light:</b> " << e["unexplained_points"]
+      << " points reflect more than the room and these emitters give them, around ("
+      << v3(e["unexplained_centroid_m"]) << ") m: an emitter the camera has not seen.";
+  }
+  h << "</p><table><tr><th>centroid m</th><th>area m2</th><th>radiance RGB</th>"
+       "<th>identified</th><th>uncertainty</th></tr>";
+  for (const auto& em : e["emitters"]) {
+    h << "<tr><td>" << v3(em["centroid_m"]) << "</td><td>" << Fmt(Get(em, "area_m2")) << "</td><td>"
+      << v3(em["radiance_rgb"]) << "</td><td>"
+      << (em["identified"].get<bool>() ? std::string("yes")
+                                       : "no: " + em["why"].get<std::string>() + " (lower bound)")
+      << "</td><td>" << Fmt(Get(em, "relative_uncertainty")) << "</td></tr>";
+  }
+  h << "</table>\n";
+}
+
 void WriteHtml(const json& r, const fs::path& out) {
   const bool has_ar = r.contains("ar");
   std::ofstream h(out / "report.html");
@@ -428,7 +460,9 @@ void WriteHtml(const json& r, const fs::path& out) {
       << (r["render"]["denoise"].get<bool>() ? "on" : "off") << ")</td><td>"
       << Fmt(Get(r["render"], "ms_per_frame_median")) << "</td></tr>";
   }
-  h << "</table>\n<h2>Baselines</h2><table><tr><th>name</th><th>kind</th><th>PSNR dB</th>"
+  h << "</table>\n";
+  if (r.contains("emitters")) WriteEmittersHtml(r["emitters"], h);
+  h << "<h2>Baselines</h2><table><tr><th>name</th><th>kind</th><th>PSNR dB</th>"
        "<th>MB</th><th>ms/frame</th></tr>";
   for (const auto& b : r["baselines"]) {
     h << "<tr><td>" << b["name"].get<std::string>() << "</td><td>" << b["kind"].get<std::string>()

@@ -38,6 +38,9 @@ void Validate(const EmitterFitParams& p) {
   need(p.rho_prior > 0 && p.rho_prior <= 1, "rho_prior", "must be in (0, 1]");
   need(p.rho_prior_weight >= 0, "rho_prior_weight", "must be >= 0");
   need(p.cauchy_scale > 0, "cauchy_scale", "must be > 0");
+  need(p.unexplained_rho > 0, "unexplained_rho", "must be > 0");
+  need(p.unexplained_share >= 0 && p.unexplained_share <= 1, "unexplained_share",
+       "must be in [0, 1]");
   need(p.saturation_level > 0, "saturation_level", "must be > 0");
 }
 
@@ -180,10 +183,10 @@ void Detect(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
 }
 
 struct Point {
-  Eigen::Vector3f x, n;
-  Eigen::Vector3f L;     // its radiance (the model's intercept)
-  Eigen::Vector3f E;     // irradiance from the rest of the room
-  std::vector<float> F;  // per emitter
+  Eigen::Vector3f x = Eigen::Vector3f::Zero(), n = Eigen::Vector3f::Zero();
+  Eigen::Vector3f L = Eigen::Vector3f::Zero();  // its radiance (the model's intercept)
+  Eigen::Vector3f E = Eigen::Vector3f::Zero();  // irradiance from the rest of the room
+  std::vector<float> F;                         // per emitter
   int32_t triangle = -1;
 };
 
@@ -276,7 +279,9 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
       if (!h.valid() || set.triangle_emitter[h.prim_id] >= 0) continue;
       const Eigen::Vector3f hn = h.Ng.dot(d) > 0 ? Eigen::Vector3f(-h.Ng) : h.Ng;
       Eigen::Vector3f L;
-      if (field.Query(origin + h.t * d, hn, &L) && L.allFinite()) {
+      // A saturated estimate only bounds the light from below (and near an emitter it is the
+      // emitter's, blended in): the direction counts as one with no estimate.
+      if (field.Query(origin + h.t * d, hn, &L) && L.allFinite() && L.maxCoeff() < p.tau_max) {
         sum += L.cwiseMax(0.0f);
         fill += L.cwiseMax(0.0f);
         ++found;
@@ -431,6 +436,26 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   return out;
 }
 
+void CountUnexplained(const std::vector<Point>& points, const EmitterFitParams& p,
+                      core::EmitterSet* set) {
+  Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+  for (const Point& pt : points) {
+    double E = pt.E.mean();
+    for (size_t k = 0; k < set->emitters.size(); ++k) {
+      E += pt.F[k] * set->emitters[k].radiance_rgb.mean();
+    }
+    if (M_PI * pt.L.mean() > p.unexplained_rho * E) {
+      ++set->unexplained_points;
+      sum += pt.x;
+    }
+  }
+  if (set->unexplained_points > 0) {
+    set->unexplained_centroid_world = sum / static_cast<float>(set->unexplained_points);
+  }
+  set->unexplained_light = static_cast<double>(set->unexplained_points) >
+                           p.unexplained_share * static_cast<double>(points.size());
+}
+
 }  // namespace
 
 core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
@@ -491,6 +516,7 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
     }
     if (!em.identified) em.radiance_rgb = em.radiance_lower_rgb;
   }
+  CountUnexplained(points, p, &set);
   std::vector<float> r[3];
   for (const auto& t : set.triangle_rho) {
     if (!t.allFinite()) continue;

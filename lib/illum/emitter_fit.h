@@ -33,17 +33,22 @@ struct EmitterFitParams {
   // min_saturated_models did.
   double min_saturated_share = 0.5;
   size_t min_saturated_models = 3;
-  int points = 1200;           // unsaturated models measured
-  int irradiance_rays = 64;    // per point, for E_u
-  int emitter_samples = 16;    // per point and emitter, for F_k
-  double rho_prior = 0.5;      // where the weak prior pulls each triangle's reflectance
+  int points = 1200;         // unsaturated models measured
+  int irradiance_rays = 64;  // per point, for E_u
+  int emitter_samples = 16;  // per point and emitter, for F_k
+  double rho_prior = 0.5;    // where the weak prior pulls each triangle's reflectance
   double rho_prior_weight = 0.05;
-  double cauchy_scale = 0.1;   // of the relative residuals
+  double cauchy_scale = 0.1;  // of the relative residuals
   // Identification: an emitter whose largest share of a point's irradiance stays below
   // min_irradiance_share, or whose relative uncertainty exceeds max_relative_uncertainty, is
   // not identified.
   double min_irradiance_share = 0.05;
   double max_relative_uncertainty = 0.3;
+  // A point is unexplained where its implied reflectance pi L / (E_u + sum_k F_k L_k) exceeds
+  // this (1 plus a margin for the noise of E_u).
+  double unexplained_rho = 1.25;
+  // Unexplained light is reported where more than this share of the points are unexplained.
+  double unexplained_share = 0.01;
   // The radiance of the top camera code, in the field's units (1 / exposure): no emitter is
   // dimmer.
   double saturation_level = 1.0;
@@ -55,7 +60,8 @@ void Validate(const EmitterFitParams& params);
 
 // Throws core::ParamError for parameters it cannot work with. The mesh is the one room_scene was
 // built from (its triangle ids are the scene's primitive ids).
-core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::EmbreeScene& room_scene,
+core::EmitterSet FitEmitters(const core::TriangleMesh& room,
+                             const geometry::EmbreeScene& room_scene,
                              const IlluminationField& field, const EmitterFitParams& params);
 
 }  // namespace relume::illum

@@ -1,5 +1,6 @@
 #include "lib/render/sim_scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -35,6 +36,60 @@ Eigen::Vector3f Vec3(const YAML::Node& n, const std::string& path, const std::st
   return {v[0], v[1], v[2]};
 }
 
+// A part as written, and the file it was written in (for errors).
+struct PartNode {
+  std::string name, path;
+  YAML::Node node;
+};
+
+YAML::Node LoadYaml(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw SceneFileError(path + ": no such file");
+  try {
+    return YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw SceneFileError(path + ": " + e.what());
+  }
+}
+
+// The parts of a scene file after its base's: a part named like one of the base's changes the
+// fields it gives and keeps the others; any other part is added.
+std::vector<PartNode> LoadParts(const std::string& path, int depth) {
+  const YAML::Node root = LoadYaml(path);
+  std::vector<PartNode> out;
+  if (const YAML::Node base = root["base"]) {
+    if (depth >= 8) throw SceneFileError(Where(path, base) + ": 'base' nests more than 8 deep");
+    if (!base.IsScalar()) throw SceneFileError(Where(path, base) + ": 'base' must be a path");
+    std::filesystem::path b = base.as<std::string>();
+    if (b.is_relative()) b = std::filesystem::path(path).parent_path() / b;
+    out = LoadParts(b.lexically_normal().string(), depth + 1);
+  }
+  const YAML::Node parts = root["parts"];
+  if (!parts || !parts.IsSequence() || (parts.size() == 0 && out.empty())) {
+    throw SceneFileError(path + ": needs a non-empty list 'parts'");
+  }
+  for (size_t i = 0; i < parts.size(); ++i) {
+    const YAML::Node p = parts[i];
+    if (!p.IsMap()) {
+      throw SceneFileError(Where(path, p) + ": part " + std::to_string(i) + " must be a map");
+    }
+    const std::string name =
+        p["name"] ? p["name"].as<std::string>() : "part" + std::to_string(out.size());
+    auto same =
+        std::find_if(out.begin(), out.end(), [&](const PartNode& q) { return q.name == name; });
+    if (same == out.end()) {
+      out.push_back({name, path, p});
+      continue;
+    }
+    YAML::Node merged = YAML::Clone(same->node);
+    for (const auto& kv : p) merged[kv.first.as<std::string>()] = kv.second;
+    // Geometry given here replaces the base's, whichever kind it was.
+    if (p["quad"]) merged.remove("box");
+    if (p["box"]) merged.remove("quad");
+    *same = {name, path, merged};
+  }
+  return out;
+}
+
 }  // namespace
 
 Eigen::Vector3f SimSurface::Albedo(const Eigen::Vector3f& x) const {
@@ -55,25 +110,16 @@ Eigen::Vector3f SimSurface::Albedo(const Eigen::Vector3f& x) const {
   return albedo;
 }
 
-SimScene LoadSimScene(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) throw SceneFileError(path + ": no such file");
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw SceneFileError(path + ": " + e.what());
-  }
-  const YAML::Node parts = root["parts"];
-  if (!parts || !parts.IsSequence() || parts.size() == 0) {
-    throw SceneFileError(path + ": needs a non-empty list 'parts'");
-  }
+SimScene LoadSimScene(const std::string& scene_path) {
+  const std::vector<PartNode> parts = LoadParts(scene_path, 0);
   SimScene s;
-  s.source = path;
-  s.mesh.source = path;
+  s.source = scene_path;
+  s.mesh.source = scene_path;
   for (size_t i = 0; i < parts.size(); ++i) {
-    const YAML::Node p = parts[i];
+    const YAML::Node p = parts[i].node;
+    const std::string& path = parts[i].path;
     SimSurface surf;
-    surf.name = p["name"] ? p["name"].as<std::string>() : "part" + std::to_string(i);
+    surf.name = parts[i].name;
     const std::string ctx = Where(path, p) + ": part '" + surf.name + "'";
     surf.albedo = Vec3(p["albedo"], path, ctx, "albedo", false, surf.albedo);
     surf.emission = Vec3(p["emission"], path, ctx, "emission", false, surf.emission);

@@ -3,6 +3,7 @@
 // room mesh that relume learns against, it knows what every surface is made of: Lambertian
 // albedo, optionally a procedural world-space texture, and emission (lamps, windows).
 //
+//   base: ../default_scene/scene.yaml   # optional, relative to this file
 //   parts:
 //     - name: floor
 //       quad: {corner_m: [x, y, z], edge_u_m: [..], edge_v_m: [..]}   # normal = u x v
@@ -10,6 +11,10 @@
 //       albedo: [r, g, b]
 //       texture: {type: checker | stripes, size_m: 0.25, albedo2: [r, g, b], axis: x|y|z}
 //       emission: [r, g, b]          # radiance, linear, before exposure
+//
+// With a base, the base's parts come first; a part named like one of them changes only the
+// fields it gives (a quad or box replaces the base's geometry), any other part is added. That is
+// how a variant of a room (its lamp at another power, one more lamp) stays one short file.
 //
 // Every error names the file, the part and the field.
 

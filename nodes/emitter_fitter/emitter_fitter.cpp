@@ -63,12 +63,19 @@ void EmitterFitterNode::OnSnapshot(const std::shared_ptr<const msgs::Illuminatio
     fitted_models_ = field->models();
     fitted_saturated_ = saturated;
     std::cerr << "relume: " << Context() << ": " << set_->emitters.size() << " emitters from "
-              << saturated << " saturated models, " << set_->points << " points, "
-              << set_->fit_ms << " ms";
+              << saturated << " saturated models, " << set_->points << " points, " << set_->fit_ms
+              << " ms";
     for (const auto& e : set_->emitters) {
       std::cerr << "; " << e.area_m2 << " m2 at (" << e.centroid_world.transpose() << "): L = ("
                 << e.radiance_rgb.transpose() << ")" << (e.identified ? "" : " not identified: ")
                 << e.why;
+    }
+    if (set_->unexplained_light) {
+      std::cerr << "; " << set_->unexplained_points << " of " << set_->points
+                << " points reflect more light than the room and these emitters give them, "
+                   "around ("
+                << set_->unexplained_centroid_world.transpose()
+                << "): light from an emitter the camera has not seen";
     }
     std::cerr << "\n";
   }

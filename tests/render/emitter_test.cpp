@@ -3,9 +3,13 @@
 // umbra, and that a scene without emitters casts no light-sample ray.
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
+#include "lib/eval/eval_views.h"
+#include "lib/eval/true_emitters.h"
 #include "lib/geometry/primitive_meshes.h"
 #include "lib/render/differential_renderer.h"
 #include "lib/render/emitter_sampler.h"
@@ -127,12 +131,13 @@ TEST(NextEventEstimation, DirectLightOnAPlaneMatchesTheAnalyticIrradiance) {
       const double px = (u - k.cx) / k.fx * depth, py = -(v - k.cy) / k.fy * depth;
       const cv::Vec3f got = img.added.at<cv::Vec3f>(v, u);
       for (int c = 0; c < 3; ++c) {
-        const double E = Irradiance(room.L[c], -room.a, room.a, -room.a, room.a, room.h_e - top, px, py);
+        const double E =
+            Irradiance(room.L[c], -room.a, room.a, -room.a, room.a, room.h_e - top, px, py);
         const double want = rho / M_PI * E;
         const double rel = std::abs(got[2 - c] - want) / want;
         worst = std::max(worst, rel);
-        EXPECT_LT(rel, 0.05) << "pixel (" << u << ", " << v << ") channel " << c << ": " << got[2 - c]
-                             << " against " << want;
+        EXPECT_LT(rel, 0.05) << "pixel (" << u << ", " << v << ") channel " << c << ": "
+                             << got[2 - c] << " against " << want;
       }
       ++checked;
     }
@@ -195,6 +200,36 @@ TEST(NextEventEstimation, ASceneWithoutEmittersCastsNoLightSampleRay) {
   EXPECT_EQ(with_empty.stats.rays, without.stats.rays);
   EXPECT_EQ(cv::norm(with_empty.added, without.added, cv::NORM_INF), 0.0);
   EXPECT_GT(with_lit.stats.shadow_rays, 0u) << "the check above could not fail";
+}
+
+TEST(TrueEmitters, OracleTakesTheRadianceOfTheRectangleTheFittedEmitterLiesOn) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "relume_true_emitters";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "meta.json")
+      << R"({"emitters": [{"name": "lamp", "center_m": [0, 0, 2.5], "extent_m": [0.5, 0.5, 0],
+             "radiance_rgb": [20, 18, 15]}]})";
+  core::EmitterSet fitted;
+  fitted.emitters.resize(2);
+  fitted.emitters[0].centroid_world = {0.1f, -0.1f, 2.5f};  // on the lamp
+  fitted.emitters[1].centroid_world = {1.5f, 0.0f, 2.5f};   // elsewhere: kept as fitted
+  fitted.emitters[1].radiance_rgb = {3, 3, 3};
+  size_t matched = 0;
+  const core::EmitterSet oracle =
+      eval::WithTrueRadiance(fitted, eval::LoadTrueEmitters(dir.string()), 0.1f, &matched);
+  EXPECT_EQ(matched, 1u);
+  EXPECT_EQ(oracle.emitters[0].radiance_rgb, Eigen::Vector3f(20, 18, 15));
+  EXPECT_TRUE(oracle.emitters[0].identified);
+  EXPECT_EQ(oracle.emitters[1].radiance_rgb, Eigen::Vector3f(3, 3, 3));
+  // A malformed entry is an error naming the file and the field.
+  std::ofstream(dir / "meta.json") << R"({"emitters": [{"center_m": [0, 0], "extent_m": [1, 1, 0],
+                                         "radiance_rgb": [1, 1, 1]}]})";
+  try {
+    eval::LoadTrueEmitters(dir.string());
+    FAIL() << "no error";
+  } catch (const eval::EvalDataError& e) {
+    EXPECT_NE(std::string(e.what()).find("meta.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("center_m"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
