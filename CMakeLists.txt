@@ -115,6 +115,7 @@ target_link_libraries(relume_geometry PUBLIC relume_io
 relume_layer(relume_illum
   lib/illum/emitter_fit.cpp
   lib/illum/illumination_field.cpp
+  lib/illum/frame_gain.cpp
   lib/illum/illumination_learner.cpp
   lib/illum/local_model.cpp
   lib/illum/model_file.cpp
@@ -141,8 +142,10 @@ relume_layer(relume_render
   lib/render/distant_radiance.cpp
   lib/render/emitter_sampler.cpp
   lib/render/hdr_fit.cpp
+  lib/render/camera_effects.cpp
   lib/render/sim_path_tracer.cpp
   lib/render/sim_scene.cpp
+  lib/render/sim_trajectory.cpp
   lib/render/virtual_scene.cpp)
 target_link_libraries(relume_render PUBLIC relume_illum relume_geometry
                       PRIVATE Ceres::ceres embree TBB::tbb yaml-cpp nlohmann_json::nlohmann_json
@@ -207,7 +210,7 @@ target_link_libraries(relume_nodes PUBLIC relume_lib opencv_highgui)
 add_dependencies(relume_nodes relume_layer_check)
 
 # ---- apps/relume: the CLI ----
-add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp
+add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp apps/relume/simulate.cpp
             apps/relume/evaluate_graph.cpp apps/relume/run_launch.cpp)
 target_link_libraries(relume_cli PUBLIC relume_lib CLI11::CLI11)
 add_executable(relume apps/relume/main.cpp)

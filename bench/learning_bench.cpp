@@ -47,8 +47,9 @@ int main(int argc, char** argv) {
   const core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
   const std::string mesh = (fs::path(root) / "mesh" / "scene.ply").string();
   // The raycaster node's and the learner node's calls, frame by frame.
-  geometry::FrameSampler sampler(geometry::LoadMeshScene(mesh),
-                                 geometry::SurfaceSamplerParams{.pixel_stride = stride});
+  geometry::SurfaceSamplerParams sp;
+  sp.pixel_stride = stride;
+  geometry::FrameSampler sampler(geometry::LoadMeshScene(mesh), sp);
   illum::LearnerParams lp;
   lp.bandwidth.adaptive = adaptive;
   if (argc > 4) lp.initial_bandwidth_px = std::atof(argv[4]);

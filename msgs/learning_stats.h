@@ -1,6 +1,7 @@
 #pragma once
 // LearningStats: what one frame of illumination learning did and cost.
 
+#include <array>
 #include <cstdint>
 
 #include "msgs/header.h"
@@ -19,6 +20,10 @@ struct LearningStats {
   double learn_ms = 0;
   double raycast_ms = 0;  // what the frame's samples cost upstream (SurfaceSamples)
   uint64_t model_bytes = 0;
+  // The photometric gain (measured / learned, RGB) the frame was divided by before it was
+  // learned: fitted to this frame (gain_estimated), or the last one fitted.
+  bool gain_estimated = false;
+  std::array<double, 3> gain_rgb = {1, 1, 1};
 };
 
 }  // namespace relume::msgs

@@ -38,11 +38,12 @@ target_link_libraries(relume_test_scenes_t PUBLIC relume_lib)
 relume_test(geometry_tests geometry/geometry_test.cpp geometry/tracking_test.cpp)
 target_link_libraries(geometry_tests PRIVATE relume_test_scenes_t relume_nodes)
 
-relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp illum/replay_test.cpp
+relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp illum/frame_gain_test.cpp illum/replay_test.cpp
             illum/reach_key_test.cpp illum/model_grid_test.cpp)
 target_link_libraries(illum_tests PRIVATE relume_nodes relume_test_scenes_t)
 
 relume_test(render_tests render/render_test.cpp render/sim_test.cpp render/emitter_test.cpp
+            render/camera_effects_test.cpp
             render/sim_emitters_test.cpp)
 target_link_libraries(render_tests PRIVATE relume_nodes)
 

@@ -11,6 +11,7 @@
 
 #include "apps/relume/evaluate.h"
 #include "apps/relume/run_launch.h"
+#include "apps/relume/simulate.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/trajectory_metrics.h"
 #include "lib/graph/executor.h"
@@ -78,6 +79,17 @@ int RelumeMain(int argc, char** argv) {
       "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
       "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp");
 
+  auto* simulate = app.add_subcommand(
+      "simulate",
+      "Record a sim_camera sequence, with its real-camera effects, as an evaluation dataset "
+      "(TUM layout, mesh, held-out views with ground truth)");
+  std::string sim_scene, sim_out;
+  std::vector<std::string> sim_overrides;
+  simulate->add_option("--scene", sim_scene, "scene file (YAML)")->required();
+  simulate->add_option("--out", sim_out, "dataset folder to write")->required();
+  simulate->add_option("args", sim_overrides,
+                       "key=value: views, view_spp, and any sim_camera parameter");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -112,6 +124,7 @@ int RelumeMain(int argc, char** argv) {
     return m.matched > 0 ? 0 : 1;
   }
   if (*evaluate) return Evaluate(eval_dataset, eval_out, eval_overrides);
+  if (*simulate) return Simulate(sim_scene, sim_out, sim_overrides);
   if (*sim_mesh) {
     try {
       geometry::SaveMeshPly(render::LoadSimScene(sim_scene_path).mesh, sim_mesh_out);

@@ -33,6 +33,9 @@ struct CameraCalibration {
   double depth_scale = 5000.0;  // raw depth units per metre
   CameraResponse response = CameraResponse::Srgb();
   double exposure = 1.0;  // linear = response^-1(code) / exposure
+  // The camera holds its exposure and white balance (set by hand, or stamped per frame), so a
+  // learner takes the codes at face value instead of fitting a gain per frame.
+  bool exposure_fixed = false;
   // Present when depth is not registered to colour.
   std::optional<Eigen::Isometry3d> color_from_depth;
 };

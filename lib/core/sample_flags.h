@@ -13,9 +13,11 @@ enum SampleFlags : uint8_t {
   kSampleRejectGrazing = 1 << 2,        // view angle beyond the grazing limit
   kSampleRejectNoHit = 1 << 3,          // the pixel ray missed the mesh
   kSampleRejectInvalid = 1 << 4,        // NaN/Inf radiance or geometry
+  kSampleRejectDepthEdge = 1 << 5,      // near a jump in the measured depth (misregistration)
 };
-inline constexpr uint8_t kSampleRejectMask =
-    kSampleRejectDepthMismatch | kSampleRejectGrazing | kSampleRejectNoHit | kSampleRejectInvalid;
+inline constexpr uint8_t kSampleRejectMask = kSampleRejectDepthMismatch | kSampleRejectGrazing |
+                                             kSampleRejectNoHit | kSampleRejectInvalid |
+                                             kSampleRejectDepthEdge;
 
 struct SampleCounts {
   uint32_t pixels = 0;     // pixels considered (ROI at stride)
@@ -26,6 +28,7 @@ struct SampleCounts {
   uint32_t grazing = 0;
   uint32_t invalid = 0;   // non-finite radiance or geometry
   uint32_t no_depth = 0;  // used without a depth check: the sensor had no reading
+  uint32_t depth_edge = 0;
 
   SampleCounts& operator+=(const SampleCounts& o) {
     pixels += o.pixels;
@@ -36,6 +39,7 @@ struct SampleCounts {
     grazing += o.grazing;
     invalid += o.invalid;
     no_depth += o.no_depth;
+    depth_edge += o.depth_edge;
     return *this;
   }
 };

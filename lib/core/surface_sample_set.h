@@ -20,6 +20,10 @@ struct SurfaceSampleSet {
   // Mean focal length, for pixel footprints: a pixel at distance d spans d / focal_px metres.
   double focal_px = 0;
   Eigen::Vector3d camera_centre_world = Eigen::Vector3d::Zero();
+  // Linear radiance of the top camera code: a measurement near it is only a lower bound.
+  float saturation_linear = 1.0f;
+  // The frame's exposure is known (the calibration fixes it), so no photometric gain is fitted.
+  bool exposure_fixed = false;
   std::vector<Eigen::Vector3f> position_world;
   std::vector<Eigen::Vector3f> normal_world;     // unit, facing the camera
   std::vector<Eigen::Vector3f> radiance_linear;  // RGB, camera units after exposure

@@ -65,15 +65,20 @@ const json* Find(const std::vector<json>& sections, const std::string& kind,
 
 json ToSection(const EstimateRun& run) {
   json views = json::array();
-  std::vector<double> psnr;
+  std::vector<double> psnr, psnr_aligned;
   for (size_t k = 0; k < run.final_scores.size(); ++k) {
     const EstimateScore& s = run.final_scores[k];
     views.push_back({{"name", k < run.views.size() ? run.views[k] : std::to_string(k)},
                      {"rmse", Num(s.rmse)},
                      {"psnr", Num(s.psnr)},
+                     {"psnr_aligned", Num(s.psnr_aligned)},
+                     {"aligned_gain_rgb", s.aligned_gain_rgb},
                      {"coverage", s.coverage}});
     psnr.push_back(s.psnr);
+    psnr_aligned.push_back(s.psnr_aligned);
   }
+  json gains = json::array();
+  for (const auto& g : run.gains) gains.push_back(g);
   json curve = json::array(), memory = json::array();
   size_t uncovered = 0;
   for (const CurvePoint& p : run.curve) {
@@ -90,6 +95,8 @@ json ToSection(const EstimateRun& run) {
             {"name", run.name},
             {"views", views},
             {"psnr_mean", Num(FiniteMean(psnr))},
+            {"psnr_aligned_mean", Num(FiniteMean(psnr_aligned))},
+            {"frame_gains", gains},
             {"frames",
              {{"total", run.frames_total},
               {"learned", run.frames_learned},
@@ -221,15 +228,21 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
                    {"models", (*main)["models"]},
                    {"model_bytes", (*main)["bytes"]},
                    {"curve", (*main)["curve"]},
-                   {"memory_curve", (*main)["memory_curve"]}};
-  r["estimate"] = {{"psnr_mean", (*main)["psnr_mean"]}};
+                   {"memory_curve", (*main)["memory_curve"]},
+                   {"frame_gains", main->value("frame_gains", json::array())}};
+  r["estimate"] = {{"psnr_mean", (*main)["psnr_mean"]},
+                   {"psnr_aligned_mean", main->value("psnr_aligned_mean", json())}};
 
   json views = json::array();
   for (const json& v : (*main)["views"]) {
-    views.push_back(
-        {{"name", v["name"]},
-         {"estimate", {{"rmse", v["rmse"]}, {"psnr", v["psnr"]}, {"coverage", v["coverage"]}}},
-         {"estimate_baselines", json::object()}});
+    views.push_back({{"name", v["name"]},
+                     {"estimate",
+                      {{"rmse", v["rmse"]},
+                       {"psnr", v["psnr"]},
+                       {"psnr_aligned", v.value("psnr_aligned", json())},
+                       {"aligned_gain_rgb", v.value("aligned_gain_rgb", json())},
+                       {"coverage", v["coverage"]}}},
+                     {"estimate_baselines", json::object()}});
   }
   auto view_of = [&](const json& name) -> json* {
     for (json& v : views) {
@@ -452,7 +465,11 @@ void WriteHtml(const json& r, const fs::path& out) {
     << "<tr><td>models, memory</td><td>" << l["models"] << ", " << Fmt(Get(l, "model_bytes") / 1e6)
     << " MB</td></tr>"
     << "<tr><td>estimate PSNR (mean over views)</td><td>" << Fmt(Get(r["estimate"], "psnr_mean"))
-    << " dB</td></tr>";
+    << " dB</td></tr>"
+    << "<tr><td>estimate PSNR, each view's best RGB gain applied</td><td>"
+    << Fmt(Get(r["estimate"], "psnr_aligned_mean")) << " dB</td></tr>"
+    << "<tr><td>frames divided by a photometric gain</td><td>"
+    << l.value("frame_gains", json::array()).size() << "</td></tr>";
   if (has_ar) {
     h << "<tr><td>AR PSNR changed / all (mean)</td><td>" << Fmt(Get(r["ar"], "psnr_changed_mean"))
       << " / " << Fmt(Get(r["ar"], "psnr_all_mean")) << " dB</td></tr>"

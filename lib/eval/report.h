@@ -52,8 +52,11 @@ struct EstimateRun {
   std::vector<CurvePoint> curve;            // at each field the estimator published
   std::vector<CurvePoint> memory;           // at each learned frame (psnr unset)
   size_t frames_total = 0, frames_learned = 0;
-  std::vector<double> ms;  // ray-cast + update, per learned frame
+  std::vector<double> ms;                     // ray-cast + update, per learned frame
   std::vector<double> raycast_ms, update_ms;  // its two parts
+  // The photometric gains frames were divided by: [seq, R, G, B, 1 if fitted to that frame or 0
+  // if held from the last], for every frame divided by a gain other than 1.
+  std::vector<std::array<double, 5>> gains;
   size_t models = 0, bytes = 0;
 };
 
@@ -75,8 +78,8 @@ struct ArRun {
   std::optional<nlohmann::json> hdr;       // HdrFitJson of the renderer's fit
   std::optional<nlohmann::json> emitters;  // EmittersJson of what lit its frames
   uint64_t shadow_rays = 0;                // over all its frames
-  size_t bytes = 0;                   // what the renderer holds besides the field (envmap)
-  std::string note;                   // e.g. the environment map's capture point
+  size_t bytes = 0;                        // what the renderer holds besides the field (envmap)
+  std::string note;                        // e.g. the environment map's capture point
 };
 
 nlohmann::json ToSection(const EstimateRun& run);

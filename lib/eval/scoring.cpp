@@ -35,6 +35,9 @@ EstimateScore ScoreEstimate(const cv::Mat& est, const cv::Mat& truth) {
   EstimateScore s;
   double sq = 0;
   size_t covered = 0;
+  // Per channel (BGR): sums of e^2, e t and t^2, so that the best gain and its residual come in
+  // one pass: g = sum(e t) / sum(e^2), sum((g e - t)^2) = sum(t^2) - sum(e t)^2 / sum(e^2).
+  double ee[3] = {0, 0, 0}, et[3] = {0, 0, 0}, tt[3] = {0, 0, 0};
   for (int v = 0; v < est.rows; ++v) {
     for (int u = 0; u < est.cols; ++u) {
       const cv::Vec3f g = truth.at<cv::Vec3f>(v, u);
@@ -43,16 +46,29 @@ EstimateScore ScoreEstimate(const cv::Mat& est, const cv::Mat& truth) {
       const cv::Vec3f e = est.at<cv::Vec3f>(v, u);
       if (!(std::isfinite(e[0]) && std::isfinite(e[1]) && std::isfinite(e[2]))) continue;
       ++covered;
-      for (int k = 0; k < 3; ++k) sq += std::pow(static_cast<double>(e[k]) - g[k], 2);
+      for (int k = 0; k < 3; ++k) {
+        const double ek = e[k], gk = g[k];
+        sq += (ek - gk) * (ek - gk);
+        ee[k] += ek * ek;
+        et[k] += ek * gk;
+        tt[k] += gk * gk;
+      }
     }
   }
   s.coverage = s.pixels ? static_cast<double>(covered) / s.pixels : 0.0;
   if (covered == 0) {
-    s.rmse = s.psnr = std::numeric_limits<double>::quiet_NaN();
+    s.rmse = s.psnr = s.psnr_aligned = std::numeric_limits<double>::quiet_NaN();
     return s;
   }
   s.rmse = std::sqrt(sq / (3.0 * covered));
   s.psnr = 20 * std::log10(1.0 / std::max(1e-12, s.rmse));
+  double sq_aligned = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double gain = ee[k] > 0 ? et[k] / ee[k] : 1.0;
+    s.aligned_gain_rgb[2 - k] = gain;
+    sq_aligned += std::max(0.0, tt[k] - 2 * gain * et[k] + gain * gain * ee[k]);
+  }
+  s.psnr_aligned = 20 * std::log10(1.0 / std::max(1e-12, std::sqrt(sq_aligned / (3.0 * covered))));
   return s;
 }
 

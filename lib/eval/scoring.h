@@ -7,6 +7,8 @@
 //             changed pixels: where a 9x9 Gaussian blur of max over channels |ar - real|
 //             (8-bit values) exceeds 3.
 
+#include <array>
+
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
@@ -19,6 +21,11 @@ namespace relume::eval {
 struct EstimateScore {
   double rmse = 0, psnr = 0, coverage = 0;  // rmse and psnr NaN where nothing is covered
   size_t pixels = 0;                        // unsaturated ground-truth pixels
+  // The same after the estimate is scaled by the per-channel gain that fits the truth best on
+  // the covered pixels (least squares): a real camera's held-out frame has its own exposure and
+  // white balance, which no estimator can know. The plain PSNR stays the headline.
+  double psnr_aligned = 0;
+  std::array<double, 3> aligned_gain_rgb = {1, 1, 1};  // truth / estimate
 };
 
 // The Eq. 4 estimate of a view: CV_32FC3 linear BGR, NaN where there is no hit or no estimate.

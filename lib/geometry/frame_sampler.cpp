@@ -31,8 +31,10 @@ core::SurfaceSampleSet FrameSampler::Sample(const cv::Mat& color_bgr8, const cv:
                                             const core::CameraCalibration& calibration,
                                             const Eigen::Isometry3d& world_from_camera) {
   UseCalibration(calibration);
-  return SampleSurface(*room_, *rays_, *lin_, world_from_camera, color_bgr8, depth_raw,
-                       calibration.depth_scale, params_);
+  core::SurfaceSampleSet set = SampleSurface(*room_, *rays_, *lin_, world_from_camera, color_bgr8,
+                                             depth_raw, calibration.depth_scale, params_);
+  set.exposure_fixed = calibration.exposure_fixed;
+  return set;
 }
 
 }  // namespace relume::geometry

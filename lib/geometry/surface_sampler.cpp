@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <tbb/parallel_for.h>
+#include <opencv2/imgproc.hpp>
 
 #include "lib/core/sample_flags.h"
 
@@ -14,6 +16,16 @@ namespace {
 Ray PixelRay(const Eigen::Matrix3f& R, const Eigen::Vector3f& o, const Eigen::Vector3f& dir) {
   return Ray{o, R * dir, 1e-4f, 1e30f};
 }
+// Per pixel, the smallest and largest measured depth within r pixels (raw units; no reading
+// counts as neither).
+void DepthRange(const cv::Mat& depth_raw, int r, cv::Mat* lo, cv::Mat* hi) {
+  const cv::Mat k = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1));
+  cv::Mat filled = depth_raw.clone();
+  filled.setTo(std::numeric_limits<uint16_t>::max(), depth_raw == 0);
+  cv::erode(filled, *lo, k);
+  cv::dilate(depth_raw, *hi, k);
+}
+
 }  // namespace
 
 void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& table,
@@ -48,6 +60,7 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
     throw std::invalid_argument("SampleSurface: pose is not finite");
   }
   if (p.pixel_stride < 1) throw std::invalid_argument("SampleSurface: pixel_stride must be >= 1");
+  if (p.depth_edge_px < 0) throw std::invalid_argument("SampleSurface: depth_edge_px must be >= 0");
   const cv::Rect roi = p.roi.empty() ? cv::Rect(0, 0, W, H) : (p.roi & cv::Rect(0, 0, W, H));
 
   core::SurfaceSampleSet out;
@@ -55,6 +68,7 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
   out.image_height = H;
   out.focal_px = core::MeanFocalPx(table.intrinsics());
   out.camera_centre_world = world_from_camera.translation();
+  out.saturation_linear = lin.Linear(255);
   out.pixel_index.reserve(static_cast<size_t>((roi.height + p.pixel_stride - 1) / p.pixel_stride) *
                           ((roi.width + p.pixel_stride - 1) / p.pixel_stride));
   for (int v = roi.y; v < roi.y + roi.height; v += p.pixel_stride) {
@@ -73,6 +87,11 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
   const double cos_grazing = std::cos(p.grazing_limit_deg * M_PI / 180.0);
   const auto* color_px = color.ptr<cv::Vec3b>(0);
   const auto* depth_px = have_depth ? depth_raw.ptr<uint16_t>(0) : nullptr;
+  const bool edges = have_depth && p.depth_edge_px > 0;
+  cv::Mat depth_lo, depth_hi;
+  if (edges) DepthRange(depth_raw, p.depth_edge_px, &depth_lo, &depth_hi);
+  const auto* lo_px = edges ? depth_lo.ptr<uint16_t>(0) : nullptr;
+  const auto* hi_px = edges ? depth_hi.ptr<uint16_t>(0) : nullptr;
   // Fixed blocks, each with its own counts, summed in block order.
   constexpr size_t kBlock = 4096;
   std::vector<core::SampleCounts> block_counts((n + kBlock - 1) / kBlock);
@@ -133,6 +152,11 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
               p.depth_tolerance_m + p.depth_tolerance_rel * cast_m) {
             f |= core::kSampleRejectDepthMismatch;
             ++c.depth_mismatch;
+            continue;
+          }
+          if (edges && hi_px[pix] - lo_px[pix] > p.depth_edge_rel * raw) {
+            f |= core::kSampleRejectDepthEdge;
+            ++c.depth_edge;
             continue;
           }
         }

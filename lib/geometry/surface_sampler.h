@@ -25,6 +25,13 @@ struct SurfaceSamplerParams {
   double depth_tolerance_m = 0.02;
   double depth_tolerance_rel = 0.02;
   double grazing_limit_deg = 80.0;  // angle between the view ray and the surface normal
+  // A pixel within depth_edge_px of a jump in the measured depth larger than depth_edge_rel of
+  // its depth is rejected: with colour and depth from two sensors, registered to a pixel or two at
+  // best, such a pixel's colour may belong to either side. Off (0) by default, chosen by
+  // measurement: on the sim camera, whose depth is exact, 2 px took enough of the ceiling round
+  // the lamp from the emitter fit to move the lamp's radiance from +11 % to +25 % of the truth.
+  int depth_edge_px = 0;
+  double depth_edge_rel = 0.1;
 };
 
 core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& rays,

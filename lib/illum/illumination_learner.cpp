@@ -78,6 +78,8 @@ void Validate(const LearnerParams& p) {
   need(p.initial_bandwidth_m > 0, "initial_bandwidth_m", "must be > 0");
   need(p.tau_max > 0, "tau_max", "must be > 0");
   need(p.change_ratio >= 0, "change_ratio", "must be >= 0 (0 = off)");
+  need(p.robust_k >= 0 && std::isfinite(p.robust_k), "robust_k",
+       "must be finite and >= 0 (0 = off)");
   need(p.change_run >= 1, "change_run", "must be >= 1");
 }
 
@@ -336,6 +338,7 @@ ReplayParams IlluminationLearner::ReplaySettings() const {
   rp.gate = params_.gate;
   rp.cos_gate = cos_gate_;
   rp.change_ratio = params_.change_ratio;
+  rp.robust_k = params_.robust_k;
   rp.change_run = params_.change_run;
   rp.b_cap = std::min(params_.bandwidth.b_max,
                       kMaxCellReach * grid_->cell_m() / (1.25 * SupportRadius(1.0)));

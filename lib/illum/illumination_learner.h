@@ -62,6 +62,13 @@ struct LearnerParams {
   // change_ratio = 0 disables it.
   double change_ratio = 25.0;
   int change_run = 3;
+  // Huber weight on the update (not on the change detection): a sample whose a-priori error is
+  // beyond robust_k times the model's error level (RMS) is taken with its weight scaled by
+  // robust_k level / |e|, so that one misregistered or overexposed sample drags a settled model
+  // by a bounded amount. A run of them is a change, and resets the model as before. 0 = off.
+  // Chosen by measurement on the sim scenes: at 3 and 5 the steep light round a lamp reads as
+  // outliers, and the bright scene's lamp is fitted 20 to 37 % high (13 % at 10, as with none).
+  double robust_k = 10.0;
   bool shuffle_samples =
       true;  // replay a model's samples in golden-ratio stride, not raster, order
 };

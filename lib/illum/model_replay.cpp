@@ -20,6 +20,13 @@ uint32_t ReplayStride(uint32_t n) {
 
 namespace {
 
+// Huber's weight for an a-priori error beyond sqrt(k2) RMS error levels: w sqrt(k2 level / e_sq),
+// never below what RlsUpdate still takes, so that an outlier is always counted by the change
+// detection.
+double RobustWeight(double w, double e_sq, double level, double k2, const RlsParams& rp) {
+  return std::max(w * std::sqrt(k2 * level / e_sq), rp.min_weight);
+}
+
 using lanes::Any;
 using lanes::Finite;
 using lanes::RoundToFloat;
@@ -139,6 +146,7 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
   const M adaptive = bp.adaptive ? all : none;
   const D zero = D::Splat(0), one = D::Splat(1);
   const int64_t min_samples = static_cast<int64_t>(std::min<uint64_t>(bp.min_samples, INT64_MAX));
+  const double robust_k2 = p.robust_k * p.robust_k;
   // This step's sample per lane; idle lanes keep their last one, finite and masked out.
   D x[3] = {zero, zero, zero}, nrm[3] = {zero, zero, one}, y[3] = {zero, zero, zero};
   M active = none, sat_flag = none;
@@ -189,28 +197,43 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
     v = SelectLanes(ok, v, zero);
     D yc[3];
     for (int c = 0; c < 3; ++c) yc[c] = SelectLanes(ok, y[c], zero);
+    // The a-priori error, RlsUpdate's arithmetic.
+    D e[3];
+    for (int c = 0; c < 3; ++c) e[c] = yc[c] - (L.B[c] + L.B[3 + c] * u + L.B[6 + c] * v);
+    const D e_sq = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+    const D E_level = SelectLanes(L.E < bp.error_floor, D::Splat(bp.error_floor), L.E);
+
+    // The weight the estimator takes (RobustWeight's arithmetic): outliers are rare, so the
+    // square root runs lane by lane.
+    D w_fit = w;
+    if (robust_k2 > 0) {
+      const M outlier = ok & (L.n >= min_samples) & (e_sq > robust_k2 * E_level);
+      if (Any(outlier)) {
+        for (int l = 0; l < kLanes; ++l) {
+          if (outlier[l]) w_fit.Set(l, RobustWeight(w[l], e_sq[l], E_level[l], robust_k2, rp));
+        }
+      }
+    }
 
     // Weighted RLS (Eq. 6-7), RlsUpdate's arithmetic.
     D lam = L.lambda;
     if (rp.weighted_forgetting) {
-      lam = SelectLanes(ok, ForgettingSeries(L.lambda, w), L.lambda);
+      lam = SelectLanes(ok, ForgettingSeries(L.lambda, w_fit), L.lambda);
       const D dl = 1 - L.lambda;
-      const M other = ok & ~((dl >= 0.0) & (dl <= 0.05) & (w > 0.0) & (w <= 1.0));
+      const M other = ok & ~((dl >= 0.0) & (dl <= 0.05) & (w_fit > 0.0) & (w_fit <= 1.0));
       if (Any(other)) {
         for (int l = 0; l < kLanes; ++l) {
-          if (other[l]) lam.Set(l, std::exp(w[l] * std::log(L.lambda[l])));
+          if (other[l]) lam.Set(l, std::exp(w_fit[l] * std::log(L.lambda[l])));
         }
       }
     }
     const D px0 = L.P[0] + L.P[1] * u + L.P[2] * v;
     const D px1 = L.P[1] + L.P[3] * u + L.P[4] * v;
     const D px2 = L.P[2] + L.P[4] * u + L.P[5] * v;
-    const D denom = lam / w + (px0 + u * px1 + v * px2);
+    const D denom = lam / w_fit + (px0 + u * px1 + v * px2);
     ok &= (denom > 0.0) & Finite(denom);
     const D inv_denom = 1 / denom;
     const D K[3] = {px0 * inv_denom, px1 * inv_denom, px2 * inv_denom};
-    D e[3];
-    for (int c = 0; c < 3; ++c) e[c] = yc[c] - (L.B[c] + L.B[3 + c] * u + L.B[6 + c] * v);
     const D il = 1 / lam;
     D Pn[6] = {(L.P[0] - K[0] * px0) * il, (L.P[1] - K[0] * px1) * il, (L.P[2] - K[0] * px2) * il,
                (L.P[3] - K[1] * px1) * il, (L.P[4] - K[1] * px2) * il, (L.P[5] - K[2] * px2) * il};
@@ -245,8 +268,6 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
     // level it is judged against (else the level would catch up within a dozen samples, before
     // a run could complete, and the large errors of a light change would read as detail and
     // shrink b).
-    const D e_sq = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
-    const D E_level = SelectLanes(L.E < bp.error_floor, D::Splat(bp.error_floor), L.E);
     const M surprise = ok & change_on & (L.n >= min_samples) & (e_sq > p.change_ratio * E_level);
     const M heavy = ok & (w > 0.5);
     const M counted = surprise & heavy;
@@ -400,6 +421,7 @@ void ReplayModels(const ReplayParams& p, const ReplaySamples& s, LocalModel* con
 void ReplayModelsReference(const ReplayParams& p, const ReplaySamples& s, LocalModel* const* models,
                            const uint32_t* list, const uint32_t* offset, size_t begin, size_t end) {
   const BandwidthParams& bp = p.bandwidth;
+  const double robust_k2 = p.robust_k * p.robust_k;
   for (size_t k = begin; k < end; ++k) {
     LocalModel& m = *models[k];
     RlsState rls = m.rls.Unpack();
@@ -411,10 +433,20 @@ void ReplayModelsReference(const ReplayParams& p, const ReplaySamples& s, LocalM
       const double w = m.Weight(s.position_world[i].cast<double>(), s.normal_world[i], p.gate,
                                 p.cos_gate, &xbar);
       if (w < p.rls.min_weight) continue;
+      const Eigen::Vector3d x(1.0, xbar.x(), xbar.y());
+      const Eigen::Vector3d y = s.radiance[i].cast<double>();
+      double w_fit = w;
+      if (robust_k2 > 0 && m.traces.n >= bp.min_samples && x.allFinite() && y.allFinite()) {
+        Eigen::Vector3d e;
+        for (int c = 0; c < 3; ++c) {
+          e[c] = y[c] - (rls.beta(0, c) * x[0] + rls.beta(1, c) * x[1] + rls.beta(2, c) * x[2]);
+        }
+        const double e_sq = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+        const double level = std::max(static_cast<double>(m.traces.E), bp.error_floor);
+        if (e_sq > robust_k2 * level) w_fit = RobustWeight(w, e_sq, level, robust_k2, p.rls);
+      }
       RlsStep st;
-      if (!RlsUpdate(&rls, Eigen::Vector3d(1.0, xbar.x(), xbar.y()), s.radiance[i].cast<double>(),
-                     w, p.rls, &st))
-        continue;
+      if (!RlsUpdate(&rls, x, y, w_fit, p.rls, &st)) continue;
       const double e_sq = st.e[0] * st.e[0] + st.e[1] * st.e[1] + st.e[2] * st.e[2];
       const bool surprise =
           p.change_ratio > 0 && m.traces.n >= bp.min_samples &&

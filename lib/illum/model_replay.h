@@ -32,6 +32,7 @@ struct ReplayParams {
   double cos_gate = 0;      // cos of gate.max_normal_angle_deg
   double change_ratio = 0;  // see LearnerParams
   int change_run = 3;
+  double robust_k = 0;        // see LearnerParams; 0 = plain weighted RLS
   double b_cap = 1;           // no step takes b above it (metres)
   bool golden_stride = true;  // replay order: golden-ratio stride through the list, or the list
 };

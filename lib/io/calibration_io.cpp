@@ -119,6 +119,16 @@ core::CameraCalibration LoadCalibration(const std::string& path) {
     if (!(c.exposure > 0)) Fail(path, "exposure", "must be > 0, got " + Num(c.exposure));
   }
 
+  if (const cv::FileNode e = root["exposure_fixed"]; !e.empty()) {
+    const std::string s = e.isString() ? static_cast<std::string>(e)
+                          : e.isInt()  ? std::to_string(static_cast<int>(e))
+                                       : "";
+    if (s != "true" && s != "false" && s != "1" && s != "0") {
+      Fail(path, "exposure_fixed", "must be true or false");
+    }
+    c.exposure_fixed = s == "true" || s == "1";
+  }
+
   if (const cv::FileNode r = root["color_response"]; !r.empty()) {
     if (r.isString()) {
       std::string s = static_cast<std::string>(r);
@@ -180,8 +190,9 @@ core::CameraCalibration LoadCalibration(const std::string& path) {
 
   for (const auto& key : root.keys()) {
     static const std::set<std::string> known = {
-        "image_width", "image_height",   "camera_matrix", "distortion_coefficients",
-        "depth_scale", "color_response", "exposure",      "color_from_depth"};
+        "image_width",   "image_height",   "camera_matrix", "distortion_coefficients",
+        "depth_scale",   "color_response", "exposure",      "color_from_depth",
+        "exposure_fixed"};
     if (!known.count(key)) Fail(path, key, "unknown field");
   }
   return c;
@@ -211,6 +222,7 @@ void SaveCalibration(const core::CameraCalibration& c, const std::string& path) 
       fs << "color_response" << c.response.Describe();
   }
   fs << "exposure" << c.exposure;
+  if (c.exposure_fixed) fs << "exposure_fixed" << 1;
   if (c.color_from_depth) {
     cv::Mat T(4, 4, CV_64F);
     for (int i = 0; i < 4; ++i) {

@@ -6,6 +6,7 @@
 
 #include "lib/core/param_error.h"
 #include "lib/graph/node_registry.h"
+#include "lib/illum/frame_gain.h"
 #include "lib/illum/model_file.h"
 #include "lib/illum/sample_batch_view.h"
 
@@ -48,11 +49,15 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
                    "weight gate on the plane distance");
   p.tau_max = DeclareParam("tau_max", p.tau_max, "", "saturation threshold on intercepts");
   p.change_ratio = DeclareParam("change_ratio", p.change_ratio, "", "change detection; 0 = off");
+  p.robust_k =
+      DeclareParam("robust_k", p.robust_k, "", "Huber weight beyond this many RMS errors; 0 = off");
   auto& n = node_;
   n.feedback_every =
       DeclareParam("feedback_every", n.feedback_every, "frames", "feedback image rate; 0 = never");
   n.snapshot_every = DeclareParam("snapshot_every", n.snapshot_every, "frames",
                                   "a field every n learned frames; 0 = only after the last");
+  n.photometric_gain = DeclareParam("photometric_gain", n.photometric_gain, "",
+                                    "fit a per-frame RGB gain to the field");
   n.load = DeclareParam("load", n.load, "", "model file to start from");
   n.save = DeclareParam("save", n.save, "", "model file to write at the end");
   if (n.feedback_every < 0) ThrowParamError("feedback_every", "must be >= 0");
@@ -96,7 +101,24 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
   st.raycast_ms = s->raycast_ms;
   if (s->status == msgs::TrackingStatus::kOk && s->size() > 0) {
     const auto t0 = std::chrono::steady_clock::now();
-    const illum::LearnStats ls = learner_->LearnFrame(illum::BatchView(set));
+    illum::SampleBatch batch = illum::BatchView(set);
+    if (node_.photometric_gain && !set.exposure_fixed) {
+      illum::FrameGain g;
+      {
+        // Dropped before the frame is learned: a field still held then makes the learner copy
+        // what it changes.
+        const auto field = learner_->models() > 0 ? learner_->Snapshot() : nullptr;
+        g = gain_.Next(field.get(), batch, set.saturation_linear);
+      }
+      if (g.gain != Eigen::Vector3d::Ones()) {
+        scaled_radiance_.resize(batch.count);
+        illum::ApplyFrameGain(g, batch, scaled_radiance_.data());
+        batch.radiance = scaled_radiance_.data();
+      }
+      st.gain_estimated = g.estimated;
+      for (int c = 0; c < 3; ++c) st.gain_rgb[c] = g.gain[c];
+    }
+    const illum::LearnStats ls = learner_->LearnFrame(batch);
     st.learn_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     total_ms_ += st.learn_ms;

@@ -12,7 +12,7 @@
 //                                  renderer), so that they hold no field while learning goes on
 //     feedback : ImageMsg  "feedback": the Eq. 4 estimate at this frame's pixels, linear BGR
 //                          float, NaN where none; every feedback_every frames
-//     stats : LearningStats  one per input frame
+//     stats : LearningStats  one per input frame, with the gain the frame was divided by
 //   parameters:
 //     eps : double = 0.1  neighbour weight threshold
 //     search_radius_m : double = 0.2 [m]  neighbour search radius
@@ -31,15 +31,19 @@
 //     plane_distance_bandwidths : double = 0.5 [b]  weight gate on the plane distance
 //     tau_max : double = 0.95  saturation threshold on intercepts
 //     change_ratio : double = 25  change detection; 0 = off
+//     robust_k : double = 10  Huber weight beyond this many RMS errors; 0 = off
 //     feedback_every : int = 1 [frames]  feedback image rate; 0 = never
 //     snapshot_every : int = 1 [frames]  a field every n learned frames; 0 = only after the last
+//     photometric_gain : bool = true  fit a per-frame RGB gain to the field
 //     load : string = ""  model file to start from
 //     save : string = ""  model file to write at the end
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "lib/graph/node.h"
+#include "lib/illum/frame_gain.h"
 #include "lib/illum/illumination_learner.h"
 #include "msgs/illumination_snapshot.h"
 #include "msgs/image_msg.h"
@@ -52,6 +56,7 @@ namespace relume::nodes {
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
   int snapshot_every = 1;
+  bool photometric_gain = true;
   std::string load, save;
 };
 
@@ -75,6 +80,8 @@ class IlluminationLearnerNode : public graph::Node {
   uint64_t frames_ = 0, skipped_ = 0;
   msgs::Header last_header_;
   double total_ms_ = 0;
+  illum::FrameGainTracker gain_;
+  std::vector<Eigen::Vector3f> scaled_radiance_;  // a frame's radiance divided by its gain
 };
 
 }  // namespace relume::nodes

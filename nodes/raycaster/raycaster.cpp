@@ -1,6 +1,7 @@
 #include "nodes/raycaster/raycaster.h"
 
 #include <chrono>
+#include <cmath>
 #include <iostream>
 
 #include "lib/geometry/mesh_io.h"
@@ -24,7 +25,15 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
                                        "depth tolerance per metre of depth");
   p.grazing_limit_deg =
       DeclareParam("grazing_limit_deg", p.grazing_limit_deg, "deg", "largest view-to-normal angle");
+  p.depth_edge_px = DeclareParam("depth_edge_px", p.depth_edge_px, "px",
+                                 "reject pixels this near a depth jump; 0 = off");
+  p.depth_edge_rel =
+      DeclareParam("depth_edge_rel", p.depth_edge_rel, "", "a depth jump, per metre of depth");
   if (params_.pixel_stride < 1) ThrowParamError("pixel_stride", "must be >= 1");
+  if (params_.depth_edge_px < 0) ThrowParamError("depth_edge_px", "must be >= 0");
+  if (!(params_.depth_edge_rel > 0) || !std::isfinite(params_.depth_edge_rel)) {
+    ThrowParamError("depth_edge_rel", "must be finite and > 0");
+  }
   if (!roi.empty()) {
     if (roi.size() != 4 || roi[2] < 1 || roi[3] < 1 || roi[0] < 0 || roi[1] < 0) {
       ThrowParamError("roi", "must be [] or [x, y, width, height] with width, height >= 1");
@@ -86,7 +95,8 @@ void Raycaster::OnEndOfStream() {
             << " skipped for their pose), " << t.pixels << " pixels: used " << t.used
             << " (saturated " << t.saturated << ", no depth " << t.no_depth
             << "), rejected: no hit " << t.no_hit << ", depth mismatch " << t.depth_mismatch
-            << ", grazing " << t.grazing << ", invalid " << t.invalid << "\n";
+            << ", depth edge " << t.depth_edge << ", grazing " << t.grazing << ", invalid "
+            << t.invalid << "\n";
 }
 
 }  // namespace relume::nodes

@@ -17,6 +17,8 @@
 //     depth_tolerance_m : double = 0.02 [m]  absolute depth tolerance
 //     depth_tolerance_rel : double = 0.02  depth tolerance per metre of depth
 //     grazing_limit_deg : double = 80 [deg]  largest view-to-normal angle
+//     depth_edge_px : int = 0 [px]  reject pixels this near a depth jump; 0 = off
+//     depth_edge_rel : double = 0.1  a depth jump, per metre of depth
 
 #include <memory>
 

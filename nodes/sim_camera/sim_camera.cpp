@@ -1,22 +1,13 @@
 #include "nodes/sim_camera/sim_camera.h"
 
 #include <cmath>
+#include <fstream>
+#include <stdexcept>
 
 #include "lib/graph/node_registry.h"
 
 namespace relume::nodes {
 namespace {
-
-Eigen::Isometry3d LookAlong(const Eigen::Vector3d& p, const Eigen::Vector3d& forward) {
-  const Eigen::Vector3d z = forward.normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = z.cross(x);
-  T.linear().col(2) = z;
-  T.translation() = p;
-  return T;
-}
 
 const SimCameraParams kDefaults;
 
@@ -25,28 +16,31 @@ const SimCameraParams kDefaults;
 SimCamera::SimCamera(const graph::NodeConfig& config)
     : Node(config),
       scene_path_(DeclareRequiredParam<std::string>("scene", "", "scene file (YAML), world frame")),
-      frames_(DeclareParam("frames", kDefaults.frames, "", "frames to render")),
-      learn_frames_(DeclareParam("learn_frames", kDefaults.learn_frames, "",
-                                 "frames of the outward-looking first phase")),
       rate_hz_(DeclareParam("rate_hz", kDefaults.rate_hz, "Hz", "frame rate of stamps and pacing")),
-      orbit_radius_m_(DeclareParam("orbit_radius_m", kDefaults.orbit_radius_m, "m",
-                                   "radius of the outward-looking circle")),
-      inner_radius_m_(DeclareParam("inner_radius_m", kDefaults.inner_radius_m, "m",
-                                   "radius of the inward-looking circle")),
-      height_m_(DeclareParam("height_m", kDefaults.height_m, "m", "camera height")),
       frame_out_(DeclareOutput<msgs::RgbdFrame>("frame", "simulated colour and depth")),
       pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "ground-truth pose per frame")) {
-  const int w = DeclareParam("width", kDefaults.width, "px", "image width");
-  const int h = DeclareParam("height", kDefaults.height, "px", "image height");
-  const double f = DeclareParam("focal_px", kDefaults.focal_px, "px", "focal length");
+  auto& t = trajectory_;
+  t.frames = DeclareParam("frames", t.frames, "", "frames to render");
+  t.learn_frames =
+      DeclareParam("learn_frames", t.learn_frames, "", "frames of the outward-looking first phase");
+  t.orbit_radius_m =
+      DeclareParam("orbit_radius_m", t.orbit_radius_m, "m", "radius of the outward-looking circle");
+  t.inner_radius_m =
+      DeclareParam("inner_radius_m", t.inner_radius_m, "m", "radius of the inward-looking circle");
+  t.height_m = DeclareParam("height_m", t.height_m, "m", "camera height");
+  const render::SimImage image;
+  const int w = DeclareParam("width", image.width, "px", "image width");
+  const int h = DeclareParam("height", image.height, "px", "image height");
+  const double f = DeclareParam("focal_px", image.focal_px, "px", "focal length");
   const double exposure =
       DeclareParam("exposure", core::CameraCalibration{}.exposure, "", "linear = code / exposure");
   render_.spp = DeclareParam("spp", render_.spp, "", "path samples per pixel");
   render_.max_bounces = DeclareParam("max_bounces", render_.max_bounces, "", "bounces per path");
   const auto target =
-      DeclareParam("target_m", kDefaults.target_m, "m", "point the second phase looks at");
-  if (frames_ < 1) ThrowParamError("frames", "must be >= 1");
-  if (learn_frames_ < 0 || learn_frames_ > frames_) {
+      DeclareParam("target_m", std::vector<double>(t.target_m.data(), t.target_m.data() + 3), "m",
+                   "point the second phase looks at");
+  if (t.frames < 1) ThrowParamError("frames", "must be >= 1");
+  if (t.learn_frames < 0 || t.learn_frames > t.frames) {
     ThrowParamError("learn_frames", "must be in [0, frames]");
   }
   if (w < 8 || h < 8) ThrowParamError(w < 8 ? "width" : "height", "must be >= 8");
@@ -56,11 +50,47 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
   if (render_.spp < 1) ThrowParamError("spp", "must be >= 1");
   if (render_.max_bounces < 0) ThrowParamError("max_bounces", "must be >= 0");
   if (target.size() != 3) ThrowParamError("target_m", "needs 3 values");
-  target_m_ = Eigen::Vector3d(target[0], target[1], target[2]);
+  t.target_m = Eigen::Vector3d(target[0], target[1], target[2]);
   calibration_ = std::make_shared<core::CameraCalibration>();
   calibration_->source = "sim_camera";
   calibration_->intrinsics = {w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0, {}};
   calibration_->exposure = exposure;
+
+  // Real-camera effects (lib/render/camera_effects.h), all off by default.
+  render::CameraEffectsParams e;
+  e.ae_rate = DeclareParam("ae_rate", e.ae_rate, "", "auto exposure: share of the step per frame");
+  e.ae_target = DeclareParam("ae_target", e.ae_target, "", "auto exposure: mean level aimed for");
+  e.wb_drift = DeclareParam("wb_drift", e.wb_drift, "", "white balance: red/blue swing");
+  e.wb_period_frames =
+      DeclareParam("wb_period_frames", e.wb_period_frames, "frames", "white balance: its period");
+  e.depth_offset_m =
+      DeclareParam("depth_offset_m", e.depth_offset_m, "m", "depth camera offset along x");
+  e.depth_offset_deg =
+      DeclareParam("depth_offset_deg", e.depth_offset_deg, "deg", "depth camera turn about y");
+  e.depth_delay_s = DeclareParam("depth_delay_s", e.depth_delay_s, "s", "depth after colour");
+  e.depth_noise = DeclareParam("depth_noise", e.depth_noise, "1/m", "depth sigma / z^2");
+  e.depth_step = DeclareParam("depth_step", e.depth_step, "1/m", "depth quantum / z^2");
+  e.edge_hole_m =
+      DeclareParam("edge_hole_m", e.edge_hole_m, "m", "no depth beside larger jumps; 0 = off");
+  e.dark_hole_level = DeclareParam("dark_hole_level", e.dark_hole_level, "",
+                                   "half the depth lost below this radiance; 0 = off");
+  e.pose_drift_m = DeclareParam("pose_drift_m", e.pose_drift_m, "m", "pose random walk per frame");
+  e.pose_drift_deg =
+      DeclareParam("pose_drift_deg", e.pose_drift_deg, "deg", "pose random walk per frame");
+  e.pose_jitter_m = DeclareParam("pose_jitter_m", e.pose_jitter_m, "m", "pose white noise");
+  e.pose_jitter_deg = DeclareParam("pose_jitter_deg", e.pose_jitter_deg, "deg", "pose white noise");
+  e.jpeg_quality = DeclareParam("jpeg_quality", e.jpeg_quality, "", "JPEG colour; 0 = lossless");
+  truth_path_ = DeclareParam("effects_truth", std::string(), "",
+                             "JSON file of each frame's true gain and pose error ('' = none)");
+  // Without exposure or white-balance effects the simulated camera holds its exposure, and says so.
+  calibration_->exposure_fixed = e.ae_rate == 0 && e.wb_drift == 0;
+  try {
+    effects_ = std::make_unique<render::CameraEffects>(e);
+  } catch (const std::invalid_argument& err) {
+    const std::string what = err.what();
+    const size_t colon = what.find(':');
+    ThrowParamError(what.substr(0, colon), what.substr(colon + 2));
+  }
 }
 
 void SimCamera::Start() {
@@ -70,38 +100,29 @@ void SimCamera::Start() {
   t0_ = std::chrono::steady_clock::now();
 }
 
-Eigen::Isometry3d SimCamera::PoseAt(int64_t i) const {
-  if (i < learn_frames_) {
-    // Outwards, pitching up and down round the circle; the last third looks steeply up at the
-    // ceiling over the middle of the room.
-    const double s =
-        static_cast<double>(i) / static_cast<double>(std::max<int64_t>(1, learn_frames_));
-    const double a = 2 * M_PI * s;
-    const bool up = s >= 2.0 / 3.0;
-    const double pitch = up ? 0.9 : 0.45 * std::sin(6 * M_PI * s);
-    const double yaw = up ? a + M_PI - 0.4 : a + 0.6;
-    const Eigen::Vector3d p(orbit_radius_m_ * std::cos(a), orbit_radius_m_ * std::sin(a),
-                            height_m_);
-    const Eigen::Vector3d fwd(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
-                              std::sin(pitch));
-    return LookAlong(p, fwd);
-  }
-  const int64_t n = std::max<int64_t>(1, frames_ - learn_frames_);
-  const double s = static_cast<double>(i - learn_frames_) / static_cast<double>(n);
-  const double a = 2 * M_PI * s + 0.3;
-  const Eigen::Vector3d p(inner_radius_m_ * std::cos(a), inner_radius_m_ * std::sin(a),
-                          height_m_ - 0.1 * std::sin(4 * M_PI * s));
-  return LookAlong(p, target_m_ - p);
+Eigen::Isometry3d SimCamera::PoseAt(double i) const {
+  return trajectory_.PoseAt(i);
 }
 
 bool SimCamera::Tick() {
-  if (index_ >= frames_) return false;
+  if (index_ >= trajectory_.frames) return false;
   const int64_t stamp_ns = static_cast<int64_t>(1e9 * static_cast<double>(index_) / rate_hz_);
   if (mode() == graph::RunMode::kRealtime && !SleepUntil(t0_ + std::chrono::nanoseconds(stamp_ns)))
     return false;
-  const Eigen::Isometry3d T = PoseAt(index_);
+  const Eigen::Isometry3d T = PoseAt(static_cast<double>(index_));
   render::SimFrame f =
       tracer_->Render(*rays_, *calibration_, T, render_, static_cast<uint64_t>(index_));
+  render::CameraEffectsTruth truth;
+  if (effects_->any_colour()) {
+    truth.gain_rgb = effects_->NextGain(f.radiance_bgr, calibration_->exposure, index_);
+    f.color_bgr8 = effects_->Encode(f.radiance_bgr, *calibration_, truth.gain_rgb);
+  }
+  if (effects_->any_depth()) {
+    const double later = static_cast<double>(index_) + effects_->params().depth_delay_s * rate_hz_;
+    truth.depth_from_color = effects_->DepthFromColor();
+    f.depth_raw = effects_->Depth(tracer_->embree(), *rays_, *calibration_,
+                                  PoseAt(later) * truth.depth_from_color, f.radiance_bgr, index_);
+  }
   msgs::RgbdFrame frame;
   frame.header = {stamp_ns, static_cast<uint64_t>(index_), "camera"};
   frame.color_bgr8 = f.color_bgr8;
@@ -109,11 +130,26 @@ bool SimCamera::Tick() {
   frame.calibration = calibration_;
   msgs::PoseStamped pose;
   pose.header = {stamp_ns, static_cast<uint64_t>(index_), "world"};
-  pose.world_from_camera = T;
+  pose.world_from_camera = effects_->any_pose() ? effects_->NextReportedPose(T) : T;
+  if (!truth_path_.empty()) {
+    const Eigen::Isometry3d err = T.inverse() * pose.world_from_camera;
+    truth_.push_back(
+        {{"seq", index_},
+         {"gain_rgb", {truth.gain_rgb[0], truth.gain_rgb[1], truth.gain_rgb[2]}},
+         {"pose_error_m", (pose.world_from_camera.translation() - T.translation()).norm()},
+         {"pose_error_deg", Eigen::AngleAxisd(err.linear()).angle() * 180 / M_PI}});
+  }
   ++index_;
   frame_out_.Publish(std::move(frame));
   pose_out_.Publish(std::move(pose));
   return true;
+}
+
+void SimCamera::OnEndOfStream() {
+  if (truth_path_.empty()) return;
+  std::ofstream out(truth_path_);
+  out << nlohmann::json{{"frames", truth_}}.dump(1) << "\n";
+  if (!out) throw std::runtime_error(truth_path_ + ": cannot write the effects' truth");
 }
 
 }  // namespace relume::nodes

@@ -194,21 +194,84 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
   depth(occluder).setTo(static_cast<int>(1.5 * 5000));
   cv::Mat color(480, 640, CV_8UC3, cv::Scalar(60, 70, 80));
   color.at<cv::Vec3b>(5, 5) = {255, 10, 10};
-  core::SurfaceSampleSet s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color,
-                                           depth, 5000, SurfaceSamplerParams{});
+  SurfaceSamplerParams params;
+  params.depth_edge_px = 2;
+  core::SurfaceSampleSet s =
+      SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, depth, 5000, params);
   EXPECT_EQ(s.counts.pixels, 640u * 480u);
   EXPECT_EQ(s.counts.depth_mismatch, 100u * 100u);
-  EXPECT_EQ(s.counts.used, 640u * 480u - 100u * 100u);
+  // The wall within depth_edge_px (2) of the occluder's outline is a depth edge.
+  const cv::Rect band(268, 188, 104, 104);
+  EXPECT_EQ(s.counts.depth_edge, 104u * 104u - 100u * 100u);
+  EXPECT_EQ(s.counts.used, 640u * 480u - 104u * 104u);
   EXPECT_EQ(s.counts.saturated, 1u);
   for (size_t i = 0; i < s.size(); ++i) {
     const int u = s.pixel_index[i] % 640, v = s.pixel_index[i] / 640;
     const bool inside = occluder.contains(cv::Point(u, v));
     EXPECT_EQ((s.flags[i] & core::kSampleRejectDepthMismatch) != 0, inside) << u << "," << v;
+    const bool edge = band.contains(cv::Point(u, v)) && !inside;
+    EXPECT_EQ((s.flags[i] & core::kSampleRejectDepthEdge) != 0, edge) << u << "," << v;
   }
   const size_t centre = 240 * 640 + 100;
   EXPECT_NEAR(s.radiance_linear[centre].x(), lin.Linear(80), 1e-7) << "RGB from BGR";
   EXPECT_LT(s.normal_world[centre].dot(Eigen::Vector3f(0, 0, 1)), -0.999f)
       << "normal faces the camera";
+}
+
+// Colour and depth of a real sensor are registered to a pixel or two at best, so next to a depth
+// step a pixel's colour may come from the other surface. A step in the mesh, matched by the
+// depth: exactly the columns within depth_edge_px of it are rejected, and a slanted plane, whose
+// depth changes smoothly, is not.
+TEST(SurfaceSampler, DepthEdgeRejectsTheBandBesideAStepAndNotARamp) {
+  core::TriangleMesh step;  // x < 0 at 3 m, x >= 0 at 2 m
+  step.vertices = {{-20, -20, 3}, {0, -20, 3},  {0, 20, 3},  {-20, 20, 3},
+                   {0, -20, 2},   {20, -20, 2}, {20, 20, 2}, {0, 20, 2}};
+  step.triangles = {{0, 1, 2}, {0, 2, 3}, {4, 5, 6}, {4, 6, 7}};
+  core::CameraCalibration calib;
+  calib.intrinsics = Vga();
+  calib.intrinsics.cx = 319.75;  // the step (x = 0) falls between columns 319 and 320
+  PixelRayTable table(calib.intrinsics);
+  io::ColorLinearizer lin(calib);
+  cv::Mat depth(480, 640, CV_16UC1, cv::Scalar(3 * 5000));
+  depth.colRange(320, 640).setTo(2 * 5000);
+  const cv::Mat color(480, 640, CV_8UC3, cv::Scalar(60, 70, 80));
+  auto scene = Scene(step);
+  SurfaceSamplerParams p;
+  p.depth_edge_px = 2;
+  core::SurfaceSampleSet s =
+      SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, depth, 5000, p);
+  EXPECT_EQ(s.counts.depth_mismatch, 0u);
+  EXPECT_EQ(s.counts.depth_edge, 4u * 480u) << "columns 318 to 321";
+  for (size_t i = 0; i < s.size(); ++i) {
+    const int u = s.pixel_index[i] % 640;
+    EXPECT_EQ((s.flags[i] & core::kSampleRejectDepthEdge) != 0, u >= 318 && u <= 321) << u;
+  }
+  p.depth_edge_px = 0;
+  s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, depth, 5000, p);
+  EXPECT_EQ(s.counts.depth_edge, 0u) << "off";
+  EXPECT_EQ(s.counts.used, 640u * 480u);
+
+  // A wall at 45 degrees, 2 m away in the centre: its depth grows by about 2/500 of itself per
+  // pixel, a fifth of the limit over the window.
+  core::TriangleMesh ramp;
+  ramp.vertices = {{-20, -20, -18}, {20, -20, 22}, {20, 20, 22}, {-20, 20, -18}};
+  ramp.triangles = {{0, 1, 2}, {0, 2, 3}};
+  auto ramp_scene = Scene(ramp);
+  p.depth_edge_px = 2;
+  p.check_depth = false;  // depth from the cast below, exactly
+  s = SampleSurface(*ramp_scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000,
+                    p);
+  cv::Mat ramp_depth(480, 640, CV_16UC1, cv::Scalar(0));
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s.flags[i] & core::kSampleRejectMask) continue;
+    ramp_depth.at<uint16_t>(s.pixel_index[i] / 640, s.pixel_index[i] % 640) =
+        static_cast<uint16_t>(std::lround(s.position_world[i].z() * 5000));
+  }
+  p.check_depth = true;
+  s = SampleSurface(*ramp_scene, table, lin, Eigen::Isometry3d::Identity(), color, ramp_depth, 5000,
+                    p);
+  EXPECT_EQ(s.counts.depth_edge, 0u);
+  EXPECT_GT(s.counts.used, 640u * 400u);
 }
 
 TEST(SurfaceSampler, GrazingNoHitStrideAndRoi) {

@@ -15,6 +15,7 @@ ReplayParams Params() {
   ReplayParams p;
   p.cos_gate = std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0);
   p.change_ratio = 25;
+  p.robust_k = 3;  // the Huber weight's lanes, tested where it acts often
   p.b_cap = 0.012;
   return p;
 }

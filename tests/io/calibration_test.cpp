@@ -85,6 +85,19 @@ TEST(Calibration, SaveThenLoadRoundTrips) {
   EXPECT_DOUBLE_EQ(d.response.gamma(), 2.2);
   ASSERT_TRUE(d.color_from_depth);
   EXPECT_TRUE(d.color_from_depth->isApprox(T));
+  EXPECT_FALSE(d.exposure_fixed);
+  c.exposure_fixed = true;  // a camera that holds its exposure says so, and keeps saying so
+  SaveCalibration(c, out.string());
+  EXPECT_TRUE(LoadCalibration(out.string()).exposure_fixed);
+  for (const char* yes : {"true", "1"}) {
+    EXPECT_TRUE(
+        LoadCalibration(
+            WriteCalib("fixed.yaml", Replace(kGood, "exposure: 2.0",
+                                             std::string("exposure: 2.0\nexposure_fixed: ") + yes))
+                .string())
+            .exposure_fixed)
+        << yes;
+  }
 }
 
 // One bad value per field; each message must name the file and the field.
@@ -114,6 +127,7 @@ TEST(Calibration, EachBadFieldIsNamed) {
       {"color_response", "\"gamma 2.2\"", "\"gamma -1\"", "needs one exponent"},
       {"color_response", "\"gamma 2.2\"", "[ 0, 0.5, 1 ]", "needs 256 entries"},
       {"exposure", "exposure: 2.0", "exposure: -1", "must be > 0"},
+      {"exposure_fixed", "exposure: 2.0", "exposure: 2.0\nexposure_fixed: maybe", "true or false"},
       {"colour_response", "exposure: 2.0", "exposure: 2.0\ncolour_response: srgb", "unknown field"},
   };
   for (const auto& c : cases) {

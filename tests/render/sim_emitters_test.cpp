@@ -147,8 +147,9 @@ TEST(SimEmitters, UnseenLampIsReportedAsUnexplainedLightWhereItShines) {
   ASSERT_TRUE(set["unexplained_light"].get<bool>()) << set.dump();
   Eigen::Vector3f lamp = Eigen::Vector3f::Zero();
   for (const TruePart& t : Emitters(LoadSimScene(scene))) {
-    if (t.name == "cabinet_lamp") lamp = t.centroid;
-    if (t.name == "cabinet_lamp") EXPECT_EQ(Find(set, t), nullptr) << "the camera never saw it";
+    if (t.name != "cabinet_lamp") continue;
+    lamp = t.centroid;
+    EXPECT_EQ(Find(set, t), nullptr) << "the camera never saw it";
   }
   const Eigen::Vector3f at = V3(set["unexplained_centroid_m"]);
   EXPECT_LT((at - lamp).head<2>().norm(), 0.6f) << at.transpose();

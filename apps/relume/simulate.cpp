@@ -1,0 +1,163 @@
+#include "apps/relume/simulate.h"
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/relume/run_launch.h"
+#include "lib/geometry/mesh_io.h"
+#include "lib/geometry/pixel_rays.h"
+#include "lib/io/image_file.h"
+#include "lib/render/sim_path_tracer.h"
+#include "lib/render/sim_scene.h"
+#include "lib/render/sim_trajectory.h"
+
+namespace relume::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct SimulateOptions {
+  int views = 8;                              // held-out views
+  int view_spp = 64;                          // path samples per pixel of their ground truth
+  std::map<std::string, std::string> camera;  // sim_camera parameters, as written
+};
+
+double Number(const std::string& key, const std::string& value) {
+  try {
+    size_t used = 0;
+    const double v = std::stod(value, &used);
+    if (used == value.size()) return v;
+  } catch (const std::exception&) {
+  }
+  throw InputError("'" + key + "' must be a number, got '" + value + "'");
+}
+
+SimulateOptions ParseOptions(const std::vector<std::string>& words) {
+  SimulateOptions o;
+  for (const std::string& w : words) {
+    const size_t eq = w.find('=');
+    if (eq == std::string::npos || eq == 0) throw InputError("expected key=value, got '" + w + "'");
+    const std::string k = w.substr(0, eq), v = w.substr(eq + 1);
+    if (k == "views") {
+      o.views = static_cast<int>(Number(k, v));
+    } else if (k == "view_spp") {
+      o.view_spp = static_cast<int>(Number(k, v));
+    } else if (k == "scene" || k == "effects_truth") {
+      throw InputError("'" + k + "' is set by relume simulate itself");
+    } else {
+      o.camera[k] = v;  // sim_camera checks its own parameters, by name
+    }
+  }
+  if (o.views < 1 || o.view_spp < 1) throw InputError("views and view_spp must be >= 1");
+  return o;
+}
+
+// A sim_camera parameter as the node will read it: the value given, or its default.
+double CameraParam(const SimulateOptions& o, const char* key, double fallback) {
+  const auto it = o.camera.find(key);
+  return it == o.camera.end() ? fallback : Number(key, it->second);
+}
+
+// The trajectory the sim_camera node will follow, from the same parameters.
+render::SimTrajectory Trajectory(const SimulateOptions& o) {
+  render::SimTrajectory t;
+  auto num = [&](const char* k, double fallback) { return CameraParam(o, k, fallback); };
+  t.frames = static_cast<int64_t>(num("frames", static_cast<double>(t.frames)));
+  t.learn_frames = static_cast<int64_t>(num("learn_frames", static_cast<double>(t.learn_frames)));
+  t.orbit_radius_m = num("orbit_radius_m", t.orbit_radius_m);
+  t.inner_radius_m = num("inner_radius_m", t.inner_radius_m);
+  t.height_m = num("height_m", t.height_m);
+  if (o.camera.count("target_m")) throw InputError("target_m: not supported by relume simulate");
+  return t;
+}
+
+std::string LaunchFile(const std::string& scene, const std::string& out, const SimulateOptions& o) {
+  std::string params =
+      "{scene: \"" + scene + "\", effects_truth: \"" + out + "/effects_truth.json\"";
+  for (const auto& [k, v] : o.camera) params += ", " + k + ": " + v;
+  params += "}";
+  return "# Written by relume simulate: the sim camera's sequence, recorded.\n"
+         "mode: lockstep\nnodes:\n"
+         "  - type: sim_camera\n    name: camera\n    params: " +
+         params + "\n  - type: recorder\n    name: recorder\n    params: {out: \"" + out + "\"}\n";
+}
+
+// Held-out views halfway between recorded frames, spread over the whole sequence.
+void WriteViews(const std::string& scene_path, const fs::path& out, const SimulateOptions& o) {
+  const render::SimTrajectory t = Trajectory(o);
+  auto num = [&](const char* k, double fallback) { return CameraParam(o, k, fallback); };
+  core::CameraCalibration calib;
+  const render::SimImage d;
+  const int w = static_cast<int>(num("width", d.width));
+  const int h = static_cast<int>(num("height", d.height));
+  const double f = num("focal_px", d.focal_px);
+  calib.intrinsics = {w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0, {}};
+  calib.exposure = num("exposure", 1.0);
+  auto scene = std::make_shared<const render::SimScene>(render::LoadSimScene(scene_path));
+  geometry::SaveMeshPly(scene->mesh, (out / "mesh" / "scene.ply").string());
+  const render::SimPathTracer tracer(scene);
+  const geometry::PixelRayTable rays(calib.intrinsics);
+  render::SimRenderParams rp;
+  rp.spp = o.view_spp;
+  rp.seed = 977;  // not the recorded frames' stream
+  nlohmann::json list = nlohmann::json::array();
+  for (int k = 0; k < o.views; ++k) {
+    const double i = (k + 0.5) * static_cast<double>(t.frames) / o.views;
+    const Eigen::Isometry3d T = t.PoseAt(i);
+    const render::SimFrame frame = tracer.Render(rays, calib, T, rp, 1000000 + k);
+    char name[32];
+    std::snprintf(name, sizeof(name), "view%02d", k);
+    io::WriteImage((out / "eval" / (std::string(name) + "_real_linear.exr")).string(),
+                   frame.radiance_bgr);
+    nlohmann::json pose = nlohmann::json::array();
+    for (int r = 0; r < 4; ++r) {
+      pose.push_back({T.matrix()(r, 0), T.matrix()(r, 1), T.matrix()(r, 2), T.matrix()(r, 3)});
+    }
+    list.push_back({{"name", name}, {"pose", pose}, {"frame", i}});
+  }
+  std::ofstream(out / "eval" / "views.json") << list.dump(1) << "\n";
+}
+
+int Run(const std::string& scene, const std::string& out_dir,
+        const std::vector<std::string>& words) {
+  const SimulateOptions o = ParseOptions(words);
+  const std::string scene_abs = fs::weakly_canonical(fs::absolute(scene)).string();
+  if (!fs::exists(scene_abs)) throw InputError(scene_abs + ": no such scene file");
+  const fs::path out = fs::weakly_canonical(fs::absolute(out_dir));
+  fs::create_directories(out / "mesh");
+  fs::create_directories(out / "eval");
+  const fs::path launch = out / "simulate.launch.yaml";
+  std::ofstream(launch) << LaunchFile(scene_abs, out.string(), o);
+  const int rc = RunLaunch(launch.string(), {}, "", 10.0, true);
+  if (rc != 0) return rc;
+  WriteViews(scene_abs, out, o);
+  std::cout << "relume simulate: " << Trajectory(o).frames << " frames and " << o.views
+            << " held-out views in " << out.string() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int Simulate(const std::string& scene, const std::string& out,
+             const std::vector<std::string>& overrides) {
+  try {
+    return Run(scene, out, overrides);
+  } catch (const InputError& e) {
+    std::cerr << "relume simulate: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "relume simulate: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace relume::cli
