@@ -77,7 +77,8 @@ int RelumeMain(int argc, char** argv) {
   evaluate->add_option(
       "args", eval_overrides,
       "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
-      "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp");
+      "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp, "
+      "photometric_gain");
 
   auto* simulate = app.add_subcommand(
       "simulate",

@@ -96,10 +96,12 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
       o.envmap_at = OneOf(k, v, {"room_centre", "objects"});
     } else if (k == "max_spp") {
       o.max_spp = Int(k, v);
+    } else if (k == "photometric_gain") {
+      o.photometric_gain = Bool(k, v);
     } else {
       throw InputError("unknown key '" + k +
                        "' (known: tracker, pixel_stride, frame_stride, eval_every, spp, denoise, "
-                       "ablation, voxel_mm, envmap_at, max_spp)");
+                       "ablation, voxel_mm, envmap_at, max_spp, photometric_gain)");
     }
   }
   if (o.pixel_stride < 1 || o.frame_stride < 1 || o.eval_every < 1 || o.spp < 1 || o.max_spp < 1) {

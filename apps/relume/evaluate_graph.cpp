@@ -63,12 +63,17 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
                               {"last", "adaptive/last"},
                               {"stats", "adaptive/stats"},
                               {"feedback", "adaptive/feedback"}};
-  g->Node("illumination_learner", "adaptive", {{"feedback_every", "0"}, {"snapshot_every", every}},
+  const std::string gain = o.photometric_gain ? "true" : "false";
+  g->Node("illumination_learner", "adaptive",
+          {{"feedback_every", "0"}, {"snapshot_every", every}, {"photometric_gain", gain}},
           learner_out);
   scored("adaptive", "main", {{"images", Q(o.out)}});
   if (o.ablation) {
     g->Node("illumination_learner", "constant_bandwidth",
-            {{"adaptive_bandwidth", "false"}, {"feedback_every", "0"}, {"snapshot_every", every}},
+            {{"adaptive_bandwidth", "false"},
+             {"feedback_every", "0"},
+             {"snapshot_every", every},
+             {"photometric_gain", gain}},
             {{"snapshot", "constant_bandwidth/snapshot"},
              {"last", "constant_bandwidth/last"},
              {"stats", "constant_bandwidth/stats"},

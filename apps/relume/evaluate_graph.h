@@ -29,6 +29,8 @@ struct EvaluateOptions {
   std::vector<double> voxel_mm = {5, 7, 10, 20, 40};
   std::string envmap_at = "room_centre";
   int max_spp = 64;
+  // The learners fit a gain per frame (a camera with auto exposure); the node's default is off.
+  bool photometric_gain = false;
   bool ar = true;           // the sequence has virtual objects and AR references
   std::string ar_left_out;  // why not, when !ar
 };

@@ -34,7 +34,7 @@
 //     robust_k : double = 10  Huber weight beyond this many RMS errors; 0 = off
 //     feedback_every : int = 1 [frames]  feedback image rate; 0 = never
 //     snapshot_every : int = 1 [frames]  a field every n learned frames; 0 = only after the last
-//     photometric_gain : bool = true  fit a per-frame RGB gain to the field
+//     photometric_gain : bool = false  fit a per-frame RGB gain to the field
 //     load : string = ""  model file to start from
 //     save : string = ""  model file to write at the end
 
@@ -56,7 +56,10 @@ namespace relume::nodes {
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
   int snapshot_every = 1;
-  bool photometric_gain = true;
+  // Off by default: on room_c's fixed exposure the fits read 11 % low by the second frame, and
+  // dividing by them cost 9 dB (the three emitters' halos bias the ratio). On for cameras with
+  // auto exposure or drifting white balance.
+  bool photometric_gain = false;
   std::string load, save;
 };
 
