@@ -22,6 +22,8 @@ struct RgbdFrame {
   cv::Mat depth_raw;
   // Shared by every frame of a stream: intrinsics, response, exposure, depth scale.
   std::shared_ptr<const core::CameraCalibration> calibration;
+  // The exposure time the sensor reported for this frame (a V4L2 control); 0 = not known.
+  double exposure_s = 0;
 };
 
 }  // namespace relume::msgs

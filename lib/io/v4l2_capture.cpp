@@ -39,6 +39,43 @@ void V4l2Capture::Fail(const std::string& what, int err) const {
   throw V4l2Error(device_ + ": " + what + (err ? std::string(": ") + std::strerror(err) : ""));
 }
 
+bool V4l2Capture::SetControl(uint32_t id, int32_t value, const char* name) {
+  v4l2_control c{};
+  c.id = id;
+  c.value = value;
+  if (Xioctl(fd_, VIDIOC_S_CTRL, &c) == 0) return true;
+  controls_.notes.push_back(device_ + ": " + name + " = " + std::to_string(value) +
+                            " not set: " + std::strerror(errno));
+  return false;
+}
+
+void V4l2Capture::ApplyControls(const V4l2Config& config) {
+  if (config.exposure_100us < -1 || config.white_balance_k < -1) {
+    Fail("exposure_100us and white_balance_k must be >= 0, or -1 to leave them", 0);
+  }
+  controls_.exposure_held =
+      !config.auto_exposure &&
+      SetControl(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, "V4L2_CID_EXPOSURE_AUTO");
+  if (config.auto_exposure) {
+    SetControl(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_APERTURE_PRIORITY, "V4L2_CID_EXPOSURE_AUTO");
+  }
+  if (controls_.exposure_held && config.exposure_100us >= 0) {
+    controls_.exposure_held =
+        SetControl(V4L2_CID_EXPOSURE_ABSOLUTE, config.exposure_100us, "V4L2_CID_EXPOSURE_ABSOLUTE");
+  }
+  controls_.white_balance_held =
+      SetControl(V4L2_CID_AUTO_WHITE_BALANCE, config.auto_white_balance ? 1 : 0,
+                 "V4L2_CID_AUTO_WHITE_BALANCE") &&
+      !config.auto_white_balance;
+  if (controls_.white_balance_held && config.white_balance_k >= 0) {
+    SetControl(V4L2_CID_WHITE_BALANCE_TEMPERATURE, config.white_balance_k,
+               "V4L2_CID_WHITE_BALANCE_TEMPERATURE");
+  }
+  v4l2_control c{};
+  c.id = V4L2_CID_EXPOSURE_ABSOLUTE;
+  if (Xioctl(fd_, VIDIOC_G_CTRL, &c) == 0 && c.value > 0) controls_.exposure_s = c.value * 1e-4;
+}
+
 V4l2Capture::V4l2Capture(const V4l2Config& config)
     : device_(config.device), timeout_s_(config.timeout_s) {
   if (config.width <= 0 || config.height <= 0) Fail("width and height must be > 0", 0);
@@ -57,10 +94,9 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
     if (!(caps & V4L2_CAP_STREAMING)) Fail("device does not support streaming I/O", 0);
 
     std::vector<uint32_t> offered;
-    for (v4l2_fmtdesc d{.index = 0, .type = V4L2_BUF_TYPE_VIDEO_CAPTURE};
-         Xioctl(fd_, VIDIOC_ENUM_FMT, &d) == 0; ++d.index) {
-      offered.push_back(d.pixelformat);
-    }
+    v4l2_fmtdesc d{};
+    d.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    for (; Xioctl(fd_, VIDIOC_ENUM_FMT, &d) == 0; ++d.index) offered.push_back(d.pixelformat);
     std::string offered_text;
     for (uint32_t f : offered)
       offered_text += (offered_text.empty() ? "" : ", ") + FourccToString(f);
@@ -114,6 +150,8 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
     parm.parm.capture.timeperframe.denominator =
         static_cast<uint32_t>(std::lround(config.fps * 1000));
     Xioctl(fd_, VIDIOC_S_PARM, &parm);  // a driver without frame-rate control is not an error
+
+    if (!config.depth) ApplyControls(config);
 
     v4l2_requestbuffers req{};
     req.count = static_cast<uint32_t>(config.buffers);

@@ -27,6 +27,22 @@ struct V4l2Config {
   bool depth = false;  // a Z16 depth stream rather than colour
   int buffers = 4;
   double timeout_s = 2.0;  // a frame must arrive within this, or Grab throws (stall)
+  // Exposure and white balance, set through V4L2 controls before streaming (colour only).
+  // Learning assumes that a surface's code does not change from frame to frame, so both are held
+  // by default; -1 leaves a value as the device has it.
+  bool auto_exposure = false;
+  int exposure_100us = -1;  // V4L2_CID_EXPOSURE_ABSOLUTE, in units of 100 us
+  bool auto_white_balance = false;
+  int white_balance_k = -1;  // V4L2_CID_WHITE_BALANCE_TEMPERATURE
+};
+
+// What the controls came to: a device may lack any of them, which is not an error (many webcams
+// have no white-balance temperature), but then the exposure is not known to be held.
+struct V4l2Controls {
+  bool exposure_held = false;       // manual exposure set
+  bool white_balance_held = false;  // automatic white balance off
+  double exposure_s = 0;            // the exposure read back; 0 = the device does not say
+  std::vector<std::string> notes;   // each control the device refused, and why
 };
 
 class V4l2Capture {
@@ -44,11 +60,14 @@ class V4l2Capture {
   Frame Grab();
 
   uint32_t fourcc() const { return fourcc_; }
+  const V4l2Controls& controls() const { return controls_; }
   int width() const { return width_; }
   int height() const { return height_; }
 
  private:
   [[noreturn]] void Fail(const std::string& what, int err) const;
+  void ApplyControls(const V4l2Config& config);
+  bool SetControl(uint32_t id, int32_t value, const char* name);
   std::string device_;
   int fd_ = -1;
   uint32_t fourcc_ = 0;
@@ -56,6 +75,7 @@ class V4l2Capture {
   double timeout_s_;
   bool monotonic_stamps_ = false;
   bool streaming_ = false;
+  V4l2Controls controls_;
   struct Buffer {
     void* start = nullptr;
     size_t length = 0;

@@ -1,5 +1,7 @@
 #include "nodes/v4l2_camera/v4l2_camera.h"
 
+#include <iostream>
+
 #include "lib/graph/node_registry.h"
 #include "lib/io/calibration_io.h"
 
@@ -26,6 +28,16 @@ V4l2Camera::V4l2Camera(const graph::NodeConfig& config)
   c.pixel_format = DeclareParam("pixel_format", c.pixel_format, "", "'auto', 'YUYV' or 'MJPG'");
   c.timeout_s =
       DeclareParam("timeout_s", c.timeout_s, "s", "a stall longer than this fails the graph");
+  c.auto_exposure = DeclareParam("auto_exposure", c.auto_exposure, "",
+                                 "false: manual exposure, held (learning assumes it)");
+  c.exposure_100us = DeclareParam("exposure_100us", c.exposure_100us, "100us",
+                                  "manual exposure; -1 = as the device has it");
+  c.auto_white_balance =
+      DeclareParam("auto_white_balance", c.auto_white_balance, "", "false: white balance held");
+  c.white_balance_k = DeclareParam("white_balance_k", c.white_balance_k, "K",
+                                   "white-balance temperature; -1 = as the device has it");
+  if (c.exposure_100us < -1) ThrowParamError("exposure_100us", "must be >= 0, or -1");
+  if (c.white_balance_k < -1) ThrowParamError("white_balance_k", "must be >= 0, or -1");
   const auto& pf = color_config_.pixel_format;
   if (pf != "auto" && pf != "YUYV" && pf != "MJPG") {
     ThrowParamError("pixel_format", "must be 'auto', 'YUYV' or 'MJPG', got '" + pf + "'");
@@ -47,8 +59,19 @@ void V4l2Camera::Start() {
     d.pixel_format = "auto";
     depth_ = std::make_unique<io::V4l2Capture>(d);
   }
-  calibration_ = std::make_shared<const core::CameraCalibration>(
-      io::CalibrationForStream(calibration_path_, color_->width(), color_->height(), depth_scale_));
+  core::CameraCalibration calib =
+      io::CalibrationForStream(calibration_path_, color_->width(), color_->height(), depth_scale_);
+  const io::V4l2Controls& k = color_->controls();
+  for (const std::string& note : k.notes)
+    std::cerr << "relume: " << Context() << ": " << note << "\n";
+  // Held by the device, the codes of a surface stay put: the learner need not fit a gain.
+  calib.exposure_fixed = calib.exposure_fixed || (k.exposure_held && k.white_balance_held);
+  std::cerr << "relume: " << Context() << ": exposure "
+            << (k.exposure_held ? "held" : "automatic or unknown") << ", white balance "
+            << (k.white_balance_held ? "held" : "automatic or unknown");
+  if (k.exposure_s > 0) std::cerr << ", " << k.exposure_s * 1e3 << " ms";
+  std::cerr << "\n";
+  calibration_ = std::make_shared<const core::CameraCalibration>(std::move(calib));
 }
 
 bool V4l2Camera::Tick() {
@@ -59,6 +82,7 @@ bool V4l2Camera::Tick() {
   frame.color_bgr8 = color.image;
   if (depth_) frame.depth_raw = depth_->Grab().image;
   frame.calibration = calibration_;
+  frame.exposure_s = color_->controls().exposure_s;
   frame_out_.Publish(std::move(frame));
   return true;
 }

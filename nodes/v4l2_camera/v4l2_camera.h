@@ -3,7 +3,9 @@
 // Built only where linux/videodev2.h exists.
 //
 //   outputs:  frame : RgbdFrame   colour (YUYV or MJPG, converted to BGR) and, with depth_device,
-//                                 the depth frame grabbed right after it; stamps on CLOCK_MONOTONIC
+//                                 the depth frame grabbed right after it; stamps on
+//                                 CLOCK_MONOTONIC; the exposure read back, and exposure_fixed in
+//                                 the calibration where the device holds exposure and white balance
 //   parameters:
 //     depth_device : string = ""  Z16 depth device; '' = none
 //     calibration : string = ""  calibration file; '' = a nominal 60-degree pinhole
@@ -15,6 +17,10 @@
 //     fps : double = 30 [Hz]  frame rate
 //     pixel_format : string = "auto"  'auto', 'YUYV' or 'MJPG'
 //     timeout_s : double = 2 [s]  a stall longer than this fails the graph
+//     auto_exposure : bool = false  false: manual exposure, held (learning assumes it)
+//     exposure_100us : int = -1 [100us]  manual exposure; -1 = as the device has it
+//     auto_white_balance : bool = false  false: white balance held
+//     white_balance_k : int = -1 [K]  white-balance temperature; -1 = as the device has it
 
 #include <memory>
 
