@@ -3,6 +3,8 @@
 // frame's fitted gain printed beside the truth when the sequence was made by `relume simulate`
 // (effects_truth.json; the truth is relative to the first frame, which fixes the scale).
 //   frame_gain_bench DATASET [pixel_stride=2]
+//   GAIN_DRY=1 frame_gain_bench ...   fit each frame but learn it undivided: the fit's own bias
+//                                     against a field learned at face value, without feedback
 // Prints per frame: seq, fitted RGB, true RGB (relative), and at the end the RMS and worst
 // relative error of the fitted gains, and the drift of the last frame.
 #include <chrono>

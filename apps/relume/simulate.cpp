@@ -124,7 +124,10 @@ void WriteViews(const std::string& scene_path, const fs::path& out, const Simula
     }
     list.push_back({{"name", name}, {"pose", pose}, {"frame", i}});
   }
-  std::ofstream(out / "eval" / "views.json") << list.dump(1) << "\n";
+  const fs::path views = out / "eval" / "views.json";
+  std::ofstream list_file(views);
+  list_file << list.dump(1) << "\n";
+  if (!list_file) throw std::runtime_error(views.string() + ": cannot write the view list");
 }
 
 int Run(const std::string& scene, const std::string& out_dir,
@@ -136,7 +139,11 @@ int Run(const std::string& scene, const std::string& out_dir,
   fs::create_directories(out / "mesh");
   fs::create_directories(out / "eval");
   const fs::path launch = out / "simulate.launch.yaml";
-  std::ofstream(launch) << LaunchFile(scene_abs, out.string(), o);
+  {
+    std::ofstream f(launch);
+    f << LaunchFile(scene_abs, out.string(), o);
+    if (!f) throw InputError(launch.string() + ": cannot write the launch file");
+  }
   const int rc = RunLaunch(launch.string(), {}, "", 10.0, true);
   if (rc != 0) return rc;
   WriteViews(scene_abs, out, o);

@@ -10,7 +10,8 @@
 //      this runs on one core while the models that existed update on the others (it reads and
 //      writes none of them), then the new models replay their samples;
 //   3. every model replays its samples of the frame in a fixed golden-ratio stride through pixel
-//      order: weighted RLS (Eq. 6-7), change detection, and a bandwidth step (Eq. 8). Models are
+//      order: weighted RLS (Eq. 6-7, Huber-weighted past robust_k), change detection, and a
+//      bandwidth step (Eq. 8). Models are
 //      independent, so this runs on all cores, several models in lockstep on each
 //      (lib/illum/model_replay.h), and the result does not depend on the thread count.
 // LearnStats times each phase (bench/learning_bench prints them).

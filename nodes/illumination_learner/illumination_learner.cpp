@@ -65,6 +65,10 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
   DeclareInput<msgs::SurfaceSamples>(
       "samples", [this](const auto& s) { OnSamples(s); }, "surface samples",
       graph::QueuePolicy::Blocking(4));
+  // The gain fit tells saturated models as the learner does.
+  illum::FrameGainParams gain;
+  gain.tau_max = params_.tau_max;
+  gain_ = illum::FrameGainTracker(gain);
   try {
     learner_ = std::make_unique<illum::IlluminationLearner>(params_);
   } catch (const core::ParamError& e) {
