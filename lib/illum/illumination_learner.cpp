@@ -81,6 +81,14 @@ void Validate(const LearnerParams& p) {
   need(p.robust_k >= 0 && std::isfinite(p.robust_k), "robust_k",
        "must be finite and >= 0 (0 = off)");
   need(p.change_run >= 1, "change_run", "must be >= 1");
+  const double cell_lo =
+      std::sqrt(2 * std::log(1 / p.query_eps) +
+                p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths) *
+      b.b_min;
+  need(p.grid_cell_m == 0 || (p.grid_cell_m >= cell_lo && p.grid_cell_m <= 100 * p.search_radius_m),
+       "grid_cell_m",
+       "must be 0 (automatic) or within [support radius of b_min, 100 search_radius_m] = [" +
+           std::to_string(cell_lo) + ", " + std::to_string(100 * p.search_radius_m) + "] m");
 }
 
 IlluminationLearner::~IlluminationLearner() = default;
@@ -101,6 +109,10 @@ IlluminationLearner::IlluminationLearner(const LearnerParams& p)
 
 double IlluminationLearner::SupportRadius(double b) const {
   return support_per_b_ * b;
+}
+
+std::pair<double, double> IlluminationLearner::GridCellRange() const {
+  return {SupportRadius(params_.bandwidth.b_min), 100 * params_.search_radius_m};
 }
 
 ModelGrid& IlluminationLearner::MutableGrid() {

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -54,8 +55,8 @@ struct LearnerParams {
   // 0: three times the support radius of the first frame's median bandwidth. Larger cells list
   // each model in fewer cells, and the reach keys reject the extra candidates cheaply; beyond 3x
   // the index shrinks little more (bench/README.md).
-  double grid_cell_m = 0;
-  double tau_max = 0.95;  // a model whose intercept exceeds it (any channel) is saturated
+  double grid_cell_m = 0;  // otherwise within IlluminationLearner::GridCellRange()
+  double tau_max = 0.95;   // a model whose intercept exceeds it (any channel) is saturated
   // Change detection (our addition; the paper's lambda -> 0.9999 forgets over ~10^4 samples):
   // change_run samples in a row whose a-priori squared error exceeds change_ratio times the
   // model's error level reset its covariance and forgetting, so a model whose light changed
@@ -129,9 +130,13 @@ class IlluminationLearner {
 
   // Persistence (lib/illum/model_file.h) rebuilds a learner from saved models.
   void Restore(std::vector<LocalModel> models, double grid_cell_m);
+  // Where a model of bandwidth b weighs query_eps, widened by the plane gate (metres).
+  double SupportRadius(double b) const;
+  // The grid cells this learner can work with, metres: from the support of b_min (the automatic
+  // cell is three of them or more) to 100 search radii.
+  std::pair<double, double> GridCellRange() const;
 
  private:
-  double SupportRadius(double b) const;
   // LearnFrame's phases; illumination_learner.cpp states what may run beside what.
   void FindNeighbours(const SampleBatch& batch, LearnStats* stats);
   ReplayParams ReplaySettings() const;

@@ -1,9 +1,12 @@
 #include "lib/illum/model_file.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <vector>
+
+#include <Eigen/Eigenvalues>
 
 namespace relume::illum {
 
@@ -71,11 +74,65 @@ LocalModel GetModel(Reader& r) {
   m.traces.E = r.Get<float>();
   m.traces.n = r.Get<uint32_t>();
   m.saturated_samples = r.Get<uint32_t>();
-  if (!m.x_c.allFinite() || !m.rls.Unpack().P.allFinite() || !m.rls.beta.allFinite() ||
-      !(m.b > 0) || !std::isfinite(m.b)) {
-    throw ModelFileError(r.path + ": model holds non-finite values");
-  }
   return m;
+}
+
+// Float storage rounds unit vectors and bounds to about 1e-7; these leave room for it.
+constexpr double kUnitTolerance = 1e-4;
+constexpr double kBoundTolerance = 1e-6;
+
+void Check(bool ok, const std::string& name, uint64_t index, const char* field,
+           const std::string& what) {
+  if (!ok) {
+    throw ModelFileError(name + ": model " + std::to_string(index) + ": field '" + field + "' " +
+                         what);
+  }
+}
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+void ValidateModel(const LocalModel& m, const IlluminationLearner& learner, double cell_m,
+                   const std::string& name, uint64_t i) {
+  const LearnerParams& p = learner.params();
+  Check(m.x_c.allFinite(), name, i, "x_c", "is not finite");
+  auto unit = [](const Eigen::Vector3f& v) {
+    return v.allFinite() && std::abs(v.cast<double>().norm() - 1) <= kUnitTolerance;
+  };
+  Check(unit(m.N_c), name, i, "N_c", "is not a unit vector (|N_c| = " + Num(m.N_c.norm()) + ")");
+  Check(unit(m.t_u), name, i, "t_u", "is not a unit vector (|t_u| = " + Num(m.t_u.norm()) + ")");
+  Check(unit(m.t_v), name, i, "t_v", "is not a unit vector (|t_v| = " + Num(m.t_v.norm()) + ")");
+  const Eigen::Vector3d n = m.N_c.cast<double>(), u = m.t_u.cast<double>(),
+                        v = m.t_v.cast<double>();
+  Check(std::abs(n.dot(u)) <= kUnitTolerance && std::abs(n.dot(v)) <= kUnitTolerance &&
+            std::abs(u.dot(v)) <= kUnitTolerance,
+        name, i, "t_u", "is not orthogonal to N_c and t_v");
+  const double b_min = p.bandwidth.b_min * (1 - kBoundTolerance);
+  const double b_max = p.bandwidth.b_max * (1 + kBoundTolerance);
+  Check(std::isfinite(m.b) && m.b >= b_min && m.b <= b_max, name, i, "b",
+        "= " + Num(m.b) + " m is outside the learner's [b_min, b_max] = [" +
+            Num(p.bandwidth.b_min) + ", " + Num(p.bandwidth.b_max) + "]");
+  Check(learner.SupportRadius(m.b) <= kMaxModelReachCells * cell_m, name, i, "b",
+        "= " + Num(m.b) + " m reaches more than " + Num(kMaxModelReachCells) + " grid cells of " +
+            Num(cell_m) + " m");
+  const RlsState s = m.rls.Unpack();
+  Check(s.P.allFinite(), name, i, "P", "is not finite");
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(s.P, Eigen::EigenvaluesOnly);
+  const Eigen::Vector3d l = eig.eigenvalues();
+  Check(l.minCoeff() > 0 && l.maxCoeff() <= p.rls.p_max * (1 + kBoundTolerance), name, i, "P",
+        "has eigenvalues [" + Num(l.minCoeff()) + ", " + Num(l.maxCoeff()) +
+            "] outside (0, p_max = " + Num(p.rls.p_max) + "]");
+  Check(s.beta.allFinite(), name, i, "beta", "is not finite");
+  Check(m.rls.lambda > 0 && m.rls.lambda <= 1, name, i, "lambda",
+        "= " + Num(m.rls.lambda) + " is outside (0, 1]");
+  Check(std::isfinite(m.traces.W) && m.traces.W >= 0, name, i, "W",
+        "= " + Num(m.traces.W) + " is not a finite weight >= 0");
+  Check(std::isfinite(m.traces.E) && m.traces.E >= 0, name, i, "E",
+        "= " + Num(m.traces.E) + " is not a finite error >= 0");
 }
 
 }  // namespace
@@ -95,12 +152,22 @@ void SaveModels(const IlluminationLearner& learner, double grid_cell_m, const st
   if (!out) throw ModelFileError(path + ": write failed");
 }
 
+uint64_t ModelFileChecksum(const uint8_t* bytes, size_t n) {
+  return Fnv1a(bytes, n);
+}
+
 void LoadModels(const std::string& path, IlluminationLearner* learner) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelFileError(path + ": cannot open model file");
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                              std::istreambuf_iterator<char>());
-  if (bytes.size() < 8 + 4 + 8 + 8 + 8 || std::memcmp(bytes.data(), kMagic, 8) != 0) {
+  if (in.bad()) throw ModelFileError(path + ": read failed");
+  LoadModelsFromBytes(bytes, path, learner);
+}
+
+void LoadModelsFromBytes(const std::vector<uint8_t>& bytes, const std::string& path,
+                         IlluminationLearner* learner) {
+  if (bytes.size() < kModelFileHeaderBytes + 8 || std::memcmp(bytes.data(), kMagic, 8) != 0) {
     throw ModelFileError(path + ": not a relume model file");
   }
   Reader r{bytes, 8, path};
@@ -109,19 +176,29 @@ void LoadModels(const std::string& path, IlluminationLearner* learner) {
     throw ModelFileError(path + ": model file version " + std::to_string(version) +
                          ", this build reads version " + std::to_string(kModelFileVersion));
   }
+  const uint64_t count = r.Get<uint64_t>();
+  const double cell = r.Get<double>();
+  const uint64_t records = bytes.size() - kModelFileHeaderBytes - 8;
+  if (records % kModelRecordBytes != 0 || count != records / kModelRecordBytes) {
+    throw ModelFileError(path + ": field 'count' = " + std::to_string(count) +
+                         " does not fit the " + std::to_string(bytes.size()) +
+                         "-byte file (truncated or padded)");
+  }
   uint64_t stored = 0;
   std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
   if (Fnv1a(bytes.data(), bytes.size() - 8) != stored)
     throw ModelFileError(path + ": corrupt model file (checksum)");
-  const uint64_t count = r.Get<uint64_t>();
-  const double cell = r.Get<double>();
-  if (!(cell > 0) || !std::isfinite(cell)) throw ModelFileError(path + ": bad grid cell size");
+  const auto [cell_lo, cell_hi] = learner->GridCellRange();
+  if (!(cell >= cell_lo && cell <= cell_hi)) {
+    throw ModelFileError(path + ": field 'grid_cell_m' = " + Num(cell) + " is outside [" +
+                         Num(cell_lo) + ", " + Num(cell_hi) + "] m");
+  }
   std::vector<LocalModel> models;
-  if (count > (bytes.size() / 100))
-    throw ModelFileError(path + ": model count does not fit the file");
   models.reserve(count);
-  for (uint64_t i = 0; i < count; ++i) models.push_back(GetModel(r));
-  if (r.at != bytes.size() - 8) throw ModelFileError(path + ": trailing bytes after the models");
+  for (uint64_t i = 0; i < count; ++i) {
+    models.push_back(GetModel(r));
+    ValidateModel(models.back(), *learner, cell, path, i);
+  }
   learner->Restore(std::move(models), cell);
 }
 

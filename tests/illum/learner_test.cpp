@@ -346,6 +346,15 @@ TEST(Learner, BadParametersAreRejected) {
   p = LearnerParams{};
   p.bandwidth.b_max = 1.0;  // reaches beyond the 0.2 m search radius
   EXPECT_THROW(IlluminationLearner{p}, std::invalid_argument);
+  // A grid cell so small that indexing one model would loop over astronomically many cells.
+  for (double cell : {1e-300, -1.0, 1e300, std::nan("")}) {
+    p = LearnerParams{};
+    p.grid_cell_m = cell;
+    EXPECT_THROW(IlluminationLearner{p}, std::invalid_argument) << cell;
+  }
+  p = LearnerParams{};
+  p.grid_cell_m = 0.05;
+  EXPECT_NO_THROW(IlluminationLearner{p});
 }
 
 }  // namespace

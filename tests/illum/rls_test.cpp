@@ -106,12 +106,59 @@ TEST(RlsStability, AMillionUpdatesAtOnePointStayBounded) {
   EXPECT_NEAR(s.beta(0, 0), 0.5, 1e-9);
   EXPECT_NEAR(s.beta(0, 2), 0.125, 1e-9);
   // No burst: one sample off-centre that agrees with the intercept leaves the slopes at zero,
-  // and one that disagrees moves them no further than its own evidence (delta / offset).
-  RlsUpdate(&s, Eigen::Vector3d(1, 0.01, 0), Eigen::Vector3d(0.5, 0.25, 0.125), 1.0, p);
+  // and one that disagrees moves a slope by what a p_max prior allows (see below), not by the
+  // delta / h of an unbounded P.
+  const double h = 0.001, delta = 0.1;
+  RlsUpdate(&s, Eigen::Vector3d(1, h, 0), Eigen::Vector3d(0.5, 0.25, 0.125), 1.0, p);
   EXPECT_LT(s.beta.row(1).cwiseAbs().maxCoeff(), 1e-6);
-  RlsUpdate(&s, Eigen::Vector3d(1, 0.01, 0), Eigen::Vector3d(0.6, 0.25, 0.125), 1.0, p);
-  EXPECT_LE(std::abs(s.beta(1, 0)), 0.1 / 0.01 * 1.0001);
+  const double k1 =
+      s.P(1, 1) * h / (ForgettingPower(s.lambda, 1.0) + s.P(0, 0) + s.P(1, 1) * h * h);
+  RlsUpdate(&s, Eigen::Vector3d(1, h, 0), Eigen::Vector3d(0.5 + delta, 0.25, 0.125), 1.0, p);
+  EXPECT_LT(std::abs(s.beta(1, 0)), 0.1 * delta / h);
+  EXPECT_NEAR(s.beta(1, 0), k1 * delta, 1e-3 * k1 * delta);
   EXPECT_TRUE(s.beta.allFinite());
+}
+
+// Ten million updates at the model's centre: the slopes are never excited, so without the
+// eigenvalue clamp their variance grows as lambda^-n past any float (lambda^-1e7 = e^1000). With
+// it, P stays at p_max there, and one later off-centre sample moves a slope by exactly what a
+// p_max prior allows, K_1 = p_max h / (lambda + P_00 + p_max h^2), far below the 1 / h an
+// unbounded P would give.
+TEST(RlsStability, TenMillionUnexcitedUpdatesThenOneOffCentreSampleDoesNotBurst) {
+  RlsParams p;
+  RlsState s = RlsState::Initial(p);
+  const Eigen::Vector3d x(1, 0, 0), y(0.5, 0.25, 0.125);
+  int accepted = 0;
+  for (int i = 0; i < 10000000; ++i) accepted += RlsUpdate(&s, x, y, 1.0, p);
+  EXPECT_EQ(accepted, 10000000);
+  ASSERT_TRUE(s.P.allFinite());
+  ASSERT_TRUE(SymmetricPositiveDefinite(s.P));
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(s.P);
+  EXPECT_LE(eig.eigenvalues().maxCoeff(), p.p_max * (1 + 1e-9));
+  EXPECT_NEAR(s.beta(0, 0), 0.5, 1e-9);
+  const double h = 0.001, delta = 0.1;
+  const double lambda = ForgettingPower(s.lambda, 1.0);
+  const double k1 = s.P(1, 1) * h / (lambda + s.P(0, 0) + s.P(1, 1) * h * h);
+  EXPECT_NEAR(s.P(1, 1), p.p_max, 1e-6 * p.p_max);
+  ASSERT_TRUE(
+      RlsUpdate(&s, Eigen::Vector3d(1, h, 0), y + Eigen::Vector3d::Constant(delta), 1.0, p));
+  EXPECT_NEAR(s.beta(1, 0), k1 * delta, 1e-6 * k1 * delta);
+  EXPECT_LT(std::abs(s.beta(1, 0)), 0.1 * delta / h);  // an unbounded P: delta / h
+  EXPECT_TRUE(s.beta.allFinite());
+}
+
+TEST(RlsStability, NegativeInfiniteAndTinyWeightsAreRefused) {
+  RlsParams p;
+  RlsState s = RlsState::Initial(p);
+  RlsUpdate(&s, Eigen::Vector3d(1, 0.01, 0.02), Eigen::Vector3d(0.1, 0.2, 0.3), 1.0, p);
+  const RlsState before = s;
+  for (double w : {-1.0, -double{INFINITY}, double{INFINITY}, 0.5 * p.min_weight}) {
+    EXPECT_FALSE(RlsUpdate(&s, Eigen::Vector3d(1, 0.02, 0), Eigen::Vector3d(0.4, 0.2, 0.3), w, p))
+        << w;
+  }
+  EXPECT_EQ(s.beta, before.beta);
+  EXPECT_EQ(s.P, before.P);
+  EXPECT_EQ(s.updates, before.updates);
 }
 
 TEST(RlsStability, CollinearSamplesLeaveTheOtherSlopeAloneAndPBounded) {
@@ -162,8 +209,13 @@ TEST(BandwidthStability, DrivenTowardsZeroStaysFiniteAndAboveTheFloor) {
   const double before = tiny.b;
   UpdateBandwidth(&tiny, 1.0, 0.0, 0.0, 0.9999, p);
   EXPECT_TRUE(std::isfinite(tiny.b));
-  EXPECT_LE(tiny.b, before * std::exp(p.max_log_step) * (1 + 1e-6));  // b is stored in float
-  EXPECT_GE(tiny.b, before);
+  // The closed form of that step: g = (w / W) (-4 gamma2 b^-4), clipped, on log b.
+  const double W = 0.9999 * m.traces.W + 1.0;
+  const double step = std::clamp(p.learning_rate * 4 * p.gamma2 / std::pow(before, 4) / W,
+                                 -p.max_log_step, p.max_log_step);
+  ASSERT_GT(step, 1e-6);
+  EXPECT_NEAR(tiny.b, before * std::exp(step), 1e-6 * before);  // b is stored in float
+  EXPECT_GT(tiny.b, before);
 }
 
 TEST(BandwidthStability, ConstantBandwidthNeverMoves) {
