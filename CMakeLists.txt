@@ -14,6 +14,26 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   add_compile_options(-Wno-restrict)
 endif()
 
+# Sanitizer builds (scripts/sanitize.sh): RELUME_SANITIZE=address,undefined or thread applies to
+# every target. A UBSan report fails the test that triggered it instead of scrolling past.
+set(RELUME_SANITIZE "" CACHE STRING "Sanitizers for every target: address,undefined | thread")
+if(RELUME_SANITIZE)
+  add_compile_options(-fsanitize=${RELUME_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${RELUME_SANITIZE})
+  if(RELUME_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+endif()
+# libFuzzer harnesses (fuzz/run.sh), with clang: every library is instrumented for coverage.
+option(RELUME_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang)" OFF)
+option(RELUME_BUILD_TESTS "Build tests/ and bench/" ON)
+if(RELUME_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "RELUME_FUZZ needs clang (CXX=clang++-14); this is ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(Threads REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs highgui calib3d)
 find_package(yaml-cpp REQUIRED)
@@ -73,6 +93,7 @@ target_link_libraries(relume_msgs PUBLIC relume_core opencv_core nlohmann_json::
 
 # lib/graph: the runtime (queues, nodes, launch files, executor); it knows no message type.
 relume_layer(relume_graph
+  lib/graph/duration_stats.cpp
   lib/graph/executor.cpp
   lib/graph/graph.cpp
   lib/graph/launch_file.cpp
@@ -89,12 +110,14 @@ target_link_libraries(relume_graph PUBLIC relume_core yaml-cpp nlohmann_json::nl
 relume_layer(relume_io
   lib/io/calibration_io.cpp
   lib/io/color_linearizer.cpp
+  lib/io/durable_file.cpp
   lib/io/image_file.cpp
   lib/io/pixel_formats.cpp
   lib/io/rgbd_dataset.cpp
   lib/io/test_pattern.cpp
   lib/io/tum_writer.cpp)
-target_link_libraries(relume_io PUBLIC relume_core opencv_core opencv_imgproc opencv_imgcodecs)
+target_link_libraries(relume_io PUBLIC relume_core opencv_core opencv_imgproc opencv_imgcodecs
+                      PRIVATE yaml-cpp)
 
 # lib/geometry: meshes, Embree, ray-casting, tracking.
 relume_layer(relume_geometry
@@ -104,6 +127,7 @@ relume_layer(relume_geometry
   lib/geometry/mesh_icp.cpp
   lib/geometry/mesh_io.cpp
   lib/geometry/pixel_rays.cpp
+  lib/geometry/ply_header.cpp
   lib/geometry/primitive_meshes.cpp
   lib/geometry/relocalizer.cpp
   lib/geometry/surface_sampler.cpp
@@ -159,7 +183,7 @@ target_link_libraries(relume_eval PUBLIC relume_render nlohmann_json::nlohmann_j
 
 # Optional back-ends of lib/io.
 if(RELUME_WITH_V4L2)
-  target_sources(relume_io PRIVATE lib/io/v4l2_capture.cpp)
+  target_sources(relume_io PRIVATE lib/io/v4l2_capture.cpp lib/io/v4l2_device.cpp)
 endif()
 if(RELUME_WITH_LIBCAMERA)
   target_sources(relume_io PRIVATE lib/io/libcamera_capture.cpp)
@@ -212,12 +236,15 @@ add_dependencies(relume_nodes relume_layer_check)
 # ---- apps/relume: the CLI ----
 add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp apps/relume/simulate.cpp
             apps/relume/evaluate_graph.cpp apps/relume/run_launch.cpp)
-target_link_libraries(relume_cli PUBLIC relume_lib CLI11::CLI11)
+target_link_libraries(relume_cli PUBLIC relume_lib CLI11::CLI11 PRIVATE TBB::tbb)
 add_executable(relume apps/relume/main.cpp)
 target_link_libraries(relume PRIVATE relume_cli relume_nodes)
 
-# ---- tests/ and bench/ ----
+# ---- tests/, bench/ and fuzz/ ----
 enable_testing()
-include(GoogleTest)
-add_subdirectory(tests)
-add_subdirectory(bench)
+if(RELUME_BUILD_TESTS)
+  include(GoogleTest)
+  add_subdirectory(tests)
+  add_subdirectory(bench)
+endif()
+add_subdirectory(fuzz)

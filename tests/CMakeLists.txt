@@ -2,22 +2,29 @@
 add_library(relume_test_nodes OBJECT graph/test_nodes.cpp)
 target_link_libraries(relume_test_nodes PUBLIC relume_lib)
 
+# Per test, seconds; scripts/sanitize.sh raises it for the instrumented builds.
+set(RELUME_TEST_TIMEOUT 120 CACHE STRING "ctest timeout per test, seconds")
+
 function(relume_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE relume_lib relume_test_nodes GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     RELUME_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     RELUME_SHARED_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT ${RELUME_TEST_TIMEOUT})
 endfunction()
 
 relume_test(graph_tests
   graph/message_queue_test.cpp
   graph/launch_file_test.cpp
-  graph/executor_test.cpp)
+  graph/executor_test.cpp
+  graph/duration_stats_test.cpp)
 
-relume_test(cli_tests cli_test.cpp node_headers_test.cpp)
+relume_test(cli_tests cli_test.cpp node_headers_test.cpp fault_test.cpp)
 target_link_libraries(cli_tests PRIVATE relume_cli relume_nodes)
+# The fault tests run the shipped binary in a process of its own (a mount namespace, a signal).
+target_compile_definitions(cli_tests PRIVATE RELUME_BINARY="$<TARGET_FILE:relume>")
+add_dependencies(cli_tests relume)
 
 relume_test(io_tests io/calibration_test.cpp io/dataset_test.cpp io/v4l2_test.cpp)
 if(RELUME_WITH_V4L2)

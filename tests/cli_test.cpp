@@ -81,6 +81,27 @@ TEST(Cli, NodesListsPortsAndParametersFromDeclarations) {
   EXPECT_EQ(RunCli({"nodes", "nonexistent"}), 2);
 }
 
+TEST(Cli, TrackingMetricsAndSimMeshNameTheBadFile) {
+  const fs::path good = Write("gt.txt", "1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n");
+  const fs::path bad = Write("est.txt", "1.0 0 0 0 0 0 0 1\n2.0 1 0 x 0 0 0 1\n");
+  const fs::path scale = Write("scaled.txt", "1.0 0 0 0 0 0 0 2\n");
+  std::string err;
+  EXPECT_EQ(RunCli({"tracking-metrics", bad.string(), good.string()}, &err), 2);
+  EXPECT_NE(err.find(bad.string() + ":2"), std::string::npos) << err;
+  EXPECT_EQ(RunCli({"tracking-metrics", scale.string(), good.string()}, &err), 2);
+  EXPECT_NE(err.find("not unit length"), std::string::npos) << err;
+  EXPECT_EQ(RunCli({"tracking-metrics", "/no/such.txt", good.string()}, &err), 2);
+  EXPECT_NE(err.find("/no/such.txt"), std::string::npos) << err;
+  const fs::path scene =
+      Write("scene.yaml", "parts:\n  - name: floor\n    quad: {corner_m: [0, 0]}\n");
+  EXPECT_EQ(RunCli({"sim-mesh", scene.string(), (scene.parent_path() / "o.ply").string()}, &err),
+            2);
+  EXPECT_NE(err.find(scene.string()), std::string::npos) << err;
+  EXPECT_NE(err.find("corner_m"), std::string::npos) << err;
+  EXPECT_EQ(RunCli({"sim-mesh", "/no/scene.yaml", "/tmp/o.ply"}, &err), 2);
+  EXPECT_NE(err.find("/no/scene.yaml"), std::string::npos) << err;
+}
+
 TEST(Cli, HelpOnEachSubcommand) {
   std::string out;
   EXPECT_EQ(RunCli({"--help"}, nullptr, &out), 0);
@@ -221,5 +242,43 @@ TEST(Evaluate, EndToEndOnASimulatedSequenceAndAnIndependentScorer) {
     EXPECT_TRUE(fs::exists(out / png)) << png;
   }
 }
+}  // namespace
+}  // namespace relume::cli
+
+namespace relume::cli {
+namespace {
+
+std::vector<char> Bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// The shipped main job, lockstep, on one worker thread and then on two: the learned models and
+// every AR frame come out byte for byte the same.
+TEST(Determinism, TheDefaultJobGivesTheSameBytesOnOneAndTwoThreads) {
+  const fs::path base = fs::temp_directory_path() / "relume_determinism";
+  fs::remove_all(base);
+  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/default.yaml";
+  for (const char* threads : {"1", "2"}) {
+    std::string err;
+    ASSERT_EQ(RunCli({"run", launch, "out=" + (base / threads).string(), "frames=6",
+                      "learn_frames=3", "spp=1", "--threads", threads, "--stats", "", "-q"},
+                     &err),
+              0)
+        << err;
+  }
+  const auto models = Bytes(base / "1" / "models.bin");
+  ASSERT_GT(models.size(), 1000u);
+  EXPECT_TRUE(models == Bytes(base / "2" / "models.bin")) << "models.bin differs";
+  int frames = 0;
+  for (const auto& e : fs::directory_iterator(base / "1" / "ar")) {
+    const auto a = Bytes(e.path());
+    ASSERT_FALSE(a.empty());
+    EXPECT_TRUE(a == Bytes(base / "2" / "ar" / e.path().filename())) << e.path().filename();
+    ++frames;
+  }
+  EXPECT_EQ(frames, 6);  // three passed through before start_seq, three rendered
+}
+
 }  // namespace
 }  // namespace relume::cli

@@ -5,7 +5,9 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
+#include <tbb/global_control.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -40,6 +42,12 @@ int RelumeMain(int argc, char** argv) {
                   "seconds without any message moving, all nodes waiting, before failing")
       ->capture_default_str();
   run->add_flag("-q,--quiet", quiet, "print only errors");
+  int threads = 0;
+  run->add_option("--threads", threads,
+                  "worker threads of the parallel nodes (ray-caster, learner, renderer); 0 = one "
+                  "per core. A lockstep graph's output does not depend on it.")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
 
   auto* nodes = app.add_subcommand("nodes",
                                    "List every registered node type with its ports and "
@@ -98,7 +106,11 @@ int RelumeMain(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
 
-  if (*run) return RunLaunch(launch_path, overrides, stats_path, deadlock_timeout_s, quiet);
+  if (*run) {
+    std::optional<tbb::global_control> limit;
+    if (threads > 0) limit.emplace(tbb::global_control::max_allowed_parallelism, threads);
+    return RunLaunch(launch_path, overrides, stats_path, deadlock_timeout_s, quiet);
+  }
   if (*metrics) {
     geometry::TrajectoryMetrics m;
     try {

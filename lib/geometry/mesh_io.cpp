@@ -11,6 +11,8 @@
 #include <Eigen/Geometry>
 #include <assimp/Importer.hpp>
 
+#include "lib/geometry/ply_header.h"
+
 namespace relume::geometry {
 
 size_t DropDegenerateTriangles(core::TriangleMesh* mesh, double area_epsilon_m2) {
@@ -38,6 +40,7 @@ void Append(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
             core::TriangleMesh* out) {
   const aiMatrix4x4 world = parent * node->mTransformation;
   for (unsigned m = 0; m < node->mNumMeshes; ++m) {
+    if (node->mMeshes[m] >= scene->mNumMeshes) continue;
     const aiMesh* mesh = scene->mMeshes[node->mMeshes[m]];
     const int base = static_cast<int>(out->vertices.size());
     const bool colors = mesh->HasVertexColors(0);
@@ -51,10 +54,18 @@ void Append(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
     }
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
       const aiFace& face = mesh->mFaces[f];
-      if (face.mNumIndices != 3) continue;  // points and lines carry no surface
-      out->triangles.emplace_back(base + static_cast<int>(face.mIndices[0]),
-                                  base + static_cast<int>(face.mIndices[1]),
-                                  base + static_cast<int>(face.mIndices[2]));
+      if (face.mNumIndices < 3 || !face.mIndices) continue;  // points and lines: no surface
+      // An index past this mesh's vertices must not land on another mesh's: -1 is dropped as
+      // degenerate.
+      auto index = [&](unsigned k) {
+        return face.mIndices[k] < mesh->mNumVertices ? base + static_cast<int>(face.mIndices[k])
+                                                     : -1;
+      };
+      // Polygons as fans, here rather than by Assimp's aiProcess_Triangulate, which aborts on
+      // some malformed faces (an ai_assert, found by fuzz/run.sh). Room meshes are triangles
+      // and convex quads, for which a fan is exact.
+      for (unsigned k = 1; k + 1 < face.mNumIndices; ++k)
+        out->triangles.emplace_back(index(0), index(k), index(k + 1));
     }
   }
   for (unsigned c = 0; c < node->mNumChildren; ++c) Append(scene, node->mChildren[c], world, out);
@@ -90,10 +101,13 @@ void SaveMeshPly(const core::TriangleMesh& mesh, const std::string& path) {
 
 core::TriangleMesh LoadMesh(const std::string& path, MeshLoadReport* report) {
   if (!std::filesystem::is_regular_file(path)) throw MeshError(path + ": mesh file not found");
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (auto& c : ext) c = static_cast<char>(std::tolower(c));
+  if (ext == ".ply") CheckPlyFile(path);
   Assimp::Importer importer;
-  // Triangulate polygons; keep vertices as they are (no joining, no normal generation), so that
-  // indices match the file.
-  const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate);
+  // No post-processing: vertices stay as they are (no joining, no normal generation), so that
+  // indices match the file, and Append triangulates.
+  const aiScene* scene = importer.ReadFile(path, 0);
   if (!scene || !scene->mRootNode || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
     throw MeshError(path + ": cannot read mesh: " + importer.GetErrorString());
   }

@@ -43,7 +43,7 @@ struct Shared {
 };
 
 struct ThreadState {
-  std::vector<double> durations_ms;
+  DurationStats durations;
   std::atomic<bool> done{false};
 };
 
@@ -78,8 +78,7 @@ void RunNode(NodeSlot* slot, Shared* shared, ThreadState* state, RunMode mode, S
     ScopedTurn hold(turn);
     auto t0 = Clock::now();
     fn();
-    state->durations_ms.push_back(
-        std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    state->durations.Add(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   };
   try {
     {
@@ -177,7 +176,7 @@ RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& option
   RunResult result;
   uint64_t last_progress = graph->progress.load();
   auto last_move = Clock::now();
-  std::optional<Clock::time_point> abort_time;
+  std::optional<Clock::time_point> abort_time, drain_start;
   while (true) {
     {
       std::unique_lock<std::mutex> lock(shared->mutex);
@@ -198,10 +197,19 @@ RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& option
       }
       if (k >= 2 && !abort_time) {
         shared->Fail("", "interrupted twice: aborting");
-        failed = true;
+        AbortAll(*graph, *shared);
+        abort_time = now;
       }
     }
-    if (failed && !abort_time) {
+    if (failed && !drain_start && !abort_time) {
+      // A node failed: stop the sources and let what the other nodes already accepted drain
+      // through them (a recorder keeps every frame it was handed, a learner saves what it has
+      // learned); abort only if that does not end within failure_drain_s.
+      shared->stop_sources.store(true);
+      drain_start = now;
+    }
+    if (drain_start && !abort_time &&
+        std::chrono::duration<double>(now - *drain_start).count() > options.failure_drain_s) {
       AbortAll(*graph, *shared);
       abort_time = now;
     }
@@ -264,13 +272,14 @@ RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& option
           PortStats{out->info().name, out->topic_name(), "", out->published(), 0, 0});
     }
     if (states[i]->done.load()) {
-      const auto& d = states[i]->durations_ms;
-      st.calls = d.size();
-      for (double x : d) st.total_ms += x;
-      st.p50_ms = core::Percentile(d, 0.5);
-      st.p90_ms = core::Percentile(d, 0.9);
-      st.p99_ms = core::Percentile(d, 0.99);
-      st.max_ms = d.empty() ? 0 : *std::max_element(d.begin(), d.end());
+      const DurationStats& d = states[i]->durations;
+      st.calls = d.count();
+      st.total_ms = d.total_ms();
+      st.p50_ms = d.Percentile(0.5);
+      st.p90_ms = d.Percentile(0.9);
+      st.p99_ms = d.Percentile(0.99);
+      st.max_ms = d.max_ms();
+      st.windows = d.windows();
     }
     result.stats.push_back(std::move(st));
   }
@@ -335,6 +344,15 @@ nlohmann::json StatsToJson(const RunResult& r) {
                             {"p90", n.p90_ms},
                             {"p99", n.p99_ms},
                             {"max", n.max_ms}}}});
+    if (!n.windows.empty()) {
+      nlohmann::json w = nlohmann::json::array();
+      for (const auto& x : n.windows)
+        w.push_back({{"first_call", x.first_call},
+                     {"p50", x.p50_ms},
+                     {"p99", x.p99_ms},
+                     {"max", x.max_ms}});
+      j["nodes"].back()["processing_ms"]["windows"] = std::move(w);
+    }
   }
   return j;
 }

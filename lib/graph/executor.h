@@ -21,6 +21,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "lib/graph/duration_stats.h"
 #include "lib/graph/graph.h"
 
 namespace relume::graph {
@@ -41,11 +42,16 @@ struct NodeStats {
   std::vector<PortStats> outputs;
   uint64_t calls = 0;  // callbacks or ticks
   double total_ms = 0, p50_ms = 0, p90_ms = 0, p99_ms = 0, max_ms = 0;
+  // Per DurationStats::kWindowCalls calls: p50, p99 and max, for drift over a long run.
+  std::vector<DurationStats::Window> windows;
 };
 
 struct RunOptions {
   double shutdown_grace_s = 1.0;
   double deadlock_timeout_s = 5.0;
+  // After a node throws, the sources stop and the other nodes get this long to finish what they
+  // already accepted before everything is aborted.
+  double failure_drain_s = 2.0;
   // Incremented by a signal handler; read, never written, by the executor.
   const std::atomic<int>* interrupts = nullptr;
 };

@@ -95,8 +95,12 @@ RELUME_LANES_INLINE LanePack<V, G> operator-(const LanePack<V, G>& a) {
 // vector of 0 / -1 that the combination then takes as it is.
 template <class M>
 RELUME_LANES_INLINE M Opaque(M m) {
+#if defined(__clang__)
+  return m;  // clang needs no help here, and refuses "+v" for vectors wider than a register
+#else
   asm("" : "+v"(m));
   return m;
+#endif
 }
 
 #define RELUME_LANES_COMPARE(OP)                                                        \

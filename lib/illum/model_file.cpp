@@ -99,6 +99,8 @@ void ValidateModel(const LocalModel& m, const IlluminationLearner& learner, doub
                    const std::string& name, uint64_t i) {
   const LearnerParams& p = learner.params();
   Check(m.x_c.allFinite(), name, i, "x_c", "is not finite");
+  Check(m.x_c.cwiseAbs().maxCoeff() <= kMaxModelCoordinateM, name, i, "x_c",
+        "is more than " + Num(kMaxModelCoordinateM) + " m from the origin");
   auto unit = [](const Eigen::Vector3f& v) {
     return v.allFinite() && std::abs(v.cast<double>().norm() - 1) <= kUnitTolerance;
   };

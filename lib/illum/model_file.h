@@ -6,10 +6,10 @@
 // The checksum catches corruption, not forgery: anyone can recompute it. What defends the learner
 // is the validation after it. The file's size must match its count before anything is allocated,
 // the grid cell must lie in GridCellRange, and every model must be one the loading learner could
-// have made: a finite centre, unit and orthonormal N_c, t_u, t_v, b in [b_min, b_max] and within
-// kMaxModelReachCells cells of its own, P symmetric with eigenvalues in (0, p_max], lambda in
-// (0, 1], finite beta, finite non-negative traces. Any failure is a ModelFileError naming the
-// path, the model's index and the field.
+// have made: a finite centre within kMaxModelCoordinateM, unit and orthonormal N_c, t_u, t_v, b in
+// [b_min, b_max] and within kMaxModelReachCells cells of its own, P symmetric with eigenvalues in
+// (0, p_max], lambda in (0, 1], finite beta, finite non-negative traces. Any failure is a
+// ModelFileError naming the path, the model's index and the field.
 
 #include <cstdint>
 #include <stdexcept>
@@ -33,6 +33,8 @@ inline constexpr size_t kModelRecordBytes =
 // the first frame's median bandwidth); a file whose models reach farther would make indexing
 // them take time cubic in the ratio.
 inline constexpr double kMaxModelReachCells = 16;
+// A room's frame may be geo-referenced, but no centre is farther than this (metres).
+inline constexpr double kMaxModelCoordinateM = 1e7;
 
 void SaveModels(const IlluminationLearner& learner, double grid_cell_m, const std::string& path);
 // Restores the saved models into learner (its parameters stay as constructed, and bound what

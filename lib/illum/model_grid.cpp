@@ -68,6 +68,16 @@ uint64_t Mix(uint64_t z) {
 }
 }  // namespace
 
+namespace {
+// A cell index from a coordinate in cells. Clamped, so that a point far beyond any room (which
+// the model file's and the learner's checks keep out, but a mesh could bring in) lands in an edge
+// cell instead of overflowing the cast (undefined) or making a box loop unbounded.
+int64_t CellIndex(double cells) {
+  constexpr double kLimit = 4.0e15;  // within double's exact integers, far beyond any room
+  return static_cast<int64_t>(std::clamp(std::floor(cells), -kLimit, kLimit));
+}
+}  // namespace
+
 uint64_t ModelGrid::Key(int64_t ix, int64_t iy, int64_t iz) const {
   // Chained through the mix, so that distinct cells collide with probability ~2^-64. (The
   // XOR of the indices times large odd numbers, after Teschner et al. 2003, collided for 39%
@@ -93,12 +103,12 @@ void ModelGrid::InsertDisc(uint32_t id, const Eigen::Vector3d& c, const Eigen::V
 void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
                           bool fresh) {
   const Eigen::Vector3d lo = box_lo / cell_m_, hi = box_hi / cell_m_;
-  for (int64_t ix = static_cast<int64_t>(std::floor(lo.x()));
-       ix <= static_cast<int64_t>(std::floor(hi.x())); ++ix) {
-    for (int64_t iy = static_cast<int64_t>(std::floor(lo.y()));
-         iy <= static_cast<int64_t>(std::floor(hi.y())); ++iy) {
-      for (int64_t iz = static_cast<int64_t>(std::floor(lo.z()));
-           iz <= static_cast<int64_t>(std::floor(hi.z())); ++iz) {
+  const int64_t x0 = CellIndex(lo.x()), x1 = CellIndex(hi.x());
+  const int64_t y0 = CellIndex(lo.y()), y1 = CellIndex(hi.y());
+  const int64_t z0 = CellIndex(lo.z()), z1 = CellIndex(hi.z());
+  for (int64_t ix = x0; ix <= x1; ++ix) {
+    for (int64_t iy = y0; iy <= y1; ++iy) {
+      for (int64_t iz = z0; iz <= z1; ++iz) {
         auto& cell = FindOrAdd(Key(ix, iy, iz));
         if (!fresh) {
           // Re-insertion after a bandwidth grew: a model is listed once per cell.
@@ -117,9 +127,7 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eige
 }
 
 ModelGrid::Cell ModelGrid::CellOf(const Eigen::Vector3d& x) const {
-  return {static_cast<int64_t>(std::floor(x.x() / cell_m_)),
-          static_cast<int64_t>(std::floor(x.y() / cell_m_)),
-          static_cast<int64_t>(std::floor(x.z() / cell_m_))};
+  return {CellIndex(x.x() / cell_m_), CellIndex(x.y() / cell_m_), CellIndex(x.z() / cell_m_)};
 }
 
 const std::vector<uint32_t>* ModelGrid::Candidates(const Cell& c) const {

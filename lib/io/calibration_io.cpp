@@ -2,9 +2,12 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <set>
 #include <sstream>
 
+#include <yaml-cpp/yaml.h>
 #include <opencv2/core.hpp>
 
 namespace relume::io {
@@ -32,6 +35,14 @@ cv::Mat ReadMatrix(const cv::FileNode& n, const std::string& path, const std::st
   cv::Mat m;
   try {
     if (n.isMap()) {
+      // OpenCV allocates rows x cols before it reads the data: a corrupt size would ask for
+      // gigabytes. No calibration matrix is larger than 4x4 (or 1x14).
+      const cv::FileNode rows = n["rows"], cols = n["cols"], data = n["data"];
+      if (!rows.isInt() || !cols.isInt() || static_cast<int>(rows) < 1 ||
+          static_cast<int>(cols) < 1 || static_cast<int>(rows) > 16 ||
+          static_cast<int>(cols) > 16 || !data.isSeq() ||
+          data.size() != static_cast<size_t>(static_cast<int>(rows) * static_cast<int>(cols)))
+        Fail(path, field, "needs rows and cols within 1..16 and rows x cols data");
       n >> m;
     } else if (n.isSeq()) {
       std::vector<double> v;
@@ -51,10 +62,73 @@ cv::Mat ReadMatrix(const cv::FileNode& n, const std::string& path, const std::st
 
 }  // namespace
 
+namespace {
+core::CameraCalibration ReadCalibration(const std::string& path);
+}  // namespace
+
 core::CameraCalibration LoadCalibration(const std::string& path) {
+  // OpenCV's FileStorage asserts (cv::Exception) on some malformed files as it reads nodes: the
+  // error must still name the file.
+  try {
+    return ReadCalibration(path);
+  } catch (const CalibrationError&) {
+    throw;
+  } catch (const cv::Exception& e) {
+    throw CalibrationError(path + ": malformed calibration file: " + e.err);
+  } catch (const std::exception& e) {
+    throw CalibrationError(path + ": malformed calibration file: " + e.what());
+  }
+}
+
+namespace {
+
+// OpenCV 4.6's FileStorage parser loops forever on some malformed YAML (a 454-byte input found
+// by fuzz/run.sh), so a file reaches it only once yaml-cpp has read it as the shape a
+// calibration has: a map whose values are scalars, lists of scalars, or one level of map
+// (!!opencv-matrix: rows, cols, dt, data).
+void CheckCalibrationShape(const std::string& path) {
+  constexpr uintmax_t kMaxBytes = 1 << 20;
+  if (std::filesystem::file_size(path) > kMaxBytes)
+    throw CalibrationError(path + ": larger than 1 MiB; not a calibration file");
+  std::ifstream in(path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // OpenCV's header "%YAML:1.0" is not a YAML 1.2 directive: yaml-cpp reads the rest.
+  if (text.rfind("%YAML", 0) == 0) text.replace(0, text.find('\n'), "");
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw CalibrationError(path + ": malformed YAML: " + e.what());
+  }
+  if (!root.IsMap()) throw CalibrationError(path + ": expected a map of calibration fields");
+  auto scalars = [](const YAML::Node& n) {
+    for (const auto& x : n)
+      if (!x.IsScalar()) return false;
+    return true;
+  };
+  for (const auto& kv : root) {
+    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "?";
+    const YAML::Node& v = kv.second;
+    bool ok = v.IsScalar() || (v.IsSequence() && scalars(v));
+    if (v.IsMap()) {
+      ok = true;
+      for (const auto& m : v) {
+        ok = ok && m.first.IsScalar() &&
+             (m.second.IsScalar() || (m.second.IsSequence() && scalars(m.second)));
+      }
+    }
+    if (!ok) {
+      throw CalibrationError(path + ":" + std::to_string(v.Mark().line + 1) + ": field '" + key +
+                             "': expected a number, a string, a list or an !!opencv-matrix");
+    }
+  }
+}
+
+core::CameraCalibration ReadCalibration(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     throw CalibrationError(path + ": calibration file not found");
   }
+  CheckCalibrationShape(path);
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {
@@ -197,6 +271,7 @@ core::CameraCalibration LoadCalibration(const std::string& path) {
   }
   return c;
 }
+}  // namespace
 
 void SaveCalibration(const core::CameraCalibration& c, const std::string& path) {
   cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);

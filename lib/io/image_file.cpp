@@ -1,13 +1,18 @@
 #include "lib/io/image_file.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <regex>
 #include <stdexcept>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "lib/io/durable_file.h"
 #include "lib/io/rgbd_dataset.h"
 
 namespace relume::io {
@@ -35,13 +40,24 @@ void WriteImage(const std::string& path, const cv::Mat& image) {
     if (ec) throw std::runtime_error(parent.string() + ": cannot create: " + ec.message());
   }
   cv::Mat out = image;
-  bool ok = false;
   try {
     if (ext == ".exr") {
       EnableOpenExr();
       if (image.depth() != CV_32F)
         image.convertTo(out, CV_32F, image.depth() == CV_8U ? 1 / 255.0 : 1.0);
-      ok = cv::imwrite(path, out);
+      // OpenCV encodes EXR only to a file: write it beside the target and rename it into place,
+      // so that a full disk never leaves a truncated image under the final name.
+      const std::string tmp = path + ".partial.exr";
+      std::error_code ec;
+      if (!cv::imwrite(tmp, out) || fs::file_size(tmp, ec) == 0 || ec) {
+        fs::remove(tmp, ec);
+        throw std::runtime_error(path + ": cannot write image");
+      }
+      fs::rename(tmp, path, ec);
+      if (ec) {
+        fs::remove(tmp, ec);
+        throw std::runtime_error(path + ": cannot write image: " + ec.message());
+      }
     } else if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") {
       if (image.depth() == CV_32F || image.depth() == CV_64F) {
         cv::Mat clamped;
@@ -49,7 +65,9 @@ void WriteImage(const std::string& path, const cv::Mat& image) {
         clamped.setTo(0, clamped != clamped);  // NaN (no estimate) to black
         clamped.convertTo(out, CV_8U, 255.0);
       }
-      ok = cv::imwrite(path, out);
+      std::vector<uint8_t> bytes;
+      if (!cv::imencode(ext, out, bytes)) throw std::runtime_error(path + ": cannot encode image");
+      WriteFileAtomically(path, bytes);
     } else {
       throw std::runtime_error(path + ": unsupported image extension '" + ext +
                                "' (use .png, .jpg or .exr)");
@@ -57,19 +75,52 @@ void WriteImage(const std::string& path, const cv::Mat& image) {
   } catch (const cv::Exception& e) {
     throw std::runtime_error(path + ": cannot write image: " + e.err);
   }
-  if (!ok) throw std::runtime_error(path + ": cannot write image");
 }
 
-cv::Mat ReadImage(const std::string& path) {
+cv::Mat DecodeImageFile(const std::string& path, int imread_flags) {
   if (!fs::exists(path)) throw std::runtime_error(path + ": file not found");
   const std::string ext = Extension(path);
-  if (ext == ".exr") EnableOpenExr();
-  cv::Mat m;
+  std::ifstream in(path, std::ios::binary);
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+  auto starts = [&](std::initializer_list<uint8_t> magic) {
+    return bytes.size() >= magic.size() && std::equal(magic.begin(), magic.end(), bytes.begin());
+  };
+  auto too_large = [&](int64_t w, int64_t h) { return w < 1 || h < 1 || w * h > kMaxImagePixels; };
+  // OpenCV's own bound on a decoded image, for the formats whose size is not read here.
+  setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(kMaxImagePixels).c_str(), 0);
   try {
-    m = cv::imread(path, cv::IMREAD_UNCHANGED);
+    if (ext == ".png") {
+      if (!starts({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'}) || bytes.size() < 24)
+        throw std::runtime_error(path + ": not a PNG file");
+      auto be32 = [&](size_t at) {
+        return (int64_t{bytes[at]} << 24) | (int64_t{bytes[at + 1]} << 16) |
+               (int64_t{bytes[at + 2]} << 8) | int64_t{bytes[at + 3]};
+      };
+      if (too_large(be32(16), be32(20))) {
+        throw std::runtime_error(path + ": PNG declares " + std::to_string(be32(16)) + "x" +
+                                 std::to_string(be32(20)) + " pixels");
+      }
+      return cv::imdecode(bytes, imread_flags);
+    }
+    if (ext == ".jpg" || ext == ".jpeg") {
+      if (!starts({0xff, 0xd8, 0xff})) throw std::runtime_error(path + ": not a JPEG file");
+      return cv::imdecode(bytes, imread_flags);
+    }
+    if (ext == ".exr") {
+      if (!starts({0x76, 0x2f, 0x31, 0x01})) throw std::runtime_error(path + ": not an EXR file");
+      EnableOpenExr();
+      return cv::imread(path, imread_flags);
+    }
   } catch (const cv::Exception& e) {
     throw std::runtime_error(path + ": cannot read image: " + e.err);
   }
+  throw std::runtime_error(path + ": unsupported image extension '" + ext +
+                           "' (use .png, .jpg or .exr)");
+}
+
+cv::Mat ReadImage(const std::string& path) {
+  const cv::Mat m = DecodeImageFile(path, cv::IMREAD_UNCHANGED);
   if (m.empty()) throw std::runtime_error(path + ": cannot decode image");
   return m;
 }

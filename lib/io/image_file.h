@@ -3,6 +3,7 @@
 // OpenCV decodes EXR only with OPENCV_IO_ENABLE_OPENEXR=1 set before its first EXR call; these
 // functions set it, so all EXR traffic must go through them.
 
+#include <cstdint>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -16,6 +17,14 @@ void WriteImage(const std::string& path, const cv::Mat& image);
 
 // Reads an image; EXR as CV_32F with its channels, others as stored (IMREAD_UNCHANGED).
 cv::Mat ReadImage(const std::string& path);
+
+// Decodes path with the decoder its extension names (.png, .jpg/.jpeg, .exr) and no other, with
+// cv::imread's flags. OpenCV otherwise picks a decoder by the file's first bytes, and Debian's
+// hands unknown ones to GDAL and GDCM, which abort on malformed input (found by fuzz/run.sh).
+// A file whose first bytes are not its format's, or whose declared size exceeds kMaxImagePixels,
+// is a std::runtime_error naming the path; a file that then fails to decode gives an empty Mat.
+inline constexpr int64_t kMaxImagePixels = int64_t{1} << 27;  // 134 Mpx
+cv::Mat DecodeImageFile(const std::string& path, int imread_flags);
 
 // Expands {name}, {seq}, {seq:0N}, {stamp} (seconds, TUM style) and {stamp_ns} in a pattern.
 std::string ExpandPattern(const std::string& pattern, const std::string& name, uint64_t seq,

@@ -9,6 +9,10 @@
 #include <regex>
 #include <sstream>
 
+#include <Eigen/SVD>
+
+#include "lib/io/image_file.h"
+
 namespace relume::io {
 namespace fs = std::filesystem;
 
@@ -18,7 +22,9 @@ int64_t ParseStampNs(const std::string& text) {
   if (!std::regex_match(text, m, kNumber)) {
     throw DatasetError("'" + text + "' is not a timestamp in seconds");
   }
-  if (m[1].length() > 10) throw DatasetError("timestamp '" + text + "' is out of range");
+  // int64 nanoseconds reach 9.22e9 s (the year 2262).
+  if (m[1].length() > 10 || std::stoll(m[1]) >= 9000000000LL)
+    throw DatasetError("timestamp '" + text + "' is out of range");
   int64_t seconds = std::stoll(m[1]);
   std::string frac = m[2].matched ? m[2].str() : "";
   if (frac.size() > 9) {
@@ -125,20 +131,36 @@ std::vector<std::pair<size_t, size_t>> Associate(const std::vector<StampedPath>&
   return out;
 }
 
-Eigen::Isometry3d ReadPoseMatrix(const std::string& path) {
+}  // namespace
+
+Eigen::Isometry3d ReadSevenScenesPose(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw DatasetError(path + ": cannot open pose");
   Eigen::Matrix4d M;
   for (int i = 0; i < 16; ++i) {
     std::string w;
     if (!(in >> w)) throw DatasetError(path + ": expected 16 numbers for a 4x4 pose");
-    M(i / 4, i % 4) = ParseDouble(w, path);
+    M(i / 4, i % 4) = ParseDouble(w, path + ": entry " + std::to_string(i + 1));
   }
+  if (std::string w; in >> w) throw DatasetError(path + ": more than 16 numbers for a 4x4 pose");
+  if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > kPoseRigidityTolerance) {
+    throw DatasetError(path + ": the last row of the pose is not 0 0 0 1");
+  }
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  const double off = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (off > kPoseRigidityTolerance || R.determinant() < 0) {
+    throw DatasetError(path + ": the pose's rotation is not a rotation (|R^T R - I| = " +
+                       std::to_string(off) + ", det " + std::to_string(R.determinant()) + ")");
+  }
+  // The nearest rotation, so that the small error left does not scale the room.
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = M.topLeftCorner<3, 3>();
+  T.linear() = svd.matrixU() * svd.matrixV().transpose();
   T.translation() = M.topRightCorner<3, 1>();
   return T;
 }
+
+namespace {
 
 RgbdDataset OpenSevenScenes(const std::string& root) {
   RgbdDataset d;
@@ -162,7 +184,7 @@ RgbdDataset OpenSevenScenes(const std::string& root) {
     if (fs::exists(depth)) f.depth_path = depth.string();
     fs::path pose = fs::path(root) / (std::string(stem) + ".pose.txt");
     if (fs::exists(pose)) {
-      f.world_from_camera = ReadPoseMatrix(pose.string());
+      f.world_from_camera = ReadSevenScenesPose(pose.string());
     } else {
       all_poses = false;
     }
@@ -305,12 +327,19 @@ FrameImages LoadFrameImages(const DatasetFrame& frame, DatasetLayout layout, int
     }
   };
   if (!fs::exists(frame.color_path)) throw DatasetError(frame.color_path + ": file not found");
-  out.color_bgr8 = cv::imread(frame.color_path, cv::IMREAD_COLOR);
+  auto decode = [](const std::string& path, int flags) {
+    try {
+      return DecodeImageFile(path, flags);
+    } catch (const std::runtime_error& e) {
+      throw DatasetError(e.what());
+    }
+  };
+  out.color_bgr8 = decode(frame.color_path, cv::IMREAD_COLOR);
   if (out.color_bgr8.empty()) throw DatasetError(frame.color_path + ": cannot decode image");
   check_size(out.color_bgr8, frame.color_path);
   if (!frame.depth_path.empty()) {
     if (!fs::exists(frame.depth_path)) throw DatasetError(frame.depth_path + ": file not found");
-    out.depth_raw = cv::imread(frame.depth_path, cv::IMREAD_ANYDEPTH);
+    out.depth_raw = decode(frame.depth_path, cv::IMREAD_ANYDEPTH);
     if (out.depth_raw.empty()) throw DatasetError(frame.depth_path + ": cannot decode image");
     if (out.depth_raw.type() != CV_16UC1) {
       throw DatasetError(frame.depth_path + ": depth must be 16-bit single-channel");

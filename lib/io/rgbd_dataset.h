@@ -68,6 +68,11 @@ std::string FormatStamp(int64_t stamp_ns);
 
 std::vector<StampedPath> ReadTumList(const std::string& path);
 std::vector<StampedPose> ReadTumTrajectory(const std::string& path);
+// A 7-Scenes frame-NNNNNN.pose.txt: 16 numbers, a rigid 4x4 camera-to-world (|R^T R - I| and
+// the last row's error within kPoseRigidityTolerance, det R > 0), returned with R made exactly
+// orthonormal.
+inline constexpr double kPoseRigidityTolerance = 1e-3;
+Eigen::Isometry3d ReadSevenScenesPose(const std::string& path);
 std::string FormatTumPose(int64_t stamp_ns, const Eigen::Isometry3d& world_from_camera);
 
 // Pose at stamp_ns from a trajectory sorted by stamp: interpolated (lerp + slerp) between the

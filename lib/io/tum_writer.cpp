@@ -11,11 +11,17 @@ namespace relume::io {
 namespace fs = std::filesystem;
 
 namespace {
-std::ofstream OpenList(const fs::path& path, const char* header) {
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) throw DatasetError(path.string() + ": cannot write");
-  out << header << "\n";
+AppendLog OpenList(const fs::path& path, const char* header_line1, const char* header_line2) {
+  AppendLog out(path.string());
+  out.Append(header_line1);
+  out.Append(header_line2);
   return out;
+}
+
+void WritePng(const std::string& path, const cv::Mat& image) {
+  std::vector<uint8_t> png;
+  if (!cv::imencode(".png", image, png)) throw DatasetError(path + ": cannot encode PNG");
+  WriteFileAtomically(path, png);
 }
 }  // namespace
 
@@ -26,35 +32,38 @@ TumWriter::TumWriter(const std::string& root) : root_(root) {
     if (ec)
       throw DatasetError((fs::path(root) / sub).string() + ": cannot create: " + ec.message());
   }
-  rgb_ = OpenList(fs::path(root) / "rgb.txt",
-                  "# color images\n# recorded by relume; timestamp filename");
-  depth_ = OpenList(fs::path(root) / "depth.txt",
-                    "# depth maps\n# recorded by relume; timestamp filename");
-  groundtruth_ = OpenList(fs::path(root) / "groundtruth.txt",
-                          "# camera-to-world, optical axes\n# timestamp tx ty tz qx qy qz qw");
+  rgb_ = OpenList(fs::path(root) / "rgb.txt", "# color images",
+                  "# recorded by relume; timestamp filename");
+  depth_ = OpenList(fs::path(root) / "depth.txt", "# depth maps",
+                    "# recorded by relume; timestamp filename");
+  groundtruth_ = OpenList(fs::path(root) / "groundtruth.txt", "# camera-to-world, optical axes",
+                          "# timestamp tx ty tz qx qy qz qw");
 }
 
 void TumWriter::WriteFrame(int64_t stamp_ns, const cv::Mat& color, const cv::Mat& depth) {
   const std::string stamp = FormatStamp(stamp_ns);
   const std::string rgb_rel = "rgb/" + stamp + ".png";
+  const std::string depth_rel = "depth/" + stamp + ".png";
   if (color.type() != CV_8UC3) throw DatasetError("recorder: colour must be CV_8UC3");
-  if (!cv::imwrite((fs::path(root_) / rgb_rel).string(), color)) {
-    throw DatasetError((fs::path(root_) / rgb_rel).string() + ": cannot write");
-  }
-  rgb_ << stamp << " " << rgb_rel << std::endl;
+  if (!depth.empty() && depth.type() != CV_16UC1)
+    throw DatasetError("recorder: depth must be CV_16UC1");
+  // Both images whole on disk before either list names them.
+  WritePng((fs::path(root_) / rgb_rel).string(), color);
+  if (!depth.empty()) WritePng((fs::path(root_) / depth_rel).string(), depth);
+  rgb_.Append(stamp + " " + rgb_rel);
   if (!depth.empty()) {
-    if (depth.type() != CV_16UC1) throw DatasetError("recorder: depth must be CV_16UC1");
-    const std::string depth_rel = "depth/" + stamp + ".png";
-    if (!cv::imwrite((fs::path(root_) / depth_rel).string(), depth)) {
-      throw DatasetError((fs::path(root_) / depth_rel).string() + ": cannot write");
+    try {
+      depth_.Append(stamp + " " + depth_rel);
+    } catch (...) {
+      rgb_.RollBackLast();  // the lists keep listing the same frames
+      throw;
     }
-    depth_ << stamp << " " << depth_rel << std::endl;
   }
   ++frames_;
 }
 
 void TumWriter::WritePose(int64_t stamp_ns, const Eigen::Isometry3d& world_from_camera) {
-  groundtruth_ << FormatTumPose(stamp_ns, world_from_camera) << std::endl;
+  groundtruth_.Append(FormatTumPose(stamp_ns, world_from_camera));
 }
 
 void TumWriter::WriteCalibration(const core::CameraCalibration& calibration) {

@@ -2,16 +2,18 @@
 // TumWriter: writes a sequence in the TUM RGB-D layout that io::OpenRgbdDataset reads back:
 // rgb/<stamp>.png, depth/<stamp>.png (16-bit), rgb.txt, depth.txt, groundtruth.txt and
 // calib/camera.yaml. PNG is lossless and stamps and poses are written exactly, so a replay of the
-// recording reproduces the frames and poses bit for bit. The lists are flushed after every
-// line, so a run that dies leaves a readable log.
+// recording reproduces the frames and poses bit for bit. Images are written whole before they
+// are listed, and lists take whole lines only (lib/io/durable_file.h), so a run that dies or
+// fills its disk leaves a log whose every listed frame reads back, and whose rgb.txt and
+// depth.txt list the same frames.
 
-#include <fstream>
 #include <string>
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "lib/core/camera_calibration.h"
+#include "lib/io/durable_file.h"
 
 namespace relume::io {
 
@@ -27,7 +29,7 @@ class TumWriter {
 
  private:
   std::string root_;
-  std::ofstream rgb_, depth_, groundtruth_;
+  AppendLog rgb_, depth_, groundtruth_;
   uint64_t frames_ = 0;
 };
 

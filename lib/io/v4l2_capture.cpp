@@ -1,11 +1,8 @@
 #include "lib/io/v4l2_capture.h"
 
-#include <fcntl.h>
 #include <linux/videodev2.h>
 #include <poll.h>
-#include <sys/ioctl.h>
 #include <sys/mman.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -18,14 +15,6 @@
 namespace relume::io {
 
 namespace {
-
-int Xioctl(int fd, unsigned long request, void* arg) {
-  int r;
-  do {
-    r = ioctl(fd, request, arg);
-  } while (r == -1 && errno == EINTR);
-  return r;
-}
 
 int64_t MonotonicNowNs() {
   timespec ts{};
@@ -43,7 +32,7 @@ bool V4l2Capture::SetControl(uint32_t id, int32_t value, const char* name) {
   v4l2_control c{};
   c.id = id;
   c.value = value;
-  if (Xioctl(fd_, VIDIOC_S_CTRL, &c) == 0) return true;
+  if (dev_->Ioctl(VIDIOC_S_CTRL, &c) == 0) return true;
   controls_.notes.push_back(device_ + ": " + name + " = " + std::to_string(value) +
                             " not set: " + std::strerror(errno));
   return false;
@@ -73,7 +62,7 @@ void V4l2Capture::ApplyControls(const V4l2Config& config) {
   }
   v4l2_control c{};
   c.id = V4L2_CID_EXPOSURE_ABSOLUTE;
-  if (Xioctl(fd_, VIDIOC_G_CTRL, &c) == 0 && c.value > 0) controls_.exposure_s = c.value * 1e-4;
+  if (dev_->Ioctl(VIDIOC_G_CTRL, &c) == 0 && c.value > 0) controls_.exposure_s = c.value * 1e-4;
 }
 
 V4l2Capture::V4l2Capture(const V4l2Config& config)
@@ -81,13 +70,13 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
   if (config.width <= 0 || config.height <= 0) Fail("width and height must be > 0", 0);
   if (!(config.fps > 0)) Fail("fps must be > 0", 0);
   if (config.buffers < 2 || config.buffers > 32) Fail("buffers must be in [2, 32]", 0);
-  fd_ = open(device_.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
-  if (fd_ < 0) Fail("cannot open video device", errno);
+  dev_ = MakeV4l2Device();
+  if (dev_->Open(device_) < 0) Fail("cannot open video device", errno);
   // From here on, a throw must close the device: the destructor does not run for a constructor
   // that fails, so wrap the rest.
   try {
     v4l2_capability cap{};
-    if (Xioctl(fd_, VIDIOC_QUERYCAP, &cap) < 0) Fail("not a V4L2 device (VIDIOC_QUERYCAP)", errno);
+    if (dev_->Ioctl(VIDIOC_QUERYCAP, &cap) < 0) Fail("not a V4L2 device (VIDIOC_QUERYCAP)", errno);
     const uint32_t caps =
         (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
     if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) Fail("device does not support video capture", 0);
@@ -96,7 +85,7 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
     std::vector<uint32_t> offered;
     v4l2_fmtdesc d{};
     d.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    for (; Xioctl(fd_, VIDIOC_ENUM_FMT, &d) == 0; ++d.index) offered.push_back(d.pixelformat);
+    for (; dev_->Ioctl(VIDIOC_ENUM_FMT, &d) == 0; ++d.index) offered.push_back(d.pixelformat);
     std::string offered_text;
     for (uint32_t f : offered)
       offered_text += (offered_text.empty() ? "" : ", ") + FourccToString(f);
@@ -129,7 +118,7 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
     fmt.fmt.pix.height = static_cast<uint32_t>(config.height);
     fmt.fmt.pix.pixelformat = want;
     fmt.fmt.pix.field = V4L2_FIELD_NONE;
-    if (Xioctl(fd_, VIDIOC_S_FMT, &fmt) < 0) Fail("VIDIOC_S_FMT failed", errno);
+    if (dev_->Ioctl(VIDIOC_S_FMT, &fmt) < 0) Fail("VIDIOC_S_FMT failed", errno);
     if (fmt.fmt.pix.pixelformat != want) {
       Fail("pixel format " + FourccToString(want) + " not accepted; it offers: " + offered_text, 0);
     }
@@ -149,7 +138,7 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
     parm.parm.capture.timeperframe.numerator = 1000;
     parm.parm.capture.timeperframe.denominator =
         static_cast<uint32_t>(std::lround(config.fps * 1000));
-    Xioctl(fd_, VIDIOC_S_PARM, &parm);  // a driver without frame-rate control is not an error
+    dev_->Ioctl(VIDIOC_S_PARM, &parm);  // a driver without frame-rate control is not an error
 
     if (!config.depth) ApplyControls(config);
 
@@ -157,27 +146,27 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
     req.count = static_cast<uint32_t>(config.buffers);
     req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     req.memory = V4L2_MEMORY_MMAP;
-    if (Xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) Fail("VIDIOC_REQBUFS failed", errno);
+    if (dev_->Ioctl(VIDIOC_REQBUFS, &req) < 0) Fail("VIDIOC_REQBUFS failed", errno);
     if (req.count < 2) Fail("too few capture buffers", 0);
     for (uint32_t i = 0; i < req.count; ++i) {
       v4l2_buffer buf{};
       buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
       buf.memory = V4L2_MEMORY_MMAP;
       buf.index = i;
-      if (Xioctl(fd_, VIDIOC_QUERYBUF, &buf) < 0) Fail("VIDIOC_QUERYBUF failed", errno);
-      void* p = mmap(nullptr, buf.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buf.m.offset);
+      if (dev_->Ioctl(VIDIOC_QUERYBUF, &buf) < 0) Fail("VIDIOC_QUERYBUF failed", errno);
+      void* p = dev_->Map(buf.length, static_cast<off_t>(buf.m.offset));
       if (p == MAP_FAILED) Fail("mmap of a capture buffer failed", errno);
       buffers_.push_back({p, buf.length});
       monotonic_stamps_ =
           (buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
-      if (Xioctl(fd_, VIDIOC_QBUF, &buf) < 0) Fail("VIDIOC_QBUF failed", errno);
+      if (dev_->Ioctl(VIDIOC_QBUF, &buf) < 0) Fail("VIDIOC_QBUF failed", errno);
     }
     v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    if (Xioctl(fd_, VIDIOC_STREAMON, &type) < 0) Fail("VIDIOC_STREAMON failed", errno);
+    if (dev_->Ioctl(VIDIOC_STREAMON, &type) < 0) Fail("VIDIOC_STREAMON failed", errno);
     streaming_ = true;
   } catch (...) {
-    for (const auto& b : buffers_) munmap(b.start, b.length);
-    close(fd_);
+    for (const auto& b : buffers_) dev_->Unmap(b.start, b.length);
+    dev_->Close();
     throw;
   }
 }
@@ -185,27 +174,37 @@ V4l2Capture::V4l2Capture(const V4l2Config& config)
 V4l2Capture::~V4l2Capture() {
   if (streaming_) {
     v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    Xioctl(fd_, VIDIOC_STREAMOFF, &type);
+    dev_->Ioctl(VIDIOC_STREAMOFF, &type);
   }
-  for (const auto& b : buffers_) munmap(b.start, b.length);
-  if (fd_ >= 0) close(fd_);
+  for (const auto& b : buffers_) dev_->Unmap(b.start, b.length);
+  dev_->Close();
 }
 
 V4l2Capture::Frame V4l2Capture::Grab() {
-  pollfd pfd{fd_, POLLIN, 0};
   const int timeout_ms = static_cast<int>(timeout_s_ * 1000);
-  int r;
-  do {
-    r = poll(&pfd, 1, timeout_ms);
-  } while (r < 0 && errno == EINTR);
+  short revents = 0;
+  const int r = dev_->Poll(timeout_ms, &revents);
   if (r < 0) Fail("poll failed", errno);
   if (r == 0) Fail("no frame within " + std::to_string(timeout_s_) + " s (stalled)", 0);
-  if (pfd.revents & (POLLERR | POLLHUP | POLLNVAL)) Fail("device stopped streaming", 0);
+  // A device unplugged mid-stream reports POLLERR; DQBUF then says why (ENODEV).
+  if (revents & (POLLERR | POLLHUP | POLLNVAL)) {
+    v4l2_buffer probe{};
+    probe.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    probe.memory = V4L2_MEMORY_MMAP;
+    const int err = dev_->Ioctl(VIDIOC_DQBUF, &probe) < 0 ? errno : 0;
+    Fail("device stopped streaming (disconnected?) after " + std::to_string(frames_) + " frames",
+         err);
+  }
 
   v4l2_buffer buf{};
   buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   buf.memory = V4L2_MEMORY_MMAP;
-  if (Xioctl(fd_, VIDIOC_DQBUF, &buf) < 0) Fail("device stopped streaming (VIDIOC_DQBUF)", errno);
+  if (dev_->Ioctl(VIDIOC_DQBUF, &buf) < 0) {
+    Fail("device stopped streaming (VIDIOC_DQBUF) after " + std::to_string(frames_) + " frames",
+         errno);
+  }
+  if (buf.index >= buffers_.size() || buf.bytesused > buffers_[buf.index].length)
+    Fail("driver returned an invalid buffer", 0);
   Frame out;
   out.sequence = buf.sequence;
   out.stamp_ns = monotonic_stamps_ ? static_cast<int64_t>(buf.timestamp.tv_sec) * 1000000000LL +
@@ -221,11 +220,12 @@ V4l2Capture::Frame V4l2Capture::Grab() {
       out.image = DecodeZ16(data, buf.bytesused, width_, height_, bytes_per_line_);
     }
   } catch (const std::exception& e) {
-    Xioctl(fd_, VIDIOC_QBUF, &buf);
+    dev_->Ioctl(VIDIOC_QBUF, &buf);
     throw V4l2Error(device_ + ": " + e.what());
   }
   // The decoded image owns its pixels, so the buffer can go straight back to the driver.
-  if (Xioctl(fd_, VIDIOC_QBUF, &buf) < 0) Fail("VIDIOC_QBUF failed", errno);
+  if (dev_->Ioctl(VIDIOC_QBUF, &buf) < 0) Fail("VIDIOC_QBUF failed", errno);
+  ++frames_;
   return out;
 }
 

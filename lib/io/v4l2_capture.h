@@ -4,11 +4,14 @@
 // open device: the destructor stops streaming, unmaps and closes. Every error names the device.
 
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
+
+#include "lib/io/v4l2_device.h"
 
 namespace relume::io {
 
@@ -69,7 +72,8 @@ class V4l2Capture {
   void ApplyControls(const V4l2Config& config);
   bool SetControl(uint32_t id, int32_t value, const char* name);
   std::string device_;
-  int fd_ = -1;
+  std::unique_ptr<V4l2Device> dev_;
+  uint64_t frames_ = 0;
   uint32_t fourcc_ = 0;
   int width_ = 0, height_ = 0, bytes_per_line_ = 0;
   double timeout_s_;

@@ -55,13 +55,19 @@ YAML::Node LoadYaml(const std::string& path) {
 // fields it gives and keeps the others; any other part is added.
 std::vector<PartNode> LoadParts(const std::string& path, int depth) {
   const YAML::Node root = LoadYaml(path);
+  if (!root.IsMap()) throw SceneFileError(path + ": expected a map with a list 'parts'");
   std::vector<PartNode> out;
   if (const YAML::Node base = root["base"]) {
     if (depth >= 8) throw SceneFileError(Where(path, base) + ": 'base' nests more than 8 deep");
     if (!base.IsScalar()) throw SceneFileError(Where(path, base) + ": 'base' must be a path");
     std::filesystem::path b = base.as<std::string>();
     if (b.is_relative()) b = std::filesystem::path(path).parent_path() / b;
-    out = LoadParts(b.lexically_normal().string(), depth + 1);
+    try {
+      out = LoadParts(b.lexically_normal().string(), depth + 1);
+    } catch (const SceneFileError& e) {
+      // Which file named the base, as well as what is wrong in it.
+      throw SceneFileError(Where(path, base) + ": base: " + e.what());
+    }
   }
   const YAML::Node parts = root["parts"];
   if (!parts || !parts.IsSequence() || (parts.size() == 0 && out.empty())) {
@@ -110,7 +116,7 @@ Eigen::Vector3f SimSurface::Albedo(const Eigen::Vector3f& x) const {
   return albedo;
 }
 
-SimScene LoadSimScene(const std::string& scene_path) {
+static SimScene ReadSimScene(const std::string& scene_path) {
   const std::vector<PartNode> parts = LoadParts(scene_path, 0);
   SimScene s;
   s.source = scene_path;
@@ -142,8 +148,10 @@ SimScene LoadSimScene(const std::string& scene_path) {
         throw SceneFileError(ctx + ": field 'texture.type' must be checker or stripes");
       }
       surf.texture_size_m = t["size_m"] ? t["size_m"].as<float>() : 0.25f;
-      if (!(surf.texture_size_m > 0))
-        throw SceneFileError(ctx + ": field 'texture.size_m' must be > 0");
+      // A texture cell index must fit a long for any point of the room (and 0.1 mm is finer than
+      // any camera sees).
+      if (!(surf.texture_size_m >= 1e-4f) || !std::isfinite(surf.texture_size_m))
+        throw SceneFileError(ctx + ": field 'texture.size_m' must be >= 0.0001 (m)");
       surf.albedo2 = Vec3(t["albedo2"], path, ctx, "texture.albedo2", true, {});
     }
     const int first_vertex = static_cast<int>(s.mesh.vertices.size());
@@ -176,6 +184,17 @@ SimScene LoadSimScene(const std::string& scene_path) {
     s.parts.push_back(surf);
   }
   return s;
+}
+
+SimScene LoadSimScene(const std::string& scene_path) {
+  // Whatever a parser throws that the checks did not anticipate still names the file.
+  try {
+    return ReadSimScene(scene_path);
+  } catch (const SceneFileError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw SceneFileError(scene_path + ": " + e.what());
+  }
 }
 
 }  // namespace relume::render

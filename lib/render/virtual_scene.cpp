@@ -154,6 +154,7 @@ std::vector<core::VirtualObject> LoadYaml(const std::string& path) {
   } catch (const YAML::Exception& e) {
     throw SceneFileError(path + ": " + e.what());
   }
+  if (!root.IsMap()) throw SceneFileError(path + ": expected a map with a list 'objects'");
   const YAML::Node objects = root["objects"];
   if (!objects || !objects.IsSequence()) {
     throw SceneFileError(path + ": needs a list 'objects'");
@@ -223,8 +224,15 @@ std::vector<core::VirtualObject> LoadYaml(const std::string& path) {
 std::vector<core::VirtualObject> LoadVirtualScene(const std::string& path) {
   if (!fs::is_regular_file(path)) throw SceneFileError(path + ": no such file");
   const std::string ext = fs::path(path).extension().string();
-  if (ext == ".json") return LoadJson(path);
-  if (ext == ".yaml" || ext == ".yml") return LoadYaml(path);
+  // Whatever a parser throws that the checks above did not anticipate still names the file.
+  try {
+    if (ext == ".json") return LoadJson(path);
+    if (ext == ".yaml" || ext == ".yml") return LoadYaml(path);
+  } catch (const SceneFileError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw SceneFileError(path + ": " + e.what());
+  }
   throw SceneFileError(path + ": unknown scene format '" + ext + "' (expected .yaml or .json)");
 }
 

@@ -380,6 +380,65 @@ TEST(MeshIo, ErrorsNameTheFile) {
   EXPECT_THROW(LoadMesh(Write("garbage.ply", "ply\nthis is not a ply file\n").string()), MeshError);
 }
 
+std::string MeshError_(const fs::path& path) {
+  try {
+    LoadMesh(path.string());
+  } catch (const MeshError& e) {
+    EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+// Malformed PLY files are refused by relume's header check before Assimp reads them (Debian's
+// Assimp read out of bounds on the first, found by fuzz/run.sh).
+TEST(MeshIo, MalformedTruncatedAndOutOfRangePlyFilesAreNamed) {
+  const std::string bin_header =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 2\nproperty list uchar int "
+      "vertex_indices\nend_header\n";
+  std::string body;
+  const float v[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+  body.append(reinterpret_cast<const char*>(v), sizeof v);
+  for (int f : {0, 1}) {
+    const unsigned char n = 3;
+    const int idx[3] = {0, f == 0 ? 1 : 2, f == 0 ? 2 : 3};
+    body.append(reinterpret_cast<const char*>(&n), 1);
+    body.append(reinterpret_cast<const char*>(idx), sizeof idx);
+  }
+  ASSERT_EQ(MeshError_(Write("ok.ply", bin_header + body, true)), "(accepted)");
+  // No end_header (the fuzzer's crash): the header runs into the binary body.
+  std::string no_end = bin_header;
+  no_end.replace(no_end.find("end_header"), 10, "commentder");
+  EXPECT_NE(MeshError_(Write("no_end.ply", no_end + body, true)).find("PLY header"),
+            std::string::npos);
+  // Truncated: the vertices alone need 48 bytes.
+  EXPECT_NE(MeshError_(Write("cut.ply", bin_header + body.substr(0, 30), true)).find("truncated"),
+            std::string::npos);
+  // A count far beyond the file.
+  std::string huge = bin_header;
+  huge.replace(huge.find("vertex 4"), 8, "vertex 4000000000");
+  EXPECT_NE(MeshError_(Write("huge.ply", huge + body, true)).find("declares 4000000000"),
+            std::string::npos);
+  EXPECT_NE(MeshError_(Write("type.ply",
+                             "ply\nformat ascii 1.0\nelement vertex 1\n"
+                             "property quad x\nend_header\n0\n"))
+                .find(":4: unknown property type 'quad'"),
+            std::string::npos);
+  EXPECT_NE(MeshError_(Write("fmt.ply", "ply\nformat binary_middle_endian 1.0\nend_header\n"))
+                .find("unknown PLY format"),
+            std::string::npos);
+  // Indices past the vertices: those faces are dropped, the rest load.
+  const std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 3\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 99\n3 0 2 -5\n";
+  MeshLoadReport report;
+  const core::TriangleMesh m = LoadMesh(Write("index.ply", ascii).string(), &report);
+  EXPECT_EQ(m.triangles.size(), 1u);
+  for (const auto& t : m.triangles) EXPECT_LT(t.maxCoeff(), 4);
+}
+
 TEST(MeshIo, RoomAMeshLoads) {
   const fs::path mesh = fs::path(RELUME_SHARED_DATA_DIR) / "room_a" / "mesh" / "scene.ply";
   if (!fs::exists(mesh)) GTEST_SKIP() << "shared data not found at " << mesh;

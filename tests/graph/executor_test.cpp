@@ -154,12 +154,28 @@ TEST_F(ExecutorTest, ThrowingSourceFailsTheRun) {
   EXPECT_EQ(TestLog::Get().Entries("src").size(), 3u);
 }
 
+// A failure drains what the other nodes accepted: the sink gets every message the source sent
+// before it threw, though it is slower than the source (with an immediate abort it got 1 or 2).
+TEST_F(ExecutorTest, AFailingSourceLetsTheNodesDownstreamFinishWhatTheyAccepted) {
+  RunResult r = RunYaml(
+      "mode: realtime\nnodes:\n  - {type: test_source, name: src, params: {count: 100, throw_at: "
+      "6}}\n"
+      "  - {type: test_sink, name: sink, params: {sleep_ms: 20}, remap: {in: out},"
+      " queues: {in: {policy: blocking, capacity: 8}}}\n");
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.failed_node, "src");
+  EXPECT_EQ(TestLog::Get().Entries("sink").size(), 6u);
+}
+
 TEST_F(ExecutorTest, NodeThatIgnoresStopIsReportedNotWaitedFor) {
   auto t0 = std::chrono::steady_clock::now();
+  RunOptions options;
+  options.failure_drain_s = 0.3;
   RunResult r = RunYaml(
       "nodes:\n  - {type: test_source, name: src, params: {count: 100, throw_at: 1, period_ms: "
       "50}}\n"
-      "  - {type: test_stubborn, name: stubborn, remap: {out: quiet}}\n");
+      "  - {type: test_stubborn, name: stubborn, remap: {out: quiet}}\n",
+      options);
   double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_FALSE(r.ok);
   ASSERT_EQ(r.stuck_nodes.size(), 1u);

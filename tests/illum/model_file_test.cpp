@@ -139,6 +139,7 @@ TEST_F(CraftedModelFile, GridCellOutsideItsRange) {
 TEST_F(CraftedModelFile, CentreMustBeFinite) {
   EXPECT_NAMES(WithField(kXc + 8, kInf), "x_c");
   EXPECT_NAMES(WithField(kXc, kNan), "x_c");
+  EXPECT_NAMES(WithField(kXc + 16, -1e12), "x_c");  // finite, but its grid cell overflows
 }
 
 TEST_F(CraftedModelFile, NormalAndTangentsMustBeUnitAndOrthogonal) {

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -167,6 +168,43 @@ TEST(SevenScenes, ReadsFramesPosesAndInvalidDepth) {
   EXPECT_EQ(im.depth_raw.at<uint16_t>(1, 1), 1000);
 }
 
+std::string PoseError(const std::string& text) {
+  const fs::path path = Fresh("7scenes_pose") / "frame-000000.pose.txt";
+  std::ofstream(path) << text;
+  try {
+    ReadSevenScenesPose(path.string());
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+TEST(SevenScenes, MalformedAndNonRigidPosesAreNamed) {
+  EXPECT_NE(PoseError("1 0 0 0\n0 1 0 0\n0 0 1\n").find("expected 16 numbers"), std::string::npos);
+  EXPECT_NE(PoseError("1 0 0 0\n0 1 0 0\n0 0 1 x\n0 0 0 1\n").find("entry 12"), std::string::npos);
+  EXPECT_NE(PoseError("1 0 0 0\n0 1 0 0\n0 0 1 nan\n0 0 0 1\n").find("not a finite number"),
+            std::string::npos);
+  EXPECT_NE(PoseError("1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 7").find("more than 16"), std::string::npos);
+  EXPECT_NE(PoseError("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 1 1\n").find("last row"), std::string::npos);
+  EXPECT_NE(PoseError("2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n").find("not a rotation"),
+            std::string::npos);  // a scale
+  EXPECT_NE(PoseError("-1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n").find("not a rotation"),
+            std::string::npos);  // a reflection
+  // Printed to six digits, as KinectFusion's files are: accepted, and made exactly orthonormal.
+  const double c = std::cos(0.3), s = std::sin(0.3);
+  std::ostringstream text;
+  text << std::setprecision(6) << c << " " << -s << " 0 1.5\n"
+       << s << " " << c << " 0 -2\n0 0 1 0.25\n0 0 0 1\n";
+  EXPECT_EQ(PoseError(text.str()), "(accepted)");
+  const Eigen::Isometry3d T = ReadSevenScenesPose(
+      (fs::temp_directory_path() / "relume_dataset_test_7scenes_pose" / "frame-000000.pose.txt")
+          .string());
+  EXPECT_LT((T.linear().transpose() * T.linear() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  EXPECT_NEAR(T.linear()(1, 0), s, 1e-6);
+  EXPECT_EQ(T.translation(), Eigen::Vector3d(1.5, -2, 0.25));
+}
+
 TEST(FrameImages, WrongSizeMissingAndCorruptFilesAreNamed) {
   fs::path root = MakeTum("badframes", 3);
   RgbdDataset d = OpenRgbdDataset(root.string());
@@ -184,7 +222,25 @@ TEST(FrameImages, WrongSizeMissingAndCorruptFilesAreNamed) {
     LoadFrameImages(d.frames[2], d.layout, 8, 6);
     FAIL();
   } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a PNG file"), std::string::npos) << e.what();
+  }
+  // A PNG signature with a corrupt body.
+  std::ofstream(d.frames[2].color_path, std::ios::trunc | std::ios::binary)
+      << std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x08\0\0\0\x06garbage", 31);
+  try {
+    LoadFrameImages(d.frames[2], d.layout, 8, 6);
+    FAIL();
+  } catch (const DatasetError& e) {
     EXPECT_NE(std::string(e.what()).find("cannot decode"), std::string::npos) << e.what();
+  }
+  // A PNG that declares more pixels than any frame has is refused before it is decoded.
+  std::ofstream(d.frames[2].color_path, std::ios::trunc | std::ios::binary)
+      << std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR\x7f\0\0\0\x7f\0\0\0", 24);
+  try {
+    LoadFrameImages(d.frames[2], d.layout, 8, 6);
+    FAIL();
+  } catch (const DatasetError& e) {
+    EXPECT_NE(std::string(e.what()).find("PNG declares"), std::string::npos) << e.what();
   }
   fs::remove(d.frames[0].color_path);
   EXPECT_THROW(LoadFrameImages(d.frames[0], d.layout, 8, 6), DatasetError);

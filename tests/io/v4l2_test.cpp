@@ -13,6 +13,13 @@
 #include "lib/graph/launch_file.h"
 #include "lib/io/pixel_formats.h"
 #ifdef RELUME_WITH_V4L2
+#include <linux/videodev2.h>
+#include <poll.h>
+#include <sys/mman.h>
+
+#include <cerrno>
+
+#include "lib/io/rgbd_dataset.h"
 #include "lib/io/v4l2_capture.h"
 #endif
 
@@ -141,6 +148,132 @@ TEST(V4l2Camera, RecordLaunchFailsNamingTheDevice) {
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.failed_node, "camera");
   EXPECT_NE(r.error.find("/dev/video99"), std::string::npos) << r.error;
+}
+
+// A YUYV camera that streams `frames` frames and is then unplugged: poll reports POLLERR and
+// VIDIOC_DQBUF fails with ENODEV, as the kernel's uvcvideo driver does.
+class UnpluggedCamera final : public V4l2Device {
+ public:
+  explicit UnpluggedCamera(int frames) : frames_left_(frames) {}
+  int Open(const std::string&) override { return 0; }
+  int Ioctl(unsigned long request, void* arg) override {
+    switch (request) {
+      case VIDIOC_QUERYCAP: {
+        auto* cap = static_cast<v4l2_capability*>(arg);
+        cap->capabilities = V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
+        return 0;
+      }
+      case VIDIOC_ENUM_FMT: {
+        auto* d = static_cast<v4l2_fmtdesc*>(arg);
+        if (d->index > 0) return Err(EINVAL);
+        d->pixelformat = V4L2_PIX_FMT_YUYV;
+        return 0;
+      }
+      case VIDIOC_S_FMT: {
+        auto* f = static_cast<v4l2_format*>(arg);
+        width_ = static_cast<int>(f->fmt.pix.width);
+        height_ = static_cast<int>(f->fmt.pix.height);
+        f->fmt.pix.bytesperline = static_cast<uint32_t>(2 * width_);
+        return 0;
+      }
+      case VIDIOC_S_PARM:
+        return 0;
+      case VIDIOC_S_CTRL:
+      case VIDIOC_G_CTRL:
+        return Err(EINVAL);  // a camera without these controls
+      case VIDIOC_REQBUFS: {
+        auto* r = static_cast<v4l2_requestbuffers*>(arg);
+        buffers_.assign(r->count, std::vector<uint8_t>(2 * width_ * height_, 128));
+        return 0;
+      }
+      case VIDIOC_QUERYBUF: {
+        auto* b = static_cast<v4l2_buffer*>(arg);
+        b->length = static_cast<uint32_t>(buffers_.at(b->index).size());
+        b->m.offset = b->index;
+        return 0;
+      }
+      case VIDIOC_QBUF:
+        queued_.push_back(static_cast<v4l2_buffer*>(arg)->index);
+        return 0;
+      case VIDIOC_DQBUF: {
+        if (gone() || queued_.empty()) return Err(ENODEV);
+        auto* b = static_cast<v4l2_buffer*>(arg);
+        b->index = queued_.front();
+        queued_.erase(queued_.begin());
+        b->bytesused = static_cast<uint32_t>(buffers_[b->index].size());
+        b->sequence = sequence_++;
+        --frames_left_;
+        return 0;
+      }
+      case VIDIOC_STREAMON:
+      case VIDIOC_STREAMOFF:
+        return gone() && request == VIDIOC_STREAMON ? Err(ENODEV) : 0;
+    }
+    return Err(ENOTTY);
+  }
+  int Poll(int, short* revents) override {
+    *revents = gone() ? POLLERR : POLLIN;
+    return 1;
+  }
+  void* Map(size_t, off_t offset) override { return buffers_.at(offset).data(); }
+  void Unmap(void*, size_t) override {}
+  void Close() override {}
+
+ private:
+  bool gone() const { return frames_left_ <= 0; }
+  static int Err(int e) {
+    errno = e;
+    return -1;
+  }
+  int frames_left_;
+  int width_ = 0, height_ = 0;
+  uint32_t sequence_ = 0;
+  std::vector<std::vector<uint8_t>> buffers_;
+  std::vector<uint32_t> queued_;
+};
+
+struct FakeCameras {
+  explicit FakeCameras(int frames) {
+    previous = SetV4l2DeviceFactoryForTesting(
+        [frames] { return std::make_unique<UnpluggedCamera>(frames); });
+  }
+  ~FakeCameras() { SetV4l2DeviceFactoryForTesting(previous); }
+  V4l2DeviceFactory previous;
+};
+
+TEST(V4l2Capture, ADeviceUnpluggedMidStreamIsNamedWithItsReason) {
+  FakeCameras fake(3);
+  V4l2Config c;
+  c.device = "/dev/video_unplugged";
+  V4l2Capture cap(c);
+  for (uint32_t i = 0; i < 3; ++i) EXPECT_EQ(cap.Grab().sequence, i);
+  try {
+    cap.Grab();
+    FAIL() << "a frame from a device that is gone";
+  } catch (const V4l2Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/video_unplugged"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("No such device"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("after 3 frames"), std::string::npos) << e.what();
+  }
+}
+
+// Through the shipped launch file: the camera node fails naming itself and the device, and the
+// recorder keeps every frame it was given, listed consistently.
+TEST(V4l2Camera, AnUnpluggedCameraEndsTheGraphAndTheRecordingStaysWhole) {
+  FakeCameras fake(5);
+  const std::filesystem::path out =
+      std::filesystem::temp_directory_path() / "relume_v4l2_unplugged";
+  std::filesystem::remove_all(out);
+  auto launch = graph::LoadLaunchFile(std::string(RELUME_SOURCE_DIR) + "/launch/v4l2_record.yaml",
+                                      {{"device", "/dev/video_unplugged"}, {"out", out.string()}});
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(launch));
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.failed_node, "camera");
+  EXPECT_NE(r.error.find("/dev/video_unplugged"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("No such device"), std::string::npos) << r.error;
+  RgbdDataset d = OpenRgbdDataset(out.string());
+  EXPECT_EQ(d.frames.size(), 5u);
+  for (const auto& f : d.frames) EXPECT_FALSE(cv::imread(f.color_path).empty()) << f.color_path;
 }
 
 TEST(V4l2Camera, BadParametersNameTheKey) {

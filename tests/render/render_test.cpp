@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "lib/eval/eval_views.h"
+
 #include "lib/geometry/primitive_meshes.h"
 #include "lib/io/calibration_io.h"
 #include "lib/render/ar_renderer.h"
@@ -531,6 +533,37 @@ TEST(VirtualSceneFile, ErrorsNameTheFileTheObjectAndTheField) {
   ASSERT_EQ(objs.size(), 3u);
   EXPECT_EQ(objs[0].material.type, core::MaterialType::kMirror);
   EXPECT_NEAR(objs[1].world_from_object.translation().z(), 0.83, 1e-9);
+}
+
+TEST(VirtualSceneFile, MalformedJsonAndYamlOfTheWrongShapeNameTheFile) {
+  const fs::path dir = fs::temp_directory_path() / "relume_scene_json_test";
+  fs::create_directories(dir / "virtual");
+  auto error = [&](const std::string& name, const std::string& text) -> std::string {
+    const fs::path p = dir / name;
+    std::ofstream(p) << text;
+    try {
+      LoadVirtualScene(p.string());
+    } catch (const SceneFileError& e) {
+      EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+      return e.what();
+    }
+    return "(accepted)";
+  };
+  EXPECT_NE(error("a.json", "[{\"name\": \"x\", ").find("a.json"), std::string::npos);
+  EXPECT_NE(error("b.json", "{\"objects\": 3}").find("b.json"), std::string::npos);
+  EXPECT_NE(error("c.json", "[{\"name\": 7, \"mesh\": []}]").find("c.json"), std::string::npos);
+  EXPECT_NE(error("d.yaml", "just a scalar").find("expected a map"), std::string::npos);
+  // relume evaluate's first look at a dataset's objects.json.
+  std::ofstream(dir / "virtual" / "objects.json") << "[{\"name\": ";
+  try {
+    eval::HasVirtualObjects(dir.string());
+    ADD_FAILURE() << "accepted a truncated objects.json";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find((dir / "virtual" / "objects.json").string()),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("not valid JSON"), std::string::npos) << e.what();
+  }
 }
 
 TEST(VirtualSceneFile, ReadsTheReferenceDatasetsObjectsJson) {

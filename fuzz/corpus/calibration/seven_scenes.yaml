@@ -1,0 +1,18 @@
+%YAML:1.0
+---
+# Microsoft 7-Scenes (Kinect v1), nominal intrinsics; depth in millimetres, not registered to colour
+image_width: 640
+image_height: 480
+camera_matrix: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 585.0, 0., 320.0, 0., 585.0, 240.0, 0., 0., 1. ]
+distortion_coefficients: !!opencv-matrix
+   rows: 1
+   cols: 5
+   dt: d
+   data: [ 0., 0., 0., 0., 0. ]
+depth_scale: 1000.0
+color_response: "srgb"
+exposure: 1.0

@@ -1,0 +1,26 @@
+# Learns a room's light online from a recorded sequence with its poses, writes the live-feedback
+# images and saves the learned models:
+#   relume run launch/learn.yaml dataset=../shared/data/room_a out=/tmp/learn
+mode: lockstep
+args:
+  dataset: {doc: "dataset folder (TUM or 7-Scenes layout) with mesh/scene.ply"}
+  mesh: {default: "$(arg dataset)/mesh/scene.ply"}
+  out: {default: out/learn}
+  calibration: {default: ""}
+  pixel_stride: {default: 1}
+  adaptive_bandwidth: {default: true}
+  feedback_every: {default: 10, doc: "write every n-th feedback image; 0 = none"}
+nodes:
+  - type: dataset_replay
+    name: replay
+    params: {path: $(arg dataset), calibration: $(arg calibration)}
+  - type: raycaster
+    name: raycaster
+    params: {mesh: $(arg mesh), pixel_stride: $(arg pixel_stride)}
+  - type: illumination_learner
+    name: learner
+    params: {adaptive_bandwidth: $(arg adaptive_bandwidth), feedback_every: $(arg feedback_every), save: $(arg out)/models.bin}
+  - type: image_writer
+    name: feedback_writer
+    params: {pattern: "$(arg out)/feedback_{seq:04}.png"}
+    remap: {image: feedback}
