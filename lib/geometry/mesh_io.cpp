@@ -54,7 +54,11 @@ void Append(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent,
     }
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
       const aiFace& face = mesh->mFaces[f];
-      if (face.mNumIndices < 3 || !face.mIndices) continue;  // points and lines: no surface
+      // Points and lines carry no surface. A polygon of more than kMaxPolygonCorners corners is
+      // no face of a room mesh, but a corrupt list count (a malformed PLY made Assimp return
+      // one of 21 million corners, found by fuzz/run.sh): dropped.
+      constexpr unsigned kMaxPolygonCorners = 256;
+      if (face.mNumIndices < 3 || face.mNumIndices > kMaxPolygonCorners || !face.mIndices) continue;
       // An index past this mesh's vertices must not land on another mesh's: -1 is dropped as
       // degenerate.
       auto index = [&](unsigned k) {

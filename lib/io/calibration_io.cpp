@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <regex>
 #include <set>
 #include <sstream>
 
@@ -92,8 +93,16 @@ void CheckCalibrationShape(const std::string& path) {
     throw CalibrationError(path + ": larger than 1 MiB; not a calibration file");
   std::ifstream in(path);
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  // OpenCV's header "%YAML:1.0" is not a YAML 1.2 directive: yaml-cpp reads the rest.
-  if (text.rfind("%YAML", 0) == 0) text.replace(0, text.find('\n'), "");
+  // OpenCV's header "%YAML:1.0" is not a YAML 1.2 directive: yaml-cpp reads the rest. Any
+  // other first line starting with '%' is refused (OpenCV looped forever on one).
+  if (!text.empty() && text[0] == '%') {
+    const std::string first = text.substr(0, text.find('\n'));
+    static const std::regex kHeader(R"(^%YAML[: ]1\.[0-2]\s*$)");
+    if (!std::regex_match(first, kHeader))
+      throw CalibrationError(path + ":1: expected the header '%YAML:1.0', got '" +
+                             first.substr(0, 40) + "'");
+    text.replace(0, first.size(), "");
+  }
   YAML::Node root;
   try {
     root = YAML::Load(text);

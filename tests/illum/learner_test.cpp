@@ -339,6 +339,28 @@ TEST(Learner, SnapshotsStayConsistentWhileLearningGoesOn) {
   EXPECT_GT(l.Snapshot()->version(), snap->version());
 }
 
+TEST(LearnerStability, AnEmptyBatchChangesNothing) {
+  IlluminationLearner l;
+  SampleBatch empty;
+  LearnStats s = l.LearnFrame(empty);
+  EXPECT_EQ(s.samples, 0u);
+  EXPECT_EQ(l.models(), 0u);
+  std::mt19937 rng(5);
+  auto plane = PlaneSamples(
+      Eigen::Vector3d::Zero(), kX, kY, 0.05, 0.004, [](double, double) { return Grey(0.4); }, 0,
+      rng);
+  l.LearnFrame(plane.Batch());
+  const size_t models = l.models();
+  const uint64_t version = l.version();
+  s = l.LearnFrame(empty);
+  EXPECT_EQ(s.used, 0u);
+  EXPECT_EQ(l.models(), models);
+  Eigen::Vector3d L;
+  ASSERT_TRUE(l.Query(Eigen::Vector3d(0.01, 0, 0), Eigen::Vector3f::UnitZ(), &L));
+  EXPECT_NEAR(L.x(), 0.4, 1e-3);
+  EXPECT_GE(l.version(), version);
+}
+
 TEST(Learner, BadParametersAreRejected) {
   LearnerParams p;
   p.eps = 0;

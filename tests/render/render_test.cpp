@@ -327,6 +327,19 @@ TEST(RenderStability, ExtremeViewsAndANonFiniteFieldStayFinite) {
   const auto straddle = RenderDifferential(
       scene, ok, rays, LookAt({0.0, -0.25, 0.1}, {1, -0.25, 0.1}), RenderParams{});
   EXPECT_LT(straddle.stats.pixels_traced, straddle.stats.pixels);
+  // Every image of those views is finite, with coverages in [0, 1].
+  for (const auto* r : {&behind, &inside, &straddle}) {
+    EXPECT_TRUE(cv::checkRange(r->added)) << "non-finite added radiance";
+    for (const cv::Mat* m : {&r->M, &r->a}) {
+      EXPECT_TRUE(cv::checkRange(*m, true, nullptr, 0.0, 1.0 + 1e-6)) << "coverage outside [0, 1]";
+    }
+  }
+  // Inside the object itself: every primary ray starts inside the cube.
+  const auto in_object =
+      RenderDifferential(scene, ok, rays, LookAt({0.0, 0.0, 0.1}, {0, 1, 0.1}), RenderParams{});
+  EXPECT_EQ(in_object.stats.pixels_traced, in_object.stats.pixels);
+  EXPECT_TRUE(cv::checkRange(in_object.added));
+  EXPECT_TRUE(cv::checkRange(in_object.M, true, nullptr, 0.0, 1.0 + 1e-6));
   // A field that answers NaN or Inf everywhere: no NaN reaches the image, every query counts
   // as missing.
   const FunctionRadiance bad([](const Eigen::Vector3f& x) {
