@@ -1,6 +1,6 @@
 # Nodes that exist only to exercise the runtime: sources, relays and sinks that record what they see.
 add_library(relume_test_nodes OBJECT graph/test_nodes.cpp)
-target_link_libraries(relume_test_nodes PUBLIC relume_lib)
+target_link_libraries(relume_test_nodes PUBLIC relume_graph relume_msgs)
 
 # Per test, seconds; scripts/sanitize.sh raises it for the instrumented builds.
 set(RELUME_TEST_TIMEOUT 120 CACHE STRING "ctest timeout per test, seconds")
@@ -19,6 +19,10 @@ relume_test(graph_tests
   graph/launch_file_test.cpp
   graph/executor_test.cpp
   graph/duration_stats_test.cpp)
+# The runtime's tests need the runtime only, so that a ThreadSanitizer build of them
+# (scripts/sanitize.sh tsan) compiles no more than it checks.
+set_property(TARGET graph_tests PROPERTY LINK_LIBRARIES
+             relume_graph relume_msgs relume_test_nodes GTest::gtest GTest::gtest_main)
 
 relume_test(cli_tests cli_test.cpp node_headers_test.cpp fault_test.cpp)
 target_link_libraries(cli_tests PRIVATE relume_cli relume_nodes)

@@ -43,14 +43,29 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
       throw MeshError(path + ": PLY header longer than 64 KiB (no end_header?)");
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const std::string where = path + ":" + std::to_string(number) + ": ";
+    // Assimp splits header lines on any whitespace, '\r' included, so a stray control byte
+    // can hide a second header inside a line (fuzz/run.sh found one that crashed it).
+    for (char ch : line) {
+      if (static_cast<unsigned char>(ch) < 0x20 && ch != '\t')
+        throw MeshError(where + "control character in the PLY header");
+    }
     std::istringstream words(line);
+    std::vector<std::string> all;
+    for (std::string w; words >> w;) all.push_back(w);
+    words.clear();
+    words.str(line);
     std::string key;
     words >> key;
+    auto expect_words = [&](size_t n) {
+      if (all.size() != n) throw MeshError(where + "malformed '" + key + "' line");
+    };
     if (number == 1) {
       if (line != "ply") throw MeshError(path + ": not a PLY file (no 'ply' on its first line)");
       continue;
     }
     if (key == "format") {
+      expect_words(3);
+      if (ascii || out.binary) throw MeshError(where + "a second format line");
       std::string f, v;
       words >> f >> v;
       if (f == "ascii") {
@@ -63,6 +78,7 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
       if (v != "1.0") throw MeshError(where + "PLY version '" + v + "' (expected 1.0)");
     } else if (key == "comment" || key == "obj_info" || key.empty()) {
     } else if (key == "element") {
+      expect_words(3);
       Element e;
       std::string count;
       words >> e.name >> count;
@@ -70,6 +86,9 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
           count.find_first_not_of("0123456789") != std::string::npos)
         throw MeshError(where + "element needs a name and a count");
       e.count = std::stoull(count);
+      for (const auto& other : elements) {
+        if (other.name == e.name) throw MeshError(where + "a second element '" + e.name + "'");
+      }
       elements.push_back(e);
       if (e.name == "vertex") out.vertices = e.count;
       if (e.name == "face") out.faces = e.count;
@@ -78,12 +97,14 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
       std::string type;
       words >> type;
       if (type == "list") {
+        expect_words(5);
         std::string count_type, item_type, name;
         words >> count_type >> item_type >> name;
         if (TypeBytes(count_type) == 0 || TypeBytes(item_type) == 0 || name.empty())
           throw MeshError(where + "malformed list property");
         elements.back().min_bytes += TypeBytes(count_type);
       } else {
+        expect_words(3);
         std::string name;
         words >> name;
         if (TypeBytes(type) == 0 || name.empty())
@@ -91,6 +112,7 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
         elements.back().min_bytes += TypeBytes(type);
       }
     } else if (key == "end_header") {
+      expect_words(1);
       ended = true;
     } else {
       throw MeshError(where + "unknown PLY header line '" + key + "'");

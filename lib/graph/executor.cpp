@@ -72,6 +72,12 @@ int ChooseInput(const Node& node, bool lockstep, bool* all_finished) {
   return best;
 }
 
+// A failed node reads no more: its queues stop accepting, so that a publisher into a full
+// blocking one is released (and can see the sources' stop) instead of waiting out the drain.
+void AbandonInputs(Node& node) {
+  for (const auto& in : node.inputs()) in->queue()->Abort();
+}
+
 void RunNode(NodeSlot* slot, Shared* shared, ThreadState* state, RunMode mode, SerialTurn* turn) {
   Node& node = *slot->node;
   auto timed = [&](auto&& fn) {
@@ -115,8 +121,10 @@ void RunNode(NodeSlot* slot, Shared* shared, ThreadState* state, RunMode mode, S
     }
   } catch (const std::exception& ex) {
     shared->Fail(node.name(), ex.what());
+    AbandonInputs(node);
   } catch (...) {
     shared->Fail(node.name(), "unknown exception");
+    AbandonInputs(node);
   }
   for (const auto& out : node.outputs()) out->Finish();
   state->done.store(true);

@@ -7,6 +7,7 @@
 #include <regex>
 #include <set>
 #include <sstream>
+#include <vector>
 
 #include <yaml-cpp/yaml.h>
 #include <opencv2/core.hpp>
@@ -83,18 +84,18 @@ core::CameraCalibration LoadCalibration(const std::string& path) {
 
 namespace {
 
-// OpenCV 4.6's FileStorage parser loops forever on some malformed YAML (a 454-byte input found
-// by fuzz/run.sh), so a file reaches it only once yaml-cpp has read it as the shape a
-// calibration has: a map whose values are scalars, lists of scalars, or one level of map
-// (!!opencv-matrix: rows, cols, dt, data).
-void CheckCalibrationShape(const std::string& path) {
+// OpenCV 4.6's FileStorage parser loops forever on some malformed YAML (fuzz/run.sh found
+// several: stray directives, a second document), asserts on others, and allocates what a
+// matrix header claims. So it never sees the file: yaml-cpp reads it, its shape is checked (a
+// map of scalars, lists of scalars, and !!opencv-matrix maps of rows, cols, dt and data), and
+// OpenCV parses a canonical text written from that, in the form it writes itself.
+std::string CanonicalCalibrationText(const std::string& path) {
   constexpr uintmax_t kMaxBytes = 1 << 20;
   if (std::filesystem::file_size(path) > kMaxBytes)
     throw CalibrationError(path + ": larger than 1 MiB; not a calibration file");
   std::ifstream in(path);
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  // OpenCV's header "%YAML:1.0" is not a YAML 1.2 directive: yaml-cpp reads the rest. Any
-  // other first line starting with '%' is refused (OpenCV looped forever on one).
+  // OpenCV's header "%YAML:1.0" is not a YAML 1.2 directive: yaml-cpp reads the rest.
   if (!text.empty() && text[0] == '%') {
     const std::string first = text.substr(0, text.find('\n'));
     static const std::regex kHeader(R"(^%YAML[: ]1\.[0-2]\s*$)");
@@ -103,44 +104,78 @@ void CheckCalibrationShape(const std::string& path) {
                              first.substr(0, 40) + "'");
     text.replace(0, first.size(), "");
   }
-  YAML::Node root;
+  std::vector<YAML::Node> docs;
   try {
-    root = YAML::Load(text);
+    docs = YAML::LoadAll(text);
   } catch (const YAML::Exception& e) {
     throw CalibrationError(path + ": malformed YAML: " + e.what());
   }
-  if (!root.IsMap()) throw CalibrationError(path + ": expected a map of calibration fields");
-  auto scalars = [](const YAML::Node& n) {
-    for (const auto& x : n)
-      if (!x.IsScalar()) return false;
-    return true;
-  };
-  for (const auto& kv : root) {
-    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "?";
-    const YAML::Node& v = kv.second;
-    bool ok = v.IsScalar() || (v.IsSequence() && scalars(v));
-    if (v.IsMap()) {
-      ok = true;
-      for (const auto& m : v) {
-        ok = ok && m.first.IsScalar() &&
-             (m.second.IsScalar() || (m.second.IsSequence() && scalars(m.second)));
-      }
+  if (docs.size() != 1 || !docs[0].IsMap())
+    throw CalibrationError(path + ": expected one YAML document, a map of calibration fields");
+  static const std::regex kKey(R"(^[A-Za-z_][A-Za-z0-9_]{0,63}$)");
+  // YAML's .inf and .nan pass through as numbers, for the field checks to name.
+  static const std::regex kNumber(
+      R"(^([-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|[-+]?\.(inf|Inf|INF)|\.(nan|NaN|NAN))$)");
+  static const std::regex kText(R"(^[A-Za-z0-9 ._+-]{0,64}$)");
+  auto line = [&](const YAML::Node& n) { return path + ":" + std::to_string(n.Mark().line + 1); };
+  // A plain number as it was written (so integers stay integers); anything else quoted.
+  auto scalar = [&](const YAML::Node& n, const std::string& key) -> std::string {
+    const std::string& v = n.Scalar();
+    if (n.Tag() != "!" && std::regex_match(v, kNumber)) return v;
+    if (!std::regex_match(v, kText)) {
+      throw CalibrationError(line(n) + ": field '" + key + "': '" + v.substr(0, 40) +
+                             "' is neither a number nor a plain word");
     }
-    if (!ok) {
-      throw CalibrationError(path + ":" + std::to_string(v.Mark().line + 1) + ": field '" + key +
-                             "': expected a number, a string, a list or an !!opencv-matrix");
+    return "\"" + v + "\"";
+  };
+  auto list = [&](const YAML::Node& n, const std::string& key) {
+    std::string out = "[";
+    for (size_t i = 0; i < n.size(); ++i) {
+      if (!n[i].IsScalar()) throw CalibrationError(line(n) + ": field '" + key + "': a list of numbers");
+      out += (i ? ", " : " ") + scalar(n[i], key);
+    }
+    return out + " ]";
+  };
+  std::string out = "%YAML:1.0\n---\n";
+  for (const auto& kv : docs[0]) {
+    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "";
+    if (!std::regex_match(key, kKey))
+      throw CalibrationError(line(kv.first) + ": '" + key.substr(0, 40) + "' is not a field name");
+    const YAML::Node& v = kv.second;
+    if (v.IsScalar()) {
+      out += key + ": " + scalar(v, key) + "\n";
+    } else if (v.IsSequence()) {
+      out += key + ": " + list(v, key) + "\n";
+    } else if (v.IsMap()) {
+      const YAML::Node rows = v["rows"], cols = v["cols"], dt = v["dt"], data = v["data"];
+      auto small = [](const YAML::Node& n) {
+        return n && n.IsScalar() && std::regex_match(n.Scalar(), std::regex(R"(^\d{1,2}$)")) &&
+               std::stoi(n.Scalar()) >= 1 && std::stoi(n.Scalar()) <= 16;
+      };
+      if (v.size() != 4 || !small(rows) || !small(cols) || !dt || !dt.IsScalar() ||
+          !std::regex_match(dt.Scalar(), std::regex("^[ucswifd]$")) || !data || !data.IsSequence() ||
+          data.size() != static_cast<size_t>(std::stoi(rows.Scalar()) * std::stoi(cols.Scalar())))
+        throw CalibrationError(line(v) + ": field '" + key +
+                               "': an !!opencv-matrix needs rows and cols in 1..16, dt and "
+                               "rows x cols data");
+      out += key + ": !!opencv-matrix\n   rows: " + rows.Scalar() + "\n   cols: " + cols.Scalar() +
+             "\n   dt: " + dt.Scalar() + "\n   data: " + list(data, key) + "\n";
+    } else {
+      throw CalibrationError(line(v) + ": field '" + key + "' is empty");
     }
   }
+  return out;
 }
 
 core::CameraCalibration ReadCalibration(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     throw CalibrationError(path + ": calibration file not found");
   }
-  CheckCalibrationShape(path);
+  const std::string canonical = CanonicalCalibrationText(path);
   cv::FileStorage fs;
   try {
-    if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {
+    if (!fs.open(canonical,
+                 cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML)) {
       throw CalibrationError(path + ": cannot open calibration file");
     }
   } catch (const cv::Exception& e) {
