@@ -104,13 +104,30 @@ std::string CanonicalCalibrationText(const std::string& path) {
                              first.substr(0, 40) + "'");
     text.replace(0, first.size(), "");
   }
-  std::vector<YAML::Node> docs;
+  // One document: a "---" only before any content, no "..." (yaml-cpp 0.7's LoadAll loops
+  // forever on some inputs, a lone "," among them, so documents are counted here).
+  {
+    std::istringstream lines(text);
+    bool content = false;
+    int number = 0;
+    for (std::string l; std::getline(lines, l);) {
+      ++number;
+      const bool marker = l.rfind("---", 0) == 0 || l.rfind("...", 0) == 0;
+      if (marker && (content || l[0] == '.')) {
+        throw CalibrationError(path + ":" + std::to_string(number) +
+                               ": a second YAML document; a calibration file holds one");
+      }
+      const size_t first = l.find_first_not_of(" \t\r");
+      if (!marker && first != std::string::npos && l[first] != '#') content = true;
+    }
+  }
+  std::vector<YAML::Node> docs(1);
   try {
-    docs = YAML::LoadAll(text);
+    docs[0] = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw CalibrationError(path + ": malformed YAML: " + e.what());
   }
-  if (docs.size() != 1 || !docs[0].IsMap())
+  if (!docs[0].IsMap())
     throw CalibrationError(path + ": expected one YAML document, a map of calibration fields");
   static const std::regex kKey(R"(^[A-Za-z_][A-Za-z0-9_]{0,63}$)");
   // YAML's .inf and .nan pass through as numbers, for the field checks to name.
