@@ -12,12 +12,20 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace relume::fuzz {
+
+// The folder's path for the exit handler, which runs after the function-local statics are
+// gone: a pointer, deliberately never freed.
+inline std::string*& ScratchForExit() {
+  static std::string* path = nullptr;
+  return path;
+}
 
 // A folder of this process's own, so that parallel fuzzers do not share inputs.
 inline const std::string& Scratch() {
@@ -26,6 +34,12 @@ inline const std::string& Scratch() {
     std::string d = std::string(tmp && *tmp ? tmp : "/tmp") + "/relume_fuzz_" +
                     std::to_string(static_cast<long>(getpid()));
     mkdir(d.c_str(), 0700);
+    // Gone when the process ends normally (a crash leaves it, beside the crash's input).
+    ScratchForExit() = new std::string(d);
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(*ScratchForExit(), ec);
+    });
     return d;
   }();
   return dir;

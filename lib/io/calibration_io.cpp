@@ -148,7 +148,8 @@ std::string CanonicalCalibrationText(const std::string& path) {
   auto list = [&](const YAML::Node& n, const std::string& key) {
     std::string out = "[";
     for (size_t i = 0; i < n.size(); ++i) {
-      if (!n[i].IsScalar()) throw CalibrationError(line(n) + ": field '" + key + "': a list of numbers");
+      if (!n[i].IsScalar())
+        throw CalibrationError(line(n) + ": field '" + key + "': a list of numbers");
       out += (i ? ", " : " ") + scalar(n[i], key);
     }
     return out + " ]";
@@ -170,7 +171,8 @@ std::string CanonicalCalibrationText(const std::string& path) {
                std::stoi(n.Scalar()) >= 1 && std::stoi(n.Scalar()) <= 16;
       };
       if (v.size() != 4 || !small(rows) || !small(cols) || !dt || !dt.IsScalar() ||
-          !std::regex_match(dt.Scalar(), std::regex("^[ucswifd]$")) || !data || !data.IsSequence() ||
+          !std::regex_match(dt.Scalar(), std::regex("^[ucswifd]$")) || !data ||
+          !data.IsSequence() ||
           data.size() != static_cast<size_t>(std::stoi(rows.Scalar()) * std::stoi(cols.Scalar())))
         throw CalibrationError(line(v) + ": field '" + key +
                                "': an !!opencv-matrix needs rows and cols in 1..16, dt and "

@@ -87,8 +87,7 @@ cv::Mat DecodeImageFile(const std::string& path, int imread_flags) {
     return bytes.size() >= magic.size() && std::equal(magic.begin(), magic.end(), bytes.begin());
   };
   auto too_large = [&](int64_t w, int64_t h) {
-    return w < 1 || h < 1 || w > kMaxImagePixels || h > kMaxImagePixels ||
-           w * h > kMaxImagePixels;
+    return w < 1 || h < 1 || w > kMaxImagePixels || h > kMaxImagePixels || w * h > kMaxImagePixels;
   };
   // OpenCV's own bound on a decoded image, for the formats whose size is not read here.
   setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(kMaxImagePixels).c_str(), 0);

@@ -113,7 +113,8 @@ cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const Differentia
                                         cv::Mat* variance) {
   const int w = signal.cols, h = signal.rows;
   cv::Mat out = signal.clone();
-  cv::Mat out_var = g.variance.empty() ? cv::Mat(h, w, CV_32FC1, cv::Scalar(-1)) : g.variance.clone();
+  cv::Mat out_var =
+      g.variance.empty() ? cv::Mat(h, w, CV_32FC1, cv::Scalar(-1)) : g.variance.clone();
   cv::Mat len(h, w, CV_32FC1, cv::Scalar(1));
   size_t active = 0, reused = 0;
   if (!history_.empty() && history_.size() == signal.size()) {

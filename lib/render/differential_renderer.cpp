@@ -202,9 +202,8 @@ class Tracer {
   LightSample DrawLight(const SurfaceHit& hit, const Shading& sh, int depth,
                         const SampleStream& rng) const {
     LightSample ls;
-    const EmitterSampler::Sample e =
-        emitters_->Draw(rng.Get(LightDim(depth, 0)), rng.Get(LightDim(depth, 1)),
-                        rng.Get(LightDim(depth, 2)));
+    const EmitterSampler::Sample e = emitters_->Draw(
+        rng.Get(LightDim(depth, 0)), rng.Get(LightDim(depth, 1)), rng.Get(LightDim(depth, 2)));
     const Eigen::Vector3f to = e.y - hit.x_world;
     const float r2 = to.squaredNorm(), r = std::sqrt(r2);
     if (!(r > 1e-5f)) return ls;

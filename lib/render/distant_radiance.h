@@ -11,8 +11,8 @@
 #include <Eigen/Core>
 
 #include "lib/core/radiance_field.h"
-#include "lib/render/emitter_sampler.h"
 #include "lib/geometry/embree_scene.h"
+#include "lib/render/emitter_sampler.h"
 
 namespace relume::render {
 

@@ -12,10 +12,9 @@ EmitterSampler::EmitterSampler(const core::TriangleMesh& room,
     : set_(std::move(set)) {
   if (!set_) set_ = std::make_shared<const core::EmitterSet>();
   if (!set_->triangle_emitter.empty() && set_->triangle_emitter.size() != room.triangles.size()) {
-    throw std::invalid_argument("the emitters were fitted to a mesh of " +
-                                std::to_string(set_->triangle_emitter.size()) +
-                                " triangles, this room has " +
-                                std::to_string(room.triangles.size()));
+    throw std::invalid_argument(
+        "the emitters were fitted to a mesh of " + std::to_string(set_->triangle_emitter.size()) +
+        " triangles, this room has " + std::to_string(room.triangles.size()));
   }
   emitter_slot_.assign(room.triangles.size(), -1);
   for (const core::Emitter& em : set_->emitters) {

@@ -49,8 +49,8 @@ class EmitterSampler {
   };
   std::shared_ptr<const core::EmitterSet> set_;
   std::vector<Tri> triangles_;
-  std::vector<float> cdf_;               // over triangles_, of power
-  std::vector<int32_t> emitter_slot_;    // per room triangle: its index in triangles_, or -1
+  std::vector<float> cdf_;             // over triangles_, of power
+  std::vector<int32_t> emitter_slot_;  // per room triangle: its index in triangles_, or -1
   float total_power_ = 0;
 };
 

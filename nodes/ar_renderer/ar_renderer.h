@@ -8,8 +8,8 @@
 //     frame : RgbdFrame  I_B
 //     pose : PoseStamped  paired with the frame by stamp
 //     snapshot : IlluminationSnapshot  the learned field, and its emitters where an
-//                                      emitter_fitter gave them; a frame is rendered with the field of
-//                                      the first snapshot stamped at or after it (or the newest
+//                                      emitter_fitter gave them; a frame is rendered with the field
+//                                      of the first snapshot stamped at or after it (or the newest
 //                                      one, for a backlog and at the end); fed from a learner's
 //                                      'last' port, it renders once learning is over
 //   outputs:
