@@ -15,7 +15,9 @@ run_asan() {
   cmake -S "$root" -B "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DRELUME_SANITIZE=address,undefined -DRELUME_TEST_TIMEOUT=1200
   cmake --build "$root/build-asan" -j"$jobs"
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
+  # intercept_strndup=0: Debian's libxkbcommon-x11 reads past a buffer in strndup when Qt opens
+  # the viewer's window (HighGUI), which is not ours to fix and would stop the viewer's test.
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:intercept_strndup=0 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 LSAN_OPTIONS=suppressions=$root/fuzz/lsan.supp \
     ctest --test-dir "$root/build-asan" -j"$jobs" --output-on-failure ${CTEST_ARGS:-}
 }
