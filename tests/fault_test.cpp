@@ -87,7 +87,8 @@ int RunOnASmallDisk(const fs::path& launch, const fs::path& mnt, const std::stri
   *err = Read(log);
   if (!WIFEXITED(status)) return -2;
   const int rc = WEXITSTATUS(status);
-  return rc == 77 || (rc == 1 && err->empty()) ? -1 : rc;
+  // 77: the mount was refused; 126, 127: no unshare; 1 with nothing logged: unshare refused.
+  return rc == 77 || rc == 126 || rc == 127 || (rc == 1 && err->empty()) ? -1 : rc;
 }
 
 TEST(FaultInjection, RecorderOnAFullDiskNamesItselfAndTheFileAndKeepsEveryListedFrame) {
