@@ -89,8 +89,11 @@ cv::Mat DecodeImageFile(const std::string& path, int imread_flags) {
   auto too_large = [&](int64_t w, int64_t h) {
     return w < 1 || h < 1 || w > kMaxImagePixels || h > kMaxImagePixels || w * h > kMaxImagePixels;
   };
-  // OpenCV's own bound on a decoded image, for the formats whose size is not read here.
-  setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(kMaxImagePixels).c_str(), 0);
+  // OpenCV's own bound on a decoded image, for the formats whose size is not read here. Set
+  // once: setenv beside another thread's getenv is a race.
+  static const bool pixel_limit_set =
+      setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(kMaxImagePixels).c_str(), 0) == 0;
+  (void)pixel_limit_set;
   try {
     if (ext == ".png") {
       if (!starts({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'}) || bytes.size() < 24)
