@@ -1,5 +1,7 @@
 #include "lib/geometry/ply_header.h"
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -20,6 +22,131 @@ int TypeBytes(const std::string& t) {
   return it == kBytes.end() ? 0 : it->second;
 }
 
+bool IsIntegerType(const std::string& t) {
+  return TypeBytes(t) > 0 && t.find("float") == std::string::npos && t != "double";
+}
+
+bool IsSignedType(const std::string& t) {
+  return t[0] != 'u';
+}
+
+struct Property {
+  bool list = false;
+  int bytes = 0;  // a scalar's, or a list's count
+  bool count_signed = false;
+  int item_bytes = 0;
+  uint64_t max_count = 0;
+};
+
+struct Element {
+  std::string name;
+  uint64_t count = 0;
+  uint64_t min_bytes = 0;  // per element: its scalars and its lists' counts
+  std::vector<Property> properties;
+};
+
+uint64_t MaxCount(const std::string& count_type) {
+  const int bytes = TypeBytes(count_type);
+  const uint64_t all = bytes >= 8 ? ~0ull : (1ull << (8 * bytes)) - 1;
+  return IsSignedType(count_type) ? all >> 1 : all;
+}
+
+uint64_t ReadBinaryCount(const unsigned char* p, const Property& prop, bool big_endian) {
+  uint64_t v = 0;
+  for (int i = 0; i < prop.bytes; ++i) {
+    const int k = big_endian ? i : prop.bytes - 1 - i;
+    v = (v << 8) | p[k];
+  }
+  if (prop.count_signed && prop.bytes < 8 && (v >> (8 * prop.bytes - 1)) & 1)
+    return ~0ull;  // negative
+  return v;
+}
+
+// Assimp sizes a list from its count before reading its items, so a corrupt count asks for
+// gigabytes (fuzz/run.sh). Every count must fit in what is left of the body.
+void CheckBinaryBody(const std::string& path, const std::vector<Element>& elements,
+                     const std::string& body, bool big_endian) {
+  const auto* p = reinterpret_cast<const unsigned char*>(body.data());
+  uint64_t at = 0;
+  const uint64_t size = body.size();
+  for (const auto& e : elements) {
+    for (uint64_t item = 0; item < e.count; ++item) {
+      for (const auto& prop : e.properties) {
+        if (size - at < static_cast<uint64_t>(prop.bytes))
+          throw MeshError(path + ": PLY body ends inside element '" + e.name + "' item " +
+                          std::to_string(item) + " (truncated?)");
+        if (!prop.list) {
+          at += prop.bytes;
+          continue;
+        }
+        const uint64_t n = ReadBinaryCount(p + at, prop, big_endian);
+        at += prop.bytes;
+        if (n > prop.max_count || n > (size - at) / prop.item_bytes)
+          throw MeshError(path + ": PLY element '" + e.name + "' item " + std::to_string(item) +
+                          ": list count " +
+                          (n == ~0ull ? std::string("is negative")
+                                      : std::to_string(n) + " runs past the file's end") +
+                          " (corrupt?)");
+        at += n * prop.item_bytes;
+      }
+    }
+  }
+}
+
+bool ParseNumber(const std::string& token, double* value) {
+  char* end = nullptr;
+  *value = std::strtod(token.c_str(), &end);
+  return !token.empty() && end == token.c_str() + token.size();
+}
+
+// An ASCII body is one line per item with exactly the values its properties need, so Assimp's
+// token-stream reading and a line-by-line reading agree.
+void CheckAsciiBody(const std::string& path, int first_body_line,
+                    const std::vector<Element>& elements, const std::string& body) {
+  std::istringstream lines(body);
+  std::string line;
+  int number = first_body_line - 1;
+  auto next_line = [&](std::vector<std::string>* tokens) {
+    while (std::getline(lines, line)) {
+      ++number;
+      tokens->clear();
+      std::istringstream words(line);
+      for (std::string w; words >> w;) tokens->push_back(w);
+      if (!tokens->empty()) return true;
+    }
+    return false;
+  };
+  std::vector<std::string> tokens;
+  for (const auto& e : elements) {
+    for (uint64_t item = 0; item < e.count; ++item) {
+      if (!next_line(&tokens))
+        throw MeshError(path + ": PLY body ends before element '" + e.name + "' item " +
+                        std::to_string(item) + " (truncated?)");
+      const std::string where = path + ":" + std::to_string(number) + ": element '" + e.name + "' ";
+      size_t at = 0;
+      for (const auto& prop : e.properties) {
+        double v = 0;
+        if (at >= tokens.size()) throw MeshError(where + "has too few values");
+        if (!ParseNumber(tokens[at], &v))
+          throw MeshError(where + "value '" + tokens[at].substr(0, 32) + "' is not a number");
+        ++at;
+        if (!prop.list) continue;
+        if (!(v >= 0) || v != std::floor(v) || v > static_cast<double>(prop.max_count) ||
+            v > static_cast<double>(tokens.size() - at))
+          throw MeshError(where + "list count '" + tokens[at - 1].substr(0, 32) +
+                          "' is not a whole number of the values that follow it");
+        for (size_t end = at + static_cast<size_t>(v); at < end; ++at) {
+          if (!ParseNumber(tokens[at], &v))
+            throw MeshError(where + "value '" + tokens[at].substr(0, 32) + "' is not a number");
+        }
+      }
+      if (at != tokens.size())
+        throw MeshError(where + "has " + std::to_string(tokens.size()) +
+                        " values, its properties " + "take " + std::to_string(at));
+    }
+  }
+}
+
 }  // namespace
 
 PlyHeaderSummary CheckPlyFile(const std::string& path) {
@@ -27,17 +154,13 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
   if (!in) throw MeshError(path + ": cannot open mesh");
   const uint64_t file_bytes = std::filesystem::file_size(path);
   PlyHeaderSummary out;
-  struct Element {
-    std::string name;
-    uint64_t count = 0;
-    uint64_t min_bytes = 0;  // per element: its scalars and its lists' counts
-  };
   std::vector<Element> elements;
   uint64_t header_bytes = 0;
-  bool ended = false, ascii = false;
+  bool ended = false, ascii = false, big_endian = false;
   std::string line;
   constexpr uint64_t kMaxHeaderBytes = 1 << 16;
-  for (int number = 1; !ended && std::getline(in, line); ++number) {
+  int number = 1;
+  for (; !ended && std::getline(in, line); ++number) {
     header_bytes += line.size() + 1;
     if (header_bytes > kMaxHeaderBytes)
       throw MeshError(path + ": PLY header longer than 64 KiB (no end_header?)");
@@ -72,6 +195,7 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
         ascii = true;
       } else if (f == "binary_little_endian" || f == "binary_big_endian") {
         out.binary = true;
+        big_endian = f == "binary_big_endian";
       } else {
         throw MeshError(where + "unknown PLY format '" + f + "'");
       }
@@ -102,7 +226,11 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
         words >> count_type >> item_type >> name;
         if (TypeBytes(count_type) == 0 || TypeBytes(item_type) == 0 || name.empty())
           throw MeshError(where + "malformed list property");
+        if (!IsIntegerType(count_type))
+          throw MeshError(where + "list count type '" + count_type + "' is not an integer type");
         elements.back().min_bytes += TypeBytes(count_type);
+        elements.back().properties.push_back({true, TypeBytes(count_type), IsSignedType(count_type),
+                                              TypeBytes(item_type), MaxCount(count_type)});
       } else {
         expect_words(3);
         std::string name;
@@ -110,6 +238,7 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
         if (TypeBytes(type) == 0 || name.empty())
           throw MeshError(where + "unknown property type '" + type + "'");
         elements.back().min_bytes += TypeBytes(type);
+        elements.back().properties.push_back({false, TypeBytes(type), false, 0, 0});
       }
     } else if (key == "end_header") {
       expect_words(1);
@@ -134,6 +263,14 @@ PlyHeaderSummary CheckPlyFile(const std::string& path) {
   if (out.binary ? need > body : need > body + 1) {
     throw MeshError(path + ": PLY body is " + std::to_string(body) + " bytes, its header needs " +
                     std::to_string(need) + " at least (truncated?)");
+  }
+  std::string rest(static_cast<size_t>(body), '\0');
+  in.read(rest.data(), static_cast<std::streamsize>(rest.size()));
+  rest.resize(static_cast<size_t>(in.gcount()));
+  if (out.binary) {
+    CheckBinaryBody(path, elements, rest, big_endian);
+  } else {
+    CheckAsciiBody(path, number, elements, rest);
   }
   return out;
 }

@@ -428,6 +428,42 @@ TEST(MeshIo, MalformedTruncatedAndOutOfRangePlyFilesAreNamed) {
   EXPECT_NE(MeshError_(Write("fmt.ply", "ply\nformat binary_middle_endian 1.0\nend_header\n"))
                 .find("unknown PLY format"),
             std::string::npos);
+  // A list count past the body's end: Assimp would size the list from it before reading.
+  std::string long_list = body;
+  long_list[48] = static_cast<char>(200);
+  EXPECT_NE(MeshError_(Write("list.ply", bin_header + long_list, true))
+                .find("face' item 0: list count 200 runs past the file's end"),
+            std::string::npos);
+  std::string signed_count = bin_header;
+  signed_count.replace(signed_count.find("list uchar"), 10, "list char");
+  EXPECT_NE(MeshError_(Write("neg.ply", signed_count + long_list, true)).find("is negative"),
+            std::string::npos);
+  std::string float_count = bin_header;
+  float_count.replace(float_count.find("list uchar"), 10, "list float");
+  EXPECT_NE(MeshError_(Write("fcount.ply", float_count + body, true))
+                .find(":8: list count type 'float' is not an integer type"),
+            std::string::npos);
+  // ASCII: a count beyond its line's values (the fuzzer's 2.4 GB allocation), beyond the count
+  // type's range, a value that is not a number, and a line with values left over.
+  const std::string ascii_header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string verts = "0 0 0\n1 0 0\n1 1 0\n";
+  ASSERT_EQ(MeshError_(Write("a_ok.ply", ascii_header + verts + "3 0 1 2\n")), "(accepted)");
+  EXPECT_NE(MeshError_(Write("a_list.ply", ascii_header + verts + "5999999 0 1 2\n"))
+                .find(":13: element 'face' list count '5999999' is not a whole number"),
+            std::string::npos);
+  EXPECT_NE(MeshError_(Write("a_range.ply", ascii_header + verts + "300 0 1 2\n"))
+                .find("list count '300'"),
+            std::string::npos);
+  EXPECT_NE(MeshError_(Write("a_nan.ply", ascii_header + "0 0 0\n1 0 0\n1 1 2.\xff\n3 0 1 2\n"))
+                .find(":12: element 'vertex' value '2.\xff' is not a number"),
+            std::string::npos);
+  EXPECT_NE(MeshError_(Write("a_extra.ply", ascii_header + "0 0 0 0\n1 0 0\n1 1 0\n3 0 1 2\n"))
+                .find(":10: element 'vertex' has 4 values, its properties take 3"),
+            std::string::npos);
+  EXPECT_NE(MeshError_(Write("a_short.ply", ascii_header + verts)).find("truncated"),
+            std::string::npos);
   // Indices past the vertices: those faces are dropped, the rest load.
   const std::string ascii =
       "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
