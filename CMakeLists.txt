@@ -138,6 +138,7 @@ target_link_libraries(relume_geometry PUBLIC relume_io
 # lib/illum: the local linear models and the voxel baseline.
 relume_layer(relume_illum
   lib/illum/emitter_fit.cpp
+  lib/illum/confidence.cpp
   lib/illum/illumination_field.cpp
   lib/illum/frame_gain.cpp
   lib/illum/illumination_learner.cpp

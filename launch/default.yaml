@@ -8,7 +8,8 @@
 # objects (default_scene/objects.yaml) into its frames with the light learned so far, sampling
 # the emitters for their shadows. Written to out/:
 #   ar/ar_NNNN.png       the AR frames;            ar_summary.json  timings, emitters, rho
-#   feedback/*.exr       live-feedback estimates;  models.bin       the learned models
+#   feedback/*.exr       live-feedback estimates, and their confidence ("scan here next", 0..1)
+#   models.bin           the learned models
 #   sequence/            the simulated RGB-D sequence itself (TUM layout, replayable)
 mode: lockstep
 args:
@@ -47,6 +48,10 @@ nodes:
     name: feedback_writer
     params: {pattern: "$(arg out)/feedback/{name}_{seq:04}.exr"}
     remap: {image: feedback}
+  - type: image_writer
+    name: confidence_writer
+    params: {pattern: "$(arg out)/feedback/{name}_{seq:04}.exr"}
+    remap: {image: confidence}
   - type: recorder
     name: recorder
     params: {out: $(arg out)/sequence}

@@ -1,5 +1,5 @@
 # Learns a room's light online from a recorded sequence with its poses, writes the live-feedback
-# images and saves the learned models:
+# and confidence ("scan here next") images and saves the learned models:
 #   relume run launch/learn.yaml dataset=../shared/data/room_a out=/tmp/learn
 mode: lockstep
 args:
@@ -24,3 +24,7 @@ nodes:
     name: feedback_writer
     params: {pattern: "$(arg out)/feedback_{seq:04}.png"}
     remap: {image: feedback}
+  - type: image_writer
+    name: confidence_writer
+    params: {pattern: "$(arg out)/confidence_{seq:04}.png"}
+    remap: {image: confidence}

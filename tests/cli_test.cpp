@@ -149,6 +149,26 @@ TEST(Evaluate, EndToEndOnASimulatedSequenceAndAnIndependentScorer) {
       RunCli({"run", std::string(RELUME_SOURCE_DIR) + "/launch/default.yaml",
               "out=" + (tmp / "job").string(), "frames=10", "learn_frames=10", "--stats", ""}),
       0);
+  // The shipped graph writes the confidence image beside the feedback: in [0, 1] where the mesh
+  // is seen, NaN elsewhere; after eight frames some of the room is trusted, and some is not.
+  {
+    const cv::Mat c = io::ReadImage((tmp / "job" / "feedback" / "confidence_0008.exr").string());
+    ASSERT_EQ(c.type(), CV_32FC1);
+    int finite = 0, high = 0, low = 0;
+    for (int y = 0; y < c.rows; ++y) {
+      for (int x = 0; x < c.cols; ++x) {
+        const float v = c.at<float>(y, x);
+        if (std::isnan(v)) continue;
+        ASSERT_TRUE(v >= 0 && v <= 1) << v;
+        ++finite;
+        high += v > 0.3;
+        low += v < 0.1;
+      }
+    }
+    EXPECT_GT(finite, c.total() / 2);
+    EXPECT_GT(high, 0);
+    EXPECT_GT(low, 0);
+  }
   const fs::path ds = tmp / "job" / "sequence";
   fs::create_directories(ds / "mesh");
   fs::create_directories(ds / "eval");

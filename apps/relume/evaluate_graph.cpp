@@ -62,7 +62,8 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
   const Fields learner_out = {{"snapshot", "adaptive/snapshot"},
                               {"last", "adaptive/last"},
                               {"stats", "adaptive/stats"},
-                              {"feedback", "adaptive/feedback"}};
+                              {"feedback", "adaptive/feedback"},
+                              {"confidence", "adaptive/confidence"}};
   const std::string gain = o.photometric_gain ? "true" : "false";
   g->Node("illumination_learner", "adaptive",
           {{"feedback_every", "0"}, {"snapshot_every", every}, {"photometric_gain", gain}},
@@ -77,7 +78,8 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
             {{"snapshot", "constant_bandwidth/snapshot"},
              {"last", "constant_bandwidth/last"},
              {"stats", "constant_bandwidth/stats"},
-             {"feedback", "constant_bandwidth/feedback"}});
+             {"feedback", "constant_bandwidth/feedback"},
+             {"confidence", "constant_bandwidth/confidence"}});
     scored("constant_bandwidth", "baseline", {});
   }
   for (double mm : o.voxel_mm) {

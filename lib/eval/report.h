@@ -54,6 +54,7 @@ struct EstimateRun {
   size_t frames_total = 0, frames_learned = 0;
   std::vector<double> ms;                     // ray-cast + update, per learned frame
   std::vector<double> raycast_ms, update_ms;  // its two parts
+  std::vector<double> feedback_ms;            // the feedback and confidence images, when made
   // The photometric gains frames were divided by: [seq, R, G, B, 1 if fitted to that frame or 0
   // if held from the last], for every frame divided by a gain other than 1.
   std::vector<std::array<double, 5>> gains;

@@ -35,6 +35,24 @@ class IlluminationField final : public core::RadianceField {
   void QueryBatch(const Eigen::Vector3f* x, const Eigen::Vector3f* n, size_t count,
                   Eigen::Vector3f* L) const;
 
+  // fn(model, w) for each model whose gated weight w at x exceeds query_eps (those Eq. 4
+  // blends); returns the sum of their weights.
+  template <typename Fn>
+  double ForEachModelAt(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Fn&& fn) const {
+    const std::vector<uint32_t>* cand = grid_ ? grid_->Candidates(x) : nullptr;
+    if (!cand) return 0.0;
+    double W = 0;
+    for (uint32_t id : *cand) {
+      if (id >= models_) continue;  // created after this snapshot
+      const LocalModel& m = model(id);
+      const double w = m.Weight(x, n, params_.gate, cos_gate_);
+      if (w <= params_.query_eps) continue;
+      W += w;
+      fn(m, w);
+    }
+    return W;
+  }
+
   size_t models() const { return models_; }
   uint64_t version() const { return version_; }
   const LocalModel& model(size_t i) const {

@@ -78,6 +78,7 @@ void EstimateScorerNode::OnStats(const msgs::LearningStats& s) {
   run_.ms.push_back(ms);
   run_.raycast_ms.push_back(s.raycast_ms);
   run_.update_ms.push_back(s.learn_ms);
+  if (s.feedback_ms > 0) run_.feedback_ms.push_back(s.feedback_ms);
   if (s.gain_rgb != std::array<double, 3>{1, 1, 1}) {
     run_.gains.push_back({static_cast<double>(s.header.seq), s.gain_rgb[0], s.gain_rgb[1],
                           s.gain_rgb[2], s.gain_estimated ? 1.0 : 0.0});

@@ -6,6 +6,7 @@
 
 #include "lib/core/param_error.h"
 #include "lib/graph/node_registry.h"
+#include "lib/illum/confidence.h"
 #include "lib/illum/frame_gain.h"
 #include "lib/illum/model_file.h"
 #include "lib/illum/sample_batch_view.h"
@@ -20,6 +21,8 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
           "last", "the last field alone, once the input has ended")),
       feedback_out_(
           DeclareOutput<msgs::ImageMsg>("feedback", "Eq. 4 estimate at this frame's pixels")),
+      confidence_out_(DeclareOutput<msgs::ImageMsg>(
+          "confidence", "confidence in [0, 1] at this frame's pixels; 0: scan here next")),
       stats_out_(DeclareOutput<msgs::LearningStats>("stats", "per-frame learning statistics")) {
   auto& p = params_;
   p.eps = DeclareParam("eps", p.eps, "", "neighbour weight threshold");
@@ -150,12 +153,17 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
   snap.version = learner_->version();
   if (due) snap.field = field;
   snapshot_out_.Publish(std::move(snap));
-  if (feedback) PublishFeedback(*s, *field);
+  if (feedback) {
+    st.feedback_ms = PublishFeedback(*s, *field);
+    feedback_ms_ += st.feedback_ms;
+    ++feedbacks_;
+  }
   stats_out_.Publish(std::move(st));
 }
 
-void IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
-                                              const illum::IlluminationField& field) {
+double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
+                                                const illum::IlluminationField& field) {
+  const auto t0 = std::chrono::steady_clock::now();
   const core::SurfaceSampleSet& set = s.samples;
   msgs::ImageMsg img;
   img.header = s.header;
@@ -170,7 +178,25 @@ void IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
     if (set.flags[i] & core::kSampleRejectMask) continue;
     px[set.pixel_index[i]] = cv::Vec3f(L[i].z(), L[i].y(), L[i].x());
   }
+  msgs::ImageMsg conf;
+  conf.header = s.header;
+  conf.name = "confidence";
+  conf.encoding = msgs::ImageEncoding::kMono32F;
+  conf.image = cv::Mat(set.image_height, set.image_width, CV_32FC1,
+                       cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
+  std::vector<float> c(set.size());
+  illum::ConfidenceBatch(field, set.position_world.data(), set.normal_world.data(), set.size(),
+                         c.data());
+  auto* cp = conf.image.ptr<float>(0);
+  for (size_t i = 0; i < set.size(); ++i) {
+    if (set.flags[i] & core::kSampleRejectMask) continue;
+    cp[set.pixel_index[i]] = c[i];
+  }
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   feedback_out_.Publish(std::move(img));
+  confidence_out_.Publish(std::move(conf));
+  return ms;
 }
 
 void IlluminationLearnerNode::OnEndOfStream() {
@@ -185,7 +211,8 @@ void IlluminationLearnerNode::OnEndOfStream() {
   if (!node_.save.empty()) illum::SaveModels(*learner_, learner_->grid_cell_m(), node_.save);
   std::cerr << "relume: " << Context() << ": learned " << frames_ << " frames (" << skipped_
             << " skipped), " << learner_->models() << " models, " << learner_->MemoryBytes() / 1e6
-            << " MB, " << (frames_ ? total_ms_ / frames_ : 0.0) << " ms/frame mean"
+            << " MB, " << (frames_ ? total_ms_ / frames_ : 0.0) << " ms/frame mean, feedback "
+            << (feedbacks_ ? feedback_ms_ / feedbacks_ : 0.0) << " ms mean"
             << (node_.save.empty() ? "" : ", saved to " + node_.save) << "\n";
 }
 

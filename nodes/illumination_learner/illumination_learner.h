@@ -12,7 +12,11 @@
 //                                  renderer), so that they hold no field while learning goes on
 //     feedback : ImageMsg  "feedback": the Eq. 4 estimate at this frame's pixels, linear BGR
 //                          float, NaN where none; every feedback_every frames
-//     stats : LearningStats  one per input frame, with the gain the frame was divided by
+//     confidence : ImageMsg  "confidence": how far to trust the estimate at this frame's pixels,
+//                            mono float in [0, 1] (lib/illum/confidence.h), 0 where no model
+//                            answers ("scan here next"), NaN off the mesh; with each feedback
+//     stats : LearningStats  one per input frame, with the gain the frame was divided by, and
+//                            what the feedback and confidence images cost
 //   parameters:
 //     eps : double = 0.1  neighbour weight threshold
 //     search_radius_m : double = 0.2 [m]  neighbour search radius
@@ -71,18 +75,22 @@ class IlluminationLearnerNode : public graph::Node {
 
  private:
   void OnSamples(const std::shared_ptr<const msgs::SurfaceSamples>& s);
-  void PublishFeedback(const msgs::SurfaceSamples& s, const illum::IlluminationField& field);
+  // Returns the milliseconds the two images took.
+  double PublishFeedback(const msgs::SurfaceSamples& s, const illum::IlluminationField& field);
 
   illum::LearnerParams params_;
   IlluminationLearnerNodeParams node_;
   graph::OutputPort<msgs::IlluminationSnapshot>& snapshot_out_;
   graph::OutputPort<msgs::IlluminationSnapshot>& last_out_;
   graph::OutputPort<msgs::ImageMsg>& feedback_out_;
+  graph::OutputPort<msgs::ImageMsg>& confidence_out_;
   graph::OutputPort<msgs::LearningStats>& stats_out_;
   std::unique_ptr<illum::IlluminationLearner> learner_;
   uint64_t frames_ = 0, skipped_ = 0;
   msgs::Header last_header_;
   double total_ms_ = 0;
+  double feedback_ms_ = 0;
+  uint64_t feedbacks_ = 0;
   illum::FrameGainTracker gain_;
   std::vector<Eigen::Vector3f> scaled_radiance_;  // a frame's radiance divided by its gain
 };
