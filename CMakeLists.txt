@@ -145,6 +145,7 @@ relume_layer(relume_illum
   lib/illum/local_model.cpp
   lib/illum/model_file.cpp
   lib/illum/model_grid.cpp
+  lib/illum/model_pruning.cpp
   lib/illum/model_replay.cpp
   lib/illum/model_store.cpp
   lib/illum/rls.cpp

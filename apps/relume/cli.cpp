@@ -86,7 +86,7 @@ int RelumeMain(int argc, char** argv) {
       "args", eval_overrides,
       "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
       "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp, "
-      "photometric_gain");
+      "photometric_gain, memory_budget_mb");
 
   auto* simulate = app.add_subcommand(
       "simulate",

@@ -98,10 +98,21 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
       o.max_spp = Int(k, v);
     } else if (k == "photometric_gain") {
       o.photometric_gain = Bool(k, v);
+    } else if (k == "memory_budget_mb") {
+      size_t used = 0;
+      try {
+        o.memory_budget_mb = std::stod(v, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used == 0 || used != v.size() || !(o.memory_budget_mb >= 0) ||
+          !std::isfinite(o.memory_budget_mb))
+        throw InputError("bad value for 'memory_budget_mb': '" + v + "' (megabytes, 0 = no limit)");
     } else {
-      throw InputError("unknown key '" + k +
-                       "' (known: tracker, pixel_stride, frame_stride, eval_every, spp, denoise, "
-                       "ablation, voxel_mm, envmap_at, max_spp, photometric_gain)");
+      throw InputError(
+          "unknown key '" + k +
+          "' (known: tracker, pixel_stride, frame_stride, eval_every, spp, denoise, "
+          "ablation, voxel_mm, envmap_at, max_spp, photometric_gain, memory_budget_mb)");
     }
   }
   if (o.pixel_stride < 1 || o.frame_stride < 1 || o.eval_every < 1 || o.spp < 1 || o.max_spp < 1) {

@@ -65,8 +65,13 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
                               {"feedback", "adaptive/feedback"},
                               {"confidence", "adaptive/confidence"}};
   const std::string gain = o.photometric_gain ? "true" : "false";
+  char budget[32];
+  std::snprintf(budget, sizeof budget, "%.9g", o.memory_budget_mb);
   g->Node("illumination_learner", "adaptive",
-          {{"feedback_every", "0"}, {"snapshot_every", every}, {"photometric_gain", gain}},
+          {{"feedback_every", "0"},
+           {"snapshot_every", every},
+           {"photometric_gain", gain},
+           {"memory_budget_mb", budget}},
           learner_out);
   scored("adaptive", "main", {{"images", Q(o.out)}});
   if (o.ablation) {
@@ -74,7 +79,8 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
             {{"adaptive_bandwidth", "false"},
              {"feedback_every", "0"},
              {"snapshot_every", every},
-             {"photometric_gain", gain}},
+             {"photometric_gain", gain},
+             {"memory_budget_mb", budget}},
             {{"snapshot", "constant_bandwidth/snapshot"},
              {"last", "constant_bandwidth/last"},
              {"stats", "constant_bandwidth/stats"},

@@ -31,6 +31,8 @@ struct EvaluateOptions {
   int max_spp = 64;
   // The learners fit a gain per frame (a camera with auto exposure); the node's default is off.
   bool photometric_gain = false;
+  // Both illumination learners under this memory budget (so the ablation is at matched memory).
+  double memory_budget_mb = 0;
   bool ar = true;           // the sequence has virtual objects and AR references
   std::string ar_left_out;  // why not, when !ar
 };

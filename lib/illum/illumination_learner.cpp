@@ -11,6 +11,7 @@
 
 #include "lib/core/param_error.h"
 #include "lib/core/sample_flags.h"
+#include "lib/illum/model_pruning.h"
 #include "lib/illum/model_replay.h"
 
 namespace relume::illum {
@@ -81,6 +82,11 @@ void Validate(const LearnerParams& p) {
   need(p.robust_k >= 0 && std::isfinite(p.robust_k), "robust_k",
        "must be finite and >= 0 (0 = off)");
   need(p.change_run >= 1, "change_run", "must be >= 1");
+  need(std::isfinite(p.memory_budget_mb) && p.memory_budget_mb >= 0, "memory_budget_mb",
+       "must be finite and >= 0 (0 = no limit)");
+  need(p.budget_prune_at > 0 && p.budget_prune_at <= 1, "budget_prune_at", "must be in (0, 1]");
+  need(p.budget_prune_to > 0 && p.budget_prune_to < p.budget_prune_at, "budget_prune_to",
+       "must be in (0, budget_prune_at)");
   const double cell_lo =
       std::sqrt(2 * std::log(1 / p.query_eps) +
                 p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths) *
@@ -209,11 +215,12 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   f.samples.clear();
   size_t orphans = 0;
   for (size_t b = 0; b < f.blocks; ++b) orphans += f.block_orphans[b].size();
-  keys_.reserve(keys_.size() + orphans);
-  store_.Reserve(orphans);
+  const size_t allowed = std::min(orphans, ModelsWithinBudget());
+  keys_.reserve(keys_.size() + allowed);
+  store_.Reserve(allowed);
   f.new_pairs.clear();
   tbb::task_group creation;
-  creation.run([&] { CreateModels(batch, first_new, &stats); });
+  creation.run([&] { CreateModels(batch, first_new, allowed, &stats); });
   size_t n_old = 0;
   try {
     BucketPairs(first_new, /*new_models=*/false);
@@ -234,8 +241,51 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     if (f.grew[k]) Insert(f.touched[k]);
   }
   stats.update_ms = MsSince(t0);
+  const double budget = params_.memory_budget_mb * 1e6;
+  if (budget > 0 && MemoryBytes() > params_.budget_prune_at * budget) {
+    t0 = std::chrono::steady_clock::now();
+    Prune(static_cast<size_t>(params_.budget_prune_to * budget), &stats);
+    stats.prune_ms = MsSince(t0);
+  }
   ++version_;
   return stats;
+}
+
+size_t IlluminationLearner::BytesPerModel() const {
+  // A record, a key and a slot, and the model's share of the index (a fresh model's entries
+  // are not known before it is inserted: the mean so far, with a margin).
+  const size_t fixed = sizeof(LocalModel) + sizeof(ReachKey) + sizeof(int32_t);
+  const size_t index = grid_ && store_.size() > 0 ? grid_->MemoryBytes() / store_.size() : 64;
+  return fixed + index + index / 4;
+}
+
+size_t IlluminationLearner::ModelsWithinBudget() const {
+  const double budget = params_.memory_budget_mb * 1e6;
+  if (!(budget > 0)) return SIZE_MAX;
+  const double now = static_cast<double>(MemoryBytes());
+  return now >= budget ? 0 : static_cast<size_t>((budget - now) / BytesPerModel());
+}
+
+void IlluminationLearner::Prune(size_t target_bytes, LearnStats* stats) {
+  // Each round removes models no two of which cover each other's centre, then recomputes the
+  // costs on what is left: a model made redundant by a neighbour is not redundant once that
+  // neighbour is gone.
+  for (int round = 0; round < 16 && store_.size() > 0; ++round) {
+    const size_t now = MemoryBytes();
+    if (now <= target_bytes) break;
+    const size_t count = (now - target_bytes) / BytesPerModel() + 1;
+    const std::vector<RemovalCost> costs =
+        RemovalCosts(store_, *grid_, params_.gate, params_.query_eps);
+    const std::vector<uint32_t> picked =
+        PickRemovals(store_, *grid_, params_.gate, params_.query_eps, costs, count);
+    if (picked.empty()) break;
+    for (uint32_t id : picked) {
+      ++(costs[id].redundant ? stats->pruned_redundant : stats->pruned_for_budget);
+    }
+    const double b_cap = ReplaySettings().b_cap;
+    Restore(RemoveAndAbsorb(store_, *grid_, params_.gate, params_.query_eps, b_cap, picked),
+            grid_->cell_m());
+  }
 }
 
 void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* stats) {
@@ -358,7 +408,7 @@ ReplayParams IlluminationLearner::ReplaySettings() const {
   return rp;
 }
 
-void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_new,
+void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_new, size_t allowed,
                                        LearnStats* stats) {
   FrameScratch& f = *scratch_;
   const auto tc = std::chrono::steady_clock::now();
@@ -406,6 +456,10 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
         }
       }
       if (found) continue;
+      if (stats->created >= allowed) {
+        ++stats->orphans_over_budget;
+        continue;
+      }
       const double dist = (x - batch.camera_centre_world).norm();
       double b0 = batch.focal_px > 0 ? params_.initial_bandwidth_px * dist / batch.focal_px
                                      : params_.initial_bandwidth_m;
@@ -498,17 +552,26 @@ bool IlluminationLearner::Saturated(size_t i) const {
   return store_[i].Intercept().maxCoeff() > params_.tau_max;
 }
 
+IlluminationLearner::Memory IlluminationLearner::MemoryUse() const {
+  Memory m;
+  m.records = store_.size() * sizeof(LocalModel);
+  m.index = grid_ ? grid_->MemoryBytes() : 0;
+  m.keys = slot_.capacity() * sizeof(int32_t) + keys_.capacity() * sizeof(ReachKey);
+  m.scratch = scratch_ ? scratch_->Bytes() : 0;
+  return m;
+}
+
 size_t IlluminationLearner::MemoryBytes() const {
-  return store_.size() * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0) +
-         slot_.capacity() * sizeof(int32_t) + keys_.capacity() * sizeof(ReachKey) +
-         (scratch_ ? scratch_->Bytes() : 0);
+  const Memory m = MemoryUse();
+  return m.records + m.index + m.keys + m.scratch;
 }
 
 void IlluminationLearner::Restore(std::vector<LocalModel> models, double grid_cell_m) {
   store_ = ModelStore();
   grid_ = std::make_shared<ModelGrid>(grid_cell_m);
-  slot_.clear();
-  keys_.clear();
+  slot_ = {};  // capacities too: MemoryBytes counts them
+  keys_ = {};
+  keys_.reserve(models.size());
   key_origin_set_ = !models.empty();
   if (key_origin_set_) key_origin_ = models.front().x_c;
   for (auto& m : models) {

@@ -73,6 +73,14 @@ struct LearnerParams {
   double robust_k = 10.0;
   bool shuffle_samples =
       true;  // replay a model's samples in golden-ratio stride, not raster, order
+  // The memory the learner may hold (MemoryBytes: records, index, keys, scratch), megabytes;
+  // 0: no limit. A frame creates no model that would take it past the budget (those samples
+  // wait for a later frame); once a frame leaves it above budget_prune_at of the budget, the
+  // models whose removal raises the error least (lib/illum/model_pruning.h) are removed until
+  // budget_prune_to of it is left, which leaves room for the next frames' new surface.
+  double memory_budget_mb = 0;
+  double budget_prune_at = 0.9;
+  double budget_prune_to = 0.8;
 };
 
 // Throws core::ParamError naming the first parameter (by its own name, e.g. "b_max") that the
@@ -98,9 +106,13 @@ struct LearnStats {
   size_t created = 0;
   size_t updated_models = 0;
   size_t pairs = 0;  // (model, sample) updates
+  // The memory budget's work: models removed, as redundant (their neighbours predict them as
+  // well) or for room only, and orphan samples given no model because the budget was reached.
+  size_t pruned_redundant = 0, pruned_for_budget = 0, orphans_over_budget = 0;
   // Wall time of the phases, milliseconds: neighbour search, creation, bucketing, updates
   // (creation runs inside the updates' time, beside the existing models' updates).
   double neighbours_ms = 0, create_ms = 0, bucket_ms = 0, update_ms = 0;
+  double prune_ms = 0;  // removing models for the memory budget (0 when none were)
 };
 
 class IlluminationLearner {
@@ -121,6 +133,12 @@ class IlluminationLearner {
   size_t models() const { return store_.size(); }
   const LocalModel& model(size_t i) const { return store_[i]; }
   bool Saturated(size_t i) const;
+  // What the learner holds, bytes: the records, the grid index, the reach keys and per-model
+  // slots, and the per-frame buffers kept between frames. MemoryBytes() is their sum.
+  struct Memory {
+    size_t records = 0, index = 0, keys = 0, scratch = 0;
+  };
+  Memory MemoryUse() const;
   size_t MemoryBytes() const;
   uint64_t version() const { return version_; }
   const LearnerParams& params() const { return params_; }
@@ -140,7 +158,13 @@ class IlluminationLearner {
   // LearnFrame's phases; illumination_learner.cpp states what may run beside what.
   void FindNeighbours(const SampleBatch& batch, LearnStats* stats);
   ReplayParams ReplaySettings() const;
-  void CreateModels(const SampleBatch& batch, size_t first_new, LearnStats* stats);
+  // Creates at most `allowed` models; the orphans past them are counted, not modelled.
+  void CreateModels(const SampleBatch& batch, size_t first_new, size_t allowed, LearnStats* stats);
+  // How many models the memory budget leaves room for now (SIZE_MAX without a budget).
+  size_t ModelsWithinBudget() const;
+  // Removes models, cheapest first, until MemoryBytes() <= target_bytes or none is left.
+  void Prune(size_t target_bytes, LearnStats* stats);
+  size_t BytesPerModel() const;
   void BucketPairs(size_t n_models, bool new_models);
   void Replay(const ReplayParams& rp, const ReplaySamples& rs, size_t from, size_t to);
   void Insert(uint32_t id, bool fresh = false);

@@ -54,6 +54,8 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
   p.change_ratio = DeclareParam("change_ratio", p.change_ratio, "", "change detection; 0 = off");
   p.robust_k =
       DeclareParam("robust_k", p.robust_k, "", "Huber weight beyond this many RMS errors; 0 = off");
+  p.memory_budget_mb = DeclareParam("memory_budget_mb", p.memory_budget_mb, "MB",
+                                    "most memory the models may take; 0 = no limit");
   auto& n = node_;
   n.feedback_every =
       DeclareParam("feedback_every", n.feedback_every, "frames", "feedback image rate; 0 = never");
@@ -134,6 +136,12 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
     st.samples_used = ls.used;
     st.samples_rejected_nonfinite = ls.rejected_nonfinite;
     st.pairs = ls.pairs;
+    st.pruned_redundant = ls.pruned_redundant;
+    st.pruned_for_budget = ls.pruned_for_budget;
+    st.orphans_over_budget = ls.orphans_over_budget;
+    pruned_redundant_ += ls.pruned_redundant;
+    pruned_for_budget_ += ls.pruned_for_budget;
+    orphans_over_budget_ += ls.orphans_over_budget;
     ++frames_;
   } else {
     ++skipped_;
@@ -211,8 +219,18 @@ void IlluminationLearnerNode::OnEndOfStream() {
   if (!node_.save.empty()) illum::SaveModels(*learner_, learner_->grid_cell_m(), node_.save);
   std::cerr << "relume: " << Context() << ": learned " << frames_ << " frames (" << skipped_
             << " skipped), " << learner_->models() << " models, " << learner_->MemoryBytes() / 1e6
-            << " MB, " << (frames_ ? total_ms_ / frames_ : 0.0) << " ms/frame mean, feedback "
+            << " MB (records " << learner_->MemoryUse().records / 1e6 << ", index "
+            << learner_->MemoryUse().index / 1e6 << ", keys " << learner_->MemoryUse().keys / 1e6
+            << ", scratch " << learner_->MemoryUse().scratch / 1e6 << "), "
+            << (frames_ ? total_ms_ / frames_ : 0.0) << " ms/frame mean, feedback "
             << (feedbacks_ ? feedback_ms_ / feedbacks_ : 0.0) << " ms mean"
+            << (params_.memory_budget_mb > 0
+                    ? "; budget " + std::to_string(params_.memory_budget_mb) + " MB: removed " +
+                          std::to_string(pruned_redundant_) + " redundant models and " +
+                          std::to_string(pruned_for_budget_) + " more for room, " +
+                          std::to_string(orphans_over_budget_) +
+                          " samples waited for room to be modelled"
+                    : std::string())
             << (node_.save.empty() ? "" : ", saved to " + node_.save) << "\n";
 }
 

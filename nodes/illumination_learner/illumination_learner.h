@@ -36,6 +36,7 @@
 //     tau_max : double = 0.95  saturation threshold on intercepts
 //     change_ratio : double = 25  change detection; 0 = off
 //     robust_k : double = 10  Huber weight beyond this many RMS errors; 0 = off
+//     memory_budget_mb : double = 0 [MB]  most memory the models may take; 0 = no limit
 //     feedback_every : int = 1 [frames]  feedback image rate; 0 = never
 //     snapshot_every : int = 1 [frames]  a field every n learned frames; 0 = only after the last
 //     photometric_gain : bool = false  fit a per-frame RGB gain to the field
@@ -91,6 +92,7 @@ class IlluminationLearnerNode : public graph::Node {
   double total_ms_ = 0;
   double feedback_ms_ = 0;
   uint64_t feedbacks_ = 0;
+  uint64_t pruned_redundant_ = 0, pruned_for_budget_ = 0, orphans_over_budget_ = 0;
   illum::FrameGainTracker gain_;
   std::vector<Eigen::Vector3f> scaled_radiance_;  // a frame's radiance divided by its gain
 };

@@ -377,6 +377,14 @@ TEST(Learner, BadParametersAreRejected) {
   p = LearnerParams{};
   p.grid_cell_m = 0.05;
   EXPECT_NO_THROW(IlluminationLearner{p});
+  for (double mb : {-1.0, std::nan(""), double{INFINITY}}) {
+    p = LearnerParams{};
+    p.memory_budget_mb = mb;
+    EXPECT_THROW(IlluminationLearner{p}, std::invalid_argument) << mb;
+  }
+  p = LearnerParams{};
+  p.budget_prune_to = p.budget_prune_at;
+  EXPECT_THROW(IlluminationLearner{p}, std::invalid_argument);
 }
 
 }  // namespace

@@ -1,0 +1,200 @@
+// Pruning under a memory budget: the removal costs against a brute-force answer (the field's
+// error re-measured with each model taken out), and the budget held over a scan of new surface.
+#include "lib/illum/model_pruning.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "lib/illum/illumination_learner.h"
+#include "tests/illum/synthetic.h"
+
+namespace relume::illum {
+namespace {
+
+const Eigen::Vector3d kX = Eigen::Vector3d::UnitX(), kY = Eigen::Vector3d::UnitY();
+
+// Flat on u < 0, stripes of 3 cm on u > 0.
+double Truth(double u, double v) {
+  return u < 0 ? 0.4 : 0.4 + 0.3 * std::sin(2 * M_PI * u / 0.03) + 0.0 * v;
+}
+
+IlluminationLearner Learned(const LearnerParams& p = {}) {
+  IlluminationLearner l(p);
+  std::mt19937 rng(7);
+  for (int frame = 0; frame < 8; ++frame) {
+    l.LearnFrame(test::PlaneSamples(
+                     Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004,
+                     [](double u, double v) {
+                       return Eigen::Vector3f::Constant(static_cast<float>(Truth(u, v)));
+                     },
+                     0.005, rng)
+                     .Batch());
+  }
+  return l;
+}
+
+std::vector<LocalModel> All(const IlluminationLearner& l) {
+  std::vector<LocalModel> out;
+  for (size_t i = 0; i < l.models(); ++i) out.push_back(l.model(i));
+  return out;
+}
+
+// Squared error of the field against Truth over a fine grid round x (a hole counts the truth).
+double LocalError(const IlluminationLearner& l, const Eigen::Vector3d& x, double half) {
+  double sq = 0;
+  for (double du = -half; du <= half; du += half / 6) {
+    for (double dv = -half; dv <= half; dv += half / 6) {
+      const Eigen::Vector3d p = x + Eigen::Vector3d(du, dv, 0);
+      Eigen::Vector3d L = Eigen::Vector3d::Zero();
+      l.Query(p, Eigen::Vector3f::UnitZ(), &L);
+      sq += std::pow(L.x() - Truth(p.x(), p.y()), 2);
+    }
+  }
+  return sq;
+}
+
+TEST(Pruning, CheapestRemovalsRaiseTheMeasuredErrorLeast) {
+  IlluminationLearner l = Learned();
+  ModelStore store;
+  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  const std::vector<RemovalCost> costs =
+      RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps);
+  ASSERT_EQ(costs.size(), l.models());
+  // Brute force on every 4th model: learn nothing, take it out, re-measure round it.
+  std::vector<std::pair<double, double>> cost_and_measured;
+  const std::vector<LocalModel> all = All(l);
+  for (size_t i = 0; i < all.size(); i += 4) {
+    const double half = 2.5 * all[i].b;
+    IlluminationLearner with(l.params()), without(l.params());
+    with.Restore(all, l.grid_cell_m());
+    std::vector<LocalModel> rest = all;
+    rest.erase(rest.begin() + static_cast<long>(i));
+    without.Restore(rest, l.grid_cell_m());
+    cost_and_measured.push_back({costs[i].cost, LocalError(without, all[i].x_c, half) -
+                                                    LocalError(with, all[i].x_c, half)});
+  }
+  ASSERT_GE(cost_and_measured.size(), 40u);
+  std::sort(cost_and_measured.begin(), cost_and_measured.end());
+  const size_t q = cost_and_measured.size() / 4;
+  double cheap = 0, dear = 0;
+  for (size_t k = 0; k < q; ++k) {
+    cheap += cost_and_measured[k].second;
+    dear += cost_and_measured[cost_and_measured.size() - 1 - k].second;
+  }
+  EXPECT_LT(cheap, 0.2 * dear) << "the quarter the costs call cheapest must measure cheapest";
+}
+
+TEST(Pruning, RedundantModelsAreWhereTheLightIsFlat) {
+  IlluminationLearner l = Learned();
+  ModelStore store;
+  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  const auto costs = RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps);
+  size_t flat = 0, flat_redundant = 0, stripes = 0, stripes_redundant = 0;
+  for (size_t i = 0; i < l.models(); ++i) {
+    const double u = l.model(i).x_c.x();
+    if (std::abs(u) < 0.01 || std::abs(u) > 0.09)
+      continue;  // the edges of the patch and of the step
+    (u < 0 ? flat : stripes)++;
+    (u < 0 ? flat_redundant : stripes_redundant) += costs[i].redundant;
+  }
+  ASSERT_GT(flat, 50u);
+  ASSERT_GT(stripes, 50u);
+  EXPECT_GT(static_cast<double>(flat_redundant) / flat,
+            2.0 * static_cast<double>(stripes_redundant) / stripes);
+}
+
+TEST(Pruning, PickedModelsDoNotCoverEachOther) {
+  IlluminationLearner l = Learned();
+  ModelStore store;
+  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  const auto& p = l.params();
+  const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps);
+  const auto picked = PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, l.models());
+  ASSERT_GT(picked.size(), 10u);
+  EXPECT_LT(picked.size(), l.models());
+  const double cos_gate = std::cos(p.gate.max_normal_angle_deg * M_PI / 180);
+  for (uint32_t a : picked) {
+    for (uint32_t b : picked) {
+      if (a == b) continue;
+      ASSERT_LE(store[b].Weight(store[a].x_c, store[a].N_c, p.gate, cos_gate), p.query_eps)
+          << a << " and " << b << " were both picked";
+    }
+  }
+}
+
+// Coverage of u < 0 (the flat half) by a learner restored from these models.
+double FlatCoverage(const LearnerParams& p, std::vector<LocalModel> models, double cell_m) {
+  IlluminationLearner l(p);
+  l.Restore(std::move(models), cell_m);
+  int n = 0, covered = 0;
+  for (double u = -0.09; u <= -0.01; u += 0.002) {
+    for (double v = -0.09; v <= 0.09; v += 0.002) {
+      Eigen::Vector3d L;
+      ++n;
+      covered += l.Query(Eigen::Vector3d(u, v, 0), Eigen::Vector3f::UnitZ(), &L);
+    }
+  }
+  return static_cast<double>(covered) / n;
+}
+
+TEST(Pruning, AbsorbingNeighboursGrowSoThatRemovalsLeaveNoHole) {
+  IlluminationLearner l = Learned();
+  ModelStore store;
+  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  const auto& p = l.params();
+  const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps);
+  const auto picked = PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, l.models() / 4);
+  ASSERT_GT(picked.size(), l.models() / 8);
+  size_t absorbed = 0;
+  const auto grown =
+      RemoveAndAbsorb(store, *l.grid(), p.gate, p.query_eps, p.bandwidth.b_max, picked, &absorbed);
+  EXPECT_EQ(grown.size(), l.models() - picked.size());
+  EXPECT_GT(absorbed, picked.size() * 9 / 10);
+  const auto shrunk = RemoveAndAbsorb(store, *l.grid(), p.gate, p.query_eps, 0.0, picked);
+  const double before = FlatCoverage(p, All(l), l.grid_cell_m());
+  ASSERT_GT(before, 0.99);
+  EXPECT_GT(FlatCoverage(p, grown, l.grid_cell_m()), 0.99);
+  EXPECT_LT(FlatCoverage(p, shrunk, l.grid_cell_m()), 0.98) << "without growth, holes";
+}
+
+TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
+  LearnerParams p;
+  p.memory_budget_mb = 1.5;
+  IlluminationLearner l(p);
+  std::mt19937 rng(9);
+  size_t pruned = 0, waited = 0;
+  for (int frame = 0; frame < 40; ++frame) {
+    // A new patch every other frame, each seen twice.
+    const Eigen::Vector3d origin(0.5 * (frame / 2), 0, 0);
+    const LearnStats st = l.LearnFrame(
+        test::PlaneSamples(
+            origin, kX, kY, 0.1, 0.003,
+            [](double u, double) { return Eigen::Vector3f::Constant(0.3f + float(u)); }, 0.005, rng)
+            .Batch());
+    ASSERT_LE(l.MemoryBytes(), 1.5e6) << "frame " << frame;
+    pruned += st.pruned_redundant + st.pruned_for_budget;
+    waited += st.orphans_over_budget;
+  }
+  EXPECT_GT(pruned, 1000u) << "the budget was reached";
+  // The last patch, scanned twice, is estimated well where it is covered.
+  double sq = 0;
+  int n = 0, covered = 0;
+  for (double u = -0.08; u <= 0.08; u += 0.01) {
+    for (double v = -0.08; v <= 0.08; v += 0.01) {
+      Eigen::Vector3d L;
+      ++n;
+      if (!l.Query(Eigen::Vector3d(9.5 + u, v, 0), Eigen::Vector3f::UnitZ(), &L)) continue;
+      ++covered;
+      sq += std::pow(L.x() - (0.3 + u), 2);
+    }
+  }
+  EXPECT_GT(covered, 0.9 * n);
+  EXPECT_LT(std::sqrt(sq / covered), 0.01);
+  std::cerr << "pruned " << pruned << ", waited " << waited << ", models " << l.models() << "\n";
+}
+
+}  // namespace
+}  // namespace relume::illum
