@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
-# bench/long_run.sh [FRAMES] [OUT]: the soak run (launch/long_run.yaml). Samples the relume
+# bench/long_run.sh [FRAMES] [OUT] [launch args...]: the soak run (launch/long_run.yaml), e.g.
+# with memory_budget_mb=4; the learner's peak memory is in OUT/stderr.txt. Samples the relume
 # process's resident memory every second into OUT/rss.csv, then prints the memory curve and each
 # node's latency per window of 1000 calls (p50, p99) from OUT/stats.json: memory must level off
 # once the room has been seen, and p99 must not drift.
 set -euo pipefail
 frames=${1:-10000}
 out=${2:-/tmp/relume_long_run}
+shift $(($# < 2 ? $# : 2))
 root=$(cd "$(dirname "$0")/.." && pwd)
 relume=${RELUME:-$root/build/relume}
 mkdir -p "$out"
-"$relume" run "$root/launch/long_run.yaml" frames="$frames" out="$out" --stats "$out/stats.json" \
-  -q 2>"$out/stderr.txt" &
+"$relume" run "$root/launch/long_run.yaml" frames="$frames" out="$out" "$@" \
+  --stats "$out/stats.json" -q 2>"$out/stderr.txt" &
 pid=$!
 start=$(date +%s.%N)
 echo "t_s,rss_mb" >"$out/rss.csv"

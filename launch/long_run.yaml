@@ -14,6 +14,7 @@ args:
   scene: {default: "$(dirname)/default_scene/scene.yaml"}
   mesh: {default: "$(dirname)/default_scene/room.ply"}
   objects: {default: "$(dirname)/default_scene/objects.yaml"}
+  memory_budget_mb: {default: 0, doc: "the learner's memory budget, MB; 0 = no limit"}
 nodes:
   - type: sim_camera
     name: camera
@@ -24,7 +25,7 @@ nodes:
     params: {mesh: $(arg mesh)}
   - type: illumination_learner
     name: learner
-    params: {feedback_every: 0, save: $(arg out)/models.bin}
+    params: {feedback_every: 0, memory_budget_mb: $(arg memory_budget_mb), save: $(arg out)/models.bin}
   - type: emitter_fitter
     name: emitters
     params: {mesh: $(arg mesh)}

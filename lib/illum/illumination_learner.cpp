@@ -178,13 +178,44 @@ void IlluminationLearner::EnsureGrid(const SampleBatch& batch) {
 //   pointers into its lists). The new models are then bucketed and replayed (3-4 again), and the
 //   models whose support outgrew their grid entry are inserted again, serially.
 LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
-  LearnStats stats;
-  stats.samples = batch.count;
-  if (batch.count == 0) return stats;
+  if (batch.count == 0) return LearnStats{batch.count};
   if (!batch.position_world || !batch.normal_world || !batch.radiance) {
     throw std::invalid_argument("LearnFrame: missing sample arrays");
   }
   if (batch.count > UINT32_MAX) throw std::invalid_argument("LearnFrame: too many samples");
+  const size_t slice = params_.memory_budget_mb > 0 ? params_.budget_slice_samples : 0;
+  if (slice == 0 || batch.count <= slice) return LearnSlice(batch);
+  LearnStats total;
+  total.samples = batch.count;
+  for (size_t at = 0; at < batch.count; at += slice) {
+    SampleBatch part = batch;
+    part.position_world += at;
+    part.normal_world += at;
+    part.radiance += at;
+    if (part.flags) part.flags += at;
+    part.count = std::min(slice, batch.count - at);
+    const LearnStats s = LearnSlice(part);
+    total.used += s.used;
+    total.rejected_flagged += s.rejected_flagged;
+    total.rejected_nonfinite += s.rejected_nonfinite;
+    total.created += s.created;
+    total.updated_models += s.updated_models;
+    total.pairs += s.pairs;
+    total.pruned_redundant += s.pruned_redundant;
+    total.pruned_for_budget += s.pruned_for_budget;
+    total.orphans_over_budget += s.orphans_over_budget;
+    total.neighbours_ms += s.neighbours_ms;
+    total.create_ms += s.create_ms;
+    total.bucket_ms += s.bucket_ms;
+    total.update_ms += s.update_ms;
+    total.prune_ms += s.prune_ms;
+  }
+  return total;
+}
+
+LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
+  LearnStats stats;
+  stats.samples = batch.count;
   EnsureGrid(batch);
   if (!key_origin_set_) {
     for (size_t i = 0; i < batch.count; ++i) {
@@ -241,6 +272,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     if (f.grew[k]) Insert(f.touched[k]);
   }
   stats.update_ms = MsSince(t0);
+  peak_bytes_ = std::max(peak_bytes_, MemoryBytes());
   const double budget = params_.memory_budget_mb * 1e6;
   if (budget > 0 && MemoryBytes() > params_.budget_prune_at * budget) {
     t0 = std::chrono::steady_clock::now();
@@ -283,8 +315,19 @@ void IlluminationLearner::Prune(size_t target_bytes, LearnStats* stats) {
       ++(costs[id].redundant ? stats->pruned_redundant : stats->pruned_for_budget);
     }
     const double b_cap = ReplaySettings().b_cap;
-    Restore(RemoveAndAbsorb(store_, *grid_, params_.gate, params_.query_eps, b_cap, picked),
-            grid_->cell_m());
+    std::vector<LocalModel> kept =
+        RemoveAndAbsorb(store_, *grid_, params_.gate, params_.query_eps, b_cap, picked);
+    // Absorbing models grow: the index is rebuilt with cells of three supports of the median
+    // bandwidth (as the first frame's were chosen), never smaller than before, so that a grown
+    // model is not listed in tens of cells.
+    std::vector<float> b(kept.size());
+    for (size_t i = 0; i < kept.size(); ++i) b[i] = kept[i].b;
+    double cell = grid_->cell_m();
+    if (!b.empty()) {
+      std::nth_element(b.begin(), b.begin() + b.size() / 2, b.end());
+      cell = std::clamp(3 * SupportRadius(b[b.size() / 2]), cell, GridCellRange().second);
+    }
+    Restore(std::move(kept), cell);
   }
 }
 

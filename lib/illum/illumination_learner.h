@@ -81,6 +81,11 @@ struct LearnerParams {
   double memory_budget_mb = 0;
   double budget_prune_at = 0.9;
   double budget_prune_to = 0.8;
+  // Under a budget, a frame is learned in slices of this many samples (pixel order), one after
+  // the other, so that the per-frame buffers (about 60 bytes a sample: the (model, sample)
+  // pairs above all) hold a slice, not the frame: 18 MB at 640x480 would otherwise take all of
+  // a 16 MB budget before the first model.
+  size_t budget_slice_samples = size_t{1} << 15;
 };
 
 // Throws core::ParamError naming the first parameter (by its own name, e.g. "b_max") that the
@@ -104,7 +109,7 @@ struct LearnStats {
   size_t rejected_flagged = 0;
   size_t rejected_nonfinite = 0;
   size_t created = 0;
-  size_t updated_models = 0;
+  size_t updated_models = 0;  // summed over a frame's slices (a model may count in several)
   size_t pairs = 0;  // (model, sample) updates
   // The memory budget's work: models removed, as redundant (their neighbours predict them as
   // well) or for room only, and orphan samples given no model because the budget was reached.
@@ -140,6 +145,9 @@ class IlluminationLearner {
   };
   Memory MemoryUse() const;
   size_t MemoryBytes() const;
+  // The most MemoryBytes() has been at any point of a frame where it can peak: once the frame's
+  // models are created and indexed, before any are removed.
+  size_t PeakMemoryBytes() const { return peak_bytes_; }
   uint64_t version() const { return version_; }
   const LearnerParams& params() const { return params_; }
   uint64_t total_rejected_nonfinite() const { return total_nonfinite_; }
@@ -155,6 +163,8 @@ class IlluminationLearner {
   std::pair<double, double> GridCellRange() const;
 
  private:
+  // LearnFrame on one slice of a frame (the whole frame without a budget).
+  LearnStats LearnSlice(const SampleBatch& batch);
   // LearnFrame's phases; illumination_learner.cpp states what may run beside what.
   void FindNeighbours(const SampleBatch& batch, LearnStats* stats);
   ReplayParams ReplaySettings() const;
@@ -178,6 +188,7 @@ class IlluminationLearner {
   std::shared_ptr<ModelGrid> grid_;
   uint64_t version_ = 0;
   uint64_t total_nonfinite_ = 0;
+  size_t peak_bytes_ = 0;
   std::vector<int32_t> slot_;  // per model, this frame: its sample count, then its fill position
   // LearnFrame's other buffers, kept between frames: memory fresh from the OS every frame costs
   // more than the work done in it.

@@ -221,7 +221,8 @@ void IlluminationLearnerNode::OnEndOfStream() {
             << " skipped), " << learner_->models() << " models, " << learner_->MemoryBytes() / 1e6
             << " MB (records " << learner_->MemoryUse().records / 1e6 << ", index "
             << learner_->MemoryUse().index / 1e6 << ", keys " << learner_->MemoryUse().keys / 1e6
-            << ", scratch " << learner_->MemoryUse().scratch / 1e6 << "), "
+            << ", scratch " << learner_->MemoryUse().scratch / 1e6 << "; peak "
+            << learner_->PeakMemoryBytes() / 1e6 << " MB), "
             << (frames_ ? total_ms_ / frames_ : 0.0) << " ms/frame mean, feedback "
             << (feedbacks_ ? feedback_ms_ / feedbacks_ : 0.0) << " ms mean"
             << (params_.memory_budget_mb > 0

@@ -162,7 +162,8 @@ TEST(Pruning, AbsorbingNeighboursGrowSoThatRemovalsLeaveNoHole) {
 
 TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
   LearnerParams p;
-  p.memory_budget_mb = 1.5;
+  p.memory_budget_mb = 0.8;
+  p.budget_slice_samples = 1000;  // each frame in five slices
   IlluminationLearner l(p);
   std::mt19937 rng(9);
   size_t pruned = 0, waited = 0;
@@ -174,7 +175,8 @@ TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
             origin, kX, kY, 0.1, 0.003,
             [](double u, double) { return Eigen::Vector3f::Constant(0.3f + float(u)); }, 0.005, rng)
             .Batch());
-    ASSERT_LE(l.MemoryBytes(), 1.5e6) << "frame " << frame;
+    ASSERT_LE(l.MemoryBytes(), 0.8e6) << "frame " << frame;
+    ASSERT_LE(l.PeakMemoryBytes(), 0.8e6) << "frame " << frame;
     pruned += st.pruned_redundant + st.pruned_for_budget;
     waited += st.orphans_over_budget;
   }
