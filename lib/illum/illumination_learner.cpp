@@ -183,7 +183,9 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     throw std::invalid_argument("LearnFrame: missing sample arrays");
   }
   if (batch.count > UINT32_MAX) throw std::invalid_argument("LearnFrame: too many samples");
-  const size_t slice = params_.memory_budget_mb > 0 ? params_.budget_slice_samples : 0;
+  const size_t slice = params_.slice_samples > 0      ? params_.slice_samples
+                       : params_.memory_budget_mb > 0 ? LearnerParams::kBudgetSliceSamples
+                                                      : 0;
   if (slice == 0 || batch.count <= slice) return LearnSlice(batch);
   LearnStats total;
   total.samples = batch.count;

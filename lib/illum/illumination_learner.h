@@ -2,7 +2,7 @@
 // IlluminationLearner: online learning of the room's Lambertian outgoing radiance with many local
 // linear models (paper Sec. IV; method.md sections 2 and 3).
 //
-// Per frame (LearnFrame):
+// Per frame (LearnFrame), or per slice of it (LearnerParams::slice_samples):
 //   1. each valid sample finds its neighbours: models whose gated weight exceeds eps (0.1), among
 //      those the grid lists for its cell (parallel, read-only);
 //   2. samples with none, in pixel order, create a model at themselves (beta = 0, P = 1e5 I,
@@ -81,11 +81,14 @@ struct LearnerParams {
   double memory_budget_mb = 0;
   double budget_prune_at = 0.9;
   double budget_prune_to = 0.8;
-  // Under a budget, a frame is learned in slices of this many samples (pixel order), one after
-  // the other, so that the per-frame buffers (about 60 bytes a sample: the (model, sample)
-  // pairs above all) hold a slice, not the frame: 18 MB at 640x480 would otherwise take all of
-  // a 16 MB budget before the first model.
-  size_t budget_slice_samples = size_t{1} << 15;
+  // A frame may be learned in slices of this many samples (pixel order), one after the other,
+  // so that the per-frame buffers (about 60 bytes a sample: the (model, sample) pairs above
+  // all) hold a slice, not the frame. room_a (640x480): 30 MB of buffers for whole frames, 4 MB
+  // in slices of 32768, at the same PSNR (35.07 dB) and learning time; but the sim scenes'
+  // emitter fits moved by up to 20 % (tests/render/sim_emitters_test.cpp), so whole frames stay
+  // the default. 0: whole frames, or kBudgetSliceSamples under a memory budget.
+  size_t slice_samples = 0;
+  static constexpr size_t kBudgetSliceSamples = size_t{1} << 15;
 };
 
 // Throws core::ParamError naming the first parameter (by its own name, e.g. "b_max") that the
@@ -110,7 +113,7 @@ struct LearnStats {
   size_t rejected_nonfinite = 0;
   size_t created = 0;
   size_t updated_models = 0;  // summed over a frame's slices (a model may count in several)
-  size_t pairs = 0;  // (model, sample) updates
+  size_t pairs = 0;           // (model, sample) updates
   // The memory budget's work: models removed, as redundant (their neighbours predict them as
   // well) or for room only, and orphan samples given no model because the budget was reached.
   size_t pruned_redundant = 0, pruned_for_budget = 0, orphans_over_budget = 0;

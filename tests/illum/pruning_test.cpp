@@ -163,7 +163,7 @@ TEST(Pruning, AbsorbingNeighboursGrowSoThatRemovalsLeaveNoHole) {
 TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
   LearnerParams p;
   p.memory_budget_mb = 0.8;
-  p.budget_slice_samples = 1000;  // each frame in five slices
+  p.slice_samples = 1000;  // each frame in five slices
   IlluminationLearner l(p);
   std::mt19937 rng(9);
   size_t pruned = 0, waited = 0;
