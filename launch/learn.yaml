@@ -10,6 +10,7 @@ args:
   pixel_stride: {default: 1}
   adaptive_bandwidth: {default: true}
   feedback_every: {default: 10, doc: "write every n-th feedback image; 0 = none"}
+  feedback_stride: {default: 1, doc: "feedback and confidence queried every n-th pixel"}
 nodes:
   - type: dataset_replay
     name: replay
@@ -19,7 +20,7 @@ nodes:
     params: {mesh: $(arg mesh), pixel_stride: $(arg pixel_stride)}
   - type: illumination_learner
     name: learner
-    params: {adaptive_bandwidth: $(arg adaptive_bandwidth), feedback_every: $(arg feedback_every), save: $(arg out)/models.bin}
+    params: {adaptive_bandwidth: $(arg adaptive_bandwidth), feedback_every: $(arg feedback_every), feedback_stride: $(arg feedback_stride), save: $(arg out)/models.bin}
   - type: image_writer
     name: feedback_writer
     params: {pattern: "$(arg out)/feedback_{seq:04}.png"}

@@ -39,4 +39,28 @@ void ConfidenceBatch(const IlluminationField& field, const Eigen::Vector3f* x,
   });
 }
 
+void EstimateAndConfidenceBatch(const IlluminationField& field, const Eigen::Vector3f* x,
+                                const Eigen::Vector3f* n, size_t count, Eigen::Vector3f* L,
+                                float* conf, const ConfidenceParams& p) {
+  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 1024), [&](const auto& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      L[i].setConstant(kNan);
+      if (!x[i].allFinite() || !n[i].allFinite()) {
+        conf[i] = kNan;
+        continue;
+      }
+      const Eigen::Vector3d xd = x[i].cast<double>();
+      double c = 0;
+      Eigen::Vector3d y = Eigen::Vector3d::Zero();
+      const double W = field.ForEachModelAt(xd, n[i], [&](const LocalModel& m, double w) {
+        c += w * ModelConfidence(m, p);
+        y += w * m.Predict(m.Tangent(xd));
+      });
+      conf[i] = W > 0 ? static_cast<float>(c / W * std::min(1.0, W)) : 0.0f;
+      if (W > 0 && (y / W).allFinite()) L[i] = (y / W).cast<float>();
+    }
+  });
+}
+
 }  // namespace relume::illum

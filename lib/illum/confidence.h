@@ -35,4 +35,11 @@ void ConfidenceBatch(const IlluminationField& field, const Eigen::Vector3f* x,
                      const Eigen::Vector3f* n, size_t count, float* out,
                      const ConfidenceParams& params = {});
 
+// Eq. 4's estimate and the confidence together, in one pass over each point's models (what the
+// live feedback needs): L[i] NaN and conf[i] 0 where no model answers; both NaN where x[i] or
+// n[i] is not finite.
+void EstimateAndConfidenceBatch(const IlluminationField& field, const Eigen::Vector3f* x,
+                                const Eigen::Vector3f* n, size_t count, Eigen::Vector3f* L,
+                                float* conf, const ConfidenceParams& params = {});
+
 }  // namespace relume::illum

@@ -59,6 +59,10 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
   auto& n = node_;
   n.feedback_every =
       DeclareParam("feedback_every", n.feedback_every, "frames", "feedback image rate; 0 = never");
+  n.feedback_stride =
+      DeclareParam("feedback_stride", n.feedback_stride, "px",
+                   "feedback queried every n-th pixel, each answer for its block (a "
+                   "multiple of the ray-caster's pixel_stride)");
   n.snapshot_every = DeclareParam("snapshot_every", n.snapshot_every, "frames",
                                   "a field every n learned frames; 0 = only after the last");
   n.photometric_gain = DeclareParam("photometric_gain", n.photometric_gain, "",
@@ -67,6 +71,8 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
   n.save = DeclareParam("save", n.save, "", "model file to write at the end");
   if (n.feedback_every < 0) ThrowParamError("feedback_every", "must be >= 0");
   if (n.snapshot_every < 0) ThrowParamError("snapshot_every", "must be >= 0");
+  if (n.feedback_stride < 1 || n.feedback_stride > 64)
+    ThrowParamError("feedback_stride", "must be in [1, 64]");
   DeclareInput<msgs::SurfaceSamples>(
       "samples", [this](const auto& s) { OnSamples(s); }, "surface samples",
       graph::QueuePolicy::Blocking(4));
@@ -173,32 +179,47 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
                                                 const illum::IlluminationField& field) {
   const auto t0 = std::chrono::steady_clock::now();
   const core::SurfaceSampleSet& set = s.samples;
-  msgs::ImageMsg img;
-  img.header = s.header;
-  img.name = "feedback";
-  img.encoding = msgs::ImageEncoding::kBgrLinear32F;
-  img.image = cv::Mat(set.image_height, set.image_width, CV_32FC3,
-                      cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
-  std::vector<Eigen::Vector3f> L(set.size());
-  field.QueryBatch(set.position_world.data(), set.normal_world.data(), set.size(), L.data());
-  auto* px = img.image.ptr<cv::Vec3f>(0);
+  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+  const int w = set.image_width, h = set.image_height, k = node_.feedback_stride;
+  // The field is queried at the pixels on a grid of feedback_stride, and each answer stands for
+  // its block's samples.
+  const int ws = (w + k - 1) / k, hs = (h + k - 1) / k;
+  std::vector<uint32_t> anchors;
+  std::vector<int32_t> anchor_of(static_cast<size_t>(ws) * hs, -1);
   for (size_t i = 0; i < set.size(); ++i) {
     if (set.flags[i] & core::kSampleRejectMask) continue;
-    px[set.pixel_index[i]] = cv::Vec3f(L[i].z(), L[i].y(), L[i].x());
+    const int x = static_cast<int>(set.pixel_index[i] % w),
+              y = static_cast<int>(set.pixel_index[i] / w);
+    if (x % k != 0 || y % k != 0) continue;
+    anchor_of[static_cast<size_t>(y / k) * ws + x / k] = static_cast<int32_t>(anchors.size());
+    anchors.push_back(static_cast<uint32_t>(i));
   }
-  msgs::ImageMsg conf;
-  conf.header = s.header;
+  std::vector<Eigen::Vector3f> ax(anchors.size()), an(anchors.size()), L(anchors.size());
+  for (size_t a = 0; a < anchors.size(); ++a) {
+    ax[a] = set.position_world[anchors[a]];
+    an[a] = set.normal_world[anchors[a]];
+  }
+  std::vector<float> c(anchors.size());
+  illum::EstimateAndConfidenceBatch(field, ax.data(), an.data(), anchors.size(), L.data(),
+                                    c.data());
+  msgs::ImageMsg img, conf;
+  img.header = conf.header = s.header;
+  img.name = "feedback";
+  img.encoding = msgs::ImageEncoding::kBgrLinear32F;
+  img.image = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(kNan));
   conf.name = "confidence";
   conf.encoding = msgs::ImageEncoding::kMono32F;
-  conf.image = cv::Mat(set.image_height, set.image_width, CV_32FC1,
-                       cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
-  std::vector<float> c(set.size());
-  illum::ConfidenceBatch(field, set.position_world.data(), set.normal_world.data(), set.size(),
-                         c.data());
+  conf.image = cv::Mat(h, w, CV_32FC1, cv::Scalar::all(kNan));
+  auto* px = img.image.ptr<cv::Vec3f>(0);
   auto* cp = conf.image.ptr<float>(0);
   for (size_t i = 0; i < set.size(); ++i) {
     if (set.flags[i] & core::kSampleRejectMask) continue;
-    cp[set.pixel_index[i]] = c[i];
+    const uint32_t p = set.pixel_index[i];
+    const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
+    const int32_t a = anchor_of[static_cast<size_t>(y / k) * ws + x / k];
+    if (a < 0) continue;
+    px[p] = cv::Vec3f(L[a].z(), L[a].y(), L[a].x());
+    cp[p] = c[a];
   }
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -38,6 +38,8 @@
 //     robust_k : double = 10  Huber weight beyond this many RMS errors; 0 = off
 //     memory_budget_mb : double = 0 [MB]  most memory the models may take; 0 = no limit
 //     feedback_every : int = 1 [frames]  feedback image rate; 0 = never
+//     feedback_stride : int = 1 [px]  feedback queried every n-th pixel, each answer for its
+//                                     block (a multiple of the ray-caster's pixel_stride)
 //     snapshot_every : int = 1 [frames]  a field every n learned frames; 0 = only after the last
 //     photometric_gain : bool = false  fit a per-frame RGB gain to the field
 //     load : string = ""  model file to start from
@@ -60,6 +62,9 @@ namespace relume::nodes {
 // What the node adds to the learner.
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
+  // 1: every pixel. room_a at 640x480, feedback and confidence together: 89 ms at 1, 13.7 ms
+  // at 4, 8.5 ms at 8 (learn.yaml feedback_stride=N). The full image stays the default.
+  int feedback_stride = 1;
   int snapshot_every = 1;
   // Off by default: on room_c's fixed exposure the fits read 11 % low by the second frame, and
   // dividing by them cost 9 dB (the three emitters' halos bias the ratio). On for cameras with

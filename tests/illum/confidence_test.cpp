@@ -74,6 +74,49 @@ TEST(Confidence, NoisyLightReadsLowerThanCleanLight) {
   EXPECT_LT(confidence_with_noise(0.3), 0.8 * confidence_with_noise(0.01));
 }
 
+TEST(Confidence, TheOnePassFeedbackMatchesEq4AndTheConfidenceExactly) {
+  IlluminationLearner l;
+  std::mt19937 rng(11);
+  for (int frame = 0; frame < 3; ++frame) {
+    l.LearnFrame(test::PlaneSamples(
+                     Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004,
+                     [](double u, double v) { return Eigen::Vector3f(0.2f + u, 0.3f, 0.4f - v); },
+                     0.01, rng)
+                     .Batch());
+  }
+  std::vector<Eigen::Vector3f> x, n;
+  for (double u = -0.2; u <= 0.2; u += 0.01) {
+    x.push_back(Eigen::Vector3f(u, 0.03f, 0));
+    n.push_back(Eigen::Vector3f::UnitZ());
+  }
+  x.push_back(Eigen::Vector3f(NAN, 0, 0));
+  n.push_back(Eigen::Vector3f::UnitZ());
+  const auto field = l.Snapshot();
+  std::vector<Eigen::Vector3f> L1(x.size()), L2(x.size());
+  std::vector<float> c1(x.size()), c2(x.size());
+  field->QueryBatch(x.data(), n.data(), x.size(), L1.data());
+  ConfidenceBatch(*field, x.data(), n.data(), x.size(), c1.data());
+  EstimateAndConfidenceBatch(*field, x.data(), n.data(), x.size(), L2.data(), c2.data());
+  int answered = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    for (int ch = 0; ch < 3; ++ch) {
+      if (std::isnan(L1[i][ch])) {
+        EXPECT_TRUE(std::isnan(L2[i][ch])) << i;
+      } else {
+        EXPECT_EQ(L1[i][ch], L2[i][ch]) << i;
+      }
+    }
+    answered += !std::isnan(L1[i][0]);
+    if (std::isnan(c1[i])) {
+      EXPECT_TRUE(std::isnan(c2[i])) << i;
+    } else {
+      EXPECT_EQ(c1[i], c2[i]) << i;
+    }
+  }
+  EXPECT_GT(answered, 10);
+  EXPECT_LT(answered, static_cast<int>(x.size()) - 10) << "points off the patch too";
+}
+
 TEST(Confidence, ModelTermsFollowTheirClosedForm) {
   LocalModel m;
   m.traces.n = 16;  // the count term is 1/2
