@@ -34,7 +34,7 @@ void ConfidenceBatch(const IlluminationField& field, const Eigen::Vector3f* x,
       const double W = field.ForEachModelAt(
           x[i].cast<double>(), n[i],
           [&](const LocalModel& m, double w) { acc += w * ModelConfidence(m, p); });
-      out[i] = W > 0 ? static_cast<float>(acc / W * std::min(1.0, W)) : 0.0f;
+      out[i] = W > 0 ? static_cast<float>(acc / W * std::min(1.0, W / p.full_weight)) : 0.0f;
     }
   });
 }
@@ -57,7 +57,7 @@ void EstimateAndConfidenceBatch(const IlluminationField& field, const Eigen::Vec
         c += w * ModelConfidence(m, p);
         y += w * m.Predict(m.Tangent(xd));
       });
-      conf[i] = W > 0 ? static_cast<float>(c / W * std::min(1.0, W)) : 0.0f;
+      conf[i] = W > 0 ? static_cast<float>(c / W * std::min(1.0, W / p.full_weight)) : 0.0f;
       if (W > 0 && (y / W).allFinite()) L[i] = (y / W).cast<float>();
     }
   });

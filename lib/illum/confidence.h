@@ -10,7 +10,8 @@
 // once it has learned). It is what more scanning reduces: a noisy camera's residual stays, its
 // standard error falls, so a region scanned enough stops asking for more.
 // At a point, the models' terms are blended as Eq. 4 blends their predictions, and scaled by
-// min(1, sum of weights): 0 where no model answers (unseen), low at the fringe of what was seen.
+// min(1, sum of weights / full_weight): 0 where no model answers (unseen), low at the fringe of
+// what was seen.
 
 #include <cstddef>
 
@@ -25,6 +26,10 @@ struct ConfidenceParams {
   double samples_half = 16;
   double relative_error_half = 0.1;
   double radiance_floor = 0.01;  // linear radiance: keeps the ratio finite on black surfaces
+  // The sum of weights at which a point counts as fully covered. Models are created where no
+  // other weighs eps (0.1), so inside a scanned surface the sum dips to a few eps between their
+  // centres: at 1, those gaps drew the model lattice into the image (room_a).
+  double full_weight = 0.3;
 };
 
 // In [0, 1]; 0 for a model whose state is not finite.
