@@ -19,19 +19,10 @@ IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChun
 
 double IlluminationField::QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n,
                                  Eigen::Vector3d* L) const {
-  if (!grid_ || !x.allFinite() || !n.allFinite()) return 0.0;
-  const std::vector<uint32_t>* cand = grid_->Candidates(x);
-  if (!cand) return 0.0;
-  double W = 0;
+  if (!x.allFinite() || !n.allFinite()) return 0.0;
   Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-  for (uint32_t id : *cand) {
-    if (id >= models_) continue;  // created after this snapshot
-    const LocalModel& m = model(id);
-    const double w = m.Weight(x, n, params_.gate, cos_gate_);
-    if (w <= params_.query_eps) continue;
-    W += w;
-    acc += w * m.Predict(m.Tangent(x));
-  }
+  const double W = ForEachModelAt(
+      x, n, [&](const LocalModel& m, double w) { acc += w * m.Predict(m.Tangent(x)); });
   if (W <= 0) return 0.0;
   *L = acc / W;
   return W;

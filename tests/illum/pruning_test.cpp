@@ -42,6 +42,12 @@ std::vector<LocalModel> All(const IlluminationLearner& l) {
   return out;
 }
 
+ModelStore StoreOf(const IlluminationLearner& l) {
+  ModelStore store;
+  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  return store;
+}
+
 // Squared error of the field against Truth over a fine grid round x (a hole counts the truth).
 double LocalError(const IlluminationLearner& l, const Eigen::Vector3d& x, double half) {
   double sq = 0;
@@ -58,8 +64,7 @@ double LocalError(const IlluminationLearner& l, const Eigen::Vector3d& x, double
 
 TEST(Pruning, CheapestRemovalsRaiseTheMeasuredErrorLeast) {
   IlluminationLearner l = Learned();
-  ModelStore store;
-  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  const ModelStore store = StoreOf(l);
   const std::vector<RemovalCost> costs =
       RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps);
   ASSERT_EQ(costs.size(), l.models());
@@ -89,8 +94,7 @@ TEST(Pruning, CheapestRemovalsRaiseTheMeasuredErrorLeast) {
 
 TEST(Pruning, RedundantModelsAreWhereTheLightIsFlat) {
   IlluminationLearner l = Learned();
-  ModelStore store;
-  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  const ModelStore store = StoreOf(l);
   const auto costs = RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps);
   size_t flat = 0, flat_redundant = 0, stripes = 0, stripes_redundant = 0;
   for (size_t i = 0; i < l.models(); ++i) {
@@ -108,8 +112,7 @@ TEST(Pruning, RedundantModelsAreWhereTheLightIsFlat) {
 
 TEST(Pruning, PickedModelsDoNotCoverEachOther) {
   IlluminationLearner l = Learned();
-  ModelStore store;
-  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  const ModelStore store = StoreOf(l);
   const auto& p = l.params();
   const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps);
   const auto picked = PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, l.models());
@@ -142,8 +145,7 @@ double FlatCoverage(const LearnerParams& p, std::vector<LocalModel> models, doub
 
 TEST(Pruning, AbsorbingNeighboursGrowSoThatRemovalsLeaveNoHole) {
   IlluminationLearner l = Learned();
-  ModelStore store;
-  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  const ModelStore store = StoreOf(l);
   const auto& p = l.params();
   const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps);
   const auto picked = PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, l.models() / 4);
