@@ -58,8 +58,38 @@ option(RELUME_WITH_LIBCAMERA "Build the libcamera capture node" ${LIBCAMERA_FOUN
 # one); a headless rig builds without it.
 find_package(X11)
 option(RELUME_WITH_VIEWER "Build the viewer node (needs X11)" ${X11_FOUND})
+# ROS 1 bags: Debian's rosbag_storage, tf2 and message headers, found directly (their CMake
+# configs need catkin). Debian installs pluginlib and its dependencies (ROS 2 packages, which
+# rosbag's header includes) one folder deeper than the others.
+set(RELUME_ROSBAG_FOUND ON)
+set(RELUME_ROSBAG_INCLUDE_DIRS "")
+foreach(header rosbag/bag.h sensor_msgs/Image.h geometry_msgs/PoseStamped.h
+        tf2_msgs/TFMessage.h tf2/buffer_core.h pluginlib/class_loader.hpp
+        class_loader/multi_library_class_loader.hpp rcpputils/shared_library.hpp
+        rcutils/shared_library.h ament_index_cpp/get_package_prefix.hpp)
+  string(MAKE_C_IDENTIFIER "RELUME_ROS_INC_${header}" var)
+  string(REGEX REPLACE "/.*" "" package "${header}")
+  find_path(${var} ${header} PATH_SUFFIXES ${package})
+  if(${var})
+    list(APPEND RELUME_ROSBAG_INCLUDE_DIRS ${${var}})
+  else()
+    set(RELUME_ROSBAG_FOUND OFF)
+  endif()
+endforeach()
+set(RELUME_ROSBAG_LIBRARIES "")
+foreach(lib rosbag_storage roslz4 roscpp_serialization rostime cpp_common console_bridge tf2
+        boost_filesystem)
+  find_library(RELUME_ROS_LIB_${lib} ${lib})
+  if(RELUME_ROS_LIB_${lib})
+    list(APPEND RELUME_ROSBAG_LIBRARIES ${RELUME_ROS_LIB_${lib}})
+  else()
+    set(RELUME_ROSBAG_FOUND OFF)
+  endif()
+endforeach()
+list(REMOVE_DUPLICATES RELUME_ROSBAG_INCLUDE_DIRS)
+option(RELUME_WITH_ROSBAG "Build the ROS 1 bag nodes" ${RELUME_ROSBAG_FOUND})
 message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_WITH_LIBCAMERA}, "
-               "viewer node ${RELUME_WITH_VIEWER}")
+               "viewer node ${RELUME_WITH_VIEWER}, ROS bag nodes ${RELUME_WITH_ROSBAG}")
 
 # ---- The layers: one library each, lowest first. Each links only the layers below it that
 # cmake/check_layers.cmake allows, and its third-party libraries PRIVATE wherever its headers do
@@ -114,6 +144,7 @@ relume_layer(relume_io
   lib/io/image_file.cpp
   lib/io/pixel_formats.cpp
   lib/io/rgbd_dataset.cpp
+  lib/io/ros_image.cpp
   lib/io/test_pattern.cpp
   lib/io/tum_writer.cpp)
 target_link_libraries(relume_io PUBLIC relume_core opencv_core opencv_imgproc opencv_imgcodecs
@@ -191,6 +222,18 @@ if(RELUME_WITH_LIBCAMERA)
   target_sources(relume_io PRIVATE lib/io/libcamera_capture.cpp)
   target_link_libraries(relume_io PRIVATE PkgConfig::LIBCAMERA)
 endif()
+if(RELUME_WITH_ROSBAG)
+  # ROS 1's generated messages use std::allocator<void>::rebind, which C++20 removed: the one
+  # file that includes them is C++17. lib/io/rosbag_log.h exposes no ROS type.
+  add_library(relume_io_rosbag OBJECT lib/io/rosbag_log.cpp)
+  set_target_properties(relume_io_rosbag PROPERTIES CXX_STANDARD 17)
+  target_include_directories(relume_io_rosbag PRIVATE ${CMAKE_SOURCE_DIR})
+  target_include_directories(relume_io_rosbag SYSTEM PRIVATE ${RELUME_ROSBAG_INCLUDE_DIRS})
+  target_link_libraries(relume_io_rosbag PRIVATE relume_core opencv_core)
+  add_dependencies(relume_io_rosbag relume_layer_check)
+  target_sources(relume_io PRIVATE $<TARGET_OBJECTS:relume_io_rosbag>)
+  target_link_libraries(relume_io PRIVATE ${RELUME_ROSBAG_LIBRARIES})
+endif()
 if(RELUME_WITH_VIEWER)
   target_sources(relume_io PRIVATE lib/io/display.cpp)
   target_link_libraries(relume_io PRIVATE X11::X11)
@@ -227,6 +270,10 @@ if(RELUME_WITH_V4L2)
 endif()
 if(RELUME_WITH_LIBCAMERA)
   list(APPEND RELUME_NODE_SOURCES nodes/libcamera_camera/libcamera_camera.cpp)
+endif()
+if(RELUME_WITH_ROSBAG)
+  list(APPEND RELUME_NODE_SOURCES nodes/rosbag_replay/rosbag_replay.cpp
+       nodes/rosbag_recorder/rosbag_recorder.cpp)
 endif()
 if(RELUME_WITH_VIEWER)
   list(APPEND RELUME_NODE_SOURCES nodes/viewer/viewer.cpp)

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <vector>
 
@@ -147,6 +148,11 @@ void SaveModels(const IlluminationLearner& learner, double grid_cell_m, const st
   w.Put(grid_cell_m);
   for (size_t i = 0; i < learner.models(); ++i) PutModel(w, learner.model(i));
   w.Put(Fnv1a(w.bytes.data(), w.bytes.size()));
+  // A run's out folder may have no other file in it (launch/learn.yaml with feedback_every=0).
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  if (ec) throw ModelFileError(path + ": cannot create its folder: " + ec.message());
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw ModelFileError(path + ": cannot write model file");
   out.write(reinterpret_cast<const char*>(w.bytes.data()),

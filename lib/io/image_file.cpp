@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -77,14 +78,10 @@ void WriteImage(const std::string& path, const cv::Mat& image) {
   }
 }
 
-cv::Mat DecodeImageFile(const std::string& path, int imread_flags) {
-  if (!fs::exists(path)) throw std::runtime_error(path + ": file not found");
-  const std::string ext = Extension(path);
-  std::ifstream in(path, std::ios::binary);
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                             std::istreambuf_iterator<char>());
+cv::Mat DecodeImageBuffer(const uint8_t* data, size_t size, const std::string& ext,
+                          int imread_flags, const std::string& what) {
   auto starts = [&](std::initializer_list<uint8_t> magic) {
-    return bytes.size() >= magic.size() && std::equal(magic.begin(), magic.end(), bytes.begin());
+    return size >= magic.size() && std::equal(magic.begin(), magic.end(), data);
   };
   auto too_large = [&](int64_t w, int64_t h) {
     return w < 1 || h < 1 || w > kMaxImagePixels || h > kMaxImagePixels || w * h > kMaxImagePixels;
@@ -94,34 +91,57 @@ cv::Mat DecodeImageFile(const std::string& path, int imread_flags) {
   static const bool pixel_limit_set =
       setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(kMaxImagePixels).c_str(), 0) == 0;
   (void)pixel_limit_set;
+  // imdecode reads a Mat header over the bytes; it copies nothing.
+  const cv::Mat bytes(1, static_cast<int>(std::min<size_t>(size, INT32_MAX)), CV_8UC1,
+                      const_cast<uint8_t*>(data));
   try {
     if (ext == ".png") {
-      if (!starts({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'}) || bytes.size() < 24)
-        throw std::runtime_error(path + ": not a PNG file");
+      if (!starts({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'}) || size < 24)
+        throw std::runtime_error(what + ": not a PNG file");
       auto be32 = [&](size_t at) {
-        return (int64_t{bytes[at]} << 24) | (int64_t{bytes[at + 1]} << 16) |
-               (int64_t{bytes[at + 2]} << 8) | int64_t{bytes[at + 3]};
+        return (int64_t{data[at]} << 24) | (int64_t{data[at + 1]} << 16) |
+               (int64_t{data[at + 2]} << 8) | int64_t{data[at + 3]};
       };
       if (too_large(be32(16), be32(20))) {
-        throw std::runtime_error(path + ": PNG declares " + std::to_string(be32(16)) + "x" +
+        throw std::runtime_error(what + ": PNG declares " + std::to_string(be32(16)) + "x" +
                                  std::to_string(be32(20)) + " pixels");
       }
       return cv::imdecode(bytes, imread_flags);
     }
     if (ext == ".jpg" || ext == ".jpeg") {
-      if (!starts({0xff, 0xd8, 0xff})) throw std::runtime_error(path + ": not a JPEG file");
+      if (!starts({0xff, 0xd8, 0xff})) throw std::runtime_error(what + ": not a JPEG file");
       return cv::imdecode(bytes, imread_flags);
     }
-    if (ext == ".exr") {
-      if (!starts({0x76, 0x2f, 0x31, 0x01})) throw std::runtime_error(path + ": not an EXR file");
-      EnableOpenExr();
-      return cv::imread(path, imread_flags);
-    }
   } catch (const cv::Exception& e) {
-    throw std::runtime_error(path + ": cannot read image: " + e.err);
+    throw std::runtime_error(what + ": cannot read image: " + e.err);
   }
-  throw std::runtime_error(path + ": unsupported image extension '" + ext +
-                           "' (use .png, .jpg or .exr)");
+  throw std::runtime_error(what + ": unsupported image format '" + ext + "' (use .png or .jpg)");
+}
+
+cv::Mat DecodeImageFile(const std::string& path, int imread_flags) {
+  if (!fs::exists(path)) throw std::runtime_error(path + ": file not found");
+  const std::string ext = Extension(path);
+  if (ext == ".exr") {
+    std::ifstream in(path, std::ios::binary);
+    char magic[4] = {};
+    in.read(magic, 4);
+    if (in.gcount() != 4 || std::memcmp(magic, "\x76\x2f\x31\x01", 4) != 0)
+      throw std::runtime_error(path + ": not an EXR file");
+    EnableOpenExr();
+    try {
+      return cv::imread(path, imread_flags);
+    } catch (const cv::Exception& e) {
+      throw std::runtime_error(path + ": cannot read image: " + e.err);
+    }
+  }
+  if (ext != ".png" && ext != ".jpg" && ext != ".jpeg") {
+    throw std::runtime_error(path + ": unsupported image extension '" + ext +
+                             "' (use .png, .jpg or .exr)");
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+  return DecodeImageBuffer(bytes.data(), bytes.size(), ext, imread_flags, path);
 }
 
 cv::Mat ReadImage(const std::string& path) {

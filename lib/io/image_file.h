@@ -25,6 +25,10 @@ cv::Mat ReadImage(const std::string& path);
 // is a std::runtime_error naming the path; a file that then fails to decode gives an empty Mat.
 inline constexpr int64_t kMaxImagePixels = int64_t{1} << 27;  // 134 Mpx
 cv::Mat DecodeImageFile(const std::string& path, int imread_flags);
+// The same checks and decoder choice for bytes in memory: ext is ".png" or ".jpg"; `what`
+// names the source in errors.
+cv::Mat DecodeImageBuffer(const uint8_t* data, size_t size, const std::string& ext,
+                          int imread_flags, const std::string& what);
 
 // Expands {name}, {seq}, {seq:0N}, {stamp} (seconds, TUM style) and {stamp_ns} in a pattern.
 std::string ExpandPattern(const std::string& pattern, const std::string& name, uint64_t seq,

@@ -107,28 +107,13 @@ std::string Resolve(const std::string& root, const std::string& rel) {
   return (p.is_absolute() ? p : fs::path(root) / p).lexically_normal().string();
 }
 
-// Greedy nearest-stamp association, smallest differences first, each stamp used at most once.
 std::vector<std::pair<size_t, size_t>> Associate(const std::vector<StampedPath>& a,
                                                  const std::vector<StampedPath>& b,
                                                  int64_t max_diff_ns) {
-  std::vector<std::tuple<int64_t, size_t, size_t>> candidates;
-  size_t lo = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    while (lo < b.size() && b[lo].stamp_ns < a[i].stamp_ns - max_diff_ns) ++lo;
-    for (size_t j = lo; j < b.size() && b[j].stamp_ns <= a[i].stamp_ns + max_diff_ns; ++j) {
-      candidates.emplace_back(std::llabs(a[i].stamp_ns - b[j].stamp_ns), i, j);
-    }
-  }
-  std::sort(candidates.begin(), candidates.end());
-  std::vector<bool> used_a(a.size()), used_b(b.size());
-  std::vector<std::pair<size_t, size_t>> out;
-  for (const auto& [d, i, j] : candidates) {
-    if (used_a[i] || used_b[j]) continue;
-    used_a[i] = used_b[j] = true;
-    out.emplace_back(i, j);
-  }
-  std::sort(out.begin(), out.end());
-  return out;
+  std::vector<int64_t> sa(a.size()), sb(b.size());
+  for (size_t i = 0; i < a.size(); ++i) sa[i] = a[i].stamp_ns;
+  for (size_t j = 0; j < b.size(); ++j) sb[j] = b[j].stamp_ns;
+  return AssociateStamps(sa, sb, max_diff_ns);
 }
 
 }  // namespace
@@ -264,6 +249,29 @@ std::optional<Eigen::Isometry3d> PoseAt(const std::vector<StampedPose>& traj, in
     best = &*(it - 1);
   if (best && std::llabs(best->stamp_ns - t) <= max_diff) return best->world_from_camera;
   return std::nullopt;
+}
+
+std::vector<std::pair<size_t, size_t>> AssociateStamps(const std::vector<int64_t>& a,
+                                                       const std::vector<int64_t>& b,
+                                                       int64_t max_diff_ns) {
+  std::vector<std::tuple<int64_t, size_t, size_t>> candidates;
+  size_t lo = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    while (lo < b.size() && b[lo] < a[i] - max_diff_ns) ++lo;
+    for (size_t j = lo; j < b.size() && b[j] <= a[i] + max_diff_ns; ++j) {
+      candidates.emplace_back(std::llabs(a[i] - b[j]), i, j);
+    }
+  }
+  std::sort(candidates.begin(), candidates.end());
+  std::vector<bool> used_a(a.size()), used_b(b.size());
+  std::vector<std::pair<size_t, size_t>> out;
+  for (const auto& [d, i, j] : candidates) {
+    if (used_a[i] || used_b[j]) continue;
+    used_a[i] = used_b[j] = true;
+    out.emplace_back(i, j);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 RgbdDataset OpenRgbdDataset(const std::string& root, double max_difference_s) {

@@ -17,6 +17,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -60,6 +61,13 @@ struct StampedPose {
   int64_t stamp_ns;
   Eigen::Isometry3d world_from_camera;
 };
+
+// Greedy nearest-stamp association of two stamp lists, each sorted: pairs (i, j) with
+// |a[i] - b[j]| <= max_diff_ns, smallest differences first, each stamp used at most once, as the
+// TUM associate.py tool does; returned by i.
+std::vector<std::pair<size_t, size_t>> AssociateStamps(const std::vector<int64_t>& a,
+                                                       const std::vector<int64_t>& b,
+                                                       int64_t max_diff_ns);
 
 // "1305031102.175304" -> 1305031102175304000. Throws on anything but a plain decimal number.
 int64_t ParseStampNs(const std::string& text);

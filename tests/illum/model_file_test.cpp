@@ -212,3 +212,31 @@ TEST_F(CraftedModelFile, AFailedLoadLeavesTheLearnerAsItWas) {
 
 }  // namespace
 }  // namespace relume::illum
+
+namespace relume::illum {
+namespace {
+
+// A run whose out folder holds nothing else (launch/learn.yaml with feedback_every=0) still
+// saves its models: the folder is made, and the file reads back byte for byte.
+TEST(ModelFile, SaveMakesTheFolder) {
+  const fs::path dir = fs::temp_directory_path() / "relume_models_fresh_dir";
+  fs::remove_all(dir);
+  IlluminationLearner l;
+  std::mt19937 rng(5);
+  auto s = test::PlaneSamples(
+      Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), 0.05, 0.004,
+      [](double, double) { return Eigen::Vector3f::Constant(0.4f); }, 0.01, rng);
+  l.LearnFrame(s.Batch());
+  const fs::path path = dir / "a" / "models.bin";
+  SaveModels(l, l.grid_cell_m(), path.string());
+  ASSERT_TRUE(fs::exists(path));
+  const fs::path again = fs::temp_directory_path() / "relume_models_fresh_again.bin";
+  SaveModels(l, l.grid_cell_m(), again.string());
+  std::ifstream a(path, std::ios::binary), b(again, std::ios::binary);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}),
+            std::string(std::istreambuf_iterator<char>(b), {}));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace relume::illum
