@@ -88,8 +88,19 @@ foreach(lib rosbag_storage roslz4 roscpp_serialization rostime cpp_common consol
 endforeach()
 list(REMOVE_DUPLICATES RELUME_ROSBAG_INCLUDE_DIRS)
 option(RELUME_WITH_ROSBAG "Build the ROS 1 bag nodes" ${RELUME_ROSBAG_FOUND})
+# ROS 2 topics over Fast DDS: the library, and fastddsgen to generate the types from msgs/ros2.
+find_package(fastrtps QUIET)
+find_package(fastcdr QUIET)
+find_program(RELUME_FASTDDSGEN fastddsgen)
+if(fastrtps_FOUND AND fastcdr_FOUND AND RELUME_FASTDDSGEN)
+  set(RELUME_DDS_FOUND ON)
+else()
+  set(RELUME_DDS_FOUND OFF)
+endif()
+option(RELUME_WITH_DDS "Build the Fast DDS bridge nodes" ${RELUME_DDS_FOUND})
 message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_WITH_LIBCAMERA}, "
-               "viewer node ${RELUME_WITH_VIEWER}, ROS bag nodes ${RELUME_WITH_ROSBAG}")
+               "viewer node ${RELUME_WITH_VIEWER}, ROS bag nodes ${RELUME_WITH_ROSBAG}, "
+               "DDS nodes ${RELUME_WITH_DDS}")
 
 # ---- The layers: one library each, lowest first. Each links only the layers below it that
 # cmake/check_layers.cmake allows, and its third-party libraries PRIVATE wherever its headers do
@@ -234,6 +245,37 @@ if(RELUME_WITH_ROSBAG)
   target_sources(relume_io PRIVATE $<TARGET_OBJECTS:relume_io_rosbag>)
   target_link_libraries(relume_io PRIVATE ${RELUME_ROSBAG_LIBRARIES})
 endif()
+if(RELUME_WITH_DDS)
+  # The ROS 2 types, generated from msgs/ros2/<package>/msg/<Type>.idl into the build tree with
+  # the same folders (their headers include each other as "<package>/msg/<Type>.h"). fastddsgen
+  # also writes the types an IDL includes beside it; only each IDL's own are compiled.
+  set(RELUME_ROS2_IDL builtin_interfaces/msg/Time std_msgs/msg/Header sensor_msgs/msg/Image
+      sensor_msgs/msg/RegionOfInterest sensor_msgs/msg/CameraInfo geometry_msgs/msg/Point
+      geometry_msgs/msg/Quaternion geometry_msgs/msg/Pose geometry_msgs/msg/PoseStamped)
+  set(RELUME_ROS2_GEN ${CMAKE_BINARY_DIR}/ros2_types)
+  set(RELUME_ROS2_SOURCES "")
+  foreach(idl ${RELUME_ROS2_IDL})
+    get_filename_component(dir ${idl} DIRECTORY)
+    get_filename_component(name ${idl} NAME)
+    set(out ${RELUME_ROS2_GEN}/${dir})
+    add_custom_command(
+      OUTPUT ${out}/${name}.cxx ${out}/${name}.h ${out}/${name}PubSubTypes.cxx
+             ${out}/${name}PubSubTypes.h
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${out}
+      COMMAND ${RELUME_FASTDDSGEN} -replace -I ${CMAKE_SOURCE_DIR}/msgs/ros2 -d ${out}
+              ${CMAKE_SOURCE_DIR}/msgs/ros2/${idl}.idl > ${out}/${name}.fastddsgen.log
+      DEPENDS ${CMAKE_SOURCE_DIR}/msgs/ros2/${idl}.idl
+      COMMENT "fastddsgen ${idl}.idl")
+    list(APPEND RELUME_ROS2_SOURCES ${out}/${name}.cxx ${out}/${name}PubSubTypes.cxx)
+  endforeach()
+  add_library(relume_ros2_types STATIC ${RELUME_ROS2_SOURCES})
+  target_include_directories(relume_ros2_types SYSTEM PUBLIC ${RELUME_ROS2_GEN})
+  target_link_libraries(relume_ros2_types PUBLIC fastrtps fastcdr)
+  set_target_properties(relume_ros2_types PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(relume_ros2_types PRIVATE -w)  # generated code
+  target_sources(relume_io PRIVATE lib/io/dds_bridge.cpp)
+  target_link_libraries(relume_io PRIVATE relume_ros2_types)
+endif()
 if(RELUME_WITH_VIEWER)
   target_sources(relume_io PRIVATE lib/io/display.cpp)
   target_link_libraries(relume_io PRIVATE X11::X11)
@@ -274,6 +316,10 @@ endif()
 if(RELUME_WITH_ROSBAG)
   list(APPEND RELUME_NODE_SOURCES nodes/rosbag_replay/rosbag_replay.cpp
        nodes/rosbag_recorder/rosbag_recorder.cpp)
+endif()
+if(RELUME_WITH_DDS)
+  list(APPEND RELUME_NODE_SOURCES nodes/dds_publisher/dds_publisher.cpp
+       nodes/dds_subscriber/dds_subscriber.cpp)
 endif()
 if(RELUME_WITH_VIEWER)
   list(APPEND RELUME_NODE_SOURCES nodes/viewer/viewer.cpp)

@@ -1,7 +1,8 @@
 # One harness per input format. With RELUME_FUZZ (clang), each is a libFuzzer binary
 # relume_fuzz_<name>; in every build, relume_fuzz_<name>_replay runs it over its seed corpus and
 # over every input a fuzzer once failed on (fuzz/regressions/<name>/), as an ordinary test.
-set(RELUME_FUZZ_HARNESSES calibration dataset image launch mesh models sim_scene virtual_scene)
+set(RELUME_FUZZ_HARNESSES calibration dataset image launch mesh models ros_image sim_scene
+    virtual_scene)
 if(RELUME_BUILD_TESTS)
   add_library(relume_fuzz_replay_main OBJECT replay_main.cpp)
 endif()

@@ -11,7 +11,7 @@ shift
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${RELUME_FUZZ_BUILD:-$root/build-fuzz}
 jobs=${RELUME_FUZZ_JOBS:-$(nproc)}
-all=(calibration dataset image launch mesh models sim_scene virtual_scene)
+all=(calibration dataset image launch mesh models ros_image sim_scene virtual_scene)
 harnesses=("$@")
 if [ $# -eq 0 ]; then harnesses=("${all[@]}"); fi
 command -v clang++-14 >/dev/null || { echo "fuzz/run.sh: needs clang-14 (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 2; }

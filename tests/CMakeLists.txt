@@ -31,7 +31,7 @@ target_compile_definitions(cli_tests PRIVATE RELUME_BINARY="$<TARGET_FILE:relume
 add_dependencies(cli_tests relume)
 
 relume_test(io_tests io/calibration_test.cpp io/dataset_test.cpp io/v4l2_test.cpp
-            io/ros_image_test.cpp)
+            io/ros_image_test.cpp io/stamp_pairer_test.cpp)
 if(RELUME_WITH_V4L2)
   target_compile_definitions(io_tests PRIVATE RELUME_WITH_V4L2=1)
 endif()
@@ -43,6 +43,12 @@ target_link_libraries(io_tests PRIVATE relume_nodes)
 if(RELUME_WITH_ROSBAG)
   relume_test(rosbag_tests io/rosbag_test.cpp)
   target_link_libraries(rosbag_tests PRIVATE relume_cli relume_nodes)
+endif()
+
+if(RELUME_WITH_DDS)
+  relume_test(dds_tests io/dds_test.cpp)
+  target_compile_definitions(dds_tests PRIVATE RELUME_BINARY="$<TARGET_FILE:relume>")
+  add_dependencies(dds_tests relume)
 endif()
 
 if(RELUME_WITH_VIEWER)

@@ -267,6 +267,20 @@ RosImageData RosImageFromMono32F(const cv::Mat& mono) {
   return d;
 }
 
+RosImageData RosImageFromMillimetres(const cv::Mat& depth_mm) {
+  if (depth_mm.type() != CV_16UC1) throw RosImageError("depth image is not CV_16UC1");
+  RosImageData d{static_cast<uint32_t>(depth_mm.rows),
+                 static_cast<uint32_t>(depth_mm.cols),
+                 "16UC1",
+                 static_cast<uint32_t>(depth_mm.cols * 2),
+                 {}};
+  d.data.resize(size_t{d.step} * d.height);
+  for (int r = 0; r < depth_mm.rows; ++r) {
+    std::memcpy(d.data.data() + size_t{d.step} * r, depth_mm.ptr(r), d.step);
+  }
+  return d;
+}
+
 RosImageData RosImageFromMono8(const cv::Mat& mono) {
   if (mono.type() != CV_8UC1) throw RosImageError("image is not CV_8UC1");
   RosImageData d{static_cast<uint32_t>(mono.rows),

@@ -43,6 +43,7 @@ struct RosImageData {
   std::string encoding;
   uint32_t step = 0;
   std::vector<uint8_t> data;
+  uint8_t is_bigendian = 0;  // relume writes its host's order, little-endian on every target
 };
 
 // Images larger than this in either dimension are refused before anything is allocated.
@@ -71,6 +72,8 @@ cv::Mat DepthFromCompressed(const std::string& format, const uint8_t* data, size
 RosImageData RosImageFromBgr8(const cv::Mat& color_bgr8);
 RosImageData RosImageFromDepth(const cv::Mat& depth_raw, double depth_scale);
 RosImageData RosImageFromMono32F(const cv::Mat& mono);
+// depth_raw in millimetres (depth_scale 1000) as 16UC1, REP 118's other form; bit for bit.
+RosImageData RosImageFromMillimetres(const cv::Mat& depth_mm);
 RosImageData RosImageFromMono8(const cv::Mat& mono);
 
 // sensor_msgs/CameraInfo's fields that relume uses.

@@ -282,6 +282,47 @@ TEST(Rosbag, LaunchFilesRoundTripATumSequenceBitForBit) {
   }
 }
 
+// room_a's frames written by ROS's own Python library (tests/io/tum_to_bag.py decodes the PNGs
+// itself) as rgb8, 32FC1 and PoseStamped, through launch/rosbag_record.yaml: colour comes back
+// bit-identical, depth within one raw unit, poses within 1e-9.
+TEST(Rosbag, PythonWrittenRoomAFramesRecordBack) {
+  REQUIRE_PYTHON_ROSBAG();
+  const fs::path room = fs::path(RELUME_SHARED_DATA_DIR) / "room_a";
+  if (!fs::exists(room / "rgb.txt")) GTEST_SKIP() << room << " is absent";
+  const fs::path bag = Dir() / "py_room_a.bag", out = Dir() / "py_room_a";
+  fs::remove_all(out);
+  // RELUME_ROSBAG_ROOM_FRAMES=90 checks the whole sequence (about a minute of Python).
+  const char* frames = std::getenv("RELUME_ROSBAG_ROOM_FRAMES");
+  const int n = frames ? std::atoi(frames) : 3;
+  const std::string cmd = "/usr/bin/python3 " + std::string(RELUME_SOURCE_DIR) +
+                          "/tests/io/tum_to_bag.py " + room.string() + " " + bag.string() + " " +
+                          std::to_string(n);
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::string err;
+  ASSERT_EQ(RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/rosbag_record.yaml",
+                       "bag=" + bag.string(), "out=" + out.string(), "pose_topic=/camera/pose",
+                       "calibration=" + (room / "calib" / "camera.yaml").string(), "--stats", ""},
+                      &err),
+            0)
+      << err;
+  const RgbdDataset a = OpenRgbdDataset(room.string()), b = OpenRgbdDataset(out.string());
+  ASSERT_EQ(b.frames.size(), static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    EXPECT_EQ(a.frames[i].stamp_ns, b.frames[i].stamp_ns);
+    const cv::Mat ca = ReadImage(a.frames[i].color_path), cb = ReadImage(b.frames[i].color_path);
+    ASSERT_EQ(ca.size(), cb.size());
+    EXPECT_EQ(cv::norm(ca, cb, cv::NORM_INF), 0) << "colour of frame " << i;
+    const cv::Mat da = ReadImage(a.frames[i].depth_path), db = ReadImage(b.frames[i].depth_path);
+    ASSERT_EQ(da.type(), CV_16UC1);
+    EXPECT_LE(cv::norm(da, db, cv::NORM_INF), 1) << "depth of frame " << i;
+    ASSERT_TRUE(a.frames[i].world_from_camera && b.frames[i].world_from_camera);
+    EXPECT_LT((a.frames[i].world_from_camera->matrix() - b.frames[i].world_from_camera->matrix())
+                  .cwiseAbs()
+                  .maxCoeff(),
+              1e-9);
+  }
+}
+
 TEST(Rosbag, LaunchErrorsNameTheBag) {
   REQUIRE_PYTHON_ROSBAG();
   const std::string bag = Bag("no_depth_topic");

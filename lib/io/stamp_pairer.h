@@ -1,0 +1,101 @@
+#pragma once
+// StampPairer: pairs live colour and depth streams (and, optionally, poses) by stamp, as they
+// arrive in any interleaving: the colour of each frame with the depth of nearest stamp within
+// max_difference_ns, each depth used once, and the pose of nearest stamp within the same window.
+// A colour's pairing is settled once a depth (and pose) at or after its stamp has arrived, since
+// no later message can then be nearer; Flush() settles the rest at the end of a stream. For
+// streams whose frames are more than 2 * max_difference apart this gives the pairs that
+// AssociateStamps (lib/io/rgbd_dataset.h) gives the whole log at once.
+
+#include <cstdint>
+#include <cstdlib>
+#include <iterator>
+#include <map>
+#include <optional>
+
+#include <Eigen/Geometry>
+
+namespace relume::io {
+
+template <class Color, class Depth>
+class StampPairer {
+ public:
+  struct Frame {
+    int64_t stamp_ns;  // the colour's
+    Color color;
+    Depth depth;
+    std::optional<Eigen::Isometry3d> world_from_camera;
+  };
+
+  StampPairer(int64_t max_difference_ns, bool with_poses)
+      : max_diff_(max_difference_ns), with_poses_(with_poses) {}
+
+  void AddColor(int64_t t, Color c) { colors_.emplace(t, std::move(c)); }
+  void AddDepth(int64_t t, Depth d) { depths_.emplace(t, std::move(d)); }
+  void AddPose(int64_t t, const Eigen::Isometry3d& p) {
+    poses_[t] = p;
+    latest_pose_ = std::max(latest_pose_, t);
+  }
+  void Flush() { flushing_ = true; }
+
+  // The oldest settled frame; nullopt while none is.
+  std::optional<Frame> Next() {
+    while (!colors_.empty()) {
+      auto c = colors_.begin();
+      const int64_t t = c->first;
+      // Depths too old for this colour are too old for every later one.
+      while (!depths_.empty() && depths_.begin()->first < t - max_diff_) {
+        depths_.erase(depths_.begin());
+        ++dropped_depth_;
+      }
+      auto d = Nearest(depths_, t);
+      const bool depth_settled =
+          flushing_ || (!depths_.empty() && std::prev(depths_.end())->first >= t);
+      if (!depth_settled) return std::nullopt;
+      if (d == depths_.end()) {  // nothing within the window, and nothing nearer to come
+        colors_.erase(c);
+        ++dropped_color_;
+        continue;
+      }
+      const bool pose_settled = !with_poses_ || flushing_ || latest_pose_ >= t;
+      if (!pose_settled) return std::nullopt;
+      Frame f{t, std::move(c->second), std::move(d->second), std::nullopt};
+      colors_.erase(c);
+      depths_.erase(d);
+      if (with_poses_) {
+        auto p = Nearest(poses_, t);
+        if (p != poses_.end()) f.world_from_camera = p->second;
+        // Poses before this frame's window serve no later frame.
+        poses_.erase(poses_.begin(), poses_.lower_bound(t - max_diff_));
+      }
+      return f;
+    }
+    return std::nullopt;
+  }
+
+  size_t dropped_color() const { return dropped_color_; }
+  size_t dropped_depth() const { return dropped_depth_; }
+  size_t held() const { return colors_.size() + depths_.size(); }
+
+ private:
+  template <class M>
+  typename M::iterator Nearest(M& m, int64_t t) {
+    auto best = m.end();
+    for (auto it = m.lower_bound(t - max_diff_); it != m.end() && it->first <= t + max_diff_;
+         ++it) {
+      if (best == m.end() || std::llabs(it->first - t) < std::llabs(best->first - t)) best = it;
+    }
+    return best;
+  }
+
+  int64_t max_diff_;
+  bool with_poses_;
+  bool flushing_ = false;
+  std::multimap<int64_t, Color> colors_;
+  std::multimap<int64_t, Depth> depths_;
+  std::map<int64_t, Eigen::Isometry3d> poses_;
+  int64_t latest_pose_ = INT64_MIN;
+  size_t dropped_color_ = 0, dropped_depth_ = 0;
+};
+
+}  // namespace relume::io

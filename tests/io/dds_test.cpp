@@ -1,0 +1,264 @@
+// ROS 2 topics over Fast DDS: samples survive the wire exactly; a topic of another type is named;
+// and, through the shipped binary and launch files in two processes, a sequence is received bit
+// for bit with none lost, and a publisher killed mid-run ends the subscriber's graph with an
+// error within its lease. Each test has a DDS domain of its own.
+#include "lib/io/dds_bridge.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "lib/io/image_file.h"
+#include "lib/io/rgbd_dataset.h"
+#include "lib/io/tum_writer.h"
+
+extern char** environ;
+
+namespace relume::io {
+namespace {
+
+namespace fs = std::filesystem;
+using std::chrono::milliseconds;
+
+fs::path Fresh(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("relume_dds_test_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::optional<DdsReceived> TakeOn(DdsSubscriber& sub, const std::string& topic) {
+  for (int i = 0; i < 100; ++i) {
+    auto r = sub.Take(milliseconds(100));
+    if (r && r->topic == topic) return r;
+  }
+  return std::nullopt;
+}
+
+TEST(Dds, SamplesCrossTheWireExactly) {
+  DdsQos qos;
+  DdsSubscriber sub(41, qos);
+  sub.AddTopic("/c", DdsKind::kImage);
+  sub.AddTopic("/i", DdsKind::kCameraInfo);
+  sub.AddTopic("/p", DdsKind::kPose);
+  DdsPublisher pub(41, qos);
+  pub.AddTopic("/c", DdsKind::kImage);
+  pub.AddTopic("/i", DdsKind::kCameraInfo);
+  pub.AddTopic("/p", DdsKind::kPose);
+  ASSERT_TRUE(pub.WaitForReaders(1, milliseconds(10000)));
+
+  cv::Mat color(480, 640, CV_8UC3);
+  cv::randu(color, 0, 256);
+  const RosImageData image = RosImageFromBgr8(color);  // 0.9 MB: fragmented on the wire
+  pub.Publish("/c", DdsImageSample{1305031102175304123, "cam", image});
+  RosCameraInfo info;
+  info.width = 640;
+  info.height = 480;
+  info.K = {525, 0, 319.5, 0, 525, 239.5, 0, 0, 1};
+  info.D = {0.1, 0.2, 0.3, 0.4, 0.5};
+  info.distortion_model = "plumb_bob";
+  pub.Publish("/i", DdsCameraInfoSample{7, "cam", info});
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 0.5).normalized()).matrix();
+  T.translation() = Eigen::Vector3d(1.25, -3.5, 0.125);
+  pub.Publish("/p", DdsPoseSample{9, "world", T});
+
+  auto c = TakeOn(sub, "/c");
+  ASSERT_TRUE(c);
+  const auto& ci = std::get<DdsImageSample>(c->sample);
+  EXPECT_EQ(ci.stamp_ns, 1305031102175304123);
+  EXPECT_EQ(ci.frame_id, "cam");
+  EXPECT_EQ(ci.image.encoding, "bgr8");
+  EXPECT_EQ(ci.image.data, image.data);
+  EXPECT_GE(c->transit_ms, 0);
+  auto i = TakeOn(sub, "/i");
+  ASSERT_TRUE(i);
+  const auto& ii = std::get<DdsCameraInfoSample>(i->sample).info;
+  EXPECT_EQ(ii.K, info.K);
+  EXPECT_EQ(ii.D, info.D);
+  EXPECT_EQ(ii.distortion_model, "plumb_bob");
+  auto p = TakeOn(sub, "/p");
+  ASSERT_TRUE(p);
+  EXPECT_LT((std::get<DdsPoseSample>(p->sample).pose.matrix() - T.matrix()).cwiseAbs().maxCoeff(),
+            1e-15);
+  EXPECT_EQ(sub.Incompatibility(), "");
+}
+
+TEST(Dds, ATopicOfAnotherTypeIsNamed) {
+  DdsQos qos;
+  DdsSubscriber sub(42, qos);
+  sub.AddTopic("/camera/rgb/image_color", DdsKind::kImage);
+  DdsPublisher pub(42, qos);
+  pub.AddTopic("/camera/rgb/image_color", DdsKind::kPose);
+  std::string bad;
+  for (int k = 0; k < 100 && bad.empty(); ++k) {
+    std::this_thread::sleep_for(milliseconds(50));
+    bad = sub.Incompatibility();
+  }
+  EXPECT_EQ(bad,
+            "topic 'rt/camera/rgb/image_color' is published with type "
+            "geometry_msgs::msg::dds_::PoseStamped_, expected sensor_msgs::msg::dds_::Image_");
+  EXPECT_EQ(sub.Matched(), 0);
+}
+
+TEST(Dds, ABestEffortWriterForAReliableReaderIsNamed) {
+  DdsQos reliable, best_effort;
+  best_effort.reliable = false;
+  DdsSubscriber sub(43, reliable);
+  sub.AddTopic("/x", DdsKind::kPose);
+  DdsPublisher pub(43, best_effort);
+  pub.AddTopic("/x", DdsKind::kPose);
+  std::string bad;
+  for (int k = 0; k < 100 && bad.empty(); ++k) {
+    std::this_thread::sleep_for(milliseconds(50));
+    bad = sub.Incompatibility();
+  }
+  EXPECT_NE(bad.find("a writer on 'rt/x' offers a QoS this reader cannot match"), std::string::npos)
+      << bad;
+}
+
+// ---- two processes, through the shipped binary ----
+
+struct Child {
+  pid_t pid = 0;
+  fs::path log;
+};
+
+Child Spawn(const std::vector<std::string>& words, const fs::path& log) {
+  std::vector<std::string> args = {RELUME_BINARY};
+  args.insert(args.end(), words.begin(), words.end());
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  Child c{0, log};
+  EXPECT_EQ(posix_spawn(&c.pid, RELUME_BINARY, &fa, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&fa);
+  return c;
+}
+
+// The exit status, or -1 if it has not ended within timeout (it is then killed).
+int Wait(const Child& c, milliseconds timeout, double* took_s = nullptr) {
+  const auto t0 = std::chrono::steady_clock::now();
+  int status = 0;
+  while (waitpid(c.pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() - t0 > timeout) {
+      kill(c.pid, SIGKILL);
+      waitpid(c.pid, &status, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  if (took_s)
+    *took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+int RecordedFrames(const fs::path& root) {
+  std::ifstream in(root / "rgb.txt");
+  int n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
+  return n;
+}
+
+std::string Read(const fs::path& p) {
+  std::ifstream in(p);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// A TUM sequence of n frames at 30 Hz with random images and poses.
+void WriteSequence(const fs::path& root, int n, int w, int h) {
+  TumWriter writer(root.string());
+  core::CameraCalibration c;
+  c.intrinsics = {w, h, 50, 51, (w - 1) / 2.0, (h - 1) / 2.0, {}};
+  writer.WriteCalibration(c);
+  cv::RNG rng(3);
+  for (int i = 0; i < n; ++i) {
+    cv::Mat color(h, w, CV_8UC3), depth(h, w, CV_16UC1);
+    rng.fill(color, cv::RNG::UNIFORM, 0, 256);
+    rng.fill(depth, cv::RNG::UNIFORM, 0, 65536);
+    const int64_t t = 1'000'000'000'000 + int64_t{i} * 33'333'333;
+    writer.WriteFrame(t, color, depth);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d::UnitY()).matrix();
+    T.translation() = Eigen::Vector3d(0.01 * i, 0, 1);
+    writer.WritePose(t, T);
+  }
+}
+
+TEST(Dds, TwoProcessesCarryASequenceBitForBitWithNoneLost) {
+  const fs::path dir = Fresh("two_processes");
+  const int n = 45;
+  WriteSequence(dir / "src", n, 160, 120);
+  // The subscriber starts first, and waits.
+  const Child sub =
+      Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_record.yaml", "out=" + (dir / "rec").string(),
+             "frames=" + std::to_string(n), "domain_id=44", "--stats", ""},
+            dir / "sub.log");
+  std::this_thread::sleep_for(milliseconds(500));
+  const Child pub = Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_publish.yaml",
+                           "dataset=" + (dir / "src").string(), "domain_id=44", "--stats", ""},
+                          dir / "pub.log");
+  EXPECT_EQ(Wait(pub, milliseconds(60000)), 0) << Read(dir / "pub.log");
+  ASSERT_EQ(Wait(sub, milliseconds(30000)), 0) << Read(dir / "sub.log");
+  const RgbdDataset a = OpenRgbdDataset((dir / "src").string());
+  const RgbdDataset b = OpenRgbdDataset((dir / "rec").string());
+  ASSERT_EQ(b.frames.size(), a.frames.size()) << Read(dir / "sub.log");
+  for (size_t i = 0; i < a.frames.size(); ++i) {
+    EXPECT_EQ(a.frames[i].stamp_ns, b.frames[i].stamp_ns);
+    for (auto [pa, pb] : {std::pair{a.frames[i].color_path, b.frames[i].color_path},
+                          {a.frames[i].depth_path, b.frames[i].depth_path}}) {
+      EXPECT_EQ(cv::norm(ReadImage(pa), ReadImage(pb), cv::NORM_INF), 0) << pb;
+    }
+    ASSERT_TRUE(b.frames[i].world_from_camera);
+    EXPECT_LT((a.frames[i].world_from_camera->matrix() - b.frames[i].world_from_camera->matrix())
+                  .cwiseAbs()
+                  .maxCoeff(),
+              1e-12);
+  }
+}
+
+TEST(Dds, AKilledPublisherEndsTheSubscribersGraphWithinItsLease) {
+  const fs::path dir = Fresh("killed");
+  const int n = 300;  // ten seconds at 30 Hz: it is killed long before the end
+  WriteSequence(dir / "src", n, 64, 48);
+  const Child sub =
+      Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_record.yaml", "out=" + (dir / "rec").string(),
+             "frames=" + std::to_string(n), "domain_id=45", "--stats", ""},
+            dir / "sub.log");
+  const Child pub = Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_publish.yaml",
+                           "dataset=" + (dir / "src").string(), "domain_id=45", "--stats", ""},
+                          dir / "pub.log");
+  // Until the subscriber has recorded a few frames.
+  for (int i = 0; i < 400 && RecordedFrames(dir / "rec") < 10; ++i) {
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  ASSERT_EQ(kill(pub.pid, SIGKILL), 0);
+  Wait(pub, milliseconds(5000));
+  double took_s = 0;
+  // The lease is 2 s (lease_s); its announcements, a tick and the graph's end take the rest.
+  const int rc = Wait(sub, milliseconds(8000), &took_s);
+  const std::string log = Read(dir / "sub.log");
+  ASSERT_EQ(rc, 1) << log;
+  EXPECT_LT(took_s, 5.0) << log;
+  EXPECT_NE(log.find("node 'subscriber'"), std::string::npos) << log;
+  EXPECT_NE(log.find("the publisher was lost after "), std::string::npos) << log;
+  // What was received before the loss is recorded whole.
+  const RgbdDataset b = OpenRgbdDataset((dir / "rec").string());
+  EXPECT_GE(b.frames.size(), 10u);
+  EXPECT_LT(b.frames.size(), static_cast<size_t>(n));
+}
+
+}  // namespace
+}  // namespace relume::io

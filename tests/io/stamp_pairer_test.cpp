@@ -1,0 +1,84 @@
+// StampPairer against AssociateStamps, the batch pairing of a whole log, on jittered streams in
+// shuffled arrival orders.
+#include "lib/io/stamp_pairer.h"
+
+#include <algorithm>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "lib/io/rgbd_dataset.h"
+
+namespace relume::io {
+namespace {
+
+TEST(StampPairer, MatchesTheBatchPairingWhateverTheArrivalOrder) {
+  std::mt19937 rng(11);
+  const int64_t period = 33'333'333, max_diff = 10'000'000;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<int64_t> color, depth;
+    std::uniform_int_distribution<int64_t> jitter(-9'000'000, 9'000'000);
+    std::bernoulli_distribution miss(0.1);
+    for (int i = 0; i < 60; ++i) {
+      const int64_t t = 1'000'000'000 + i * period;
+      if (!miss(rng)) color.push_back(t);
+      if (!miss(rng)) depth.push_back(t + jitter(rng));
+    }
+    std::vector<std::pair<size_t, size_t>> want = AssociateStamps(color, depth, max_diff);
+    // Arrival: each stream in its own order (as one DDS writer delivers a topic), the two
+    // interleaved at random, each message late by up to a few frames.
+    struct Event {
+      double at;
+      bool is_color;
+      int64_t t;
+    };
+    std::vector<Event> events;
+    std::uniform_real_distribution<double> delay(0, 3.0 * period);
+    double last = 0;
+    for (int64_t t : color) events.push_back({last = std::max(last, t + delay(rng)), true, t});
+    last = 0;
+    for (int64_t t : depth) events.push_back({last = std::max(last, t + delay(rng)), false, t});
+    std::stable_sort(events.begin(), events.end(),
+                     [](const Event& a, const Event& b) { return a.at < b.at; });
+    StampPairer<int64_t, int64_t> pairer(max_diff, false);
+    std::vector<std::pair<int64_t, int64_t>> got;
+    for (const Event& e : events) {
+      e.is_color ? pairer.AddColor(e.t, e.t) : pairer.AddDepth(e.t, e.t);
+      while (auto f = pairer.Next()) got.emplace_back(f->color, f->depth);
+    }
+    pairer.Flush();
+    while (auto f = pairer.Next()) got.emplace_back(f->color, f->depth);
+    ASSERT_EQ(got.size(), want.size()) << "trial " << trial;
+    for (size_t k = 0; k < want.size(); ++k) {
+      EXPECT_EQ(got[k].first, color[want[k].first]);
+      EXPECT_EQ(got[k].second, depth[want[k].second]);
+    }
+    EXPECT_EQ(pairer.dropped_color(), color.size() - want.size());
+  }
+}
+
+TEST(StampPairer, WaitsForThePoseAndTakesTheNearest) {
+  StampPairer<int, int> p(5, true);
+  p.AddColor(100, 1);
+  p.AddDepth(100, 2);
+  EXPECT_FALSE(p.Next());  // the pose of stamp 100 may still come
+  Eigen::Isometry3d a = Eigen::Isometry3d::Identity(), b = a;
+  a.translation().x() = 1;
+  b.translation().x() = 2;
+  p.AddPose(97, a);
+  EXPECT_FALSE(p.Next());
+  p.AddPose(102, b);
+  auto f = p.Next();
+  ASSERT_TRUE(f && f->world_from_camera);
+  EXPECT_EQ(f->world_from_camera->translation().x(), 2);  // 102 is nearer than 97
+  // A frame whose pose never comes is settled by a later pose, without one.
+  p.AddColor(200, 3);
+  p.AddDepth(200, 4);
+  p.AddPose(300, a);
+  f = p.Next();
+  ASSERT_TRUE(f);
+  EXPECT_FALSE(f->world_from_camera);
+}
+
+}  // namespace
+}  // namespace relume::io
