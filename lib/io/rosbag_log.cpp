@@ -169,12 +169,17 @@ void RosbagReader::Impl::Index() {
   size_t n_color = 0, n_depth = 0, n_info = 0, n_pose = 0;
   std::map<std::string, size_t> n_tf;
   std::string color_frame;
+  // Where the pass is, for errors thrown from inside ROS's deserialisation.
+  std::string at_topic;
+  size_t at_index = 0;
   try {
     for (const rosbag::MessageInstance& m : view) {
       const std::string& topic = m.getTopic();
+      at_topic = topic;
       if (topic == topics.color || topic == topics.depth) {
         const bool is_color = topic == topics.color;
         const size_t index = is_color ? n_color++ : n_depth++;
+        at_index = index;
         std_msgs::Header header;
         std::string encoding;
         if (is_color ? color_compressed : depth_compressed) {
@@ -193,6 +198,7 @@ void RosbagReader::Impl::Index() {
         if (!is_color && index == 0) depth_encoding = encoding;
       } else if (topic == topics.info) {
         const size_t index = n_info++;
+        at_index = index;
         if (info) continue;
         auto msg = m.instantiate<sensor_msgs::CameraInfo>();
         if (!msg) throw RosbagError(Where(topic, index) + ": does not deserialise");
@@ -205,6 +211,7 @@ void RosbagReader::Impl::Index() {
         info = ci;
       } else if (!topics.pose.empty() && topic == topics.pose) {
         const size_t index = n_pose++;
+        at_index = index;
         auto msg = m.instantiate<geometry_msgs::PoseStamped>();
         if (!msg) throw RosbagError(Where(topic, index) + ": does not deserialise");
         const auto& p = msg->pose;
@@ -218,6 +225,7 @@ void RosbagReader::Impl::Index() {
         }
       } else if (topic == kTf || topic == kTfStatic) {
         const size_t index = n_tf[topic]++;
+        at_index = index;
         auto msg = m.instantiate<tf2_msgs::TFMessage>();
         if (!msg) throw RosbagError(Where(topic, index) + ": does not deserialise");
         for (geometry_msgs::TransformStamped t : msg->transforms) {
@@ -238,6 +246,10 @@ void RosbagReader::Impl::Index() {
   } catch (const rosbag::BagException& e) {
     Fail(std::string("reading failed: ") + e.what() +
          " (a bag cut short has lost its index; `rosbag reindex` recovers what was written)");
+  } catch (const RosbagError&) {
+    throw;
+  } catch (const std::exception& e) {  // ros::serialization's, for a message cut or malformed
+    throw RosbagError(Where(at_topic, at_index) + ": " + e.what());
   }
   if (n_color == 0) Fail("colour topic '" + topics.color + "' has no messages");
   if (n_depth == 0) {
@@ -338,7 +350,7 @@ BagFrame RosbagReader::Impl::Decode(size_t k, const rosbag::MessageInstance& cm,
     }
   } catch (const RosImageError& e) {
     throw RosbagError(Where(topics.color, f.color_index) + ": " + e.what());
-  } catch (const rosbag::BagException& e) {
+  } catch (const std::exception& e) {  // rosbag's and ros::serialization's
     throw RosbagError(Where(topics.color, f.color_index) + ": " + e.what());
   }
   check(f.color_bgr8, topics.color, f.color_index);
@@ -357,7 +369,7 @@ BagFrame RosbagReader::Impl::Decode(size_t k, const rosbag::MessageInstance& cm,
     }
   } catch (const RosImageError& e) {
     throw RosbagError(Where(topics.depth, f.depth_index) + ": " + e.what());
-  } catch (const rosbag::BagException& e) {
+  } catch (const std::exception& e) {  // rosbag's and ros::serialization's
     throw RosbagError(Where(topics.depth, f.depth_index) + ": " + e.what());
   }
   check(f.depth_raw, topics.depth, f.depth_index);

@@ -14,7 +14,9 @@ reader, for tests/io/rosbag_test.cpp. The content is a closed form the test reco
 
 Variants (argv[2]): good, compressed (jpeg-free: png colour, 16UC1 compressedDepth depth),
 posestamped (poses on /pose instead of /tf), bad_encoding (colour yuv422), no_depth_pairs
-(depth 10 s after colour), no_depth_topic, short_data (frame 2's colour data cut).
+(depth 10 s after colour), no_depth_topic, short_data (frame 2's colour data cut),
+garbled (CompressedImage bytes on the depth topic's Image connection: python3-rosbag keeps one
+connection per topic, so they deserialise as a malformed Image).
 """
 import math
 import struct
@@ -140,7 +142,7 @@ def main():
         if variant == 'no_depth_topic':
             continue
         d = depth_m(i)
-        if variant == 'compressed':
+        if variant in ('compressed', 'garbled'):
             dm = CompressedImage()
             dm.header.stamp = stamp(td)
             dm.format = '16UC1; compressedDepth'

@@ -169,6 +169,10 @@ TEST(Rosbag, BadBagsNameTheBagTheTopicAndTheMessage) {
                     "depth topic '/camera/depth/image' (6) within 0.02"),
             std::string::npos)
       << e3;
+  // Bytes that do not deserialise as the topic's type: named, not an uncaught ROS exception.
+  const std::string e8 = ErrorOf([&] { RosbagReader(Bag("garbled"), RosbagTopics{}); });
+  EXPECT_NE(e8.find("topic '/camera/depth/image' message #1: "), std::string::npos) << e8;
+  EXPECT_NE(e8.find("garbled.bag: "), std::string::npos) << e8;
   const std::string e4 = ErrorOf([&] { RosbagReader(Bag("no_depth_topic"), RosbagTopics{}); });
   EXPECT_NE(e4.find("depth topic '/camera/depth/image' is not in the bag; it has "),
             std::string::npos)
