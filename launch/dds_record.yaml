@@ -1,6 +1,6 @@
 # Receives frames and poses as ROS 2 topics over Fast DDS (from launch/dds_publish.yaml, or a
-# ROS 2 camera driver with pose_topic="") into the TUM-layout recorder, and exits after `frames`
-# frames (0: when the publisher leaves):
+# ROS 2 camera driver with pose_topic="" durability=volatile) into the TUM-layout recorder, and
+# exits after `frames` frames (0: when the publisher leaves):
 #   relume run launch/dds_record.yaml out=/tmp/received frames=90
 mode: lockstep
 args:
@@ -8,6 +8,7 @@ args:
   frames: {default: 0, doc: "frames to receive; 0 = until the publisher leaves"}
   calibration: {default: "", doc: "calibration file; empty = from the camera info"}
   domain_id: {default: 0}
+  durability: {default: transient_local, doc: "transient_local (frames written before the match too) or volatile (a ROS 2 driver's default)"}
   reliability: {default: reliable, doc: "reliable or best_effort"}
   depth: {default: 10, doc: "history depth; 0 = keep all"}
   pose_topic: {default: /camera/pose, doc: "empty = no poses"}
@@ -16,7 +17,7 @@ args:
 nodes:
   - type: dds_subscriber
     name: subscriber
-    params: {domain_id: $(arg domain_id), reliability: $(arg reliability), depth: $(arg depth), frames: $(arg frames), calibration: $(arg calibration), pose_topic: $(arg pose_topic), wait_for_publisher_s: $(arg wait_s), on_publisher_lost: $(arg on_publisher_lost)}
+    params: {domain_id: $(arg domain_id), durability: $(arg durability), reliability: $(arg reliability), depth: $(arg depth), frames: $(arg frames), calibration: $(arg calibration), pose_topic: $(arg pose_topic), wait_for_publisher_s: $(arg wait_s), on_publisher_lost: $(arg on_publisher_lost)}
   - type: recorder
     name: recorder
     params: {out: $(arg out)}

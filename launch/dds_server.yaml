@@ -17,12 +17,13 @@ args:
   spp: {default: 2}
   calibration: {default: "", doc: "calibration file; empty = from the camera info"}
   domain_id: {default: 0}
+  durability: {default: transient_local, doc: "transient_local (frames written before the match too) or volatile (a ROS 2 driver's default)"}
   reliability: {default: reliable}
   tracking: {default: passthrough, doc: "passthrough (poses as received) or mesh_icp"}
 nodes:
   - type: dds_subscriber
     name: subscriber
-    params: {domain_id: $(arg domain_id), reliability: $(arg reliability), frames: $(arg frames), calibration: $(arg calibration)}
+    params: {domain_id: $(arg domain_id), durability: $(arg durability), reliability: $(arg reliability), frames: $(arg frames), calibration: $(arg calibration)}
     remap: {pose: received_pose}
   - type: pose_tracker
     name: tracker

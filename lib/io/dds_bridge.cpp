@@ -125,7 +125,8 @@ template <class QosT>
 void ApplyQos(QosT& q, const DdsQos& qos) {
   q.reliability().kind =
       qos.reliable ? dds::RELIABLE_RELIABILITY_QOS : dds::BEST_EFFORT_RELIABILITY_QOS;
-  q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+  q.durability().kind =
+      qos.transient_local ? dds::TRANSIENT_LOCAL_DURABILITY_QOS : dds::VOLATILE_DURABILITY_QOS;
   if (qos.depth > 0) {
     q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
     q.history().depth = qos.depth;
@@ -264,6 +265,13 @@ bool DdsPublisher::WaitForReaders(int n, std::chrono::milliseconds timeout) cons
   }
 }
 
+bool DdsPublisher::Flush(const std::string& topic, std::chrono::milliseconds timeout) {
+  auto it = impl_->writers.find(topic);
+  if (it == impl_->writers.end()) throw DdsError("topic '" + topic + "' was not declared");
+  return it->second->wait_for_acknowledgments(Seconds(timeout.count() / 1e3)) ==
+         eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+}
+
 bool DdsPublisher::Flush(std::chrono::milliseconds timeout) {
   bool ok = true;
   for (const auto& [topic, w] : impl_->writers) {
@@ -383,7 +391,8 @@ struct DdsSubscriber::Impl : dds::DomainParticipantListener {
     if (incompatibility.empty()) {
       incompatibility = "a writer on '" + DdsTopic(reader_topic[reader]) +
                         "' offers a QoS this reader cannot match (a best-effort writer for a "
-                        "reliable reader?): set reliability to best_effort";
+                        "reliable reader, or a volatile writer for a transient-local one?): set "
+                        "reliability to best_effort or durability to volatile";
     }
     cv.notify_one();
   }

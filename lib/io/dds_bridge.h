@@ -29,6 +29,11 @@ class DdsError : public std::runtime_error {
 
 struct DdsQos {
   bool reliable = true;  // false: best effort
+  // A transient-local writer keeps its last `depth` samples for readers that match late, and a
+  // transient-local reader asks for them: so the first frames survive the moment between a
+  // writer seeing its reader and the reader seeing the writer. A volatile reader (ROS 2's
+  // default) matches either writer; a transient-local reader matches only such a writer.
+  bool transient_local = false;
   int depth = 10;        // KEEP_LAST depth; 0 = KEEP_ALL
   double lease_s = 2.0;  // participant liveliness lease
 };
@@ -76,8 +81,10 @@ class DdsPublisher {
   int Matched(const std::string& topic) const;
   // Waits until every topic has at least n matched readers; false on timeout.
   bool WaitForReaders(int n, std::chrono::milliseconds timeout) const;
-  // Waits until reliable readers have acknowledged everything written; false on timeout.
+  // Waits until reliable readers have acknowledged everything written (on one topic, or on
+  // all); false on timeout.
   bool Flush(std::chrono::milliseconds timeout);
+  bool Flush(const std::string& topic, std::chrono::milliseconds timeout);
 
  private:
   struct Impl;

@@ -73,6 +73,35 @@ class StampPairer {
     return std::nullopt;
   }
 
+  // Settles the oldest colour now, with the nearest depth and pose it has (even if a nearer one
+  // could still come); nullopt when it has no depth within the window (the colour is dropped),
+  // or when there is no colour (the oldest depth is dropped). Bounds what a stalled stream holds.
+  std::optional<Frame> SettleOldest() {
+    if (colors_.empty()) {
+      if (!depths_.empty()) {
+        depths_.erase(depths_.begin());
+        ++dropped_depth_;
+      }
+      return std::nullopt;
+    }
+    auto c = colors_.begin();
+    const int64_t t = c->first;
+    auto d = Nearest(depths_, t);
+    if (d == depths_.end()) {
+      colors_.erase(c);
+      ++dropped_color_;
+      return std::nullopt;
+    }
+    Frame f{t, std::move(c->second), std::move(d->second), std::nullopt};
+    colors_.erase(c);
+    depths_.erase(d);
+    if (with_poses_) {
+      auto p = Nearest(poses_, t);
+      if (p != poses_.end()) f.world_from_camera = p->second;
+    }
+    return f;
+  }
+
   size_t dropped_color() const { return dropped_color_; }
   size_t dropped_depth() const { return dropped_depth_; }
   size_t held() const { return colors_.size() + depths_.size(); }

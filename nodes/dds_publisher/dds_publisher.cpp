@@ -20,6 +20,13 @@ DdsPublisherNode::DdsPublisherNode(const graph::NodeConfig& config) : Node(confi
   p.reliability =
       DeclareParam("reliability", kDefaults.reliability, "", "'reliable' or 'best_effort'");
   p.depth = DeclareParam("depth", kDefaults.depth, "", "history depth (KEEP_LAST); 0 = KEEP_ALL");
+  p.durability =
+      DeclareParam("durability", kDefaults.durability, "",
+                   "'transient_local' (keep the last `depth` for late readers) or 'volatile'");
+  if (p.durability != "volatile" && p.durability != "transient_local") {
+    ThrowParamError("durability",
+                    "must be 'volatile' or 'transient_local', got '" + p.durability + "'");
+  }
   p.lease_s = DeclareParam("lease_s", kDefaults.lease_s, "s",
                            "liveliness lease: a killed peer is noticed after this");
   p.color_topic = DeclareParam("color_topic", kDefaults.color_topic, "", "colour images");
@@ -38,7 +45,8 @@ DdsPublisherNode::DdsPublisherNode(const graph::NodeConfig& config) : Node(confi
       DeclareParam("publish_ar", kDefaults.publish_ar, "", "publish AR frames (input 'ar')");
   p.wait_for_subscribers_s = DeclareParam(
       "wait_for_subscribers_s", kDefaults.wait_for_subscribers_s, "s",
-      "before the first message, wait this long for a subscriber on every topic; 0 = do not wait");
+      "before the first message, wait this long for a subscriber on every topic, and (reliable) "
+      "for it to acknowledge each topic's first message; 0 = do not wait");
   p.flush_s = DeclareParam(
       "flush_s", kDefaults.flush_s, "s",
       "at the end, wait this long for reliable subscribers to acknowledge every message");
@@ -78,6 +86,7 @@ void DdsPublisherNode::Start() {
   io::DdsQos qos;
   qos.reliable = p.reliability == "reliable";
   qos.depth = static_cast<int>(p.depth);
+  qos.transient_local = p.durability == "transient_local";
   qos.lease_s = p.lease_s;
   dds_ = std::make_unique<io::DdsPublisher>(static_cast<int>(p.domain_id), qos);
   if (p.publish_frames) {
@@ -100,6 +109,16 @@ void DdsPublisherNode::WaitOnce() {
   }
 }
 
+void DdsPublisherNode::AckFirst(const std::string& topic) {
+  if (params_.wait_for_subscribers_s <= 0 || params_.reliability != "reliable") return;
+  if (!acked_.insert(topic).second) return;
+  if (!dds_->Flush(topic, Ms(params_.wait_for_subscribers_s))) {
+    throw std::runtime_error("the subscriber on '" + topic + "' did not acknowledge its first " +
+                             "message within " + std::to_string(params_.wait_for_subscribers_s) +
+                             " s (wait_for_subscribers_s)");
+  }
+}
+
 void DdsPublisherNode::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame) {
   if (!frame->calibration) throw std::runtime_error("frame without calibration");
   WaitOnce();
@@ -117,6 +136,9 @@ void DdsPublisherNode::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& fra
   dds_->Publish(
       params_.info_topic,
       io::DdsCameraInfoSample{t, id, io::CameraInfoFromIntrinsics(frame->calibration->intrinsics)});
+  AckFirst(params_.color_topic);
+  if (!frame->depth_raw.empty()) AckFirst(params_.depth_topic);
+  AckFirst(params_.info_topic);
   ++frames_;
 }
 
@@ -125,6 +147,7 @@ void DdsPublisherNode::OnPose(const std::shared_ptr<const msgs::PoseStamped>& po
   WaitOnce();
   dds_->Publish(params_.pose_topic, io::DdsPoseSample{pose->header.stamp_ns, params_.world_frame,
                                                       pose->world_from_camera});
+  AckFirst(params_.pose_topic);
   ++poses_;
 }
 
@@ -133,6 +156,7 @@ void DdsPublisherNode::OnAr(const std::shared_ptr<const msgs::ImageMsg>& image) 
   WaitOnce();
   dds_->Publish(params_.ar_topic, io::DdsImageSample{image->header.stamp_ns, params_.camera_frame,
                                                      io::RosImageFromBgr8(image->image)});
+  AckFirst(params_.ar_topic);
   ++images_;
 }
 

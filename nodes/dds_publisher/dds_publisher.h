@@ -13,6 +13,8 @@
 //     domain_id : int = 0  DDS domain (ROS_DOMAIN_ID)
 //     reliability : string = "reliable"  'reliable' or 'best_effort'
 //     depth : int = 10  history depth (KEEP_LAST); 0 = KEEP_ALL
+//     durability : string = "transient_local"  'transient_local' (keep the last `depth` for
+//       late readers) or 'volatile'
 //     lease_s : double = 2 [s]  liveliness lease: a killed peer is noticed after this
 //     color_topic : string = "/camera/rgb/image_color"  colour images
 //     depth_topic : string = "/camera/depth/image"  depth images
@@ -25,11 +27,13 @@
 //     publish_poses : bool = true  publish poses (input 'pose')
 //     publish_ar : bool = false  publish AR frames (input 'ar')
 //     wait_for_subscribers_s : double = 0 [s]  before the first message, wait this long for a
-//       subscriber on every topic; 0 = do not wait
+//       subscriber on every topic, and (reliable) for it to acknowledge each topic's first
+//       message; 0 = do not wait
 //     flush_s : double = 5 [s]  at the end, wait this long for reliable subscribers to
 //       acknowledge every message
 
 #include <memory>
+#include <set>
 
 #include "lib/graph/node.h"
 #include "lib/io/dds_bridge.h"
@@ -43,6 +47,7 @@ struct DdsPublisherParams {
   int64_t domain_id = 0;
   std::string reliability = "reliable";
   int64_t depth = 10;
+  std::string durability = "transient_local";
   double lease_s = io::DdsQos{}.lease_s;
   std::string color_topic = "/camera/rgb/image_color";
   std::string depth_topic = "/camera/depth/image";
@@ -66,6 +71,10 @@ class DdsPublisherNode : public graph::Node {
 
  private:
   void WaitOnce();
+  // After a topic's first message: a reader the writer has matched may not have matched the
+  // writer yet, and a KEEP_LAST history overwrites what it has not acknowledged (two-process
+  // runs under load lost their first frame or two that way).
+  void AckFirst(const std::string& topic);
   void OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame);
   void OnPose(const std::shared_ptr<const msgs::PoseStamped>& pose);
   void OnAr(const std::shared_ptr<const msgs::ImageMsg>& image);
@@ -73,6 +82,7 @@ class DdsPublisherNode : public graph::Node {
   DdsPublisherParams params_;
   std::unique_ptr<io::DdsPublisher> dds_;
   bool waited_ = false;
+  std::set<std::string> acked_;
   uint64_t frames_ = 0, poses_ = 0, images_ = 0;
 };
 

@@ -33,6 +33,13 @@ DdsSubscriberNode::DdsSubscriberNode(const graph::NodeConfig& config)
   p.reliability =
       DeclareParam("reliability", kDefaults.reliability, "", "'reliable' or 'best_effort'");
   p.depth = DeclareParam("depth", kDefaults.depth, "", "history depth (KEEP_LAST); 0 = KEEP_ALL");
+  p.durability = DeclareParam(
+      "durability", kDefaults.durability, "",
+      "'volatile' (ROS 2's default) or 'transient_local' (ask for what the writer kept)");
+  if (p.durability != "volatile" && p.durability != "transient_local") {
+    ThrowParamError("durability",
+                    "must be 'volatile' or 'transient_local', got '" + p.durability + "'");
+  }
   p.lease_s =
       DeclareParam("lease_s", kDefaults.lease_s, "s", "liveliness lease of this participant");
   p.color_topic = DeclareParam("color_topic", kDefaults.color_topic, "", "colour images");
@@ -72,8 +79,8 @@ DdsSubscriberNode::DdsSubscriberNode(const graph::NodeConfig& config)
     ThrowParamError("max_difference_s", "must be finite and >= 0");
   }
   if (p.max_held < 2) ThrowParamError("max_held", "must be >= 2");
-  pairer_ = io::StampPairer<DdsReceivedImage, DdsReceivedImage>(
-      static_cast<int64_t>(std::llround(p.max_difference_s * 1e9)), !p.pose_topic.empty());
+  pairer_ =
+      Pairer(static_cast<int64_t>(std::llround(p.max_difference_s * 1e9)), !p.pose_topic.empty());
 }
 
 void DdsSubscriberNode::Start() {
@@ -85,6 +92,7 @@ void DdsSubscriberNode::Start() {
   io::DdsQos qos;
   qos.reliable = p.reliability == "reliable";
   qos.depth = static_cast<int>(p.depth);
+  qos.transient_local = p.durability == "transient_local";
   qos.lease_s = p.lease_s;
   dds_ = std::make_unique<io::DdsSubscriber>(static_cast<int>(p.domain_id), qos);
   dds_->AddTopic(p.color_topic, io::DdsKind::kImage);
@@ -116,36 +124,42 @@ void DdsSubscriberNode::Receive(io::DdsReceived r) {
   } else if (auto* pose = std::get_if<io::DdsPoseSample>(&r.sample)) {
     pairer_.AddPose(pose->stamp_ns, pose->pose);
   }
+  // A stream that stalls (a partner that never comes, no camera info) holds at most max_held
+  // messages: the oldest frame is settled with what it has, or dropped (counted).
   while (pairer_.held() > static_cast<size_t>(p.max_held)) {
-    // The oldest colour goes without its partners: forced out as if the stream had moved on.
-    pairer_.Flush();
-    if (!Emit()) break;
+    auto f = pairer_.SettleOldest();
+    if (f && calibration_) {
+      PublishFrame(*f);
+    } else if (f) {
+      ++bad_frames_;
+      std::cerr << "relume: " << Context() << ": frame at " << f->stamp_ns
+                << " ns dropped: no camera info on '" << p.info_topic << "' yet\n";
+    }
   }
 }
 
 bool DdsSubscriberNode::Emit() {
+  // No camera info yet: frames wait, since none can be decoded without its size.
+  if (!calibration_) return false;
   auto f = pairer_.Next();
   if (!f) return false;
-  if (!calibration_) {
-    // No camera info yet: a frame cannot be decoded without its size and intrinsics.
-    ++bad_frames_;
-    std::cerr << "relume: " << Context() << ": frame at " << f->stamp_ns
-              << " ns came before any camera info on '" << params_.info_topic << "'; dropped\n";
-    return true;
-  }
+  PublishFrame(*f);
+  return true;
+}
+
+void DdsSubscriberNode::PublishFrame(Pairer::Frame& f) {
   msgs::RgbdFrame frame;
   try {
     // The unit of the first depth frame fixes depth_raw's for the stream (16UC1 mm stays exact).
     if (calibration_->source.rfind("dds:", 0) == 0 && seq_ == 0) {
       auto c = std::make_shared<core::CameraCalibration>(*calibration_);
-      c->depth_scale = f->depth.image.encoding == "16UC1" || f->depth.image.encoding == "mono16"
-                           ? 1000.0
-                           : 5000.0;
+      c->depth_scale =
+          f.depth.image.encoding == "16UC1" || f.depth.image.encoding == "mono16" ? 1000.0 : 5000.0;
       calibration_ = c;
     }
     const auto& k = calibration_->intrinsics;
-    frame.color_bgr8 = io::ColorFromRosImage(ViewOf(f->color.image));
-    frame.depth_raw = io::DepthFromRosImage(ViewOf(f->depth.image), calibration_->depth_scale);
+    frame.color_bgr8 = io::ColorFromRosImage(ViewOf(f.color.image));
+    frame.depth_raw = io::DepthFromRosImage(ViewOf(f.depth.image), calibration_->depth_scale);
     for (const cv::Mat* m : {&frame.color_bgr8, &frame.depth_raw}) {
       if (m->cols != k.width || m->rows != k.height) {
         throw io::RosImageError("image is " + std::to_string(m->cols) + "x" +
@@ -155,28 +169,28 @@ bool DdsSubscriberNode::Emit() {
     }
   } catch (const io::RosImageError& e) {
     ++bad_frames_;
-    std::cerr << "relume: " << Context() << ": skipping the frame at " << f->stamp_ns
+    std::cerr << "relume: " << Context() << ": skipping the frame at " << f.stamp_ns
               << " ns (topics '" << params_.color_topic << "', '" << params_.depth_topic
               << "'): " << e.what() << "\n";
-    return true;
+    return;
   }
-  frame.header = {f->stamp_ns, seq_, "camera"};
+  frame.header = {f.stamp_ns, seq_, "camera"};
   frame.calibration = calibration_;
   msgs::PoseStamped pose;
-  pose.header = {f->stamp_ns, seq_, "world"};
+  pose.header = {f.stamp_ns, seq_, "world"};
   pose.status =
-      f->world_from_camera ? msgs::TrackingStatus::kOk : msgs::TrackingStatus::kUninitialized;
-  if (f->world_from_camera) pose.world_from_camera = *f->world_from_camera;
-  transit_ms_.push_back(std::max(f->color.transit_ms, f->depth.transit_ms));
+      f.world_from_camera ? msgs::TrackingStatus::kOk : msgs::TrackingStatus::kUninitialized;
+  if (f.world_from_camera) pose.world_from_camera = *f.world_from_camera;
+  transit_ms_.push_back(std::max(f.color.transit_ms, f.depth.transit_ms));
   ++seq_;
   frame_out_.Publish(std::move(frame));
   pose_out_.Publish(std::move(pose));
-  return true;
 }
 
 bool DdsSubscriberNode::Finish(const std::string& why) {
+  // What is held settles with what came, up to `frames`.
   pairer_.Flush();
-  while (Emit()) {
+  while ((params_.frames == 0 || seq_ < static_cast<uint64_t>(params_.frames)) && Emit()) {
   }
   std::cerr << "relume: " << Context() << ": " << why << "; received " << seq_ << " frames ("
             << bad_frames_ << " bad, " << pairer_.dropped_color() << " colour and "

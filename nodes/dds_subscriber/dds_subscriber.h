@@ -17,6 +17,8 @@
 //     domain_id : int = 0  DDS domain (ROS_DOMAIN_ID)
 //     reliability : string = "reliable"  'reliable' or 'best_effort'
 //     depth : int = 10  history depth (KEEP_LAST); 0 = KEEP_ALL
+//     durability : string = "volatile"  'volatile' (ROS 2's default) or 'transient_local' (ask
+//       for what the writer kept)
 //     lease_s : double = 2 [s]  liveliness lease of this participant
 //     color_topic : string = "/camera/rgb/image_color"  colour images
 //     depth_topic : string = "/camera/depth/image"  depth images
@@ -44,6 +46,7 @@ struct DdsSubscriberParams {
   int64_t domain_id = 0;
   std::string reliability = "reliable";
   int64_t depth = 10;
+  std::string durability = "volatile";
   double lease_s = io::DdsQos{}.lease_s;
   std::string color_topic = "/camera/rgb/image_color";
   std::string depth_topic = "/camera/depth/image";
@@ -71,14 +74,16 @@ class DdsSubscriberNode : public graph::Node {
 
  private:
   void Receive(io::DdsReceived r);
-  bool Emit();  // publishes one settled frame, if any
+  using Pairer = io::StampPairer<DdsReceivedImage, DdsReceivedImage>;
+  bool Emit();  // publishes one settled frame, if any (none before a calibration is known)
+  void PublishFrame(Pairer::Frame& f);
   bool Finish(const std::string& why);
 
   DdsSubscriberParams params_;
   graph::OutputPort<msgs::RgbdFrame>& frame_out_;
   graph::OutputPort<msgs::PoseStamped>& pose_out_;
   std::unique_ptr<io::DdsSubscriber> dds_;
-  io::StampPairer<DdsReceivedImage, DdsReceivedImage> pairer_;
+  Pairer pairer_;
   std::shared_ptr<const core::CameraCalibration> calibration_;
   std::chrono::steady_clock::time_point waiting_since_;
   bool had_publisher_ = false;

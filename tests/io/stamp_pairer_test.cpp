@@ -80,5 +80,24 @@ TEST(StampPairer, WaitsForThePoseAndTakesTheNearest) {
   EXPECT_FALSE(f->world_from_camera);
 }
 
+// A stream that stalls is bounded by settling the oldest frame early.
+TEST(StampPairer, SettleOldestTakesWhatIsThereOrDrops) {
+  StampPairer<int, int> p(5, false);
+  p.AddDepth(10, 1);
+  EXPECT_FALSE(p.SettleOldest());  // no colour: the depth goes
+  EXPECT_EQ(p.dropped_depth(), 1u);
+  EXPECT_EQ(p.held(), 0u);
+  p.AddColor(100, 2);
+  p.AddDepth(98, 3);
+  EXPECT_FALSE(p.Next());  // a nearer depth (up to 105) may still come
+  auto f = p.SettleOldest();
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->depth, 3);
+  p.AddColor(200, 4);  // its depth never comes
+  EXPECT_FALSE(p.SettleOldest());
+  EXPECT_EQ(p.dropped_color(), 1u);
+  EXPECT_EQ(p.held(), 0u);
+}
+
 }  // namespace
 }  // namespace relume::io
