@@ -12,12 +12,13 @@ args:
   rate: {default: 1, doc: "pacing factor on the log's stamps (2 = twice as fast)"}
   domain_id: {default: 0}
   reliability: {default: reliable, doc: "reliable or best_effort"}
-  depth: {default: 10, doc: "history depth; 0 = keep all"}
+  depth: {default: 30, doc: "history depth (a second of frames: a reliable KEEP_LAST writer overwrites what is not yet acknowledged); 0 = keep all"}
   wait_s: {default: 30, doc: "how long to wait for a subscriber"}
+  lease_s: {default: 5, doc: "liveliness lease: a subscriber notices this process gone after it"}
 nodes:
   - type: dataset_replay
     name: replay
     params: {path: $(arg dataset), calibration: $(arg calibration), end: $(arg end), rate: $(arg rate)}
   - type: dds_publisher
     name: publisher
-    params: {domain_id: $(arg domain_id), reliability: $(arg reliability), depth: $(arg depth), wait_for_subscribers_s: $(arg wait_s)}
+    params: {domain_id: $(arg domain_id), reliability: $(arg reliability), depth: $(arg depth), wait_for_subscribers_s: $(arg wait_s), lease_s: $(arg lease_s)}

@@ -13,7 +13,7 @@ args:
   calibration: {default: "$(dirname)/../calib/webcam_640x480.yaml", doc: "camera calibration"}
   domain_id: {default: 0}
   reliability: {default: reliable, doc: "reliable or best_effort"}
-  depth: {default: 10, doc: "history depth; 0 = keep all"}
+  depth: {default: 30, doc: "history depth (a second of frames: a reliable KEEP_LAST writer overwrites what is not yet acknowledged); 0 = keep all"}
 nodes:
   - type: v4l2_camera
     name: camera

@@ -10,7 +10,7 @@ args:
   domain_id: {default: 0}
   durability: {default: transient_local, doc: "transient_local (frames written before the match too) or volatile (a ROS 2 driver's default)"}
   reliability: {default: reliable, doc: "reliable or best_effort"}
-  depth: {default: 10, doc: "history depth; 0 = keep all"}
+  depth: {default: 30, doc: "history depth (a second of frames: a reliable KEEP_LAST writer overwrites what is not yet acknowledged); 0 = keep all"}
   pose_topic: {default: /camera/pose, doc: "empty = no poses"}
   wait_s: {default: 30, doc: "how long to wait for a publisher"}
   on_publisher_lost: {default: stop, doc: "stop or wait"}

@@ -23,7 +23,7 @@ args:
 nodes:
   - type: dds_subscriber
     name: subscriber
-    params: {domain_id: $(arg domain_id), durability: $(arg durability), reliability: $(arg reliability), frames: $(arg frames), calibration: $(arg calibration)}
+    params: {domain_id: $(arg domain_id), durability: $(arg durability), reliability: $(arg reliability), depth: 30, frames: $(arg frames), calibration: $(arg calibration)}
     remap: {pose: received_pose}
   - type: pose_tracker
     name: tracker

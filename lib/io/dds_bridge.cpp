@@ -294,6 +294,7 @@ struct DdsSubscriber::Impl : dds::DomainParticipantListener {
   std::condition_variable cv;
   std::deque<DdsReceived> queue;
   std::atomic<int> matched{0};
+  std::map<std::string, int> matched_on;  // by ROS topic, under mu
   std::atomic<bool> ever_matched{false};
   std::string incompatibility;
 
@@ -378,9 +379,13 @@ struct DdsSubscriber::Impl : dds::DomainParticipantListener {
     }
   }
 
-  void on_subscription_matched(dds::DataReader*,
+  void on_subscription_matched(dds::DataReader* reader,
                                const dds::SubscriptionMatchedStatus& status) override {
     matched += status.current_count_change;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      matched_on[reader_topic[reader]] = status.current_count;
+    }
     if (status.current_count > 0) ever_matched = true;
     cv.notify_one();
   }
@@ -452,6 +457,11 @@ std::optional<DdsReceived> DdsSubscriber::Take(std::chrono::milliseconds timeout
 
 int DdsSubscriber::Matched() const {
   return impl_->matched;
+}
+int DdsSubscriber::Matched(const std::string& topic) const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  auto it = impl_->matched_on.find(topic);
+  return it == impl_->matched_on.end() ? 0 : it->second;
 }
 bool DdsSubscriber::EverMatched() const {
   return impl_->ever_matched;

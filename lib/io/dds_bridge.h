@@ -34,8 +34,11 @@ struct DdsQos {
   // writer seeing its reader and the reader seeing the writer. A volatile reader (ROS 2's
   // default) matches either writer; a transient-local reader matches only such a writer.
   bool transient_local = false;
-  int depth = 10;        // KEEP_LAST depth; 0 = KEEP_ALL
-  double lease_s = 2.0;  // participant liveliness lease
+  int depth = 10;  // KEEP_LAST depth; 0 = KEEP_ALL
+  // Participant liveliness lease: a peer silent this long is dropped. 2 s dropped live peers on
+  // a 2-core machine under a parallel build (announcements every lease/4 came late); Fast DDS's
+  // default is 20 s.
+  double lease_s = 5.0;
 };
 
 enum class DdsKind { kImage, kCameraInfo, kPose };
@@ -98,8 +101,9 @@ class DdsSubscriber {
   void AddTopic(const std::string& topic, DdsKind kind);
   // The next sample from any topic, waiting up to timeout; nullopt on timeout.
   std::optional<DdsReceived> Take(std::chrono::milliseconds timeout);
-  // Writers matched over all topics now, and whether any ever was.
+  // Writers matched over all topics now, or on one topic, and whether any ever was.
   int Matched() const;
+  int Matched(const std::string& topic) const;
   bool EverMatched() const;
   // A writer on one of this subscriber's topics with another type, or a QoS that cannot match
   // (a best-effort writer for a reliable reader): what it is, once seen; "" while none.

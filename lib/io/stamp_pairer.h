@@ -32,9 +32,13 @@ class StampPairer {
 
   void AddColor(int64_t t, Color c) { colors_.emplace(t, std::move(c)); }
   void AddDepth(int64_t t, Depth d) { depths_.emplace(t, std::move(d)); }
+  // Poses are kept back to the oldest held colour's window, and at most kMaxPoses of them (a
+  // pose stream that runs while no frame comes).
+  static constexpr size_t kMaxPoses = 1024;
   void AddPose(int64_t t, const Eigen::Isometry3d& p) {
     poses_[t] = p;
     latest_pose_ = std::max(latest_pose_, t);
+    if (poses_.size() > kMaxPoses) poses_.erase(poses_.begin());
   }
   void Flush() { flushing_ = true; }
 

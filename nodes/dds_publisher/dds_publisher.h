@@ -15,7 +15,7 @@
 //     depth : int = 10  history depth (KEEP_LAST); 0 = KEEP_ALL
 //     durability : string = "transient_local"  'transient_local' (keep the last `depth` for
 //       late readers) or 'volatile'
-//     lease_s : double = 2 [s]  liveliness lease: a killed peer is noticed after this
+//     lease_s : double = 5 [s]  liveliness lease: a killed peer is noticed after this
 //     color_topic : string = "/camera/rgb/image_color"  colour images
 //     depth_topic : string = "/camera/depth/image"  depth images
 //     info_topic : string = "/camera/rgb/camera_info"  camera info, one per frame

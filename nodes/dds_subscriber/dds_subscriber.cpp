@@ -215,7 +215,9 @@ bool DdsSubscriberNode::Tick() {
     }
     if (StopRequested()) return Finish("stopped");
     const auto now = std::chrono::steady_clock::now();
-    if (dds_->Matched() > 0) {
+    // The camera's publisher is the one whose loss ends the stream (poses may come from
+    // another, a robot's SLAM).
+    if (dds_->Matched(p.color_topic) > 0) {
       had_publisher_ = true;
       waiting_since_ = now;
       continue;

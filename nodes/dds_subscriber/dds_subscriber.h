@@ -19,7 +19,7 @@
 //     depth : int = 10  history depth (KEEP_LAST); 0 = KEEP_ALL
 //     durability : string = "volatile"  'volatile' (ROS 2's default) or 'transient_local' (ask
 //       for what the writer kept)
-//     lease_s : double = 2 [s]  liveliness lease of this participant
+//     lease_s : double = 5 [s]  liveliness lease of this participant
 //     color_topic : string = "/camera/rgb/image_color"  colour images
 //     depth_topic : string = "/camera/depth/image"  depth images
 //     info_topic : string = "/camera/rgb/camera_info"  camera info

@@ -45,6 +45,7 @@ std::optional<DdsReceived> TakeOn(DdsSubscriber& sub, const std::string& topic) 
 
 TEST(Dds, SamplesCrossTheWireExactly) {
   DdsQos qos;
+  qos.transient_local = true;  // what the writer sent before the reader matched it still comes
   DdsSubscriber sub(41, qos);
   sub.AddTopic("/c", DdsKind::kImage);
   sub.AddTopic("/i", DdsKind::kCameraInfo);
@@ -237,9 +238,10 @@ TEST(Dds, AKilledPublisherEndsTheSubscribersGraphWithinItsLease) {
       Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_record.yaml", "out=" + (dir / "rec").string(),
              "frames=" + std::to_string(n), "domain_id=45", "--stats", ""},
             dir / "sub.log");
-  const Child pub = Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_publish.yaml",
-                           "dataset=" + (dir / "src").string(), "domain_id=45", "--stats", ""},
-                          dir / "pub.log");
+  const Child pub =
+      Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_publish.yaml",
+             "dataset=" + (dir / "src").string(), "domain_id=45", "lease_s=2", "--stats", ""},
+            dir / "pub.log");
   // Until the subscriber has recorded a few frames.
   for (int i = 0; i < 400 && RecordedFrames(dir / "rec") < 10; ++i) {
     std::this_thread::sleep_for(milliseconds(50));
@@ -247,7 +249,7 @@ TEST(Dds, AKilledPublisherEndsTheSubscribersGraphWithinItsLease) {
   ASSERT_EQ(kill(pub.pid, SIGKILL), 0);
   Wait(pub, milliseconds(5000));
   double took_s = 0;
-  // The lease is 2 s (lease_s); its announcements, a tick and the graph's end take the rest.
+  // The publisher's lease is 2 s (lease_s); a tick and the graph's end take the rest.
   const int rc = Wait(sub, milliseconds(8000), &took_s);
   const std::string log = Read(dir / "sub.log");
   ASSERT_EQ(rc, 1) << log;
