@@ -4,19 +4,13 @@
 #include <cmath>
 #include <iostream>
 
+#include "lib/core/stats.h"
 #include "lib/graph/node_registry.h"
 #include "lib/io/calibration_io.h"
 
 namespace relume::nodes {
 namespace {
 const DdsSubscriberParams kDefaults;
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
 
 io::RosImageView ViewOf(const io::RosImageData& d) {
   return {d.height, d.width, d.encoding, d.is_bigendian, d.step, d.data.data(), d.data.size()};
@@ -195,7 +189,7 @@ bool DdsSubscriberNode::Finish(const std::string& why) {
   std::cerr << "relume: " << Context() << ": " << why << "; received " << seq_ << " frames ("
             << bad_frames_ << " bad, " << pairer_.dropped_color() << " colour and "
             << pairer_.dropped_depth() << " depth without a partner), transit median "
-            << Percentile(transit_ms_, 0.5) << " ms, p99 " << Percentile(transit_ms_, 0.99)
+            << core::Median(transit_ms_) << " ms, p99 " << core::Percentile(transit_ms_, 0.99)
             << " ms, first frame " << (transit_ms_.empty() ? 0.0 : transit_ms_.front()) << " ms\n";
   return false;
 }
