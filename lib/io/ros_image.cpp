@@ -224,18 +224,25 @@ cv::Mat DepthFromCompressed(const std::string& format, const uint8_t* data, size
   return out;
 }
 
-RosImageData RosImageFromBgr8(const cv::Mat& color_bgr8) {
-  if (color_bgr8.type() != CV_8UC3) throw RosImageError("colour image is not CV_8UC3");
-  RosImageData d{static_cast<uint32_t>(color_bgr8.rows),
-                 static_cast<uint32_t>(color_bgr8.cols),
-                 "bgr8",
-                 static_cast<uint32_t>(color_bgr8.cols * 3),
+namespace {
+// A Mat of the given type as an Image payload: rows packed, host (little-endian) order.
+RosImageData Packed(const cv::Mat& m, int type, const char* type_name, const char* encoding) {
+  if (m.type() != type) throw RosImageError(std::string("image is not ") + type_name);
+  RosImageData d{static_cast<uint32_t>(m.rows),
+                 static_cast<uint32_t>(m.cols),
+                 encoding,
+                 static_cast<uint32_t>(m.cols * m.elemSize()),
                  {}};
   d.data.resize(size_t{d.step} * d.height);
-  for (int r = 0; r < color_bgr8.rows; ++r) {
-    std::memcpy(d.data.data() + size_t{d.step} * r, color_bgr8.ptr(r), d.step);
+  for (int r = 0; r < m.rows; ++r) {
+    std::memcpy(d.data.data() + size_t{d.step} * r, m.ptr(r), d.step);
   }
   return d;
+}
+}  // namespace
+
+RosImageData RosImageFromBgr8(const cv::Mat& color_bgr8) {
+  return Packed(color_bgr8, CV_8UC3, "CV_8UC3", "bgr8");
 }
 
 RosImageData RosImageFromDepth(const cv::Mat& depth_raw, double depth_scale) {
@@ -254,45 +261,15 @@ RosImageData RosImageFromDepth(const cv::Mat& depth_raw, double depth_scale) {
 }
 
 RosImageData RosImageFromMono32F(const cv::Mat& mono) {
-  if (mono.type() != CV_32FC1) throw RosImageError("image is not CV_32FC1");
-  RosImageData d{static_cast<uint32_t>(mono.rows),
-                 static_cast<uint32_t>(mono.cols),
-                 "32FC1",
-                 static_cast<uint32_t>(mono.cols * 4),
-                 {}};
-  d.data.resize(size_t{d.step} * d.height);
-  for (int r = 0; r < mono.rows; ++r) {
-    std::memcpy(d.data.data() + size_t{d.step} * r, mono.ptr(r), d.step);
-  }
-  return d;
+  return Packed(mono, CV_32FC1, "CV_32FC1", "32FC1");
 }
 
 RosImageData RosImageFromMillimetres(const cv::Mat& depth_mm) {
-  if (depth_mm.type() != CV_16UC1) throw RosImageError("depth image is not CV_16UC1");
-  RosImageData d{static_cast<uint32_t>(depth_mm.rows),
-                 static_cast<uint32_t>(depth_mm.cols),
-                 "16UC1",
-                 static_cast<uint32_t>(depth_mm.cols * 2),
-                 {}};
-  d.data.resize(size_t{d.step} * d.height);
-  for (int r = 0; r < depth_mm.rows; ++r) {
-    std::memcpy(d.data.data() + size_t{d.step} * r, depth_mm.ptr(r), d.step);
-  }
-  return d;
+  return Packed(depth_mm, CV_16UC1, "CV_16UC1", "16UC1");
 }
 
 RosImageData RosImageFromMono8(const cv::Mat& mono) {
-  if (mono.type() != CV_8UC1) throw RosImageError("image is not CV_8UC1");
-  RosImageData d{static_cast<uint32_t>(mono.rows),
-                 static_cast<uint32_t>(mono.cols),
-                 "mono8",
-                 static_cast<uint32_t>(mono.cols),
-                 {}};
-  d.data.resize(size_t{d.step} * d.height);
-  for (int r = 0; r < mono.rows; ++r) {
-    std::memcpy(d.data.data() + size_t{d.step} * r, mono.ptr(r), d.step);
-  }
-  return d;
+  return Packed(mono, CV_8UC1, "CV_8UC1", "mono8");
 }
 
 core::CameraIntrinsics IntrinsicsFromCameraInfo(const RosCameraInfo& info) {
