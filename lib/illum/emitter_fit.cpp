@@ -406,7 +406,14 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   }
   ceres::Solver::Options opt;
   opt.max_num_iterations = 100;
-  opt.linear_solver_type = ceres::DENSE_QR;
+  // Each residual holds one triangle's rho: eliminating them leaves a K x K system.
+  opt.linear_solver_type = ceres::DENSE_SCHUR;
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (auto& [t, r] : rho) ordering->AddElementToGroup(&r, 0);
+  for (size_t k = 0; k < K; ++k) {
+    if (problem.HasParameterBlock(&L[k])) ordering->AddElementToGroup(&L[k], 1);
+  }
+  opt.linear_solver_ordering = ordering;
   opt.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(opt, &problem, &summary);
