@@ -98,9 +98,35 @@ else()
   set(RELUME_DDS_FOUND OFF)
 endif()
 option(RELUME_WITH_DDS "Build the Fast DDS bridge nodes" ${RELUME_DDS_FOUND})
+# Mesh fusion (TSDF) through Open3D.
+find_package(Open3D QUIET)
+option(RELUME_WITH_OPEN3D "Build mesh fusion (relume fuse, the mesh_fusion node)" ${Open3D_FOUND})
+# PCL (point-cloud files, outlier removal), found directly: its CMake config also looks for the
+# whole of VTK, which fails on Debian 12 without MPI's development files, and relume uses none of
+# VTK.
+set(RELUME_PCL_FOUND ON)
+find_path(RELUME_PCL_INCLUDE_DIR pcl/point_types.h PATH_SUFFIXES pcl-1.13 pcl-1.12)
+if(NOT RELUME_PCL_INCLUDE_DIR)
+  set(RELUME_PCL_FOUND OFF)
+endif()
+set(RELUME_PCL_LIBRARIES "")
+foreach(lib pcl_io pcl_io_ply pcl_filters pcl_search pcl_kdtree pcl_octree pcl_common)
+  find_library(RELUME_PCL_LIB_${lib} ${lib})
+  if(RELUME_PCL_LIB_${lib})
+    list(APPEND RELUME_PCL_LIBRARIES ${RELUME_PCL_LIB_${lib}})
+  else()
+    set(RELUME_PCL_FOUND OFF)
+  endif()
+endforeach()
+find_path(RELUME_FLANN_INCLUDE_DIR flann/flann.hpp)
+if(NOT RELUME_FLANN_INCLUDE_DIR)
+  set(RELUME_PCL_FOUND OFF)
+endif()
+option(RELUME_WITH_PCL "Build PCD export (relume export) and the depth outlier filter" ${RELUME_PCL_FOUND})
 message(STATUS "relume: V4L2 node ${RELUME_WITH_V4L2}, libcamera node ${RELUME_WITH_LIBCAMERA}, "
                "viewer node ${RELUME_WITH_VIEWER}, ROS bag nodes ${RELUME_WITH_ROSBAG}, "
-               "DDS nodes ${RELUME_WITH_DDS}")
+               "DDS nodes ${RELUME_WITH_DDS}, mesh fusion (Open3D) ${RELUME_WITH_OPEN3D}, "
+               "PCL ${RELUME_WITH_PCL}")
 
 # ---- The layers: one library each, lowest first. Each links only the layers below it that
 # cmake/check_layers.cmake allows, and its third-party libraries PRIVATE wherever its headers do
@@ -163,6 +189,7 @@ target_link_libraries(relume_io PUBLIC relume_core opencv_core opencv_imgproc op
 
 # lib/geometry: meshes, Embree, ray-casting, tracking.
 relume_layer(relume_geometry
+  lib/geometry/depth_outlier_filter.cpp
   lib/geometry/embree_scene.cpp
   lib/geometry/frame_sampler.cpp
   lib/geometry/frame_tracker.cpp
@@ -276,6 +303,23 @@ if(RELUME_WITH_DDS)
   target_sources(relume_io PRIVATE lib/io/dds_bridge.cpp)
   target_link_libraries(relume_io PRIVATE relume_ros2_types)
 endif()
+if(RELUME_WITH_OPEN3D)
+  # Open3D's headers bring their own Eigen and fmt settings: kept to the one file that uses them.
+  target_sources(relume_geometry PRIVATE lib/geometry/mesh_distance.cpp lib/geometry/mesh_simplify.cpp
+                 lib/geometry/tsdf_fusion.cpp)
+  target_link_libraries(relume_geometry PRIVATE Open3D::Open3D)
+  target_compile_definitions(relume_geometry PUBLIC RELUME_HAVE_OPEN3D)
+endif()
+if(RELUME_WITH_PCL)
+  target_sources(relume_io PRIVATE lib/io/pcd_file.cpp)
+  target_include_directories(relume_io SYSTEM PRIVATE ${RELUME_PCL_INCLUDE_DIR}
+                             ${RELUME_FLANN_INCLUDE_DIR})
+  target_link_libraries(relume_io PRIVATE ${RELUME_PCL_LIBRARIES})
+  target_compile_definitions(relume_io PUBLIC RELUME_HAVE_PCL)
+  target_include_directories(relume_geometry SYSTEM PRIVATE ${RELUME_PCL_INCLUDE_DIR}
+                             ${RELUME_FLANN_INCLUDE_DIR})
+  target_link_libraries(relume_geometry PRIVATE ${RELUME_PCL_LIBRARIES})
+endif()
 if(RELUME_WITH_VIEWER)
   target_sources(relume_io PRIVATE lib/io/display.cpp)
   target_link_libraries(relume_io PRIVATE X11::X11)
@@ -321,6 +365,9 @@ if(RELUME_WITH_DDS)
   list(APPEND RELUME_NODE_SOURCES nodes/dds_publisher/dds_publisher.cpp
        nodes/dds_subscriber/dds_subscriber.cpp)
 endif()
+if(RELUME_WITH_OPEN3D)
+  list(APPEND RELUME_NODE_SOURCES nodes/mesh_fusion/mesh_fusion.cpp)
+endif()
 if(RELUME_WITH_VIEWER)
   list(APPEND RELUME_NODE_SOURCES nodes/viewer/viewer.cpp)
 endif()
@@ -332,6 +379,18 @@ add_dependencies(relume_nodes relume_layer_check)
 add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp apps/relume/simulate.cpp
             apps/relume/evaluate_graph.cpp apps/relume/run_launch.cpp)
 target_link_libraries(relume_cli PUBLIC relume_lib CLI11::CLI11 PRIVATE TBB::tbb)
+if(RELUME_WITH_OPEN3D)
+  # `relume fuse` runs launch/fuse.yaml itself, built in, so that it needs no install path.
+  file(READ ${CMAKE_SOURCE_DIR}/launch/fuse.yaml RELUME_FUSE_YAML)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/launch/fuse.yaml)
+  file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/generated/fuse_launch.cpp
+       CONTENT "#include \"apps/relume/fuse.h\"\nnamespace relume::cli {\nconst char* const kFuseLaunchYaml = R\"relume_yaml(@RELUME_FUSE_YAML@)relume_yaml\";\n}\n"
+       @ONLY)
+  target_sources(relume_cli PRIVATE apps/relume/fuse.cpp ${CMAKE_BINARY_DIR}/generated/fuse_launch.cpp)
+endif()
+if(RELUME_WITH_PCL)
+  target_sources(relume_cli PRIVATE apps/relume/export.cpp)
+endif()
 add_executable(relume apps/relume/main.cpp)
 target_link_libraries(relume PRIVATE relume_cli relume_nodes)
 

@@ -24,3 +24,12 @@ add_executable(emitter_bench emitter_bench.cpp)
 target_link_libraries(emitter_bench PRIVATE relume_lib)
 add_executable(frame_gain_bench frame_gain_bench.cpp)
 target_link_libraries(frame_gain_bench PRIVATE relume_lib nlohmann_json::nlohmann_json)
+if(RELUME_WITH_OPEN3D AND RELUME_WITH_PCL)
+  find_library(RELUME_PCL_LIB_features pcl_features)
+  find_library(RELUME_PCL_LIB_surface pcl_surface)
+  add_executable(fusion_bench fusion_bench.cpp)
+  target_include_directories(fusion_bench SYSTEM PRIVATE ${RELUME_PCL_INCLUDE_DIR}
+                             ${RELUME_FLANN_INCLUDE_DIR})
+  target_link_libraries(fusion_bench PRIVATE relume_lib ${RELUME_PCL_LIB_surface}
+                        ${RELUME_PCL_LIB_features} ${RELUME_PCL_LIBRARIES})
+endif()

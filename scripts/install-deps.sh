@@ -11,12 +11,13 @@ required=(
 )
 # Optional nodes' packages (V4L2, libcamera, the X11 viewer and the Xvfb its test runs under, the
 # ROS 1 bag libraries and the Python ones that write the test bags, Fast DDS and its type
-# generator): installed when the archive has them, never fatal; the build leaves out a node whose
-# package is absent, and its tests skip.
+# generator, Open3D for mesh fusion, PCL for point-cloud files): installed when the archive has
+# them, never fatal; the build leaves out a node whose package is absent, and its tests skip.
 optional=(libv4l-dev libcamera-dev libx11-dev xvfb
   librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libtf2-msgs-dev libtf2-dev
   python3-rosbag python3-sensor-msgs python3-geometry-msgs python3-tf2-msgs
-  libfastrtps-dev fastddsgen)
+  libfastrtps-dev fastddsgen
+  libopen3d-dev libpcl-dev)
 
 missing=()
 for p in "${required[@]}" "${optional[@]}"; do

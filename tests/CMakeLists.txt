@@ -60,6 +60,19 @@ add_library(relume_test_scenes_t OBJECT geometry/scenes.cpp)
 target_link_libraries(relume_test_scenes_t PUBLIC relume_lib)
 relume_test(geometry_tests geometry/geometry_test.cpp geometry/tracking_test.cpp)
 target_link_libraries(geometry_tests PRIVATE relume_test_scenes_t relume_nodes)
+if(RELUME_WITH_OPEN3D)
+  target_sources(geometry_tests PRIVATE geometry/fusion_test.cpp)
+endif()
+if(RELUME_WITH_OPEN3D)
+  relume_test(fusion_tests fusion_cli_test.cpp)
+  target_link_libraries(fusion_tests PRIVATE relume_cli relume_nodes relume_test_scenes_t)
+endif()
+if(RELUME_WITH_PCL)
+  relume_test(pcd_tests io/pcd_test.cpp)
+  target_link_libraries(pcd_tests PRIVATE relume_cli ${RELUME_PCL_LIBRARIES})
+  target_include_directories(pcd_tests SYSTEM PRIVATE ${RELUME_PCL_INCLUDE_DIR}
+                             ${RELUME_FLANN_INCLUDE_DIR})
+endif()
 
 relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp illum/frame_gain_test.cpp illum/replay_test.cpp
             illum/reach_key_test.cpp illum/model_grid_test.cpp illum/model_file_test.cpp

@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/relume/evaluate.h"
+#include "apps/relume/export.h"
+#include "apps/relume/fuse.h"
 #include "apps/relume/run_launch.h"
 #include "apps/relume/simulate.h"
 #include "lib/geometry/mesh_io.h"
@@ -86,7 +88,7 @@ int RelumeMain(int argc, char** argv) {
       "args", eval_overrides,
       "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
       "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp, "
-      "photometric_gain, memory_budget_mb");
+      "photometric_gain, memory_budget_mb, mesh (the room mesh to use, e.g. from relume fuse)");
 
   auto* simulate = app.add_subcommand(
       "simulate",
@@ -98,6 +100,34 @@ int RelumeMain(int argc, char** argv) {
   simulate->add_option("--out", sim_out, "dataset folder to write")->required();
   simulate->add_option("args", sim_overrides,
                        "key=value: views, view_spp, and any sim_camera parameter");
+
+  auto* fuse = app.add_subcommand(
+      "fuse",
+      "Fuse a room mesh (TSDF, Open3D) from an RGB-D log with poses, for a room with no prior "
+      "mesh (runs launch/fuse.yaml)");
+  std::string fuse_dataset, fuse_out;
+  std::vector<std::string> fuse_overrides;
+  fuse->add_option("--dataset", fuse_dataset, "sequence folder (TUM or 7-Scenes layout) with poses")
+      ->required();
+  fuse->add_option("--out", fuse_out, "PLY file for the mesh")->required();
+  fuse->add_option("args", fuse_overrides,
+                   "key=value: voxel_m, sdf_trunc_voxels, depth_max_m, max_memory_mb, "
+                   "outlier_k, outlier_std, outlier_stride, stride, calibration, reference "
+                   "(a mesh to measure the fused one against)");
+
+  auto* export_cmd = app.add_subcommand(
+      "export", "Write learned models, a mesh's vertices or ray-cast samples as a PCL point cloud "
+                "(PCD, pcl::PointXYZRGBNormal plus relume's fields)");
+  ExportOptions export_options;
+  export_cmd->add_option("--out", export_options.out, "PCD file to write")->required();
+  export_cmd->add_option("--models", export_options.models, "a models.bin to export");
+  export_cmd->add_option("--mesh", export_options.mesh, "a mesh (PLY, OBJ...) to export");
+  export_cmd->add_option("--samples", export_options.samples,
+                         "a dataset whose ray-cast samples to export");
+  export_cmd->add_option("--room", export_options.room,
+                         "the mesh the samples are cast on (default <dataset>/mesh/scene.ply)");
+  export_cmd->add_option("--stride", export_options.stride, "frames between two exported frames")
+      ->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -138,6 +168,24 @@ int RelumeMain(int argc, char** argv) {
   }
   if (*evaluate) return Evaluate(eval_dataset, eval_out, eval_overrides);
   if (*simulate) return Simulate(sim_scene, sim_out, sim_overrides);
+  if (*fuse) {
+#ifdef RELUME_HAVE_OPEN3D
+    return Fuse(fuse_dataset, fuse_out, fuse_overrides);
+#else
+    std::cerr << "relume fuse: error: this build has no mesh fusion (it needs Open3D: "
+                 "libopen3d-dev)\n";
+    return 2;
+#endif
+  }
+  if (*export_cmd) {
+#ifdef RELUME_HAVE_PCL
+    return Export(export_options);
+#else
+    std::cerr << "relume export: error: this build has no PCD export (it needs PCL: "
+                 "libpcl-dev)\n";
+    return 2;
+#endif
+  }
   if (*sim_mesh) {
     try {
       geometry::SaveMeshPly(render::LoadSimScene(sim_scene_path).mesh, sim_mesh_out);

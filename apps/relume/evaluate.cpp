@@ -96,6 +96,9 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
       o.envmap_at = OneOf(k, v, {"room_centre", "objects"});
     } else if (k == "max_spp") {
       o.max_spp = Int(k, v);
+    } else if (k == "mesh") {
+      if (v.empty()) throw InputError("bad value for 'mesh': '' (a mesh file)");
+      o.mesh = fs::absolute(v).string();
     } else if (k == "photometric_gain") {
       o.photometric_gain = Bool(k, v);
     } else if (k == "memory_budget_mb") {
@@ -112,7 +115,7 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
       throw InputError(
           "unknown key '" + k +
           "' (known: tracker, pixel_stride, frame_stride, eval_every, spp, denoise, "
-          "ablation, voxel_mm, envmap_at, max_spp, photometric_gain, memory_budget_mb)");
+          "ablation, voxel_mm, envmap_at, max_spp, photometric_gain, memory_budget_mb, mesh)");
     }
   }
   if (o.pixel_stride < 1 || o.frame_stride < 1 || o.eval_every < 1 || o.spp < 1 || o.max_spp < 1) {
@@ -130,7 +133,11 @@ void CheckDataset(EvaluateOptions* o) {
   const fs::path root(o->dataset);
   Need(root / "rgb.txt", "TUM colour list");
   Need(root / "calib" / "camera.yaml", "camera calibration");
-  Need(root / "mesh" / "scene.ply", "room mesh");
+  if (o->mesh.empty()) {
+    Need(root / "mesh" / "scene.ply", "room mesh; or pass mesh=FILE, e.g. from relume fuse");
+  } else if (!fs::exists(o->mesh)) {
+    throw InputError("mesh=" + o->mesh + ": no such file");
+  }
   Need(root / "eval" / "views.json", "eval views");
   if (o->tracker == "groundtruth" && !io::OpenRgbdDataset(o->dataset).has_groundtruth) {
     throw InputError("the dataset lacks " + (root / "groundtruth.txt").string() +

@@ -3,6 +3,7 @@
 #include "lib/eval/true_emitters.h"
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 #include <utility>
 
@@ -177,7 +178,9 @@ void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
 }  // namespace
 
 std::string EvaluationLaunchFile(const EvaluateOptions& o) {
-  const std::string mesh = o.dataset + "/mesh/scene.ply";
+  const std::string given = o.dataset + "/mesh/scene.ply";
+  const std::string mesh = o.mesh.empty() ? given : o.mesh;
+  const std::string score_mesh = std::filesystem::exists(given) ? given : mesh;
   GraphText g;
   g.Comment("the sequence, its poses and its samples");
   g.Node("dataset_replay", "replay",
@@ -192,7 +195,7 @@ std::string EvaluationLaunchFile(const EvaluateOptions& o) {
   }
   g.Node("raycaster", "raycaster",
          {{"mesh", Q(mesh)}, {"pixel_stride", std::to_string(o.pixel_stride)}});
-  Learners(o, mesh, &g);
+  Learners(o, score_mesh, &g);
   if (o.ar) ArPart(o, mesh, &g);
   g.Comment("the report");
   Fields report = {{"out", Q(o.out)},

@@ -33,6 +33,10 @@ struct EvaluateOptions {
   bool photometric_gain = false;
   // Both illumination learners under this memory budget (so the ablation is at matched memory).
   double memory_budget_mb = 0;
+  // The room mesh the graph learns and renders with ("" = <dataset>/mesh/scene.ply), e.g. one
+  // fused by `relume fuse`. The estimate is scored on the views' pixels that the dataset's own
+  // mesh covers when it has one (the same pixels for every mesh), else on this one's.
+  std::string mesh;
   bool ar = true;           // the sequence has virtual objects and AR references
   std::string ar_left_out;  // why not, when !ar
 };

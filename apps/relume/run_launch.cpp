@@ -23,12 +23,29 @@ extern "C" void OnSigint(int) {
 
 }  // namespace
 
+int RunLaunchFrom(const std::string& launch_path, const std::string* text,
+                  const std::vector<std::string>& overrides, const std::string& stats_path,
+                  double deadlock_timeout_s, bool quiet);
+
 int RunLaunch(const std::string& launch_path, const std::vector<std::string>& overrides,
               const std::string& stats_path, double deadlock_timeout_s, bool quiet) {
+  return RunLaunchFrom(launch_path, nullptr, overrides, stats_path, deadlock_timeout_s, quiet);
+}
+
+int RunLaunchText(const std::string& text, const std::string& name,
+                  const std::vector<std::string>& overrides, const std::string& stats_path,
+                  double deadlock_timeout_s, bool quiet) {
+  return RunLaunchFrom(name, &text, overrides, stats_path, deadlock_timeout_s, quiet);
+}
+
+int RunLaunchFrom(const std::string& launch_path, const std::string* text,
+                  const std::vector<std::string>& overrides, const std::string& stats_path,
+                  double deadlock_timeout_s, bool quiet) {
   std::shared_ptr<graph::Graph> graph;
   try {
     auto args = graph::ParseArgOverrides(overrides);
-    graph::LaunchDescription launch = graph::LoadLaunchFile(launch_path, args);
+    graph::LaunchDescription launch = text ? graph::LoadLaunchString(*text, launch_path, args)
+                                           : graph::LoadLaunchFile(launch_path, args);
     graph = graph::BuildGraph(launch);
   } catch (const std::exception& e) {
     std::cerr << "relume: error: " << e.what() << "\n";

@@ -11,5 +11,9 @@ namespace relume::cli {
 // argument; 130 aborted by a second interrupt.
 int RunLaunch(const std::string& launch_path, const std::vector<std::string>& overrides,
               const std::string& stats_path, double deadlock_timeout_s, bool quiet);
+// The same for a launch file built into the binary: `name` stands in for its file name.
+int RunLaunchText(const std::string& text, const std::string& name,
+                  const std::vector<std::string>& overrides, const std::string& stats_path,
+                  double deadlock_timeout_s, bool quiet);
 
 }  // namespace relume::cli

@@ -11,7 +11,12 @@ namespace relume::nodes {
 
 Raycaster::Raycaster(const graph::NodeConfig& config)
     : Node(config),
-      mesh_path_(DeclareRequiredParam<std::string>("mesh", "", "room mesh, world frame")),
+      mesh_topic_(DeclareParam("mesh_topic", false, "",
+                               "take the mesh from the 'mesh' input (a mesh_fusion node) instead "
+                               "of the mesh file")),
+      mesh_path_(mesh_topic_ ? DeclareParam<std::string>("mesh", "", "", "room mesh, world frame")
+                             : DeclareRequiredParam<std::string>("mesh", "",
+                                                                 "room mesh, world frame")),
       samples_out_(DeclareOutput<msgs::SurfaceSamples>("samples", "surface samples per frame")) {
   auto& p = params_;
   p.pixel_stride = DeclareParam("pixel_stride", p.pixel_stride, "px", "use every n-th pixel");
@@ -46,6 +51,11 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
   if (!(params_.grazing_limit_deg > 0 && params_.grazing_limit_deg <= 90)) {
     ThrowParamError("grazing_limit_deg", "must be in (0, 90]");
   }
+  // Declared first: in lockstep a frame's mesh (same stamp) comes before the frame.
+  if (mesh_topic_) {
+    DeclareInput<msgs::RoomMesh>(
+        "mesh", [this](const auto& m) { OnMesh(m); }, "the room mesh as it grows");
+  }
   DeclareInput<msgs::RgbdFrame>(
       "frame",
       [this](const auto& f) {
@@ -61,7 +71,17 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
 }
 
 void Raycaster::Start() {
-  sampler_ = std::make_unique<geometry::FrameSampler>(geometry::LoadMeshScene(mesh_path_), params_);
+  if (!mesh_topic_) {
+    sampler_ =
+        std::make_unique<geometry::FrameSampler>(geometry::LoadMeshScene(mesh_path_), params_);
+  }
+}
+
+void Raycaster::OnMesh(const std::shared_ptr<const msgs::RoomMesh>& m) {
+  if (!m->mesh || m->version == mesh_version_ || m->mesh->triangles.empty()) return;
+  sampler_ = std::make_unique<geometry::FrameSampler>(geometry::MakeMeshScene(*m->mesh), params_);
+  mesh_version_ = m->version;
+  ++meshes_;
 }
 
 void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
@@ -71,11 +91,17 @@ void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   out.header = {frame->header.stamp_ns, frame->header.seq, "world"};
   out.world_from_camera = pose->world_from_camera;
   out.status = pose->status;
-  if (pose->status != msgs::TrackingStatus::kOk) {
+  if (pose->status != msgs::TrackingStatus::kOk || !sampler_) {
+    // No mesh yet (mesh_topic) reads as a frame the map is not ready for.
+    if (pose->status == msgs::TrackingStatus::kOk) {
+      out.status = msgs::TrackingStatus::kUninitialized;
+      ++no_mesh_;
+    } else {
+      ++skipped_;
+    }
     out.samples.image_width = frame->calibration->intrinsics.width;
     out.samples.image_height = frame->calibration->intrinsics.height;
     out.samples.focal_px = core::MeanFocalPx(frame->calibration->intrinsics);
-    ++skipped_;
     samples_out_.Publish(std::move(out));
     return;
   }
@@ -96,7 +122,11 @@ void Raycaster::OnEndOfStream() {
             << " (saturated " << t.saturated << ", no depth " << t.no_depth
             << "), rejected: no hit " << t.no_hit << ", depth mismatch " << t.depth_mismatch
             << ", depth edge " << t.depth_edge << ", grazing " << t.grazing << ", invalid "
-            << t.invalid << "\n";
+            << t.invalid;
+  if (mesh_topic_) {
+    std::cerr << "; " << meshes_ << " meshes taken, " << no_mesh_ << " frames before the first";
+  }
+  std::cerr << "\n";
 }
 
 }  // namespace relume::nodes

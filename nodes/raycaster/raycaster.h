@@ -4,12 +4,16 @@
 // are geometry::SurfaceSamplerParams'.
 //
 //   inputs:
+//     mesh : RoomMesh  only with mesh_topic: the mesh as it grows (mesh_fusion); each new one
+//                      replaces the last, from the next frame on
 //     frame : RgbdFrame  paired with the pose by equal stamps
 //     pose : PoseStamped  the camera pose per frame
 //   outputs:
 //     samples : SurfaceSamples  one per frame; empty with the pose's status when the pose is not
-//                               ok (lockstep contract)
+//                               ok (lockstep contract), and kUninitialized before the first mesh
 //   parameters:
+//     mesh_topic : bool = false  take the mesh from the 'mesh' input (a mesh_fusion node) instead
+//       of the mesh file
 //     mesh : string (required)  room mesh, world frame
 //     pixel_stride : int = 1 [px]  use every n-th pixel
 //     roi : list of double = [] [px]  [x, y, width, height]; [] = all
@@ -27,6 +31,7 @@
 #include "lib/graph/stamp_pairer.h"
 #include "msgs/pose_stamped.h"
 #include "msgs/rgbd_frame.h"
+#include "msgs/room_mesh.h"
 #include "msgs/surface_samples.h"
 
 namespace relume::nodes {
@@ -38,9 +43,11 @@ class Raycaster : public graph::Node {
   void OnEndOfStream() override;
 
  private:
+  void OnMesh(const std::shared_ptr<const msgs::RoomMesh>& mesh);
   void Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
                const std::shared_ptr<const msgs::PoseStamped>& pose);
 
+  bool mesh_topic_;
   std::string mesh_path_;
   geometry::SurfaceSamplerParams params_;
   graph::OutputPort<msgs::SurfaceSamples>& samples_out_;
@@ -48,6 +55,7 @@ class Raycaster : public graph::Node {
   std::unique_ptr<geometry::FrameSampler> sampler_;
   core::SampleCounts totals_;
   uint64_t frames_ = 0, skipped_ = 0;
+  uint64_t mesh_version_ = 0, meshes_ = 0, no_mesh_ = 0;
 };
 
 }  // namespace relume::nodes

@@ -1,6 +1,9 @@
 #include "tests/geometry/scenes.h"
 
 #include <cmath>
+#include <vector>
+
+#include "lib/geometry/surface_sampler.h"
 
 namespace relume::test {
 
@@ -27,6 +30,23 @@ Eigen::Isometry3d LookFrom(const Eigen::Vector3d& p, double yaw, double pitch) {
   T.linear().col(2) = forward;
   T.translation() = p;
   return T;
+}
+
+cv::Mat RenderDepth(const geometry::EmbreeScene& scene, const geometry::PixelRayTable& table,
+                    const Eigen::Isometry3d& world_from_camera) {
+  std::vector<uint32_t> pixels(table.width() * table.height());
+  for (uint32_t i = 0; i < pixels.size(); ++i) pixels[i] = i;
+  std::vector<geometry::Ray> rays;
+  std::vector<geometry::Hit> hits;
+  geometry::CastPixelRays(scene, table, world_from_camera, pixels, &rays, &hits);
+  cv::Mat depth(table.height(), table.width(), CV_16UC1, cv::Scalar(0));
+  for (size_t i = 0; i < hits.size(); ++i) {
+    if (hits[i].valid() && hits[i].t < 13.0f) {
+      depth.at<uint16_t>(static_cast<int>(i)) =
+          static_cast<uint16_t>(std::lround(hits[i].t * 5000.0));
+    }
+  }
+  return depth;
 }
 
 }  // namespace relume::test

@@ -2,8 +2,11 @@
 // Small analytic scenes for geometry tests and benchmarks.
 
 #include <Eigen/Geometry>
+#include <opencv2/core.hpp>
 
 #include "lib/core/triangle_mesh.h"
+#include "lib/geometry/embree_scene.h"
+#include "lib/geometry/pixel_rays.h"
 #include "lib/geometry/primitive_meshes.h"
 
 namespace relume::test {
@@ -16,5 +19,8 @@ core::TriangleMesh FurnishedRoom();
 // world_from_camera at position p, looking along yaw (about world z, 0 = +x) and pitch (up > 0),
 // optical axes (x right, y down, z forward), world z up.
 Eigen::Isometry3d LookFrom(const Eigen::Vector3d& p, double yaw, double pitch);
+// Depth of the scene as a sensor would store it: 16-bit at 5000 units per metre, 0 beyond 13 m.
+cv::Mat RenderDepth(const geometry::EmbreeScene& scene, const geometry::PixelRayTable& table,
+                    const Eigen::Isometry3d& world_from_camera);
 
 }  // namespace relume::test

@@ -22,24 +22,6 @@ std::shared_ptr<EmbreeScene> Scene(const core::TriangleMesh& m) {
   return s;
 }
 
-// Depth as a sensor would store it: 16-bit at 5000 units per metre.
-cv::Mat RenderDepth(const EmbreeScene& scene, const PixelRayTable& table,
-                    const Eigen::Isometry3d& T) {
-  std::vector<uint32_t> pixels(table.width() * table.height());
-  for (uint32_t i = 0; i < pixels.size(); ++i) pixels[i] = i;
-  std::vector<Ray> rays;
-  std::vector<Hit> hits;
-  CastPixelRays(scene, table, T, pixels, &rays, &hits);
-  cv::Mat depth(table.height(), table.width(), CV_16UC1, cv::Scalar(0));
-  for (size_t i = 0; i < hits.size(); ++i) {
-    if (hits[i].valid() && hits[i].t < 13.0f) {
-      depth.at<uint16_t>(static_cast<int>(i)) =
-          static_cast<uint16_t>(std::lround(hits[i].t * 5000.0));
-    }
-  }
-  return depth;
-}
-
 Eigen::Isometry3d Perturb(const Eigen::Isometry3d& T, double metres, double degrees,
                           std::mt19937& rng) {
   std::normal_distribution<double> N(0, 1);
@@ -71,7 +53,7 @@ TEST(MeshIcp, ConvergesFromFiveCentimetresAndThreeDegrees) {
       test::LookFrom({0.5, -1.5, 1.5}, 1.2, -0.3), test::LookFrom({-1.0, 1.0, 1.3}, -0.8, -0.2),
       test::LookFrom({1.0, 0.0, 1.6}, 2.6, -0.4), test::LookFrom({0.0, -2.0, 1.2}, 1.9, -0.1)};
   for (size_t k = 0; k < truths.size(); ++k) {
-    const cv::Mat depth = RenderDepth(*scene, table, truths[k]);
+    const cv::Mat depth = test::RenderDepth(*scene, table, truths[k]);
     for (int trial = 0; trial < 3; ++trial) {
       const Eigen::Isometry3d start = Perturb(truths[k], 0.05, 3.0, rng);
       const IcpResult r = AlignDepthToMesh(*scene, table, depth, 5000, start, IcpParams{});
@@ -95,7 +77,7 @@ TEST(Relocalizer, FindsTheCameraAnywhereInTheRoomAndIcpFinishesTheJob) {
                                                  test::LookFrom({-1.0, 1.0, 1.3}, -0.8, -0.2),
                                                  test::LookFrom({1.2, 0.3, 1.0}, 2.9, 0.1)};
   for (size_t k = 0; k < truths.size(); ++k) {
-    const cv::Mat depth = RenderDepth(*scene, table, truths[k]);
+    const cv::Mat depth = test::RenderDepth(*scene, table, truths[k]);
     const auto candidates = reloc.Search(depth, 5000);
     ASSERT_FALSE(candidates.empty());
     std::optional<IcpResult> best;
@@ -120,7 +102,7 @@ TEST(MeshIcp, ConvergesFarFromTheWorldOrigin) {
   PixelRayTable table({320, 240, 262.5, 262.5, 159.5, 119.5, {}});
   Eigen::Isometry3d truth =
       test::LookFrom(Eigen::Vector3d(0.5, -1.5, 1.5) + offset.cast<double>(), 1.2, -0.3);
-  const cv::Mat depth = RenderDepth(*scene, table, truth);
+  const cv::Mat depth = test::RenderDepth(*scene, table, truth);
   std::mt19937 rng(2);
   IcpParams p;
   p.levels = {{16, 12, 0.3}, {8, 10, 0.1}, {4, 8, 0.04}, {2, 8, 0.02}};
@@ -140,7 +122,7 @@ TEST(MeshIcp, ReportsLossWhenTheDepthShowsAnotherScene) {
   auto other_scene = Scene(other);
   PixelRayTable table({640, 480, 525, 525, 319.5, 239.5, {}});
   const Eigen::Isometry3d T = test::LookFrom({0.5, -1.0, 1.5}, 1.2, -0.3);
-  const cv::Mat depth = RenderDepth(*other_scene, table, T);
+  const cv::Mat depth = test::RenderDepth(*other_scene, table, T);
   const IcpResult r = AlignDepthToMesh(*scene, table, depth, 5000, T, IcpParams{});
   EXPECT_FALSE(r.ok) << "inliers " << r.inlier_ratio << " rms " << r.rms_m;
 }
@@ -272,7 +254,7 @@ std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = fa
     cv::imwrite((root / "rgb" / (stamp + ".png")).string(),
                 cv::Mat(240, 320, CV_8UC3, cv::Scalar(50, 60, 70)));
     cv::imwrite((root / "depth" / (stamp + ".png")).string(),
-                RenderDepth(!cut && (i == 5 || i == 6) ? *cave_scene : *scene, table, T));
+                test::RenderDepth(!cut && (i == 5 || i == 6) ? *cave_scene : *scene, table, T));
     rgb << stamp << " rgb/" << stamp << ".png\n";
     depth << stamp << " depth/" << stamp << ".png\n";
     gt << io::FormatTumPose(1000000000LL + i * 33333333LL, T) << "\n";

@@ -35,10 +35,22 @@ fs::path Fresh(const std::string& name) {
   return d;
 }
 
-std::optional<DdsReceived> TakeOn(DdsSubscriber& sub, const std::string& topic) {
+// The next sample on one topic. Topics arrive in any order (a fragmented image after a small
+// pose, under load), so samples of the others are kept in `early` for their own turn.
+std::optional<DdsReceived> TakeOn(DdsSubscriber& sub, const std::string& topic,
+                                  std::vector<DdsReceived>* early) {
+  for (auto it = early->begin(); it != early->end(); ++it) {
+    if (it->topic == topic) {
+      DdsReceived r = std::move(*it);
+      early->erase(it);
+      return r;
+    }
+  }
   for (int i = 0; i < 100; ++i) {
     auto r = sub.Take(milliseconds(100));
-    if (r && r->topic == topic) return r;
+    if (!r) continue;
+    if (r->topic == topic) return r;
+    early->push_back(std::move(*r));
   }
   return std::nullopt;
 }
@@ -72,7 +84,8 @@ TEST(Dds, SamplesCrossTheWireExactly) {
   T.translation() = Eigen::Vector3d(1.25, -3.5, 0.125);
   pub.Publish("/p", DdsPoseSample{9, "world", T});
 
-  auto c = TakeOn(sub, "/c");
+  std::vector<DdsReceived> early;
+  auto c = TakeOn(sub, "/c", &early);
   ASSERT_TRUE(c);
   const auto& ci = std::get<DdsImageSample>(c->sample);
   EXPECT_EQ(ci.stamp_ns, 1305031102175304123);
@@ -80,13 +93,13 @@ TEST(Dds, SamplesCrossTheWireExactly) {
   EXPECT_EQ(ci.image.encoding, "bgr8");
   EXPECT_EQ(ci.image.data, image.data);
   EXPECT_GE(c->transit_ms, 0);
-  auto i = TakeOn(sub, "/i");
+  auto i = TakeOn(sub, "/i", &early);
   ASSERT_TRUE(i);
   const auto& ii = std::get<DdsCameraInfoSample>(i->sample).info;
   EXPECT_EQ(ii.K, info.K);
   EXPECT_EQ(ii.D, info.D);
   EXPECT_EQ(ii.distortion_model, "plumb_bob");
-  auto p = TakeOn(sub, "/p");
+  auto p = TakeOn(sub, "/p", &early);
   ASSERT_TRUE(p);
   EXPECT_LT((std::get<DdsPoseSample>(p->sample).pose.matrix() - T.matrix()).cwiseAbs().maxCoeff(),
             1e-15);
