@@ -33,3 +33,5 @@ if(RELUME_WITH_OPEN3D AND RELUME_WITH_PCL)
   target_link_libraries(fusion_bench PRIVATE relume_lib ${RELUME_PCL_LIB_surface}
                         ${RELUME_PCL_LIB_features} ${RELUME_PCL_LIBRARIES})
 endif()
+add_executable(glm_bench glm_bench.cpp)
+target_link_libraries(glm_bench PRIVATE Eigen3::Eigen)

@@ -125,7 +125,7 @@ int main(int argc, char** argv) {
   pcl::Poisson<pcl::PointNormal> poisson;
   poisson.setDepth(9);
   poisson.setInputCloud(thin);
-  pcl::PointCloud<pcl::PointXYZ> verts;
+  pcl::PointCloud<pcl::PointNormal> verts;
   std::vector<pcl::Vertices> polys;
   poisson.reconstruct(verts, polys);
   const double poisson_ms = MsSince(t0);

@@ -6,8 +6,8 @@ set -euo pipefail
 required=(
   build-essential cmake pkg-config git
   libopencv-dev libyaml-cpp-dev libeigen3-dev nlohmann-json3-dev libcli11-dev
-  libembree-dev libtbb-dev libceres-dev libflann-dev libglm-dev libopenexr-dev libassimp-dev
-  libgtest-dev libgmock-dev libbenchmark-dev gnuplot-nox
+  libembree-dev libtbb-dev libceres-dev libflann-dev libglm-dev libassimp-dev
+  libgtest-dev gnuplot-nox
 )
 # Optional nodes' packages (V4L2, libcamera, the X11 viewer and the Xvfb its test runs under, the
 # ROS 1 bag libraries and the Python ones that write the test bags, Fast DDS and its type
