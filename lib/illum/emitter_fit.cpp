@@ -1,6 +1,7 @@
 #include "lib/illum/emitter_fit.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -38,6 +39,9 @@ void Validate(const EmitterFitParams& p) {
   need(p.rho_prior > 0 && p.rho_prior <= 1, "rho_prior", "must be in (0, 1]");
   need(p.rho_prior_weight >= 0, "rho_prior_weight", "must be >= 0");
   need(p.cauchy_scale > 0, "cauchy_scale", "must be > 0");
+  need(p.region_normal_deg >= 0 && p.region_normal_deg < 90, "region_normal_deg",
+       "must be in [0, 90)");
+  need(p.region_plane_m >= 0, "region_plane_m", "must be >= 0");
   need(p.unexplained_rho > 0, "unexplained_rho", "must be > 0");
   need(p.unexplained_share >= 0 && p.unexplained_share <= 1, "unexplained_share",
        "must be in [0, 1]");
@@ -188,12 +192,70 @@ struct Point {
   Eigen::Vector3f E = Eigen::Vector3f::Zero();  // irradiance from the rest of the room
   std::vector<float> F;                         // per emitter
   int32_t triangle = -1;
+  int32_t rho_key = -1;  // the planar region whose reflectance it shares
 };
+
+}  // namespace
+
+std::vector<int32_t> PlanarRegions(const core::TriangleMesh& m, double normal_deg,
+                                   double plane_m) {
+  const size_t T = m.triangles.size();
+  std::vector<Eigen::Vector3f> normal(T), centre(T);
+  std::vector<float> area(T);
+  for (size_t t = 0; t < T; ++t) {
+    normal[t] = TriangleNormal(m, static_cast<uint32_t>(t), &area[t]);
+    const Eigen::Vector3i& f = m.triangles[t];
+    centre[t] = (m.vertices[f[0]] + m.vertices[f[1]] + m.vertices[f[2]]) / 3;
+  }
+  // Triangles by welded vertex.
+  std::map<std::tuple<int64_t, int64_t, int64_t>, std::vector<uint32_t>> at;
+  std::vector<std::array<std::vector<uint32_t>*, 3>> corners(T);
+  for (size_t t = 0; t < T; ++t) {
+    for (int c = 0; c < 3; ++c) {
+      const Eigen::Vector3f& v = m.vertices[m.triangles[t][c]];
+      auto& list = at[std::make_tuple(std::llround(v.x() * 1e4), std::llround(v.y() * 1e4),
+                                      std::llround(v.z() * 1e4))];
+      list.push_back(static_cast<uint32_t>(t));
+      corners[t][c] = &list;
+    }
+  }
+  std::vector<uint32_t> order(T);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return area[a] > area[b]; });
+  const float cos_max = static_cast<float>(std::cos(normal_deg * M_PI / 180));
+  std::vector<int32_t> region(T, -1);
+  int32_t next = 0;
+  std::vector<uint32_t> stack;
+  for (uint32_t seed : order) {
+    if (region[seed] >= 0) continue;
+    const int32_t r = next++;
+    region[seed] = r;
+    stack.assign(1, seed);
+    while (!stack.empty()) {
+      const uint32_t t = stack.back();
+      stack.pop_back();
+      for (int c = 0; c < 3; ++c) {
+        for (uint32_t u : *corners[t][c]) {
+          if (region[u] >= 0 || !(normal[u].dot(normal[seed]) >= cos_max) ||
+              !(std::abs(normal[seed].dot(centre[u] - centre[seed])) <= plane_m)) {
+            continue;
+          }
+          region[u] = r;
+          stack.push_back(u);
+        }
+      }
+    }
+  }
+  return region;
+}
+
+namespace {
 
 // Points evenly spread over the unsaturated models, off the emitters, with their irradiance.
 std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
                            const IlluminationField& field, const EmitterFitParams& p,
-                           const core::EmitterSet& set, const std::vector<uint32_t>& unsaturated) {
+                           const core::EmitterSet& set, const std::vector<uint32_t>& unsaturated,
+                           const std::vector<int32_t>* regions) {
   std::vector<Point> points;
   if (unsaturated.empty()) return points;
   const size_t want = static_cast<size_t>(p.points);
@@ -213,6 +275,7 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
     pt.triangle = tri[k];
     points.push_back(std::move(pt));
   }
+  for (Point& pt : points) pt.rho_key = (*regions)[pt.triangle];
   // Area samples on each emitter, shared by every point: stratified over the triangles' areas.
   struct AreaSample {
     Eigen::Vector3f y, n;
@@ -367,7 +430,7 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   for (const Point& pt : points) {
     double g = pt.E[ch];
     for (size_t k = 0; k < K; ++k) g += pt.F[k] * L[k];
-    auto& m = moments[pt.triangle];
+    auto& m = moments[pt.rho_key];
     m.first += M_PI * pt.L[ch] * g;
     m.second += g * g;
   }
@@ -384,7 +447,7 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
       if (!fitted[k]) fixed += F[k] * L[k], F[k] = 0;
     }
     const double piL = M_PI * pt.L[ch];
-    std::vector<double*> blocks = {&rho[pt.triangle]};
+    std::vector<double*> blocks = {&rho[pt.rho_key]};
     for (size_t k = 0; k < K; ++k) blocks.push_back(&L[k]);
     problem.AddResidualBlock(new PointResidual(piL, fixed, F, piL + 0.01),
                              new ceres::CauchyLoss(p.cauchy_scale), blocks);
@@ -478,7 +541,8 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
     set.fit_ms = MsSince(t0);
     return set;
   }
-  const std::vector<Point> points = Measure(room, scene, field, p, set, unsaturated);
+  const std::vector<int32_t> regions = PlanarRegions(room, p.region_normal_deg, p.region_plane_m);
+  const std::vector<Point> points = Measure(room, scene, field, p, set, unsaturated, &regions);
   set.points = points.size();
   std::vector<double> rel_sigma(set.emitters.size(), 0.0);
   double rms = 0;
@@ -492,7 +556,11 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
         set.emitters[k].radiance_rgb[ch] = static_cast<float>(fits[ch].L[k]);
         rel_sigma[k] = std::max(rel_sigma[k], fits[ch].rel_sigma[k]);
       }
-      for (const auto& [t, r] : fits[ch].rho) set.triangle_rho[t][ch] = static_cast<float>(r);
+      for (size_t t = 0; t < regions.size(); ++t) {
+        if (set.triangle_emitter[t] >= 0) continue;
+        const auto it = fits[ch].rho.find(regions[t]);
+        if (it != fits[ch].rho.end()) set.triangle_rho[t][ch] = static_cast<float>(it->second);
+      }
       rms = std::max(rms, fits[ch].rms);
     }
   }

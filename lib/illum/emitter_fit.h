@@ -10,8 +10,10 @@
 //   pi L_i = rho(x_i) (E_u(x_i) + sum_k F_k(x_i) L_k),
 // where E_u is the irradiance from the rest of the room (cosine-sampled rays, the field at their
 // hits, emitters left out), F_k = integral over emitter k of cos_x cos_e / r^2 V dA (area samples,
-// visibility traced on the mesh) and L_k emitter k's radiance. One reflectance per mesh
-// triangle, rho_t in [0, 1], couples the points of a surface: where a surface has points at
+// visibility traced on the mesh) and L_k emitter k's radiance. One reflectance per planar
+// region of the mesh (touching coplanar triangles: a wall is one region whether the mesh makes it
+// of two triangles or, fused, of hundreds), rho_t in [0, 1], couples the points of a surface:
+// where a surface has points at
 // different ratios F_k / E_u, rho_t and L_k separate (and rho <= 1 bounds L_k from below
 // everywhere). Each channel is solved on its own by Ceres, with a Cauchy loss on the relative
 // residuals and a weak prior pulling each rho_t towards 0.5. A channel whose models mostly did
@@ -19,6 +21,9 @@
 // where the data cannot fix it: its light reaches no measured surface in a share that matters,
 // the fit leaves it at its lower bound, or its uncertainty is too large; its radiance is then
 // the lower bound, never a silent guess.
+
+#include <cstdint>
+#include <vector>
 
 #include "lib/core/emitter.h"
 #include "lib/core/triangle_mesh.h"
@@ -39,6 +44,12 @@ struct EmitterFitParams {
   double rho_prior = 0.5;    // where the weak prior pulls each triangle's reflectance
   double rho_prior_weight = 0.05;
   double cauchy_scale = 0.1;  // of the relative residuals
+  // One reflectance per planar region (PlanarRegions): touching triangles within
+  // region_normal_deg of the region's first (largest) one and within region_plane_m of its
+  // plane. The fit is then the same however finely the mesh is cut (a fused mesh cuts one wall
+  // into hundreds of triangles); a material boundary inside one plane is not seen.
+  double region_normal_deg = 10;
+  double region_plane_m = 0.02;
   // Identification: an emitter whose largest share of a point's irradiance stays below
   // min_irradiance_share, or whose relative uncertainty exceeds max_relative_uncertainty, is
   // not identified.
@@ -57,6 +68,13 @@ struct EmitterFitParams {
 
 // Throws core::ParamError naming the first parameter it cannot work with.
 void Validate(const EmitterFitParams& params);
+
+// The mesh's planar regions, one id per triangle: triangles joined, from the largest first, to a
+// seed while they touch the region (a shared vertex, welded at 0.1 mm), face within normal_deg of
+// the seed and lie within plane_m of its plane. A wall is one region whether it is two triangles
+// or thousands (a fused mesh); a curved surface becomes patches.
+std::vector<int32_t> PlanarRegions(const core::TriangleMesh& mesh, double normal_deg,
+                                   double plane_m);
 
 // Throws core::ParamError for parameters it cannot work with. The mesh is the one room_scene was
 // built from (its triangle ids are the scene's primitive ids).
