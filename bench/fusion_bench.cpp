@@ -32,8 +32,9 @@ double MsSince(Clock::time_point t0) {
 void Print(const char* what, const core::TriangleMesh& m, const core::TriangleMesh& truth,
            double ms) {
   const auto d = geometry::MeshToMeshDistance(m, truth, 100000);
-  std::printf("%-34s %9zu triangles  median %6.2f mm  p90 %7.2f mm  within 1 cm %5.1f %%  %8.0f ms\n",
-              what, m.triangles.size(), 1e3 * d.median_m, 1e3 * d.p90_m, 100 * d.within_1cm, ms);
+  std::printf(
+      "%-34s %9zu triangles  median %6.2f mm  p90 %7.2f mm  within 1 cm %5.1f %%  %8.0f ms\n", what,
+      m.triangles.size(), 1e3 * d.median_m, 1e3 * d.p90_m, 100 * d.within_1cm, ms);
 }
 
 int main(int argc, char** argv) {
@@ -73,9 +74,10 @@ int main(int argc, char** argv) {
   t0 = Clock::now();
   const core::TriangleMesh simple = geometry::SimplifyMesh(raw, {});
   const double simplify_ms = MsSince(t0);
-  std::printf("Open3D TSDF: %.1f ms/frame integrating, %.0f ms marching cubes, %.0f ms simplifying, "
-              "%.0f MB\n",
-              integrate_ms / frames.size(), extract_ms, simplify_ms, fusion.MemoryMb());
+  std::printf(
+      "Open3D TSDF: %.1f ms/frame integrating, %.0f ms marching cubes, %.0f ms simplifying, "
+      "%.0f MB\n",
+      integrate_ms / frames.size(), extract_ms, simplify_ms, fusion.MemoryMb());
   Print("Open3D TSDF, marching cubes", raw, truth, integrate_ms + extract_ms);
   Print("Open3D TSDF, simplified (shipped)", simple, truth,
         integrate_ms + extract_ms + simplify_ms);

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -36,7 +38,9 @@ enum class Scan { kGood, kNoDepth, kNoPoses };
 
 // 16 frames turning round the furnished test room, exact depth, a colour ramp.
 fs::path WriteScan(const std::string& name, Scan kind) {
-  const fs::path root = fs::temp_directory_path() / "relume_fuse_test" / name;
+  // Per process and per test: ctest runs these tests side by side.
+  const fs::path root = fs::temp_directory_path() /
+                        ("relume_fuse_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(root);
   io::TumWriter writer(root.string());
   core::CameraCalibration c;
@@ -60,7 +64,7 @@ fs::path WriteScan(const std::string& name, Scan kind) {
 }
 
 TEST(Fuse, MeshOfAScanLiesOnTheRoomAndIsMeasuredAgainstIt) {
-  const fs::path root = WriteScan("good", Scan::kGood);
+  const fs::path root = WriteScan("measured", Scan::kGood);
   std::string err, out;
   const std::string mesh = (root / "fused.ply").string();
   ASSERT_EQ(RunCli({"fuse", "--dataset", root.string(), "--out", mesh, "voxel_m=0.02",
@@ -100,7 +104,7 @@ TEST(Fuse, AScanWithNoPoseIsRefusedBeforeFusing) {
 }
 
 TEST(Fuse, AVoxelSizeBeyondTheMemoryIsRefusedBeforeFusing) {
-  const fs::path root = WriteScan("good", Scan::kGood);
+  const fs::path root = WriteScan("memory", Scan::kGood);
   std::string err;
   EXPECT_EQ(RunCli({"fuse", "--dataset", root.string(), "--out", (root / "m.ply").string(),
                     "voxel_m=0.001", "max_memory_mb=200"},
@@ -109,8 +113,7 @@ TEST(Fuse, AVoxelSizeBeyondTheMemoryIsRefusedBeforeFusing) {
   EXPECT_NE(err.find("voxel_m=0.001 needs at least"), std::string::npos) << err;
   EXPECT_NE(err.find("over the limit of 200 MB"), std::string::npos) << err;
   EXPECT_EQ(err.find("running"), std::string::npos) << "the graph must not start: " << err;
-  EXPECT_EQ(RunCli({"fuse", "--dataset", root.string(), "--out", "x.ply", "voxel_m=-1"}, &err),
-            2);
+  EXPECT_EQ(RunCli({"fuse", "--dataset", root.string(), "--out", "x.ply", "voxel_m=-1"}, &err), 2);
   EXPECT_NE(err.find("parameter 'voxel_m'"), std::string::npos) << err;
 }
 
@@ -118,7 +121,7 @@ TEST(Fuse, AVoxelSizeBeyondTheMemoryIsRefusedBeforeFusing) {
 // they were made when the mesh is replaced: learning the scan with the mesh growing under it
 // gives about the models that learning it on the final mesh gives, all on the room's surface.
 TEST(FuseLearn, LearnsWithTheMeshGrowingUnderItAndTheModelsKeepTheirPlace) {
-  const fs::path root = WriteScan("good", Scan::kGood);
+  const fs::path root = WriteScan("learn", Scan::kGood);
   const fs::path out = root / "fuse_learn";
   fs::remove_all(out);
   std::string err;
@@ -150,8 +153,8 @@ TEST(FuseLearn, LearnsWithTheMeshGrowingUnderItAndTheModelsKeepTheirPlace) {
   size_t off = 0;
   for (size_t i = 0; i < growing.models(); ++i) {
     const auto& m = growing.model(i);
-    const geometry::Hit h = truth->Intersect(
-        geometry::Ray{m.x_c.cast<float>() + 0.05f * m.N_c, -m.N_c, 0.0f, 0.1f});
+    const geometry::Hit h =
+        truth->Intersect(geometry::Ray{m.x_c.cast<float>() + 0.05f * m.N_c, -m.N_c, 0.0f, 0.1f});
     off += !(h.valid() && std::abs(h.t - 0.05f) < 0.01f);
   }
   EXPECT_LT(off, growing.models() / 100) << "models away from the room's surface";

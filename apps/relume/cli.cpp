@@ -116,8 +116,9 @@ int RelumeMain(int argc, char** argv) {
                    "(a mesh to measure the fused one against)");
 
   auto* export_cmd = app.add_subcommand(
-      "export", "Write learned models, a mesh's vertices or ray-cast samples as a PCL point cloud "
-                "(PCD, pcl::PointXYZRGBNormal plus relume's fields)");
+      "export",
+      "Write learned models, a mesh's vertices or ray-cast samples as a PCL point cloud "
+      "(PCD, pcl::PointXYZRGBNormal plus relume's fields)");
   ExportOptions export_options;
   export_cmd->add_option("--out", export_options.out, "PCD file to write")->required();
   export_cmd->add_option("--models", export_options.models, "a models.bin to export");

@@ -92,12 +92,18 @@ int Fuse(const std::string& dataset, const std::string& out,
         continue;
       }
       if (k == "dataset" || k == "out") throw InputError("'" + k + "' is given by --" + k);
-      if (k == "voxel_m") p.voxel_m = Number(k, v);
-      else if (k == "sdf_trunc_voxels") p.sdf_trunc_voxels = Number(k, v);
-      else if (k == "depth_max_m") p.depth_max_m = Number(k, v);
-      else if (k == "max_memory_mb") p.max_memory_mb = Number(k, v);
-      else if (k == "stride") stride = static_cast<int>(Number(k, v));
-      else if (k == "calibration") calibration = v;
+      if (k == "voxel_m")
+        p.voxel_m = Number(k, v);
+      else if (k == "sdf_trunc_voxels")
+        p.sdf_trunc_voxels = Number(k, v);
+      else if (k == "depth_max_m")
+        p.depth_max_m = Number(k, v);
+      else if (k == "max_memory_mb")
+        p.max_memory_mb = Number(k, v);
+      else if (k == "stride")
+        stride = static_cast<int>(Number(k, v));
+      else if (k == "calibration")
+        calibration = v;
       else if (k != "outlier_k" && k != "outlier_std" && k != "outlier_stride") {
         throw InputError("unknown key '" + k +
                          "' (known: voxel_m, sdf_trunc_voxels, depth_max_m, max_memory_mb, "
@@ -139,11 +145,10 @@ int Fuse(const std::string& dataset, const std::string& out,
       const core::TriangleMesh ref = geometry::LoadMesh(reference);
       const auto d = geometry::MeshToMeshDistance(fused, ref);
       j["reference"] = reference;
-      j["distance_to_reference"] = {{"points", d.points},        {"median_m", d.median_m},
-                                    {"mean_m", d.mean_m},        {"p90_m", d.p90_m},
-                                    {"max_m", d.max_m},          {"within_1cm", d.within_1cm},
-                                    {"within_2cm", d.within_2cm}, {"within_5cm", d.within_5cm},
-                                    {"fused_area_m2", d.area_m2}};
+      j["distance_to_reference"] = {
+          {"points", d.points},         {"median_m", d.median_m},     {"mean_m", d.mean_m},
+          {"p90_m", d.p90_m},           {"max_m", d.max_m},           {"within_1cm", d.within_1cm},
+          {"within_2cm", d.within_2cm}, {"within_5cm", d.within_5cm}, {"fused_area_m2", d.area_m2}};
       std::ofstream(out + ".json") << j.dump(2) << "\n";
     }
   } catch (const std::exception& e) {

@@ -23,9 +23,9 @@ extern "C" void OnSigint(int) {
 
 }  // namespace
 
-int RunLaunchFrom(const std::string& launch_path, const std::string* text,
-                  const std::vector<std::string>& overrides, const std::string& stats_path,
-                  double deadlock_timeout_s, bool quiet);
+static int RunLaunchFrom(const std::string& launch_path, const std::string* text,
+                         const std::vector<std::string>& overrides, const std::string& stats_path,
+                         double deadlock_timeout_s, bool quiet);
 
 int RunLaunch(const std::string& launch_path, const std::vector<std::string>& overrides,
               const std::string& stats_path, double deadlock_timeout_s, bool quiet) {
@@ -38,9 +38,9 @@ int RunLaunchText(const std::string& text, const std::string& name,
   return RunLaunchFrom(name, &text, overrides, stats_path, deadlock_timeout_s, quiet);
 }
 
-int RunLaunchFrom(const std::string& launch_path, const std::string* text,
-                  const std::vector<std::string>& overrides, const std::string& stats_path,
-                  double deadlock_timeout_s, bool quiet) {
+static int RunLaunchFrom(const std::string& launch_path, const std::string* text,
+                         const std::vector<std::string>& overrides, const std::string& stats_path,
+                         double deadlock_timeout_s, bool quiet) {
   std::shared_ptr<graph::Graph> graph;
   try {
     auto args = graph::ParseArgOverrides(overrides);

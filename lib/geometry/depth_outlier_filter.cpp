@@ -60,8 +60,8 @@ size_t RemoveDepthOutliers(const DepthOutlierParams& p, const core::CameraCalibr
   for (int i : *sor.getRemovedIndices()) {
     const cv::Point& at = where[static_cast<size_t>(i)];
     // The tested reading's stride x stride cell follows its verdict.
-    const cv::Rect cell = cv::Rect(at.x, at.y, p.stride, p.stride) &
-                          cv::Rect(0, 0, depth_raw->cols, depth_raw->rows);
+    const cv::Rect cell =
+        cv::Rect(at.x, at.y, p.stride, p.stride) & cv::Rect(0, 0, depth_raw->cols, depth_raw->rows);
     cv::Mat block = (*depth_raw)(cell);
     removed += static_cast<size_t>(cv::countNonZero(block));
     block.setTo(0);

@@ -12,7 +12,8 @@ namespace relume::geometry {
 
 MeshDistanceStats MeshToMeshDistance(const core::TriangleMesh& from, const core::TriangleMesh& to,
                                      size_t points, uint64_t seed) {
-  if (to.triangles.empty()) throw std::invalid_argument("mesh distance: the target has no triangle");
+  if (to.triangles.empty())
+    throw std::invalid_argument("mesh distance: the target has no triangle");
   std::vector<double> cdf;
   double total = 0;
   for (const auto& t : from.triangles) {
@@ -46,9 +47,8 @@ MeshDistanceStats MeshToMeshDistance(const core::TriangleMesh& from, const core:
                          static_cast<uint32_t>(t[2])});
   }
   open3d::t::geometry::RaycastingScene scene;
-  scene.AddTriangles(
-      o3c::Tensor(tv, {static_cast<int64_t>(to.vertices.size()), 3}, o3c::Float32),
-      o3c::Tensor(ti, {static_cast<int64_t>(to.triangles.size()), 3}, o3c::UInt32));
+  scene.AddTriangles(o3c::Tensor(tv, {static_cast<int64_t>(to.vertices.size()), 3}, o3c::Float32),
+                     o3c::Tensor(ti, {static_cast<int64_t>(to.triangles.size()), 3}, o3c::UInt32));
   const o3c::Tensor d =
       scene.ComputeDistance(o3c::Tensor(query, {static_cast<int64_t>(points), 3}, o3c::Float32));
   std::vector<float> dist = d.ToFlatVector<float>();

@@ -179,8 +179,7 @@ bool TsdfFusion::Integrate(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
   AddBlocks(metres, k, world_from_camera, params_, &fresh);
   size_t added = 0;
   for (uint64_t key : fresh) added += blocks_.keys_.count(key) == 0;
-  const double need_mb =
-      static_cast<double>(blocks_.size() + added) * TsdfBlockBytes() / 1e6;
+  const double need_mb = static_cast<double>(blocks_.size() + added) * TsdfBlockBytes() / 1e6;
   if (limit_mb_ > 0 && need_mb > limit_mb_) {
     std::ostringstream s;
     s << "tsdf fusion: voxel_m=" << params_.voxel_m << " needs " << need_mb << " MB for "
@@ -208,8 +207,7 @@ bool TsdfFusion::Integrate(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
     std::memcpy(image.depth_.data_.data() + static_cast<size_t>(v) * k.width * 4, metres.ptr(v),
                 static_cast<size_t>(k.width) * 4);
   }
-  const open3d::camera::PinholeCameraIntrinsic intrinsic(k.width, k.height, k.fx, k.fy, k.cx,
-                                                         k.cy);
+  const open3d::camera::PinholeCameraIntrinsic intrinsic(k.width, k.height, k.fx, k.fy, k.cx, k.cy);
   volume_->tsdf.Integrate(image, intrinsic, world_from_camera.inverse().matrix());
   blocks_.keys_.insert(fresh.begin(), fresh.end());
   ++frames_;

@@ -197,8 +197,7 @@ struct Point {
 
 }  // namespace
 
-std::vector<int32_t> PlanarRegions(const core::TriangleMesh& m, double normal_deg,
-                                   double plane_m) {
+std::vector<int32_t> PlanarRegions(const core::TriangleMesh& m, double normal_deg, double plane_m) {
   const size_t T = m.triangles.size();
   std::vector<Eigen::Vector3f> normal(T), centre(T);
   std::vector<float> area(T);
@@ -221,7 +220,8 @@ std::vector<int32_t> PlanarRegions(const core::TriangleMesh& m, double normal_de
   }
   std::vector<uint32_t> order(T);
   std::iota(order.begin(), order.end(), 0u);
-  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return area[a] > area[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t a, uint32_t b) { return area[a] > area[b]; });
   const float cos_max = static_cast<float>(std::cos(normal_deg * M_PI / 180));
   std::vector<int32_t> region(T, -1);
   int32_t next = 0;

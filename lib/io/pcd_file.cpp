@@ -35,14 +35,12 @@ struct EIGEN_ALIGN16 RelumePoint {
 
 }  // namespace relume::io
 
-POINT_CLOUD_REGISTER_POINT_STRUCT(relume::io::RelumePoint,
-                                  (float, x, x)(float, y, y)(float, z, z)(float, normal_x, normal_x)(
-                                      float, normal_y, normal_y)(float, normal_z, normal_z)(
-                                      float, rgb, rgb)(float, curvature, curvature)(
-                                      float, radiance_r, radiance_r)(float, radiance_g, radiance_g)(
-                                      float, radiance_b, radiance_b)(float, bandwidth_m,
-                                                                     bandwidth_m)(float, samples,
-                                                                                  samples))
+POINT_CLOUD_REGISTER_POINT_STRUCT(
+    relume::io::RelumePoint,
+    (float, x, x)(float, y, y)(float, z, z)(float, normal_x, normal_x)(float, normal_y, normal_y)(
+        float, normal_z, normal_z)(float, rgb, rgb)(float, curvature, curvature)(
+        float, radiance_r, radiance_r)(float, radiance_g, radiance_g)(
+        float, radiance_b, radiance_b)(float, bandwidth_m, bandwidth_m)(float, samples, samples))
 
 namespace relume::io {
 

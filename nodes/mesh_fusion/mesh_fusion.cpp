@@ -116,8 +116,8 @@ void MeshFusionNode::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame
                                  pose->world_from_camera);
     } catch (const geometry::FusionError& e) {
       throw std::runtime_error(std::string(e.what()) + " (frame " +
-                               std::to_string(frame->header.seq) + "; " +
-                               std::to_string(frames_) + " frames fused before it)");
+                               std::to_string(frame->header.seq) + "; " + std::to_string(frames_) +
+                               " frames fused before it)");
     }
     fuse_ms_ += MsSince(t0);
     if (fused) {
@@ -142,8 +142,8 @@ void MeshFusionNode::OnEndOfStream() {
   if (frames_ == 0) {
     throw std::runtime_error(
         "no frame was fused: " + std::to_string(lost_) + " frames had no usable pose and " +
-        std::to_string(no_depth_) + " had no depth reading within depth_max_m=" +
-        std::to_string(params_.depth_max_m) + " m");
+        std::to_string(no_depth_) +
+        " had no depth reading within depth_max_m=" + std::to_string(params_.depth_max_m) + " m");
   }
   // The final mesh differs from the last published one when frames came after it, or when only
   // the final one is simplified.
@@ -157,10 +157,9 @@ void MeshFusionNode::OnEndOfStream() {
     mesh_out_.Publish(std::move(out));
   }
   if (mesh_->triangles.empty()) {
-    throw std::runtime_error("the " + std::to_string(frames_) +
-                             " fused frames gave no surface: voxel_m=" +
-                             std::to_string(params_.voxel_m) +
-                             " may be finer than the depth's noise and quantisation");
+    throw std::runtime_error(
+        "the " + std::to_string(frames_) + " fused frames gave no surface: voxel_m=" +
+        std::to_string(params_.voxel_m) + " may be finer than the depth's noise and quantisation");
   }
   if (!node_.out.empty()) {
     const std::filesystem::path parent = std::filesystem::path(node_.out).parent_path();
@@ -172,8 +171,8 @@ void MeshFusionNode::OnEndOfStream() {
             << " without a pose, " << no_depth_ << " without depth), " << fusion_->blocks()
             << " blocks, " << fusion_->MemoryMb() << " MB; mesh " << mesh_->vertices.size()
             << " vertices, " << mesh_->triangles.size() << " triangles (" << raw_triangles_
-            << " before simplifying, in " << simplify_ms_ << " ms); fusion "
-            << fuse_ms_ / n << " ms/frame";
+            << " before simplifying, in " << simplify_ms_ << " ms); fusion " << fuse_ms_ / n
+            << " ms/frame";
   if (outlier_.k > 0) {
     std::cerr << ", outlier filter " << filter_ms_ / n << " ms/frame (" << outliers_removed_
               << " readings removed)";

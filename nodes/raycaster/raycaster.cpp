@@ -14,9 +14,9 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
       mesh_topic_(DeclareParam("mesh_topic", false, "",
                                "take the mesh from the 'mesh' input (a mesh_fusion node) instead "
                                "of the mesh file")),
-      mesh_path_(mesh_topic_ ? DeclareParam<std::string>("mesh", "", "", "room mesh, world frame")
-                             : DeclareRequiredParam<std::string>("mesh", "",
-                                                                 "room mesh, world frame")),
+      mesh_path_(mesh_topic_
+                     ? DeclareParam<std::string>("mesh", "", "", "room mesh, world frame")
+                     : DeclareRequiredParam<std::string>("mesh", "", "room mesh, world frame")),
       samples_out_(DeclareOutput<msgs::SurfaceSamples>("samples", "surface samples per frame")) {
   auto& p = params_;
   p.pixel_stride = DeclareParam("pixel_stride", p.pixel_stride, "px", "use every n-th pixel");

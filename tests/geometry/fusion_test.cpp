@@ -102,7 +102,8 @@ TEST(TsdfFusion, AVoxelSizeOverTheBudgetIsRefusedBeforeAnythingIsAllocated) {
   EXPECT_GT(coarse.volume_blocks(), 0u);
   EXPECT_LE(coarse.MemoryMb(), 50);
   // Without a limit, the machine's available memory is the limit.
-  EXPECT_NEAR(TsdfFusion(TsdfFusionParams{}).limit_mb(), AvailableMemoryMb(), 0.2 * AvailableMemoryMb());
+  EXPECT_NEAR(TsdfFusion(TsdfFusionParams{}).limit_mb(), AvailableMemoryMb(),
+              0.2 * AvailableMemoryMb());
   EXPECT_GT(AvailableMemoryMb(), 0);
 }
 

@@ -44,15 +44,18 @@ TEST(PlanarRegions, APlaneIsOneRegionHoweverFinelyItIsCut) {
   // The floor and the table top are parallel but 0.75 m apart: two regions.
   const auto up = [&](const core::TriangleMesh& m, size_t t, float z) {
     const auto& f = m.triangles[t];
-    return std::abs(m.vertices[f[0]].z() - z) < 1e-4f && std::abs(m.vertices[f[1]].z() - z) < 1e-4f &&
-           std::abs(m.vertices[f[2]].z() - z) < 1e-4f;
+    return std::abs(m.vertices[f[0]].z() - z) < 1e-4f &&
+           std::abs(m.vertices[f[1]].z() - z) < 1e-4f && std::abs(m.vertices[f[2]].z() - z) < 1e-4f;
   };
   std::set<int32_t> floor, table;
   for (size_t t = 0; t < fine.triangles.size(); ++t) {
     const auto& f = fine.triangles[t];
-    const float cx = (fine.vertices[f[0]].x() + fine.vertices[f[1]].x() + fine.vertices[f[2]].x()) / 3;
-    const float cy = (fine.vertices[f[0]].y() + fine.vertices[f[1]].y() + fine.vertices[f[2]].y()) / 3;
-    if (up(fine, t, 0.0f) && std::abs(cx) > 1.0f && std::abs(cy) < 1.0f) floor.insert(fine_regions[t]);
+    const float cx =
+        (fine.vertices[f[0]].x() + fine.vertices[f[1]].x() + fine.vertices[f[2]].x()) / 3;
+    const float cy =
+        (fine.vertices[f[0]].y() + fine.vertices[f[1]].y() + fine.vertices[f[2]].y()) / 3;
+    if (up(fine, t, 0.0f) && std::abs(cx) > 1.0f && std::abs(cy) < 1.0f)
+      floor.insert(fine_regions[t]);
     if (up(fine, t, 0.75f) && std::abs(cx) < 0.5f) table.insert(fine_regions[t]);
   }
   ASSERT_EQ(floor.size(), 1u);

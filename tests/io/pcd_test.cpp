@@ -9,11 +9,11 @@
 #include <pcl/point_types.h>
 
 #include "apps/relume/export.h"
-#include "lib/illum/illumination_learner.h"
-#include "lib/illum/sample_batch_view.h"
-#include "lib/illum/model_file.h"
-#include "lib/io/pcd_file.h"
 #include "lib/core/camera_response.h"
+#include "lib/illum/illumination_learner.h"
+#include "lib/illum/model_file.h"
+#include "lib/illum/sample_batch_view.h"
+#include "lib/io/pcd_file.h"
 
 namespace relume {
 namespace {
