@@ -162,3 +162,38 @@ TEST(FuseLearn, LearnsWithTheMeshGrowingUnderItAndTheModelsKeepTheirPlace) {
 
 }  // namespace
 }  // namespace relume::cli
+
+#ifdef RELUME_HAVE_PCL
+#include "lib/io/pcd_file.h"
+
+namespace relume::cli {
+namespace {
+
+// `relume export --samples`: the used ray-cast samples of every stride-th frame, on the room.
+TEST(Export, RayCastSamplesOfAScanLieOnItsRoom) {
+  const fs::path root = WriteScan("export", Scan::kGood);
+  std::string err;
+  const std::string pcd = (root / "samples.pcd").string();
+  ASSERT_EQ(RunCli({"export", "--samples", root.string(), "--room", (root / "truth.ply").string(),
+                    "--stride", "4", "--out", pcd},
+                   &err),
+            0)
+      << err;
+  const auto points = io::LoadPcd(pcd);
+  // 4 of the 16 frames, 160x120 each, nearly every pixel on the room.
+  EXPECT_GT(points.size(), 4u * 160 * 120 * 9 / 10);
+  EXPECT_LE(points.size(), 4u * 160 * 120);
+  const auto truth = geometry::MakeMeshScene(test::FurnishedRoom());
+  size_t off = 0;
+  for (const auto& p : points) {
+    const geometry::Hit h =
+        truth->Intersect(geometry::Ray{p.position_m + 0.05f * p.normal, -p.normal, 0.0f, 0.1f});
+    off += !(h.valid() && std::abs(h.t - 0.05f) < 0.002f);
+    EXPECT_EQ(p.samples, 1.0f);
+  }
+  EXPECT_EQ(off, 0u);
+}
+
+}  // namespace
+}  // namespace relume::cli
+#endif
