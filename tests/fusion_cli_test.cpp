@@ -39,8 +39,8 @@ enum class Scan { kGood, kNoDepth, kNoPoses };
 // 16 frames turning round the furnished test room, exact depth, a colour ramp.
 fs::path WriteScan(const std::string& name, Scan kind) {
   // Per process and per test: ctest runs these tests side by side.
-  const fs::path root = fs::temp_directory_path() /
-                        ("relume_fuse_test_" + std::to_string(::getpid())) / name;
+  const fs::path root =
+      fs::temp_directory_path() / ("relume_fuse_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(root);
   io::TumWriter writer(root.string());
   core::CameraCalibration c;
