@@ -82,7 +82,7 @@ target_link_libraries(illum_tests PRIVATE relume_nodes relume_test_scenes_t)
 relume_test(render_tests render/render_test.cpp render/sim_test.cpp render/emitter_test.cpp
             render/camera_effects_test.cpp
             render/sim_emitters_test.cpp)
-target_link_libraries(render_tests PRIVATE relume_nodes)
+target_link_libraries(render_tests PRIVATE relume_nodes relume_test_scenes_t)
 
 # The layering check (cmake/check_layers.cmake) on small trees: each crossing is refused with the
 # file and the include it names, and a tree of allowed includes passes.

@@ -1,5 +1,6 @@
 #include "tests/geometry/scenes.h"
 
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -30,6 +31,25 @@ Eigen::Isometry3d LookFrom(const Eigen::Vector3d& p, double yaw, double pitch) {
   T.linear().col(2) = forward;
   T.translation() = p;
   return T;
+}
+
+core::TriangleMesh Subdivided(core::TriangleMesh m, int rounds) {
+  for (int round = 0; round < rounds; ++round) {
+    core::TriangleMesh out;
+    out.source = m.source;
+    for (const auto& t : m.triangles) {
+      const Eigen::Vector3f a = m.vertices[t[0]], b = m.vertices[t[1]], c = m.vertices[t[2]];
+      const Eigen::Vector3f ab = (a + b) / 2, bc = (b + c) / 2, ca = (c + a) / 2;
+      for (const auto& tri : {std::array{a, ab, ca}, std::array{ab, b, bc}, std::array{ca, bc, c},
+                              std::array{ab, bc, ca}}) {
+        const int base = static_cast<int>(out.vertices.size());
+        for (const auto& v : tri) out.vertices.push_back(v);
+        out.triangles.emplace_back(base, base + 1, base + 2);
+      }
+    }
+    m = std::move(out);
+  }
+  return m;
 }
 
 cv::Mat RenderDepth(const geometry::EmbreeScene& scene, const geometry::PixelRayTable& table,

@@ -19,6 +19,9 @@ core::TriangleMesh FurnishedRoom();
 // world_from_camera at position p, looking along yaw (about world z, 0 = +x) and pitch (up > 0),
 // optical axes (x right, y down, z forward), world z up.
 Eigen::Isometry3d LookFrom(const Eigen::Vector3d& p, double yaw, double pitch);
+// Each triangle cut into four at its edge midpoints, `rounds` times over; the new vertices are
+// not shared (a fused mesh's triangles meet only by position).
+core::TriangleMesh Subdivided(core::TriangleMesh mesh, int rounds);
 // Depth of the scene as a sensor would store it: 16-bit at 5000 units per metre, 0 beyond 13 m.
 cv::Mat RenderDepth(const geometry::EmbreeScene& scene, const geometry::PixelRayTable& table,
                     const Eigen::Isometry3d& world_from_camera);

@@ -11,23 +11,6 @@
 namespace relume::illum {
 namespace {
 
-// Each triangle cut into four at its edge midpoints (the new vertices unshared: welding joins
-// them, as a fused mesh's are).
-core::TriangleMesh Subdivide(const core::TriangleMesh& m) {
-  core::TriangleMesh out;
-  for (const auto& t : m.triangles) {
-    const Eigen::Vector3f a = m.vertices[t[0]], b = m.vertices[t[1]], c = m.vertices[t[2]];
-    const Eigen::Vector3f ab = (a + b) / 2, bc = (b + c) / 2, ca = (c + a) / 2;
-    for (const auto& tri : {std::array{a, ab, ca}, std::array{ab, b, bc}, std::array{ca, bc, c},
-                            std::array{ab, bc, ca}}) {
-      const int base = static_cast<int>(out.vertices.size());
-      for (const auto& v : tri) out.vertices.push_back(v);
-      out.triangles.emplace_back(base, base + 1, base + 2);
-    }
-  }
-  return out;
-}
-
 size_t Count(const std::vector<int32_t>& regions) {
   return std::set<int32_t>(regions.begin(), regions.end()).size();
 }
@@ -38,7 +21,7 @@ TEST(PlanarRegions, APlaneIsOneRegionHoweverFinelyItIsCut) {
   ASSERT_EQ(coarse.size(), room.triangles.size());
   // Each quad's two triangles are one region: at most half as many regions as triangles.
   EXPECT_LE(Count(coarse), room.triangles.size() / 2);
-  const core::TriangleMesh fine = Subdivide(Subdivide(room));
+  const core::TriangleMesh fine = test::Subdivided(room, 2);
   const auto fine_regions = PlanarRegions(fine, 10, 0.02);
   EXPECT_EQ(Count(fine_regions), Count(coarse));
   // The floor and the table top are parallel but 0.75 m apart: two regions.

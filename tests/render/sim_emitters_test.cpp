@@ -17,6 +17,7 @@
 #include "lib/graph/graph.h"
 #include "lib/graph/launch_file.h"
 #include "lib/render/sim_scene.h"
+#include "tests/geometry/scenes.h"
 
 namespace relume::render {
 namespace {
@@ -103,32 +104,12 @@ TEST(SimEmitters, DefaultRoomsLampAndWindowWithinTwentyPercent) {
   }
 }
 
-// Each triangle cut into four at its edge midpoints, twice over (vertices unshared, as a fused
-// mesh's are only by position).
-core::TriangleMesh Subdivided(core::TriangleMesh m) {
-  for (int round = 0; round < 2; ++round) {
-    core::TriangleMesh out;
-    for (const auto& t : m.triangles) {
-      const Eigen::Vector3f a = m.vertices[t[0]], b = m.vertices[t[1]], c = m.vertices[t[2]];
-      const Eigen::Vector3f ab = (a + b) / 2, bc = (b + c) / 2, ca = (c + a) / 2;
-      for (const auto& tri : {std::array{a, ab, ca}, std::array{ab, b, bc}, std::array{ca, bc, c},
-                              std::array{ab, bc, ca}}) {
-        const int base = static_cast<int>(out.vertices.size());
-        for (const auto& v : tri) out.vertices.push_back(v);
-        out.triangles.emplace_back(base, base + 1, base + 2);
-      }
-    }
-    m = std::move(out);
-  }
-  return m;
-}
-
 // The same room cut sixteen times finer, as a fused mesh cuts its planes: the small triangles
 // share their plane's reflectance, and the emitters come out as on the room's own mesh.
 TEST(SimEmitters, AFinelyCutMeshGivesTheSameEmittersWithinTwentyPercent) {
   const std::string scene = kLaunch + "default_scene/scene.yaml";
   const fs::path mesh = fs::temp_directory_path() / "relume_sim_emitters_fine_room.ply";
-  geometry::SaveMeshPly(Subdivided(geometry::LoadMesh(kLaunch + "default_scene/room.ply")),
+  geometry::SaveMeshPly(test::Subdivided(geometry::LoadMesh(kLaunch + "default_scene/room.ply"), 2),
                         mesh.string());
   const json set = RunScene("fine", scene, mesh.string());
   const std::vector<TruePart> truth = Emitters(LoadSimScene(scene));
