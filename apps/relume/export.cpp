@@ -56,6 +56,9 @@ std::vector<io::CloudPoint> MeshPoints(const std::string& path) {
 std::vector<io::CloudPoint> SamplePoints(const std::string& dataset, const std::string& room,
                                          int stride) {
   const io::RgbdDataset ds = io::OpenRgbdDataset(dataset);
+  if (ds.calibration_path.empty()) {
+    throw std::runtime_error(dataset + " has no calib/camera.yaml");
+  }
   const core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
   geometry::FrameSampler sampler(
       geometry::LoadMeshScene(room.empty() ? dataset + "/mesh/scene.ply" : room), {});

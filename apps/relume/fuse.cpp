@@ -114,15 +114,16 @@ int Fuse(const std::string& dataset, const std::string& out,
     }
     if (stride < 1) throw InputError("stride must be >= 1");
     geometry::Validate(p);
-    if (!fs::exists(fs::path(dataset) / "rgb.txt")) {
-      throw InputError(dataset + " is not a dataset folder (no rgb.txt)");
-    }
+    if (!fs::is_directory(dataset)) throw InputError("--dataset " + dataset + ": no such folder");
     if (!reference.empty() && !fs::exists(reference)) {
       throw InputError("reference=" + reference + ": no such file");
     }
     const io::RgbdDataset ds = io::OpenRgbdDataset(dataset);
-    const core::CameraCalibration calib =
-        io::LoadCalibration(calibration.empty() ? ds.calibration_path : calibration);
+    if (calibration.empty()) calibration = ds.calibration_path;
+    if (calibration.empty()) {
+      throw InputError(dataset + " has no calib/camera.yaml: pass calibration=FILE");
+    }
+    const core::CameraCalibration calib = io::LoadCalibration(calibration);
     CheckMemory(ds, calib, p, stride);
   } catch (const core::ParamError& e) {
     std::cerr << "relume fuse: error: parameter '" << e.name() << "' " << e.complaint() << "\n";
