@@ -123,7 +123,9 @@ void MeshFusionNode::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame
     if (fused) {
       ++frames_;
       ++since_publish_;
-      if (node_.publish_every > 0 && since_publish_ >= static_cast<uint64_t>(node_.publish_every)) {
+      // The first fused frame's mesh at once, so that learning starts with the stream.
+      if (node_.publish_every > 0 &&
+          (version_ == 0 || since_publish_ >= static_cast<uint64_t>(node_.publish_every))) {
         ExtractNew(false);
       }
     } else {

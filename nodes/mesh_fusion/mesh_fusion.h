@@ -8,9 +8,9 @@
 //     frame : RgbdFrame  paired with the pose by equal stamps
 //     pose : PoseStamped  the camera pose per frame; frames whose pose is not ok are skipped
 //   outputs:
-//     mesh : RoomMesh  one per frame (lockstep contract): a new mesh every publish_every fused
-//                      frames, else the last one again (null before the first); the final mesh
-//                      once more at the end when it is new
+//     mesh : RoomMesh  one per frame (lockstep contract): a new mesh after the first fused frame
+//                      and every publish_every fused frames after it, else the last one again
+//                      (null before the first); the final mesh once more at the end when new
 //   parameters:
 //     voxel_m : double = 0.01 [m]  voxel edge
 //     sdf_trunc_voxels : double = 4  truncation distance, in voxels
