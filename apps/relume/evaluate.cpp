@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/relume/cli_input.h"
 #include "apps/relume/evaluate_graph.h"
 #include "apps/relume/run_launch.h"
 #include "lib/eval/eval_views.h"
@@ -17,11 +18,6 @@ namespace relume::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-class InputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 int Int(const std::string& k, const std::string& v) {
   size_t used = 0;

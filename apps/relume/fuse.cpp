@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/relume/cli_input.h"
 #include "apps/relume/run_launch.h"
 #include "lib/core/param_error.h"
 #include "lib/geometry/mesh_distance.h"
@@ -22,20 +23,6 @@ namespace relume::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-double Number(const std::string& key, const std::string& value) {
-  try {
-    size_t used = 0;
-    const double v = std::stod(value, &used);
-    if (used == value.size()) return v;
-  } catch (const std::exception&) {
-  }
-  throw InputError("'" + key + "' must be a number, got '" + value + "'");
-}
 
 // The volume's blocks over up to 60 frames spread over the log: a lower bound on what fusing all
 // of it takes, known before anything is allocated.
@@ -93,15 +80,15 @@ int Fuse(const std::string& dataset, const std::string& out,
       }
       if (k == "dataset" || k == "out") throw InputError("'" + k + "' is given by --" + k);
       if (k == "voxel_m")
-        p.voxel_m = Number(k, v);
+        p.voxel_m = ParseNumber(k, v);
       else if (k == "sdf_trunc_voxels")
-        p.sdf_trunc_voxels = Number(k, v);
+        p.sdf_trunc_voxels = ParseNumber(k, v);
       else if (k == "depth_max_m")
-        p.depth_max_m = Number(k, v);
+        p.depth_max_m = ParseNumber(k, v);
       else if (k == "max_memory_mb")
-        p.max_memory_mb = Number(k, v);
+        p.max_memory_mb = ParseNumber(k, v);
       else if (k == "stride")
-        stride = static_cast<int>(Number(k, v));
+        stride = static_cast<int>(ParseNumber(k, v));
       else if (k == "calibration")
         calibration = v;
       else if (k != "outlier_k" && k != "outlier_std" && k != "outlier_stride") {

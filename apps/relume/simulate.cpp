@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/relume/cli_input.h"
 #include "apps/relume/run_launch.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
@@ -21,25 +22,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
 struct SimulateOptions {
   int views = 8;                              // held-out views
   int view_spp = 64;                          // path samples per pixel of their ground truth
   std::map<std::string, std::string> camera;  // sim_camera parameters, as written
 };
-
-double Number(const std::string& key, const std::string& value) {
-  try {
-    size_t used = 0;
-    const double v = std::stod(value, &used);
-    if (used == value.size()) return v;
-  } catch (const std::exception&) {
-  }
-  throw InputError("'" + key + "' must be a number, got '" + value + "'");
-}
 
 SimulateOptions ParseOptions(const std::vector<std::string>& words) {
   SimulateOptions o;
@@ -48,9 +35,9 @@ SimulateOptions ParseOptions(const std::vector<std::string>& words) {
     if (eq == std::string::npos || eq == 0) throw InputError("expected key=value, got '" + w + "'");
     const std::string k = w.substr(0, eq), v = w.substr(eq + 1);
     if (k == "views") {
-      o.views = static_cast<int>(Number(k, v));
+      o.views = static_cast<int>(ParseNumber(k, v));
     } else if (k == "view_spp") {
-      o.view_spp = static_cast<int>(Number(k, v));
+      o.view_spp = static_cast<int>(ParseNumber(k, v));
     } else if (k == "scene" || k == "effects_truth") {
       throw InputError("'" + k + "' is set by relume simulate itself");
     } else {
@@ -64,7 +51,7 @@ SimulateOptions ParseOptions(const std::vector<std::string>& words) {
 // A sim_camera parameter as the node will read it: the value given, or its default.
 double CameraParam(const SimulateOptions& o, const char* key, double fallback) {
   const auto it = o.camera.find(key);
-  return it == o.camera.end() ? fallback : Number(key, it->second);
+  return it == o.camera.end() ? fallback : ParseNumber(key, it->second);
 }
 
 // The trajectory the sim_camera node will follow, from the same parameters.
