@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -261,6 +262,60 @@ TEST(Evaluate, EndToEndOnASimulatedSequenceAndAnIndependentScorer) {
     EXPECT_NE(html.find(png), std::string::npos) << png;
     EXPECT_TRUE(fs::exists(out / png)) << png;
   }
+}
+
+// A camera with auto exposure, recorded by `relume simulate` with its true gains, and scored by
+// `relume evaluate` as a user runs it, without naming the gain: the learner fits each frame's
+// gain by default, its fits track the truth, and the estimate keeps the first frame's scale (with
+// the fit turned off, the field learns the exposure changes as light).
+TEST(Evaluate, AnAutoExposureSequenceIsLearnedAtOneScaleByDefault) {
+  const fs::path tmp = fs::temp_directory_path() / "relume_eval_auto_exposure";
+  fs::remove_all(tmp);
+  std::string err;
+  ASSERT_EQ(
+      RunCli({"simulate", "--scene",
+              std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml", "--out",
+              (tmp / "seq").string(), "frames=20", "learn_frames=20", "views=2", "view_spp=16",
+              "width=160", "height=120", "focal_px=130", "ae_rate=0.3", "ae_target=0.3"},
+             &err),
+      0)
+      << err;
+  auto evaluate = [&](const std::string& out, std::vector<std::string> extra) {
+    std::vector<std::string> words = {"evaluate",   "--dataset",          (tmp / "seq").string(),
+                                      "--out",      (tmp / out).string(), "ablation=false",
+                                      "voxel_mm=20"};
+    words.insert(words.end(), extra.begin(), extra.end());
+    std::string e;
+    EXPECT_EQ(RunCli(words, &e), 0) << e;
+    nlohmann::json r;
+    std::ifstream(tmp / out / "report.json") >> r;
+    return r;
+  };
+  const nlohmann::json on = evaluate("default", {});
+  const nlohmann::json off = evaluate("off", {"photometric_gain=false"});
+  nlohmann::json truth;
+  std::ifstream(tmp / "seq" / "effects_truth.json") >> truth;
+  const auto& frames = truth["frames"];
+  const double last_true = frames[frames.size() - 1]["gain_rgb"][0].get<double>();
+  ASSERT_GT(last_true, 1.3) << "the sequence's exposure must move for the test to mean anything";
+  const auto& gains = on["learning"]["frame_gains"];
+  ASSERT_GE(gains.size(), 15u);
+  double worst = 0;
+  for (const auto& g : gains) {
+    const size_t seq = g[0].get<size_t>();
+    for (int c = 0; c < 3; ++c) {
+      const double t =
+          frames[seq]["gain_rgb"][c].get<double>() / frames[0]["gain_rgb"][c].get<double>();
+      worst = std::max(worst, std::abs(g[c + 1].get<double>() / t - 1));
+    }
+  }
+  EXPECT_LT(worst, 0.12) << "fitted gains against the true ones";
+  EXPECT_TRUE(off["learning"]["frame_gains"].empty());
+  const double psnr_on = on["estimate"]["psnr_mean"].get<double>();
+  const double psnr_off = off["estimate"]["psnr_mean"].get<double>();
+  std::cout << "[ figures  ] worst gain error " << worst << "; estimate " << psnr_on
+            << " dB by default, " << psnr_off << " dB with the gain off\n";
+  EXPECT_GT(psnr_on, psnr_off + 6);
 }
 }  // namespace
 }  // namespace relume::cli

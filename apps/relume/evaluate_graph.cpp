@@ -65,23 +65,19 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
                               {"stats", "adaptive/stats"},
                               {"feedback", "adaptive/feedback"},
                               {"confidence", "adaptive/confidence"}};
-  const std::string gain = o.photometric_gain ? "true" : "false";
   char budget[32];
   std::snprintf(budget, sizeof budget, "%.9g", o.memory_budget_mb);
-  g->Node("illumination_learner", "adaptive",
-          {{"feedback_every", "0"},
-           {"snapshot_every", every},
-           {"photometric_gain", gain},
-           {"memory_budget_mb", budget}},
-          learner_out);
+  Fields learner_params = {
+      {"feedback_every", "0"}, {"snapshot_every", every}, {"memory_budget_mb", budget}};
+  if (o.photometric_gain) {
+    learner_params.push_back({"photometric_gain", *o.photometric_gain ? "true" : "false"});
+  }
+  g->Node("illumination_learner", "adaptive", learner_params, learner_out);
   scored("adaptive", "main", {{"images", Q(o.out)}});
   if (o.ablation) {
-    g->Node("illumination_learner", "constant_bandwidth",
-            {{"adaptive_bandwidth", "false"},
-             {"feedback_every", "0"},
-             {"snapshot_every", every},
-             {"photometric_gain", gain},
-             {"memory_budget_mb", budget}},
+    Fields constant = learner_params;
+    constant.insert(constant.begin(), {"adaptive_bandwidth", "false"});
+    g->Node("illumination_learner", "constant_bandwidth", constant,
             {{"snapshot", "constant_bandwidth/snapshot"},
              {"last", "constant_bandwidth/last"},
              {"stats", "constant_bandwidth/stats"},

@@ -12,6 +12,7 @@
 //              -> ar_renderer (1 .. max_spp spp, with and without the denoiser) -> ar_scorer
 // The graph is lockstep and serial: each node is timed with the machine to itself.
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,8 +30,8 @@ struct EvaluateOptions {
   std::vector<double> voxel_mm = {5, 7, 10, 20, 40};
   std::string envmap_at = "room_centre";
   int max_spp = 64;
-  // The learners fit a gain per frame (a camera with auto exposure); the node's default is off.
-  bool photometric_gain = false;
+  // The learners fit a gain per frame (a camera with auto exposure); unset, the node's default.
+  std::optional<bool> photometric_gain;
   // Both illumination learners under this memory budget (so the ablation is at matched memory).
   double memory_budget_mb = 0;
   // The room mesh the graph learns and renders with ("" = <dataset>/mesh/scene.ply), e.g. one

@@ -44,8 +44,9 @@ double Median(std::vector<double>* v) {
 
 }  // namespace
 
-FrameGain EstimateFrameGain(const core::RadianceField& field, const SampleBatch& batch,
-                            double saturation_level, const FrameGainParams& p) {
+FrameGain EstimateFrameGain(const IlluminationField& field, const SampleBatch& batch,
+                            double saturation_level, const FrameGainParams& p,
+                            const Eigen::Vector3d& expected_gain) {
   FrameGain g;
   if (!(saturation_level > 0) || !std::isfinite(saturation_level)) return g;
   const double lo = p.min_radiance, hi = p.max_radiance * saturation_level;
@@ -70,16 +71,28 @@ FrameGain EstimateFrameGain(const core::RadianceField& field, const SampleBatch&
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 256), [&](const auto& range) {
     for (size_t k = range.begin(); k != range.end(); ++k) {
       const uint32_t i = usable[k * usable.size() / n];
-      // A blend with a saturated model (its intercept a lower bound) is no prediction.
-      Eigen::Vector3f Lk, Bk;
-      if (!field.QueryAffine(batch.position_world[i], batch.normal_world[i], tau, &Lk, &Bk) ||
-          Bk.maxCoeff() > 0) {
-        continue;
-      }
-      // Chosen by the prediction alone: choosing by the measurement would cut off one side of
-      // its noise (the dark side at min_radiance, the bright one at max_radiance) and bias the
-      // ratio.
-      if (!(Lk.allFinite() && Lk.minCoeff() > lo && Lk.maxCoeff() < hi)) continue;
+      // Eq. 4 over the models that never learned a clipped sample. A saturated model's intercept
+      // is a lower bound, and a model that learned clipped samples sits at the edge of a source,
+      // where the radiance changes fastest and a pixel mixes the source with its surround: on
+      // room_c's fixed exposure, blends with such a model read 0.91 of the measurement on
+      // average and the others 1.00, and being the brightest they steered the ratio of sums.
+      const Eigen::Vector3d x = batch.position_world[i].cast<double>();
+      Eigen::Vector3d a = Eigen::Vector3d::Zero();
+      bool clipped = false;
+      const double W =
+          field.ForEachModelAt(x, batch.normal_world[i], [&](const LocalModel& m, double w) {
+            clipped |= m.saturated_samples > 0 || m.Intercept().maxCoeff() > tau;
+            a += w * m.Predict(m.Tangent(x));
+          });
+      if (!(W > 0) || clipped) continue;
+      const Eigen::Vector3f Lk = (a / W).cast<float>();
+      // Chosen by the prediction alone, in the camera's units at the expected gain: choosing by
+      // the measurement would cut off one side of its noise (the dark side at min_radiance, the
+      // bright one at max_radiance) and bias the ratio, and so would a prediction in the field's
+      // units where the camera's gain is above 1, because the clipped samples it let in are
+      // left out (the sim's auto exposure, gains up to 3: fits 10 % low after 20 frames).
+      const Eigen::Vector3f expected = expected_gain.cast<float>().cwiseProduct(Lk);
+      if (!(Lk.allFinite() && expected.minCoeff() > lo && expected.maxCoeff() < hi)) continue;
       y[k] = batch.radiance[i].cast<double>();
       L[k] = Lk.cast<double>();
       ok[k] = 1;
@@ -136,10 +149,10 @@ FrameGainTracker::FrameGainTracker(const FrameGainParams& p) : p_(p) {
   Validate(p);
 }
 
-FrameGain FrameGainTracker::Next(const core::RadianceField* field, const SampleBatch& batch,
+FrameGain FrameGainTracker::Next(const IlluminationField* field, const SampleBatch& batch,
                                  double saturation_level) {
   FrameGain g;
-  if (field) g = EstimateFrameGain(*field, batch, saturation_level, p_);
+  if (field) g = EstimateFrameGain(*field, batch, saturation_level, p_, gain_);
   auto beyond = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double step) {
     return ((a.cwiseQuotient(b) - Eigen::Vector3d::Ones()).cwiseAbs().array() > step).any();
   };

@@ -14,7 +14,7 @@
 
 #include <Eigen/Core>
 
-#include "lib/core/radiance_field.h"
+#include "lib/illum/illumination_field.h"
 #include "lib/illum/illumination_learner.h"
 
 namespace relume::illum {
@@ -31,7 +31,8 @@ struct FrameGainParams {
   double max_radiance = 0.8;
   double clip_sigmas = 20.0;
   // Models whose intercept exceeds tau_max times the saturation level saturated (as the
-  // learner's tau_max says): predictions they take part in are left out.
+  // learner's tau_max says): predictions they take part in are left out, as are those of any
+  // model that learned a clipped sample.
   double tau_max = 0.95;
   // No step beyond this factor either way in one frame: a larger one is a failure of the
   // comparison (a relocalisation, a wrong pose), not of the camera.
@@ -62,8 +63,11 @@ struct FrameGain {
 };
 
 // The gain of one frame against a field (typically the learner's state before the frame).
-FrameGain EstimateFrameGain(const core::RadianceField& field, const SampleBatch& batch,
-                            double saturation_level, const FrameGainParams& p = {});
+// expected_gain (the last frame's, say) places min_radiance and max_radiance in the camera's
+// units.
+FrameGain EstimateFrameGain(const IlluminationField& field, const SampleBatch& batch,
+                            double saturation_level, const FrameGainParams& p = {},
+                            const Eigen::Vector3d& expected_gain = Eigen::Vector3d::Ones());
 
 // The gain each frame of a stream is divided by: the one fitted against the field, or, where the
 // frame cannot be compared (it sees only what the field has not seen yet), the last one: an
@@ -73,8 +77,7 @@ class FrameGainTracker {
  public:
   explicit FrameGainTracker(const FrameGainParams& p = {});
   // field: the learner's state before the frame (null before anything is learned).
-  FrameGain Next(const core::RadianceField* field, const SampleBatch& batch,
-                 double saturation_level);
+  FrameGain Next(const IlluminationField* field, const SampleBatch& batch, double saturation_level);
   const Eigen::Vector3d& gain() const { return gain_; }
   bool active() const { return active_; }
 

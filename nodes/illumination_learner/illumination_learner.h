@@ -41,7 +41,7 @@
 //     feedback_stride : int = 1 [px]  feedback queried every n-th pixel, each answer for its
 //                                     block (a multiple of the ray-caster's pixel_stride)
 //     snapshot_every : int = 1 [frames]  a field every n learned frames; 0 = only after the last
-//     photometric_gain : bool = false  fit a per-frame RGB gain to the field
+//     photometric_gain : bool = true  fit a per-frame RGB gain to the field
 //     load : string = ""  model file to start from
 //     save : string = ""  model file to write at the end
 
@@ -66,10 +66,11 @@ struct IlluminationLearnerNodeParams {
   // at 4, 8.5 ms at 8 (learn.yaml feedback_stride=N). The full image stays the default.
   int feedback_stride = 1;
   int snapshot_every = 1;
-  // Off by default: on room_c's fixed exposure the fits read 11 % low by the second frame, and
-  // dividing by them cost 9 dB (the three emitters' halos bias the ratio). On for cameras with
-  // auto exposure or drifting white balance.
-  bool photometric_gain = false;
+  // On: a camera that holds its exposure never moves a fit past FrameGainParams's activation
+  // step, so nothing is applied to it (room_a and room_c score as with it off), and one that
+  // does not would otherwise teach the field its exposure changes as light. A calibration with
+  // exposure_fixed skips the fit.
+  bool photometric_gain = true;
   std::string load, save;
 };
 

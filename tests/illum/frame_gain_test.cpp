@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "lib/core/param_error.h"
+#include "lib/core/sample_flags.h"
 #include "tests/illum/synthetic.h"
 
 namespace relume::illum {
@@ -84,6 +85,41 @@ TEST(FrameGain, NoFieldOrTooFewSamplesGivesNoEstimate) {
   FrameGainParams bad;
   bad.max_gain = 1.0;
   EXPECT_THROW(Validate(bad), core::ParamError);
+}
+
+// A source the camera clips, in a strip of the plane, with a steep halo round it: the models that
+// straddle its edge fit a ramp from the clipped level down to the halo, which reaches into the
+// halo and reads it too bright there, and the halo's samples are the brightest the ratio of sums
+// takes. Without leaving out the blends with a model that learned a clipped sample, the fit reads
+// 0.9 to 1.2 % low here (room_c: 9 % low by its second frame).
+TEST(FrameGain, ModelsThatLearnedClippedSamplesDoNotBiasTheFit) {
+  auto strip = [](double u, double v, const Eigen::Vector3f& gain) {
+    const float halo = static_cast<float>(0.5 * std::exp(-(std::abs(u) - 0.03) / 0.015));
+    const Eigen::Vector3f truth =
+        std::abs(u) < 0.03
+            ? Eigen::Vector3f::Constant(5.0f)
+            : Eigen::Vector3f(0.5f * Texture(u, v) + Eigen::Vector3f::Constant(halo));
+    return Eigen::Vector3f(truth.cwiseProduct(gain).cwiseMin(1.0f));
+  };
+  auto frame = [&](std::mt19937& rng, const Eigen::Vector3f& gain) {
+    test::SampleArrays s = PlaneSamples(
+        Eigen::Vector3d::Zero(), kX, kY, 0.15, 0.004,
+        [&](double u, double v) { return strip(u, v, gain); }, 0.005, rng);
+    s.flags.resize(s.x.size());
+    for (size_t i = 0; i < s.x.size(); ++i) {
+      s.flags[i] = std::abs(s.x[i].x()) < 0.03 ? core::kSampleSaturated : 0;
+    }
+    return s;
+  };
+  IlluminationLearner l;
+  std::mt19937 rng(17);
+  for (int f = 0; f < 8; ++f) l.LearnFrame(frame(rng, Eigen::Vector3f::Ones()).Batch());
+  const Eigen::Vector3f step(1.2f, 1.1f, 1.0f);
+  const FrameGain g = EstimateFrameGain(*l.Snapshot(), frame(rng, step).Batch(), 1.0);
+  ASSERT_TRUE(g.estimated);
+  std::cout << "[ figures  ] gain (" << g.gain.transpose() << ") against (" << step.transpose()
+            << "), " << g.kept << " of " << g.compared << " samples kept\n";
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(g.gain[c] / step[c], 1.0, 0.004) << "channel " << c;
 }
 
 // The tracker applies nothing until a fit is off by more than activation_step. A frame that shows
