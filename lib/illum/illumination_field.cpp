@@ -1,5 +1,6 @@
 #include "lib/illum/illumination_field.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -15,7 +16,26 @@ IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChun
       grid_(std::move(grid)),
       params_(params),
       cos_gate_(std::cos(params.gate.max_normal_angle_deg * M_PI / 180.0)),
-      version_(version) {}
+      version_(version),
+      reach_(params.gate, params.query_eps) {
+  if (models_ > 0) key_origin_ = model(0).x_c;
+}
+
+const ReachKey* IlluminationField::Keys() const {
+  std::call_once(keys_once_, [&] {
+    keys_.resize(models_);
+    // A query point lies in a cell its candidates' supports reach: within a support and a cell
+    // diagonal of each centre, which bounds the float rounding of their difference.
+    const double search_m = grid_ ? 2 * std::sqrt(3.0) * grid_->cell_m() : 0.0;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, models_, 4096), [&](const auto& r) {
+      for (size_t i = r.begin(); i != r.end(); ++i) {
+        const LocalModel& m = model(i);
+        keys_[i] = reach_.Key(m, key_origin_, search_m + reach_.reach_per_b * m.b);
+      }
+    });
+  });
+  return keys_.data();
+}
 
 double IlluminationField::QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n,
                                  Eigen::Vector3d* L) const {

@@ -4,12 +4,15 @@
 // over the models whose gated weight at x exceeds query_eps. It shares model chunks and the grid
 // with the learner (copy-on-write), so taking one costs no copy of the model set.
 
+#include <algorithm>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "lib/core/radiance_field.h"
 #include "lib/illum/model_grid.h"
 #include "lib/illum/model_store.h"
+#include "lib/illum/reach_key.h"
 
 namespace relume::illum {
 
@@ -36,19 +39,38 @@ class IlluminationField final : public core::RadianceField {
                   Eigen::Vector3f* L) const;
 
   // fn(model, w) for each model whose gated weight w at x exceeds query_eps (those Eq. 4
-  // blends); returns the sum of their weights.
+  // blends), in the candidates' order; returns the sum of their weights. The candidates are
+  // first tested against their reach keys, without a branch, and only those within reach are
+  // weighed from their records.
   template <typename Fn>
   double ForEachModelAt(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Fn&& fn) const {
     const std::vector<uint32_t>* cand = grid_ ? grid_->Candidates(x) : nullptr;
     if (!cand) return 0.0;
+    const ReachKey* keys = Keys();
+    const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
+    constexpr size_t kChunk = 64;
+    const uint32_t* ids = cand->data();
     double W = 0;
-    for (uint32_t id : *cand) {
-      if (id >= models_) continue;  // created after this snapshot
-      const LocalModel& m = model(id);
-      const double w = m.Weight(x, n, params_.gate, cos_gate_);
-      if (w <= params_.query_eps) continue;
-      W += w;
-      fn(m, w);
+    for (size_t k0 = 0; k0 < cand->size(); k0 += kChunk) {
+      const size_t k1 = std::min(cand->size(), k0 + kChunk);
+      uint32_t near[kChunk];
+      size_t nn = 0;
+      for (size_t k = k0; k < k1; ++k) {
+        const uint32_t id = ids[k];
+        if (id >= models_) continue;  // created after this snapshot
+        near[nn] = id;
+        nn += reach_.MayReach(keys[id], x_rel);
+      }
+      // Their records are scattered (models are stored as they were created): all misses are
+      // started before the first is waited on.
+      for (size_t k = 0; k < nn; ++k) __builtin_prefetch(&model(near[k]));
+      for (size_t k = 0; k < nn; ++k) {
+        const LocalModel& m = model(near[k]);
+        const double w = m.Weight(x, n, params_.gate, cos_gate_);
+        if (w <= params_.query_eps) continue;
+        W += w;
+        fn(m, w);
+      }
     }
     return W;
   }
@@ -60,12 +82,21 @@ class IlluminationField final : public core::RadianceField {
   }
 
  private:
+  // Built on the first query, for every model, with the reach of query_eps: a candidate out of
+  // reach then costs a read of 32 contiguous bytes, where its record's first line was a cache
+  // miss and Weight's early exits a mispredicted branch (QueryD was 42 % of the AR bench).
+  const ReachKey* Keys() const;
+
   std::vector<std::shared_ptr<const ModelChunk>> chunks_;
   size_t models_;
   std::shared_ptr<const ModelGrid> grid_;
   QueryParams params_;
   double cos_gate_;
   uint64_t version_;
+  ReachTest reach_;
+  Eigen::Vector3d key_origin_ = Eigen::Vector3d::Zero();
+  mutable std::once_flag keys_once_;
+  mutable std::vector<ReachKey> keys_;
 };
 
 }  // namespace relume::illum
