@@ -23,7 +23,8 @@ struct LearningStats {
   double learn_ms = 0;
   double raycast_ms = 0;  // what the frame's samples cost upstream (SurfaceSamples)
   uint64_t model_bytes = 0;
-  double feedback_ms = 0;  // the feedback and confidence images, when the frame had them
+  uint64_t peak_model_bytes = 0;  // the most the estimator has held, within a frame included
+  double feedback_ms = 0;         // the feedback and confidence images, when the frame had them
   // The photometric gain (measured / learned, RGB) the frame was divided by before it was
   // learned: fitted to this frame (gain_estimated), or the last one fitted.
   bool gain_estimated = false;

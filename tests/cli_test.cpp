@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -316,6 +317,49 @@ TEST(Evaluate, AnAutoExposureSequenceIsLearnedAtOneScaleByDefault) {
   std::cout << "[ figures  ] worst gain error " << worst << "; estimate " << psnr_on
             << " dB by default, " << psnr_off << " dB with the gain off\n";
   EXPECT_GT(psnr_on, psnr_off + 6);
+}
+
+// `memory_sweep` adds a learner of each family under each budget to the scored graph: each stays
+// within its budget at every frame (its peak), a larger budget scores at least as well as a far
+// smaller one, and the report lists and plots them beside the voxel volumes.
+TEST(Evaluate, AMemorySweepScoresEachLearnerWithinItsBudget) {
+  const fs::path tmp = fs::temp_directory_path() / "relume_eval_memory_sweep";
+  fs::remove_all(tmp);
+  std::string err;
+  ASSERT_EQ(RunCli({"simulate", "--scene",
+                    std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml", "--out",
+                    (tmp / "seq").string(), "frames=16", "learn_frames=16", "views=2",
+                    "view_spp=16", "width=160", "height=120", "focal_px=130"},
+                   &err),
+            0)
+      << err;
+  ASSERT_EQ(RunCli({"evaluate", "--dataset", (tmp / "seq").string(), "--out",
+                    (tmp / "out").string(), "voxel_mm=20,40", "memory_sweep=2,8"},
+                   &err),
+            0)
+      << err;
+  nlohmann::json r;
+  std::ifstream(tmp / "out" / "report.json") >> r;
+  std::map<std::string, double> psnr;
+  for (const auto& b : r["baselines"]) {
+    if (!b.contains("series")) continue;
+    const double budget = b["memory_budget_mb"].get<double>();
+    EXPECT_LE(b["peak_bytes"].get<double>(), budget * 1e6) << b["name"];
+    EXPECT_LE(b["bytes"].get<double>(), b["peak_bytes"].get<double>()) << b["name"];
+    ASSERT_TRUE(b["psnr_mean"].is_number()) << b["name"];
+    psnr[b["name"].get<std::string>()] = b["psnr_mean"].get<double>();
+  }
+  ASSERT_EQ(psnr.size(), 4u) << "adaptive and constant bandwidth, at 2 and 8 MB";
+  EXPECT_GE(psnr["adaptive_8mb"], psnr["adaptive_2mb"]);
+  EXPECT_GE(psnr["constant_bandwidth_8mb"], psnr["constant_bandwidth_2mb"]);
+  const std::string html = [&] {
+    std::ifstream h(tmp / "out" / "report.html");
+    return std::string(std::istreambuf_iterator<char>(h), {});
+  }();
+  EXPECT_NE(html.find("Accuracy against memory budget"), std::string::npos);
+  std::ifstream gp(tmp / "out" / "plots.gp");
+  const std::string script((std::istreambuf_iterator<char>(gp)), {});
+  EXPECT_NE(script.find("'budgets.dat' index 1"), std::string::npos) << script;
 }
 }  // namespace
 }  // namespace relume::cli

@@ -88,7 +88,8 @@ int RelumeMain(int argc, char** argv) {
       "args", eval_overrides,
       "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
       "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp, "
-      "photometric_gain, memory_budget_mb, mesh (the room mesh to use, e.g. from relume fuse)");
+      "photometric_gain, memory_budget_mb, memory_sweep (budgets in MB, e.g. 16,32,64,128: the "
+      "accuracy-against-memory curve), mesh (the room mesh to use, e.g. from relume fuse)");
 
   auto* simulate = app.add_subcommand(
       "simulate",

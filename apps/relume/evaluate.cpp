@@ -46,7 +46,9 @@ std::string OneOf(const std::string& k, const std::string& v, const std::vector<
   throw InputError("bad value for '" + k + "': '" + v + "' (" + list + ")");
 }
 
-std::vector<double> Sizes(const std::string& k, const std::string& v) {
+// A comma-separated list of positive numbers; `example` shows the unit in the error.
+std::vector<double> Sizes(const std::string& k, const std::string& v,
+                          const std::string& example = "sizes in mm, e.g. 5,10,20") {
   std::vector<double> out;
   std::stringstream s(v);
   std::string item;
@@ -59,7 +61,7 @@ std::vector<double> Sizes(const std::string& k, const std::string& v) {
       used = 0;
     }
     if (used == 0 || used != item.size() || !(x > 0) || !std::isfinite(x)) {
-      throw InputError("bad value for '" + k + "': '" + v + "' (sizes in mm, e.g. 5,10,20)");
+      throw InputError("bad value for '" + k + "': '" + v + "' (" + example + ")");
     }
     out.push_back(x);
   }
@@ -95,6 +97,8 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
     } else if (k == "mesh") {
       if (v.empty()) throw InputError("bad value for 'mesh': '' (a mesh file)");
       o.mesh = fs::absolute(v).string();
+    } else if (k == "memory_sweep") {
+      o.memory_sweep_mb = Sizes(k, v, "budgets in MB, e.g. 16,32,64,128");
     } else if (k == "photometric_gain") {
       o.photometric_gain = Bool(k, v);
     } else if (k == "memory_budget_mb") {
@@ -111,7 +115,8 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
       throw InputError(
           "unknown key '" + k +
           "' (known: tracker, pixel_stride, frame_stride, eval_every, spp, denoise, "
-          "ablation, voxel_mm, envmap_at, max_spp, photometric_gain, memory_budget_mb, mesh)");
+          "ablation, voxel_mm, envmap_at, max_spp, photometric_gain, memory_budget_mb, "
+          "memory_sweep, mesh)");
     }
   }
   if (o.pixel_stride < 1 || o.frame_stride < 1 || o.eval_every < 1 || o.spp < 1 || o.max_spp < 1) {

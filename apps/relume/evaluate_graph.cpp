@@ -85,6 +85,27 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
              {"confidence", "constant_bandwidth/confidence"}});
     scored("constant_bandwidth", "baseline", {});
   }
+  for (double mb : o.memory_sweep_mb) {
+    char budget_mb[32];
+    std::snprintf(budget_mb, sizeof budget_mb, "%.9g", mb);
+    for (const bool adaptive : {true, false}) {
+      if (!adaptive && !o.ablation) continue;
+      const std::string series = adaptive ? "adaptive" : "constant_bandwidth";
+      const std::string name = series + "_" + budget_mb + "mb";
+      Fields params = learner_params;
+      for (auto& [k, v] : params) {
+        if (k == "memory_budget_mb") v = budget_mb;
+      }
+      if (!adaptive) params.insert(params.begin(), {"adaptive_bandwidth", "false"});
+      g->Node("illumination_learner", name, params,
+              {{"snapshot", name + "/snapshot"},
+               {"last", name + "/last"},
+               {"stats", name + "/stats"},
+               {"feedback", name + "/feedback"},
+               {"confidence", name + "/confidence"}});
+      scored(name, "baseline", {{"series", series}, {"memory_budget_mb", budget_mb}});
+    }
+  }
   for (double mm : o.voxel_mm) {
     char name[32];
     std::snprintf(name, sizeof name, "voxels_%gmm", mm);

@@ -34,6 +34,9 @@ struct EvaluateOptions {
   std::optional<bool> photometric_gain;
   // Both illumination learners under this memory budget (so the ablation is at matched memory).
   double memory_budget_mb = 0;
+  // One more adaptive learner (and constant-bandwidth one, with the ablation) under each of these
+  // budgets: the report's accuracy-against-memory curve, beside the voxel volumes.
+  std::vector<double> memory_sweep_mb;
   // The room mesh the graph learns and renders with ("" = <dataset>/mesh/scene.ply), e.g. one
   // fused by `relume fuse`. The estimate is scored on the views' pixels that the dataset's own
   // mesh covers when it has one (the same pixels for every mesh), else on this one's.

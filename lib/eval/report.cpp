@@ -113,6 +113,13 @@ json ToSection(const EstimateRun& run) {
             {"curve_points_without_coverage", uncovered},
             {"memory_curve", memory}};
   if (run.voxel_m) j["voxel_m"] = *run.voxel_m;
+  if (!run.series.empty()) {
+    size_t peak = std::max(run.bytes, run.peak_bytes);
+    for (const CurvePoint& p : run.memory) peak = std::max(peak, p.bytes);
+    j["series"] = run.series;
+    j["memory_budget_mb"] = run.memory_budget_mb;
+    j["peak_bytes"] = peak;
+  }
   return j;
 }
 
@@ -267,6 +274,9 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
               {"psnr_mean", s["psnr_mean"]},
               {"bytes", s["bytes"]},
               {"ms_per_frame_median", s["ms_per_frame_median"]}};
+    if (s.contains("series")) {
+      for (const char* k : {"series", "memory_budget_mb", "peak_bytes"}) b[k] = s[k];
+    }
     if (s.contains("voxel_m")) {
       b["voxel_m"] = s["voxel_m"];
     } else {
@@ -336,6 +346,29 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
 
 namespace {
 
+// The learner families swept over memory budgets, in the order the report lists them.
+std::vector<std::string> MemorySeries(const json& r) {
+  std::vector<std::string> names;
+  for (const auto& b : r["baselines"]) {
+    if (!b.contains("series")) continue;
+    const std::string s = b["series"].get<std::string>();
+    if (std::find(names.begin(), names.end(), s) == names.end()) names.push_back(s);
+  }
+  return names;
+}
+
+// One family's budgeted runs, by budget.
+std::vector<const json*> SeriesRuns(const json& r, const std::string& series) {
+  std::vector<const json*> runs;
+  for (const auto& b : r["baselines"]) {
+    if (b.value("series", std::string()) == series) runs.push_back(&b);
+  }
+  std::sort(runs.begin(), runs.end(), [](const json* a, const json* b) {
+    return (*a)["memory_budget_mb"].get<double>() < (*b)["memory_budget_mb"].get<double>();
+  });
+  return runs;
+}
+
 void WriteData(const json& r, const fs::path& out) {
   std::ofstream d(out / "learning_curve.dat");
   auto curve = [&](const std::string& name, const json& c) {
@@ -354,6 +387,16 @@ void WriteData(const json& r, const fs::path& out) {
       vx << b["bytes"].get<double>() / 1e6 << " " << b["psnr_mean"] << " "
          << b["name"].get<std::string>() << "\n";
     }
+  }
+  std::ofstream bd(out / "budgets.dat");
+  for (const std::string& series : MemorySeries(r)) {
+    bd << "# " << series << "\n";
+    for (const json* b : SeriesRuns(r, series)) {
+      if (!(*b)["psnr_mean"].is_number()) continue;
+      bd << (*b)["bytes"].get<double>() / 1e6 << " " << (*b)["psnr_mean"] << " "
+         << (*b)["memory_budget_mb"].get<double>() << "MB\n";
+    }
+    bd << "\n\n";
   }
   std::ofstream m(out / "memory.dat");
   for (const auto& c : r["learning"]["memory_curve"]) {
@@ -395,12 +438,19 @@ std::string GnuplotScript(const json& r) {
       "\nset output 'plot_voxels.png'\nset title 'Accuracy against memory'\n"
       "set xlabel 'memory (MB)'\nset logscale x\n"
       "plot 'voxels.dat' using 1:2:3 with labels point pt 7 offset 0,1 title 'voxel volumes', "
-      "'-' using 1:2 with points pt 5 ps 2 title 'local linear models'\n" +
-      std::string(model_point) +
-      "e\nunset logscale x\n"
-      "set output 'plot_memory.png'\nset title 'Model memory against frames'\n"
-      "set xlabel 'frames learned'\nset ylabel 'memory (MB)'\n"
-      "plot 'memory.dat' with lines lw 2 title 'local linear models'\n";
+      "'-' using 1:2 with points pt 5 ps 2 title 'local linear models'";
+  const std::vector<std::string> series = MemorySeries(r);
+  for (size_t k = 0; k < series.size(); ++k) {
+    const std::string i = std::to_string(k);
+    gp += ", 'budgets.dat' index " + i + " using 1:2 with linespoints lw 2 title '" + series[k] +
+          " under a memory budget', '' index " + i + " using 1:2:3 with labels offset 0," +
+          (k == 0 ? "1" : "-1") + " notitle";
+  }
+  gp += "\n" + std::string(model_point) +
+        "e\nunset logscale x\n"
+        "set output 'plot_memory.png'\nset title 'Model memory against frames'\n"
+        "set xlabel 'frames learned'\nset ylabel 'memory (MB)'\n"
+        "plot 'memory.dat' with lines lw 2 title 'local linear models'\n";
   if (r.contains("render")) {
     gp +=
         "set output 'plot_render.png'\nset title 'AR error against render time'\n"
@@ -448,6 +498,41 @@ void WriteEmittersHtml(const json& e, std::ostream& h) {
   h << "</table>\n";
 }
 
+// Each family's estimate under each budget, with its memory at the end and at its peak, and the
+// voxel volumes beside them (the same sequence, the same views).
+void WriteBudgetsHtml(const json& r, std::ostream& h) {
+  const std::vector<std::string> series = MemorySeries(r);
+  if (series.empty()) return;
+  std::vector<double> budgets;
+  for (const auto& b : r["baselines"]) {
+    if (!b.contains("series")) continue;
+    const double mb = b["memory_budget_mb"].get<double>();
+    if (std::find(budgets.begin(), budgets.end(), mb) == budgets.end()) budgets.push_back(mb);
+  }
+  std::sort(budgets.begin(), budgets.end());
+  h << "<h2>Accuracy against memory budget</h2><table><tr><th>budget MB</th>";
+  for (const std::string& s : series) h << "<th>" << s << " PSNR dB</th><th>MB (peak)</th>";
+  h << "</tr>";
+  for (double mb : budgets) {
+    h << "<tr><td>" << Fmt(mb) << "</td>";
+    for (const std::string& s : series) {
+      const json* run = nullptr;
+      for (const json* b : SeriesRuns(r, s)) {
+        if ((*b)["memory_budget_mb"].get<double>() == mb) run = b;
+      }
+      if (!run) {
+        h << "<td></td><td></td>";
+        continue;
+      }
+      h << "<td>" << Fmt(Get(*run, "psnr_mean")) << "</td><td>" << Fmt(Get(*run, "bytes") / 1e6)
+        << " (" << Fmt(Get(*run, "peak_bytes") / 1e6) << ")</td>";
+    }
+    h << "</tr>";
+  }
+  h << "</table><p>The voxel volumes of the same run are in the table above, and all of them in "
+       "the accuracy-against-memory plot.</p>\n";
+}
+
 void WriteHtml(const json& r, const fs::path& out) {
   const bool has_ar = r.contains("ar");
   std::ofstream h(out / "report.html");
@@ -490,7 +575,9 @@ void WriteHtml(const json& r, const fs::path& out) {
       << "</td><td>" << Fmt(Get(b, "ms_per_frame_median")) << "</td></tr>";
   }
   h << "</table><p>Estimate baselines: PSNR of the Eq. 4 estimate. AR baselines: PSNR over "
-       "the changed pixels.</p>\n<h2>Plots</h2><div class='plots'>"
+       "the changed pixels.</p>\n";
+  WriteBudgetsHtml(r, h);
+  h << "<h2>Plots</h2><div class='plots'>"
        "<img src='plot_learning.png' alt='error against learning time'>"
        "<img src='plot_voxels.png' alt='accuracy against memory'>"
        "<img src='plot_memory.png' alt='memory against frames'>";

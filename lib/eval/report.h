@@ -45,8 +45,11 @@ struct CurvePoint {
 // What an estimate scorer gathered about one estimator over a run.
 struct EstimateRun {
   std::string name;
-  std::string role = "main";                // "main" (the method) or "baseline"
-  std::optional<double> voxel_m;            // voxel volumes: their voxel size
+  std::string role = "main";      // "main" (the method) or "baseline"
+  std::optional<double> voxel_m;  // voxel volumes: their voxel size
+  // A point of an accuracy-against-memory curve: its learner family and budget ('' = none).
+  std::string series;
+  double memory_budget_mb = 0;
   std::vector<std::string> views;           // names, in views.json order
   std::vector<EstimateScore> final_scores;  // per view, of the last field
   std::vector<CurvePoint> curve;            // at each field the estimator published
@@ -59,6 +62,7 @@ struct EstimateRun {
   // if held from the last], for every frame divided by a gain other than 1.
   std::vector<std::array<double, 5>> gains;
   size_t models = 0, bytes = 0;
+  size_t peak_bytes = 0;  // the most the estimator held at any time (what a budget bounds)
 };
 
 struct ArViewResult {

@@ -277,8 +277,23 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
   peak_bytes_ = std::max(peak_bytes_, MemoryBytes());
   const double budget = params_.memory_budget_mb * 1e6;
   if (budget > 0 && MemoryBytes() > params_.budget_prune_at * budget) {
+    // The per-frame buffers, the index's table and the arrays' spare capacity are no model's to
+    // free: where they take most of the budget (a small budget, large frames), pruning to
+    // budget_prune_to would remove every model, so half of what they leave is kept.
+    const double held = static_cast<double>(MemoryBytes());
+    const double fixed = std::max(
+        0.0, held - static_cast<double>(store_.size()) * static_cast<double>(BytesPerModel()));
+    if (fixed >= budget) {
+      throw std::runtime_error(
+          "memory_budget_mb: " + std::to_string(params_.memory_budget_mb) +
+          " MB cannot hold learning's per-frame buffers and index (" + std::to_string(fixed / 1e6) +
+          " MB for slices of up to " + std::to_string(batch.count) +
+          " samples), let alone models: give a larger budget or learn fewer pixels a frame");
+    }
+    const double target =
+        std::max(params_.budget_prune_to * budget, fixed + 0.5 * (budget - fixed));
     t0 = std::chrono::steady_clock::now();
-    Prune(static_cast<size_t>(params_.budget_prune_to * budget), &stats);
+    Prune(static_cast<size_t>(target), &stats);
     stats.prune_ms = MsSince(t0);
   }
   ++version_;

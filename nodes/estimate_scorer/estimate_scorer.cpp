@@ -1,5 +1,7 @@
 #include "nodes/estimate_scorer/estimate_scorer.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include <opencv2/imgcodecs.hpp>
@@ -28,11 +30,20 @@ EstimateScorerNode::EstimateScorerNode(const graph::NodeConfig& config)
                                "calibration file; \"\" = <dataset>/calib/camera.yaml");
   p.images = DeclareParam("images", p.images, "",
                           "folder for each view's estimate, truth and error images ('' = none)");
+  p.series = DeclareParam("series", p.series, "",
+                          "the learner family of an accuracy-against-memory curve ('' = none)");
+  p.memory_budget_mb = DeclareParam("memory_budget_mb", p.memory_budget_mb, "MB",
+                                    "the budget its learner ran under, for that curve");
+  if (!(p.memory_budget_mb >= 0) || !std::isfinite(p.memory_budget_mb)) {
+    ThrowParamError("memory_budget_mb", "must be finite and >= 0");
+  }
   if (p.role != "main" && p.role != "baseline") {
     ThrowParamError("role", "must be 'main' or 'baseline', got '" + p.role + "'");
   }
   run_.name = p.name;
   run_.role = p.role;
+  run_.series = p.series;
+  run_.memory_budget_mb = p.memory_budget_mb;
   // Stats first: at equal stamps a frame's cost is counted before its field is scored.
   DeclareInput<msgs::LearningStats>(
       "stats", [this](const auto& s) { OnStats(*s); }, "per-frame learning statistics",
@@ -72,6 +83,8 @@ void EstimateScorerNode::OnStats(const msgs::LearningStats& s) {
   ++run_.frames_total;
   models_ = s.models;
   bytes_ = s.model_bytes;
+  run_.peak_bytes = std::max({run_.peak_bytes, static_cast<size_t>(s.model_bytes),
+                              static_cast<size_t>(s.peak_model_bytes)});
   if (!s.learned) return;
   ++run_.frames_learned;
   const double ms = s.raycast_ms + s.learn_ms;

@@ -17,6 +17,8 @@
 //     mesh : string = ""  the room mesh; "" = <dataset>/mesh/scene.ply
 //     calibration : string = ""  calibration file; "" = <dataset>/calib/camera.yaml
 //     images : string = ""  folder for each view's estimate, truth and error images ('' = none)
+//     series : string = ""  the learner family of an accuracy-against-memory curve ('' = none)
+//     memory_budget_mb : double = 0 [MB]  the budget its learner ran under, for that curve
 
 #include <memory>
 #include <string>
@@ -36,6 +38,8 @@ namespace relume::nodes {
 
 struct EstimateScorerNodeParams {
   std::string dataset, name, role = "main", mesh, calibration, images;
+  std::string series;
+  double memory_budget_mb = 0;
 };
 
 class EstimateScorerNode : public graph::Node {

@@ -155,6 +155,7 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
   last_header_ = s->header;
   st.models = learner_->models();
   st.model_bytes = learner_->MemoryBytes();
+  st.peak_model_bytes = learner_->PeakMemoryBytes();
   // A snapshot is cheap, but one still held when the next frame is learned makes the learner copy
   // what it changes: fields only as often as asked for.
   const bool feedback = node_.feedback_every > 0 && (s->header.seq % node_.feedback_every) == 0;

@@ -200,5 +200,42 @@ TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
   std::cerr << "pruned " << pruned << ", waited " << waited << ", models " << l.models() << "\n";
 }
 
+// A budget the per-frame buffers nearly fill: pruning keeps half of what they leave for models
+// (without that rule it removed every model, and the patch read as never seen). A budget smaller
+// than the buffers themselves is an error that names the parameter.
+TEST(MemoryBudget, BuffersThatFillMostOfTheBudgetLeaveModelsStanding) {
+  std::mt19937 rng(13);
+  auto patch = [&] {
+    return test::PlaneSamples(
+        Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.002,
+        [](double u, double) { return Eigen::Vector3f::Constant(0.3f + float(u)); }, 0.005, rng);
+  };
+  LearnerParams p;
+  {
+    IlluminationLearner probe(p);
+    // The second frame pairs samples with the first one's models: its buffers are the larger.
+    probe.LearnFrame(patch().Batch());
+    probe.LearnFrame(patch().Batch());
+    // The buffers then take 85 % of the budget, past the 80 % that pruning aims for.
+    p.memory_budget_mb = static_cast<double>(probe.MemoryUse().scratch) / 0.85 / 1e6;
+  }
+  IlluminationLearner l(p);
+  for (int frame = 0; frame < 4; ++frame) l.LearnFrame(patch().Batch());
+  EXPECT_LE(l.PeakMemoryBytes(), p.memory_budget_mb * 1e6);
+  EXPECT_GT(l.models(), 10u);
+  Eigen::Vector3d L;
+  EXPECT_TRUE(l.Query(Eigen::Vector3d::Zero(), Eigen::Vector3f::UnitZ(), &L));
+
+  LearnerParams tiny;
+  tiny.memory_budget_mb = 0.05;
+  IlluminationLearner small(tiny);
+  try {
+    small.LearnFrame(patch().Batch());
+    FAIL() << "a budget below the frame's buffers was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("memory_budget_mb"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace relume::illum
