@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 namespace relume::illum {
 
@@ -21,18 +22,26 @@ IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChun
   if (models_ > 0) key_origin_ = model(0).x_c;
 }
 
-const ReachKey* IlluminationField::Keys() const {
+const ReachKey* IlluminationField::KeysOnceWorthwhile() const {
+  if (keys_ready_.load(std::memory_order_acquire)) return keys_.data();
+  if (queries_without_keys_.fetch_add(1, std::memory_order_relaxed) < models_ / 16) return nullptr;
   std::call_once(keys_once_, [&] {
     keys_.resize(models_);
     // A query point lies in a cell its candidates' supports reach: within a support and a cell
     // diagonal of each centre, which bounds the float rounding of their difference.
     const double search_m = grid_ ? 2 * std::sqrt(3.0) * grid_->cell_m() : 0.0;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, models_, 4096), [&](const auto& r) {
-      for (size_t i = r.begin(); i != r.end(); ++i) {
-        const LocalModel& m = model(i);
-        keys_[i] = reach_.Key(m, key_origin_, search_m + reach_.reach_per_b * m.b);
-      }
+    // Isolated: the first query often comes from a parallel loop's task, and a thread waiting
+    // here must not take another of its tasks, which would ask for the keys again and wait on
+    // itself.
+    tbb::this_task_arena::isolate([&] {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, models_, 4096), [&](const auto& r) {
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+          const LocalModel& m = model(i);
+          keys_[i] = reach_.Key(m, key_origin_, search_m + reach_.reach_per_b * m.b);
+        }
+      });
     });
+    keys_ready_.store(true, std::memory_order_release);
   });
   return keys_.data();
 }

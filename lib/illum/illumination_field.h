@@ -5,6 +5,7 @@
 // with the learner (copy-on-write), so taking one costs no copy of the model set.
 
 #include <algorithm>
+#include <atomic>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -39,18 +40,30 @@ class IlluminationField final : public core::RadianceField {
                   Eigen::Vector3f* L) const;
 
   // fn(model, w) for each model whose gated weight w at x exceeds query_eps (those Eq. 4
-  // blends), in the candidates' order; returns the sum of their weights. The candidates are
-  // first tested against their reach keys, without a branch, and only those within reach are
-  // weighed from their records.
+  // blends), in the candidates' order; returns the sum of their weights. Once the field has been
+  // asked enough to pay for its reach keys, the candidates are first tested against those,
+  // without a branch, and only those within reach are weighed from their records: the same
+  // models, the same sums.
   template <typename Fn>
   double ForEachModelAt(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Fn&& fn) const {
     const std::vector<uint32_t>* cand = grid_ ? grid_->Candidates(x) : nullptr;
     if (!cand) return 0.0;
-    const ReachKey* keys = Keys();
+    double W = 0;
+    const ReachKey* keys = KeysOnceWorthwhile();
+    if (!keys) {
+      for (uint32_t id : *cand) {
+        if (id >= models_) continue;  // created after this snapshot
+        const LocalModel& m = model(id);
+        const double w = m.Weight(x, n, params_.gate, cos_gate_);
+        if (w <= params_.query_eps) continue;
+        W += w;
+        fn(m, w);
+      }
+      return W;
+    }
     const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
     constexpr size_t kChunk = 64;
     const uint32_t* ids = cand->data();
-    double W = 0;
     for (size_t k0 = 0; k0 < cand->size(); k0 += kChunk) {
       const size_t k1 = std::min(cand->size(), k0 + kChunk);
       uint32_t near[kChunk];
@@ -82,10 +95,12 @@ class IlluminationField final : public core::RadianceField {
   }
 
  private:
-  // Built on the first query, for every model, with the reach of query_eps: a candidate out of
-  // reach then costs a read of 32 contiguous bytes, where its record's first line was a cache
-  // miss and Weight's early exits a mispredicted branch (QueryD was 42 % of the AR bench).
-  const ReachKey* Keys() const;
+  // Every model's key, with the reach of query_eps: a candidate out of reach then costs a read of
+  // 32 contiguous bytes, where its record's first line was a cache miss and Weight's early exits
+  // a mispredicted branch (QueryD was 42 % of the AR bench). Built once the field has answered
+  // models / 16 queries without them (null before): building reads every record, and a field
+  // asked only a few thousand times (the learner's gain fit, each frame) never pays that back.
+  const ReachKey* KeysOnceWorthwhile() const;
 
   std::vector<std::shared_ptr<const ModelChunk>> chunks_;
   size_t models_;
@@ -95,6 +110,8 @@ class IlluminationField final : public core::RadianceField {
   uint64_t version_;
   ReachTest reach_;
   Eigen::Vector3d key_origin_ = Eigen::Vector3d::Zero();
+  mutable std::atomic<bool> keys_ready_{false};
+  mutable std::atomic<size_t> queries_without_keys_{0};
   mutable std::once_flag keys_once_;
   mutable std::vector<ReachKey> keys_;
 };

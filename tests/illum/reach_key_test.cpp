@@ -4,7 +4,9 @@
 #include <cmath>
 #include <random>
 
+#include "lib/illum/illumination_learner.h"
 #include "lib/illum/reach_key.h"
+#include "tests/illum/synthetic.h"
 
 namespace relume::illum {
 namespace {
@@ -68,6 +70,53 @@ TEST(ReachKey, AgreesWithTheExactWeightAwayFromItsThresholds) {
       "%d of 200000 samples exceed eps; the float test disagrees on %d (%d of them within "
       "1e-5 of a threshold)\n",
       exceeding, disagreeing, near_threshold);
+}
+
+// A field answers its first queries from the records alone and later ones through reach keys
+// at query_eps: every answer, the sum of weights included, is the same to the bit either way,
+// on a room-sized plane learned from noisy samples with curved, textured light.
+TEST(ReachKey, AFieldsKeyedQueriesEqualItsDirectOnes) {
+  IlluminationLearner l;
+  std::mt19937 rng(21);
+  for (int f = 0; f < 4; ++f) {
+    l.LearnFrame(test::PlaneSamples(
+                     Eigen::Vector3d(3.0, -2.0, 1.2), Eigen::Vector3d(0.6, 0.8, 0),
+                     Eigen::Vector3d(0, 0, 1), 0.3, 0.004,
+                     [](double u, double v) {
+                       return Eigen::Vector3f::Constant(
+                           static_cast<float>(0.4 + 0.3 * std::sin(30 * u) * std::cos(20 * v)));
+                     },
+                     0.01, rng)
+                     .Batch());
+  }
+  const auto field = l.Snapshot();
+  ASSERT_GT(field->models(), 1000u);
+  const Eigen::Vector3d origin(3.0, -2.0, 1.2), e_u(0.6, 0.8, 0), e_v(0, 0, 1);
+  const Eigen::Vector3f normal = e_u.cross(e_v).normalized().cast<float>();
+  std::uniform_real_distribution<double> uv(-0.28, 0.28), off(-0.004, 0.004);
+  std::vector<Eigen::Vector3d> x;
+  std::vector<Eigen::Vector3f> n;
+  for (int i = 0; i < 50; ++i) {
+    x.push_back(origin + uv(rng) * e_u + uv(rng) * e_v + off(rng) * normal.cast<double>());
+    n.push_back((normal + Eigen::Vector3f::Constant(0.1f * static_cast<float>(off(rng)) * 100))
+                    .normalized());
+  }
+  std::vector<Eigen::Vector3d> direct(x.size()), keyed(x.size());
+  std::vector<double> w_direct(x.size()), w_keyed(x.size());
+  for (size_t i = 0; i < x.size(); ++i) w_direct[i] = field->QueryD(x[i], n[i], &direct[i]);
+  // Enough queries for the field to build its keys.
+  Eigen::Vector3d ignored;
+  for (size_t k = 0; k < field->models(); ++k) field->QueryD(x[k % x.size()], n[0], &ignored);
+  for (size_t i = 0; i < x.size(); ++i) w_keyed[i] = field->QueryD(x[i], n[i], &keyed[i]);
+  int answered = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    EXPECT_EQ(w_direct[i], w_keyed[i]) << i;
+    if (w_direct[i] > 0) {
+      ++answered;
+      EXPECT_EQ(direct[i], keyed[i]) << i;
+    }
+  }
+  EXPECT_GT(answered, 40);
 }
 
 }  // namespace
