@@ -29,6 +29,9 @@ class RadianceField {
   }
   // Models with some channel of their intercept above tau_max.
   virtual size_t SaturatedModels(float /*tau_max*/) const { return 0; }
+  // Said before many queries (a frame's worth): an implementation may build, once, what makes
+  // them cheaper. Thread-safe; the answers are the same either way.
+  virtual void PrepareForQueries() const {}
 };
 
 }  // namespace relume::core

@@ -11,6 +11,7 @@ namespace relume::eval {
 
 cv::Mat RenderEstimate(const geometry::EmbreeScene& room, const geometry::PixelRayTable& rays,
                        const Eigen::Isometry3d& T, const core::RadianceField& field) {
+  field.PrepareForQueries();
   const int w = rays.width(), h = rays.height();
   cv::Mat out(h, w, CV_32FC3, cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
   const Eigen::Matrix3f R = T.linear().cast<float>();

@@ -24,6 +24,7 @@ double ModelConfidence(const LocalModel& m, const ConfidenceParams& p) {
 void ConfidenceBatch(const IlluminationField& field, const Eigen::Vector3f* x,
                      const Eigen::Vector3f* n, size_t count, float* out,
                      const ConfidenceParams& p) {
+  if (count > field.models() / 16) field.PrepareForQueries();
   tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 1024), [&](const auto& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) {
       if (!x[i].allFinite() || !n[i].allFinite()) {
@@ -42,6 +43,7 @@ void ConfidenceBatch(const IlluminationField& field, const Eigen::Vector3f* x,
 void EstimateAndConfidenceBatch(const IlluminationField& field, const Eigen::Vector3f* x,
                                 const Eigen::Vector3f* n, size_t count, Eigen::Vector3f* L,
                                 float* conf, const ConfidenceParams& p) {
+  if (count > field.models() / 16) field.PrepareForQueries();
   constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
   tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 1024), [&](const auto& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) {

@@ -532,6 +532,7 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
                              const IlluminationField& field, const EmitterFitParams& p) {
   Validate(p);
   const auto t0 = Clock::now();
+  field.PrepareForQueries();  // E_u alone asks points * irradiance_rays times
   core::EmitterSet set;
   set.field_version = field.version();
   std::vector<uint32_t> unsaturated;

@@ -22,9 +22,8 @@ IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChun
   if (models_ > 0) key_origin_ = model(0).x_c;
 }
 
-const ReachKey* IlluminationField::KeysOnceWorthwhile() const {
-  if (keys_ready_.load(std::memory_order_acquire)) return keys_.data();
-  if (queries_without_keys_.fetch_add(1, std::memory_order_relaxed) < models_ / 16) return nullptr;
+void IlluminationField::PrepareForQueries() const {
+  if (keys_ready_.load(std::memory_order_acquire)) return;
   std::call_once(keys_once_, [&] {
     keys_.resize(models_);
     // A query point lies in a cell its candidates' supports reach: within a support and a cell
@@ -43,7 +42,6 @@ const ReachKey* IlluminationField::KeysOnceWorthwhile() const {
     });
     keys_ready_.store(true, std::memory_order_release);
   });
-  return keys_.data();
 }
 
 double IlluminationField::QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n,
@@ -67,6 +65,7 @@ bool IlluminationField::Query(const Eigen::Vector3f& x, const Eigen::Vector3f& n
 
 void IlluminationField::QueryBatch(const Eigen::Vector3f* x, const Eigen::Vector3f* n, size_t count,
                                    Eigen::Vector3f* L) const {
+  if (count > models_ / 16) PrepareForQueries();
   tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 1024), [&](const auto& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) {
       if (!Query(x[i], n[i], &L[i])) L[i].setConstant(std::numeric_limits<float>::quiet_NaN());

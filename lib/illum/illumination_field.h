@@ -32,6 +32,8 @@ class IlluminationField final : public core::RadianceField {
   bool QueryAffine(const Eigen::Vector3f& x, const Eigen::Vector3f& n, float tau_max,
                    Eigen::Vector3f* A, Eigen::Vector3f* B) const override;
   size_t SaturatedModels(float tau_max) const override;
+  // Builds the reach keys (below), once.
+  void PrepareForQueries() const override;
 
   // Eq. 4 with double inputs, and the weight sum (0 where there is no estimate).
   double QueryD(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* L) const;
@@ -40,16 +42,15 @@ class IlluminationField final : public core::RadianceField {
                   Eigen::Vector3f* L) const;
 
   // fn(model, w) for each model whose gated weight w at x exceeds query_eps (those Eq. 4
-  // blends), in the candidates' order; returns the sum of their weights. Once the field has been
-  // asked enough to pay for its reach keys, the candidates are first tested against those,
-  // without a branch, and only those within reach are weighed from their records: the same
-  // models, the same sums.
+  // blends), in the candidates' order; returns the sum of their weights. Once the reach keys are
+  // built (PrepareForQueries), the candidates are first tested against those, without a branch,
+  // and only those within reach are weighed from their records: the same models, the same sums.
   template <typename Fn>
   double ForEachModelAt(const Eigen::Vector3d& x, const Eigen::Vector3f& n, Fn&& fn) const {
     const std::vector<uint32_t>* cand = grid_ ? grid_->Candidates(x) : nullptr;
     if (!cand) return 0.0;
     double W = 0;
-    const ReachKey* keys = KeysOnceWorthwhile();
+    const ReachKey* keys = keys_ready_.load(std::memory_order_acquire) ? keys_.data() : nullptr;
     if (!keys) {
       for (uint32_t id : *cand) {
         if (id >= models_) continue;  // created after this snapshot
@@ -97,10 +98,9 @@ class IlluminationField final : public core::RadianceField {
  private:
   // Every model's key, with the reach of query_eps: a candidate out of reach then costs a read of
   // 32 contiguous bytes, where its record's first line was a cache miss and Weight's early exits
-  // a mispredicted branch (QueryD was 42 % of the AR bench). Built once the field has answered
-  // models / 16 queries without them (null before): building reads every record, and a field
-  // asked only a few thousand times (the learner's gain fit, each frame) never pays that back.
-  const ReachKey* KeysOnceWorthwhile() const;
+  // a mispredicted branch (QueryD was 42 % of the AR bench). Building them reads every record,
+  // which a field asked a few thousand times (the learner's gain fit, each frame) never pays
+  // back, so only those who query a frame's worth ask for them.
 
   std::vector<std::shared_ptr<const ModelChunk>> chunks_;
   size_t models_;
@@ -111,7 +111,6 @@ class IlluminationField final : public core::RadianceField {
   ReachTest reach_;
   Eigen::Vector3d key_origin_ = Eigen::Vector3d::Zero();
   mutable std::atomic<bool> keys_ready_{false};
-  mutable std::atomic<size_t> queries_without_keys_{0};
   mutable std::once_flag keys_once_;
   mutable std::vector<ReachKey> keys_;
 };

@@ -108,6 +108,7 @@ const EnvironmentMap& ArRenderer::CurrentEnvironmentMap(
   const bool same_hdr = h.enabled == envmap_hdr_.enabled &&
                         h.alpha_loss == envmap_hdr_.alpha_loss && h.tau_max == envmap_hdr_.tau_max;
   if (!envmap_ || !same_field || !same_hdr) {
+    field->PrepareForQueries();
     Eigen::Vector3f centre;
     if (params_.envmap_centre == EnvmapCentre::kObjects) {
       centre = scene_->local_box().center();
@@ -136,6 +137,7 @@ ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCal
     out.total_ms = Ms(t0);
     return out;
   }
+  field->PrepareForQueries();
   if (&calib != calibration_ || !rays_ || rays_->width() != background_bgr8.cols ||
       rays_->height() != background_bgr8.rows) {
     calibration_ = &calib;

@@ -72,9 +72,9 @@ TEST(ReachKey, AgreesWithTheExactWeightAwayFromItsThresholds) {
       exceeding, disagreeing, near_threshold);
 }
 
-// A field answers its first queries from the records alone and later ones through reach keys
-// at query_eps: every answer, the sum of weights included, is the same to the bit either way,
-// on a room-sized plane learned from noisy samples with curved, textured light.
+// A field answers from the records alone until it is prepared for many queries, and then through
+// reach keys at query_eps: every answer, the sum of weights included, is the same to the bit either
+// way, on a room-sized plane learned from noisy samples with curved, textured light.
 TEST(ReachKey, AFieldsKeyedQueriesEqualItsDirectOnes) {
   IlluminationLearner l;
   std::mt19937 rng(21);
@@ -104,9 +104,7 @@ TEST(ReachKey, AFieldsKeyedQueriesEqualItsDirectOnes) {
   std::vector<Eigen::Vector3d> direct(x.size()), keyed(x.size());
   std::vector<double> w_direct(x.size()), w_keyed(x.size());
   for (size_t i = 0; i < x.size(); ++i) w_direct[i] = field->QueryD(x[i], n[i], &direct[i]);
-  // Enough queries for the field to build its keys.
-  Eigen::Vector3d ignored;
-  for (size_t k = 0; k < field->models(); ++k) field->QueryD(x[k % x.size()], n[0], &ignored);
+  field->PrepareForQueries();
   for (size_t i = 0; i < x.size(); ++i) w_keyed[i] = field->QueryD(x[i], n[i], &keyed[i]);
   int answered = 0;
   for (size_t i = 0; i < x.size(); ++i) {
