@@ -62,8 +62,8 @@ namespace relume::nodes {
 // What the node adds to the learner.
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
-  // 1: every pixel. room_a at 640x480, feedback and confidence together: 89 ms at 1, 13.7 ms
-  // at 4, 8.5 ms at 8 (learn.yaml feedback_stride=N). The full image stays the default.
+  // 1: every pixel. room_a at 640x480, feedback and confidence together: 46 ms at 1, 14 ms at
+  // 4, 9.2 ms at 8 (learn.yaml feedback_stride=N). The full image stays the default.
   int feedback_stride = 1;
   int snapshot_every = 1;
   // On: a camera that holds its exposure never moves a fit past FrameGainParams's activation
