@@ -89,8 +89,7 @@ FrameGain EstimateFrameGain(const IlluminationField& field, const SampleBatch& b
       // Chosen by the prediction alone, in the camera's units at the expected gain: choosing by
       // the measurement would cut off one side of its noise (the dark side at min_radiance, the
       // bright one at max_radiance) and bias the ratio, and so would a prediction in the field's
-      // units where the camera's gain is above 1, because the clipped samples it let in are
-      // left out (the sim's auto exposure, gains up to 3: fits 10 % low after 20 frames).
+      // units where the camera's gain is above 1: the clipped samples it lets in are left out.
       const Eigen::Vector3f expected = expected_gain.cast<float>().cwiseProduct(Lk);
       if (!(Lk.allFinite() && expected.minCoeff() > lo && expected.maxCoeff() < hi)) continue;
       y[k] = batch.radiance[i].cast<double>();

@@ -112,7 +112,9 @@ size_t IlluminationField::SaturatedModels(float tau_max) const {
 }
 
 size_t IlluminationField::MemoryBytes() const {
-  return models_ * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0);
+  const size_t keys =
+      keys_ready_.load(std::memory_order_acquire) ? keys_.capacity() * sizeof(ReachKey) : 0;
+  return models_ * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0) + keys;
 }
 
 }  // namespace relume::illum

@@ -96,12 +96,6 @@ class IlluminationField final : public core::RadianceField {
   }
 
  private:
-  // Every model's key, with the reach of query_eps: a candidate out of reach then costs a read of
-  // 32 contiguous bytes, where its record's first line was a cache miss and Weight's early exits
-  // a mispredicted branch (QueryD was 42 % of the AR bench). Building them reads every record,
-  // which a field asked a few thousand times (the learner's gain fit, each frame) never pays
-  // back, so only those who query a frame's worth ask for them.
-
   std::vector<std::shared_ptr<const ModelChunk>> chunks_;
   size_t models_;
   std::shared_ptr<const ModelGrid> grid_;
@@ -110,6 +104,11 @@ class IlluminationField final : public core::RadianceField {
   uint64_t version_;
   ReachTest reach_;
   Eigen::Vector3d key_origin_ = Eigen::Vector3d::Zero();
+  // Every model's key, with the reach of query_eps: a candidate out of reach then costs a read of
+  // 32 contiguous bytes, where its record's first line is a cache miss and Weight's early exits a
+  // mispredicted branch. Building them reads every record, which a field asked a few thousand
+  // times (the learner's gain fit, each frame) never pays back, so only those who query a
+  // frame's worth ask for them.
   mutable std::atomic<bool> keys_ready_{false};
   mutable std::once_flag keys_once_;
   mutable std::vector<ReachKey> keys_;

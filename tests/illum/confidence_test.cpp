@@ -53,7 +53,9 @@ TEST(Confidence, UnseenReadsZeroAndAScannedRegionRisesFrameByFrame) {
     const double now = MeanConfidence(l, later, 0.12);
     EXPECT_GT(now, before) << "frame " << frame;
     before = now;
-    if (frame == 0) EXPECT_LT(now, 0.5 * scanned) << "one frame is not yet trusted";
+    if (frame == 0) {
+      EXPECT_LT(now, 0.5 * scanned) << "one frame is not yet trusted";
+    }
   }
   EXPECT_GT(before, 0.8 * scanned);
 }
