@@ -68,13 +68,8 @@ class IlluminationField final : public core::RadianceField {
     for (size_t k0 = 0; k0 < cand->size(); k0 += kChunk) {
       const size_t k1 = std::min(cand->size(), k0 + kChunk);
       uint32_t near[kChunk];
-      size_t nn = 0;
-      for (size_t k = k0; k < k1; ++k) {
-        const uint32_t id = ids[k];
-        if (id >= models_) continue;  // created after this snapshot
-        near[nn] = id;
-        nn += reach_.MayReach(keys[id], x_rel);
-      }
+      const size_t nn = CompactReachable<true>(ids, k0, k1, keys, reach_, x_rel, near,
+                                               static_cast<uint32_t>(models_));
       // Their records are scattered (models are stored as they were created): all misses are
       // started before the first is waited on.
       for (size_t k = 0; k < nn; ++k) __builtin_prefetch(&model(near[k]));

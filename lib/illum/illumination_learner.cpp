@@ -415,17 +415,13 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
       const Eigen::Vector3f x_rel =
           (batch.position_world[i].cast<double>() - key_origin_).cast<float>();
       bool found = false;
-      // The reach test passes about one candidate in six, in no pattern a branch predictor
-      // could learn: the survivors are compacted without a branch, then weighed.
+      // The reach test passes about one candidate in six: the survivors are compacted, then
+      // weighed.
       const uint32_t* ids = cand->data();
       for (size_t k0 = 0; k0 < cand->size(); k0 += kNearChunk) {
         const size_t k1 = std::min(cand->size(), k0 + kNearChunk);
         uint32_t near[kNearChunk];
-        size_t nn = 0;
-        for (size_t k = k0; k < k1; ++k) {
-          near[nn] = ids[k];
-          nn += reach_.MayReach(keys[ids[k]], x_rel);
-        }
+        const size_t nn = CompactReachable(ids, k0, k1, keys, reach_, x_rel, near);
         // Half of them pass the weight test: compacted without a branch too.
         Pair out[kNearChunk];
         size_t no = 0;

@@ -6,6 +6,8 @@
 // from the 184-byte record, whose read would be a cache miss.
 
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 
 #include <Eigen/Core>
 
@@ -66,5 +68,25 @@ struct ReachTest {
   float cos_gate, plane_gate, two_ln_inv_eps;
   double reach_per_b;
 };
+
+// ids[begin, end) whose keys may reach x_rel (with kLimited, only those below `limit`), in their
+// order, into near (room for end - begin); returns how many. The reach test passes candidates in
+// no pattern a branch predictor could learn, so the survivors are compacted without a branch.
+// The learner's neighbour search knows every id and has no limit to test.
+template <bool kLimited = false>
+inline size_t CompactReachable(const uint32_t* ids, size_t begin, size_t end, const ReachKey* keys,
+                               const ReachTest& test, const Eigen::Vector3f& x_rel, uint32_t* near,
+                               uint32_t limit = 0) {
+  size_t nn = 0;
+  for (size_t k = begin; k < end; ++k) {
+    const uint32_t id = ids[k];
+    if constexpr (kLimited) {
+      if (id >= limit) continue;  // e.g. created after a snapshot
+    }
+    near[nn] = id;
+    nn += test.MayReach(keys[id], x_rel);
+  }
+  return nn;
+}
 
 }  // namespace relume::illum
