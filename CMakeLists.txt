@@ -244,6 +244,9 @@ relume_layer(relume_render
 target_link_libraries(relume_render PUBLIC relume_illum relume_geometry
                       PRIVATE Ceres::ceres embree TBB::tbb yaml-cpp nlohmann_json::nlohmann_json
                       opencv_calib3d)
+# The a-trous kernel's lane vectors are wider than SSE2 registers, which only changes how they
+# would be passed between functions, never done here (everything is inlined into each kernel).
+set_source_files_properties(lib/render/denoiser.cpp PROPERTIES COMPILE_OPTIONS "-Wno-psabi")
 
 # lib/eval: scoring against held-out views, and the report.
 relume_layer(relume_eval lib/eval/eval_views.cpp lib/eval/report.cpp lib/eval/scoring.cpp

@@ -49,4 +49,26 @@ template <class D>
   return SelectLanes(x < -708.0, zero, p * Pow2FromRounded(t));
 }
 
+// The same scheme in single precision, for GCC vectors of float (or float): a degree-6
+// polynomial (truncation below 1e-7 relative, as fine as float holds), and 0 below -87, where 2^k
+// leaves float's normal range. For weights that need only float's precision, at twice the lanes
+// of the double version and without converting to it.
+template <class F>
+[[gnu::always_inline]] inline F ExpNonPositiveFloat(F x) {
+  typedef int32_t Bits __attribute__((vector_size(sizeof(F))));
+  constexpr float kLog2e = 1.44269504f;
+  constexpr float kShift = 0x1.8p23f;
+  constexpr float kLn2Hi = 0x1.62e4p-1f, kLn2Lo = 0x1.7f7d1cp-20f;
+  const F zero = F{};
+  const F xc = SelectLanes(x < -87.0f, zero - 87.0f, x);
+  const F t = xc * kLog2e + kShift;
+  const F k = t - kShift;
+  const F r = (xc - k * kLn2Hi) - k * kLn2Lo;
+  const F r2 = r * r;
+  const F p = ((1 + r) + r2 * (0.5f + r * (1.0f / 6))) +
+              (r2 * r2) * ((1.0f / 24 + r * (1.0f / 120)) + r2 * (1.0f / 720));
+  const F two_k = std::bit_cast<F>((std::bit_cast<Bits>(t) << 23) + (int32_t{127} << 23));
+  return SelectLanes(x < -87.0f, zero, p * two_k);
+}
+
 }  // namespace relume::illum

@@ -30,10 +30,18 @@ struct ATrousParams {
 };
 
 // skip[k] = true leaves the pixels of object k unfiltered. variance (CV_32FC1, the signal's
-// luminance variance per pixel, negative where unknown) may be null.
+// luminance variance per pixel, negative where unknown) may be null. Only the active pixels'
+// bounding box is worked on, several neighbouring pixels at once, in the widest vectors the CPU
+// has (ATrousWidestLanes).
 cv::Mat ATrousFilter(const cv::Mat& signal_bgr, const DifferentialImage& guides,
                      const ATrousParams& params, const std::vector<bool>& skip_object = {},
                      const cv::Mat* variance = nullptr);
+// The same in vectors of `lanes` floats: 4 (SSE2, every x86-64) or 8 (AVX2, where
+// ATrousWidestLanes() says so); throws std::invalid_argument for others. For tests of each.
+cv::Mat ATrousFilterInLanes(int lanes, const cv::Mat& signal_bgr, const DifferentialImage& guides,
+                            const ATrousParams& params, const std::vector<bool>& skip_object = {},
+                            const cv::Mat* variance = nullptr);
+int ATrousWidestLanes();
 
 struct TemporalParams {
   float alpha_min = 0.2f;  // weight of the new frame once the history is long

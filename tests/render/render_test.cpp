@@ -453,6 +453,153 @@ TEST(Denoiser, LowersTheErrorAgainstAConvergedReference) {
   std::cout << "rmse: temporal (12 frames) " << temporal << "\n";
 }
 
+// The a-trous filter's definition, pixel by pixel with bounds tests (Dammertz et al. 2010, as
+// denoiser.h states it): the reference the vector kernels must match.
+cv::Mat ATrousByDefinition(const cv::Mat& signal, const DifferentialImage& g, const ATrousParams& p,
+                           const std::vector<bool>& skip, const cv::Mat* known_var) {
+  const int w = signal.cols, h = signal.rows;
+  const auto active = [&](int v, int u) {
+    return g.M.at<float>(v, u) > 0 || g.a.at<float>(v, u) > 0;
+  };
+  const auto id = [&](int v, int u) { return g.object_id.at<int32_t>(v, u); };
+  const auto lum = [](const cv::Vec3f& c) {
+    return 0.0722f * c[0] + 0.7152f * c[1] + 0.2126f * c[2];
+  };
+  cv::Mat var(h, w, CV_32FC1, cv::Scalar(0));
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      if (!active(v, u)) continue;
+      double s1 = 0, s2 = 0, known = 0;
+      int n = 0, nk = 0;
+      for (int vv = v - 2; vv <= v + 2; ++vv) {
+        for (int uu = u - 2; uu <= u + 2; ++uu) {
+          if (vv < 0 || uu < 0 || vv >= h || uu >= w || !active(vv, uu) || id(vv, uu) != id(v, u))
+            continue;
+          const double l = lum(signal.at<cv::Vec3f>(vv, uu));
+          s1 += l, s2 += l * l, ++n;
+          const float vq = known_var ? known_var->at<float>(vv, uu) : -1.0f;
+          if (vq >= 0) known += vq, ++nk;
+        }
+      }
+      var.at<float>(v, u) = static_cast<float>(
+          nk > 0 ? known / nk : (n > 1 ? std::max(0.0, (s2 - s1 * s1 / n) / (n - 1)) : 0.0));
+    }
+  }
+  const float b3[5] = {1.0f / 16, 1.0f / 4, 3.0f / 8, 1.0f / 4, 1.0f / 16};
+  cv::Mat cur = signal.clone(), next = signal.clone(), var_next = var.clone();
+  for (int it = 0; it < p.iterations; ++it) {
+    const int step = 1 << it;
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const int k = id(v, u);
+        if (!active(v, u) || (k >= 0 && k < static_cast<int>(skip.size()) && skip[k])) continue;
+        const cv::Vec3f cp = cur.at<cv::Vec3f>(v, u);
+        const float sc = p.sigma_color * std::sqrt(var.at<float>(v, u)) + 1e-6f;
+        const float spacing =
+            std::max(1e-6f, step * g.depth_m.at<float>(v, u) / p.focal_px) * p.sigma_position;
+        cv::Vec3f acc(0, 0, 0);
+        float wsum = 0, vsum = 0;
+        for (int j = -2; j <= 2; ++j) {
+          for (int i = -2; i <= 2; ++i) {
+            const int vv = v + j * step, uu = u + i * step;
+            if (vv < 0 || vv >= h || uu < 0 || uu >= w || !active(vv, uu) || id(vv, uu) != k)
+              continue;
+            const cv::Vec3f cq = cur.at<cv::Vec3f>(vv, uu);
+            const float dc = lum(cp - cq);
+            const cv::Vec3f dn =
+                g.normal_world.at<cv::Vec3f>(v, u) - g.normal_world.at<cv::Vec3f>(vv, uu);
+            const cv::Vec3f dx =
+                g.position_world.at<cv::Vec3f>(v, u) - g.position_world.at<cv::Vec3f>(vv, uu);
+            const float dist =
+                std::sqrt(dx.dot(dx)) / (spacing * std::max(std::abs(i), std::abs(j)) + 1e-9f);
+            const float wgt =
+                b3[i + 2] * b3[j + 2] *
+                std::exp(-dc * dc / (sc * sc) - dn.dot(dn) / (p.sigma_normal * p.sigma_normal) -
+                         (i || j ? dist * dist : 0.0f));
+            acc += wgt * cq;
+            wsum += wgt;
+            vsum += wgt * wgt * var.at<float>(vv, uu);
+          }
+        }
+        next.at<cv::Vec3f>(v, u) = wsum > 0 ? acc / wsum : cp;
+        var_next.at<float>(v, u) = wsum > 0 ? vsum / (wsum * wsum) : var.at<float>(v, u);
+      }
+    }
+    std::swap(cur, next);
+    std::swap(var, var_next);
+  }
+  return cur;
+}
+
+// Four surfaces (the room and three objects, one of them skipped), holes, an object that runs
+// off the image's edge, noise, and a variance known on part of it: every vector kernel gives the
+// definition's answer, for a box whose width is no multiple of the lanes, and for
+// passes whose taps reach past the whole box.
+TEST(Denoiser, TheVectorKernelsComputeTheFiltersDefinition) {
+  const int w = 83, h = 47;
+  DifferentialImage g;
+  g.M = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
+  g.a = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
+  g.normal_world = cv::Mat(h, w, CV_32FC3, cv::Scalar(0, 0, 0));
+  g.position_world = cv::Mat(h, w, CV_32FC3, cv::Scalar(0, 0, 0));
+  g.depth_m = cv::Mat(h, w, CV_32FC1, cv::Scalar(0));
+  g.object_id = cv::Mat(h, w, CV_32SC1, cv::Scalar(-2));
+  cv::Mat signal(h, w, CV_32FC3, cv::Scalar(0, 0, 0)), known(h, w, CV_32FC1, cv::Scalar(-1));
+  std::mt19937 rng(7);
+  std::normal_distribution<float> noise(0.0f, 1.0f);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const bool room = u > 5 && v > 3 && (u - 40) * (u - 40) + (v - 20) * (v - 20) < 900;
+      const bool cube = u >= 30 && u < 52 && v >= 10 && v < 30;  // object 0
+      const bool edge = u >= 70 && v >= 30;                      // object 1, to the image's edge
+      const bool patch = u >= 12 && u < 20 && v >= 8 && v < 16;  // object 2 (skipped)
+      if (!(room || cube || edge || patch) || (u * 7 + v * 3) % 23 == 0) continue;  // holes
+      const int id = patch ? 2 : edge ? 1 : cube ? 0 : -1;
+      g.object_id.at<int32_t>(v, u) = id;
+      (id >= 0 ? g.M : g.a).at<float>(v, u) = 1.0f;
+      const float z = 1.5f + 0.01f * u + 0.005f * v;
+      g.depth_m.at<float>(v, u) = z;
+      g.position_world.at<cv::Vec3f>(v, u) = {0.002f * u * z, 0.002f * v * z, z};
+      const float tilt = id == 0 ? 0.02f * (u - 41) : 0.0f;
+      g.normal_world.at<cv::Vec3f>(v, u) = cv::normalize(cv::Vec3f(tilt, 0.1f, -1.0f));
+      const float base = id == 0 ? 2.0f + 0.05f * u : 0.5f + 0.01f * v;
+      signal.at<cv::Vec3f>(v, u) = {base + 0.3f * noise(rng), base + 0.2f * noise(rng),
+                                    0.7f * base + 0.1f * noise(rng)};
+      if (u % 3 == 0) known.at<float>(v, u) = 0.04f;
+    }
+  }
+  const std::vector<bool> skip = {false, false, true};
+  std::vector<int> lanes = {4};
+  if (ATrousWidestLanes() == 8) lanes.push_back(8);
+  for (const int iterations : {5, 8}) {
+    ATrousParams p;
+    p.iterations = iterations;
+    p.focal_px = 120;
+    for (const cv::Mat* var : std::vector<const cv::Mat*>{nullptr, &known}) {
+      const cv::Mat want = ATrousByDefinition(signal, g, p, skip, var);
+      for (const int l : lanes) {
+        const cv::Mat got = ATrousFilterInLanes(l, signal, g, p, skip, var);
+        double worst = 0, moved = 0;
+        for (int v = 0; v < h; ++v) {
+          for (int u = 0; u < w; ++u) {
+            const cv::Vec3f d = got.at<cv::Vec3f>(v, u) - want.at<cv::Vec3f>(v, u);
+            const cv::Vec3f m = want.at<cv::Vec3f>(v, u) - signal.at<cv::Vec3f>(v, u);
+            for (int c = 0; c < 3; ++c) {
+              worst =
+                  std::max(worst, std::abs(d[c]) / (1.0 + std::abs(want.at<cv::Vec3f>(v, u)[c])));
+              moved = std::max(moved, static_cast<double>(std::abs(m[c])));
+            }
+          }
+        }
+        EXPECT_LT(worst, 2e-5) << l << " lanes, " << iterations << " passes"
+                               << (var ? ", variance given" : "");
+        EXPECT_GT(moved, 0.1) << "the filter changed nothing: the comparison would be empty";
+      }
+    }
+  }
+  EXPECT_THROW(ATrousFilterInLanes(3, signal, g, ATrousParams{}, skip), std::invalid_argument);
+}
+
 // What a mirror or glossy object shows moves with the view, so history from another viewpoint
 // must not be blended into it; a diffuse object's may. Reuse is read off the output: the first
 // frame's signal is marked by an offset, so a pixel that reused nothing is the new frame's value
