@@ -4,7 +4,11 @@
 #include <iostream>
 #include <limits>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "lib/core/param_error.h"
+#include "lib/core/stats.h"
 #include "lib/graph/node_registry.h"
 #include "lib/illum/confidence.h"
 #include "lib/illum/frame_gain.h"
@@ -171,6 +175,7 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
   if (feedback) {
     st.feedback_ms = PublishFeedback(*s, *field);
     feedback_ms_ += st.feedback_ms;
+    feedback_each_ms_.push_back(st.feedback_ms);
     ++feedbacks_;
   }
   stats_out_.Publish(std::move(st));
@@ -182,27 +187,38 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   const core::SurfaceSampleSet& set = s.samples;
   constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
   const int w = set.image_width, h = set.image_height, k = node_.feedback_stride;
-  // The field is queried at the pixels on a grid of feedback_stride, and each answer stands for
-  // its block's samples.
+  const size_t n = set.size();
+  // Each sample's block of feedback_stride pixels, and the block's anchor: the sample at its
+  // corner pixel, whose answer stands for the block's samples (-1: none there).
   const int ws = (w + k - 1) / k, hs = (h + k - 1) / k;
+  std::vector<int32_t> block(n), anchor_of(static_cast<size_t>(ws) * hs, -1);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      block[i] = -1;
+      if (set.flags[i] & core::kSampleRejectMask) continue;
+      const uint32_t p = set.pixel_index[i];
+      const int y = static_cast<int>(p / static_cast<uint32_t>(w));
+      const int x = static_cast<int>(p) - y * w;
+      const int32_t b = (y / k) * ws + x / k;
+      block[i] = b;
+      // One sample per pixel, so one per anchor pixel: no two write the same entry.
+      if (x % k == 0 && y % k == 0) anchor_of[static_cast<size_t>(b)] = static_cast<int32_t>(i);
+    }
+  });
   std::vector<uint32_t> anchors;
-  std::vector<int32_t> anchor_of(static_cast<size_t>(ws) * hs, -1);
-  for (size_t i = 0; i < set.size(); ++i) {
-    if (set.flags[i] & core::kSampleRejectMask) continue;
-    const int x = static_cast<int>(set.pixel_index[i] % w),
-              y = static_cast<int>(set.pixel_index[i] / w);
-    if (x % k != 0 || y % k != 0) continue;
-    anchor_of[static_cast<size_t>(y / k) * ws + x / k] = static_cast<int32_t>(anchors.size());
-    anchors.push_back(static_cast<uint32_t>(i));
+  for (int32_t a : anchor_of) {
+    if (a >= 0) anchors.push_back(static_cast<uint32_t>(a));
   }
-  std::vector<Eigen::Vector3f> ax(anchors.size()), an(anchors.size()), L(anchors.size());
+  feedback_L_.resize(anchors.size());
+  feedback_conf_.resize(anchors.size());
+  std::vector<Eigen::Vector3f> ax(anchors.size()), an(anchors.size());
   for (size_t a = 0; a < anchors.size(); ++a) {
     ax[a] = set.position_world[anchors[a]];
     an[a] = set.normal_world[anchors[a]];
+    anchor_of[static_cast<size_t>(block[anchors[a]])] = static_cast<int32_t>(a);
   }
-  std::vector<float> c(anchors.size());
-  illum::EstimateAndConfidenceBatch(field, ax.data(), an.data(), anchors.size(), L.data(),
-                                    c.data());
+  illum::EstimateAndConfidenceBatch(field, ax.data(), an.data(), anchors.size(), feedback_L_.data(),
+                                    feedback_conf_.data());
   msgs::ImageMsg img, conf;
   img.header = conf.header = s.header;
   img.name = "feedback";
@@ -213,15 +229,16 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   conf.image = cv::Mat(h, w, CV_32FC1, cv::Scalar::all(kNan));
   auto* px = img.image.ptr<cv::Vec3f>(0);
   auto* cp = conf.image.ptr<float>(0);
-  for (size_t i = 0; i < set.size(); ++i) {
-    if (set.flags[i] & core::kSampleRejectMask) continue;
-    const uint32_t p = set.pixel_index[i];
-    const int x = static_cast<int>(p % w), y = static_cast<int>(p / w);
-    const int32_t a = anchor_of[static_cast<size_t>(y / k) * ws + x / k];
-    if (a < 0) continue;
-    px[p] = cv::Vec3f(L[a].z(), L[a].y(), L[a].x());
-    cp[p] = c[a];
-  }
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      if (block[i] < 0) continue;
+      const int32_t a = anchor_of[static_cast<size_t>(block[i])];
+      if (a < 0) continue;
+      const Eigen::Vector3f& L = feedback_L_[static_cast<size_t>(a)];
+      px[set.pixel_index[i]] = cv::Vec3f(L.z(), L.y(), L.x());
+      cp[set.pixel_index[i]] = feedback_conf_[static_cast<size_t>(a)];
+    }
+  });
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   feedback_out_.Publish(std::move(img));
@@ -246,7 +263,8 @@ void IlluminationLearnerNode::OnEndOfStream() {
             << ", scratch " << learner_->MemoryUse().scratch / 1e6 << "; peak "
             << learner_->PeakMemoryBytes() / 1e6 << " MB), "
             << (frames_ ? total_ms_ / frames_ : 0.0) << " ms/frame mean, feedback "
-            << (feedbacks_ ? feedback_ms_ / feedbacks_ : 0.0) << " ms mean"
+            << (feedbacks_ ? feedback_ms_ / feedbacks_ : 0.0) << " ms mean, "
+            << (feedbacks_ ? core::Median(feedback_each_ms_) : 0.0) << " ms median"
             << (params_.memory_budget_mb > 0
                     ? "; budget " + std::to_string(params_.memory_budget_mb) + " MB: removed " +
                           std::to_string(pruned_redundant_) + " redundant models and " +

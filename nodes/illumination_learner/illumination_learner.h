@@ -62,8 +62,9 @@ namespace relume::nodes {
 // What the node adds to the learner.
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
-  // 1: every pixel. room_a at 640x480, feedback and confidence together: 46 ms at 1, 14 ms at
-  // 4, 9.2 ms at 8 (learn.yaml feedback_stride=N). The full image stays the default.
+  // 1: every pixel. room_a at 640x480, feedback and confidence together, median: 34 ms at 1,
+  // 9.7 ms at 4, 5.3 ms at 8 (learn.yaml feedback_stride=N feedback_every=1). The full image
+  // stays the default.
   int feedback_stride = 1;
   int snapshot_every = 1;
   // On: a camera that holds its exposure never moves a fit past FrameGainParams's activation
@@ -97,10 +98,14 @@ class IlluminationLearnerNode : public graph::Node {
   msgs::Header last_header_;
   double total_ms_ = 0;
   double feedback_ms_ = 0;
+  std::vector<double> feedback_each_ms_;  // for the median
   uint64_t feedbacks_ = 0;
   uint64_t pruned_redundant_ = 0, pruned_for_budget_ = 0, orphans_over_budget_ = 0;
   illum::FrameGainTracker gain_;
   std::vector<Eigen::Vector3f> scaled_radiance_;  // a frame's radiance divided by its gain
+  // The feedback's estimate and confidence at its anchors, kept between frames.
+  std::vector<Eigen::Vector3f> feedback_L_;
+  std::vector<float> feedback_conf_;
 };
 
 }  // namespace relume::nodes
