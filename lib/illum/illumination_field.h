@@ -52,6 +52,11 @@ class IlluminationField final : public core::RadianceField {
     double W = 0;
     const ReachKey* keys = keys_ready_.load(std::memory_order_acquire) ? keys_.data() : nullptr;
     if (!keys) {
+      // Each candidate's record is a likely cache miss: all are started before the first is
+      // waited on, as the keyed path does for the candidates its keys leave.
+      for (uint32_t id : *cand) {
+        if (id < models_) __builtin_prefetch(&model(id));
+      }
       for (uint32_t id : *cand) {
         if (id >= models_) continue;  // created after this snapshot
         const LocalModel& m = model(id);

@@ -63,7 +63,7 @@ namespace relume::nodes {
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
   // 1: every pixel. room_a at 640x480, feedback and confidence together, median: 34 ms at 1,
-  // 9.7 ms at 4, 5.3 ms at 8 (learn.yaml feedback_stride=N feedback_every=1). The full image
+  // 8.5 ms at 4, 4.7 ms at 8 (learn.yaml feedback_stride=N feedback_every=1). The full image
   // stays the default.
   int feedback_stride = 1;
   int snapshot_every = 1;
