@@ -25,6 +25,10 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
 }
 
 struct Pair {
+  // Left uninitialised, so that a buffer grown by resize() is not first zeroed: the neighbour
+  // pass writes each chunk's survivors straight into it.
+  Pair() {}
+  Pair(uint32_t model_id, uint32_t sample_index) : model(model_id), sample(sample_index) {}
   uint32_t model;
   uint32_t sample;
 };
@@ -363,9 +367,12 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
   tbb::parallel_for(size_t{0}, blocks, [&](size_t blk) {
     const size_t begin = blk * kBlock, end = std::min(batch.count, begin + kBlock);
     auto& pairs = block_pairs[blk];
-    pairs.clear();
+    // Written through a count, with room for a whole chunk of survivors kept ahead of it, and
+    // cut to the count at the end (room_a: the small copies into the vector were 5 % of the
+    // learner's time).
+    size_t np = 0;
+    pairs.resize(std::max(pairs.size(), 4 * (end - begin) + kNearChunk));
     block_orphans[blk].clear();
-    pairs.reserve(4 * (end - begin));
     // Pass 1: each valid sample's candidate list. The lookups are independent of each other,
     // so the core overlaps their cache misses; interleaved with pass 2's work, each stalled it
     // (room_a: the hash table's misses were a third of the neighbour pass).
@@ -423,18 +430,20 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
         uint32_t near[kNearChunk];
         const size_t nn = CompactReachable(ids, k0, k1, keys, reach_, x_rel, near);
         // Half of them pass the weight test: compacted without a branch too.
-        Pair out[kNearChunk];
+        if (pairs.size() < np + kNearChunk) pairs.resize(2 * pairs.size() + kNearChunk);
+        Pair* out = pairs.data() + np;
         size_t no = 0;
         for (size_t k = 0; k < nn; ++k) {
           const uint32_t id = near[k];
           out[no] = {id, static_cast<uint32_t>(i)};
           no += reach_.Exceeds(keys[id], x_rel, nf);
         }
-        pairs.insert(pairs.end(), out, out + no);
+        np += no;
         found |= no > 0;
       }
       if (!found) block_orphans[blk].push_back(static_cast<uint32_t>(i));
     }
+    pairs.resize(np);
   });
   for (size_t b = 0; b < blocks; ++b) {
     stats->rejected_flagged += block_flagged[b];

@@ -6,13 +6,15 @@
 
 namespace relume::illum {
 
-ModelGrid::ModelGrid(double cell_m) : cell_m_(cell_m), table_(1024), shift_(64 - 10) {
+ModelGrid::ModelGrid(double cell_m)
+    : cell_m_(cell_m), per_cell_m_(1 / cell_m), table_(1024), shift_(64 - 10) {
   if (!(cell_m > 0) || !std::isfinite(cell_m))
     throw std::invalid_argument("ModelGrid: cell size must be > 0");
 }
 
 ModelGrid::ModelGrid(const ModelGrid& o)
     : cell_m_(o.cell_m_),
+      per_cell_m_(o.per_cell_m_),
       table_(o.table_),
       shift_(o.shift_),
       lists_(o.lists_),
@@ -68,16 +70,6 @@ uint64_t Mix(uint64_t z) {
 }
 }  // namespace
 
-namespace {
-// A cell index from a coordinate in cells. Clamped, so that a point far beyond any room (which
-// the model file's and the learner's checks keep out, but a mesh could bring in) lands in an edge
-// cell instead of overflowing the cast (undefined) or making a box loop unbounded.
-int64_t CellIndex(double cells) {
-  constexpr double kLimit = 4.0e15;  // within double's exact integers, far beyond any room
-  return static_cast<int64_t>(std::clamp(std::floor(cells), -kLimit, kLimit));
-}
-}  // namespace
-
 uint64_t ModelGrid::Key(int64_t ix, int64_t iy, int64_t iz) const {
   // Chained through the mix, so that distinct cells collide with probability ~2^-64. (The
   // XOR of the indices times large odd numbers, after Teschner et al. 2003, collided for 39%
@@ -102,7 +94,7 @@ void ModelGrid::InsertDisc(uint32_t id, const Eigen::Vector3d& c, const Eigen::V
 
 void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
                           bool fresh) {
-  const Eigen::Vector3d lo = box_lo / cell_m_, hi = box_hi / cell_m_;
+  const Eigen::Vector3d lo = box_lo * per_cell_m_, hi = box_hi * per_cell_m_;
   const int64_t x0 = CellIndex(lo.x()), x1 = CellIndex(hi.x());
   const int64_t y0 = CellIndex(lo.y()), y1 = CellIndex(hi.y());
   const int64_t z0 = CellIndex(lo.z()), z1 = CellIndex(hi.z());
@@ -124,10 +116,6 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eige
       }
     }
   }
-}
-
-ModelGrid::Cell ModelGrid::CellOf(const Eigen::Vector3d& x) const {
-  return {CellIndex(x.x() / cell_m_), CellIndex(x.y() / cell_m_), CellIndex(x.z() / cell_m_)};
 }
 
 const std::vector<uint32_t>* ModelGrid::Candidates(const Cell& c) const {

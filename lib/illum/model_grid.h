@@ -12,6 +12,7 @@
 // list stays where it is as the table grows, so a caller may hold its pointer across
 // insertions.
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <vector>
@@ -41,13 +42,26 @@ class ModelGrid {
     int64_t ix = INT64_MIN, iy = 0, iz = 0;
     bool operator==(const Cell& o) const { return ix == o.ix && iy == o.iy && iz == o.iz; }
   };
-  Cell CellOf(const Eigen::Vector3d& x) const;
+  Cell CellOf(const Eigen::Vector3d& x) const {
+    return {CellIndex(x.x() * per_cell_m_), CellIndex(x.y() * per_cell_m_),
+            CellIndex(x.z() * per_cell_m_)};
+  }
   const std::vector<uint32_t>* Candidates(const Cell& c) const;
   size_t cells() const { return lists_.size(); }
   size_t entries() const { return entries_; }
   size_t MemoryBytes() const;
 
  private:
+  // floor(cells), clamped, so that a point far beyond any room (which the model file's and the
+  // learner's checks keep out, but a mesh could bring in) lands in an edge cell instead of
+  // overflowing the cast (undefined) or making a box loop unbounded; NaN lands in the lowest.
+  // Inline, without libm's floor: the neighbour pass asks for a cell per sample.
+  static int64_t CellIndex(double cells) {
+    constexpr double kLimit = 4.0e15;  // within double's exact integers, far beyond any room
+    const double c = std::max(-kLimit, std::min(cells, kLimit));
+    const int64_t toward_zero = static_cast<int64_t>(c);
+    return toward_zero - (static_cast<double>(toward_zero) > c);
+  }
   uint64_t Key(int64_t ix, int64_t iy, int64_t iz) const;
   void InsertBox(uint32_t id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool fresh);
   struct Slot {
@@ -58,6 +72,9 @@ class ModelGrid {
   const std::vector<uint32_t>* Find(uint64_t key) const;
   std::vector<uint32_t>& FindOrAdd(uint64_t key);
   double cell_m_;
+  // Cells are found by multiplying by it, in CellOf and InsertBox alike: a point inside a box
+  // then falls in one of the box's cells, since both round the same monotone product.
+  double per_cell_m_;
   std::vector<Slot> table_;  // a power of two, at most half full
   int shift_;                // 64 - log2(table_.size())
   std::deque<std::vector<uint32_t>> lists_;

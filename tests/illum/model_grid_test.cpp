@@ -3,6 +3,7 @@
 #include "lib/illum/model_grid.h"
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -76,6 +77,54 @@ TEST(ModelGrid, CandidatesHoldEveryModelWhoseSupportHoldsThePointThroughGrowth) 
     }
   }
   EXPECT_GT(checked, 100);  // the queries did land in supports
+}
+
+// With unit cells a cell index is the floor of the coordinate, clamped far beyond any room.
+TEST(ModelGrid, UnitCellsIndexByTheFloorOfEachCoordinate) {
+  const ModelGrid grid(1.0);
+  const double values[] = {0.0,  -0.0, 0.5,    -0.5,    1.0,      -1.0,    2.999999,
+                           -3.0, -3.5, 1e-300, -1e-300, 123456.7, -9876.25};
+  for (double v : values) {
+    const ModelGrid::Cell c = grid.CellOf(Eigen::Vector3d(v, -v, 2 * v));
+    EXPECT_EQ(c.ix, static_cast<int64_t>(std::floor(v))) << v;
+    EXPECT_EQ(c.iy, static_cast<int64_t>(std::floor(-v))) << v;
+    EXPECT_EQ(c.iz, static_cast<int64_t>(std::floor(2 * v))) << v;
+  }
+  const ModelGrid::Cell far = grid.CellOf(Eigen::Vector3d(1e300, -1e300, std::nan("")));
+  EXPECT_EQ(far.ix, int64_t{4000000000000000});
+  EXPECT_EQ(far.iy, int64_t{-4000000000000000});
+  EXPECT_EQ(far.iz, int64_t{-4000000000000000}) << "NaN lands in the lowest cell";
+}
+
+// A point on the face of a model's box, where the face lies on a cell boundary or an ulp from
+// it, is found: the point's cell and the box's cells are rounded alike.
+TEST(ModelGrid, PointsOnABoxFaceAtACellBoundaryAreFound) {
+  const double cell_m = 0.1;  // not a power of two: x / cell and x * (1 / cell) round apart
+  ModelGrid grid(cell_m);
+  std::vector<std::pair<Eigen::Vector3d, double>> boxes;  // centre, half width
+  uint32_t id = 0;
+  for (int k = -40; k <= 40; ++k) {
+    for (int dir : {-1, 0, 1}) {
+      const double face = std::nextafter(k * cell_m, dir * 1e9);
+      const double r = 0.013;
+      // Boxes with their upper or their lower face there.
+      for (double c : {face - r, face + r}) {
+        const Eigen::Vector3d centre(c, 0.5, -0.5);
+        grid.Insert(id++, centre, r);
+        boxes.push_back({centre, r});
+      }
+    }
+  }
+  for (uint32_t m = 0; m < boxes.size(); ++m) {
+    const auto& [centre, r] = boxes[m];
+    // The faces as InsertBox computes them.
+    for (double x : {centre.x() - r, centre.x() + r}) {
+      const std::vector<uint32_t>* cand = grid.Candidates(Eigen::Vector3d(x, 0.5, -0.5));
+      ASSERT_NE(cand, nullptr) << "model " << m;
+      EXPECT_NE(std::find(cand->begin(), cand->end(), m), cand->end())
+          << "model " << m << " at x = " << x;
+    }
+  }
 }
 
 }  // namespace
