@@ -216,13 +216,15 @@ relume_layer(relume_illum
   lib/illum/model_pruning.cpp
   lib/illum/model_replay.cpp
   lib/illum/model_store.cpp
+  lib/illum/reach_key.cpp
   lib/illum/rls.cpp
   lib/illum/voxel_volume.cpp)
 target_link_libraries(relume_illum PUBLIC relume_geometry PRIVATE TBB::tbb Ceres::ceres)
-# The lockstep replay must agree to the bit with the one-model-at-a-time definition: no fused
-# multiply-adds (on a target with FMA, GCC would fuse some and not others). Its lane vectors
-# are wider than SSE2 registers, which only changes how they would be passed, never done here.
-set_source_files_properties(lib/illum/model_replay.cpp PROPERTIES
+# The lockstep replay and the eight-wide neighbour test must agree to the bit with their
+# one-at-a-time definitions: no fused multiply-adds (on a target with FMA, GCC would fuse some
+# and not others). Their lane vectors are wider than SSE2 registers, which only changes how they
+# would be passed, never done here.
+set_source_files_properties(lib/illum/model_replay.cpp lib/illum/reach_key.cpp PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 
 # lib/render: virtual objects, the differential path tracer, HDR fit, denoiser, the sim camera.

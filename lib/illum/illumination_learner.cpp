@@ -24,14 +24,7 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-struct Pair {
-  // Left uninitialised, so that a buffer grown by resize() is not first zeroed: the neighbour
-  // pass writes each chunk's survivors straight into it.
-  Pair() {}
-  Pair(uint32_t model_id, uint32_t sample_index) : model(model_id), sample(sample_index) {}
-  uint32_t model;
-  uint32_t sample;
-};
+using Pair = ReachPair;
 }  // namespace
 
 struct IlluminationLearner::FrameScratch {
@@ -363,15 +356,16 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
   std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
   const ModelGrid& grid = *grid_;
   const ReachKey* keys = keys_.data();
-  constexpr size_t kNearChunk = 64;
+  // Eight candidates at a time where the CPU has AVX2 (room_a: the neighbour pass 9.2 -> 7.8 ms).
+  const ExceedingPairsFn exceeding = BestExceedingPairs();
   tbb::parallel_for(size_t{0}, blocks, [&](size_t blk) {
     const size_t begin = blk * kBlock, end = std::min(batch.count, begin + kBlock);
     auto& pairs = block_pairs[blk];
-    // Written through a count, with room for a whole chunk of survivors kept ahead of it, and
-    // cut to the count at the end (room_a: the small copies into the vector were 5 % of the
+    // Written through a count, with room for a whole candidate list's pairs kept ahead of it,
+    // and cut to the count at the end (room_a: small copies into the vector were 5 % of the
     // learner's time).
     size_t np = 0;
-    pairs.resize(std::max(pairs.size(), 4 * (end - begin) + kNearChunk));
+    pairs.resize(std::max(pairs.size(), 4 * (end - begin)));
     block_orphans[blk].clear();
     // Pass 1: each valid sample's candidate list. The lookups are independent of each other,
     // so the core overlaps their cache misses; interleaved with pass 2's work, each stalled it
@@ -421,27 +415,12 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
       const Eigen::Vector3f& nf = batch.normal_world[i];
       const Eigen::Vector3f x_rel =
           (batch.position_world[i].cast<double>() - key_origin_).cast<float>();
-      bool found = false;
-      // The reach test passes about one candidate in six: the survivors are compacted, then
-      // weighed.
-      const uint32_t* ids = cand->data();
-      for (size_t k0 = 0; k0 < cand->size(); k0 += kNearChunk) {
-        const size_t k1 = std::min(cand->size(), k0 + kNearChunk);
-        uint32_t near[kNearChunk];
-        const size_t nn = CompactReachable(ids, k0, k1, keys, reach_, x_rel, near);
-        // Half of them pass the weight test: compacted without a branch too.
-        if (pairs.size() < np + kNearChunk) pairs.resize(2 * pairs.size() + kNearChunk);
-        Pair* out = pairs.data() + np;
-        size_t no = 0;
-        for (size_t k = 0; k < nn; ++k) {
-          const uint32_t id = near[k];
-          out[no] = {id, static_cast<uint32_t>(i)};
-          no += reach_.Exceeds(keys[id], x_rel, nf);
-        }
-        np += no;
-        found |= no > 0;
-      }
-      if (!found) block_orphans[blk].push_back(static_cast<uint32_t>(i));
+      const size_t room = cand->size() + kExceedingPairsSlack;
+      if (pairs.size() < np + room) pairs.resize(2 * pairs.size() + room);
+      const size_t no = exceeding(cand->data(), cand->size(), keys, reach_, x_rel, nf,
+                                  static_cast<uint32_t>(i), pairs.data() + np);
+      np += no;
+      if (no == 0) block_orphans[blk].push_back(static_cast<uint32_t>(i));
     }
     pairs.resize(np);
   });

@@ -1,9 +1,11 @@
 #pragma once
 // ReachKey: what the learner's neighbour search asks of a model, in one 32-byte line. The
 // centre relative to a fixed origin in float, the squared reach of its eps support (padded for
-// that rounding), the normal and the bandwidth. A candidate costs a 16-byte read for the reach
-// test, and the ~20% inside their reach take the weight test from the rest of the line, never
-// from the 184-byte record, whose read would be a cache miss.
+// that rounding), the normal and the bandwidth. Both of the neighbour search's tests read only
+// this line, never the 184-byte record, whose read would be a cache miss: one at a time, a
+// candidate costs a 16-byte read for the reach test, and the ~20% inside their reach take the
+// weight test from the rest of the line; eight at a time (AVX2), the lines are transposed and
+// both tests run on all eight.
 
 #include <cmath>
 #include <cstddef>
@@ -88,5 +90,30 @@ inline size_t CompactReachable(const uint32_t* ids, size_t begin, size_t end, co
   }
   return nn;
 }
+
+// One (model, sample) pair of the learner's neighbour search.
+struct ReachPair {
+  ReachPair() {}  // left uninitialised: buffers of them are grown, then written
+  ReachPair(uint32_t model_id, uint32_t sample_index) : model(model_id), sample(sample_index) {}
+  uint32_t model;
+  uint32_t sample;
+};
+
+// Of ids[0, count), the models whose keys pass MayReach and then Exceeds for a sample at x_rel
+// with normal n, in their order, as (id, sample) pairs into out; returns how many. out needs
+// room for count + kExceedingPairsSlack pairs (a wide kernel stores whole vectors).
+constexpr size_t kExceedingPairsSlack = 8;
+using ExceedingPairsFn = size_t (*)(const uint32_t* ids, size_t count, const ReachKey* keys,
+                                    const ReachTest& test, const Eigen::Vector3f& x_rel,
+                                    const Eigen::Vector3f& n, uint32_t sample, ReachPair* out);
+// The one-candidate-at-a-time definition, and eight at a time with AVX2 (the same pairs, to
+// the bit: the same float operations in the same order, none fused); null where the CPU or the
+// build has no AVX2.
+size_t ExceedingPairs(const uint32_t* ids, size_t count, const ReachKey* keys,
+                      const ReachTest& test, const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n,
+                      uint32_t sample, ReachPair* out);
+ExceedingPairsFn ExceedingPairsAvx2();
+// The widest this CPU runs.
+ExceedingPairsFn BestExceedingPairs();
 
 }  // namespace relume::illum

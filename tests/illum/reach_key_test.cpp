@@ -117,5 +117,107 @@ TEST(ReachKey, AFieldsKeyedQueriesEqualItsDirectOnes) {
   EXPECT_GT(answered, 40);
 }
 
+// The AVX2 neighbour test, eight candidates at a time, against the one-at-a-time definition:
+// the same pairs in the same order, on lists of every length round the vector width, with
+// samples on each threshold exactly (the reach, both faces of the plane gate, the normal gate),
+// within a few ulps of the weight's, and keys that are NaN.
+TEST(ReachKey, EightCandidatesAtATimeGiveTheOneAtATimePairs) {
+  const ExceedingPairsFn wide = ExceedingPairsAvx2();
+  if (!wide) GTEST_SKIP() << "this CPU has no AVX2";
+  const WeightGate gate;
+  const ReachTest base(gate, 0.1);
+  const Eigen::Vector3d origin(0.7, 1.1, -0.3);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> U(-1, 1);
+  auto unit = [&] {
+    Eigen::Vector3d v;
+    do v = {U(rng), U(rng), U(rng)};
+    while (v.norm() < 0.1 || v.norm() > 1);
+    return v.normalized();
+  };
+  // A cluster of keys, so that a sample reaches some of any list of them.
+  std::vector<ReachKey> keys;
+  for (int m = 0; m < 400; ++m) {
+    const Eigen::Vector3d c = origin + 0.02 * Eigen::Vector3d(U(rng), U(rng), U(rng));
+    const Eigen::Vector3f n = (Eigen::Vector3d::UnitZ() + 0.5 * unit()).normalized().cast<float>();
+    keys.push_back(
+        base.Key(MakeModel(c, n, 0.003 + 0.004 * (U(rng) + 1), RlsParams{}), origin, 0.2));
+  }
+  keys[7].x = std::nanf("");
+  keys[8].b = std::nanf("");
+  const size_t on_faces = keys.size();
+  keys.resize(keys.size() + 5);  // rewritten per trial to sit on a threshold
+  const size_t lengths[] = {0, 1, 2, 7, 8, 9, 15, 16, 17, 40, 63, 64, 65, 130};
+  std::vector<ReachPair> one(200), eight(200);
+  size_t pairs = 0, cases = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    ReachTest test = base;
+    const Eigen::Vector3f x_rel =
+        (0.02 * Eigen::Vector3d(U(rng), U(rng), U(rng)).cast<float>()).eval();
+    const Eigen::Vector3f n = (Eigen::Vector3d::UnitZ() + 0.6 * unit()).normalized().cast<float>();
+    // On the reach: reach2 is the sample's own squared distance, which MayReach admits.
+    ReachKey& on_reach = keys[on_faces];
+    on_reach = keys[trial % 400];
+    {
+      const float dx = on_reach.x - x_rel.x(), dy = on_reach.y - x_rel.y(),
+                  dz = on_reach.z - x_rel.z();
+      on_reach.reach2 = dx * dx + dy * dy + dz * dz;
+    }
+    // On the plane gate, above and below: b = |pd| / 0.5 exactly, so that h = |pd|.
+    for (int side = 0; side < 2; ++side) {
+      ReachKey& k = keys[on_faces + 1 + side];
+      k = keys[(trial + 1 + side) % 400];
+      const float dx = k.x - x_rel.x(), dy = k.y - x_rel.y(), dz = k.z - x_rel.z();
+      const float pd = k.nx * dx + k.ny * dy + k.nz * dz;
+      k.b = 2 * std::abs(pd);
+      k.reach2 = 1;
+    }
+    // On the normal gate: the test's threshold is this key's own cosine.
+    ReachKey& on_normal = keys[on_faces + 3];
+    on_normal = keys[(trial + 3) % 400];
+    on_normal.reach2 = 1;
+    on_normal.b = 0.05f;
+    if (trial % 2 == 0) {
+      test.cos_gate = on_normal.nx * n.x() + on_normal.ny * n.y() + on_normal.nz * n.z();
+    }
+    // On the weight's threshold: the test's 2 ln(1/eps) within a few ulps of where this key's
+    // (d2 - pd^2) < 2 ln(1/eps) b b turns, so that rounding in another order would show.
+    ReachKey& on_weight = keys[on_faces + 4];
+    on_weight = keys[(trial + 4) % 400];
+    on_weight.reach2 = 1;
+    if (trial % 2 == 1) {
+      const float dx = on_weight.x - x_rel.x(), dy = on_weight.y - x_rel.y(),
+                  dz = on_weight.z - x_rel.z();
+      const float pd = on_weight.nx * dx + on_weight.ny * dy + on_weight.nz * dz;
+      on_weight.b = 4 * std::abs(pd) + 1e-4f;  // inside the plane gate
+      float t = (dx * dx + dy * dy + dz * dz - pd * pd) / on_weight.b / on_weight.b;
+      for (int step = trial % 7 - 3; step != 0; step += step > 0 ? -1 : 1) {
+        t = std::nextafter(t, step > 0 ? 1e9f : 0.0f);
+      }
+      test.two_ln_inv_eps = t;
+    }
+    const size_t count = lengths[trial % std::size(lengths)];
+    std::vector<uint32_t> ids(count);
+    for (size_t k = 0; k < count; ++k) {
+      ids[k] = static_cast<uint32_t>(k % 5 == 0 ? on_faces + (trial + k) % 5
+                                                : std::uniform_int_distribution<>(0, 399)(rng));
+    }
+    const uint32_t sample = static_cast<uint32_t>(trial);
+    const size_t a =
+        ExceedingPairs(ids.data(), count, keys.data(), test, x_rel, n, sample, one.data());
+    const size_t b = wide(ids.data(), count, keys.data(), test, x_rel, n, sample, eight.data());
+    ASSERT_EQ(a, b) << "trial " << trial << ", " << count << " candidates";
+    for (size_t k = 0; k < a; ++k) {
+      ASSERT_EQ(one[k].model, eight[k].model) << "trial " << trial << ", pair " << k;
+      ASSERT_EQ(one[k].sample, eight[k].sample) << "trial " << trial << ", pair " << k;
+    }
+    pairs += a;
+    cases += count > 0;
+  }
+  // The thresholds were met on both sides: exactly-on samples pass (<=, >=) and some fail.
+  EXPECT_GT(pairs, 20000u);
+  EXPECT_GT(cases, 18000u);
+}
+
 }  // namespace
 }  // namespace relume::illum
