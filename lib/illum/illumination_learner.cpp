@@ -476,6 +476,7 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
       }
     }
   }
+  const ExceedingPairsFn exceeding = BestExceedingPairs();
   size_t j = 0;
   for (size_t b = 0; b < f.blocks; ++b) {
     for (uint32_t i : f.block_orphans[b]) {
@@ -491,13 +492,12 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
         const uint32_t* ids = cand->data();
         size_t k0 = cand->size();
         while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
-        for (size_t k = k0; k < cand->size(); ++k) {
-          const uint32_t id = ids[k];
-          if (reach_.MayReach(keys_[id], x_rel) && reach_.Exceeds(keys_[id], x_rel, nf)) {
-            f.new_pairs.push_back({id, i});
-            found = true;
-          }
-        }
+        const size_t m = cand->size() - k0, at = f.new_pairs.size();
+        f.new_pairs.resize(at + m + kExceedingPairsSlack);
+        const size_t no =
+            exceeding(ids + k0, m, keys_.data(), reach_, x_rel, nf, i, f.new_pairs.data() + at);
+        f.new_pairs.resize(at + no);
+        found = no > 0;
       }
       if (found) continue;
       if (stats->created >= allowed) {
