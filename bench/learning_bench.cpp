@@ -3,7 +3,7 @@
 // from the same samples in the same run.
 //
 //   learning_bench [dataset=../shared/data/room_a] [pixel_stride=1] [adaptive=1]
-//   [initial_bandwidth_px=1.5] [learning_rate=1]
+//   [initial_bandwidth_px=1.5] [learning_rate=1] [memory_budget_mb=0]
 //
 // Accuracy follows shared/data/README.md: RMSE and PSNR (peak 1) on pixels whose ground truth is
 // unsaturated (max channel < 1), and the fraction of those pixels the estimate covers.
@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   lp.bandwidth.adaptive = adaptive;
   if (argc > 4) lp.initial_bandwidth_px = std::atof(argv[4]);
   if (argc > 5) lp.bandwidth.learning_rate = std::atof(argv[5]);
+  if (argc > 6) lp.memory_budget_mb = std::atof(argv[6]);
   illum::IlluminationLearner learner(lp);
   const std::vector<double> voxel_sizes = {0.005, 0.01, 0.02, 0.04};
   std::vector<illum::VoxelVolume> voxels;

@@ -84,6 +84,7 @@ void Validate(const LearnerParams& p) {
   need(p.budget_prune_at > 0 && p.budget_prune_at <= 1, "budget_prune_at", "must be in (0, 1]");
   need(p.budget_prune_to > 0 && p.budget_prune_to < p.budget_prune_at, "budget_prune_to",
        "must be in (0, budget_prune_at)");
+  need(p.budget_widen >= 1 && p.budget_widen <= 4, "budget_widen", "must be in [1, 4] (1 = off)");
   const double cell_lo =
       std::sqrt(2 * std::log(1 / p.query_eps) +
                 p.gate.plane_distance_bandwidths * p.gate.plane_distance_bandwidths) *
@@ -292,6 +293,9 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
     t0 = std::chrono::steady_clock::now();
     Prune(static_cast<size_t>(target), &stats);
     stats.prune_ms = MsSince(t0);
+    // Models removed for room, not as redundant: the budget cannot hold the surface at this
+    // density, so what is created from now on is coarser.
+    if (stats.pruned_for_budget > 0) creation_scale_ *= params_.budget_widen;
   }
   ++version_;
   return stats;
@@ -476,7 +480,7 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
       }
     }
   }
-  const ExceedingPairsFn exceeding = BestExceedingPairs();
+  const double b_cap = ReplaySettings().b_cap;
   size_t j = 0;
   for (size_t b = 0; b < f.blocks; ++b) {
     for (uint32_t i : f.block_orphans[b]) {
@@ -492,12 +496,13 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
         const uint32_t* ids = cand->data();
         size_t k0 = cand->size();
         while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
-        const size_t m = cand->size() - k0, at = f.new_pairs.size();
-        f.new_pairs.resize(at + m + kExceedingPairsSlack);
-        const size_t no =
-            exceeding(ids + k0, m, keys_.data(), reach_, x_rel, nf, i, f.new_pairs.data() + at);
-        f.new_pairs.resize(at + no);
-        found = no > 0;
+        for (size_t k = k0; k < cand->size(); ++k) {
+          const uint32_t id = ids[k];
+          if (reach_.MayReach(keys_[id], x_rel) && reach_.Exceeds(keys_[id], x_rel, nf)) {
+            f.new_pairs.push_back({id, i});
+            found = true;
+          }
+        }
       }
       if (found) continue;
       if (stats->created >= allowed) {
@@ -509,6 +514,7 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
                                      : params_.initial_bandwidth_m;
       if (!std::isfinite(b0)) b0 = params_.initial_bandwidth_m;
       b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
+      if (creation_scale_ > 1) b0 = std::max(b0, std::min(b0 * creation_scale_, b_cap));
       const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
       keys_.push_back(reach_.Key(store_[id], key_origin_, params_.search_radius_m));
       Insert(id, /*fresh=*/true);

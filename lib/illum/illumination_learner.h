@@ -81,6 +81,12 @@ struct LearnerParams {
   double memory_budget_mb = 0;
   double budget_prune_at = 0.9;
   double budget_prune_to = 0.8;
+  // Each time pruning has to remove models that are not redundant, the models created
+  // afterwards start this much wider (up to the bandwidth cap): a budget that cannot hold the
+  // room at initial_bandwidth_px covers the rest with fewer, larger models. 1 = off. Chosen by
+  // measurement on room_a and a sim sequence (bench/README.md): 1.25 lifted room_a at 16 and
+  // 32 MB from 26.8 and 29.2 dB to 29.1 and 33.5 dB, and left 64 MB at 34.0.
+  double budget_widen = 1.25;
   // A frame may be learned in slices of this many samples (pixel order), one after the other,
   // so that the per-frame buffers (about 60 bytes a sample: the (model, sample) pairs above
   // all) hold a slice, not the frame. room_a (640x480): 30 MB of buffers for whole frames, 4 MB
@@ -151,6 +157,8 @@ class IlluminationLearner {
   // The most MemoryBytes() has been at any point of a frame where it can peak: once the frame's
   // models are created and indexed, before any are removed.
   size_t PeakMemoryBytes() const { return peak_bytes_; }
+  // The factor new models' initial bandwidths carry (1 until the budget widens them).
+  double creation_scale() const { return creation_scale_; }
   uint64_t version() const { return version_; }
   const LearnerParams& params() const { return params_; }
   uint64_t total_rejected_nonfinite() const { return total_nonfinite_; }
@@ -192,6 +200,7 @@ class IlluminationLearner {
   uint64_t version_ = 0;
   uint64_t total_nonfinite_ = 0;
   size_t peak_bytes_ = 0;
+  double creation_scale_ = 1;  // initial bandwidths' factor, raised by budget_widen
   std::vector<int32_t> slot_;  // per model, this frame: its sample count, then its fill position
   // LearnFrame's other buffers, kept between frames: memory fresh from the OS every frame costs
   // more than the work done in it.

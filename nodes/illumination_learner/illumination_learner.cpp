@@ -60,6 +60,10 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
       DeclareParam("robust_k", p.robust_k, "", "Huber weight beyond this many RMS errors; 0 = off");
   p.memory_budget_mb = DeclareParam("memory_budget_mb", p.memory_budget_mb, "MB",
                                     "most memory the models may take; 0 = no limit");
+  p.budget_widen =
+      DeclareParam("budget_widen", p.budget_widen, "",
+                   "new models this much wider each time the budget costs models that were not "
+                   "redundant; 1 = off");
   auto& n = node_;
   n.feedback_every =
       DeclareParam("feedback_every", n.feedback_every, "frames", "feedback image rate; 0 = never");
@@ -270,7 +274,8 @@ void IlluminationLearnerNode::OnEndOfStream() {
                           std::to_string(pruned_redundant_) + " redundant models and " +
                           std::to_string(pruned_for_budget_) + " more for room, " +
                           std::to_string(orphans_over_budget_) +
-                          " samples waited for room to be modelled"
+                          " samples waited for room to be modelled; new models " +
+                          std::to_string(learner_->creation_scale()) + "x wider"
                     : std::string())
             << (node_.save.empty() ? "" : ", saved to " + node_.save) << "\n";
 }

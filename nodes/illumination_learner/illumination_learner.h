@@ -37,6 +37,8 @@
 //     change_ratio : double = 25  change detection; 0 = off
 //     robust_k : double = 10  Huber weight beyond this many RMS errors; 0 = off
 //     memory_budget_mb : double = 0 [MB]  most memory the models may take; 0 = no limit
+//     budget_widen : double = 1.25  new models this much wider each time the budget costs
+//                                   models that were not redundant; 1 = off
 //     feedback_every : int = 1 [frames]  feedback image rate; 0 = never
 //     feedback_stride : int = 1 [px]  feedback queried every n-th pixel, each answer for its
 //                                     block (a multiple of the ray-caster's pixel_stride)

@@ -200,6 +200,66 @@ TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
   std::cerr << "pruned " << pruned << ", waited " << waited << ", models " << l.models() << "\n";
 }
 
+// New surface keeps coming into a budget that cannot hold it at the initial bandwidth: once the
+// budget has cost models, new ones start wider, and the whole scan is then estimated better
+// than with budget_widen off (holes count as the truth's error). A budget that never costs a
+// model widens nothing: the same models as with widening off.
+float Smooth(double u) {
+  return static_cast<float>(0.4 + 0.2 * std::sin(2 * M_PI * u / 0.3));
+}
+
+TEST(MemoryBudget, NewModelsWidenWhenTheBudgetCannotHoldTheSurface) {
+  auto scan = [](double budget_mb, double widen) {
+    LearnerParams p;
+    p.memory_budget_mb = budget_mb;
+    p.budget_widen = widen;
+    p.slice_samples = 1000;
+    IlluminationLearner l(p);
+    std::mt19937 rng(9);
+    for (int frame = 0; frame < 40; ++frame) {
+      const Eigen::Vector3d origin(0.5 * (frame / 2), 0, 0);
+      l.LearnFrame(test::PlaneSamples(
+                       origin, kX, kY, 0.1, 0.003,
+                       [](double u, double) { return Eigen::Vector3f::Constant(Smooth(u)); }, 0.005,
+                       rng)
+                       .Batch());
+    }
+    return l;
+  };
+  auto rms_over_scan = [](const IlluminationLearner& l) {
+    double sq = 0;
+    int n = 0;
+    for (int patch = 0; patch < 20; ++patch) {
+      for (double u = -0.08; u <= 0.08; u += 0.01) {
+        for (double v = -0.08; v <= 0.08; v += 0.01) {
+          const double truth = Smooth(u);
+          Eigen::Vector3d L = Eigen::Vector3d::Zero();
+          l.Query(Eigen::Vector3d(0.5 * patch + u, v, 0), Eigen::Vector3f::UnitZ(), &L);
+          sq += std::pow(L.x() - truth, 2);
+          ++n;
+        }
+      }
+    }
+    return std::sqrt(sq / n);
+  };
+  // 0.3 MB holds a few hundred models, where 0.8 MB ends the same scan with about 1400 (from
+  // 0.4 MB up, pruning finds enough redundant models, and nothing widens).
+  const IlluminationLearner fixed = scan(0.3, 1.0), widened = scan(0.3, 1.25);
+  EXPECT_EQ(fixed.creation_scale(), 1.0);
+  EXPECT_GT(widened.creation_scale(), 1.2);
+  EXPECT_LE(widened.PeakMemoryBytes(), 0.3e6);
+  const double rms_fixed = rms_over_scan(fixed), rms_widened = rms_over_scan(widened);
+  EXPECT_LT(rms_widened, 0.8 * rms_fixed) << rms_widened << " against " << rms_fixed;
+  std::cerr << "scan RMS " << rms_fixed << " with budget_widen 1, " << rms_widened << " with 1.25 ("
+            << widened.creation_scale() << "x wider at the end; " << fixed.models() << " and "
+            << widened.models() << " models)\n";
+
+  const IlluminationLearner roomy = scan(50, 1.25), plain = scan(50, 1.0);
+  EXPECT_EQ(roomy.creation_scale(), 1.0);
+  ASSERT_EQ(roomy.models(), plain.models());
+  for (size_t i = 0; i < roomy.models(); ++i) ASSERT_EQ(roomy.model(i).b, plain.model(i).b) << i;
+}
+
 // A budget the per-frame buffers nearly fill: pruning keeps half of what they leave for models
 // (without that rule it removed every model, and the patch read as never seen). A budget smaller
 // than the buffers themselves is an error that names the parameter.
