@@ -84,8 +84,9 @@ struct LearnerParams {
   // Each time pruning has to remove models that are not redundant, the models created
   // afterwards start this much wider (up to the bandwidth cap): a budget that cannot hold the
   // room at initial_bandwidth_px covers the rest with fewer, larger models. 1 = off. Chosen by
-  // measurement on room_a and a sim sequence (bench/README.md): 1.25 lifted room_a at 16 and
-  // 32 MB from 26.8 and 29.2 dB to 29.1 and 33.5 dB, and left 64 MB at 34.0.
+  // measurement on room_a and a sim sequence (bench/README.md): 1.25 lifted room_a's
+  // memory_sweep at 16 and 32 MB from 26.9 and 29.1 dB to 30.6 and 32.9 dB, and left 64 MB at
+  // 34.1.
   double budget_widen = 1.25;
   // A frame may be learned in slices of this many samples (pixel order), one after the other,
   // so that the per-frame buffers (about 60 bytes a sample: the (model, sample) pairs above
