@@ -385,6 +385,16 @@ TEST(Learner, BadParametersAreRejected) {
   p = LearnerParams{};
   p.budget_prune_to = p.budget_prune_at;
   EXPECT_THROW(IlluminationLearner{p}, std::invalid_argument);
+  for (double widen : {0.5, 5.0, std::nan("")}) {
+    p = LearnerParams{};
+    p.budget_widen = widen;
+    try {
+      IlluminationLearner l(p);
+      ADD_FAILURE() << "budget_widen " << widen << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("budget_widen"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
