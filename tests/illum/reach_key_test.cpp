@@ -11,6 +11,15 @@
 namespace relume::illum {
 namespace {
 
+// A direction uniform on the sphere (rejection from the cube).
+Eigen::Vector3d RandomUnit(std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(-1, 1);
+  Eigen::Vector3d v;
+  do v = {U(rng), U(rng), U(rng)};
+  while (v.norm() < 0.1 || v.norm() > 1);
+  return v.normalized();
+}
+
 // Random models and samples around them, a room's size from the origin: every sample whose
 // exact weight exceeds eps must pass the reach test (it is conservative), and the float weight
 // test must agree with the exact one except within a hair of one of its thresholds.
@@ -22,12 +31,7 @@ TEST(ReachKey, AgreesWithTheExactWeightAwayFromItsThresholds) {
   const Eigen::Vector3d origin(1.3, -0.4, 2.2);
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> U(-1, 1);
-  auto unit = [&] {
-    Eigen::Vector3d v;
-    do v = {U(rng), U(rng), U(rng)};
-    while (v.norm() < 0.1 || v.norm() > 1);
-    return v.normalized();
-  };
+  auto unit = [&] { return RandomUnit(rng); };
   int exceeding = 0, disagreeing = 0, near_threshold = 0;
   for (int trial = 0; trial < 200000; ++trial) {
     const Eigen::Vector3d c = origin + 3.0 * Eigen::Vector3d(U(rng), U(rng), U(rng));
@@ -129,12 +133,7 @@ TEST(ReachKey, EightCandidatesAtATimeGiveTheOneAtATimePairs) {
   const Eigen::Vector3d origin(0.7, 1.1, -0.3);
   std::mt19937 rng(8);
   std::uniform_real_distribution<double> U(-1, 1);
-  auto unit = [&] {
-    Eigen::Vector3d v;
-    do v = {U(rng), U(rng), U(rng)};
-    while (v.norm() < 0.1 || v.norm() > 1);
-    return v.normalized();
-  };
+  auto unit = [&] { return RandomUnit(rng); };
   // A cluster of keys, so that a sample reaches some of any list of them.
   std::vector<ReachKey> keys;
   for (int m = 0; m < 400; ++m) {
