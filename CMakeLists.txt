@@ -216,6 +216,7 @@ relume_layer(relume_illum
   lib/illum/model_pruning.cpp
   lib/illum/model_replay.cpp
   lib/illum/model_store.cpp
+  lib/illum/pixel_query.cpp
   lib/illum/reach_key.cpp
   lib/illum/rls.cpp
   lib/illum/voxel_volume.cpp)
@@ -226,6 +227,9 @@ target_link_libraries(relume_illum PUBLIC relume_geometry PRIVATE TBB::tbb Ceres
 # would be passed, never done here.
 set_source_files_properties(lib/illum/model_replay.cpp lib/illum/reach_key.cpp PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
+# The feedback's tile kernel passes eight-float vectors between functions built for different
+# targets: only how they would be passed changes, never done across a library boundary.
+set_source_files_properties(lib/illum/pixel_query.cpp PROPERTIES COMPILE_OPTIONS "-Wno-psabi")
 
 # lib/render: virtual objects, the differential path tracer, HDR fit, denoiser, the sim camera.
 relume_layer(relume_render

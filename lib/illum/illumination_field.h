@@ -91,6 +91,10 @@ class IlluminationField final : public core::RadianceField {
 
   size_t models() const { return models_; }
   uint64_t version() const { return version_; }
+  const QueryParams& params() const { return params_; }
+  // Null while no model has been learned. A candidate's id may be models() or more (created
+  // after this snapshot): skip it.
+  const ModelGrid* grid() const { return grid_.get(); }
   const LocalModel& model(size_t i) const {
     return (*chunks_[i / ModelStore::kChunk])[i % ModelStore::kChunk];
   }

@@ -10,7 +10,6 @@
 #include "lib/core/param_error.h"
 #include "lib/core/stats.h"
 #include "lib/graph/node_registry.h"
-#include "lib/illum/confidence.h"
 #include "lib/illum/frame_gain.h"
 #include "lib/illum/model_file.h"
 #include "lib/illum/sample_batch_view.h"
@@ -192,10 +191,65 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
   const int w = set.image_width, h = set.image_height, k = node_.feedback_stride;
   const size_t n = set.size();
+  // answer[i]: the entry of feedback_L_ and feedback_conf_ that stands for sample i (-1: none).
+  // Every pixel: each sample answers for itself (a rejected one is asked too, which costs less
+  // than copying the others out, and is left NaN).
+  std::vector<int32_t> answer(n);
+  if (k == 1) {
+    feedback_L_.resize(n);
+    feedback_conf_.resize(n);
+    pixel_query_.Run(field, set.position_world.data(), set.normal_world.data(),
+                     set.pixel_index.data(), n, w, h, feedback_L_.data(), feedback_conf_.data());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
+      for (size_t i = r.begin(); i != r.end(); ++i) {
+        answer[i] = (set.flags[i] & core::kSampleRejectMask) ? -1 : static_cast<int32_t>(i);
+      }
+    });
+  } else {
+    AnswerByBlocks(set, field, &answer);
+  }
+  msgs::ImageMsg img, conf;
+  img.header = conf.header = s.header;
+  img.name = "feedback";
+  img.encoding = msgs::ImageEncoding::kBgrLinear32F;
+  img.image.create(h, w, CV_32FC3);
+  conf.name = "confidence";
+  conf.encoding = msgs::ImageEncoding::kMono32F;
+  conf.image.create(h, w, CV_32FC1);
+  tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const auto& r) {
+    for (int y = r.begin(); y != r.end(); ++y) {
+      img.image.row(y).setTo(cv::Scalar::all(kNan));
+      conf.image.row(y).setTo(cv::Scalar::all(kNan));
+    }
+  });
+  auto* px = img.image.ptr<cv::Vec3f>(0);
+  auto* cp = conf.image.ptr<float>(0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      const int32_t a = answer[i];
+      if (a < 0) continue;
+      const Eigen::Vector3f& L = feedback_L_[static_cast<size_t>(a)];
+      px[set.pixel_index[i]] = cv::Vec3f(L.z(), L.y(), L.x());
+      cp[set.pixel_index[i]] = feedback_conf_[static_cast<size_t>(a)];
+    }
+  });
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  feedback_out_.Publish(std::move(img));
+  confidence_out_.Publish(std::move(conf));
+  return ms;
+}
+
+void IlluminationLearnerNode::AnswerByBlocks(const core::SurfaceSampleSet& set,
+                                             const illum::IlluminationField& field,
+                                             std::vector<int32_t>* answer) {
+  const int w = set.image_width, h = set.image_height, k = node_.feedback_stride;
+  const size_t n = set.size();
   // Each sample's block of feedback_stride pixels, and the block's anchor: the sample at its
   // corner pixel, whose answer stands for the block's samples (-1: none there).
   const int ws = (w + k - 1) / k, hs = (h + k - 1) / k;
-  std::vector<int32_t> block(n), anchor_of(static_cast<size_t>(ws) * hs, -1);
+  std::vector<int32_t>& block = *answer;
+  std::vector<int32_t> anchor_of(static_cast<size_t>(ws) * hs, -1);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) {
       block[i] = -1;
@@ -216,38 +270,21 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   feedback_L_.resize(anchors.size());
   feedback_conf_.resize(anchors.size());
   std::vector<Eigen::Vector3f> ax(anchors.size()), an(anchors.size());
+  std::vector<uint32_t> ap(anchors.size());
   for (size_t a = 0; a < anchors.size(); ++a) {
     ax[a] = set.position_world[anchors[a]];
     an[a] = set.normal_world[anchors[a]];
+    ap[a] = set.pixel_index[anchors[a]];
     anchor_of[static_cast<size_t>(block[anchors[a]])] = static_cast<int32_t>(a);
   }
-  illum::EstimateAndConfidenceBatch(field, ax.data(), an.data(), anchors.size(), feedback_L_.data(),
-                                    feedback_conf_.data());
-  msgs::ImageMsg img, conf;
-  img.header = conf.header = s.header;
-  img.name = "feedback";
-  img.encoding = msgs::ImageEncoding::kBgrLinear32F;
-  img.image = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(kNan));
-  conf.name = "confidence";
-  conf.encoding = msgs::ImageEncoding::kMono32F;
-  conf.image = cv::Mat(h, w, CV_32FC1, cv::Scalar::all(kNan));
-  auto* px = img.image.ptr<cv::Vec3f>(0);
-  auto* cp = conf.image.ptr<float>(0);
+  pixel_query_.Run(field, ax.data(), an.data(), ap.data(), anchors.size(), w, h, feedback_L_.data(),
+                   feedback_conf_.data());
+  // From block to answer.
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) {
-      if (block[i] < 0) continue;
-      const int32_t a = anchor_of[static_cast<size_t>(block[i])];
-      if (a < 0) continue;
-      const Eigen::Vector3f& L = feedback_L_[static_cast<size_t>(a)];
-      px[set.pixel_index[i]] = cv::Vec3f(L.z(), L.y(), L.x());
-      cp[set.pixel_index[i]] = feedback_conf_[static_cast<size_t>(a)];
+      if (block[i] >= 0) block[i] = anchor_of[static_cast<size_t>(block[i])];
     }
   });
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  feedback_out_.Publish(std::move(img));
-  confidence_out_.Publish(std::move(conf));
-  return ms;
 }
 
 void IlluminationLearnerNode::OnEndOfStream() {

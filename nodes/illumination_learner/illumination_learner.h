@@ -54,6 +54,7 @@
 #include "lib/graph/node.h"
 #include "lib/illum/frame_gain.h"
 #include "lib/illum/illumination_learner.h"
+#include "lib/illum/pixel_query.h"
 #include "msgs/illumination_snapshot.h"
 #include "msgs/image_msg.h"
 #include "msgs/learning_stats.h"
@@ -64,8 +65,8 @@ namespace relume::nodes {
 // What the node adds to the learner.
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
-  // 1: every pixel. room_a at 640x480, feedback and confidence together, median: 34 ms at 1,
-  // 8.5 ms at 4, 4.7 ms at 8 (learn.yaml feedback_stride=N feedback_every=1). The full image
+  // 1: every pixel. room_a at 640x480, feedback and confidence together, median: 10.1 ms at 1,
+  // 4.9 ms at 4, 3.8 ms at 8 (learn.yaml feedback_stride=N feedback_every=1). The full image
   // stays the default.
   int feedback_stride = 1;
   int snapshot_every = 1;
@@ -87,6 +88,10 @@ class IlluminationLearnerNode : public graph::Node {
   void OnSamples(const std::shared_ptr<const msgs::SurfaceSamples>& s);
   // Returns the milliseconds the two images took.
   double PublishFeedback(const msgs::SurfaceSamples& s, const illum::IlluminationField& field);
+  // With feedback_stride > 1: (*answer)[i], the entry of feedback_L_ that answers for sample i,
+  // its block's anchor (-1: none); asks the field at the anchors.
+  void AnswerByBlocks(const core::SurfaceSampleSet& set, const illum::IlluminationField& field,
+                      std::vector<int32_t>* answer);
 
   illum::LearnerParams params_;
   IlluminationLearnerNodeParams node_;
@@ -108,6 +113,7 @@ class IlluminationLearnerNode : public graph::Node {
   // The feedback's estimate and confidence at its anchors, kept between frames.
   std::vector<Eigen::Vector3f> feedback_L_;
   std::vector<float> feedback_conf_;
+  illum::PixelQuery pixel_query_;  // its scratch kept from frame to frame
 };
 
 }  // namespace relume::nodes

@@ -1,0 +1,68 @@
+#pragma once
+// PixelQuery: Eq. 4's estimate and the confidence (confidence.h) at one frame's pixels, what the
+// live feedback shows, as EstimateAndConfidenceBatch gives them point by point but in a fraction
+// of the time. Point by point, each pixel looks its cell up, tests each of its ~17 candidates
+// and weighs the ~3 that answer from their scattered records, in double. Here the points are
+// taken in square tiles of the image, whose points lie close together on the surface: a tile
+// gathers its cells' candidates once, keeps those whose support reaches the tile's bounding box,
+// and weighs each against the groups of eight of the tile's points whose boxes it reaches, eight
+// points at a time, in float. A model's record and its confidence are read once a tile instead of
+// once a pixel. room_a: 8.5 ms a 640x480 frame against 24.9 (bench/feedback_bench).
+//
+// The answers are Eq. 4's, in float arithmetic: coordinates are taken relative to a point of the
+// tile, so rounding is relative to the tile's size, not the room's. They differ from the double
+// path by float rounding (about 1e-6 relative), except at a point within that rounding of a
+// gate or of query_eps, where a model may be counted on one side and not the other
+// (tests/illum/pixel_query_test.cpp).
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lib/illum/confidence.h"
+#include "lib/illum/illumination_field.h"
+
+namespace relume::illum {
+
+struct PixelQueryParams {
+  // Tiles are this many points' mean spacings on a side: 8 makes a tile of 64 points, eight
+  // groups of eight, on room_a about five cells of the model grid. Chosen with
+  // bench/feedback_bench (bench/README.md).
+  int tile_points = 8;
+  ConfidenceParams confidence;
+};
+
+class PixelQuery {
+ public:
+  explicit PixelQuery(PixelQueryParams params = {});
+  ~PixelQuery();
+  PixelQuery(const PixelQuery&) = delete;
+  PixelQuery& operator=(const PixelQuery&) = delete;
+
+  // For points i in [0, count) seen at pixel pixel_index[i] (y * image_width + x) of an image
+  // image_width x image_height: L[i] and conf[i] as EstimateAndConfidenceBatch gives them (L NaN
+  // and conf 0 where no model answers; both NaN where x[i] or n[i] is not finite). A
+  // pixel_index outside the image is refused (std::invalid_argument). Parallel; the answers do
+  // not depend on the threads. Keeps its scratch for the next frame.
+  void Run(const IlluminationField& field, const Eigen::Vector3f* x, const Eigen::Vector3f* n,
+           const uint32_t* pixel_index, size_t count, int image_width, int image_height,
+           Eigen::Vector3f* L, float* conf);
+
+  // The tiles of the last Run and the candidates their boxes kept, summed over tiles, for the
+  // bench.
+  size_t tiles() const { return tiles_; }
+  size_t models_weighed() const { return models_weighed_; }
+
+ private:
+  struct Scratch;
+  PixelQueryParams params_;
+  std::vector<uint32_t> tile_of_, tile_start_, order_;
+  std::unique_ptr<Scratch> scratch_;
+  size_t tiles_ = 0, models_weighed_ = 0;
+  uint64_t runs_ = 0;
+};
+
+}  // namespace relume::illum
