@@ -60,9 +60,14 @@ void V4l2Capture::ApplyControls(const V4l2Config& config) {
     SetControl(V4L2_CID_WHITE_BALANCE_TEMPERATURE, config.white_balance_k,
                "V4L2_CID_WHITE_BALANCE_TEMPERATURE");
   }
+  controls_.exposure_s = ReadExposure();
+  exposure_readable_ = controls_.exposure_s > 0;
+}
+
+double V4l2Capture::ReadExposure() {
   v4l2_control c{};
   c.id = V4L2_CID_EXPOSURE_ABSOLUTE;
-  if (dev_->Ioctl(VIDIOC_G_CTRL, &c) == 0 && c.value > 0) controls_.exposure_s = c.value * 1e-4;
+  return dev_->Ioctl(VIDIOC_G_CTRL, &c) == 0 && c.value > 0 ? c.value * 1e-4 : 0.0;
 }
 
 V4l2Capture::V4l2Capture(const V4l2Config& config)
@@ -207,6 +212,10 @@ V4l2Capture::Frame V4l2Capture::Grab() {
     Fail("driver returned an invalid buffer", 0);
   Frame out;
   out.sequence = buf.sequence;
+  // Held, the exposure is what was read back; automatic, it moves, and each frame is stamped with
+  // the value the driver reports as it is dequeued.
+  out.exposure_s =
+      controls_.exposure_held || !exposure_readable_ ? controls_.exposure_s : ReadExposure();
   out.stamp_ns = monotonic_stamps_ ? static_cast<int64_t>(buf.timestamp.tv_sec) * 1000000000LL +
                                          static_cast<int64_t>(buf.timestamp.tv_usec) * 1000
                                    : MonotonicNowNs();

@@ -44,7 +44,7 @@ struct V4l2Config {
 struct V4l2Controls {
   bool exposure_held = false;       // manual exposure set
   bool white_balance_held = false;  // automatic white balance off
-  double exposure_s = 0;            // the exposure read back; 0 = the device does not say
+  double exposure_s = 0;            // the exposure read back at start; 0 = the device does not say
   std::vector<std::string> notes;   // each control the device refused, and why
 };
 
@@ -59,6 +59,7 @@ class V4l2Capture {
     cv::Mat image;         // CV_8UC3 BGR for colour, CV_16UC1 for depth; owns its pixels
     int64_t stamp_ns = 0;  // CLOCK_MONOTONIC
     uint32_t sequence = 0;
+    double exposure_s = 0;  // V4L2_CID_EXPOSURE_ABSOLUTE at this frame; 0 = not reported
   };
   Frame Grab();
 
@@ -71,6 +72,7 @@ class V4l2Capture {
   [[noreturn]] void Fail(const std::string& what, int err) const;
   void ApplyControls(const V4l2Config& config);
   bool SetControl(uint32_t id, int32_t value, const char* name);
+  double ReadExposure();  // seconds; 0 where the device does not say
   std::string device_;
   std::unique_ptr<V4l2Device> dev_;
   uint64_t frames_ = 0;
@@ -80,6 +82,7 @@ class V4l2Capture {
   bool monotonic_stamps_ = false;
   bool streaming_ = false;
   V4l2Controls controls_;
+  bool exposure_readable_ = false;  // the device answered VIDIOC_G_CTRL for the exposure
   struct Buffer {
     void* start = nullptr;
     size_t length = 0;

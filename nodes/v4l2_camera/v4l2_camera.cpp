@@ -82,7 +82,7 @@ bool V4l2Camera::Tick() {
   frame.color_bgr8 = color.image;
   if (depth_) frame.depth_raw = depth_->Grab().image;
   frame.calibration = calibration_;
-  frame.exposure_s = color_->controls().exposure_s;
+  frame.exposure_s = color.exposure_s;
   frame_out_.Publish(std::move(frame));
   return true;
 }

@@ -4,8 +4,9 @@
 //
 //   outputs:  frame : RgbdFrame   colour (YUYV or MJPG, converted to BGR) and, with depth_device,
 //                                 the depth frame grabbed right after it; stamps on
-//                                 CLOCK_MONOTONIC; the exposure read back, and exposure_fixed in
-//                                 the calibration where the device holds exposure and white balance
+//                                 CLOCK_MONOTONIC; each with its exposure as the driver reports
+//                                 it, and exposure_fixed in the calibration where the device holds
+//                                 exposure and white balance
 //   parameters:
 //     depth_device : string = ""  Z16 depth device; '' = none
 //     calibration : string = ""  calibration file; '' = a nominal 60-degree pinhole

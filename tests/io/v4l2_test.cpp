@@ -19,6 +19,12 @@
 
 #include <cerrno>
 
+#include <map>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "lib/io/calibration_io.h"
 #include "lib/io/rgbd_dataset.h"
 #include "lib/io/v4l2_capture.h"
 #endif
@@ -150,11 +156,70 @@ TEST(V4l2Camera, RecordLaunchFailsNamingTheDevice) {
   EXPECT_NE(r.error.find("/dev/video99"), std::string::npos) << r.error;
 }
 
+// A camera's controls, shared with the test that reads them after the capture set them. The
+// manual exposure and the white-balance temperature are refused (EBUSY) while their automatic
+// control is on, as a driver may refuse them; while automatic exposure is on, the exposure moves
+// with each frame dequeued, to kAutoExposureBase + kAutoExposureStep * sequence (100 us units).
+struct ControlTable {
+  static constexpr int32_t kAutoExposureBase = 100, kAutoExposureStep = 10;
+  std::map<uint32_t, int32_t> values;              // the controls the camera has
+  std::vector<std::pair<uint32_t, int32_t>> sets;  // each VIDIOC_S_CTRL accepted, in order
+
+  int Set(const v4l2_control& c) {
+    if (!values.count(c.id)) return Err(EINVAL);
+    if ((c.id == V4L2_CID_EXPOSURE_ABSOLUTE && Automatic(V4L2_CID_EXPOSURE_AUTO)) ||
+        (c.id == V4L2_CID_WHITE_BALANCE_TEMPERATURE && Automatic(V4L2_CID_AUTO_WHITE_BALANCE))) {
+      return Err(EBUSY);
+    }
+    values[c.id] = c.value;
+    sets.emplace_back(c.id, c.value);
+    return 0;
+  }
+  int Get(v4l2_control* c) const {
+    const auto it = values.find(c->id);
+    if (it == values.end()) return Err(EINVAL);
+    c->value = it->second;
+    return 0;
+  }
+  void FrameDequeued(uint32_t sequence) {
+    if (Automatic(V4L2_CID_EXPOSURE_AUTO) && values.count(V4L2_CID_EXPOSURE_ABSOLUTE)) {
+      values[V4L2_CID_EXPOSURE_ABSOLUTE] =
+          kAutoExposureBase + kAutoExposureStep * static_cast<int32_t>(sequence);
+    }
+  }
+  bool Automatic(uint32_t id) const {
+    const auto it = values.find(id);
+    if (it == values.end()) return false;
+    return id == V4L2_CID_EXPOSURE_AUTO ? it->second != V4L2_EXPOSURE_MANUAL : it->second != 0;
+  }
+  size_t SetIndex(uint32_t id) const {  // position of id's first accepted set; sets.size() if none
+    size_t k = 0;
+    while (k < sets.size() && sets[k].first != id) ++k;
+    return k;
+  }
+  static int Err(int e) {
+    errno = e;
+    return -1;
+  }
+};
+
+// A webcam's four controls as uvcvideo lists them, automatic as it powers up.
+std::shared_ptr<ControlTable> WebcamControls() {
+  auto t = std::make_shared<ControlTable>();
+  t->values = {{V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_APERTURE_PRIORITY},
+               {V4L2_CID_EXPOSURE_ABSOLUTE, 156},
+               {V4L2_CID_AUTO_WHITE_BALANCE, 1},
+               {V4L2_CID_WHITE_BALANCE_TEMPERATURE, 4600}};
+  return t;
+}
+
 // A YUYV camera that streams `frames` frames and is then unplugged: poll reports POLLERR and
-// VIDIOC_DQBUF fails with ENODEV, as the kernel's uvcvideo driver does.
+// VIDIOC_DQBUF fails with ENODEV, as the kernel's uvcvideo driver does. Without a control
+// table it has no controls.
 class UnpluggedCamera final : public V4l2Device {
  public:
-  explicit UnpluggedCamera(int frames) : frames_left_(frames) {}
+  explicit UnpluggedCamera(int frames, std::shared_ptr<ControlTable> controls = nullptr)
+      : frames_left_(frames), controls_(std::move(controls)) {}
   int Open(const std::string&) override { return 0; }
   int Ioctl(unsigned long request, void* arg) override {
     switch (request) {
@@ -179,8 +244,9 @@ class UnpluggedCamera final : public V4l2Device {
       case VIDIOC_S_PARM:
         return 0;
       case VIDIOC_S_CTRL:
+        return controls_ ? controls_->Set(*static_cast<v4l2_control*>(arg)) : Err(EINVAL);
       case VIDIOC_G_CTRL:
-        return Err(EINVAL);  // a camera without these controls
+        return controls_ ? controls_->Get(static_cast<v4l2_control*>(arg)) : Err(EINVAL);
       case VIDIOC_REQBUFS: {
         auto* r = static_cast<v4l2_requestbuffers*>(arg);
         buffers_.assign(r->count, std::vector<uint8_t>(2 * width_ * height_, 128));
@@ -202,6 +268,7 @@ class UnpluggedCamera final : public V4l2Device {
         queued_.erase(queued_.begin());
         b->bytesused = static_cast<uint32_t>(buffers_[b->index].size());
         b->sequence = sequence_++;
+        if (controls_) controls_->FrameDequeued(b->sequence);
         --frames_left_;
         return 0;
       }
@@ -226,6 +293,7 @@ class UnpluggedCamera final : public V4l2Device {
     return -1;
   }
   int frames_left_;
+  std::shared_ptr<ControlTable> controls_;
   int width_ = 0, height_ = 0;
   uint32_t sequence_ = 0;
   std::vector<std::vector<uint8_t>> buffers_;
@@ -233,9 +301,9 @@ class UnpluggedCamera final : public V4l2Device {
 };
 
 struct FakeCameras {
-  explicit FakeCameras(int frames) {
+  explicit FakeCameras(int frames, std::shared_ptr<ControlTable> controls = nullptr) {
     previous = SetV4l2DeviceFactoryForTesting(
-        [frames] { return std::make_unique<UnpluggedCamera>(frames); });
+        [frames, controls] { return std::make_unique<UnpluggedCamera>(frames, controls); });
   }
   ~FakeCameras() { SetV4l2DeviceFactoryForTesting(previous); }
   V4l2DeviceFactory previous;
@@ -274,6 +342,96 @@ TEST(V4l2Camera, AnUnpluggedCameraEndsTheGraphAndTheRecordingStaysWhole) {
   RgbdDataset d = OpenRgbdDataset(out.string());
   EXPECT_EQ(d.frames.size(), 5u);
   for (const auto& f : d.frames) EXPECT_FALSE(cv::imread(f.color_path).empty()) << f.color_path;
+}
+
+TEST(V4l2Capture, HoldsExposureAndWhiteBalanceByDefaultAndStampsTheExposureReadBack) {
+  const auto t = WebcamControls();
+  FakeCameras fake(10, t);
+  V4l2Capture cap(V4l2Config{});
+  EXPECT_EQ(t->values[V4L2_CID_EXPOSURE_AUTO], V4L2_EXPOSURE_MANUAL);
+  EXPECT_EQ(t->values[V4L2_CID_AUTO_WHITE_BALANCE], 0);
+  EXPECT_EQ(t->values[V4L2_CID_EXPOSURE_ABSOLUTE], 156) << "-1 leaves it as the device has it";
+  EXPECT_EQ(t->values[V4L2_CID_WHITE_BALANCE_TEMPERATURE], 4600);
+  EXPECT_TRUE(cap.controls().exposure_held);
+  EXPECT_TRUE(cap.controls().white_balance_held);
+  EXPECT_TRUE(cap.controls().notes.empty());
+  EXPECT_DOUBLE_EQ(cap.controls().exposure_s, 0.0156);
+  for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(cap.Grab().exposure_s, 0.0156) << i;
+}
+
+TEST(V4l2Capture, SetsTheExposureAndTemperatureAskedForAfterTheirAutomaticControls) {
+  const auto t = WebcamControls();
+  FakeCameras fake(10, t);
+  V4l2Config c;
+  c.exposure_100us = 250;
+  c.white_balance_k = 5000;
+  V4l2Capture cap(c);
+  EXPECT_EQ(t->values[V4L2_CID_EXPOSURE_ABSOLUTE], 250);
+  EXPECT_EQ(t->values[V4L2_CID_WHITE_BALANCE_TEMPERATURE], 5000);
+  EXPECT_LT(t->SetIndex(V4L2_CID_EXPOSURE_AUTO), t->SetIndex(V4L2_CID_EXPOSURE_ABSOLUTE));
+  EXPECT_LT(t->SetIndex(V4L2_CID_AUTO_WHITE_BALANCE),
+            t->SetIndex(V4L2_CID_WHITE_BALANCE_TEMPERATURE));
+  EXPECT_TRUE(cap.controls().exposure_held);
+  EXPECT_TRUE(cap.controls().white_balance_held);
+  EXPECT_TRUE(cap.controls().notes.empty());
+  EXPECT_DOUBLE_EQ(cap.Grab().exposure_s, 0.025);
+}
+
+TEST(V4l2Capture, AutomaticExposureIsNotHeldAndEachFrameHasItsOwn) {
+  const auto t = WebcamControls();
+  FakeCameras fake(10, t);
+  V4l2Config c;
+  c.auto_exposure = true;
+  c.auto_white_balance = true;
+  V4l2Capture cap(c);
+  EXPECT_EQ(t->values[V4L2_CID_EXPOSURE_AUTO], V4L2_EXPOSURE_APERTURE_PRIORITY);
+  EXPECT_EQ(t->values[V4L2_CID_AUTO_WHITE_BALANCE], 1);
+  EXPECT_FALSE(cap.controls().exposure_held);
+  EXPECT_FALSE(cap.controls().white_balance_held);
+  for (int i = 0; i < 3; ++i) {
+    const V4l2Capture::Frame f = cap.Grab();
+    EXPECT_DOUBLE_EQ(f.exposure_s, 1e-4 * (ControlTable::kAutoExposureBase +
+                                           ControlTable::kAutoExposureStep * f.sequence))
+        << f.sequence;
+  }
+}
+
+TEST(V4l2Capture, ACameraWithoutControlsStreamsAndSaysWhatItLacks) {
+  FakeCameras fake(10);
+  V4l2Capture cap(V4l2Config{});
+  EXPECT_FALSE(cap.controls().exposure_held);
+  EXPECT_FALSE(cap.controls().white_balance_held);
+  EXPECT_EQ(cap.controls().exposure_s, 0.0);
+  std::string notes;
+  for (const std::string& n : cap.controls().notes) notes += n + "\n";
+  EXPECT_NE(notes.find("V4L2_CID_EXPOSURE_AUTO"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("V4L2_CID_AUTO_WHITE_BALANCE"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("Invalid argument"), std::string::npos) << notes;
+  EXPECT_EQ(cap.Grab().exposure_s, 0.0);
+}
+
+// Through the shipped launch file: a camera that holds exposure and white balance is recorded
+// with exposure_fixed (so the learner fits no gain to it); one without the controls, or without
+// those of white balance, is not.
+TEST(V4l2Camera, ARecordingIsMarkedExposureFixedOnlyWhenTheCameraHoldsBoth) {
+  auto exposure_only = WebcamControls();
+  exposure_only->values.erase(V4L2_CID_AUTO_WHITE_BALANCE);
+  exposure_only->values.erase(V4L2_CID_WHITE_BALANCE_TEMPERATURE);
+  for (const auto& table : {WebcamControls(), exposure_only, std::shared_ptr<ControlTable>()}) {
+    const bool has_controls = table && table->values.size() == 4;
+    FakeCameras fake(10, table);
+    const std::filesystem::path out =
+        std::filesystem::temp_directory_path() / "relume_v4l2_controls";
+    std::filesystem::remove_all(out);
+    auto launch = graph::LoadLaunchFile(
+        std::string(RELUME_SOURCE_DIR) + "/launch/v4l2_record.yaml",
+        {{"device", "/dev/video_fake"}, {"out", out.string()}, {"frames", "3"}});
+    graph::RunResult r = graph::RunGraph(graph::BuildGraph(launch));
+    ASSERT_TRUE(r.ok) << r.error;
+    const RgbdDataset d = OpenRgbdDataset(out.string());
+    EXPECT_EQ(d.frames.size(), 3u);
+    EXPECT_EQ(LoadCalibration(d.calibration_path).exposure_fixed, has_controls);
+  }
 }
 
 TEST(V4l2Camera, BadParametersNameTheKey) {
