@@ -1,6 +1,8 @@
 #include "lib/geometry/frame_sampler.h"
 
+#include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace relume::geometry {
 namespace {
@@ -29,11 +31,24 @@ void FrameSampler::UseCalibration(const core::CameraCalibration& calibration) {
 
 core::SurfaceSampleSet FrameSampler::Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
                                             const core::CameraCalibration& calibration,
-                                            const Eigen::Isometry3d& world_from_camera) {
+                                            const Eigen::Isometry3d& world_from_camera,
+                                            double exposure_s) {
+  if (!std::isfinite(exposure_s) || exposure_s < 0) {
+    throw std::invalid_argument("FrameSampler: the frame's exposure_s is " +
+                                std::to_string(exposure_s) + " (0 = not reported)");
+  }
   UseCalibration(calibration);
   core::SurfaceSampleSet set = SampleSurface(*room_, *rays_, *lin_, world_from_camera, color_bgr8,
                                              depth_raw, calibration.depth_scale, params_);
   set.exposure_fixed = calibration.exposure_fixed;
+  if (exposure_s > 0) {
+    if (reference_exposure_s_ == 0) reference_exposure_s_ = exposure_s;
+    const float scale = static_cast<float>(reference_exposure_s_ / exposure_s);
+    if (scale != 1.0f) {
+      for (Eigen::Vector3f& L : set.radiance_linear) L *= scale;
+      set.saturation_linear *= scale;
+    }
+  }
   return set;
 }
 

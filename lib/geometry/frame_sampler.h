@@ -23,10 +23,16 @@ class FrameSampler {
   FrameSampler(std::shared_ptr<const EmbreeScene> room, const SurfaceSamplerParams& params);
 
   // Throws std::invalid_argument for images that do not match the calibration, or a non-finite
-  // pose (SampleSurface).
+  // pose (SampleSurface). exposure_s: the exposure the camera reported for this frame (0: none).
+  // A camera that reports it (a V4L2 webcam under auto exposure) has its frames' radiance scaled
+  // to the exposure of the first frame that reported one, so that the learner's gain fit is left
+  // only what the report does not cover (white balance); a non-finite or negative report is
+  // refused (std::invalid_argument).
   core::SurfaceSampleSet Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
                                 const core::CameraCalibration& calibration,
-                                const Eigen::Isometry3d& world_from_camera);
+                                const Eigen::Isometry3d& world_from_camera, double exposure_s = 0);
+  // The exposure that radiance is scaled to; 0 until a frame reported one.
+  double reference_exposure_s() const { return reference_exposure_s_; }
 
   const EmbreeScene& room() const { return *room_; }
   const SurfaceSamplerParams& params() const { return params_; }
@@ -39,6 +45,7 @@ class FrameSampler {
   std::unique_ptr<core::CameraCalibration> calibration_;  // the one rays_ and lin_ were made for
   std::unique_ptr<PixelRayTable> rays_;
   std::unique_ptr<io::ColorLinearizer> lin_;
+  double reference_exposure_s_ = 0;
 };
 
 }  // namespace relume::geometry

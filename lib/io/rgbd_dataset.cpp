@@ -191,6 +191,17 @@ std::vector<StampedPath> ReadTumList(const std::string& path) {
   return out;
 }
 
+std::vector<StampedExposure> ReadExposureList(const std::string& path) {
+  std::vector<StampedExposure> out;
+  for (const auto& row : ReadTable(path, 2)) {
+    const std::string where = path + ":" + row[2];
+    const double e = ParseDouble(row[1], where);
+    if (!(e > 0)) throw DatasetError(where + ": exposure_s must be > 0, got " + row[1]);
+    out.push_back({StampAt(row[0], where), e});
+  }
+  return out;
+}
+
 std::vector<StampedPose> ReadTumTrajectory(const std::string& path) {
   std::vector<StampedPose> out;
   for (const auto& row : ReadTable(path, 8)) {
@@ -302,6 +313,19 @@ RgbdDataset OpenRgbdDataset(const std::string& root, double max_difference_s) {
     }
     d.has_groundtruth = !gt.empty();
     for (auto& f : d.frames) f.world_from_camera = PoseAt(gt, f.stamp_ns, max_diff);
+    // Written with each frame's own stamp: matched exactly, a frame without a line reported none.
+    const fs::path exposure_txt = fs::path(root) / "exposure.txt";
+    if (fs::exists(exposure_txt)) {
+      std::map<int64_t, double> exposure;
+      for (const auto& e : ReadExposureList(exposure_txt.string())) {
+        exposure[e.stamp_ns] = e.exposure_s;
+      }
+      for (auto& f : d.frames) {
+        if (const auto it = exposure.find(f.stamp_ns); it != exposure.end()) {
+          f.exposure_s = it->second;
+        }
+      }
+    }
   } else {
     d = OpenSevenScenes(root);
     if (d.frames.empty()) {

@@ -37,6 +37,7 @@ struct DatasetFrame {
   std::string color_path;  // absolute or relative to the working directory
   std::string depth_path;  // empty when the frame has no depth
   std::optional<Eigen::Isometry3d> world_from_camera;
+  double exposure_s = 0;  // from exposure.txt (TUM layout) where the camera reported it; 0 = not
 };
 
 struct RgbdDataset {
@@ -75,6 +76,14 @@ int64_t ParseStampNs(const std::string& text);
 std::string FormatStamp(int64_t stamp_ns);
 
 std::vector<StampedPath> ReadTumList(const std::string& path);
+// A TUM-layout folder's exposure.txt, written by relume's recorder for a camera that reports its
+// exposure: "timestamp exposure_s" lines, each exposure finite and > 0 (else a DatasetError
+// naming the file and line).
+struct StampedExposure {
+  int64_t stamp_ns;
+  double exposure_s;
+};
+std::vector<StampedExposure> ReadExposureList(const std::string& path);
 std::vector<StampedPose> ReadTumTrajectory(const std::string& path);
 // A 7-Scenes frame-NNNNNN.pose.txt: 16 numbers, a rigid 4x4 camera-to-world (|R^T R - I| and
 // the last row's error within kPoseRigidityTolerance, det R > 0), returned with R made exactly

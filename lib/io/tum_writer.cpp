@@ -1,5 +1,7 @@
 #include "lib/io/tum_writer.h"
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include <opencv2/imgcodecs.hpp>
@@ -40,8 +42,13 @@ TumWriter::TumWriter(const std::string& root) : root_(root) {
                           "# timestamp tx ty tz qx qy qz qw");
 }
 
-void TumWriter::WriteFrame(int64_t stamp_ns, const cv::Mat& color, const cv::Mat& depth) {
+void TumWriter::WriteFrame(int64_t stamp_ns, const cv::Mat& color, const cv::Mat& depth,
+                           double exposure_s) {
   const std::string stamp = FormatStamp(stamp_ns);
+  if (!std::isfinite(exposure_s) || exposure_s < 0) {
+    throw DatasetError("recorder: exposure_s " + std::to_string(exposure_s) + " at " + stamp +
+                       " (0 = not reported)");
+  }
   const std::string rgb_rel = "rgb/" + stamp + ".png";
   const std::string depth_rel = "depth/" + stamp + ".png";
   if (color.type() != CV_8UC3) throw DatasetError("recorder: colour must be CV_8UC3");
@@ -50,6 +57,18 @@ void TumWriter::WriteFrame(int64_t stamp_ns, const cv::Mat& color, const cv::Mat
   // Both images whole on disk before either list names them.
   WritePng((fs::path(root_) / rgb_rel).string(), color);
   if (!depth.empty()) WritePng((fs::path(root_) / depth_rel).string(), depth);
+  // Before the frame is listed: a line for a frame that a crash left unlisted is ignored, where a
+  // listed frame without its line would read as unreported.
+  if (exposure_s > 0) {
+    if (!exposure_) {
+      exposure_ = std::make_unique<AppendLog>(
+          OpenList(fs::path(root_) / "exposure.txt", "# exposure the camera reported",
+                   "# recorded by relume; timestamp exposure_s"));
+    }
+    char e[32];
+    std::snprintf(e, sizeof e, "%.9g", exposure_s);
+    exposure_->Append(stamp + " " + e);
+  }
   rgb_.Append(stamp + " " + rgb_rel);
   if (!depth.empty()) {
     try {

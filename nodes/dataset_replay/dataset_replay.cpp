@@ -95,6 +95,7 @@ bool DatasetReplay::Tick() {
   frame.color_bgr8 = images.color_bgr8;
   frame.depth_raw = images.depth_raw;
   frame.calibration = calibration_;
+  frame.exposure_s = f.exposure_s;
   msgs::PoseStamped pose;
   pose.header = {stamp_ns, seq_, "world"};
   if (f.world_from_camera) {

@@ -107,7 +107,7 @@ void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   }
   const auto t0 = std::chrono::steady_clock::now();
   out.samples = sampler_->Sample(frame->color_bgr8, frame->depth_raw, *frame->calibration,
-                                 pose->world_from_camera);
+                                 pose->world_from_camera, frame->exposure_s);
   out.raycast_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   totals_ += out.samples.counts;

@@ -6,7 +6,8 @@
 //   inputs:
 //     mesh : RoomMesh  only with mesh_topic: the mesh as it grows (mesh_fusion); each new one
 //                      replaces the last, from the next frame on
-//     frame : RgbdFrame  paired with the pose by equal stamps
+//     frame : RgbdFrame  paired with the pose by equal stamps; a reported exposure_s scales its
+//                        radiance to the first one reported (lib/geometry/frame_sampler.h)
 //     pose : PoseStamped  the camera pose per frame
 //   outputs:
 //     samples : SurfaceSamples  one per frame; empty with the pose's status when the pose is not

@@ -37,7 +37,8 @@ void Recorder::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame) {
     }
     calibration_written_ = frame->calibration.get();
   }
-  writer_->WriteFrame(frame->header.stamp_ns, frame->color_bgr8, frame->depth_raw);
+  writer_->WriteFrame(frame->header.stamp_ns, frame->color_bgr8, frame->depth_raw,
+                      frame->exposure_s);
 }
 
 void Recorder::OnPose(const std::shared_ptr<const msgs::PoseStamped>& pose) {

@@ -82,6 +82,9 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
   e.jpeg_quality = DeclareParam("jpeg_quality", e.jpeg_quality, "", "JPEG colour; 0 = lossless");
   truth_path_ = DeclareParam("effects_truth", std::string(), "",
                              "JSON file of each frame's true gain and pose error ('' = none)");
+  report_exposure_ = DeclareParam("report_exposure", SimCameraParams{}.report_exposure, "",
+                                  "stamp each frame's exposure, as a UVC webcam reports it (10 ms "
+                                  "times the auto-exposure gain); false: none, as a Kinect");
   // Without exposure or white-balance effects the simulated camera holds its exposure, and says so.
   calibration_->exposure_fixed = e.ae_rate == 0 && e.wb_drift == 0;
   try {
@@ -128,6 +131,9 @@ bool SimCamera::Tick() {
   frame.color_bgr8 = f.color_bgr8;
   frame.depth_raw = f.depth_raw;
   frame.calibration = calibration_;
+  // The white balance leaves green alone: its gain is the exposure's.
+  constexpr double kExposureAtUnitGainS = 0.01;
+  if (report_exposure_) frame.exposure_s = kExposureAtUnitGainS * truth.gain_rgb[1];
   msgs::PoseStamped pose;
   pose.header = {stamp_ns, static_cast<uint64_t>(index_), "world"};
   pose.world_from_camera = effects_->any_pose() ? effects_->NextReportedPose(T) : T;

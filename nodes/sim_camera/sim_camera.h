@@ -42,6 +42,9 @@
 //     pose_jitter_deg : double = 0 [deg]  pose white noise
 //     jpeg_quality : int = 0  JPEG colour; 0 = lossless
 //     effects_truth : string = ""  JSON file of each frame's true gain and pose error ('' = none)
+//     report_exposure : bool = false  stamp each frame's exposure, as a UVC webcam reports it
+//                                     (10 ms times the auto-exposure gain); false: none, as a
+//                                     Kinect
 
 #include <chrono>
 #include <memory>
@@ -65,6 +68,9 @@ namespace relume::nodes {
 // tracer.
 struct SimCameraParams {
   double rate_hz = 30;
+  // Off: the sequences the evaluation scores are of cameras that report no exposure (a
+  // Kinect's, the 7-Scenes layout), and the learner's gain fit has to find it.
+  bool report_exposure = false;
 };
 
 class SimCamera : public graph::Node {
@@ -88,6 +94,7 @@ class SimCamera : public graph::Node {
   std::unique_ptr<geometry::PixelRayTable> rays_;
   std::unique_ptr<render::CameraEffects> effects_;
   std::string truth_path_;
+  bool report_exposure_;
   nlohmann::json truth_ = nlohmann::json::array();
   int64_t index_ = 0;
   std::chrono::steady_clock::time_point t0_;

@@ -9,6 +9,7 @@
 
 #include "lib/core/sample_flags.h"
 #include "lib/geometry/embree_scene.h"
+#include "lib/geometry/frame_sampler.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
 #include "lib/geometry/surface_sampler.h"
@@ -216,6 +217,49 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
   EXPECT_NEAR(s.radiance_linear[centre].x(), lin.Linear(80), 1e-7) << "RGB from BGR";
   EXPECT_LT(s.normal_world[centre].dot(Eigen::Vector3f(0, 0, 1)), -0.999f)
       << "normal faces the camera";
+}
+
+// A camera that reports each frame's exposure (a V4L2 webcam under auto exposure): the same wall
+// seen at twice the exposure reads the same radiance, to the code's rounding, once scaled to
+// the first reported exposure; without a report it reads twice as bright.
+TEST(FrameSampler, AReportedExposureScalesRadianceToTheFirstReported) {
+  core::TriangleMesh wall;
+  wall.vertices = {{-20, -20, 3}, {20, -20, 3}, {20, 20, 3}, {-20, 20, 3}};
+  wall.triangles = {{0, 1, 2}, {0, 2, 3}};
+  core::CameraCalibration calib;
+  calib.intrinsics = Vga();
+  const io::ColorLinearizer lin(calib);
+  const cv::Mat depth(480, 640, CV_16UC1, cv::Scalar(3 * 5000));
+  const uint8_t code = 90;
+  const uint8_t code_at_twice = lin.Code(2 * lin.Linear(code));
+  ASSERT_GT(code_at_twice, code);
+  const cv::Mat once(480, 640, CV_8UC3, cv::Scalar::all(code));
+  const cv::Mat twice(480, 640, CV_8UC3, cv::Scalar::all(code_at_twice));
+  FrameSampler sampler(Scene(wall), {});
+  const size_t centre = 240 * 640 + 320;
+  auto radiance = [&](const cv::Mat& color, double exposure_s, float* saturation = nullptr) {
+    const core::SurfaceSampleSet s =
+        sampler.Sample(color, depth, calib, Eigen::Isometry3d::Identity(), exposure_s);
+    if (saturation) *saturation = s.saturation_linear;
+    return static_cast<double>(s.radiance_linear[centre].y());
+  };
+  const double L = lin.Linear(code);
+  float sat_once = 0, sat_twice = 0;
+  EXPECT_DOUBLE_EQ(radiance(once, 0.0), L) << "no report: as the calibration says";
+  EXPECT_EQ(sampler.reference_exposure_s(), 0.0);
+  EXPECT_DOUBLE_EQ(radiance(once, 0.01, &sat_once), L) << "the first report is the reference";
+  EXPECT_EQ(sampler.reference_exposure_s(), 0.01);
+  EXPECT_NEAR(radiance(twice, 0.02, &sat_twice), L, 0.02 * L);
+  EXPECT_FLOAT_EQ(sat_twice, 0.5f * sat_once) << "a code of 255 means half as much light";
+  EXPECT_NEAR(radiance(twice, 0.0), 2 * L, 0.04 * L) << "unreported: not scaled";
+  for (double bad : {-0.01, std::nan(""), double{INFINITY}}) {
+    try {
+      radiance(once, bad);
+      FAIL() << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("exposure_s"), std::string::npos) << e.what();
+    }
+  }
 }
 
 // Colour and depth of a real sensor are registered to a pixel or two at best, so next to a depth

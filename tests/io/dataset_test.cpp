@@ -305,6 +305,7 @@ void ExpectSameSequence(const RgbdDataset& a, const RgbdDataset& b, int w, int h
   ASSERT_EQ(a.frames.size(), b.frames.size());
   for (size_t i = 0; i < a.frames.size(); ++i) {
     EXPECT_EQ(a.frames[i].stamp_ns, b.frames[i].stamp_ns) << i;
+    EXPECT_EQ(a.frames[i].exposure_s, b.frames[i].exposure_s) << "exposure of frame " << i;
     FrameImages x = LoadFrameImages(a.frames[i], a.layout, w, h);
     FrameImages y = LoadFrameImages(b.frames[i], b.layout, w, h);
     EXPECT_EQ(cv::norm(x.color_bgr8, y.color_bgr8, cv::NORM_INF), 0) << "colour of frame " << i;
@@ -329,6 +330,41 @@ TEST(RoundTrip, RecordThenReplayReproducesASyntheticSequence) {
   ExpectSameSequence(OpenRgbdDataset(root.string()), OpenRgbdDataset(out.string()), 8, 6);
   core::CameraCalibration c = LoadCalibration((out / "calib" / "camera.yaml").string());
   EXPECT_EQ(c.intrinsics.width, 8);
+}
+
+// A camera that reports its exposure (a webcam under auto exposure) has it listed by stamp in
+// exposure.txt; a frame without a line reported none. The recorder keeps each through a replay.
+TEST(RoundTrip, ReportedExposuresAreReadRecordedAndReplayed) {
+  fs::path root = MakeTum("exposure_src", 7);
+  {
+    std::ofstream e(root / "exposure.txt");
+    e << "# timestamp exposure_s\n";
+    for (int i = 1; i <= 5; ++i) {
+      char st[32];
+      std::snprintf(st, sizeof st, "%.6f", 10 + i * 0.1);
+      e << st << " " << 0.01 * (1 + 0.25 * i) << "\n";
+    }
+  }
+  const RgbdDataset src = OpenRgbdDataset(root.string());
+  ASSERT_EQ(src.frames.size(), 7u);
+  for (int i = 0; i < 7; ++i) {
+    EXPECT_DOUBLE_EQ(src.frames[i].exposure_s, i >= 1 && i <= 5 ? 0.01 * (1 + 0.25 * i) : 0.0) << i;
+  }
+  fs::path out = Fresh("exposure_out");
+  graph::RunResult r = RunLaunch(std::string(RELUME_SOURCE_DIR) + "/launch/replay_record.yaml",
+                                 {{"dataset", root.string()}, {"out", out.string()}});
+  ASSERT_TRUE(r.ok) << r.error;
+  ExpectSameSequence(src, OpenRgbdDataset(out.string()), 8, 6);
+
+  for (const char* bad : {"10.100000 0", "10.100000 -0.01", "10.100000 nan", "10.1 0.01 3"}) {
+    std::ofstream(root / "exposure.txt") << "# exposures\n" << bad << "\n";
+    try {
+      OpenRgbdDataset(root.string());
+      FAIL() << bad;
+    } catch (const DatasetError& e) {
+      EXPECT_NE(std::string(e.what()).find("exposure.txt:2"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(RoundTrip, RoomA) {
