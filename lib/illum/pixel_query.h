@@ -46,7 +46,7 @@ class PixelQuery {
   // image_width x image_height: L[i] and conf[i] as EstimateAndConfidenceBatch gives them (L NaN
   // and conf 0 where no model answers; both NaN where x[i] or n[i] is not finite). A
   // pixel_index outside the image is refused (std::invalid_argument). Parallel; the answers do
-  // not depend on the threads. Keeps its scratch for the next frame.
+  // not depend on the threads. Keeps its scratch for the next frame: one Run at a time.
   void Run(const IlluminationField& field, const Eigen::Vector3f* x, const Eigen::Vector3f* n,
            const uint32_t* pixel_index, size_t count, int image_width, int image_height,
            Eigen::Vector3f* L, float* conf);
