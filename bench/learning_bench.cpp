@@ -3,7 +3,9 @@
 // from the same samples in the same run.
 //
 //   learning_bench [dataset=../shared/data/room_a] [pixel_stride=1] [adaptive=1]
-//   [initial_bandwidth_px=1.5] [learning_rate=1] [memory_budget_mb=0]
+//   [initial_bandwidth_px=1.5] [learning_rate=1] [memory_budget_mb=0] [grazing_weight_deg=90]
+//
+// grazing_weight_deg is the ray-caster's (SurfaceSamplerParams; 90 = off).
 //
 // Accuracy follows shared/data/README.md: RMSE and PSNR (peak 1) on pixels whose ground truth is
 // unsaturated (max channel < 1), and the fraction of those pixels the estimate covers.
@@ -49,6 +51,7 @@ int main(int argc, char** argv) {
   // The raycaster node's and the learner node's calls, frame by frame.
   geometry::SurfaceSamplerParams sp;
   sp.pixel_stride = stride;
+  if (argc > 7) sp.grazing_weight_deg = std::atof(argv[7]);
   geometry::FrameSampler sampler(geometry::LoadMeshScene(mesh), sp);
   illum::LearnerParams lp;
   lp.bandwidth.adaptive = adaptive;

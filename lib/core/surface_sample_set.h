@@ -29,6 +29,9 @@ struct SurfaceSampleSet {
   std::vector<Eigen::Vector3f> radiance_linear;  // RGB, camera units after exposure
   std::vector<uint32_t> pixel_index;             // y * image_width + x
   std::vector<uint8_t> flags;                    // SampleFlags bits
+  // How much each sample counts in learning, in (0, 1]: empty when all count fully (see
+  // geometry::SurfaceSamplerParams::grazing_weight_deg).
+  std::vector<float> weight;
   SampleCounts counts;
 
   size_t size() const { return pixel_index.size(); }

@@ -85,6 +85,9 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
   out.radiance_linear.resize(n);
   out.flags.assign(n, 0);
   const double cos_grazing = std::cos(p.grazing_limit_deg * M_PI / 180.0);
+  const bool weighted = p.grazing_weight_deg < 90.0;
+  const float cos_weight = static_cast<float>(std::cos(p.grazing_weight_deg * M_PI / 180.0));
+  if (weighted) out.weight.assign(n, 1.0f);
   const auto* color_px = color.ptr<cv::Vec3b>(0);
   const auto* depth_px = have_depth ? depth_raw.ptr<uint16_t>(0) : nullptr;
   const bool edges = have_depth && p.depth_edge_px > 0;
@@ -141,6 +144,7 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
         ++c.grazing;
         continue;
       }
+      if (weighted && cos_view < cos_weight) out.weight[i] = cos_view / cos_weight;
       if (p.check_depth && have_depth) {
         const uint16_t raw = depth_px[pix];
         if (raw == 0) {

@@ -25,6 +25,11 @@ struct SurfaceSamplerParams {
   double depth_tolerance_m = 0.02;
   double depth_tolerance_rel = 0.02;
   double grazing_limit_deg = 80.0;  // angle between the view ray and the surface normal
+  // Beyond this view angle (and up to grazing_limit_deg) a sample counts for less in learning:
+  // weight cos(angle) / cos(grazing_weight_deg), the fall of the surface's projected area, since
+  // a pixel seen at a grazing angle spans more surface and more of the colour-depth
+  // misregistration. 90 = off (every sample weight 1, no weight array).
+  double grazing_weight_deg = 90.0;
   // A pixel within depth_edge_px of a jump in the measured depth larger than depth_edge_rel of
   // its depth is rejected: with colour and depth from two sensors, registered to a pixel or two at
   // best, such a pixel's colour may belong to either side. Off (0) by default, chosen by

@@ -193,6 +193,7 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     part.normal_world += at;
     part.radiance += at;
     if (part.flags) part.flags += at;
+    if (part.weight) part.weight += at;
     part.count = std::min(slice, batch.count - at);
     const LearnStats s = LearnSlice(part);
     total.used += s.used;
@@ -239,7 +240,8 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
   t0 = std::chrono::steady_clock::now();
 
   const ReplayParams rp = ReplaySettings();
-  const ReplaySamples rs{batch.position_world, batch.normal_world, batch.radiance, batch.flags};
+  const ReplaySamples rs{batch.position_world, batch.normal_world, batch.radiance, batch.flags,
+                         batch.weight};
   const size_t first_new = store_.size();
   f.touched.clear();
   f.offset.assign(1, 0);

@@ -108,6 +108,7 @@ struct SampleBatch {
   const Eigen::Vector3f* normal_world = nullptr;
   const Eigen::Vector3f* radiance = nullptr;
   const uint8_t* flags = nullptr;  // may be null: all valid
+  const float* weight = nullptr;   // may be null: all 1; scales each sample's update weight
   size_t count = 0;
   Eigen::Vector3d camera_centre_world = Eigen::Vector3d::Zero();
   double focal_px = 0;  // 0: unknown

@@ -150,6 +150,7 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
   // This step's sample per lane; idle lanes keep their last one, finite and masked out.
   D x[3] = {zero, zero, zero}, nrm[3] = {zero, zero, one}, y[3] = {zero, zero, zero};
   M active = none, sat_flag = none;
+  D sw = one;  // the samples' weights (ReplaySamples::weight)
 
   for (;;) {
     bool any = false;
@@ -176,6 +177,7 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
         y[a].Set(l, s.radiance[i][a]);
       }
       sat_flag.Set(l, s.flags && (s.flags[i] & core::kSampleSaturated) ? -1 : 0);
+      if (s.weight) sw.Set(l, s.weight[i]);
     }
     if (!any) break;
 
@@ -188,6 +190,7 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
     D u = L.t_u[0] * d0 + L.t_u[1] * d1 + L.t_u[2] * d2;
     D v = L.t_v[0] * d0 + L.t_v[1] * d1 + L.t_v[2] * d2;
     D w = SelectLanes(gated, zero, ExpNonPositive(-(u * u + v * v) / (2 * L.b * L.b)));
+    if (s.weight) w = w * sw;
     // RlsUpdate's refusals: a negligible weight, non-finite input. Refused lanes compute on
     // inert values, and keep their state.
     M ok = active & (w >= rp.min_weight) & Finite(w) & Finite(u) & Finite(v) & Finite(y[0]) &
@@ -430,8 +433,9 @@ void ReplayModelsReference(const ReplayParams& p, const ReplaySamples& s, LocalM
     for (uint32_t j = 0, r = 0; j < n; ++j, r = r + stride >= n ? r + stride - n : r + stride) {
       const uint32_t i = list[offset[k] + r];
       Eigen::Vector2d xbar = Eigen::Vector2d::Zero();
-      const double w = m.Weight(s.position_world[i].cast<double>(), s.normal_world[i], p.gate,
-                                p.cos_gate, &xbar);
+      double w = m.Weight(s.position_world[i].cast<double>(), s.normal_world[i], p.gate, p.cos_gate,
+                          &xbar);
+      if (s.weight) w = w * double{s.weight[i]};
       if (w < p.rls.min_weight) continue;
       const Eigen::Vector3d x(1.0, xbar.x(), xbar.y());
       const Eigen::Vector3d y = s.radiance[i].cast<double>();

@@ -43,6 +43,9 @@ struct ReplaySamples {
   const Eigen::Vector3f* normal_world = nullptr;
   const Eigen::Vector3f* radiance = nullptr;
   const uint8_t* flags = nullptr;  // may be null
+  // May be null (all 1): each sample's gated weight is multiplied by it; a sample whose product
+  // is not finite or below RlsParams::min_weight is refused, as any.
+  const float* weight = nullptr;
 };
 
 // The instruction sets ReplayModels has a kernel for; each agrees to the bit with the others

@@ -14,6 +14,7 @@ inline SampleBatch BatchView(const core::SurfaceSampleSet& s) {
   b.normal_world = s.normal_world.data();
   b.radiance = s.radiance_linear.data();
   b.flags = s.flags.data();
+  b.weight = s.weight.size() == s.size() ? s.weight.data() : nullptr;
   b.count = s.size();
   b.camera_centre_world = s.camera_centre_world;
   b.focal_px = s.focal_px;

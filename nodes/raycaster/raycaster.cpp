@@ -30,6 +30,9 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
                                        "depth tolerance per metre of depth");
   p.grazing_limit_deg =
       DeclareParam("grazing_limit_deg", p.grazing_limit_deg, "deg", "largest view-to-normal angle");
+  p.grazing_weight_deg =
+      DeclareParam("grazing_weight_deg", p.grazing_weight_deg, "deg",
+                   "beyond this view angle a sample counts cos(angle)/cos(this); 90 = off");
   p.depth_edge_px = DeclareParam("depth_edge_px", p.depth_edge_px, "px",
                                  "reject pixels this near a depth jump; 0 = off");
   p.depth_edge_rel =
@@ -50,6 +53,9 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
   if (params_.depth_tolerance_rel < 0) ThrowParamError("depth_tolerance_rel", "must be >= 0");
   if (!(params_.grazing_limit_deg > 0 && params_.grazing_limit_deg <= 90)) {
     ThrowParamError("grazing_limit_deg", "must be in (0, 90]");
+  }
+  if (!(params_.grazing_weight_deg > 0 && params_.grazing_weight_deg <= 90)) {
+    ThrowParamError("grazing_weight_deg", "must be in (0, 90]");
   }
   // Declared first: in lockstep a frame's mesh (same stamp) comes before the frame.
   if (mesh_topic_) {

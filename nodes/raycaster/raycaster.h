@@ -22,6 +22,8 @@
 //     depth_tolerance_m : double = 0.02 [m]  absolute depth tolerance
 //     depth_tolerance_rel : double = 0.02  depth tolerance per metre of depth
 //     grazing_limit_deg : double = 80 [deg]  largest view-to-normal angle
+//     grazing_weight_deg : double = 90 [deg]  beyond this view angle a sample counts
+//       cos(angle)/cos(this); 90 = off
 //     depth_edge_px : int = 0 [px]  reject pixels this near a depth jump; 0 = off
 //     depth_edge_rel : double = 0.1  a depth jump, per metre of depth
 

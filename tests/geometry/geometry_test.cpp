@@ -219,6 +219,42 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
       << "normal faces the camera";
 }
 
+// A wall at 45 degrees to the optical axis: past grazing_weight_deg each sample's weight is the
+// cosine of its own view angle (from the camera centre to its point) over the cosine of the
+// limit, and 1 before it; off (90), no weights at all.
+TEST(SurfaceSampler, GrazingWeightIsTheProjectedAreaPastItsAngle) {
+  core::TriangleMesh ramp;
+  ramp.vertices = {{-20, -20, -18}, {20, -20, 22}, {20, 20, 22}, {-20, 20, -18}};
+  ramp.triangles = {{0, 1, 2}, {0, 2, 3}};
+  auto scene = Scene(ramp);
+  core::CameraCalibration calib;
+  calib.intrinsics = Vga();
+  PixelRayTable table(calib.intrinsics);
+  io::ColorLinearizer lin(calib);
+  const cv::Mat color(480, 640, CV_8UC3, cv::Scalar(60, 70, 80));
+  SurfaceSamplerParams p;
+  p.check_depth = false;
+  core::SurfaceSampleSet s =
+      SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000, p);
+  EXPECT_TRUE(s.weight.empty()) << "off by default";
+  p.grazing_weight_deg = 50;
+  s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000, p);
+  ASSERT_EQ(s.weight.size(), s.size());
+  const Eigen::Vector3d normal = Eigen::Vector3d(-1, 0, 1).normalized();
+  const double cos_limit = std::cos(50 * M_PI / 180);
+  size_t below = 0, full = 0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s.flags[i] & core::kSampleRejectMask) continue;
+    const Eigen::Vector3d x = s.position_world[i].cast<double>();
+    const double cos_view = std::abs(normal.dot(x.normalized()));
+    const double want = cos_view < cos_limit ? cos_view / cos_limit : 1.0;
+    EXPECT_NEAR(s.weight[i], want, 1e-5) << i;
+    below += want < 1, full += want == 1;
+  }
+  EXPECT_GT(below, 10000u);
+  EXPECT_GT(full, 10000u);
+}
+
 // A camera that reports each frame's exposure (a V4L2 webcam under auto exposure): the same wall
 // seen at twice the exposure reads the same radiance, to the code's rounding, once scaled to
 // the first reported exposure; without a report it reads twice as bright.

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <random>
 #include <stdexcept>
 #include <vector>
 
@@ -106,6 +107,30 @@ TEST(Replay, LanesEqualTheOneModelAtATimeDefinition) {
   EXPECT_GT(resets, 0u);
   EXPECT_GT(saturated, 0u);
   EXPECT_GT(stepped, n / 2);
+}
+
+// Samples weighted (the ray-caster's grazing weight): each pair's weight is the gated weight
+// times the sample's, in every kernel as in the definition, and a weight that leaves the product
+// below min_weight, or not finite, refuses the sample.
+TEST(Replay, LanesEqualTheDefinitionWithSampleWeights) {
+  const ReplayParams p = Params();
+  test::ReplayWorkload w = test::MakeReplayWorkload(131, 1, 50, 9, p.rls);
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> U(0.05f, 1.0f);
+  w.weight.resize(w.position_world.size());
+  for (size_t i = 0; i < w.weight.size(); ++i) {
+    const int r = static_cast<int>(i % 97);
+    w.weight[i] = r == 0 ? 0.0f : r == 1 ? NAN : r == 2 ? 1e-9f : r < 40 ? 1.0f : U(rng);
+  }
+  const size_t n = w.models.size();
+  const std::vector<LocalModel> weighted = ExpectKernelsEqualReference(p, w);
+  // The weights changed the result: the same workload unweighted ends elsewhere.
+  test::ReplayWorkload plain = w;
+  plain.weight.clear();
+  const std::vector<LocalModel> unweighted = ExpectKernelsEqualReference(p, plain);
+  size_t differ = 0;
+  for (size_t k = 0; k < n; ++k) differ += weighted[k].rls.beta != unweighted[k].rls.beta;
+  EXPECT_GT(differ, n / 2);
 }
 
 // The paths that the lanes leave to scalar code or to selects that room_a rarely takes: the

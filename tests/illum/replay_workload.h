@@ -22,10 +22,12 @@ struct ReplayWorkload {
   std::vector<illum::LocalModel> models;
   std::vector<Eigen::Vector3f> position_world, normal_world, radiance;
   std::vector<uint8_t> flags;
+  std::vector<float> weight;  // empty: none (all 1)
   std::vector<uint32_t> list, offset;
 
   illum::ReplaySamples Samples() const {
-    return {position_world.data(), normal_world.data(), radiance.data(), flags.data()};
+    return {position_world.data(), normal_world.data(), radiance.data(), flags.data(),
+            weight.empty() ? nullptr : weight.data()};
   }
   std::vector<illum::LocalModel*> Pointers(std::vector<illum::LocalModel>* copy) const {
     *copy = models;
