@@ -1,7 +1,6 @@
 #include "lib/illum/pixel_query.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -132,7 +131,6 @@ struct TileContext {
   float cos_gate, query_eps;
   double reach2_per_b2;  // a support's squared radius over b^2, padded
   WeighFn weigh;
-  uint64_t run;  // this Run's number, for the cell caches
 };
 
 ModelLanes Lanes(const LocalModel& m, const Eigen::Vector3d& origin, const TileContext& c) {
@@ -164,24 +162,6 @@ struct TileScratch {
   std::vector<const std::vector<uint32_t>*> lists;  // their candidates
   std::vector<uint32_t> tile_start, tile_points;    // a band's points, bucketed by tile
   size_t weighed = 0;
-
-  // A cell's list costs three dependent cache misses (the table's slot, the list's header, its
-  // ids), and neighbouring tiles share most of their cells: the lists found in this Run, by cell.
-  struct CachedCell {
-    ModelGrid::Cell cell;
-    const std::vector<uint32_t>* list = nullptr;
-    uint64_t run = 0;
-  };
-  std::array<CachedCell, 256> cell_cache;
-  const std::vector<uint32_t>* CachedCandidates(const ModelGrid& grid, const ModelGrid::Cell& cell,
-                                                uint64_t run) {
-    const uint64_t h = static_cast<uint64_t>(cell.ix) * 0x9E3779B97F4A7C15ull ^
-                       static_cast<uint64_t>(cell.iy) * 0xC2B2AE3D27D4EB4Full ^
-                       static_cast<uint64_t>(cell.iz) * 0x165667B19E3779F9ull;
-    CachedCell& e = cell_cache[(h >> 32) % cell_cache.size()];
-    if (e.run != run || !(e.cell == cell)) e = {cell, grid.Candidates(cell), run};
-    return e.list;
-  }
 };
 
 // The tile's points pts[0, np) into s's lanes (relative to *origin, the first finite one),
@@ -250,7 +230,7 @@ void GatherModels(TileScratch& s, const TileContext& c, const Eigen::Vector3d& o
   size_t listed = 0;
   s.lists.clear();
   for (const ModelGrid::Cell& cell : s.cells) {
-    const std::vector<uint32_t>* cand = s.CachedCandidates(*grid, cell, c.run);
+    const std::vector<uint32_t>* cand = grid->Candidates(cell);
     if (!cand) continue;
     s.lists.push_back(cand);
     listed += cand->size();
@@ -393,8 +373,7 @@ void PixelQuery::Run(const IlluminationField& field, const Eigen::Vector3f* x,
        qp.gate.plane_distance_bandwidths * qp.gate.plane_distance_bandwidths) *
       (1 + 1e-4);
   const TileContext context{
-      field,         x,           n,      L, conf, params_.confidence, cos_gate, query_eps,
-      reach2_per_b2, BestWeigh(), ++runs_};
+      field, x, n, L, conf, params_.confidence, cos_gate, query_eps, reach2_per_b2, BestWeigh()};
 
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, bands, 1), [&](const auto& r) {
     TileScratch& s = scratch_->threads.local();

@@ -62,7 +62,6 @@ class PixelQuery {
   std::vector<uint32_t> tile_of_, tile_start_, order_;
   std::unique_ptr<Scratch> scratch_;
   size_t tiles_ = 0, models_weighed_ = 0;
-  uint64_t runs_ = 0;
 };
 
 }  // namespace relume::illum
