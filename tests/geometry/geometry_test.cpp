@@ -29,6 +29,23 @@ std::shared_ptr<EmbreeScene> Scene(const core::TriangleMesh& m) {
   return s;
 }
 
+// Two triangles over the corners a, b, c, d, in order.
+core::TriangleMesh Quad(const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                        const Eigen::Vector3f& c, const Eigen::Vector3f& d) {
+  core::TriangleMesh m;
+  m.vertices = {a, b, c, d};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  return m;
+}
+// A wall facing the camera 3 m down its axis.
+core::TriangleMesh WallAt3m() {
+  return Quad({-20, -20, 3}, {20, -20, 3}, {20, 20, 3}, {-20, 20, 3});
+}
+// A wall at 45 degrees to the optical axis, 2 m away in the image centre.
+core::TriangleMesh Ramp45() {
+  return Quad({-20, -20, -18}, {20, -20, 22}, {20, 20, 22}, {-20, 20, -18});
+}
+
 double AngleRad(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));
 }
@@ -182,9 +199,7 @@ TEST(PixelRays, DistortedRaysReprojectToPixelCentres) {
 
 TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
   // The mesh has only a wall at 3 m; the depth also sees a box at 1.5 m in the image centre.
-  core::TriangleMesh wall;
-  wall.vertices = {{-20, -20, 3}, {20, -20, 3}, {20, 20, 3}, {-20, 20, 3}};
-  wall.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const core::TriangleMesh wall = WallAt3m();
   auto scene = Scene(wall);
   core::CameraCalibration calib;
   calib.intrinsics = Vga();
@@ -223,9 +238,7 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
 // cosine of its own view angle (from the camera centre to its point) over the cosine of the
 // limit, and 1 before it; off (90), no weights at all.
 TEST(SurfaceSampler, GrazingWeightIsTheProjectedAreaPastItsAngle) {
-  core::TriangleMesh ramp;
-  ramp.vertices = {{-20, -20, -18}, {20, -20, 22}, {20, 20, 22}, {-20, 20, -18}};
-  ramp.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const core::TriangleMesh ramp = Ramp45();
   auto scene = Scene(ramp);
   core::CameraCalibration calib;
   calib.intrinsics = Vga();
@@ -259,9 +272,7 @@ TEST(SurfaceSampler, GrazingWeightIsTheProjectedAreaPastItsAngle) {
 // seen at twice the exposure reads the same radiance, to the code's rounding, once scaled to
 // the first reported exposure; without a report it reads twice as bright.
 TEST(FrameSampler, AReportedExposureScalesRadianceToTheFirstReported) {
-  core::TriangleMesh wall;
-  wall.vertices = {{-20, -20, 3}, {20, -20, 3}, {20, 20, 3}, {-20, 20, 3}};
-  wall.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const core::TriangleMesh wall = WallAt3m();
   core::CameraCalibration calib;
   calib.intrinsics = Vga();
   const io::ColorLinearizer lin(calib);
@@ -333,9 +344,7 @@ TEST(SurfaceSampler, DepthEdgeRejectsTheBandBesideAStepAndNotARamp) {
 
   // A wall at 45 degrees, 2 m away in the centre: its depth grows by about 2/500 of itself per
   // pixel, a fifth of the limit over the window.
-  core::TriangleMesh ramp;
-  ramp.vertices = {{-20, -20, -18}, {20, -20, 22}, {20, 20, 22}, {-20, 20, -18}};
-  ramp.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const core::TriangleMesh ramp = Ramp45();
   auto ramp_scene = Scene(ramp);
   p.depth_edge_px = 2;
   p.check_depth = false;  // depth from the cast below, exactly
