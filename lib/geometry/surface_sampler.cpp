@@ -26,6 +26,24 @@ void DepthRange(const cv::Mat& depth_raw, int r, cv::Mat* lo, cv::Mat* hi) {
   cv::dilate(depth_raw, *hi, k);
 }
 
+// CV_8UC1, 255 at each saturated pixel (a channel at the top code) that lies within r pixels
+// of one whose brightest channel's radiance is below dark_fraction of the top code's.
+cv::Mat SaturationEdges(const cv::Mat& color_bgr8, const io::ColorLinearizer& lin, int r,
+                        double dark_fraction) {
+  int dark_code = 0;
+  while (dark_code < 255 &&
+         lin.Linear(static_cast<uint8_t>(dark_code)) < dark_fraction * lin.Linear(255)) {
+    ++dark_code;
+  }
+  cv::Mat ch[3];
+  cv::split(color_bgr8, ch);
+  const cv::Mat brightest = cv::max(ch[0], cv::max(ch[1], ch[2]));
+  cv::Mat near_dark;
+  cv::dilate(brightest < dark_code, near_dark,
+             cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)));
+  return near_dark & (brightest == 255);
+}
+
 }  // namespace
 
 void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& table,
@@ -61,6 +79,12 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
   }
   if (p.pixel_stride < 1) throw std::invalid_argument("SampleSurface: pixel_stride must be >= 1");
   if (p.depth_edge_px < 0) throw std::invalid_argument("SampleSurface: depth_edge_px must be >= 0");
+  if (p.saturation_edge_px < 0) {
+    throw std::invalid_argument("SampleSurface: saturation_edge_px must be >= 0");
+  }
+  if (!(p.saturation_edge_dark >= 0 && p.saturation_edge_dark <= 1)) {
+    throw std::invalid_argument("SampleSurface: saturation_edge_dark must be in [0, 1]");
+  }
   const cv::Rect roi = p.roi.empty() ? cv::Rect(0, 0, W, H) : (p.roi & cv::Rect(0, 0, W, H));
 
   core::SurfaceSampleSet out;
@@ -95,6 +119,11 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
   if (edges) DepthRange(depth_raw, p.depth_edge_px, &depth_lo, &depth_hi);
   const auto* lo_px = edges ? depth_lo.ptr<uint16_t>(0) : nullptr;
   const auto* hi_px = edges ? depth_hi.ptr<uint16_t>(0) : nullptr;
+  const cv::Mat sat_edges =
+      p.saturation_edge_px > 0
+          ? SaturationEdges(color, lin, p.saturation_edge_px, p.saturation_edge_dark)
+          : cv::Mat();
+  const uint8_t* sat_edge_px = sat_edges.empty() ? nullptr : sat_edges.ptr<uint8_t>(0);
   // Fixed blocks, each with its own counts, summed in block order.
   constexpr size_t kBlock = 4096;
   std::vector<core::SampleCounts> block_counts((n + kBlock - 1) / kBlock);
@@ -164,6 +193,11 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
             continue;
           }
         }
+      }
+      if (sat_edge_px && sat_edge_px[pix]) {
+        f |= core::kSampleRejectSaturationEdge;
+        ++c.saturation_edge;
+        continue;
       }
       if (io::ColorLinearizer::Saturated(bgr)) {
         f |= core::kSampleSaturated;

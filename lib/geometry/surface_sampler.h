@@ -37,6 +37,19 @@ struct SurfaceSamplerParams {
   // the lamp from the emitter fit to move the lamp's radiance from +11 % to +25 % of the truth.
   int depth_edge_px = 0;
   double depth_edge_rel = 0.1;
+  // A saturated pixel within saturation_edge_px of a pixel darker than saturation_edge_dark of
+  // the top code's radiance is rejected. A light source far brighter than the clip level
+  // saturates every pixel whose footprint (lens blur, pixel filter) touches it, so the
+  // saturated band round it lies on the dark surround: clipped to the top code, those pixels
+  // read the surround several times too bright, and a model there, or an adaptive bandwidth
+  // that learns from them, blurs the source into the room. Only a jump to far darker
+  // neighbours marks a source's edge: a bright texture that saturates in places (a lit brick
+  // wall) keeps its clipped samples. 0 = off. Chosen by measurement (bench/README.md): on the
+  // sim scene's lamp 2 px and 0.15 lifted the estimate from 33.28 to 34.79 dB, and left room_c
+  // (30.81 dB) and room_a unchanged; 1 px left 0.13 dB of it, a brighter limit (0.3 to 0.7) took
+  // saturated bricks of room_c's lit wall and cost it up to 0.3 dB.
+  int saturation_edge_px = 2;
+  double saturation_edge_dark = 0.15;
 };
 
 core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTable& rays,

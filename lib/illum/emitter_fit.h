@@ -38,8 +38,11 @@ struct EmitterFitParams {
   // min_saturated_models did.
   double min_saturated_share = 0.5;
   size_t min_saturated_models = 3;
-  int points = 1200;         // unsaturated models measured
-  int irradiance_rays = 64;  // per point, for E_u
+  int points = 1200;  // unsaturated models measured
+  // Per point, for E_u. Its noise is an error in a regressor of the fit, which biases the
+  // fitted radiances up: on the sim scenes 64 rays read the lamp 8 to 11 % high, 256 within 3 %
+  // (bench/README.md).
+  int irradiance_rays = 256;
   int emitter_samples = 16;  // per point and emitter, for F_k
   double rho_prior = 0.5;    // where the weak prior pulls each triangle's reflectance
   double rho_prior_weight = 0.05;

@@ -14,7 +14,7 @@
 //     refit_change : double = 0.1  fit again when the models change by this share
 //     tau_max : double = 0.95  saturation level of a model's intercept
 //     points : int = 1200  unsaturated models measured
-//     irradiance_rays : int = 64  per point, for the irradiance from the rest of the room
+//     irradiance_rays : int = 256  per point, for the irradiance from the rest of the room
 //     emitter_samples : int = 16  per point and emitter, for its form factor
 //     saturation_level : double = 1  radiance of the top camera code (1 / exposure)
 

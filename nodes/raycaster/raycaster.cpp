@@ -37,10 +37,19 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
                                  "reject pixels this near a depth jump; 0 = off");
   p.depth_edge_rel =
       DeclareParam("depth_edge_rel", p.depth_edge_rel, "", "a depth jump, per metre of depth");
+  p.saturation_edge_px =
+      DeclareParam("saturation_edge_px", p.saturation_edge_px, "px",
+                   "reject saturated pixels this near a far darker one (a source's blur); 0 = off");
+  p.saturation_edge_dark = DeclareParam("saturation_edge_dark", p.saturation_edge_dark, "",
+                                        "far darker: below this share of the top code's radiance");
   if (params_.pixel_stride < 1) ThrowParamError("pixel_stride", "must be >= 1");
   if (params_.depth_edge_px < 0) ThrowParamError("depth_edge_px", "must be >= 0");
   if (!(params_.depth_edge_rel > 0) || !std::isfinite(params_.depth_edge_rel)) {
     ThrowParamError("depth_edge_rel", "must be finite and > 0");
+  }
+  if (params_.saturation_edge_px < 0) ThrowParamError("saturation_edge_px", "must be >= 0");
+  if (!(params_.saturation_edge_dark >= 0 && params_.saturation_edge_dark <= 1)) {
+    ThrowParamError("saturation_edge_dark", "must be in [0, 1]");
   }
   if (!roi.empty()) {
     if (roi.size() != 4 || roi[2] < 1 || roi[3] < 1 || roi[0] < 0 || roi[1] < 0) {
@@ -127,8 +136,8 @@ void Raycaster::OnEndOfStream() {
             << " skipped for their pose), " << t.pixels << " pixels: used " << t.used
             << " (saturated " << t.saturated << ", no depth " << t.no_depth
             << "), rejected: no hit " << t.no_hit << ", depth mismatch " << t.depth_mismatch
-            << ", depth edge " << t.depth_edge << ", grazing " << t.grazing << ", invalid "
-            << t.invalid;
+            << ", depth edge " << t.depth_edge << ", saturation edge " << t.saturation_edge
+            << ", grazing " << t.grazing << ", invalid " << t.invalid;
   if (mesh_topic_) {
     std::cerr << "; " << meshes_ << " meshes taken, " << no_mesh_ << " frames before the first";
   }

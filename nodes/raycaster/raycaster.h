@@ -26,6 +26,10 @@
 //       cos(angle)/cos(this); 90 = off
 //     depth_edge_px : int = 0 [px]  reject pixels this near a depth jump; 0 = off
 //     depth_edge_rel : double = 0.1  a depth jump, per metre of depth
+//     saturation_edge_px : int = 2 [px]  reject saturated pixels this near a far darker one (a
+//       source's blur); 0 = off
+//     saturation_edge_dark : double = 0.15  far darker: below this share of the top code's
+//       radiance
 
 #include <memory>
 

@@ -1,5 +1,7 @@
 // Ray-casting and mesh loading against analytic answers and a brute-force intersector.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -13,6 +15,8 @@
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
 #include "lib/geometry/surface_sampler.h"
+#include "lib/illum/illumination_learner.h"
+#include "lib/illum/sample_batch_view.h"
 #include "lib/io/color_linearizer.h"
 #include "tests/geometry/scenes.h"
 
@@ -212,6 +216,7 @@ TEST(SurfaceSampler, OccluderMissingFromTheMeshIsRejectedByDepth) {
   color.at<cv::Vec3b>(5, 5) = {255, 10, 10};
   SurfaceSamplerParams params;
   params.depth_edge_px = 2;
+  params.saturation_edge_px = 0;  // the one saturated pixel is counted, not taken for a blur
   core::SurfaceSampleSet s =
       SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, depth, 5000, params);
   EXPECT_EQ(s.counts.pixels, 640u * 480u);
@@ -361,6 +366,135 @@ TEST(SurfaceSampler, DepthEdgeRejectsTheBandBesideAStepAndNotARamp) {
                     p);
   EXPECT_EQ(s.counts.depth_edge, 0u);
   EXPECT_GT(s.counts.used, 640u * 400u);
+}
+
+// A source far brighter than the clip level saturates every pixel its blur touches, so the
+// saturated band round it lies on the dark surround. Exactly the saturated pixels within
+// saturation_edge_px of a pixel darker than saturation_edge_dark of the top code are rejected
+// (counted by brute force over each pixel's neighbourhood); a bright texture that saturates in
+// places, with no dark pixel near, keeps every sample.
+TEST(SurfaceSampler, SaturationEdgeRejectsASourcesBlurredRimAndNotABrightTexture) {
+  auto scene = Scene(WallAt3m());
+  core::CameraCalibration calib;
+  calib.intrinsics = Vga();
+  PixelRayTable table(calib.intrinsics);
+  io::ColorLinearizer lin(calib);
+  cv::Mat color(480, 640, CV_8UC3, cv::Scalar(40, 50, 60));            // dark: ~4 % of the top code
+  color(cv::Rect(200, 200, 60, 60)).setTo(cv::Scalar(255, 255, 255));  // the source
+  color.at<cv::Vec3b>(100, 100) = {10, 10, 255};                       // one channel saturated
+  // A lit brick wall: bricks at the top code, mortar at code 200 (~58 %), 8 px of it round them.
+  const cv::Rect wall(400, 100, 80, 80);
+  color(wall).setTo(cv::Scalar(200, 200, 200));
+  for (int v = wall.y + 8; v < wall.y + wall.height - 8; ++v) {
+    for (int u = wall.x + 8; u < wall.x + wall.width - 8; ++u) {
+      if (((u / 6) + (v / 3)) % 2 == 0) color.at<cv::Vec3b>(v, u) = {255, 255, 255};
+    }
+  }
+  SurfaceSamplerParams p;
+  p.check_depth = false;
+  ASSERT_EQ(p.saturation_edge_px, 2);
+  ASSERT_EQ(p.saturation_edge_dark, 0.15);
+  core::SurfaceSampleSet s =
+      SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000, p);
+  auto brightest = [&](int u, int v) {
+    const cv::Vec3b c = color.at<cv::Vec3b>(v, u);
+    return std::max({c[0], c[1], c[2]});
+  };
+  uint32_t expected_count = 0, saturated_kept = 0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    const int u = s.pixel_index[i] % 640, v = s.pixel_index[i] / 640;
+    bool expected = false;
+    if (brightest(u, v) == 255) {
+      for (int dv = -2; dv <= 2; ++dv) {
+        for (int du = -2; du <= 2; ++du) {
+          const int uu = u + du, vv = v + dv;
+          if (uu < 0 || vv < 0 || uu >= 640 || vv >= 480) continue;
+          expected |= lin.Linear(brightest(uu, vv)) < 0.15 * lin.Linear(255);
+        }
+      }
+      if (!expected) ++saturated_kept;
+    }
+    expected_count += expected;
+    ASSERT_EQ((s.flags[i] & core::kSampleRejectSaturationEdge) != 0, expected) << u << "," << v;
+    if (expected) EXPECT_NE(s.flags[i] & core::kSampleRejectMask, 0) << "not learned from";
+  }
+  EXPECT_EQ(expected_count, 60u * 60u - 56u * 56u + 1u) << "the source's rim and the lone pixel";
+  EXPECT_EQ(s.counts.saturation_edge, expected_count);
+  EXPECT_EQ(s.counts.saturated, saturated_kept);
+  EXPECT_EQ(s.counts.used, 640u * 480u - expected_count);
+  for (int v = wall.y; v < wall.y + wall.height; ++v) {
+    for (int u = wall.x; u < wall.x + wall.width; ++u) {
+      ASSERT_EQ(s.flags[v * 640 + u] & core::kSampleRejectSaturationEdge, 0) << "brick " << u;
+    }
+  }
+  p.saturation_edge_px = 0;
+  s = SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000, p);
+  EXPECT_EQ(s.counts.saturation_edge, 0u) << "off";
+  EXPECT_EQ(s.counts.used, 640u * 480u);
+  p.saturation_edge_dark = 1.5;
+  EXPECT_THROW(
+      SampleSurface(*scene, table, lin, Eigen::Isometry3d::Identity(), color, cv::Mat(), 5000, p),
+      std::invalid_argument);
+}
+
+// The behaviour the rejection is for, against the wall's true radiance. A 40 cm square lamp on
+// a dark wall 3 m away, seen from nine positions; every pixel whose footprint reaches within
+// 1.5 px of the lamp saturates, as a lens and a pixel filter make it. Learned through the
+// ray-caster's sampler and the learner, the wall 2 to 4.5 cm beside the lamp reads the lamp's
+// blur without the rejection (too bright, then too dark where the models' slopes overshoot), and
+// the wall with it. Nearer, within one support radius of the lamp's own models (2 cm), Eq. 4
+// blends them in either way.
+TEST(SaturationEdge, KeepsALampsBlurOffTheWallBesideIt) {
+  auto scene = Scene(WallAt3m());
+  core::CameraCalibration calib;
+  calib.intrinsics = Vga();
+  PixelRayTable table(calib.intrinsics);
+  io::ColorLinearizer lin(calib);
+  const double half_m = 0.2, blur_m = 1.5 * 3.0 / calib.intrinsics.fx;
+  int wall_code = 0;
+  while (lin.Linear(static_cast<uint8_t>(wall_code)) < 0.05) ++wall_code;
+  const double wall_L = lin.Linear(static_cast<uint8_t>(wall_code));
+  auto learn = [&](int saturation_edge_px) {
+    SurfaceSamplerParams p;
+    p.saturation_edge_px = saturation_edge_px;
+    illum::IlluminationLearner learner;
+    for (int k = 0; k < 9; ++k) {
+      const Eigen::Vector3d t(0.1 * (k % 3 - 1), 0.1 * (k / 3 - 1), 0);
+      cv::Mat color(480, 640, CV_8UC3);
+      for (int v = 0; v < 480; ++v) {
+        for (int u = 0; u < 640; ++u) {
+          const Eigen::Vector2d x(t.x() + 3.0 * (u - calib.intrinsics.cx) / calib.intrinsics.fx,
+                                  t.y() + 3.0 * (v - calib.intrinsics.cy) / calib.intrinsics.fy);
+          const bool lit = x.cwiseAbs().maxCoeff() <= half_m + blur_m;
+          color.at<cv::Vec3b>(v, u) = cv::Vec3b::all(static_cast<uint8_t>(lit ? 255 : wall_code));
+        }
+      }
+      const core::SurfaceSampleSet s =
+          SampleSurface(*scene, table, lin, Eigen::Isometry3d(Eigen::Translation3d(t)), color,
+                        cv::Mat(), 5000, p);
+      learner.LearnFrame(illum::BatchView(s));
+    }
+    const auto field = learner.Snapshot();
+    double err = 0;
+    int n = 0;
+    for (double d = 0.02; d <= 0.0451; d += 0.005) {
+      for (double y = -0.15; y <= 0.151; y += 0.05) {
+        for (const Eigen::Vector2f& at :
+             {Eigen::Vector2f(half_m + d, y), Eigen::Vector2f(y, -half_m - d)}) {
+          Eigen::Vector3f L;
+          EXPECT_TRUE(field->Query({at.x(), at.y(), 3.0f}, {0, 0, -1}, &L)) << at.transpose();
+          err += std::abs(L.mean() - wall_L) / wall_L;
+          ++n;
+        }
+      }
+    }
+    return err / n;
+  };
+  const double with = learn(2), without = learn(0);
+  std::printf("relative error of the wall 2 to 4.5 cm beside the lamp: %.3f with, %.3f without\n",
+              with, without);
+  EXPECT_LT(with, 0.1);
+  EXPECT_GT(without, 0.5) << "the blur is what the rejection keeps out";
 }
 
 TEST(SurfaceSampler, GrazingNoHitStrideAndRoi) {

@@ -364,7 +364,8 @@ TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejecte
     ASSERT_EQ(msg.header.stamp_ns, 1000000000LL + static_cast<int64_t>(k) * 33333333LL);
     ASSERT_EQ(s.size(), 320u * 240u);
     const core::SampleCounts& c = s.counts;
-    EXPECT_EQ(c.used + c.no_hit + c.depth_mismatch + c.depth_edge + c.grazing + c.invalid,
+    EXPECT_EQ(c.used + c.no_hit + c.depth_mismatch + c.depth_edge + c.saturation_edge + c.grazing +
+                  c.invalid,
               c.pixels);
     const uint32_t hits = c.pixels - c.no_hit;
     if (k == 5 || k == 6) {
