@@ -37,9 +37,12 @@ int main(int argc, char** argv) {
   geometry::PixelRayTable table(calib.intrinsics);
   io::ColorLinearizer lin(calib);
   cv::Mat color(480, 640, CV_8UC3, cv::Scalar(100, 120, 140));
+  // A saturated lamp, so that the saturation-edge rejection has a rim to find.
+  color(cv::Rect(280, 40, 80, 60)).setTo(cv::Scalar(255, 255, 255));
   cv::Mat depth;  // no depth check: the bench measures the casting
-  geometry::SurfaceSamplerParams params;
-  std::vector<double> full_ms, cast_ms, single_ms;
+  geometry::SurfaceSamplerParams params, no_saturation_edge;
+  no_saturation_edge.saturation_edge_px = 0;
+  std::vector<double> full_ms, plain_ms, cast_ms, single_ms;
   std::vector<uint32_t> pixels(640 * 480);
   for (uint32_t i = 0; i < pixels.size(); ++i) pixels[i] = i;
   std::vector<geometry::Ray> rays;
@@ -51,6 +54,9 @@ int main(int argc, char** argv) {
     auto t0 = Clock::now();
     auto s = geometry::SampleSurface(scene, table, lin, T, color, depth, 5000, params);
     full_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    t0 = Clock::now();
+    geometry::SampleSurface(scene, table, lin, T, color, depth, 5000, no_saturation_edge);
+    plain_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     t0 = Clock::now();
     geometry::CastPixelRays(scene, table, T, pixels, &rays, &hits);
     cast_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
@@ -66,6 +72,8 @@ int main(int argc, char** argv) {
   std::printf("ray-casting 640x480 (%zu triangles), %d frames, %u hw threads\n",
               mesh.triangles.size(), frames, std::thread::hardware_concurrency());
   std::printf("  SampleSurface        %7.2f ms/frame (median)\n", core::Median(full_ms));
+  std::printf("  without the saturation-edge rejection %7.2f ms/frame (ratio x%.2f)\n",
+              core::Median(plain_ms), core::Median(full_ms) / core::Median(plain_ms));
   std::printf("  packets, all cores   %7.2f ms/frame\n", core::Median(cast_ms));
   std::printf("  single rays, 1 core  %7.2f ms/frame   (packet speed-up x%.2f)\n",
               core::Median(single_ms), core::Median(single_ms) / core::Median(cast_ms));
