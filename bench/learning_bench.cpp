@@ -4,8 +4,10 @@
 //
 //   learning_bench [dataset=../shared/data/room_a] [pixel_stride=1] [adaptive=1]
 //   [initial_bandwidth_px=1.5] [learning_rate=1] [memory_budget_mb=0] [grazing_weight_deg=90]
+//   [depth_edge_px=0] [saturation_edge_px=2]
 //
-// grazing_weight_deg is the ray-caster's (SurfaceSamplerParams; 90 = off).
+// grazing_weight_deg, depth_edge_px and saturation_edge_px are the ray-caster's
+// (SurfaceSamplerParams; their defaults).
 //
 // Accuracy follows shared/data/README.md: RMSE and PSNR (peak 1) on pixels whose ground truth is
 // unsaturated (max channel < 1), and the fraction of those pixels the estimate covers.
@@ -52,6 +54,8 @@ int main(int argc, char** argv) {
   geometry::SurfaceSamplerParams sp;
   sp.pixel_stride = stride;
   if (argc > 7) sp.grazing_weight_deg = std::atof(argv[7]);
+  if (argc > 8) sp.depth_edge_px = std::atoi(argv[8]);
+  if (argc > 9) sp.saturation_edge_px = std::atoi(argv[9]);
   geometry::FrameSampler sampler(geometry::LoadMeshScene(mesh), sp);
   illum::LearnerParams lp;
   lp.bandwidth.adaptive = adaptive;
