@@ -27,7 +27,8 @@ void DepthRange(const cv::Mat& depth_raw, int r, cv::Mat* lo, cv::Mat* hi) {
 }
 
 // CV_8UC1, 255 at each saturated pixel (a channel at the top code) that lies within r pixels
-// of one whose brightest channel's radiance is below dark_fraction of the top code's.
+// of one whose brightest channel's radiance is below dark_fraction of the top code's; empty
+// where nothing saturates (a frame with no light in view costs one pass over it).
 cv::Mat SaturationEdges(const cv::Mat& color_bgr8, const io::ColorLinearizer& lin, int r,
                         double dark_fraction) {
   int dark_code = 0;
@@ -38,10 +39,12 @@ cv::Mat SaturationEdges(const cv::Mat& color_bgr8, const io::ColorLinearizer& li
   cv::Mat ch[3];
   cv::split(color_bgr8, ch);
   const cv::Mat brightest = cv::max(ch[0], cv::max(ch[1], ch[2]));
+  const cv::Mat saturated = brightest == 255;
+  if (cv::countNonZero(saturated) == 0) return cv::Mat();
   cv::Mat near_dark;
   cv::dilate(brightest < dark_code, near_dark,
              cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)));
-  return near_dark & (brightest == 255);
+  return near_dark & saturated;
 }
 
 }  // namespace
