@@ -46,8 +46,8 @@ struct SurfaceSamplerParams {
   // neighbours marks a source's edge: a bright texture that saturates in places (a lit brick
   // wall) keeps its clipped samples. 0 = off. Chosen by measurement (bench/README.md): on the
   // sim scene's lamp 2 px and 0.15 lifted the estimate from 33.28 to 34.79 dB, and left room_c
-  // (30.81 dB) and room_a unchanged; 1 px left 0.13 dB of it, a brighter limit (0.3 to 0.7) took
-  // saturated bricks of room_c's lit wall and cost it up to 0.3 dB.
+  // (30.81 dB) and room_a unchanged; 1 px gave 0.1 dB less, and a brighter limit (0.3 to 0.7)
+  // took saturated bricks of room_c's lit wall and cost it up to 0.3 dB.
   int saturation_edge_px = 2;
   double saturation_edge_dark = 0.15;
 };

@@ -40,8 +40,8 @@ struct EmitterFitParams {
   size_t min_saturated_models = 3;
   int points = 1200;  // unsaturated models measured
   // Per point, for E_u. Its noise is an error in a regressor of the fit, which biases the
-  // fitted radiances up: on the sim scenes 64 rays read the lamp 8 to 11 % high, 256 within 3 %
-  // (bench/README.md).
+  // fitted radiances up: on the default sim scene 64 rays read the lamp 8 to 11 % high, 256
+  // within 3 % (bench/README.md).
   int irradiance_rays = 256;
   int emitter_samples = 16;  // per point and emitter, for F_k
   double rho_prior = 0.5;    // where the weak prior pulls each triangle's reflectance
