@@ -137,13 +137,10 @@ TEST(NodeHeaders, TableEveryParameterAsRelumeNodesListsIt) {
 namespace relume {
 namespace {
 
-std::string BuildError(const std::string& params) {
+std::string BuildError(const std::string& params, const std::string& type = "illumination_learner",
+                       const std::string& name = "learner") {
   const std::string yaml =
-      "nodes:\n"
-      "  - type: illumination_learner\n"
-      "    name: learner\n"
-      "    params: " +
-      params + "\n";
+      "nodes:\n  - type: " + type + "\n    name: " + name + "\n    params: " + params + "\n";
   try {
     graph::BuildGraph(graph::LoadLaunchString(yaml, "learn.yaml"));
   } catch (const std::exception& e) {
@@ -176,6 +173,26 @@ TEST(NodeParams, ALearnerErrorNamesTheKeyThatIsWrongAndWhereItIs) {
   const std::string ok = BuildError("{lambda_initial: 0.95, b_max: 0.05}");
   EXPECT_EQ(ok.find("parameter"), std::string::npos) << ok;
   EXPECT_NE(ok.find("no node publishes"), std::string::npos) << ok;
+}
+
+TEST(NodeParams, ARaycasterErrorNamesTheKeyThatIsWrongAndWhereItIs) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"{mesh: room.ply, saturation_edge_px: -1}", "'saturation_edge_px'"},
+      {"{mesh: room.ply, saturation_edge_dark: 1.5}", "'saturation_edge_dark'"},
+      {"{mesh: room.ply, saturation_edge_dark: .nan}", "'saturation_edge_dark'"},
+      {"{mesh: room.ply, depth_edge_px: -2}", "'depth_edge_px'"},
+      {"{mesh: room.ply, depth_edge_rel: 0}", "'depth_edge_rel'"},
+  };
+  for (const auto& [params, key] : cases) {
+    const std::string e = BuildError(params, "raycaster", "raycaster");
+    EXPECT_NE(e.find("parameter " + key), std::string::npos) << params << " -> " << e;
+    EXPECT_NE(e.find("learn.yaml:"), std::string::npos) << params << " -> " << e;
+    EXPECT_NE(e.find("node 'raycaster'"), std::string::npos) << params << " -> " << e;
+  }
+  const std::string ok =
+      BuildError("{mesh: room.ply, saturation_edge_px: 0, saturation_edge_dark: 0.3}", "raycaster",
+                 "raycaster");
+  EXPECT_EQ(ok.find("parameter"), std::string::npos) << ok;
 }
 
 }  // namespace
