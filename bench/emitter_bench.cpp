@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
       set.rms_relative_residual);
   std::printf("  median rho of the fitted triangles: %.3f %.3f %.3f\n", set.median_rho.x(),
               set.median_rho.y(), set.median_rho.z());
+  std::printf("  E_u directions with no estimate: %.1f %% of the light, scaled %.3f %.3f %.3f\n",
+              100 * set.unseen_share, set.unseen_scale_rgb.x(), set.unseen_scale_rgb.y(),
+              set.unseen_scale_rgb.z());
   for (const auto& e : set.emitters) {
     std::string truth = "-";
     double best = 1e9;

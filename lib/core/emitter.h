@@ -41,10 +41,15 @@ struct EmitterSet {
   size_t points = 0;                                             // measurements the fit used
   double fit_ms = 0;                                             // gathering them and solving
   double rms_relative_residual = 0;
+  // The share of the points' irradiance from directions that found no estimate, and the scale
+  // the fit gave their light against the mean of the others (lib/illum/emitter_fit.h).
+  double unseen_share = 0;
+  Eigen::Vector3f unseen_scale_rgb = Eigen::Vector3f::Ones();
   // Light the found emitters cannot explain: the measured points that, lit by the room and the
   // fitted emitters alone, would reflect more than they receive (reflectance > 1), and where
-  // they are. Many of them mean an emitter the camera has not seen (or one it saw too little to
-  // find); the fitted radiances are then too high, since they take its light for theirs.
+  // they are (their centroid weighted by the light each lacks). Many of them mean an emitter the
+  // camera has not seen (or one it saw too little to find); the fitted radiances are then too high,
+  // since they take its light for theirs.
   size_t unexplained_points = 0;
   Eigen::Vector3f unexplained_centroid_world = Eigen::Vector3f::Zero();
   bool unexplained_light = false;  // more of them than noise explains

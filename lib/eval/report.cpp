@@ -199,6 +199,8 @@ json EmittersJson(const core::EmitterSet& set) {
           {"points", set.points},
           {"median_rho", v3(set.median_rho)},
           {"rms_relative_residual", set.rms_relative_residual},
+          {"unseen_share", set.unseen_share},
+          {"unseen_scale_rgb", v3(set.unseen_scale_rgb)},
           {"unexplained_light", set.unexplained_light},
           {"unexplained_points", set.unexplained_points},
           {"unexplained_centroid_m", v3(set.unexplained_centroid_world)},

@@ -38,6 +38,9 @@ void Validate(const EmitterFitParams& p) {
   need(p.emitter_samples >= 1, "emitter_samples", "must be >= 1");
   need(p.rho_prior > 0 && p.rho_prior <= 1, "rho_prior", "must be in (0, 1]");
   need(p.rho_prior_weight >= 0, "rho_prior_weight", "must be >= 0");
+  need(p.min_unseen_share >= 0 && p.min_unseen_share <= 1, "min_unseen_share", "must be in [0, 1]");
+  need(p.max_unseen_scale > 0 && std::isfinite(p.max_unseen_scale), "max_unseen_scale",
+       "must be > 0 and finite");
   need(p.cauchy_scale > 0, "cauchy_scale", "must be > 0");
   need(p.region_normal_deg >= 0 && p.region_normal_deg < 90, "region_normal_deg",
        "must be in [0, 90)");
@@ -190,7 +193,10 @@ struct Point {
   Eigen::Vector3f x = Eigen::Vector3f::Zero(), n = Eigen::Vector3f::Zero();
   Eigen::Vector3f L = Eigen::Vector3f::Zero();  // its radiance (the model's intercept)
   Eigen::Vector3f E = Eigen::Vector3f::Zero();  // irradiance from the rest of the room
-  std::vector<float> F;                         // per emitter
+  // The part of E from directions with no estimate, at the mean radiance of the others: the fit
+  // scales it (ChannelFit::unseen_scale), and E then holds the scaled sum.
+  Eigen::Vector3f E_unseen = Eigen::Vector3f::Zero();
+  std::vector<float> F;  // per emitter
   int32_t triangle = -1;
   int32_t rho_key = -1;  // the planar region whose reflectance it shares
 };
@@ -352,9 +358,12 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
         ++missing;
       }
     }
-    // A direction with no estimate (a spot the camera never saw) takes the mean of the others.
-    if (found > 0) sum += static_cast<float>(missing) * fill / static_cast<float>(found);
-    pt.E = static_cast<float>(M_PI) * sum / static_cast<float>(std::max(1, cast));
+    // A direction with no estimate (a spot the camera never saw) takes the mean of the others,
+    // apart, so that the fit can scale it.
+    const float to_E = static_cast<float>(M_PI) / static_cast<float>(std::max(1, cast));
+    pt.E = to_E * sum;
+    if (found > 0)
+      pt.E_unseen = to_E * static_cast<float>(missing) * fill / static_cast<float>(found);
   });
   return points;
 }
@@ -389,8 +398,8 @@ class PointResidual final : public ceres::CostFunction {
   double scale_;
 };
 
-struct RhoPrior {
-  RhoPrior(double target, double weight) : target(target), weight(weight) {}
+struct WeakPrior {
+  WeakPrior(double target, double weight) : target(target), weight(weight) {}
   template <class T>
   bool operator()(const T* rho, T* r) const {
     r[0] = T(weight) * (rho[0] - T(target));
@@ -402,6 +411,7 @@ struct RhoPrior {
 struct ChannelFit {
   std::vector<double> L, rel_sigma;
   std::map<int32_t, double> rho;
+  double unseen_scale = 1;
   double rms = 0;
 };
 
@@ -425,10 +435,16 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
     }
     L[k] = std::max(L[k], 1.5 * bound);
   }
+  // The directions with no estimate are scaled by the fit where they are a material share of
+  // the points' light; elsewhere they keep the mean of the others.
+  double seen = 0, unseen = 0;
+  for (const Point& pt : points) seen += pt.E[ch], unseen += pt.E_unseen[ch];
+  const bool fit_unseen = unseen > p.min_unseen_share * (seen + unseen);
+  double& s = out.unseen_scale;
   // Each triangle's rho starts where it fits those radiances best (least squares).
   std::map<int32_t, std::pair<double, double>> moments;
   for (const Point& pt : points) {
-    double g = pt.E[ch];
+    double g = pt.E[ch] + pt.E_unseen[ch];
     for (size_t k = 0; k < K; ++k) g += pt.F[k] * L[k];
     auto& m = moments[pt.rho_key];
     m.first += M_PI * pt.L[ch] * g;
@@ -449,15 +465,28 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
     const double piL = M_PI * pt.L[ch];
     std::vector<double*> blocks = {&rho[pt.rho_key]};
     for (size_t k = 0; k < K; ++k) blocks.push_back(&L[k]);
+    if (fit_unseen) {
+      F.push_back(pt.E_unseen[ch]);
+      blocks.push_back(&s);
+    } else {
+      fixed += pt.E_unseen[ch];
+    }
     problem.AddResidualBlock(new PointResidual(piL, fixed, F, piL + 0.01),
                              new ceres::CauchyLoss(p.cauchy_scale), blocks);
   }
   for (auto& [t, r] : rho) {
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RhoPrior, 1, 1>(
-                                 new RhoPrior(p.rho_prior, p.rho_prior_weight)),
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<WeakPrior, 1, 1>(
+                                 new WeakPrior(p.rho_prior, p.rho_prior_weight)),
                              nullptr, &r);
     problem.SetParameterLowerBound(&r, 0, 0.0);
     problem.SetParameterUpperBound(&r, 0, 1.0);
+  }
+  if (fit_unseen) {
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<WeakPrior, 1, 1>(new WeakPrior(1.0, p.rho_prior_weight)),
+        nullptr, &s);
+    problem.SetParameterLowerBound(&s, 0, 0.0);
+    problem.SetParameterUpperBound(&s, 0, p.max_unseen_scale);
   }
   for (size_t k = 0; k < K; ++k) {
     if (!problem.HasParameterBlock(&L[k])) continue;
@@ -476,6 +505,7 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   for (size_t k = 0; k < K; ++k) {
     if (problem.HasParameterBlock(&L[k])) ordering->AddElementToGroup(&L[k], 1);
   }
+  if (fit_unseen) ordering->AddElementToGroup(&s, 1);
   opt.linear_solver_ordering = ordering;
   opt.num_threads = 1;
   ceres::Solver::Summary summary;
@@ -508,20 +538,24 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
 
 void CountUnexplained(const std::vector<Point>& points, const EmitterFitParams& p,
                       core::EmitterSet* set) {
-  Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+  // Where: the points weighted by the light they lack, so that the many a little above the
+  // margin (the noise of E_u) do not pull it from the few a missing emitter lights.
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double lack = 0;
   for (const Point& pt : points) {
     double E = pt.E.mean();
     for (size_t k = 0; k < set->emitters.size(); ++k) {
       E += pt.F[k] * set->emitters[k].radiance_rgb.mean();
     }
-    if (M_PI * pt.L.mean() > p.unexplained_rho * E) {
+    const double reflected = M_PI * pt.L.mean();
+    if (reflected > p.unexplained_rho * E) {
       ++set->unexplained_points;
-      sum += pt.x;
+      const double w = reflected - E;
+      sum += w * pt.x.cast<double>();
+      lack += w;
     }
   }
-  if (set->unexplained_points > 0) {
-    set->unexplained_centroid_world = sum / static_cast<float>(set->unexplained_points);
-  }
+  if (lack > 0) set->unexplained_centroid_world = (sum / lack).cast<float>();
   set->unexplained_light = static_cast<double>(set->unexplained_points) >
                            p.unexplained_share * static_cast<double>(points.size());
 }
@@ -543,7 +577,7 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
     return set;
   }
   const std::vector<int32_t> regions = PlanarRegions(room, p.region_normal_deg, p.region_plane_m);
-  const std::vector<Point> points = Measure(room, scene, field, p, set, unsaturated, &regions);
+  std::vector<Point> points = Measure(room, scene, field, p, set, unsaturated, &regions);
   set.points = points.size();
   std::vector<double> rel_sigma(set.emitters.size(), 0.0);
   double rms = 0;
@@ -563,8 +597,16 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
         if (it != fits[ch].rho.end()) set.triangle_rho[t][ch] = static_cast<float>(it->second);
       }
       rms = std::max(rms, fits[ch].rms);
+      set.unseen_scale_rgb[ch] = static_cast<float>(fits[ch].unseen_scale);
     }
   }
+  // From here on a point's E is all the light the room gives it, the unseen directions scaled.
+  double seen = 0, unseen = 0;
+  for (Point& pt : points) {
+    seen += pt.E.mean(), unseen += pt.E_unseen.mean();
+    pt.E += pt.E_unseen.cwiseProduct(set.unseen_scale_rgb);
+  }
+  set.unseen_share = seen + unseen > 0 ? unseen / (seen + unseen) : 0.0;
   set.rms_relative_residual = rms;
   // How much each emitter's light matters to the points, at the one where it matters most.
   for (size_t k = 0; k < set.emitters.size(); ++k) {

@@ -41,10 +41,21 @@ struct EmitterFitParams {
   int points = 1200;  // unsaturated models measured
   // Per point, for E_u. Its noise is an error in a regressor of the fit, which biases the
   // fitted radiances up: on the default sim scene 64 rays read the lamp 8 to 11 % high, 256
-  // within 3 % (bench/README.md).
+  // within 3 % (with the unseen directions below at scale 1; bench/README.md).
   int irradiance_rays = 256;
   int emitter_samples = 16;  // per point and emitter, for F_k
-  double rho_prior = 0.5;    // where the weak prior pulls each triangle's reflectance
+  // The directions of E_u that find no estimate (surfaces the camera has not seen: 41 % of them
+  // after the sim scenes' 40-frame sweeps, 4 % on room_a) are read at the mean radiance of the
+  // point's other directions, times a scale per channel that the fit solves for, in
+  // [0, max_unseen_scale], with the weak prior pulling it to 1, where they carry more than
+  // min_unseen_share of the points' irradiance. What a sweep leaves unseen (under the table,
+  // round the corners) is darker than what it sees: at scale 1, E_u read 6 to 12 % high on
+  // spot_and_panel and the emitters took the excess; the fit puts it at 0.6 to 0.8 on the sim
+  // scenes (bench/README.md). Below the share the scale is poorly determined (room_a: 0.2
+  // to 0.35, room_c 0.6 to 1.0, from 4 to 5 % of the light) and is left at 1.
+  double min_unseen_share = 0.1;
+  double max_unseen_scale = 1.0;
+  double rho_prior = 0.5;  // where the weak prior pulls each triangle's reflectance
   double rho_prior_weight = 0.05;
   double cauchy_scale = 0.1;  // of the relative residuals
   // One reflectance per planar region (PlanarRegions): touching triangles within

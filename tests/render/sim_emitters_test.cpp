@@ -126,8 +126,9 @@ TEST(SimEmitters, SpotAndPanelOfTenfoldRadianceAreToldApart) {
   for (const TruePart& t : truth) {
     if (t.name == "spot") spot = &t;
     if (t.name == "panel") panel = &t;
-    // The panel's blue comes out 31 % high (the issue asks for 20 %): see the note of issue 16.
-    ExpectWithin(set, t, t.name == "panel" ? 0.35f : 0.2f);
+    // The panel's blue came out 30 % high while E_u's unseen directions took the mean of the
+    // seen ones at full weight (EmitterFitParams::max_unseen_scale).
+    ExpectWithin(set, t, 0.2f);
   }
   ASSERT_TRUE(spot && panel);
   const json *s = Find(set, *spot), *p = Find(set, *panel);
