@@ -11,7 +11,9 @@
 #include <tuple>
 
 #include <ceres/ceres.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include "lib/core/param_error.h"
 
@@ -313,7 +315,18 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
       samples[k].push_back({y, em.normal_world, total / S});
     }
   }
+  // E_u's rays are all traced first, and their hits asked of the field afterwards in the order
+  // of its grid cells: one point's rays scatter over the room, and asked as they were cast, each
+  // query missed the caches (four fifths of the fit's time on room_a). Each point then sums its
+  // rays in the order they were cast, as before.
   const int H = p.irradiance_rays;
+  const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(H))));
+  const size_t rays = static_cast<size_t>(side) * static_cast<size_t>(side);
+  struct RayHit {
+    Eigen::Vector3f x, n;
+  };
+  std::vector<RayHit> hits(points.size() * rays);
+  std::vector<uint8_t> hit(points.size() * rays, 0);  // 1: a surface that is no emitter
   tbb::parallel_for(size_t{0}, points.size(), [&](size_t i) {
     Point& pt = points[i];
     pt.F.assign(set.emitters.size(), 0.0f);
@@ -335,35 +348,69 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
     const Eigen::Vector3f t1 = pt.n.cross(a).normalized(), t2 = pt.n.cross(t1);
     std::mt19937 local(static_cast<uint32_t>(p.seed * 7919 + i));
     std::uniform_real_distribution<float> u01(0, 1);
-    const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(H))));
-    Eigen::Vector3f sum = Eigen::Vector3f::Zero(), fill = Eigen::Vector3f::Zero();
-    int found = 0, missing = 0, cast = 0;
     for (int s = 0; s < side * side; ++s) {
       const float u1 = ((s % side) + u01(local)) / side, u2 = ((s / side) + u01(local)) / side;
       const float r = std::sqrt(u1), phi = 2 * static_cast<float>(M_PI) * u2;
       const Eigen::Vector3f d =
           (r * std::cos(phi) * t1 + r * std::sin(phi) * t2 + std::sqrt(1 - u1) * pt.n).normalized();
-      ++cast;
       const geometry::Hit h = scene.Intersect(geometry::Ray{origin, d, 0.0f, 1e30f});
       if (!h.valid() || set.triangle_emitter[h.prim_id] >= 0) continue;
-      const Eigen::Vector3f hn = h.Ng.dot(d) > 0 ? Eigen::Vector3f(-h.Ng) : h.Ng;
+      const size_t j = i * rays + static_cast<size_t>(s);
+      hits[j] = {origin + h.t * d, h.Ng.dot(d) > 0 ? Eigen::Vector3f(-h.Ng) : h.Ng};
+      hit[j] = 1;
+    }
+  });
+  // The hits by grid cell: equal cells get equal keys (the 21 low bits of each index), and
+  // most neighbouring cells near keys.
+  std::vector<std::pair<uint64_t, uint32_t>> order;
+  order.reserve(hits.size());
+  const ModelGrid* grid = field.grid();
+  for (size_t j = 0; j < hits.size(); ++j) {
+    if (!hit[j]) continue;
+    uint64_t key = 0;
+    if (grid) {
+      const ModelGrid::Cell c = grid->CellOf(hits[j].x.cast<double>());
+      constexpr uint64_t kMask = (uint64_t{1} << 21) - 1;
+      key = ((static_cast<uint64_t>(c.ix) & kMask) << 42) |
+            ((static_cast<uint64_t>(c.iy) & kMask) << 21) | (static_cast<uint64_t>(c.iz) & kMask);
+    }
+    order.emplace_back(key, static_cast<uint32_t>(j));
+  }
+  tbb::parallel_sort(order.begin(), order.end());
+  // A saturated estimate only bounds the light from below (and near an emitter it is the
+  // emitter's, blended in): the direction counts as one with no estimate (NaN).
+  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Eigen::Vector3f> L_hit(hits.size(), Eigen::Vector3f::Constant(kNan));
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, order.size(), 512), [&](const auto& r) {
+    for (size_t o = r.begin(); o != r.end(); ++o) {
+      const uint32_t j = order[o].second;
       Eigen::Vector3f L;
-      // A saturated estimate only bounds the light from below (and near an emitter it is the
-      // emitter's, blended in): the direction counts as one with no estimate.
-      if (field.Query(origin + h.t * d, hn, &L) && L.allFinite() && L.maxCoeff() < p.tau_max) {
-        sum += L.cwiseMax(0.0f);
-        fill += L.cwiseMax(0.0f);
-        ++found;
-      } else {
-        ++missing;
+      if (field.Query(hits[j].x, hits[j].n, &L) && L.allFinite() && L.maxCoeff() < p.tau_max) {
+        L_hit[j] = L.cwiseMax(0.0f);
       }
+    }
+  });
+  tbb::parallel_for(size_t{0}, points.size(), [&](size_t i) {
+    Point& pt = points[i];
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+    int found = 0, missing = 0;
+    for (size_t s = 0; s < rays; ++s) {
+      const size_t j = i * rays + s;
+      if (!hit[j]) continue;
+      if (std::isnan(L_hit[j].x())) {
+        ++missing;
+        continue;
+      }
+      sum += L_hit[j];
+      ++found;
     }
     // A direction with no estimate (a spot the camera never saw) takes the mean of the others,
     // apart, so that the fit can scale it.
-    const float to_E = static_cast<float>(M_PI) / static_cast<float>(std::max(1, cast));
+    const float to_E = static_cast<float>(M_PI) / static_cast<float>(rays);
     pt.E = to_E * sum;
-    if (found > 0)
-      pt.E_unseen = to_E * static_cast<float>(missing) * fill / static_cast<float>(found);
+    if (found > 0) {
+      pt.E_unseen = to_E * static_cast<float>(missing) * sum / static_cast<float>(found);
+    }
   });
   return points;
 }
