@@ -362,21 +362,29 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
   });
   // The hits by grid cell: equal cells get equal keys (the 21 low bits of each index), and
   // most neighbouring cells near keys.
-  std::vector<std::pair<uint64_t, uint32_t>> order;
-  order.reserve(hits.size());
+  constexpr uint64_t kNoHit = ~uint64_t{0};
+  std::vector<std::pair<uint64_t, uint32_t>> order(hits.size());
   const ModelGrid* grid = field.grid();
-  for (size_t j = 0; j < hits.size(); ++j) {
-    if (!hit[j]) continue;
-    uint64_t key = 0;
-    if (grid) {
-      const ModelGrid::Cell c = grid->CellOf(hits[j].x.cast<double>());
-      constexpr uint64_t kMask = (uint64_t{1} << 21) - 1;
-      key = ((static_cast<uint64_t>(c.ix) & kMask) << 42) |
-            ((static_cast<uint64_t>(c.iy) & kMask) << 21) | (static_cast<uint64_t>(c.iz) & kMask);
+  size_t hit_count = 0;
+  for (uint8_t h : hit) hit_count += h;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, hits.size(), 4096), [&](const auto& r) {
+    for (size_t j = r.begin(); j != r.end(); ++j) {
+      uint64_t key = kNoHit;
+      if (hit[j]) {
+        key = 0;
+        if (grid) {
+          const ModelGrid::Cell c = grid->CellOf(hits[j].x.cast<double>());
+          constexpr uint64_t kMask = (uint64_t{1} << 21) - 1;
+          key = ((static_cast<uint64_t>(c.ix) & kMask) << 42) |
+                ((static_cast<uint64_t>(c.iy) & kMask) << 21) |
+                (static_cast<uint64_t>(c.iz) & kMask);
+        }
+      }
+      order[j] = {key, static_cast<uint32_t>(j)};
     }
-    order.emplace_back(key, static_cast<uint32_t>(j));
-  }
+  });
   tbb::parallel_sort(order.begin(), order.end());
+  order.resize(hit_count);  // the misses sorted last
   // A saturated estimate only bounds the light from below (and near an emitter it is the
   // emitter's, blended in): the direction counts as one with no estimate (NaN).
   constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
