@@ -51,8 +51,8 @@ struct EmitterFitParams {
   // min_unseen_share of the points' irradiance. What a sweep leaves unseen (under the table,
   // round the corners) is darker than what it sees: at scale 1, E_u read 6 to 12 % high on
   // spot_and_panel and the emitters took the excess; the fit puts it at 0.6 to 0.8 on the sim
-  // scenes (bench/README.md). Below the share the scale is poorly determined (room_a: 0.2
-  // to 0.35, room_c 0.6 to 1.0, from 4 to 5 % of the light) and is left at 1.
+  // scenes (bench/README.md). Below the share the scale is poorly determined (fitted there,
+  // room_a read 0.2 to 0.35 and room_c 0.6 to 1.0, from 4 to 5 % of the light) and is left at 1.
   double min_unseen_share = 0.1;
   double max_unseen_scale = 1.0;
   double rho_prior = 0.5;  // where the weak prior pulls each triangle's reflectance
