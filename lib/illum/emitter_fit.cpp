@@ -37,6 +37,9 @@ void Validate(const EmitterFitParams& p) {
        "must be in (0, 1]");
   need(p.points >= 8, "points", "must be >= 8");
   need(p.irradiance_rays >= 4, "irradiance_rays", "must be >= 4");
+  // The fit holds every ray's hit at once (about 53 bytes a ray) to ask the field in cell order.
+  need(static_cast<double>(p.points) * p.irradiance_rays <= double{1 << 23}, "irradiance_rays",
+       "times points must be at most 8388608 (the fit holds each ray's hit)");
   need(p.emitter_samples >= 1, "emitter_samples", "must be >= 1");
   need(p.rho_prior > 0 && p.rho_prior <= 1, "rho_prior", "must be in (0, 1]");
   need(p.rho_prior_weight >= 0, "rho_prior_weight", "must be >= 0");

@@ -8,9 +8,11 @@
 
 #include <gtest/gtest.h>
 
+#include "lib/core/param_error.h"
 #include "lib/eval/eval_views.h"
 #include "lib/eval/true_emitters.h"
 #include "lib/geometry/primitive_meshes.h"
+#include "lib/illum/emitter_fit.h"
 #include "lib/render/differential_renderer.h"
 #include "lib/render/emitter_sampler.h"
 
@@ -230,6 +232,37 @@ TEST(TrueEmitters, OracleTakesTheRadianceOfTheRectangleTheFittedEmitterLiesOn) {
     EXPECT_NE(std::string(e.what()).find("meta.json"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("center_m"), std::string::npos) << e.what();
   }
+}
+
+// The fit's parameters are refused by name: the unseen-light scale's, and a ray count the fit
+// could not hold (it keeps every ray's hit to ask the field in cell order).
+TEST(EmitterFitParams, UnusableValuesAreRefusedByName) {
+  auto name_of = [](illum::EmitterFitParams p) -> std::string {
+    try {
+      illum::Validate(p);
+    } catch (const core::ParamError& e) {
+      return e.name();
+    }
+    return "";
+  };
+  EXPECT_EQ(name_of({}), "");
+  illum::EmitterFitParams p;
+  p.min_unseen_share = 1.5;
+  EXPECT_EQ(name_of(p), "min_unseen_share");
+  p = {};
+  p.min_unseen_share = std::nan("");
+  EXPECT_EQ(name_of(p), "min_unseen_share");
+  p = {};
+  p.max_unseen_scale = 0;
+  EXPECT_EQ(name_of(p), "max_unseen_scale");
+  p.max_unseen_scale = INFINITY;
+  EXPECT_EQ(name_of(p), "max_unseen_scale");
+  p = {};
+  p.points = 100000;
+  p.irradiance_rays = 1024;
+  EXPECT_EQ(name_of(p), "irradiance_rays");
+  p.irradiance_rays = 64;  // 6.4 million rays: held
+  EXPECT_EQ(name_of(p), "");
 }
 
 }  // namespace
