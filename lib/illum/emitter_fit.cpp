@@ -579,7 +579,8 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   ceres::Covariance cov(copt);
   const bool have_cov = !pairs.empty() && cov.Compute(pairs, &problem);
   // The solve's cost is over scaled residuals; their spread sets the covariance's scale.
-  const double dof = std::max<double>(1, static_cast<double>(points.size()) - rho.size() - K);
+  const double dof = std::max<double>(
+      1, static_cast<double>(points.size()) - rho.size() - K - (fit_unseen ? 1 : 0));
   const double sigma2 = 2 * summary.final_cost / dof;
   for (size_t k = 0; k < K; ++k) {
     if (!fitted[k]) continue;
