@@ -556,15 +556,23 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   }
   ceres::Solver::Options opt;
   opt.max_num_iterations = 100;
-  // Each residual holds one triangle's rho: eliminating them leaves a K x K system.
-  opt.linear_solver_type = ceres::DENSE_SCHUR;
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto& [t, r] : rho) ordering->AddElementToGroup(&r, 0);
-  for (size_t k = 0; k < K; ++k) {
-    if (problem.HasParameterBlock(&L[k])) ordering->AddElementToGroup(&L[k], 1);
+  // A few dozen parameters (one rho a planar region: 19 on room_c, 32 on room_a's fused mesh):
+  // the dense normal equations, a quarter to a third faster an iteration than Schur elimination,
+  // to the same solution (emitter_bench). Many (a mesh of many small regions): each residual
+  // holds one region's rho, so eliminating them leaves a K x K system.
+  constexpr size_t kDenseParameters = 64;
+  if (rho.size() + K + (fit_unseen ? 1 : 0) <= kDenseParameters) {
+    opt.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  } else {
+    opt.linear_solver_type = ceres::DENSE_SCHUR;
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (auto& [t, r] : rho) ordering->AddElementToGroup(&r, 0);
+    for (size_t k = 0; k < K; ++k) {
+      if (problem.HasParameterBlock(&L[k])) ordering->AddElementToGroup(&L[k], 1);
+    }
+    if (fit_unseen) ordering->AddElementToGroup(&s, 1);
+    opt.linear_solver_ordering = ordering;
   }
-  if (fit_unseen) ordering->AddElementToGroup(&s, 1);
-  opt.linear_solver_ordering = ordering;
   opt.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(opt, &problem, &summary);
