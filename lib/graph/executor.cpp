@@ -1,5 +1,6 @@
 #include "lib/graph/executor.h"
 
+#include <pthread.h>
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
@@ -176,6 +177,9 @@ RunResult RunGraph(const std::shared_ptr<Graph>& graph, const RunOptions& option
     states.push_back(state);
     // The thread keeps the graph and its bookkeeping alive, in case it must be detached.
     threads.emplace_back([graph, shared, state, slot = graph->slots[i].get()] {
+      // Named after its node (the kernel keeps 15 characters), so that top -H, perf and gdb
+      // tell the nodes' threads apart.
+      pthread_setname_np(pthread_self(), slot->node->name().substr(0, 15).c_str());
       RunNode(slot, shared.get(), state.get(), graph->mode,
               graph->serial ? &shared->turn : nullptr);
     });

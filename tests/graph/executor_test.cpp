@@ -1,6 +1,12 @@
 #include "lib/graph/executor.h"
 
+#include <atomic>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -80,6 +86,32 @@ TEST_F(ExecutorTest, SerialGraphRunsOneNodeAtATimeWithTheSameResult) {
   EXPECT_EQ(MergeOrder(), expected);
   EXPECT_EQ(TestLog::Get().MaxActive(), 1);
   EXPECT_EQ(TestLog::Get().Entries("sink").size(), 70u);
+}
+
+// Each node's thread carries its name (cut to the kernel's 15 characters), so that top -H, perf
+// and gdb say which node a busy thread is.
+TEST_F(ExecutorTest, NodeThreadsAreNamedAfterTheirNodes) {
+  std::atomic<bool> done{false};
+  std::set<std::string> seen;
+  std::thread run([&] {
+    RunResult r = RunYaml(
+        "nodes:\n  - {type: test_source, name: src, params: {count: 20}}\n"
+        "  - {type: test_relay, name: a_relay_with_a_long_name, params: {sleep_ms: 10}, remap: "
+        "{in: out, out: relayed}}\n"
+        "  - {type: test_sink, name: sink, remap: {in: relayed}}\n");
+    EXPECT_TRUE(r.ok) << r.error;
+    done = true;
+  });
+  while (!done && !seen.count("a_relay_with_a_")) {
+    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+      std::ifstream comm(task.path() / "comm");
+      std::string name;
+      if (std::getline(comm, name)) seen.insert(name);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  run.join();
+  EXPECT_TRUE(seen.count("a_relay_with_a_")) << "no thread named after the relay";
 }
 
 TEST_F(ExecutorTest, SerialNeedsLockstep) {
