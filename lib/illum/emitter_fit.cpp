@@ -37,7 +37,9 @@ void Validate(const EmitterFitParams& p) {
        "must be in (0, 1]");
   need(p.points >= 8, "points", "must be >= 8");
   need(p.irradiance_rays >= 4, "irradiance_rays", "must be >= 4");
-  // The fit holds every ray's hit at once (about 53 bytes a ray) to ask the field in cell order.
+  // The fit holds every ray's hit at once (about 45 bytes a ray) to ask the field in cell order,
+  // indexed in 24 bits: the rays cast are the square nearest irradiance_rays, at most 1.56 times
+  // it from 4 on.
   need(static_cast<double>(p.points) * p.irradiance_rays <= double{1 << 23}, "irradiance_rays",
        "times points must be at most 8388608 (the fit holds each ray's hit)");
   need(p.emitter_samples >= 1, "emitter_samples", "must be >= 1");
@@ -363,10 +365,13 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
       hit[j] = 1;
     }
   });
-  // The hits by grid cell: equal cells get equal keys (the 21 low bits of each index), and
-  // most neighbouring cells near keys.
-  constexpr uint64_t kNoHit = ~uint64_t{0};
-  std::vector<std::pair<uint64_t, uint32_t>> order(hits.size());
+  // The hits by grid cell, each as one word: the cell's key (the 13 low bits of each index:
+  // equal cells get equal keys, most neighbouring cells near ones) above the hit's index (24
+  // bits; Validate bounds the rays). The order only decides the queries' locality, never their
+  // answers. A miss has the top bit, and sorts last.
+  constexpr int kIndexBits = 24;
+  constexpr uint64_t kNoHit = uint64_t{1} << 63, kIndexMask = (uint64_t{1} << kIndexBits) - 1;
+  std::vector<uint64_t> order(hits.size());
   const ModelGrid* grid = field.grid();
   size_t hit_count = 0;
   for (uint8_t h : hit) hit_count += h;
@@ -377,13 +382,14 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
         key = 0;
         if (grid) {
           const ModelGrid::Cell c = grid->CellOf(hits[j].x.cast<double>());
-          constexpr uint64_t kMask = (uint64_t{1} << 21) - 1;
-          key = ((static_cast<uint64_t>(c.ix) & kMask) << 42) |
-                ((static_cast<uint64_t>(c.iy) & kMask) << 21) |
-                (static_cast<uint64_t>(c.iz) & kMask);
+          constexpr uint64_t kMask = (uint64_t{1} << 13) - 1;
+          key = (((static_cast<uint64_t>(c.ix) & kMask) << 26) |
+                 ((static_cast<uint64_t>(c.iy) & kMask) << 13) |
+                 (static_cast<uint64_t>(c.iz) & kMask))
+                << kIndexBits;
         }
       }
-      order[j] = {key, static_cast<uint32_t>(j)};
+      order[j] = key | j;
     }
   });
   tbb::parallel_sort(order.begin(), order.end());
@@ -394,7 +400,7 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
   std::vector<Eigen::Vector3f> L_hit(hits.size(), Eigen::Vector3f::Constant(kNan));
   tbb::parallel_for(tbb::blocked_range<size_t>(0, order.size(), 512), [&](const auto& r) {
     for (size_t o = r.begin(); o != r.end(); ++o) {
-      const uint32_t j = order[o].second;
+      const size_t j = order[o] & kIndexMask;
       Eigen::Vector3f L;
       if (field.Query(hits[j].x, hits[j].n, &L) && L.allFinite() && L.maxCoeff() < p.tau_max) {
         L_hit[j] = L.cwiseMax(0.0f);
