@@ -103,7 +103,8 @@ TEST_F(ExecutorTest, NodeThreadsAreNamedAfterTheirNodes) {
     done = true;
   });
   while (!done && !seen.count("a_relay_with_a_")) {
-    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::error_code ec;  // a listing that fails sees nothing this round
+    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task", ec)) {
       std::ifstream comm(task.path() / "comm");
       std::string name;
       if (std::getline(comm, name)) seen.insert(name);
