@@ -113,7 +113,13 @@ void RunNode(NodeSlot* slot, Shared* shared, ThreadState* state, RunMode mode, S
         if (shared->abort.load() || chosen < 0) break;
         std::optional<Envelope> e = node.inputs()[chosen]->queue()->TryPop();
         if (!e) continue;
-        timed([&] { node.inputs()[chosen]->Dispatch(*e); });
+        // Let go inside the turn: the last holder's release may free a large payload (a
+        // learner's field, a frame's samples), which is this node's work and in a serial graph
+        // must not run beside the next node's hook.
+        timed([&] {
+          node.inputs()[chosen]->Dispatch(*e);
+          e.reset();
+        });
       }
     }
     if (!shared->abort.load()) {

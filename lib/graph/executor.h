@@ -10,9 +10,10 @@
 //    second aborts.
 //  - Deadlock: if every live node waits on a queue and no message moves for
 //    deadlock_timeout_s, the run fails and says who waits on what. It never hangs silently.
-//  - Serial graphs (Graph::serial): every hook (Start, Tick, a callback, OnEndOfStream) runs
-//    holding the graph's one turn (lib/graph/serial_turn.h), so no two nodes' code overlaps and
-//    each node's processing times are measured with the machine to itself.
+//  - Serial graphs (Graph::serial): every hook (Start, Tick, a callback and the release of the
+//    message it was given, OnEndOfStream) runs holding the graph's one turn
+//    (lib/graph/serial_turn.h), so no two nodes' code overlaps and each node's processing times
+//    are measured with the machine to itself.
 
 #include <atomic>
 #include <memory>

@@ -88,6 +88,27 @@ TEST_F(ExecutorTest, SerialGraphRunsOneNodeAtATimeWithTheSameResult) {
   EXPECT_EQ(TestLog::Get().Entries("sink").size(), 70u);
 }
 
+// Letting a message go is the releasing node's work: the last holder's release can free a large
+// payload (a learner's field, a frame's samples), which in a serial graph must not overlap the
+// next node's hook, or the timings of both are wrong. Two sinks share each message, so the
+// release falls to whichever lets it go last; without `serial` the frees overlap the hooks.
+TEST_F(ExecutorTest, SerialGraphReleasesMessagesInsideTheTurn) {
+  const std::string graph =
+      "mode: lockstep\nnodes:\n"
+      "  - {type: test_source, name: src, params: {count: 30, free_ms: 2}}\n"
+      "  - {type: test_sink, name: a, params: {sleep_ms: 1}, remap: {in: out}}\n"
+      "  - {type: test_sink, name: b, params: {sleep_ms: 1}, remap: {in: out}}\n";
+  RunResult overlapping = RunYaml(graph);
+  ASSERT_TRUE(overlapping.ok) << overlapping.error;
+  EXPECT_GE(TestLog::Get().MaxActive(), 2) << "without serial, the frees should overlap";
+  TestLog::Get().Clear();
+  RunResult serial = RunYaml("serial: true\n" + graph);
+  ASSERT_TRUE(serial.ok) << serial.error;
+  EXPECT_EQ(TestLog::Get().MaxActive(), 1) << "a message was let go outside the turn";
+  EXPECT_EQ(TestLog::Get().Entries("a").size(), 30u);
+  EXPECT_EQ(TestLog::Get().Entries("b").size(), 30u);
+}
+
 // Each node's thread carries its name (cut to the kernel's 15 characters), so that top -H, perf
 // and gdb say which node a busy thread is.
 TEST_F(ExecutorTest, NodeThreadsAreNamedAfterTheirNodes) {

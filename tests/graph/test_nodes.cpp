@@ -74,6 +74,8 @@ class TestSource : public graph::Node {
         stamp_step_(DeclareParam<int>("stamp_step_ns", 1000, "ns", "stamp spacing")),
         bgr_(DeclareParam<std::vector<double>>("bgr", {}, "", "solid colour image instead")),
         size_(DeclareParam<std::vector<double>>("size", {64, 48}, "px", "size with bgr")),
+        free_ms_(DeclareParam<double>("free_ms", 0.0, "ms",
+                                      "work done where the last holder lets a message go")),
         out_(DeclareOutput<ImageMsg>("out", "numbered images")) {}
 
   bool Tick() override {
@@ -95,7 +97,18 @@ class TestSource : public graph::Node {
     }
     TestLog::Get().Add(name(), {msg->header.stamp_ns, msg.get(), msg->image.data, "out"});
     TestLog::Get().Exit();
-    out_.Publish(std::shared_ptr<const ImageMsg>(std::move(msg)));
+    if (free_ms_ > 0) {
+      // Freeing a large payload is work too, done on whichever thread lets the message go last.
+      const double ms = free_ms_;
+      out_.Publish(std::shared_ptr<const ImageMsg>(new ImageMsg(*msg), [ms](const ImageMsg* m) {
+        TestLog::Get().Enter();
+        std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(ms));
+        delete m;
+        TestLog::Get().Exit();
+      }));
+    } else {
+      out_.Publish(std::shared_ptr<const ImageMsg>(std::move(msg)));
+    }
     ++i_;
     return true;
   }
@@ -108,6 +121,7 @@ class TestSource : public graph::Node {
   bool endless_;
   int stamp_step_;
   std::vector<double> bgr_, size_;
+  double free_ms_;
   graph::OutputPort<ImageMsg>& out_;
   int i_ = 0;
 };

@@ -2,7 +2,8 @@
 // Test-only nodes. Each records what it publishes or receives in a TestLog, keyed by node name,
 // so that tests can compare order, stamps and payload addresses.
 //
-//   test_source  out: out (ImageMsg)      params: count, period_ms, throw_at, endless, bgr, size
+//   test_source  out: out (ImageMsg)      params: count, period_ms, throw_at, endless, bgr, size,
+//                                         free_ms (each message's release sleeps, as Enter/Exit)
 //   test_relay   in: in  out: out         params: throw_at, sleep_ms   (forwards the same pointer)
 //   test_merge   in: a, b  out: out       records (stamp, port) in merge order
 //   test_sink    in: in (ImageMsg)        params: sleep_ms
