@@ -8,6 +8,7 @@
 #include <map>
 #include <numeric>
 #include <random>
+#include <string>
 #include <tuple>
 
 #include <ceres/ceres.h>
@@ -477,6 +478,7 @@ struct ChannelFit {
   std::map<int32_t, double> rho;
   double unseen_scale = 1;
   double rms = 0;
+  std::string failure;  // Ceres's reason, where the solve gave nothing usable
 };
 
 // One channel: each fitted triangle's rho and each emitter's radiance.
@@ -562,12 +564,7 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   }
   ceres::Solver::Options opt;
   opt.max_num_iterations = 100;
-  // A few dozen parameters (one rho a planar region: 19 on room_c, 32 on room_a's fused mesh):
-  // the dense normal equations, a quarter to a third faster an iteration than Schur elimination,
-  // to the same solution (emitter_bench). Many (a mesh of many small regions): each residual
-  // holds one region's rho, so eliminating them leaves a K x K system.
-  constexpr size_t kDenseParameters = 64;
-  if (rho.size() + K + (fit_unseen ? 1 : 0) <= kDenseParameters) {
+  if (rho.size() + K + (fit_unseen ? 1 : 0) <= p.dense_parameters_max) {
     opt.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   } else {
     opt.linear_solver_type = ceres::DENSE_SCHUR;
@@ -582,6 +579,16 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   opt.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(opt, &problem, &summary);
+  if (!summary.IsSolutionUsable()) {
+    // Nothing of it is an answer: the radiances go back to what was measured, no reflectance is
+    // claimed, and every emitter is reported as not identified, with Ceres's reason.
+    for (size_t k = 0; k < K; ++k) L[k] = set.emitters[k].radiance_lower_rgb[ch];
+    out.rel_sigma.assign(K, std::numeric_limits<double>::infinity());
+    out.rho.clear();
+    out.unseen_scale = 1;
+    out.failure = summary.message.empty() ? "no usable solution" : summary.message;
+    return out;
+  }
   // Uncertainty of each fitted radiance, from the curvature at the solution.
   std::vector<std::pair<const double*, const double*>> pairs;
   for (size_t k = 0; k < K; ++k) {
@@ -654,12 +661,16 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
   set.points = points.size();
   std::vector<double> rel_sigma(set.emitters.size(), 0.0);
   double rms = 0;
+  std::string failure;  // the first channel whose solve failed
   for (auto& em : set.emitters) em.radiance_rgb = em.radiance_lower_rgb;
   if (points.size() >= 8) {
     // The channels are independent problems.
     ChannelFit fits[3];
     tbb::parallel_for(0, 3, [&](int ch) { fits[ch] = SolveChannel(ch, points, p, set); });
     for (int ch = 0; ch < 3; ++ch) {
+      if (!fits[ch].failure.empty() && failure.empty()) {
+        failure = "channel " + std::to_string(ch) + ": " + fits[ch].failure;
+      }
       for (size_t k = 0; k < set.emitters.size(); ++k) {
         set.emitters[k].radiance_rgb[ch] = static_cast<float>(fits[ch].L[k]);
         rel_sigma[k] = std::max(rel_sigma[k], fits[ch].rel_sigma[k]);
@@ -696,6 +707,8 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
         (em.radiance_rgb - em.radiance_lower_rgb).maxCoeff() <= 1e-3f * em.radiance_rgb.maxCoeff();
     if (points.size() < 8) {
       em.why = "too few measured surfaces to fit anything";
+    } else if (!failure.empty()) {
+      em.why = "the solve failed (" + failure + ")";
     } else if (em.max_irradiance_share < p.min_irradiance_share) {
       em.why = "its light reaches no measured surface in a share that matters";
     } else if (at_bound) {

@@ -78,6 +78,13 @@ struct EmitterFitParams {
   // dimmer.
   double saturation_level = 1.0;
   uint64_t seed = 3;
+  // A fit of at most this many parameters (a reflectance per planar region, the emitters'
+  // radiances, the unseen scale) solves the dense normal equations: a few dozen (19 on room_c, 32
+  // on room_a's fused mesh) take a quarter to a third less time an iteration than Schur
+  // elimination, to the same solution (emitter_bench). Beyond it (a mesh of many small regions)
+  // the reflectances are eliminated, which leaves an emitters-by-emitters system; each residual
+  // holds one region's rho. 0: always eliminate.
+  size_t dense_parameters_max = 64;
 };
 
 // Throws core::ParamError naming the first parameter it cannot work with.

@@ -12,10 +12,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/graph/executor.h"
 #include "lib/graph/graph.h"
 #include "lib/graph/launch_file.h"
+#include "lib/illum/emitter_fit.h"
+#include "lib/illum/illumination_learner.h"
+#include "lib/illum/model_file.h"
 #include "lib/render/sim_scene.h"
 #include "tests/geometry/scenes.h"
 
@@ -115,6 +119,38 @@ TEST(SimEmitters, AFinelyCutMeshGivesTheSameEmittersWithinTwentyPercent) {
   const std::vector<TruePart> truth = Emitters(LoadSimScene(scene));
   ASSERT_EQ(set["emitters"].size(), truth.size());
   for (const TruePart& t : truth) ExpectWithin(set, t, 0.2f);
+}
+
+// Schur elimination, which the fit takes beyond dense_parameters_max parameters (no shipped or
+// test mesh has that many planar regions), solves the same problem as the dense normal
+// equations: on the models the shipped graph learned of the default scene, both give the same
+// radiances, reflectances and identification.
+TEST(SimEmitters, SchurEliminationGivesTheDenseNormalEquationsAnswer) {
+  const std::string mesh_path = kLaunch + "default_scene/room.ply";
+  RunScene("solvers", kLaunch + "default_scene/scene.yaml", mesh_path);
+  illum::IlluminationLearner learner;
+  illum::LoadModels(
+      (fs::temp_directory_path() / "relume_sim_emitters_solvers" / "models.bin").string(),
+      &learner);
+  const auto field = learner.Snapshot();
+  const core::TriangleMesh mesh = geometry::LoadMesh(mesh_path);
+  const auto scene = geometry::MakeMeshScene(mesh);
+  illum::EmitterFitParams dense, schur;
+  schur.dense_parameters_max = 0;
+  const core::EmitterSet a = illum::FitEmitters(mesh, *scene, *field, dense);
+  const core::EmitterSet b = illum::FitEmitters(mesh, *scene, *field, schur);
+  ASSERT_EQ(a.emitters.size(), 2u);
+  ASSERT_EQ(b.emitters.size(), a.emitters.size());
+  for (size_t k = 0; k < a.emitters.size(); ++k) {
+    EXPECT_TRUE(a.emitters[k].identified) << a.emitters[k].why;
+    EXPECT_EQ(b.emitters[k].identified, a.emitters[k].identified) << b.emitters[k].why;
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_NEAR(b.emitters[k].radiance_rgb[c] / a.emitters[k].radiance_rgb[c], 1.0f, 1e-3f)
+          << "emitter " << k << " channel " << c << ": " << b.emitters[k].radiance_rgb.transpose()
+          << " against " << a.emitters[k].radiance_rgb.transpose();
+    }
+  }
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(b.median_rho[c], a.median_rho[c], 1e-3f);
 }
 
 TEST(SimEmitters, SpotAndPanelOfTenfoldRadianceAreToldApart) {
