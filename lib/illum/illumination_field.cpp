@@ -11,7 +11,7 @@ namespace relume::illum {
 
 IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChunk>> chunks,
                                      size_t models, std::shared_ptr<const ModelGrid> grid,
-                                     QueryParams params, uint64_t version)
+                                     QueryParams params, uint64_t version, const ChunkKeys* keys)
     : chunks_(std::move(chunks)),
       models_(models),
       grid_(std::move(grid)),
@@ -20,12 +20,20 @@ IlluminationField::IlluminationField(std::vector<std::shared_ptr<const ModelChun
       version_(version),
       reach_(params.gate, params.query_eps) {
   if (models_ > 0) key_origin_ = model(0).x_c;
+  // The chunks' keys bound the same weight with the same gate (a learner's snapshot takes the
+  // learner's gate): every model the field may blend passes them.
+  if (keys && keys->eps == params.query_eps) {
+    key_origin_ = keys->origin;
+    for (const auto& c : chunks_) key_chunks_.push_back(c->keys.data());
+    keys_ = {key_chunks_.data()};
+    keys_ready_.store(true, std::memory_order_release);
+  }
 }
 
 void IlluminationField::PrepareForQueries() const {
   if (keys_ready_.load(std::memory_order_acquire)) return;
   std::call_once(keys_once_, [&] {
-    keys_.resize(models_);
+    own_keys_.resize(models_);
     // A query point lies in a cell its candidates' supports reach: within a support and a cell
     // diagonal of each centre, which bounds the float rounding of their difference.
     const double search_m = grid_ ? 2 * std::sqrt(3.0) * grid_->cell_m() : 0.0;
@@ -36,10 +44,12 @@ void IlluminationField::PrepareForQueries() const {
       tbb::parallel_for(tbb::blocked_range<size_t>(0, models_, 4096), [&](const auto& r) {
         for (size_t i = r.begin(); i != r.end(); ++i) {
           const LocalModel& m = model(i);
-          keys_[i] = reach_.Key(m, key_origin_, search_m + reach_.reach_per_b * m.b);
+          own_keys_[i] = reach_.Key(m, key_origin_, search_m + reach_.reach_per_b * m.b);
         }
       });
     });
+    for (size_t i = 0; i < models_; i += ModelStore::kChunk) key_chunks_.push_back(&own_keys_[i]);
+    keys_ = {key_chunks_.data()};
     keys_ready_.store(true, std::memory_order_release);
   });
 }
@@ -112,8 +122,10 @@ size_t IlluminationField::SaturatedModels(float tau_max) const {
 }
 
 size_t IlluminationField::MemoryBytes() const {
-  const size_t keys =
-      keys_ready_.load(std::memory_order_acquire) ? keys_.capacity() * sizeof(ReachKey) : 0;
+  // The chunks' keys where they serve, else those built.
+  const size_t keys = !keyed()            ? 0
+                      : own_keys_.empty() ? models_ * sizeof(ReachKey)
+                                          : own_keys_.capacity() * sizeof(ReachKey);
   return models_ * sizeof(LocalModel) + (grid_ ? grid_->MemoryBytes() : 0) + keys;
 }
 

@@ -164,17 +164,19 @@ void IlluminationLearner::EnsureGrid(const SampleBatch& batch) {
 //   1. FindNeighbours, on all cores: for each sample, the existing models whose gated weight
 //      exceeds eps. It reads the grid and the reach keys, and writes only its own block's pairs
 //      and orphans (samples with no neighbour).
-//   2. CreateModels, on one core, beside 3 and 4 for the models that existed: each orphan, in
-//      pixel order, either pairs with a model created earlier in this frame or creates one. It
-//      appends to the store, the keys and the grid, and reads only models it created.
-//   3. BucketPairs: each model's samples, in pixel order (a counting sort, serial).
+//   2. BucketPairs: each existing model's samples, in pixel order (a counting sort, serial); it
+//      makes their chunks private (a snapshot shares none of them).
+//   3. CreateModels, on one core, beside 4 for the models that existed: each orphan, in pixel
+//      order, either pairs with a model created earlier in this frame or creates one. It appends
+//      to the store (records and keys) and the grid, and reads only models it created.
 //   4. ReplayModels, on all cores, one model per task: weighted RLS, change detection, bandwidth
-//      step. It writes only its models' records (held by pointer) and their keys.
-//   2 beside 3-4 is safe because the store and the key array are reserved for every orphan
-//   first (nothing moves), the old models' records are made unique before the replay (a
-//   snapshot shares none of them), and the grid was made unique before phase 1 (creation keeps
-//   pointers into its lists). The new models are then bucketed and replayed (3-4 again), and the
-//   models whose support outgrew their grid entry are inserted again, serially.
+//      step. It writes only its models' records (held by pointer) and keys.
+//   3 beside 4 is safe because the store is reserved for every orphan first (nothing moves), the
+//   old models' chunks were made private in 2, and the grid was made unique before phase 1
+//   (creation keeps pointers into its lists). The new models are then bucketed and replayed (2
+//   and 4 again), and the models whose support outgrew their grid entry are inserted again,
+//   serially. Under a memory budget, the frame's buffers are reserved for what the new models
+//   may add before the budget is asked how many fit (ReserveForOrphans).
 LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   if (batch.count == 0) return LearnStats{batch.count};
   if (!batch.position_world || !batch.normal_world || !batch.radiance) {
@@ -246,20 +248,22 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
   f.touched.clear();
   f.offset.assign(1, 0);
   f.samples.clear();
+  f.new_pairs.clear();
+  // The existing models' pairs first: the frame's buffers then hold all but what the new models
+  // add, which is reserved before the budget is asked how many fit, so that nothing grows past
+  // it afterwards (MemoryUse counts capacity).
+  BucketPairs(first_new, /*new_models=*/false);
+  const size_t n_old = f.touched.size();
+  stats.bucket_ms = MsSince(t0);
+  t0 = std::chrono::steady_clock::now();
   size_t orphans = 0;
   for (size_t b = 0; b < f.blocks; ++b) orphans += f.block_orphans[b].size();
+  if (params_.memory_budget_mb > 0) ReserveForOrphans(orphans);
   const size_t allowed = std::min(orphans, ModelsWithinBudget());
-  keys_.reserve(keys_.size() + allowed);
   store_.Reserve(allowed);
-  f.new_pairs.clear();
   tbb::task_group creation;
   creation.run([&] { CreateModels(batch, first_new, allowed, &stats); });
-  size_t n_old = 0;
   try {
-    BucketPairs(first_new, /*new_models=*/false);
-    n_old = f.touched.size();
-    stats.bucket_ms = MsSince(t0);
-    t0 = std::chrono::steady_clock::now();
     Replay(rp, rs, 0, n_old);
   } catch (...) {
     creation.wait();
@@ -301,6 +305,25 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
   }
   ++version_;
   return stats;
+}
+
+void IlluminationLearner::ReserveForOrphans(size_t orphans) {
+  FrameScratch& f = *scratch_;
+  auto exactly = [](auto& v, size_t n) {
+    if (v.capacity() < n) v.reserve(n);
+  };
+  const size_t models = f.touched.size() + orphans;
+  exactly(f.touched, models);
+  exactly(f.records, models);
+  exactly(f.grew, models);
+  exactly(f.offset, models + 1);
+  exactly(f.orphan_lists, orphans);
+  // An orphan pairs with each model this frame created that covers it: a few on a surface
+  // first seen, as a sample has a few neighbours. Past this, CreateModels leaves orphans for a
+  // later frame under a budget, as it does past the models' room.
+  exactly(f.new_pairs, kNewPairsPerOrphan * orphans);
+  exactly(f.samples, f.samples.size() + kNewPairsPerOrphan * orphans);
+  exactly(slot_, store_.size() + orphans);
 }
 
 size_t IlluminationLearner::BytesPerModel() const {
@@ -361,7 +384,7 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
   block_orphans.resize(std::max(blocks, block_orphans.size()));
   std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
   const ModelGrid& grid = *grid_;
-  const ReachKey* keys = keys_.data();
+  const KeyTable keys = store_.keys();
   // Eight candidates at a time where the CPU has AVX2 (room_a: the neighbour pass 9.2 -> 7.8 ms).
   const ExceedingPairsFn exceeding = BestExceedingPairs();
   tbb::parallel_for(size_t{0}, blocks, [&](size_t blk) {
@@ -483,6 +506,10 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
     }
   }
   const double b_cap = ReplaySettings().b_cap;
+  const bool budgeted = params_.memory_budget_mb > 0;
+  const size_t pair_room = f.new_pairs.capacity();
+  // Valid throughout: the store was reserved for every model this phase adds.
+  const KeyTable keys = store_.keys();
   size_t j = 0;
   for (size_t b = 0; b < f.blocks; ++b) {
     for (uint32_t i : f.block_orphans[b]) {
@@ -491,7 +518,8 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
       const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();
       const std::vector<uint32_t>* cand = lists[j++];
       if (!cand) cand = grid_->Candidates(grid_->CellOf(x));
-      bool found = false;
+      bool found = false, full = false;
+      const size_t pairs_before = f.new_pairs.size();
       if (cand) {
         // This phase only appends new models to the lists, so they are each list's suffix:
         // read it from the back (room_a: ~59k orphans a frame, each once scanned ~15 ids).
@@ -500,14 +528,25 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
         while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
         for (size_t k = k0; k < cand->size(); ++k) {
           const uint32_t id = ids[k];
-          if (reach_.MayReach(keys_[id], x_rel) && reach_.Exceeds(keys_[id], x_rel, nf)) {
+          const ReachKey& key = keys[id];
+          if (reach_.MayReach(key, x_rel) && reach_.Exceeds(key, x_rel, nf)) {
+            // Under a budget, within what ReserveForOrphans set aside: never grown.
+            if (budgeted && f.new_pairs.size() == pair_room) {
+              full = true;
+              break;
+            }
             f.new_pairs.push_back({id, i});
             found = true;
           }
         }
       }
+      if (full) {
+        f.new_pairs.resize(pairs_before);
+        ++stats->orphans_over_budget;
+        continue;
+      }
       if (found) continue;
-      if (stats->created >= allowed) {
+      if (stats->created >= allowed || (budgeted && f.new_pairs.size() == pair_room)) {
         ++stats->orphans_over_budget;
         continue;
       }
@@ -517,8 +556,8 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
       if (!std::isfinite(b0)) b0 = params_.initial_bandwidth_m;
       b0 = std::clamp(b0, params_.bandwidth.b_min, params_.bandwidth.b_max);
       if (creation_scale_ > 1) b0 = std::max(b0, std::min(b0 * creation_scale_, b_cap));
-      const uint32_t id = store_.Add(MakeModel(x, nf.normalized(), b0, params_.rls));
-      keys_.push_back(reach_.Key(store_[id], key_origin_, params_.search_radius_m));
+      const LocalModel m = MakeModel(x, nf.normalized(), b0, params_.rls);
+      const uint32_t id = store_.Add(m, reach_.Key(m, key_origin_, params_.search_radius_m));
       Insert(id, /*fresh=*/true);
       f.new_pairs.push_back({id, i});
       ++stats->created;
@@ -575,21 +614,24 @@ void IlluminationLearner::Replay(const ReplayParams& rp, const ReplaySamples& rs
   // gradient, while the stride spreads even the first few samples over the whole support (and
   // costs no sort).
   FrameScratch& f = *scratch_;
-  tbb::parallel_for(
-      tbb::blocked_range<size_t>(from, to, 256), [&](const tbb::blocked_range<size_t>& range) {
-        ReplayModels(rp, rs, f.records.data(), f.samples.data(), f.offset.data(), range.begin(),
-                     range.end());
-        for (size_t k = range.begin(); k != range.end(); ++k) {
-          keys_[f.touched[k]] = reach_.Key(*f.records[k], key_origin_, params_.search_radius_m);
-          if (SupportRadius(f.records[k]->b) > f.records[k]->inserted_radius) f.grew[k] = 1;
-        }
-      });
+  tbb::parallel_for(tbb::blocked_range<size_t>(from, to, 256),
+                    [&](const tbb::blocked_range<size_t>& range) {
+                      ReplayModels(rp, rs, f.records.data(), f.samples.data(), f.offset.data(),
+                                   range.begin(), range.end());
+                      for (size_t k = range.begin(); k != range.end(); ++k) {
+                        store_.WriteKey(f.touched[k]) =
+                            reach_.Key(*f.records[k], key_origin_, params_.search_radius_m);
+                        if (SupportRadius(f.records[k]->b) > f.records[k]->inserted_radius)
+                          f.grew[k] = 1;
+                      }
+                    });
 }
 
 std::shared_ptr<const IlluminationField> IlluminationLearner::Snapshot() {
   QueryParams q{params_.gate, params_.query_eps};
+  const ChunkKeys keys{key_origin_, params_.eps};
   return std::make_shared<const IlluminationField>(store_.Share(), store_.size(), grid_, q,
-                                                   version_);
+                                                   version_, key_origin_set_ ? &keys : nullptr);
 }
 
 bool IlluminationLearner::Query(const Eigen::Vector3d& x, const Eigen::Vector3f& n,
@@ -608,7 +650,7 @@ IlluminationLearner::Memory IlluminationLearner::MemoryUse() const {
   Memory m;
   m.records = store_.size() * sizeof(LocalModel);
   m.index = grid_ ? grid_->MemoryBytes() : 0;
-  m.keys = slot_.capacity() * sizeof(int32_t) + keys_.capacity() * sizeof(ReachKey);
+  m.keys = slot_.capacity() * sizeof(int32_t) + store_.KeyBytes();
   m.scratch = scratch_ ? scratch_->Bytes() : 0;
   return m;
 }
@@ -622,13 +664,10 @@ void IlluminationLearner::Restore(std::vector<LocalModel> models, double grid_ce
   store_ = ModelStore();
   grid_ = std::make_shared<ModelGrid>(grid_cell_m);
   slot_ = {};  // capacities too: MemoryBytes counts them
-  keys_ = {};
-  keys_.reserve(models.size());
   key_origin_set_ = !models.empty();
   if (key_origin_set_) key_origin_ = models.front().x_c;
   for (auto& m : models) {
-    const uint32_t id = store_.Add(m);
-    keys_.push_back(reach_.Key(store_[id], key_origin_, params_.search_radius_m));
+    const uint32_t id = store_.Add(m, reach_.Key(m, key_origin_, params_.search_radius_m));
     Insert(id, /*fresh=*/true);
   }
   ++version_;

@@ -188,6 +188,9 @@ class IlluminationLearner {
   // Removes models, cheapest first, until MemoryBytes() <= target_bytes or none is left.
   void Prune(size_t target_bytes, LearnStats* stats);
   size_t BytesPerModel() const;
+  // Reserves the frame's buffers for what `orphans` new models and their pairs may add.
+  void ReserveForOrphans(size_t orphans);
+  static constexpr size_t kNewPairsPerOrphan = 3;
   void BucketPairs(size_t n_models, bool new_models);
   void Replay(const ReplayParams& rp, const ReplaySamples& rs, size_t from, size_t to);
   void Insert(uint32_t id, bool fresh = false);
@@ -209,7 +212,7 @@ class IlluminationLearner {
   struct FrameScratch;
   std::unique_ptr<FrameScratch> scratch_;
   ReachTest reach_;  // per model, the neighbour search's tests (lib/illum/reach_key.h)
-  std::vector<ReachKey> keys_;
+  // The origin of the keys' float coordinates (the store keeps each model's key).
   Eigen::Vector3d key_origin_ = Eigen::Vector3d::Zero();
   bool key_origin_set_ = false;
 };

@@ -2,31 +2,46 @@
 
 namespace relume::illum {
 
-uint32_t ModelStore::Add(const LocalModel& m) {
+namespace {
+std::shared_ptr<ModelChunk> NewChunk() {
+  auto c = std::make_shared<ModelChunk>();
+  // Reserved whole, so that a chunk's keys never move while it fills (KeyTable points at them).
+  c->records.reserve(ModelStore::kChunk);
+  c->keys.reserve(ModelStore::kChunk);
+  return c;
+}
+}  // namespace
+
+uint32_t ModelStore::Add(const LocalModel& m, const ReachKey& key) {
   if (size_ % kChunk == 0) {
-    chunks_.push_back(std::make_shared<ModelChunk>());
-    chunks_.back()->reserve(kChunk);
+    chunks_.push_back(NewChunk());
+    key_chunks_.push_back(chunks_.back()->keys.data());
   } else {
     Own(size_);
   }
-  chunks_.back()->push_back(m);
+  chunks_.back()->records.push_back(m);
+  chunks_.back()->keys.push_back(key);
   return static_cast<uint32_t>(size_++);
 }
 
 void ModelStore::Reserve(size_t more) {
-  chunks_.reserve((size_ + more + kChunk - 1) / kChunk + 1);
+  const size_t chunks = (size_ + more + kChunk - 1) / kChunk + 1;
+  chunks_.reserve(chunks);
+  key_chunks_.reserve(chunks);
   if (size_ % kChunk != 0) Own(size_ - 1);
 }
 
 void ModelStore::Own(size_t i) {
-  auto& c = chunks_[i / kChunk];
+  const size_t c = i / kChunk;
+  auto& chunk = chunks_[c];
   // use_count only falls while we look (snapshots are released elsewhere, never taken), so a
   // count of 1 is safe to trust.
-  if (c.use_count() > 1) {
-    auto copy = std::make_shared<ModelChunk>();
-    copy->reserve(kChunk);
-    copy->assign(c->begin(), c->end());
-    c = std::move(copy);
+  if (chunk.use_count() > 1) {
+    auto copy = NewChunk();
+    copy->records.assign(chunk->records.begin(), chunk->records.end());
+    copy->keys.assign(chunk->keys.begin(), chunk->keys.end());
+    chunk = std::move(copy);
+    key_chunks_[c] = chunk->keys.data();
     ++chunk_copies_;
   }
 }

@@ -9,9 +9,9 @@
 
 namespace relume::illum {
 
-size_t ExceedingPairs(const uint32_t* ids, size_t count, const ReachKey* keys,
-                      const ReachTest& test, const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n,
-                      uint32_t sample, ReachPair* out) {
+size_t ExceedingPairs(const uint32_t* ids, size_t count, KeyTable keys, const ReachTest& test,
+                      const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n, uint32_t sample,
+                      ReachPair* out) {
   // The reach test passes about one candidate in six: the survivors are compacted, then
   // weighed, each without a branch.
   constexpr size_t kChunk = 64;
@@ -48,7 +48,7 @@ struct KeyLanes {
   __m256 x, y, z, reach2, nx, ny, nz, b;
 };
 
-[[gnu::target("avx2,avx")]] inline KeyLanes Transpose(const ReachKey* keys, const uint32_t* id) {
+[[gnu::target("avx2,avx")]] inline KeyLanes Transpose(KeyTable keys, const uint32_t* id) {
   __m256 r[8];
   for (int l = 0; l < 8; ++l) r[l] = _mm256_load_ps(&keys[id[l]].x);
   // Per 128-bit half: (x y z r2) of key l in the low half, (nx ny nz b) in the high one.
@@ -72,9 +72,11 @@ struct KeyLanes {
   return k;
 }
 
-[[gnu::target("avx2,avx")]] size_t ExceedingPairsAvx2Impl(
-    const uint32_t* ids, size_t count, const ReachKey* keys, const ReachTest& test,
-    const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n, uint32_t sample, ReachPair* out) {
+[[gnu::target("avx2,avx")]] size_t ExceedingPairsAvx2Impl(const uint32_t* ids, size_t count,
+                                                          KeyTable keys, const ReachTest& test,
+                                                          const Eigen::Vector3f& x_rel,
+                                                          const Eigen::Vector3f& n, uint32_t sample,
+                                                          ReachPair* out) {
   const __m256 px = _mm256_set1_ps(x_rel.x()), py = _mm256_set1_ps(x_rel.y()),
                pz = _mm256_set1_ps(x_rel.z());
   const __m256 qx = _mm256_set1_ps(n.x()), qy = _mm256_set1_ps(n.y()), qz = _mm256_set1_ps(n.z());

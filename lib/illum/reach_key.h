@@ -22,6 +22,15 @@ struct alignas(32) ReachKey {
   float nx, ny, nz, b;
 };
 
+// Keys by model id, where they are stored in chunks of kChunk (ModelStore keeps each chunk's keys
+// beside its records, so that a snapshot shares both): chunks[id / kChunk][id % kChunk].
+struct KeyTable {
+  static constexpr int kShift = 11;
+  static constexpr uint32_t kChunk = 1u << kShift;
+  const ReachKey* const* chunks = nullptr;
+  const ReachKey& operator[](uint32_t id) const { return chunks[id >> kShift][id & (kChunk - 1)]; }
+};
+
 // The thresholds of LocalModel::Weight(x, n) > eps, in float.
 struct ReachTest {
   ReachTest(const WeightGate& gate, double eps)
@@ -76,7 +85,7 @@ struct ReachTest {
 // no pattern a branch predictor could learn, so the survivors are compacted without a branch.
 // The learner's neighbour search knows every id and has no limit to test.
 template <bool kLimited = false>
-inline size_t CompactReachable(const uint32_t* ids, size_t begin, size_t end, const ReachKey* keys,
+inline size_t CompactReachable(const uint32_t* ids, size_t begin, size_t end, KeyTable keys,
                                const ReachTest& test, const Eigen::Vector3f& x_rel, uint32_t* near,
                                uint32_t limit = 0) {
   size_t nn = 0;
@@ -103,15 +112,15 @@ struct ReachPair {
 // with normal n, in their order, as (id, sample) pairs into out; returns how many. out needs
 // room for count + kExceedingPairsSlack pairs (a wide kernel stores whole vectors).
 constexpr size_t kExceedingPairsSlack = 8;
-using ExceedingPairsFn = size_t (*)(const uint32_t* ids, size_t count, const ReachKey* keys,
+using ExceedingPairsFn = size_t (*)(const uint32_t* ids, size_t count, KeyTable keys,
                                     const ReachTest& test, const Eigen::Vector3f& x_rel,
                                     const Eigen::Vector3f& n, uint32_t sample, ReachPair* out);
 // The one-candidate-at-a-time definition, and eight at a time with AVX2 (the same pairs, to
 // the bit: the same float operations in the same order, none fused); null where the CPU or the
 // build has no AVX2.
-size_t ExceedingPairs(const uint32_t* ids, size_t count, const ReachKey* keys,
-                      const ReachTest& test, const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n,
-                      uint32_t sample, ReachPair* out);
+size_t ExceedingPairs(const uint32_t* ids, size_t count, KeyTable keys, const ReachTest& test,
+                      const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n, uint32_t sample,
+                      ReachPair* out);
 ExceedingPairsFn ExceedingPairsAvx2();
 // The widest this CPU runs.
 ExceedingPairsFn BestExceedingPairs();

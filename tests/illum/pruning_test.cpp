@@ -44,7 +44,7 @@ std::vector<LocalModel> All(const IlluminationLearner& l) {
 
 ModelStore StoreOf(const IlluminationLearner& l) {
   ModelStore store;
-  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i));
+  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i), ReachKey{});  // pruning reads none
   return store;
 }
 
@@ -242,12 +242,13 @@ TEST(MemoryBudget, NewModelsWidenWhenTheBudgetCannotHoldTheSurface) {
     }
     return std::sqrt(sq / n);
   };
-  // 0.3 MB holds a few hundred models, where 0.8 MB ends the same scan with about 1400 (from
-  // 0.4 MB up, pruning finds enough redundant models, and nothing widens).
-  const IlluminationLearner fixed = scan(0.3, 1.0), widened = scan(0.3, 1.25);
+  // 0.25 MB holds a few hundred models, where 0.8 MB ends the same scan with about 1400. (At
+  // 0.3 MB, since the reach keys are stored with the records and counted without a vector's
+  // slack, the budget holds enough of the surface that widening gains only 14 %.)
+  const IlluminationLearner fixed = scan(0.25, 1.0), widened = scan(0.25, 1.25);
   EXPECT_EQ(fixed.creation_scale(), 1.0);
   EXPECT_GT(widened.creation_scale(), 1.2);
-  EXPECT_LE(widened.PeakMemoryBytes(), 0.3e6);
+  EXPECT_LE(widened.PeakMemoryBytes(), 0.25e6);
   const double rms_fixed = rms_over_scan(fixed), rms_widened = rms_over_scan(widened);
   EXPECT_LT(rms_widened, 0.8 * rms_fixed) << rms_widened << " against " << rms_fixed;
   std::cerr << "scan RMS " << rms_fixed << " with budget_widen 1, " << rms_widened << " with 1.25 ("
@@ -272,7 +273,11 @@ TEST(MemoryBudget, BuffersThatFillMostOfTheBudgetLeaveModelsStanding) {
   };
   LearnerParams p;
   {
-    IlluminationLearner probe(p);
+    // Under a budget too large to bind, the buffers are those of a budgeted learner (which sets
+    // room aside for each frame's new models before creating them).
+    LearnerParams roomy = p;
+    roomy.memory_budget_mb = 1e6;
+    IlluminationLearner probe(roomy);
     // The second frame pairs samples with the first one's models: its buffers are the larger.
     probe.LearnFrame(patch().Batch());
     probe.LearnFrame(patch().Batch());

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "lib/illum/illumination_field.h"
 #include "lib/illum/illumination_learner.h"
 #include "lib/illum/reach_key.h"
 #include "tests/illum/synthetic.h"
@@ -76,11 +77,14 @@ TEST(ReachKey, AgreesWithTheExactWeightAwayFromItsThresholds) {
       exceeding, disagreeing, near_threshold);
 }
 
-// A field answers from the records alone until it is prepared for many queries, and then through
-// reach keys at query_eps: every answer, the sum of weights included, is the same to the bit either
-// way, on a room-sized plane learned from noisy samples with curved, textured light.
-TEST(ReachKey, AFieldsKeyedQueriesEqualItsDirectOnes) {
-  IlluminationLearner l;
+// Queries on a room-sized plane learned from noisy samples with curved, textured light.
+struct PlaneQueries {
+  std::vector<Eigen::Vector3d> x;
+  std::vector<Eigen::Vector3f> n;
+};
+
+std::shared_ptr<const IlluminationField> LearnPlane(const LearnerParams& params, PlaneQueries* q) {
+  IlluminationLearner l(params);
   std::mt19937 rng(21);
   for (int f = 0; f < 4; ++f) {
     l.LearnFrame(test::PlaneSamples(
@@ -93,25 +97,73 @@ TEST(ReachKey, AFieldsKeyedQueriesEqualItsDirectOnes) {
                      0.01, rng)
                      .Batch());
   }
-  const auto field = l.Snapshot();
-  ASSERT_GT(field->models(), 1000u);
   const Eigen::Vector3d origin(3.0, -2.0, 1.2), e_u(0.6, 0.8, 0), e_v(0, 0, 1);
   const Eigen::Vector3f normal = e_u.cross(e_v).normalized().cast<float>();
   std::uniform_real_distribution<double> uv(-0.28, 0.28), off(-0.004, 0.004);
-  std::vector<Eigen::Vector3d> x;
-  std::vector<Eigen::Vector3f> n;
   for (int i = 0; i < 50; ++i) {
-    x.push_back(origin + uv(rng) * e_u + uv(rng) * e_v + off(rng) * normal.cast<double>());
-    n.push_back((normal + Eigen::Vector3f::Constant(0.1f * static_cast<float>(off(rng)) * 100))
-                    .normalized());
+    q->x.push_back(origin + uv(rng) * e_u + uv(rng) * e_v + off(rng) * normal.cast<double>());
+    q->n.push_back((normal + Eigen::Vector3f::Constant(0.1f * static_cast<float>(off(rng)) * 100))
+                       .normalized());
   }
-  std::vector<Eigen::Vector3d> direct(x.size()), keyed(x.size());
-  std::vector<double> w_direct(x.size()), w_keyed(x.size());
-  for (size_t i = 0; i < x.size(); ++i) w_direct[i] = field->QueryD(x[i], n[i], &direct[i]);
-  field->PrepareForQueries();
-  for (size_t i = 0; i < x.size(); ++i) w_keyed[i] = field->QueryD(x[i], n[i], &keyed[i]);
+  return l.Snapshot();
+}
+
+// A learner's snapshot tests candidates against the learner's own keys, with no keys of its own
+// to build: each query blends exactly the models that weigh more than query_eps there, found by
+// weighing every model of the field (the sums agree to rounding: the orders differ).
+TEST(ReachKey, ASnapshotFindsThroughTheLearnersKeysEveryModelThatWeighs) {
+  PlaneQueries q;
+  const auto field = LearnPlane(LearnerParams{}, &q);
+  ASSERT_GT(field->models(), 1000u);
+  EXPECT_TRUE(field->keyed());
+  const QueryParams& p = field->params();
+  const double cos_gate = std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0);
   int answered = 0;
-  for (size_t i = 0; i < x.size(); ++i) {
+  for (size_t i = 0; i < q.x.size(); ++i) {
+    size_t found = 0;
+    Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+    const double W = field->ForEachModelAt(q.x[i], q.n[i], [&](const LocalModel& m, double w) {
+      ++found;
+      acc += w * m.Predict(m.Tangent(q.x[i]));
+    });
+    size_t all = 0;
+    double W_all = 0;
+    Eigen::Vector3d acc_all = Eigen::Vector3d::Zero();
+    for (size_t id = 0; id < field->models(); ++id) {
+      const LocalModel& m = field->model(id);
+      const double w = m.Weight(q.x[i], q.n[i], p.gate, cos_gate);
+      if (w <= p.query_eps) continue;
+      ++all;
+      W_all += w;
+      acc_all += w * m.Predict(m.Tangent(q.x[i]));
+    }
+    EXPECT_EQ(found, all) << i;
+    EXPECT_NEAR(W, W_all, 1e-12 * W_all) << i;
+    EXPECT_LT((acc - acc_all).norm(), 1e-12 * acc_all.norm() + 1e-15) << i;
+    answered += all > 0;
+  }
+  EXPECT_GT(answered, 40);
+}
+
+// Keys bound one weight: a field that blends down to another query_eps cannot use the learner's,
+// answers from the records alone until it is prepared for many queries, and then through keys it
+// builds at its own query_eps: every answer, the sum of weights included, is the same to the bit
+// either way.
+TEST(ReachKey, AFieldOfAnotherQueryEpsBuildsItsOwnKeysToTheSameAnswers) {
+  LearnerParams params;
+  params.query_eps = 0.05;
+  PlaneQueries q;
+  const auto field = LearnPlane(params, &q);
+  ASSERT_GT(field->models(), 1000u);
+  EXPECT_FALSE(field->keyed());
+  std::vector<Eigen::Vector3d> direct(q.x.size()), keyed(q.x.size());
+  std::vector<double> w_direct(q.x.size()), w_keyed(q.x.size());
+  for (size_t i = 0; i < q.x.size(); ++i) w_direct[i] = field->QueryD(q.x[i], q.n[i], &direct[i]);
+  field->PrepareForQueries();
+  EXPECT_TRUE(field->keyed());
+  for (size_t i = 0; i < q.x.size(); ++i) w_keyed[i] = field->QueryD(q.x[i], q.n[i], &keyed[i]);
+  int answered = 0;
+  for (size_t i = 0; i < q.x.size(); ++i) {
     EXPECT_EQ(w_direct[i], w_keyed[i]) << i;
     if (w_direct[i] > 0) {
       ++answered;
@@ -202,9 +254,10 @@ TEST(ReachKey, EightCandidatesAtATimeGiveTheOneAtATimePairs) {
                                                 : std::uniform_int_distribution<>(0, 399)(rng));
     }
     const uint32_t sample = static_cast<uint32_t>(trial);
-    const size_t a =
-        ExceedingPairs(ids.data(), count, keys.data(), test, x_rel, n, sample, one.data());
-    const size_t b = wide(ids.data(), count, keys.data(), test, x_rel, n, sample, eight.data());
+    const ReachKey* chunk = keys.data();  // fewer than KeyTable::kChunk: one chunk
+    const KeyTable table{&chunk};
+    const size_t a = ExceedingPairs(ids.data(), count, table, test, x_rel, n, sample, one.data());
+    const size_t b = wide(ids.data(), count, table, test, x_rel, n, sample, eight.data());
     ASSERT_EQ(a, b) << "trial " << trial << ", " << count << " candidates";
     for (size_t k = 0; k < a; ++k) {
       ASSERT_EQ(one[k].model, eight[k].model) << "trial " << trial << ", pair " << k;
