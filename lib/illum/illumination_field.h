@@ -1,8 +1,9 @@
 #pragma once
 // IlluminationField: an immutable view of the learned models, queried by Eq. 4,
 //   L(x) = sum_c w_c(x) yhat_c(x) / sum_c w_c(x),
-// over the models whose gated weight at x exceeds query_eps. It shares model chunks and the grid
-// with the learner (copy-on-write), so taking one costs no copy of the model set.
+// over the models whose gated weight at x exceeds query_eps. It shares model chunks (records and
+// reach keys) and the grid with the learner (copy-on-write), so taking one costs no copy of the
+// model set, and its queries need no keys of their own.
 
 #include <algorithm>
 #include <atomic>

@@ -190,7 +190,7 @@ class IlluminationLearner {
   size_t BytesPerModel() const;
   // Reserves the frame's buffers for what `orphans` new models and their pairs may add.
   void ReserveForOrphans(size_t orphans);
-  static constexpr size_t kNewPairsPerOrphan = 3;
+  static constexpr size_t kNewPairsPerOrphan = 2;
   void BucketPairs(size_t n_models, bool new_models);
   void Replay(const ReplayParams& rp, const ReplaySamples& rs, size_t from, size_t to);
   void Insert(uint32_t id, bool fresh = false);

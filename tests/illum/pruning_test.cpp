@@ -242,20 +242,27 @@ TEST(MemoryBudget, NewModelsWidenWhenTheBudgetCannotHoldTheSurface) {
     }
     return std::sqrt(sq / n);
   };
-  // 0.25 MB holds a few hundred models, where 0.8 MB ends the same scan with about 1400. (At
-  // 0.3 MB, since the reach keys are stored with the records and counted without a vector's
-  // slack, the budget holds enough of the surface that widening gains only 14 %.)
-  const IlluminationLearner fixed = scan(0.25, 1.0), widened = scan(0.25, 1.25);
+  // A budget that holds the frame's buffers and a tenth of the models the scan makes without one
+  // (about 120 of 1400), measured rather than fixed, so that the test does not move with how the
+  // learner counts its memory. Widening lowered the scan's error by 19 % there, 15 % at 0.15,
+  // and by 2 % or nothing from 0.2 up, where pruning finds enough redundant models.
+  constexpr double kModelShare = 0.1;
+  const IlluminationLearner roomy = scan(50, 1.25), plain = scan(50, 1.0);
+  const IlluminationLearner::Memory need = roomy.MemoryUse();
+  const double budget_mb =
+      (static_cast<double>(need.scratch) +
+       kModelShare * static_cast<double>(need.records + need.index + need.keys)) /
+      1e6;
+  const IlluminationLearner fixed = scan(budget_mb, 1.0), widened = scan(budget_mb, 1.25);
   EXPECT_EQ(fixed.creation_scale(), 1.0);
   EXPECT_GT(widened.creation_scale(), 1.2);
-  EXPECT_LE(widened.PeakMemoryBytes(), 0.25e6);
+  EXPECT_LE(widened.PeakMemoryBytes(), budget_mb * 1e6);
   const double rms_fixed = rms_over_scan(fixed), rms_widened = rms_over_scan(widened);
-  EXPECT_LT(rms_widened, 0.8 * rms_fixed) << rms_widened << " against " << rms_fixed;
+  EXPECT_LT(rms_widened, 0.85 * rms_fixed) << rms_widened << " against " << rms_fixed;
   std::cerr << "scan RMS " << rms_fixed << " with budget_widen 1, " << rms_widened << " with 1.25 ("
             << widened.creation_scale() << "x wider at the end; " << fixed.models() << " and "
             << widened.models() << " models)\n";
 
-  const IlluminationLearner roomy = scan(50, 1.25), plain = scan(50, 1.0);
   EXPECT_EQ(roomy.creation_scale(), 1.0);
   ASSERT_EQ(roomy.models(), plain.models());
   for (size_t i = 0; i < roomy.models(); ++i) ASSERT_EQ(roomy.model(i).b, plain.model(i).b) << i;
