@@ -164,19 +164,20 @@ void IlluminationLearner::EnsureGrid(const SampleBatch& batch) {
 //   1. FindNeighbours, on all cores: for each sample, the existing models whose gated weight
 //      exceeds eps. It reads the grid and the reach keys, and writes only its own block's pairs
 //      and orphans (samples with no neighbour).
-//   2. BucketPairs: each existing model's samples, in pixel order (a counting sort, serial); it
-//      makes their chunks private (a snapshot shares none of them).
-//   3. CreateModels, on one core, beside 4 for the models that existed: each orphan, in pixel
-//      order, either pairs with a model created earlier in this frame or creates one. It appends
-//      to the store (records and keys) and the grid, and reads only models it created.
+//   2. CreateModels, on one core, beside 3 and 4 for the models that existed: each orphan, in
+//      pixel order, either pairs with a model created earlier in this frame or creates one. It
+//      appends to the store (records and keys) and the grid, and reads only models it created.
+//   3. BucketPairs: each model's samples, in pixel order (a counting sort, serial); it makes
+//      their chunks private (a snapshot shares none of them).
 //   4. ReplayModels, on all cores, one model per task: weighted RLS, change detection, bandwidth
 //      step. It writes only its models' records (held by pointer) and keys.
-//   3 beside 4 is safe because the store is reserved for every orphan first (nothing moves), the
-//   old models' chunks were made private in 2, and the grid was made unique before phase 1
-//   (creation keeps pointers into its lists). The new models are then bucketed and replayed (2
-//   and 4 again), and the models whose support outgrew their grid entry are inserted again,
-//   serially. Under a memory budget, the frame's buffers are reserved for what the new models
-//   may add before the budget is asked how many fit (ReserveForOrphans).
+//   2 beside 3-4 is safe because the store is reserved for every orphan first (nothing moves,
+//   and the partly filled last chunk, which alone creation writes, is private), and the grid was
+//   made unique before phase 1 (creation keeps pointers into its lists). The new models are then
+//   bucketed and replayed (3-4 again), and the models whose support outgrew their grid entry are
+//   inserted again, serially. Under a memory budget, 3 runs for the existing models before 2,
+//   and the frame's buffers are reserved for what the new models may add before the budget is
+//   asked how many fit (ReserveForOrphans).
 LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
   if (batch.count == 0) return LearnStats{batch.count};
   if (!batch.position_world || !batch.normal_world || !batch.radiance) {
@@ -249,21 +250,30 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
   f.offset.assign(1, 0);
   f.samples.clear();
   f.new_pairs.clear();
-  // The existing models' pairs first: the frame's buffers then hold all but what the new models
-  // add, which is reserved before the budget is asked how many fit, so that nothing grows past
-  // it afterwards (MemoryUse counts capacity).
-  BucketPairs(first_new, /*new_models=*/false);
-  const size_t n_old = f.touched.size();
-  stats.bucket_ms = MsSince(t0);
-  t0 = std::chrono::steady_clock::now();
   size_t orphans = 0;
   for (size_t b = 0; b < f.blocks; ++b) orphans += f.block_orphans[b].size();
-  if (params_.memory_budget_mb > 0) ReserveForOrphans(orphans);
+  // Under a budget the existing models' pairs are bucketed first: the frame's buffers then hold
+  // all but what the new models add, which is reserved before the budget is asked how many fit,
+  // so that nothing grows past it afterwards (MemoryUse counts capacity). Without one, creation
+  // runs beside the bucketing too (room_a: 1.1 ms a frame sooner).
+  const bool budgeted = params_.memory_budget_mb > 0;
+  size_t n_old = 0;
+  auto bucket_old = [&] {
+    BucketPairs(first_new, /*new_models=*/false);
+    n_old = f.touched.size();
+    stats.bucket_ms = MsSince(t0);
+    t0 = std::chrono::steady_clock::now();
+  };
+  if (budgeted) {
+    bucket_old();
+    ReserveForOrphans(orphans);
+  }
   const size_t allowed = std::min(orphans, ModelsWithinBudget());
   store_.Reserve(allowed);
   tbb::task_group creation;
   creation.run([&] { CreateModels(batch, first_new, allowed, &stats); });
   try {
+    if (!budgeted) bucket_old();
     Replay(rp, rs, 0, n_old);
   } catch (...) {
     creation.wait();
