@@ -264,14 +264,16 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
     stats.bucket_ms = MsSince(t0);
     t0 = std::chrono::steady_clock::now();
   };
+  size_t considered = orphans;
   if (budgeted) {
     bucket_old();
-    ReserveForOrphans(orphans);
+    considered = std::min(orphans, OrphansWithinBudget());
+    ReserveForOrphans(considered);
   }
-  const size_t allowed = std::min(orphans, ModelsWithinBudget());
+  const size_t allowed = std::min(considered, ModelsWithinBudget());
   store_.Reserve(allowed);
   tbb::task_group creation;
-  creation.run([&] { CreateModels(batch, first_new, allowed, &stats); });
+  creation.run([&] { CreateModels(batch, first_new, allowed, considered, &stats); });
   try {
     if (!budgeted) bucket_old();
     Replay(rp, rs, 0, n_old);
@@ -315,6 +317,17 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
   }
   ++version_;
   return stats;
+}
+
+size_t IlluminationLearner::OrphansWithinBudget() const {
+  // At most half of what is left goes to the orphans' buffers, the rest to their models. Each
+  // orphan is costed as if none of the buffers had room for it already.
+  constexpr size_t kPerOrphan = sizeof(void*) +
+                                kNewPairsPerOrphan * (sizeof(Pair) + sizeof(uint32_t)) +
+                                2 * sizeof(uint32_t) + sizeof(LocalModel*) + 1 + sizeof(int32_t);
+  const double budget = params_.memory_budget_mb * 1e6;
+  const double now = static_cast<double>(MemoryBytes());
+  return now >= budget ? 0 : static_cast<size_t>((budget - now) / 2 / kPerOrphan);
 }
 
 void IlluminationLearner::ReserveForOrphans(size_t orphans) {
@@ -493,7 +506,7 @@ ReplayParams IlluminationLearner::ReplaySettings() const {
 }
 
 void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_new, size_t allowed,
-                                       LearnStats* stats) {
+                                       size_t considered, LearnStats* stats) {
   FrameScratch& f = *scratch_;
   const auto tc = std::chrono::steady_clock::now();
   // The orphans' candidate lists, all looked up before any is weighed, so that the lookups'
@@ -507,6 +520,7 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
     const std::vector<uint32_t>* cand = nullptr;
     for (size_t b = 0; b < f.blocks; ++b) {
       for (uint32_t i : f.block_orphans[b]) {
+        if (lists.size() == considered) break;
         const ModelGrid::Cell c = grid_->CellOf(batch.position_world[i].cast<double>());
         if (!(c == cell)) {
           cell = c;
@@ -524,6 +538,10 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
   size_t j = 0;
   for (size_t b = 0; b < f.blocks; ++b) {
     for (uint32_t i : f.block_orphans[b]) {
+      if (j == considered) {  // left for a later frame: the budget holds no buffers for it
+        ++stats->orphans_over_budget;
+        continue;
+      }
       const Eigen::Vector3d x = batch.position_world[i].cast<double>();
       const Eigen::Vector3f& nf = batch.normal_world[i];
       const Eigen::Vector3f x_rel = (x - key_origin_).cast<float>();

@@ -182,7 +182,9 @@ class IlluminationLearner {
   void FindNeighbours(const SampleBatch& batch, LearnStats* stats);
   ReplayParams ReplaySettings() const;
   // Creates at most `allowed` models; the orphans past them are counted, not modelled.
-  void CreateModels(const SampleBatch& batch, size_t first_new, size_t allowed, LearnStats* stats);
+  // Handles the first `considered` orphans (pixel order; the rest are counted, not modelled).
+  void CreateModels(const SampleBatch& batch, size_t first_new, size_t allowed, size_t considered,
+                    LearnStats* stats);
   // How many models the memory budget leaves room for now (SIZE_MAX without a budget).
   size_t ModelsWithinBudget() const;
   // Removes models, cheapest first, until MemoryBytes() <= target_bytes or none is left.
@@ -190,6 +192,8 @@ class IlluminationLearner {
   size_t BytesPerModel() const;
   // Reserves the frame's buffers for what `orphans` new models and their pairs may add.
   void ReserveForOrphans(size_t orphans);
+  // How many orphans the budget holds buffers for, leaving half of its room to their models.
+  size_t OrphansWithinBudget() const;
   static constexpr size_t kNewPairsPerOrphan = 2;
   void BucketPairs(size_t n_models, bool new_models);
   void Replay(const ReplayParams& rp, const ReplaySamples& rs, size_t from, size_t to);

@@ -242,26 +242,31 @@ TEST(MemoryBudget, NewModelsWidenWhenTheBudgetCannotHoldTheSurface) {
     }
     return std::sqrt(sq / n);
   };
-  // A budget that holds the frame's buffers and a tenth of the models the scan makes without one
-  // (about 120 of 1400), measured rather than fixed, so that the test does not move with how the
-  // learner counts its memory. Widening lowered the scan's error by 19 % there, 15 % at 0.15,
-  // and by 2 % or nothing from 0.2 up, where pruning finds enough redundant models.
-  constexpr double kModelShare = 0.1;
+  // Budgets that hold the frame's buffers and a twentieth to a seventh of the models the scan
+  // makes without one (about 70 to 200 of 1400), measured rather than fixed, so that the test
+  // does not move with how the learner counts its memory. At any one budget, which models
+  // pruning happens to remove swings the error widely (widening gained 4 % at a tenth and 46 %
+  // at 0.09), so the errors are summed over five. Every run stays within its budget.
   const IlluminationLearner roomy = scan(50, 1.25), plain = scan(50, 1.0);
   const IlluminationLearner::Memory need = roomy.MemoryUse();
-  const double budget_mb =
-      (static_cast<double>(need.scratch) +
-       kModelShare * static_cast<double>(need.records + need.index + need.keys)) /
-      1e6;
-  const IlluminationLearner fixed = scan(budget_mb, 1.0), widened = scan(budget_mb, 1.25);
-  EXPECT_EQ(fixed.creation_scale(), 1.0);
-  EXPECT_GT(widened.creation_scale(), 1.2);
-  EXPECT_LE(widened.PeakMemoryBytes(), budget_mb * 1e6);
-  const double rms_fixed = rms_over_scan(fixed), rms_widened = rms_over_scan(widened);
-  EXPECT_LT(rms_widened, 0.85 * rms_fixed) << rms_widened << " against " << rms_fixed;
-  std::cerr << "scan RMS " << rms_fixed << " with budget_widen 1, " << rms_widened << " with 1.25 ("
-            << widened.creation_scale() << "x wider at the end; " << fixed.models() << " and "
-            << widened.models() << " models)\n";
+  double sum_fixed = 0, sum_widened = 0;
+  for (const double share : {0.06, 0.08, 0.10, 0.12, 0.14}) {
+    const double budget_mb = (static_cast<double>(need.scratch) +
+                              share * static_cast<double>(need.records + need.index + need.keys)) /
+                             1e6;
+    const IlluminationLearner fixed = scan(budget_mb, 1.0), widened = scan(budget_mb, 1.25);
+    EXPECT_EQ(fixed.creation_scale(), 1.0) << share;
+    EXPECT_GT(widened.creation_scale(), 1.2) << share;
+    EXPECT_LE(fixed.PeakMemoryBytes(), budget_mb * 1e6) << share;
+    EXPECT_LE(widened.PeakMemoryBytes(), budget_mb * 1e6) << share;
+    const double rms_fixed = rms_over_scan(fixed), rms_widened = rms_over_scan(widened);
+    sum_fixed += rms_fixed;
+    sum_widened += rms_widened;
+    std::cerr << "share " << share << ": scan RMS " << rms_fixed << " with budget_widen 1, "
+              << rms_widened << " with 1.25 (" << widened.creation_scale() << "x wider at the end; "
+              << fixed.models() << " and " << widened.models() << " models)\n";
+  }
+  EXPECT_LT(sum_widened, 0.8 * sum_fixed) << sum_widened << " against " << sum_fixed;
 
   EXPECT_EQ(roomy.creation_scale(), 1.0);
   ASSERT_EQ(roomy.models(), plain.models());
