@@ -126,8 +126,8 @@ json ToSection(const EstimateRun& run) {
 json ToSection(const ArRun& run) {
   json views = json::array();
   std::vector<double> changed, all, ms;
-  // A renderer's first frame pays its one-time costs (buffers, ray tables, cold caches): the
-  // frame time is that of the frames after it, when there are any.
+  // Every frame counts: a renderer prepares its buffers before its first frame
+  // (ArRenderer::Prepare), so that frame is one like the others, and is also given apart.
   double first_ms = NAN;
   for (const ArViewResult& v : run.views) {
     views.push_back({{"name", v.name},
@@ -142,13 +142,9 @@ json ToSection(const ArRun& run) {
                      {"missing_queries", v.missing_queries}});
     changed.push_back(v.score.psnr_changed);
     all.push_back(v.score.psnr_all);
-    if (v.first) {
-      first_ms = v.ms;
-    } else {
-      ms.push_back(v.ms);
-    }
+    if (v.first) first_ms = v.ms;
+    ms.push_back(v.ms);
   }
-  if (ms.empty() && std::isfinite(first_ms)) ms.push_back(first_ms);
   json j = {{"kind", "ar"},
             {"role", run.role},
             {"name", run.name},

@@ -18,8 +18,8 @@
 //             emitters); emitters (EmittersJson, when some saturated); ar_left_out (no AR)
 //   baselines [{name, kind (estimate | ar), psnr_mean, bytes, ms_per_frame_median, ...}]
 // Timings are ray-cast plus update per learned frame for estimators, and the AR renderer's own
-// frame time (HDR fit excluded) for renderers, over the frames after its first (which pays the
-// one-time costs; first_frame_ms).
+// frame time (HDR fit excluded) for renderers, over every frame (the first also as
+// first_frame_ms).
 
 #include <cstddef>
 #include <optional>

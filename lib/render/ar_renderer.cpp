@@ -126,6 +126,69 @@ const EnvironmentMap& ArRenderer::CurrentEnvironmentMap(
   return *envmap_;
 }
 
+void ArRenderer::UseCalibration(const core::CameraCalibration& calib, int width, int height) {
+  if (&calib != calibration_ || !rays_ || rays_->width() != width || rays_->height() != height) {
+    calibration_ = &calib;
+    rays_ = std::make_unique<geometry::PixelRayTable>(calib.intrinsics);
+    linearizer_ = std::make_unique<io::ColorLinearizer>(calib);
+  }
+  if (rays_->width() != width || rays_->height() != height) {
+    throw std::invalid_argument("ArRenderer: frame size differs from the calibration's");
+  }
+}
+
+void ArRenderer::TraceAndFilter(const cv::Mat& background_bgr8,
+                                const core::CameraCalibration& calib,
+                                const Eigen::Isometry3d& world_from_camera, const RenderParams& rp,
+                                const DistantRadiance& distant, const EmitterSampler* lights,
+                                TemporalAccumulator* temporal, ArFrame* out) const {
+  out->diff = RenderDifferential(*scene_, distant, *rays_, world_from_camera, rp, lights);
+  out->render_ms = out->diff.stats.ms;
+  out->traced = true;
+  const auto td = std::chrono::steady_clock::now();
+  out->added_filtered = out->diff.added;
+  cv::Mat variance = out->diff.variance;
+  if (params_.temporal) {
+    out->added_filtered = temporal->Accumulate(out->added_filtered, out->diff, calib.intrinsics,
+                                               world_from_camera, max_view_change_deg_, &variance);
+  }
+  if (params_.denoise) {
+    ATrousParams atrous = params_.atrous;
+    atrous.focal_px = static_cast<float>(core::MeanFocalPx(calib.intrinsics));
+    out->added_filtered =
+        ATrousFilter(out->added_filtered, out->diff, atrous, skip_filter_, &variance);
+  }
+  out->denoise_ms = Ms(td);
+  out->composite_bgr8 =
+      CompositeBgr8(background_bgr8, out->added_filtered, out->diff.M, out->diff.a, *linearizer_);
+}
+
+namespace {
+// Light from nowhere, for a frame that only exercises the pipeline.
+class NoRadiance final : public DistantRadiance {
+ public:
+  bool Radiance(const Eigen::Vector3f&, const Eigen::Vector3f&, const Eigen::Vector3f&,
+                Eigen::Vector3f*) const override {
+    return false;
+  }
+};
+}  // namespace
+
+double ArRenderer::Prepare(const core::CameraCalibration& calibration, int width, int height,
+                           const Eigen::Isometry3d& world_from_camera) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!scene_->has_virtual()) return 0.0;
+  UseCalibration(calibration, width, height);
+  const cv::Mat background(height, width, CV_8UC3, cv::Scalar::all(0));
+  cv::Mat linear, saturated;  // what the HDR fit linearizes
+  linearizer_->LinearizeImage(background, &linear, &saturated);
+  TemporalAccumulator no_history(params_.temporal_params);
+  ArFrame dry;
+  TraceAndFilter(background, calibration, world_from_camera, params_.render, NoRadiance(), nullptr,
+                 &no_history, &dry);
+  return Ms(t0);
+}
+
 ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCalibration& calib,
                            const Eigen::Isometry3d& world_from_camera,
                            const std::shared_ptr<const core::RadianceField>& field,
@@ -138,15 +201,7 @@ ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCal
     return out;
   }
   field->PrepareForQueries();
-  if (&calib != calibration_ || !rays_ || rays_->width() != background_bgr8.cols ||
-      rays_->height() != background_bgr8.rows) {
-    calibration_ = &calib;
-    rays_ = std::make_unique<geometry::PixelRayTable>(calib.intrinsics);
-    linearizer_ = std::make_unique<io::ColorLinearizer>(calib);
-  }
-  if (rays_->width() != background_bgr8.cols || rays_->height() != background_bgr8.rows) {
-    throw std::invalid_argument("ArRenderer: frame size differs from the calibration's");
-  }
+  UseCalibration(calib, background_bgr8.cols, background_bgr8.rows);
   RenderParams rp = params_.render;
   rp.frame = frame_index;
   // With emitters the emitter fit has the local reflectance, and their radiance replaces the HDR
@@ -169,26 +224,8 @@ ArFrame ArRenderer::Render(const cv::Mat& background_bgr8, const core::CameraCal
   }
   // An environment map holds the emitters' light in its texels: no light is sampled beside it.
   const bool sample_lights = lit && distant == &from_field;
-  out.diff = RenderDifferential(*scene_, *distant, *rays_, world_from_camera, rp,
-                                sample_lights ? emitters_.get() : nullptr);
-  out.render_ms = out.diff.stats.ms;
-  out.traced = true;
-  const auto td = std::chrono::steady_clock::now();
-  out.added_filtered = out.diff.added;
-  cv::Mat variance = out.diff.variance;
-  if (params_.temporal) {
-    out.added_filtered = temporal_.Accumulate(out.added_filtered, out.diff, calib.intrinsics,
-                                              world_from_camera, max_view_change_deg_, &variance);
-  }
-  if (params_.denoise) {
-    ATrousParams atrous = params_.atrous;
-    atrous.focal_px = static_cast<float>(core::MeanFocalPx(calib.intrinsics));
-    out.added_filtered =
-        ATrousFilter(out.added_filtered, out.diff, atrous, skip_filter_, &variance);
-  }
-  out.denoise_ms = Ms(td);
-  out.composite_bgr8 =
-      CompositeBgr8(background_bgr8, out.added_filtered, out.diff.M, out.diff.a, *linearizer_);
+  TraceAndFilter(background_bgr8, calib, world_from_camera, rp, *distant,
+                 sample_lights ? emitters_.get() : nullptr, &temporal_, &out);
   out.total_ms = Ms(t0);
   return out;
 }

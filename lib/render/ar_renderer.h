@@ -2,6 +2,7 @@
 // ArRenderer: one camera stream's AR pipeline (method.md section 4), independent of the graph.
 //   Place(objects)  a new placement: rebuild the scene, fit rho and alpha_loss again on the next
 //                   frame, drop the temporal history.
+//   Prepare(size)   one frame with no light ahead of the stream, so that the first is not slower.
 //   Render(frame)   differential path tracing against the learned field, temporal reprojection,
 //                   a-trous filtering of the added image, compositing into I_B.
 // What a scene does not need is not done: with no objects the frame comes back untouched and
@@ -82,6 +83,14 @@ class ArRenderer {
                  const std::shared_ptr<const core::RadianceField>& field, uint64_t frame_index,
                  const DistantRadiance* distant_override = nullptr);
 
+  // Runs one frame at this size and view ahead of the stream, with no light, and keeps nothing
+  // of it but the ray table: the first frame otherwise pays for first touching its buffers,
+  // which later frames reuse from the heap (graph::ConfigureProcessForStreaming). On room_c that
+  // is ~8,000 page faults, 130 ms against 43 for the next view. Returns its milliseconds (0 with
+  // no objects placed).
+  double Prepare(const core::CameraCalibration& calibration, int width, int height,
+                 const Eigen::Isometry3d& world_from_camera);
+
   const ArScene* scene() const { return scene_.get(); }
   const std::optional<HdrFitResult>& fit() const { return fit_; }
   // The environment map in use (DistantSource::kEnvironmentMap, after a frame), or null.
@@ -93,6 +102,11 @@ class ArRenderer {
  private:
   void FitIfDue(const cv::Mat& background_bgr8, const Eigen::Isometry3d& world_from_camera,
                 const core::RadianceField& field, uint64_t frame_index, ArFrame* out);
+  void UseCalibration(const core::CameraCalibration& calibration, int width, int height);
+  void TraceAndFilter(const cv::Mat& background_bgr8, const core::CameraCalibration& calibration,
+                      const Eigen::Isometry3d& world_from_camera, const RenderParams& rp,
+                      const DistantRadiance& distant, const EmitterSampler* lights,
+                      TemporalAccumulator* temporal, ArFrame* out) const;
   const EnvironmentMap& CurrentEnvironmentMap(
       const std::shared_ptr<const core::RadianceField>& field);
 

@@ -120,7 +120,19 @@ void ArRendererNode::Start() {
   if (scene_) renderer_->Place(scene_->objects);
 }
 
+void ArRendererNode::PrepareOnce(const Pair& p) {
+  const auto& [frame, pose] = p;
+  if (prepare_ms_ || !renderer_->scene()->has_virtual() || !frame->calibration ||
+      pose->status != msgs::TrackingStatus::kOk) {
+    return;
+  }
+  prepare_ms_ = renderer_->Prepare(*frame->calibration, frame->color_bgr8.cols,
+                                   frame->color_bgr8.rows, pose->world_from_camera);
+}
+
 void ArRendererNode::Drain(bool all) {
+  // Frames that wait for their snapshot take the first frame's setup off the render.
+  if (!pending_.empty()) PrepareOnce(pending_.front());
   while (!pending_.empty()) {
     const int64_t stamp = pending_.front().first->header.stamp_ns;
     // In lockstep the snapshot of this very frame is on its way: wait for it. A backlog (a slow
@@ -223,6 +235,7 @@ void ArRendererNode::OnEndOfStream() {
   j["frames_passed_through"] = passed_through_;
   j["ms_per_frame_median"] = med;
   j["ms_per_frame_p90"] = p90;
+  j["prepare_ms"] = prepare_ms_ ? *prepare_ms_ : 0.0;
   j["render_ms_median"] = core::Percentile(render_ms_, 0.5);
   j["denoise_ms_median"] = core::Percentile(denoise_ms_, 0.5);
   j["traced_pixel_fraction"] = pixels_ ? static_cast<double>(traced_pixels_) / pixels_ : 0.0;

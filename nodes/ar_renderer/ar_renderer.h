@@ -5,7 +5,8 @@
 //
 //   inputs:
 //     scene : VirtualScene  a new message places the objects anew
-//     frame : RgbdFrame  I_B
+//     frame : RgbdFrame  I_B; the first one's size and view prepare the renderer
+//                        (ArRenderer::Prepare) while it waits for its snapshot
 //     pose : PoseStamped  paired with the frame by stamp
 //     snapshot : IlluminationSnapshot  the learned field, and its emitters where an
 //                                      emitter_fitter gave them; a frame is rendered with the field
@@ -40,6 +41,7 @@
 
 #include <deque>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -71,6 +73,7 @@ class ArRendererNode : public graph::Node {
   using Pair =
       std::pair<std::shared_ptr<const msgs::RgbdFrame>, std::shared_ptr<const msgs::PoseStamped>>;
   void DeclareRenderParams();
+  void PrepareOnce(const Pair& p);
   void Drain(bool all);
   void Process(const Pair& p);
   msgs::ArFrameStats Stats(const msgs::Header& header, const render::ArFrame& f) const;
@@ -90,6 +93,7 @@ class ArRendererNode : public graph::Node {
   std::shared_ptr<const msgs::VirtualScene> scene_;
   std::unique_ptr<render::ArRenderer> renderer_;
   std::vector<double> total_ms_, render_ms_, denoise_ms_;
+  std::optional<double> prepare_ms_;  // the renderer's Prepare, once a frame gave its size
   uint64_t passed_through_ = 0, traced_pixels_ = 0, pixels_ = 0, specular_events_ = 0;
 };
 

@@ -7,11 +7,14 @@
 #include <fstream>
 #include <random>
 
+#include <sys/resource.h>
+
 #include <gtest/gtest.h>
 
 #include "lib/eval/eval_views.h"
 
 #include "lib/geometry/primitive_meshes.h"
+#include "lib/graph/process_setup.h"
 #include "lib/io/calibration_io.h"
 #include "lib/render/ar_renderer.h"
 #include "lib/render/bsdf.h"
@@ -245,6 +248,67 @@ DifferentialImage Occluder(float albedo, int spp) {
   p.spp = spp;
   p.rho = Eigen::Vector3f::Constant(0.6f);
   return RenderDifferential(scene, field, rays, LookAt({0, -1.2, 1.2}, {0, 0, 0}), p);
+}
+
+class UniformField final : public core::RadianceField {
+ public:
+  bool Query(const Eigen::Vector3f&, const Eigen::Vector3f&, Eigen::Vector3f* L) const override {
+    *L = Eigen::Vector3f(0.6f, 0.5f, 0.4f);
+    return true;
+  }
+  size_t MemoryBytes() const override { return 0; }
+};
+
+long MinorFaults() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_minflt;
+}
+
+// ctest runs each test in a process of its own, so the heap starts small: a 640x480 frame's
+// buffers (tens of MB) are faulted in by whichever frame comes first, and kept for the next by
+// the process setup that relume's executables make.
+TEST(Prepare, TheFirstFrameAfterItFaultsInNoBuffersAndEveryFrameLooksTheSame) {
+  graph::ConfigureProcessForStreaming();
+  core::CameraCalibration calib;
+  calib.intrinsics = {640, 480, 520.0, 520.0, 319.5, 239.5, {}};
+  core::Material diffuse, glossy;
+  glossy.type = core::MaterialType::kGlossy;
+  const std::vector<core::VirtualObject> objects = {
+      Object(Cube({-0.3f, -0.3f, 0}, {0.0f, 0.0f, 0.3f}), diffuse, "cube"),
+      Object(Cube({0.05f, 0.0f, 0}, {0.3f, 0.3f, 0.5f}), glossy, "box")};
+  ArRendererParams params;
+  params.rho_fixed = Eigen::Vector3f::Constant(0.5f);
+  const auto field = std::make_shared<const UniformField>();
+  const cv::Mat bgr = NoiseFrame(640, 480);
+  const std::vector<Eigen::Isometry3d> views = {LookAt({0, -1.5, 1.0}, {0, 0, 0.2}),
+                                                LookAt({0.1, -1.5, 1.0}, {0, 0, 0.2}),
+                                                LookAt({0.8, -1.2, 1.2}, {0, 0, 0.2})};
+  ArRenderer prepared(Room(), params), plain(Room(), params);
+  prepared.Place(objects);
+  plain.Place(objects);
+  const long before = MinorFaults();
+  EXPECT_GT(prepared.Prepare(calib, 640, 480, views[0]), 0.0);
+  const long in_prepare = MinorFaults() - before;
+  std::vector<ArFrame> first;
+  for (size_t k = 0; k < views.size(); ++k) {
+    const long f0 = MinorFaults();
+    first.push_back(prepared.Render(bgr, calib, views[k], field, k));
+    if (k == 0) {
+      const long in_first = MinorFaults() - f0;
+      std::cout << "page faults: Prepare " << in_prepare << ", first frame " << in_first << "\n";
+      EXPECT_GT(in_prepare, 2000) << "a 640x480 frame's buffers are thousands of pages";
+      EXPECT_LT(in_first, in_prepare / 8);
+    }
+  }
+  // Prepare leaves no history, fit or random state behind.
+  for (size_t k = 0; k < views.size(); ++k) {
+    const ArFrame f = plain.Render(bgr, calib, views[k], field, k);
+    ASSERT_TRUE(f.traced && first[k].traced);
+    EXPECT_GT(f.diff.stats.pixels_traced, 1000u);
+    EXPECT_EQ(cv::norm(f.composite_bgr8, first[k].composite_bgr8, cv::NORM_INF), 0) << k;
+    EXPECT_EQ(cv::norm(f.added_filtered, first[k].added_filtered, cv::NORM_INF), 0) << k;
+  }
 }
 
 TEST(Occluder, BlackOnlyDarkensWhiteAlsoBrightens) {
