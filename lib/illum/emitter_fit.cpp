@@ -17,6 +17,7 @@
 #include <tbb/parallel_sort.h>
 
 #include "lib/core/param_error.h"
+#include "lib/illum/pixel_query.h"
 
 namespace relume::illum {
 namespace {
@@ -328,10 +329,7 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
   const int H = p.irradiance_rays;
   const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(H))));
   const size_t rays = static_cast<size_t>(side) * static_cast<size_t>(side);
-  struct RayHit {
-    Eigen::Vector3f x, n;
-  };
-  std::vector<RayHit> hits(points.size() * rays);
+  std::vector<Eigen::Vector3f> hit_x(points.size() * rays), hit_n(points.size() * rays);
   std::vector<uint8_t> hit(points.size() * rays, 0);  // 1: a surface that is no emitter
   tbb::parallel_for(size_t{0}, points.size(), [&](size_t i) {
     Point& pt = points[i];
@@ -362,7 +360,8 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
       const geometry::Hit h = scene.Intersect(geometry::Ray{origin, d, 0.0f, 1e30f});
       if (!h.valid() || set.triangle_emitter[h.prim_id] >= 0) continue;
       const size_t j = i * rays + static_cast<size_t>(s);
-      hits[j] = {origin + h.t * d, h.Ng.dot(d) > 0 ? Eigen::Vector3f(-h.Ng) : h.Ng};
+      hit_x[j] = origin + h.t * d;
+      hit_n[j] = h.Ng.dot(d) > 0 ? Eigen::Vector3f(-h.Ng) : h.Ng;
       hit[j] = 1;
     }
   });
@@ -372,17 +371,17 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
   // answers. A miss has the top bit, and sorts last.
   constexpr int kIndexBits = 24;
   constexpr uint64_t kNoHit = uint64_t{1} << 63, kIndexMask = (uint64_t{1} << kIndexBits) - 1;
-  std::vector<uint64_t> order(hits.size());
+  std::vector<uint64_t> order(hit_x.size());
   const ModelGrid* grid = field.grid();
   size_t hit_count = 0;
   for (uint8_t h : hit) hit_count += h;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, hits.size(), 4096), [&](const auto& r) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, hit_x.size(), 4096), [&](const auto& r) {
     for (size_t j = r.begin(); j != r.end(); ++j) {
       uint64_t key = kNoHit;
       if (hit[j]) {
         key = 0;
         if (grid) {
-          const ModelGrid::Cell c = grid->CellOf(hits[j].x.cast<double>());
+          const ModelGrid::Cell c = grid->CellOf(hit_x[j].cast<double>());
           constexpr uint64_t kMask = (uint64_t{1} << 13) - 1;
           key = (((static_cast<uint64_t>(c.ix) & kMask) << 26) |
                  ((static_cast<uint64_t>(c.iy) & kMask) << 13) |
@@ -395,16 +394,26 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
   });
   tbb::parallel_sort(order.begin(), order.end());
   order.resize(hit_count);  // the misses sorted last
+  // Asked in groups of 64 in that order (PixelQuery::RunGroups), each group's candidates
+  // gathered once: room_c's 298,285 hits in 39.4-39.9 ms against 56.5-57.1 one by one (the fit
+  // 150 -> 130 ms, emitter_bench). A group spans about 20 cells (three hits a cell), so this is
+  // far from the image tiles' gain; ordering the cells along a Morton curve gained 5 %.
+  std::vector<uint32_t> by_cell(order.size());
+  for (size_t o = 0; o < order.size(); ++o)
+    by_cell[o] = static_cast<uint32_t>(order[o] & kIndexMask);
+  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Eigen::Vector3f> L_hit(hit_x.size(), Eigen::Vector3f::Constant(kNan));
+  PixelQuery().RunGroups(field, hit_x.data(), hit_n.data(), hit_x.size(), by_cell.data(),
+                         by_cell.size(), L_hit.data(), nullptr);
   // A saturated estimate only bounds the light from below (and near an emitter it is the
   // emitter's, blended in): the direction counts as one with no estimate (NaN).
-  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
-  std::vector<Eigen::Vector3f> L_hit(hits.size(), Eigen::Vector3f::Constant(kNan));
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, order.size(), 512), [&](const auto& r) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, by_cell.size(), 4096), [&](const auto& r) {
     for (size_t o = r.begin(); o != r.end(); ++o) {
-      const size_t j = order[o] & kIndexMask;
-      Eigen::Vector3f L;
-      if (field.Query(hits[j].x, hits[j].n, &L) && L.allFinite() && L.maxCoeff() < p.tau_max) {
-        L_hit[j] = L.cwiseMax(0.0f);
+      Eigen::Vector3f& L = L_hit[by_cell[o]];
+      if (L.allFinite() && L.maxCoeff() < p.tau_max) {
+        L = L.cwiseMax(0.0f);
+      } else {
+        L.setConstant(kNan);
       }
     }
   });

@@ -147,7 +147,7 @@ ModelLanes Lanes(const LocalModel& m, const Eigen::Vector3d& origin, const TileC
   for (int ch = 0; ch < 3; ++ch) {
     for (int r = 0; r < 3; ++r) l.beta[3 * ch + r] = m.rls.beta(r, ch);
   }
-  l.conf = static_cast<float>(ModelConfidence(m, c.confidence));
+  l.conf = c.conf ? static_cast<float>(ModelConfidence(m, c.confidence)) : 0.0f;
   return l;
 }
 
@@ -283,19 +283,36 @@ void QueryTile(TileScratch& s, const TileContext& c, const uint32_t* pts, size_t
     const size_t g = j / kLanes, l = j % kLanes;
     c.L[i].setConstant(kNan);
     if (t.groups == 0 || !t.valid[g][l]) {
-      c.conf[i] = kNan;
+      if (c.conf) c.conf[i] = kNan;
       continue;
     }
     const double W = t.W[g][l];
     if (!(W > 0)) {
-      c.conf[i] = 0.0f;
+      if (c.conf) c.conf[i] = 0.0f;
       continue;
     }
-    c.conf[i] = static_cast<float>(t.C[g][l] / W * std::min(1.0, W / c.confidence.full_weight));
+    if (c.conf) {
+      c.conf[i] = static_cast<float>(t.C[g][l] / W * std::min(1.0, W / c.confidence.full_weight));
+    }
     const Eigen::Vector3f y(static_cast<float>(t.Y0[g][l] / W), static_cast<float>(t.Y1[g][l] / W),
                             static_cast<float>(t.Y2[g][l] / W));
     if (y.allFinite()) c.L[i] = y;
   }
+}
+
+TileContext MakeContext(const IlluminationField& field, const Eigen::Vector3f* x,
+                        const Eigen::Vector3f* n, Eigen::Vector3f* L, float* conf,
+                        const ConfidenceParams& confidence) {
+  const QueryParams& qp = field.params();
+  const float cos_gate = static_cast<float>(std::cos(qp.gate.max_normal_angle_deg * M_PI / 180.0));
+  const float query_eps = static_cast<float>(qp.query_eps);
+  // Where a model's gated weight can exceed query_eps: |xbar|^2 < 2 ln(1/eps) b^2 in its tangent
+  // plane, |N_c . (x - x_c)| <= gate b across it; padded for the float test's rounding.
+  const double reach2_per_b2 =
+      (2 * std::log(1 / qp.query_eps) +
+       qp.gate.plane_distance_bandwidths * qp.gate.plane_distance_bandwidths) *
+      (1 + 1e-4);
+  return {field, x, n, L, conf, confidence, cos_gate, query_eps, reach2_per_b2, BestWeigh()};
 }
 
 }  // namespace
@@ -363,17 +380,7 @@ void PixelQuery::Run(const IlluminationField& field, const Eigen::Vector3f* x,
   const uint32_t tiles_x = (width + tile_px - 1) / tile_px;
   const uint32_t bands = (static_cast<uint32_t>(image_height) + tile_px - 1) / tile_px;
 
-  const QueryParams& qp = field.params();
-  const float cos_gate = static_cast<float>(std::cos(qp.gate.max_normal_angle_deg * M_PI / 180.0));
-  const float query_eps = static_cast<float>(qp.query_eps);
-  // Where a model's gated weight can exceed query_eps: |xbar|^2 < 2 ln(1/eps) b^2 in its tangent
-  // plane, |N_c . (x - x_c)| <= gate b across it; padded for the float test's rounding.
-  const double reach2_per_b2 =
-      (2 * std::log(1 / qp.query_eps) +
-       qp.gate.plane_distance_bandwidths * qp.gate.plane_distance_bandwidths) *
-      (1 + 1e-4);
-  const TileContext context{
-      field, x, n, L, conf, params_.confidence, cos_gate, query_eps, reach2_per_b2, BestWeigh()};
+  const TileContext context = MakeContext(field, x, n, L, conf, params_.confidence);
 
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, bands, 1), [&](const auto& r) {
     TileScratch& s = scratch_->threads.local();
@@ -416,6 +423,34 @@ void PixelQuery::Run(const IlluminationField& field, const Eigen::Vector3f* x,
     }
   });
   tiles_ = size_t{tiles_x} * bands;
+  for (auto& s : scratch_->threads) {
+    models_weighed_ += s.weighed;
+    s.weighed = 0;
+  }
+}
+
+void PixelQuery::RunGroups(const IlluminationField& field, const Eigen::Vector3f* x,
+                           const Eigen::Vector3f* n, size_t points, const uint32_t* order,
+                           size_t count, Eigen::Vector3f* L, float* conf) {
+  tiles_ = models_weighed_ = 0;
+  for (size_t k = 0; k < count; ++k) {
+    if (order[k] >= points) {
+      throw std::invalid_argument("PixelQuery: order entry " + std::to_string(k) + " is " +
+                                  std::to_string(order[k]) + ", past the " +
+                                  std::to_string(points) + " points");
+    }
+  }
+  const size_t group = static_cast<size_t>(params_.tile_points) * params_.tile_points;
+  const size_t groups = (count + group - 1) / group;
+  const TileContext context = MakeContext(field, x, n, L, conf, params_.confidence);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 16), [&](const auto& r) {
+    TileScratch& s = scratch_->threads.local();
+    for (size_t g = r.begin(); g != r.end(); ++g) {
+      const size_t begin = g * group;
+      QueryTile(s, context, order + begin, std::min(group, count - begin));
+    }
+  });
+  tiles_ = groups;
   for (auto& s : scratch_->threads) {
     models_weighed_ += s.weighed;
     s.weighed = 0;

@@ -51,6 +51,15 @@ class PixelQuery {
            const uint32_t* pixel_index, size_t count, int image_width, int image_height,
            Eigen::Vector3f* L, float* conf);
 
+  // The same answers at points that lie in no image, in groups of tile_points^2 consecutive
+  // entries of order (each < points): L[i] and, where conf is not null, conf[i] for every i in
+  // order. Fast where consecutive entries lie close together (points sorted by grid cell);
+  // the grouping decides only the float rounding, never which models answer. An entry of
+  // order >= points is refused (std::invalid_argument). Parallel.
+  void RunGroups(const IlluminationField& field, const Eigen::Vector3f* x, const Eigen::Vector3f* n,
+                 size_t points, const uint32_t* order, size_t count, Eigen::Vector3f* L,
+                 float* conf);
+
   // The tiles of the last Run and the candidates their boxes kept, summed over tiles, for the
   // bench.
   size_t tiles() const { return tiles_; }

@@ -187,6 +187,64 @@ TEST(PixelQuery, TheAnswersDoNotDependOnThePointsOrder) {
   }
 }
 
+TEST(PixelQuery, GroupsOfPointsInAnyOrderGetEq4AndTheConfidenceSummedOverEveryModel) {
+  const auto field = CornerField();
+  const Points p = CornerImage();
+  // The points shuffled: groups hold points from all over.
+  std::vector<uint32_t> order(p.x.size());
+  std::iota(order.begin(), order.end(), 0u);
+  std::shuffle(order.begin(), order.end(), std::mt19937(5));
+  const uint32_t skipped = order.back();  // not asked: its entries are left as they were
+  order.pop_back();
+  for (int tile_points : {1, 3, 8}) {
+    PixelQuery query({.tile_points = tile_points, .confidence = {}});
+    std::vector<Eigen::Vector3f> L(p.x.size(), Eigen::Vector3f::Constant(7.0f)), L_only(L);
+    std::vector<float> conf(p.x.size(), 7.0f);
+    query.RunGroups(*field, p.x.data(), p.n.data(), p.x.size(), order.data(), order.size(),
+                    L.data(), conf.data());
+    query.RunGroups(*field, p.x.data(), p.n.data(), p.x.size(), order.data(), order.size(),
+                    L_only.data(), nullptr);
+    EXPECT_EQ(L[skipped], Eigen::Vector3f::Constant(7.0f));
+    EXPECT_EQ(conf[skipped], 7.0f);
+    size_t answered = 0;
+    for (uint32_t i : order) {
+      for (int ch = 0; ch < 3; ++ch) {
+        EXPECT_TRUE(L[i][ch] == L_only[i][ch] ||
+                    (std::isnan(L[i][ch]) && std::isnan(L_only[i][ch])))
+            << "the confidence changes no estimate, point " << i;
+      }
+      if (!p.x[i].allFinite() || !p.n[i].allFinite()) {
+        EXPECT_TRUE(std::isnan(conf[i]) && std::isnan(L[i].x())) << i;
+        continue;
+      }
+      Eigen::Vector3d Lref;
+      double cref, W, margin;
+      BruteForce(*field, p.x[i], p.n[i], &Lref, &cref, &W, &margin);
+      if (margin < 1e-4) continue;
+      if (W <= 0) {
+        EXPECT_TRUE(std::isnan(L[i].x())) << i;
+        EXPECT_EQ(conf[i], 0.0f) << i;
+        continue;
+      }
+      ++answered;
+      const double tol = 2e-5 * std::max(1.0, Lref.cwiseAbs().maxCoeff());
+      for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(L[i][ch], Lref[ch], tol) << i << " channel " << ch;
+      EXPECT_NEAR(conf[i], cref, 2e-5) << i;
+    }
+    EXPECT_GT(answered, p.x.size() / 2) << "tile_points " << tile_points;
+  }
+  std::vector<uint32_t> bad = order;
+  bad[9] = static_cast<uint32_t>(p.x.size());
+  std::vector<Eigen::Vector3f> L(p.x.size());
+  try {
+    PixelQuery().RunGroups(*field, p.x.data(), p.n.data(), p.x.size(), bad.data(), bad.size(),
+                           L.data(), nullptr);
+    FAIL() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("order entry 9"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PixelQuery, AFieldWithoutModelsAnswersNothing) {
   IlluminationLearner empty;
   const Points p = CornerImage();
