@@ -7,7 +7,8 @@
 // gathers its cells' candidates once, keeps those whose support reaches the tile's bounding box,
 // and weighs each against the groups of eight of the tile's points whose boxes it reaches, eight
 // points at a time, in float. A model's record and its confidence are read once a tile instead of
-// once a pixel. room_a: 8.5 ms a 640x480 frame against 24.9 (bench/feedback_bench).
+// once a pixel. room_a: 8.5 ms a 640x480 frame against 24.9 (bench/feedback_bench). RunGroups
+// takes points that lie in no image (the emitter fit's ray hits) in groups given by their order.
 //
 // The answers are Eq. 4's, in float arithmetic: coordinates are taken relative to a point of the
 // tile, so rounding is relative to the tile's size, not the room's. They differ from the double
