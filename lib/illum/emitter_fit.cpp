@@ -397,7 +397,7 @@ std::vector<Point> Measure(const core::TriangleMesh& room, const geometry::Embre
   // Asked in groups of 64 in that order (PixelQuery::RunGroups), each group's candidates
   // gathered once: room_c's 298,285 hits in 39.4-39.9 ms against 56.5-57.1 one by one (the fit
   // 150 -> 130 ms, emitter_bench). A group spans about 20 cells (three hits a cell), so this is
-  // far from the image tiles' gain; ordering the cells along a Morton curve gained 5 %.
+  // far from the image tiles' gain; cells in Morton order instead gained 5 %, not kept.
   std::vector<uint32_t> by_cell(order.size());
   for (size_t o = 0; o < order.size(); ++o)
     by_cell[o] = static_cast<uint32_t>(order[o] & kIndexMask);

@@ -126,8 +126,13 @@ void ArRendererNode::PrepareOnce(const Pair& p) {
       pose->status != msgs::TrackingStatus::kOk) {
     return;
   }
-  prepare_ms_ = renderer_->Prepare(*frame->calibration, frame->color_bgr8.cols,
-                                   frame->color_bgr8.rows, pose->world_from_camera);
+  try {
+    prepare_ms_ = renderer_->Prepare(*frame->calibration, frame->color_bgr8.cols,
+                                     frame->color_bgr8.rows, pose->world_from_camera);
+  } catch (const std::invalid_argument&) {
+    // A frame unlike its calibration: Render says so if it is ever rendered (one passed through
+    // is not an error); a later frame prepares.
+  }
 }
 
 void ArRendererNode::Drain(bool all) {
