@@ -15,6 +15,7 @@ namespace relume::illum {
 void Validate(const FrameGainParams& p) {
   if (p.max_samples < 1) throw core::ParamError("max_samples", "must be >= 1");
   if (p.min_samples < 1) throw core::ParamError("min_samples", "must be >= 1");
+  if (p.run_samples < 1) throw core::ParamError("run_samples", "must be >= 1");
   if (!(p.min_radiance >= 0) || !std::isfinite(p.min_radiance)) {
     throw core::ParamError("min_radiance", "must be finite and >= 0");
   }
@@ -51,26 +52,38 @@ FrameGain EstimateFrameGain(const IlluminationField& field, const SampleBatch& b
   if (!(saturation_level > 0) || !std::isfinite(saturation_level)) return g;
   const double lo = p.min_radiance, hi = p.max_radiance * saturation_level;
   const float tau = static_cast<float>(p.tau_max * saturation_level);
-  // Every step-th sample only: a frame holds a hundred times more than the fit needs, and
-  // looking at all of them would cost more than the fit.
-  const size_t step = std::max<size_t>(1, batch.count / (4 * static_cast<size_t>(p.max_samples)));
+  // Runs of run_samples consecutive usable samples (neighbouring pixels, which share their
+  // cells and models), the runs spread evenly over the frame: spread one by one, every query
+  // missed every cache. Where whole stretches of the frame are unusable (saturated, rejected)
+  // the usable ones give longer runs, up to about max_samples in all.
+  const size_t run = static_cast<size_t>(std::max(1, p.run_samples));
+  const size_t max_n = static_cast<size_t>(p.max_samples);
+  const size_t runs = std::max<size_t>(1, max_n / run);
+  const size_t stride = std::max<size_t>(1, batch.count / runs);
   std::vector<uint32_t> usable;
-  usable.reserve(batch.count / step + 1);
-  for (size_t i = 0; i < batch.count; i += step) {
-    const uint8_t f = batch.flags ? batch.flags[i] : 0;
-    if ((f & (core::kSampleRejectMask | core::kSampleSaturated)) != 0) continue;
-    if (!batch.position_world[i].allFinite() || !batch.normal_world[i].allFinite()) continue;
-    if (batch.radiance[i].allFinite()) usable.push_back(static_cast<uint32_t>(i));
-  }
-  // An even stride over the usable samples: they are in pixel order, so this spreads over the
-  // whole frame rather than its first rows.
-  const size_t n = std::min(usable.size(), static_cast<size_t>(p.max_samples));
+  auto select = [&](size_t quota) {
+    usable.clear();
+    for (size_t start = 0; start < batch.count; start += stride) {
+      size_t taken = 0;
+      for (size_t i = start; i < std::min(batch.count, start + stride) && taken < quota; ++i) {
+        const uint8_t f = batch.flags ? batch.flags[i] : 0;
+        if ((f & (core::kSampleRejectMask | core::kSampleSaturated)) != 0) continue;
+        if (!batch.position_world[i].allFinite() || !batch.normal_world[i].allFinite()) continue;
+        if (!batch.radiance[i].allFinite()) continue;
+        usable.push_back(static_cast<uint32_t>(i));
+        ++taken;
+      }
+    }
+  };
+  select(run);
+  if (!usable.empty() && usable.size() < max_n / 2) select(run * (max_n / usable.size() + 1));
+  const size_t n = usable.size();
   if (n < static_cast<size_t>(p.min_samples)) return g;
   std::vector<Eigen::Vector3d> y(n), L(n);
   std::vector<uint8_t> ok(n, 0);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 256), [&](const auto& range) {
     for (size_t k = range.begin(); k != range.end(); ++k) {
-      const uint32_t i = usable[k * usable.size() / n];
+      const uint32_t i = usable[k];
       // Eq. 4 over the models that never learned a clipped sample. A saturated model's intercept
       // is a lower bound, and a model that learned clipped samples sits at the edge of a source,
       // where the radiance changes fastest and a pixel mixes the source with its surround: on

@@ -20,8 +20,13 @@
 namespace relume::illum {
 
 struct FrameGainParams {
-  // Samples compared with the field, spread evenly over the frame's usable ones.
+  // Samples compared with the field, in runs of run_samples neighbouring usable ones spread
+  // evenly over the frame. A run's queries share their cells and models: spread one by one, each
+  // of the 2048 missed every cache (room_a in relume evaluate: 1.39 ms a frame, 0.73 in runs of
+  // 8); the fitted gains on the README's /tmp/sim_real sequence (frame_gain_bench, stride 2) err
+  // RMS 0.0145 in runs of 8, 0.0194 of 16, 0.0169 of 32, against 0.0201 one by one.
   int max_samples = 2048;
+  int run_samples = 8;
   // Fewer comparable samples than this: no estimate (the caller keeps the last gain).
   int min_samples = 128;
   // Samples are compared where the prediction (camera units) lies between min_radiance, below

@@ -68,6 +68,24 @@ TEST(FrameGain, RecoversAKnownExposureStepDespiteOutliers) {
   EXPECT_LT(g.kept, g.compared * 95 / 100) << "the wrong samples were left out";
 }
 
+// Samples are taken in runs spread over the frame; a frame that is usable only in one stretch
+// (the rest saturated) still gives its samples, in longer runs.
+TEST(FrameGain, AFrameUsableInOneStretchStillGivesItsSamples) {
+  IlluminationLearner l;
+  std::mt19937 rng(4);
+  for (int f = 0; f < 8; ++f) l.LearnFrame(Frame(rng, Eigen::Vector3f::Ones()).Batch());
+  const Eigen::Vector3f step(1.3f, 1.2f, 1.1f);
+  test::SampleArrays s = Frame(rng, step);
+  s.flags.assign(s.x.size(), core::kSampleSaturated);
+  const size_t usable = s.x.size() / 20;  // the last 5 %
+  for (size_t i = s.x.size() - usable; i < s.x.size(); ++i) s.flags[i] = 0;
+  const FrameGain g = EstimateFrameGain(*l.Snapshot(), s.Batch(), 1.0);
+  ASSERT_TRUE(g.estimated);
+  std::cout << "[ figures  ] " << g.compared << " compared of " << usable << " usable\n";
+  EXPECT_GT(g.compared, std::min<size_t>(usable, 2048) * 3 / 4);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(g.gain[c] / step[c], 1.0, 0.01) << "channel " << c;
+}
+
 TEST(FrameGain, NoFieldOrTooFewSamplesGivesNoEstimate) {
   IlluminationLearner l;
   std::mt19937 rng(5);
@@ -85,6 +103,9 @@ TEST(FrameGain, NoFieldOrTooFewSamplesGivesNoEstimate) {
   FrameGainParams bad;
   bad.max_gain = 1.0;
   EXPECT_THROW(Validate(bad), core::ParamError);
+  FrameGainParams no_runs;
+  no_runs.run_samples = 0;
+  EXPECT_THROW(Validate(no_runs), core::ParamError);
 }
 
 // A source the camera clips, in a strip of the plane, with a steep halo round it: the models that
