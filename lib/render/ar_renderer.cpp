@@ -182,10 +182,10 @@ double ArRenderer::Prepare(const core::CameraCalibration& calibration, int width
   const cv::Mat background(height, width, CV_8UC3, cv::Scalar::all(0));
   cv::Mat linear, saturated;  // what the HDR fit linearizes
   linearizer_->LinearizeImage(background, &linear, &saturated);
-  TemporalAccumulator no_history(params_.temporal_params);
   ArFrame dry;
   TraceAndFilter(background, calibration, world_from_camera, params_.render, NoRadiance(), nullptr,
-                 &no_history, &dry);
+                 &temporal_, &dry);
+  temporal_.Reset();  // keeps its buffers, drops the history
   return Ms(t0);
 }
 

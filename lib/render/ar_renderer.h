@@ -84,8 +84,9 @@ class ArRenderer {
                  const DistantRadiance* distant_override = nullptr);
 
   // Runs one frame at this size and view ahead of the stream, with no light, and keeps nothing
-  // of it but the ray table: the first frame otherwise pays for first touching its buffers,
-  // which later frames reuse from the heap (graph::ConfigureProcessForStreaming). On room_c that
+  // of it but the ray table and the temporal filter's buffers (not its history): the first
+  // frame otherwise pays for first touching its buffers, which later frames reuse (the temporal
+  // filter's own, the rest from the heap: graph::ConfigureProcessForStreaming). On room_c that
   // is ~8,000 page faults, 130 ms against 43 for the next view. Returns its milliseconds (0 with
   // no objects placed).
   double Prepare(const core::CameraCalibration& calibration, int width, int height,

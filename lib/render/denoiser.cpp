@@ -302,9 +302,10 @@ cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const Differentia
   cv::Mat out = signal.clone();
   cv::Mat out_var =
       g.variance.empty() ? cv::Mat(h, w, CV_32FC1, cv::Scalar(-1)) : g.variance.clone();
-  cv::Mat len(h, w, CV_32FC1, cv::Scalar(1));
+  len_.create(h, w, CV_32FC1);
+  len_.setTo(cv::Scalar(1));
   size_t active = 0, reused = 0;
-  if (!history_.empty() && history_.size() == signal.size()) {
+  if (has_history_ && history_.size() == signal.size()) {
     const Eigen::Vector3d c_prev = camera_from_world_prev_.inverse().translation();
     const Eigen::Vector3d c_now = world_from_camera.translation();
     std::vector<float> cos_view_min(max_view_change_deg.size());
@@ -313,8 +314,10 @@ cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const Differentia
                             ? static_cast<float>(std::cos(max_view_change_deg[k] * M_PI / 180.0))
                             : 2.0f;  // never
     }
-    std::vector<cv::Point3f> pts;
-    std::vector<cv::Point> where;
+    std::vector<cv::Point3f>& pts = pts_;
+    std::vector<cv::Point>& where = where_;
+    pts.clear();
+    where.clear();
     for (int v = 0; v < h; ++v) {
       for (int u = 0; u < w; ++u) {
         if (!Active(g, v, u) || g.object_id.at<int32_t>(v, u) < -1) continue;
@@ -328,7 +331,7 @@ cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const Differentia
     active = pts.size();
     if (!pts.empty()) {
       const cv::Matx33d Km(K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
-      std::vector<cv::Point2f> proj;
+      std::vector<cv::Point2f>& proj = proj_;
       cv::projectPoints(pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), Km, K.distortion, proj);
       for (size_t i = 0; i < pts.size(); ++i) {
         if (!(pts[i].z > 1e-4f)) continue;
@@ -356,19 +359,20 @@ cv::Mat TemporalAccumulator::Accumulate(const cv::Mat& signal, const Differentia
         const float vs = out_var.at<float>(v, u), vh = history_var_.at<float>(qv, qu);
         out_var.at<float>(v, u) =
             vs >= 0 && vh >= 0 ? alpha * alpha * vs + (1 - alpha) * (1 - alpha) * vh : -1.0f;
-        len.at<float>(v, u) = l;
+        len_.at<float>(v, u) = l;
         ++reused;
       }
     }
   }
   last_reuse_ = active ? static_cast<double>(reused) / static_cast<double>(active) : 0.0;
-  history_ = out.clone();
-  history_len_ = len;
-  history_var_ = out_var.clone();
+  out.copyTo(history_);
+  cv::swap(history_len_, len_);
+  out_var.copyTo(history_var_);
   if (variance) *variance = out_var;
-  depth_ = g.depth_m.clone();
-  normal_ = g.normal_world.clone();
-  object_ = g.object_id.clone();
+  g.depth_m.copyTo(depth_);
+  g.normal_world.copyTo(normal_);
+  g.object_id.copyTo(object_);
+  has_history_ = true;
   camera_from_world_prev_ = world_from_camera.inverse();
   return out;
 }

@@ -68,13 +68,22 @@ class TemporalAccumulator {
                      const Eigen::Isometry3d& world_from_camera,
                      const std::vector<float>& max_view_change_deg = {},
                      cv::Mat* variance = nullptr);
-  void Reset() { history_ = cv::Mat(); }
+  // Drops the history; its buffers stay for the next frames.
+  void Reset() { has_history_ = false; }
   // Fraction of filtered pixels that reused history in the last call.
   double last_reuse() const { return last_reuse_; }
 
  private:
   TemporalParams params_;
-  cv::Mat history_, history_len_, history_var_, depth_, normal_, object_;
+  // Kept and written over from frame to frame, as are the reprojection's arrays: allocated
+  // anew each frame they were first touched anew whenever another node's thread, sharing the
+  // heap's arena, had taken the memory (room_c: 300 to 3,000 page faults a frame, denoising 5 ->
+  // 15 ms).
+  bool has_history_ = false;
+  cv::Mat history_, history_len_, history_var_, depth_, normal_, object_, len_;
+  std::vector<cv::Point3f> pts_;
+  std::vector<cv::Point> where_;
+  std::vector<cv::Point2f> proj_;
   Eigen::Isometry3d camera_from_world_prev_;
   double last_reuse_ = 0;
 };
