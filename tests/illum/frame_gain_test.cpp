@@ -47,10 +47,15 @@ Eigen::Vector3d FieldScale(const IlluminationLearner& l) {
   return sum_field.cwiseQuotient(sum_true);
 }
 
+// Eight frames of the plane at gain 1.
+void LearnAtGainOne(IlluminationLearner* l, std::mt19937* rng) {
+  for (int f = 0; f < 8; ++f) l->LearnFrame(Frame(*rng, Eigen::Vector3f::Ones()).Batch());
+}
+
 TEST(FrameGain, RecoversAKnownExposureStepDespiteOutliers) {
   IlluminationLearner l;
   std::mt19937 rng(3);
-  for (int f = 0; f < 8; ++f) l.LearnFrame(Frame(rng, Eigen::Vector3f::Ones()).Batch());
+  LearnAtGainOne(&l, &rng);
   // Exposure up by 1.6 and the white balance off (blue down): gain (1.6, 1.44, 1.28).
   const Eigen::Vector3f step(1.6f, 1.44f, 1.28f);
   test::SampleArrays s = Frame(rng, step);
@@ -73,7 +78,7 @@ TEST(FrameGain, RecoversAKnownExposureStepDespiteOutliers) {
 TEST(FrameGain, AFrameUsableInOneStretchStillGivesItsSamples) {
   IlluminationLearner l;
   std::mt19937 rng(4);
-  for (int f = 0; f < 8; ++f) l.LearnFrame(Frame(rng, Eigen::Vector3f::Ones()).Batch());
+  LearnAtGainOne(&l, &rng);
   const Eigen::Vector3f step(1.3f, 1.2f, 1.1f);
   test::SampleArrays s = Frame(rng, step);
   s.flags.assign(s.x.size(), core::kSampleSaturated);

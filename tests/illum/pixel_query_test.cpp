@@ -111,6 +111,31 @@ void BruteForce(const IlluminationField& f, const Eigen::Vector3f& xf, const Eig
   *conf = W > 0 ? C / W * std::min(1.0, W / ConfidenceParams{}.full_weight) : 0.0;
 }
 
+enum class Answer { kNotFinite, kNearThreshold, kUnanswered, kAnswered };
+
+// Checks point i's answers (L, conf) against BruteForce and says which kind of point it is.
+Answer CheckPoint(const IlluminationField& field, const Points& p, size_t i,
+                  const Eigen::Vector3f& L, float conf) {
+  if (!p.x[i].allFinite() || !p.n[i].allFinite()) {
+    EXPECT_TRUE(std::isnan(conf) && std::isnan(L.x())) << i;
+    return Answer::kNotFinite;
+  }
+  Eigen::Vector3d Lref;
+  double cref, W, margin;
+  BruteForce(field, p.x[i], p.n[i], &Lref, &cref, &W, &margin);
+  // Float and double may count a model differently within rounding of a threshold.
+  if (margin < 1e-4) return Answer::kNearThreshold;
+  if (W <= 0) {
+    EXPECT_TRUE(std::isnan(L.x())) << i;
+    EXPECT_EQ(conf, 0.0f) << i;
+    return Answer::kUnanswered;
+  }
+  const double tol = 2e-5 * std::max(1.0, Lref.cwiseAbs().maxCoeff());
+  for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(L[ch], Lref[ch], tol) << i << " channel " << ch;
+  EXPECT_NEAR(conf, cref, 2e-5) << i;
+  return Answer::kAnswered;
+}
+
 TEST(PixelQuery, AgreesWithEq4AndTheConfidenceSummedOverEveryModel) {
   const auto field = CornerField();
   ASSERT_GT(field->models(), 1000u);
@@ -123,27 +148,10 @@ TEST(PixelQuery, AgreesWithEq4AndTheConfidenceSummedOverEveryModel) {
               L.data(), conf.data());
     size_t answered = 0, unanswered = 0, near_threshold = 0;
     for (size_t i = 0; i < p.x.size(); ++i) {
-      if (!p.x[i].allFinite() || !p.n[i].allFinite()) {
-        EXPECT_TRUE(std::isnan(conf[i]) && std::isnan(L[i].x())) << i;
-        continue;
-      }
-      Eigen::Vector3d Lref;
-      double cref, W, margin;
-      BruteForce(*field, p.x[i], p.n[i], &Lref, &cref, &W, &margin);
-      if (margin < 1e-4) {
-        ++near_threshold;  // float and double may count a model differently here
-        continue;
-      }
-      if (W <= 0) {
-        ++unanswered;
-        EXPECT_TRUE(std::isnan(L[i].x())) << i;
-        EXPECT_EQ(conf[i], 0.0f) << i;
-        continue;
-      }
-      ++answered;
-      const double tol = 2e-5 * std::max(1.0, Lref.cwiseAbs().maxCoeff());
-      for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(L[i][ch], Lref[ch], tol) << i << " channel " << ch;
-      EXPECT_NEAR(conf[i], cref, 2e-5) << i;
+      const Answer a = CheckPoint(*field, p, i, L[i], conf[i]);
+      answered += a == Answer::kAnswered;
+      unanswered += a == Answer::kUnanswered;
+      near_threshold += a == Answer::kNearThreshold;
     }
     EXPECT_GT(answered, p.x.size() / 2) << "tile_points " << tile_points;
     EXPECT_GT(unanswered, 100u) << "points beyond the learned patches, or gated off";
@@ -213,23 +221,7 @@ TEST(PixelQuery, GroupsOfPointsInAnyOrderGetEq4AndTheConfidenceSummedOverEveryMo
                     (std::isnan(L[i][ch]) && std::isnan(L_only[i][ch])))
             << "the confidence changes no estimate, point " << i;
       }
-      if (!p.x[i].allFinite() || !p.n[i].allFinite()) {
-        EXPECT_TRUE(std::isnan(conf[i]) && std::isnan(L[i].x())) << i;
-        continue;
-      }
-      Eigen::Vector3d Lref;
-      double cref, W, margin;
-      BruteForce(*field, p.x[i], p.n[i], &Lref, &cref, &W, &margin);
-      if (margin < 1e-4) continue;
-      if (W <= 0) {
-        EXPECT_TRUE(std::isnan(L[i].x())) << i;
-        EXPECT_EQ(conf[i], 0.0f) << i;
-        continue;
-      }
-      ++answered;
-      const double tol = 2e-5 * std::max(1.0, Lref.cwiseAbs().maxCoeff());
-      for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(L[i][ch], Lref[ch], tol) << i << " channel " << ch;
-      EXPECT_NEAR(conf[i], cref, 2e-5) << i;
+      answered += CheckPoint(*field, p, i, L[i], conf[i]) == Answer::kAnswered;
     }
     EXPECT_GT(answered, p.x.size() / 2) << "tile_points " << tile_points;
   }
