@@ -215,15 +215,18 @@ TEST(Dds, TwoProcessesCarryASequenceBitForBitWithNoneLost) {
   const fs::path dir = Fresh("two_processes");
   const int n = 45;
   WriteSequence(dir / "src", n, 160, 120);
-  // The subscriber starts first, and waits.
+  // The subscriber starts first, and waits. Both keep all (depth=0): a KEEP_LAST writer
+  // overwrites what a reader starved of CPU has not acknowledged yet (CI under load lost 8 of 45
+  // frames with depth 30), and only KEEP_ALL promises that none is lost.
   const Child sub =
       Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_record.yaml", "out=" + (dir / "rec").string(),
-             "frames=" + std::to_string(n), "domain_id=44", "--stats", ""},
+             "frames=" + std::to_string(n), "domain_id=44", "depth=0", "--stats", ""},
             dir / "sub.log");
   std::this_thread::sleep_for(milliseconds(500));
-  const Child pub = Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_publish.yaml",
-                           "dataset=" + (dir / "src").string(), "domain_id=44", "--stats", ""},
-                          dir / "pub.log");
+  const Child pub =
+      Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_publish.yaml",
+             "dataset=" + (dir / "src").string(), "domain_id=44", "depth=0", "--stats", ""},
+            dir / "pub.log");
   EXPECT_EQ(Wait(pub, milliseconds(60000)), 0) << Read(dir / "pub.log");
   ASSERT_EQ(Wait(sub, milliseconds(30000)), 0) << Read(dir / "sub.log");
   const RgbdDataset a = OpenRgbdDataset((dir / "src").string());
