@@ -286,7 +286,8 @@ if(RELUME_WITH_DDS)
   # also writes the types an IDL includes beside it; only each IDL's own are compiled.
   set(RELUME_ROS2_IDL builtin_interfaces/msg/Time std_msgs/msg/Header sensor_msgs/msg/Image
       sensor_msgs/msg/RegionOfInterest sensor_msgs/msg/CameraInfo geometry_msgs/msg/Point
-      geometry_msgs/msg/Quaternion geometry_msgs/msg/Pose geometry_msgs/msg/PoseStamped)
+      geometry_msgs/msg/Quaternion geometry_msgs/msg/Pose geometry_msgs/msg/PoseStamped
+      relume_msgs/msg/FrameExposure)
   set(RELUME_ROS2_GEN ${CMAKE_BINARY_DIR}/ros2_types)
   set(RELUME_ROS2_SOURCES "")
   foreach(idl ${RELUME_ROS2_IDL})

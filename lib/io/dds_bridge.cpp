@@ -6,6 +6,7 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
@@ -24,6 +25,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
+#include "relume_msgs/msg/FrameExposurePubSubTypes.h"
 #include "sensor_msgs/msg/CameraInfoPubSubTypes.h"
 #include "sensor_msgs/msg/ImagePubSubTypes.h"
 
@@ -34,6 +36,7 @@ namespace {
 using Image = sensor_msgs::msg::dds_::Image_;
 using CameraInfo = sensor_msgs::msg::dds_::CameraInfo_;
 using PoseStamped = geometry_msgs::msg::dds_::PoseStamped_;
+using FrameExposure = relume_msgs::msg::dds_::FrameExposure_;
 
 std::string DdsTopic(const std::string& ros_topic) {
   return "rt" + (ros_topic.empty() || ros_topic[0] != '/' ? "/" + ros_topic : ros_topic);
@@ -66,6 +69,8 @@ dds::TypeSupport TypeFor(DdsKind kind) {
       return dds::TypeSupport(new sensor_msgs::msg::dds_::CameraInfo_PubSubType());
     case DdsKind::kPose:
       return dds::TypeSupport(new geometry_msgs::msg::dds_::PoseStamped_PubSubType());
+    case DdsKind::kExposure:
+      return dds::TypeSupport(new relume_msgs::msg::dds_::FrameExposure_PubSubType());
   }
   throw DdsError("unknown DDS kind");
 }
@@ -145,6 +150,8 @@ const char* DdsTypeName(DdsKind kind) {
       return "sensor_msgs::msg::dds_::CameraInfo_";
     case DdsKind::kPose:
       return "geometry_msgs::msg::dds_::PoseStamped_";
+    case DdsKind::kExposure:
+      return "relume_msgs::msg::dds_::FrameExposure_";
   }
   return "";
 }
@@ -156,6 +163,7 @@ struct DdsPublisher::Impl {
   std::unique_ptr<Participant> p;
   dds::Publisher* publisher = nullptr;
   std::map<std::string, dds::DataWriter*> writers;
+  std::set<std::string> awaited;
 
   dds::DataWriter* Writer(const std::string& topic, DdsKind kind) const {
     auto it = writers.find(topic);
@@ -177,7 +185,7 @@ DdsPublisher::DdsPublisher(int domain_id, const DdsQos& qos) : impl_(std::make_u
 
 DdsPublisher::~DdsPublisher() = default;
 
-void DdsPublisher::AddTopic(const std::string& topic, DdsKind kind) {
+void DdsPublisher::AddTopic(const std::string& topic, DdsKind kind, bool awaited) {
   dds::Topic* t = impl_->p->Add(topic, kind);
   dds::DataWriterQos q = dds::DATAWRITER_QOS_DEFAULT;
   ApplyQos(q, impl_->qos);
@@ -192,6 +200,7 @@ void DdsPublisher::AddTopic(const std::string& topic, DdsKind kind) {
   dds::DataWriter* w = impl_->publisher->create_datawriter(t, q);
   if (!w) throw DdsError("cannot create a DDS writer on '" + DdsTopic(topic) + "'");
   impl_->writers[topic] = w;
+  if (awaited) impl_->awaited.insert(topic);
 }
 
 namespace {
@@ -246,6 +255,17 @@ void DdsPublisher::Publish(const std::string& topic, const DdsPoseSample& s) {
   WriteOrThrow(impl_->Writer(topic, DdsKind::kPose), &m, topic);
 }
 
+void DdsPublisher::Publish(const std::string& topic, const DdsExposureSample& s) {
+  if (!(std::isfinite(s.exposure_s) && s.exposure_s > 0)) {
+    throw DdsError("DDS topic '" + DdsTopic(topic) + "': exposure_s " +
+                   std::to_string(s.exposure_s) + " is not a positive time");
+  }
+  FrameExposure m;
+  SetHeader(m.header(), s);
+  m.exposure_s(s.exposure_s);
+  WriteOrThrow(impl_->Writer(topic, DdsKind::kExposure), &m, topic);
+}
+
 int DdsPublisher::Matched(const std::string& topic) const {
   auto it = impl_->writers.find(topic);
   if (it == impl_->writers.end()) return 0;
@@ -258,7 +278,7 @@ bool DdsPublisher::WaitForReaders(int n, std::chrono::milliseconds timeout) cons
   const auto until = std::chrono::steady_clock::now() + timeout;
   while (true) {
     bool all = true;
-    for (const auto& [topic, w] : impl_->writers) all &= Matched(topic) >= n;
+    for (const std::string& topic : impl_->awaited) all &= Matched(topic) >= n;
     if (all) return true;
     if (std::chrono::steady_clock::now() >= until) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -372,6 +392,27 @@ struct DdsSubscriber::Impl : dds::DomainParticipantListener {
           s.pose.linear() =
               Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
           s.pose.translation() = Eigen::Vector3d(x.x(), x.y(), x.z());
+          Push({topic, std::move(s), TransitMs(info)});
+        }
+        break;
+      }
+      case DdsKind::kExposure: {
+        FrameExposure m;
+        while (reader->take_next_sample(&m, &info) ==
+               eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+          if (!info.valid_data) continue;
+          if (!(std::isfinite(m.exposure_s()) && m.exposure_s() > 0)) {
+            std::lock_guard<std::mutex> lock(mu);
+            if (incompatibility.empty()) {
+              incompatibility = "topic '" + DdsTopic(topic) + "' sent exposure_s " +
+                                std::to_string(m.exposure_s()) + ", not a positive time";
+            }
+            cv.notify_one();
+            continue;
+          }
+          DdsExposureSample s;
+          GetHeader(m.header(), &s);
+          s.exposure_s = m.exposure_s();
           Push({topic, std::move(s), TransitMs(info)});
         }
         break;

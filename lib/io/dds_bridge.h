@@ -41,7 +41,9 @@ struct DdsQos {
   double lease_s = 5.0;
 };
 
-enum class DdsKind { kImage, kCameraInfo, kPose };
+// kExposure: relume_msgs/msg/FrameExposure (msgs/ros2), a camera's reported exposure, stamped as
+// its colour image.
+enum class DdsKind { kImage, kCameraInfo, kPose, kExposure };
 
 // The ROS 2 type name of each kind, as ROS 2's DDS layer registers it.
 const char* DdsTypeName(DdsKind kind);
@@ -63,11 +65,17 @@ struct DdsPoseSample {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // frame_id from camera
 };
 
+struct DdsExposureSample {
+  int64_t stamp_ns = 0;
+  std::string frame_id;
+  double exposure_s = 0;
+};
+
 // One received sample, with its topic (the ROS name, no "rt") and its transit time: reception
 // minus the writer's source timestamp (both on this host's system clock when the peer is local).
 struct DdsReceived {
   std::string topic;
-  std::variant<DdsImageSample, DdsCameraInfoSample, DdsPoseSample> sample;
+  std::variant<DdsImageSample, DdsCameraInfoSample, DdsPoseSample, DdsExposureSample> sample;
   double transit_ms = 0;
 };
 
@@ -75,14 +83,18 @@ class DdsPublisher {
  public:
   DdsPublisher(int domain_id, const DdsQos& qos);
   ~DdsPublisher();
-  // Declares a topic (ROS name, e.g. "/camera/rgb/image_color") of a kind.
-  void AddTopic(const std::string& topic, DdsKind kind);
+  // Declares a topic (ROS name, e.g. "/camera/rgb/image_color") of a kind. WaitForReaders waits
+  // for a reader on it only where `awaited` (an annex such as the exposures, which a ROS 2 tool
+  // that shows the images does not read, is not).
+  void AddTopic(const std::string& topic, DdsKind kind, bool awaited = true);
   void Publish(const std::string& topic, const DdsImageSample& s);
   void Publish(const std::string& topic, const DdsCameraInfoSample& s);
   void Publish(const std::string& topic, const DdsPoseSample& s);
+  // exposure_s must be finite and > 0 (DdsError otherwise).
+  void Publish(const std::string& topic, const DdsExposureSample& s);
   // Readers matched on the topic now.
   int Matched(const std::string& topic) const;
-  // Waits until every topic has at least n matched readers; false on timeout.
+  // Waits until every awaited topic has at least n matched readers; false on timeout.
   bool WaitForReaders(int n, std::chrono::milliseconds timeout) const;
   // Waits until reliable readers have acknowledged everything written (on one topic, or on
   // all); false on timeout.

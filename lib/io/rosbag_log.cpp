@@ -1,5 +1,7 @@
 #include "lib/io/rosbag_log.h"
 
+#include "lib/io/ros1_frame_exposure.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -25,6 +27,7 @@ constexpr const char* kCompressed = "sensor_msgs/CompressedImage";
 constexpr const char* kCameraInfo = "sensor_msgs/CameraInfo";
 constexpr const char* kPoseStamped = "geometry_msgs/PoseStamped";
 constexpr const char* kTfMessage = "tf2_msgs/TFMessage";
+constexpr const char* kFrameExposure = "relume_msgs/FrameExposure";
 constexpr const char* kTf = "/tf";
 constexpr const char* kTfStatic = "/tf_static";
 
@@ -78,6 +81,8 @@ struct RosbagReader::Impl {
   std::vector<std::pair<size_t, size_t>> pairs;
   std::vector<int64_t> pair_stamp_ns;
   std::vector<std::optional<Eigen::Isometry3d>> pair_pose;
+  std::vector<double> pair_exposure_s;              // 0: none
+  bool has_exposure = false;                        // the exposure topic is in the bag
   std::map<size_t, size_t> color_pair, depth_pair;  // message index -> pair
 
   // Playback: one pass over the colour and depth topics, holding messages until their pair is
@@ -149,11 +154,14 @@ void RosbagReader::Impl::Open() {
   }
   if (!topics.info.empty() && types.count(topics.info))
     require(topics.info, {kCameraInfo}, "camera info");
+  has_exposure = !topics.exposure.empty() && types.count(topics.exposure);
+  if (has_exposure) require(topics.exposure, {kFrameExposure}, "exposure");
 }
 
 void RosbagReader::Impl::Index() {
   std::vector<std::string> wanted = {topics.color, topics.depth};
   if (!topics.info.empty()) wanted.push_back(topics.info);
+  if (has_exposure) wanted.push_back(topics.exposure);
   if (!topics.pose.empty()) {
     wanted.push_back(topics.pose);
   } else {
@@ -166,7 +174,8 @@ void RosbagReader::Impl::Index() {
   auto tf = std::make_unique<tf2::BufferCore>(ros::Duration(std::min(span_s + 60.0, 2.0e9)));
   std::vector<StampedMsg> color, depth;
   std::vector<std::pair<int64_t, Eigen::Isometry3d>> poses;
-  size_t n_color = 0, n_depth = 0, n_info = 0, n_pose = 0;
+  std::map<int64_t, double> exposure_s;  // by stamp
+  size_t n_color = 0, n_depth = 0, n_info = 0, n_pose = 0, n_exposure = 0;
   std::map<std::string, size_t> n_tf;
   std::string color_frame;
   // Where the pass is, for errors thrown from inside ROS's deserialisation.
@@ -209,6 +218,20 @@ void RosbagReader::Impl::Index() {
         ci.D = msg->D;
         std::copy(msg->K.begin(), msg->K.end(), ci.K.begin());
         info = ci;
+      } else if (has_exposure && topic == topics.exposure) {
+        const size_t index = n_exposure++;
+        at_index = index;
+        auto msg = m.instantiate<relume_msgs::FrameExposure>();
+        if (!msg) throw RosbagError(Where(topic, index) + ": does not deserialise");
+        if (!(std::isfinite(msg->exposure_s) && msg->exposure_s > 0)) {
+          throw RosbagError(Where(topic, index) + ": exposure_s is " +
+                            std::to_string(msg->exposure_s) + ", not a positive time");
+        }
+        const int64_t t = StampNs(msg->header, m);
+        if (!exposure_s.emplace(t, msg->exposure_s).second) {
+          throw RosbagError(Where(topic, index) + ": a second exposure for stamp " +
+                            FormatStamp(t));
+        }
       } else if (!topics.pose.empty() && topic == topics.pose) {
         const size_t index = n_pose++;
         at_index = index;
@@ -270,6 +293,8 @@ void RosbagReader::Impl::Index() {
     depth_pair[depth[j].index] = pairs.size();
     pairs.emplace_back(color[i].index, depth[j].index);
     pair_stamp_ns.push_back(color[i].stamp_ns);
+    const auto e = exposure_s.find(color[i].stamp_ns);
+    pair_exposure_s.push_back(e != exposure_s.end() ? e->second : 0.0);
   }
   if (pairs.empty()) {
     Fail("no message of colour topic '" + topics.color + "' (" + std::to_string(n_color) +
@@ -328,6 +353,7 @@ BagFrame RosbagReader::Impl::Decode(size_t k, const rosbag::MessageInstance& cm,
   f.depth_index = pairs[k].second;
   f.stamp_ns = pair_stamp_ns[k];
   f.world_from_camera = pair_pose[k];
+  f.exposure_s = pair_exposure_s[k];
   auto check = [&](const cv::Mat& m, const std::string& topic, size_t index) {
     if (m.cols != width || m.rows != height) {
       throw RosbagError(Where(topic, index) + ": image is " + std::to_string(m.cols) + "x" +
@@ -406,6 +432,11 @@ const std::string& RosbagReader::depth_encoding() const {
 }
 const std::string& RosbagReader::first_pose_failure() const {
   return impl_->first_pose_failure;
+}
+size_t RosbagReader::frames_with_exposure() const {
+  return static_cast<size_t>(std::count_if(impl_->pair_exposure_s.begin(),
+                                           impl_->pair_exposure_s.end(),
+                                           [](double e) { return e > 0; }));
 }
 size_t RosbagReader::frames_with_pose() const {
   return static_cast<size_t>(std::count_if(impl_->pair_pose.begin(), impl_->pair_pose.end(),
@@ -541,6 +572,20 @@ void RosbagWriter::WritePose(const std::string& topic, int64_t stamp_ns,
   m.pose.orientation.y = q.y();
   m.pose.orientation.z = q.z();
   m.pose.orientation.w = q.w();
+  Write(impl_->bag, path_, topic, stamp_ns, m);
+  ++messages_;
+}
+
+void RosbagWriter::WriteExposure(const std::string& topic, int64_t stamp_ns,
+                                 const std::string& frame_id, double exposure_s) {
+  if (!(std::isfinite(exposure_s) && exposure_s > 0)) {
+    throw RosbagError(path_ + ": topic '" + topic + "': exposure_s " + std::to_string(exposure_s) +
+                      " is not a positive time");
+  }
+  relume_msgs::FrameExposure m;
+  m.header.stamp = RosTime(stamp_ns);
+  m.header.frame_id = frame_id;
+  m.exposure_s = exposure_s;
   Write(impl_->bag, path_, topic, stamp_ns, m);
   ++messages_;
 }

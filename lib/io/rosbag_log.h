@@ -8,6 +8,9 @@
 // /tf_static through tf2's BufferCore (chains of frames, interpolated at the frame's stamp). The
 // defaults are the TUM RGB-D bags' topics, so that those replay as they are.
 //
+// A camera's reported exposure travels beside its colour images as relume_msgs/FrameExposure of
+// the same stamp (ROS has no standard message for it).
+//
 // RosbagWriter records relume's streams as the same message types.
 //
 // Every error names the bag and, where one is at fault, the topic and the message's index on
@@ -38,6 +41,9 @@ struct RosbagTopics {
   std::string pose;  // geometry_msgs/PoseStamped; "" = poses from /tf and /tf_static
   std::string world_frame = "world";
   std::string camera_frame;  // "" = the colour images' header.frame_id
+  // relume_msgs/FrameExposure (lib/io/ros1_frame_exposure.h), stamped as its colour image; a
+  // topic the bag lacks gives no exposures; "" = none read.
+  std::string exposure = "/camera/rgb/exposure";
 };
 
 struct BagFrame {
@@ -46,6 +52,7 @@ struct BagFrame {
   cv::Mat color_bgr8;    // CV_8UC3
   cv::Mat depth_raw;     // CV_16UC1, 1/depth_scale m
   std::optional<Eigen::Isometry3d> world_from_camera;
+  double exposure_s = 0;  // from the exposure topic's message of the colour's stamp; 0 = none
   size_t color_index = 0, depth_index = 0;  // on their topics
   size_t depth_out_of_range = 0;            // readings past the 16-bit range, dropped
 };
@@ -67,6 +74,8 @@ class RosbagReader {
   // The depth topic's encoding ("16UC1", "32FC1", or the compressed format), from its first
   // message.
   const std::string& depth_encoding() const;
+  // Frames whose colour stamp has an exposure message.
+  size_t frames_with_exposure() const;
   // Frames with a pose, and, when some have none, why the first of them had none.
   size_t frames_with_pose() const;
   const std::string& first_pose_failure() const;
@@ -95,6 +104,9 @@ class RosbagWriter {
                        const core::CameraIntrinsics& intrinsics);
   void WritePose(const std::string& topic, int64_t stamp_ns, const std::string& world_frame,
                  const Eigen::Isometry3d& world_from_camera);
+  // relume_msgs/FrameExposure; exposure_s must be finite and > 0 (RosbagError otherwise).
+  void WriteExposure(const std::string& topic, int64_t stamp_ns, const std::string& frame_id,
+                     double exposure_s);
   // One transform on /tf: parent_from_child.
   void WriteTf(int64_t stamp_ns, const std::string& parent, const std::string& child,
                const Eigen::Isometry3d& parent_from_child);

@@ -6,6 +6,11 @@
 // no later message can then be nearer; Flush() settles the rest at the end of a stream. For
 // streams whose frames are more than 2 * max_difference apart this gives the pairs that
 // AssociateStamps (lib/io/rgbd_dataset.h) gives the whole log at once.
+//
+// A camera's reported exposures, where the stream carries them, belong to the colour of exactly
+// their stamp. Once one has come, a colour also waits for an exposure at or after its stamp, so
+// that its own, sent beside it on another topic, is not missed for arriving later; a colour
+// with none (a camera that reports none for it) then waits for the next frame's.
 
 #include <cstdint>
 #include <cstdlib>
@@ -25,6 +30,7 @@ class StampPairer {
     Color color;
     Depth depth;
     std::optional<Eigen::Isometry3d> world_from_camera;
+    double exposure_s = 0;  // the exposure of the colour's stamp; 0 = none
   };
 
   StampPairer(int64_t max_difference_ns, bool with_poses)
@@ -39,6 +45,12 @@ class StampPairer {
     poses_[t] = p;
     latest_pose_ = std::max(latest_pose_, t);
     if (poses_.size() > kMaxPoses) poses_.erase(poses_.begin());
+  }
+  // Held back to the oldest held colour, and at most kMaxPoses of them.
+  void AddExposure(int64_t t, double exposure_s) {
+    exposures_[t] = exposure_s;
+    latest_exposure_ = std::max(latest_exposure_, t);
+    if (exposures_.size() > kMaxPoses) exposures_.erase(exposures_.begin());
   }
   void Flush() { flushing_ = true; }
 
@@ -63,9 +75,13 @@ class StampPairer {
       }
       const bool pose_settled = !with_poses_ || flushing_ || latest_pose_ >= t;
       if (!pose_settled) return std::nullopt;
+      const bool exposure_settled =
+          latest_exposure_ == INT64_MIN || flushing_ || latest_exposure_ >= t;
+      if (!exposure_settled) return std::nullopt;
       Frame f{t, std::move(c->second), std::move(d->second), std::nullopt};
       colors_.erase(c);
       depths_.erase(d);
+      TakeExposure(&f);
       if (with_poses_) {
         auto p = Nearest(poses_, t);
         if (p != poses_.end()) f.world_from_camera = p->second;
@@ -99,6 +115,7 @@ class StampPairer {
     Frame f{t, std::move(c->second), std::move(d->second), std::nullopt};
     colors_.erase(c);
     depths_.erase(d);
+    TakeExposure(&f);
     if (with_poses_) {
       auto p = Nearest(poses_, t);
       if (p != poses_.end()) f.world_from_camera = p->second;
@@ -111,6 +128,13 @@ class StampPairer {
   size_t held() const { return colors_.size() + depths_.size(); }
 
  private:
+  // The exposure of f's stamp, if any; those at or before it serve no later frame.
+  void TakeExposure(Frame* f) {
+    auto e = exposures_.find(f->stamp_ns);
+    if (e != exposures_.end()) f->exposure_s = e->second;
+    exposures_.erase(exposures_.begin(), exposures_.upper_bound(f->stamp_ns));
+  }
+
   template <class M>
   typename M::iterator Nearest(M& m, int64_t t) {
     auto best = m.end();
@@ -128,6 +152,8 @@ class StampPairer {
   std::multimap<int64_t, Depth> depths_;
   std::map<int64_t, Eigen::Isometry3d> poses_;
   int64_t latest_pose_ = INT64_MIN;
+  std::map<int64_t, double> exposures_;
+  int64_t latest_exposure_ = INT64_MIN;
   size_t dropped_color_ = 0, dropped_depth_ = 0;
 };
 

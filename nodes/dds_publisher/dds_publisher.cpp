@@ -32,6 +32,10 @@ DdsPublisherNode::DdsPublisherNode(const graph::NodeConfig& config) : Node(confi
   p.color_topic = DeclareParam("color_topic", kDefaults.color_topic, "", "colour images");
   p.depth_topic = DeclareParam("depth_topic", kDefaults.depth_topic, "", "depth images");
   p.info_topic = DeclareParam("info_topic", kDefaults.info_topic, "", "camera info, one per frame");
+  p.exposure_topic =
+      DeclareParam("exposure_topic", kDefaults.exposure_topic, "",
+                   "relume_msgs/FrameExposure, before each frame whose camera reported its "
+                   "exposure (RgbdFrame::exposure_s > 0); not waited for");
   p.pose_topic = DeclareParam("pose_topic", kDefaults.pose_topic, "", "geometry_msgs/PoseStamped");
   p.ar_topic = DeclareParam("ar_topic", kDefaults.ar_topic, "", "AR frames");
   p.camera_frame =
@@ -93,6 +97,7 @@ void DdsPublisherNode::Start() {
     dds_->AddTopic(p.color_topic, io::DdsKind::kImage);
     dds_->AddTopic(p.depth_topic, io::DdsKind::kImage);
     dds_->AddTopic(p.info_topic, io::DdsKind::kCameraInfo);
+    dds_->AddTopic(p.exposure_topic, io::DdsKind::kExposure, false);
   }
   if (p.publish_poses) dds_->AddTopic(p.pose_topic, io::DdsKind::kPose);
   if (p.publish_ar) dds_->AddTopic(p.ar_topic, io::DdsKind::kImage);
@@ -124,6 +129,11 @@ void DdsPublisherNode::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& fra
   WaitOnce();
   const int64_t t = frame->header.stamp_ns;
   const std::string& id = params_.camera_frame;
+  // Before the colour, which a subscriber then holds until its exposure has come. 0 is "not
+  // reported"; anything else but a positive time is refused.
+  if (frame->exposure_s != 0) {
+    dds_->Publish(params_.exposure_topic, io::DdsExposureSample{t, id, frame->exposure_s});
+  }
   dds_->Publish(params_.color_topic,
                 io::DdsImageSample{t, id, io::RosImageFromBgr8(frame->color_bgr8)});
   if (!frame->depth_raw.empty()) {

@@ -3,8 +3,9 @@
 // fastddsgen are found), so that another relume process, on this machine or another, or any
 // ROS 2 tool, receives them. Frames go out as sensor_msgs/Image (colour bgr8; depth 32FC1
 // metres, NaN where there is no reading, or 16UC1 millimetres when the calibration's depth_scale
-// is 1000) with a sensor_msgs/CameraInfo each; poses as geometry_msgs/PoseStamped; AR frames as
-// bgr8. Topic names are ROS names; on the wire they are prefixed "rt".
+// is 1000) with a sensor_msgs/CameraInfo each, and the exposure a camera reported as
+// relume_msgs/FrameExposure (msgs/ros2); poses as geometry_msgs/PoseStamped; AR frames as bgr8.
+// Topic names are ROS names; on the wire they are prefixed "rt".
 //
 //   inputs:   frame : RgbdFrame     [blocking(8)] only with publish_frames
 //             pose  : PoseStamped   [blocking(8)] only with publish_poses; status ok only
@@ -19,6 +20,8 @@
 //     color_topic : string = "/camera/rgb/image_color"  colour images
 //     depth_topic : string = "/camera/depth/image"  depth images
 //     info_topic : string = "/camera/rgb/camera_info"  camera info, one per frame
+//     exposure_topic : string = "/camera/rgb/exposure"  relume_msgs/FrameExposure, before each
+//       frame whose camera reported its exposure (RgbdFrame::exposure_s > 0); not waited for
 //     pose_topic : string = "/camera/pose"  geometry_msgs/PoseStamped
 //     ar_topic : string = "/relume/ar"  AR frames
 //     camera_frame : string = "camera"  frame_id of the images
@@ -52,6 +55,7 @@ struct DdsPublisherParams {
   std::string color_topic = "/camera/rgb/image_color";
   std::string depth_topic = "/camera/depth/image";
   std::string info_topic = "/camera/rgb/camera_info";
+  std::string exposure_topic = "/camera/rgb/exposure";
   std::string pose_topic = "/camera/pose";
   std::string ar_topic = "/relume/ar";
   std::string camera_frame = "camera";

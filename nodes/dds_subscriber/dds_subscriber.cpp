@@ -39,6 +39,9 @@ DdsSubscriberNode::DdsSubscriberNode(const graph::NodeConfig& config)
   p.color_topic = DeclareParam("color_topic", kDefaults.color_topic, "", "colour images");
   p.depth_topic = DeclareParam("depth_topic", kDefaults.depth_topic, "", "depth images");
   p.info_topic = DeclareParam("info_topic", kDefaults.info_topic, "", "camera info");
+  p.exposure_topic = DeclareParam("exposure_topic", kDefaults.exposure_topic, "",
+                                  "relume_msgs/FrameExposure: each frame's reported exposure "
+                                  "(RgbdFrame::exposure_s), of its colour's stamp; empty = none");
   p.pose_topic = DeclareParam("pose_topic", kDefaults.pose_topic, "",
                               "geometry_msgs/PoseStamped; empty = no poses");
   p.calibration = DeclareParam("calibration", kDefaults.calibration, "",
@@ -92,6 +95,7 @@ void DdsSubscriberNode::Start() {
   dds_->AddTopic(p.color_topic, io::DdsKind::kImage);
   dds_->AddTopic(p.depth_topic, io::DdsKind::kImage);
   dds_->AddTopic(p.info_topic, io::DdsKind::kCameraInfo);
+  if (!p.exposure_topic.empty()) dds_->AddTopic(p.exposure_topic, io::DdsKind::kExposure);
   if (!p.pose_topic.empty()) dds_->AddTopic(p.pose_topic, io::DdsKind::kPose);
   waiting_since_ = std::chrono::steady_clock::now();
 }
@@ -117,6 +121,8 @@ void DdsSubscriberNode::Receive(io::DdsReceived r) {
     calibration_ = std::make_shared<const core::CameraCalibration>(std::move(c));
   } else if (auto* pose = std::get_if<io::DdsPoseSample>(&r.sample)) {
     pairer_.AddPose(pose->stamp_ns, pose->pose);
+  } else if (auto* e = std::get_if<io::DdsExposureSample>(&r.sample)) {
+    pairer_.AddExposure(e->stamp_ns, e->exposure_s);
   }
   // A stream that stalls (a partner that never comes, no camera info) holds at most max_held
   // messages: the oldest frame is settled with what it has, or dropped (counted).
@@ -170,6 +176,7 @@ void DdsSubscriberNode::PublishFrame(Pairer::Frame& f) {
   }
   frame.header = {f.stamp_ns, seq_, "camera"};
   frame.calibration = calibration_;
+  frame.exposure_s = f.exposure_s;
   msgs::PoseStamped pose;
   pose.header = {f.stamp_ns, seq_, "world"};
   pose.status =

@@ -10,7 +10,8 @@
 // on_publisher_lost 'stop' it is an error (exit code 1) if fewer than `frames` frames came, and
 // the end of the stream otherwise; with 'wait' it waits wait_for_publisher_s for one to return.
 //
-//   outputs:  frame : RgbdFrame     colour + paired depth, stamped with the colour stamp
+//   outputs:  frame : RgbdFrame     colour + paired depth, stamped with the colour stamp, with
+//                                   the exposure of that stamp where one came
 //             pose  : PoseStamped   the pose of the frame's stamp; status kUninitialized where
 //                                   none came (one per frame)
 //   parameters:
@@ -23,6 +24,8 @@
 //     color_topic : string = "/camera/rgb/image_color"  colour images
 //     depth_topic : string = "/camera/depth/image"  depth images
 //     info_topic : string = "/camera/rgb/camera_info"  camera info
+//     exposure_topic : string = "/camera/rgb/exposure"  relume_msgs/FrameExposure: each frame's
+//       reported exposure (RgbdFrame::exposure_s), of its colour's stamp; empty = none
 //     pose_topic : string = "/camera/pose"  geometry_msgs/PoseStamped; empty = no poses
 //     calibration : string = ""  calibration file; empty = from the camera info
 //     frames : int = 0  end after this many frames; 0 = when the publisher leaves
@@ -51,6 +54,7 @@ struct DdsSubscriberParams {
   std::string color_topic = "/camera/rgb/image_color";
   std::string depth_topic = "/camera/depth/image";
   std::string info_topic = "/camera/rgb/camera_info";
+  std::string exposure_topic = "/camera/rgb/exposure";
   std::string pose_topic = "/camera/pose";
   std::string calibration;
   int64_t frames = 0;

@@ -46,6 +46,10 @@ RosbagRecorder::RosbagRecorder(const graph::NodeConfig& config) : Node(config) {
   p.color_topic = DeclareParam("color_topic", kDefaults.color_topic, "", "colour images");
   p.depth_topic = DeclareParam("depth_topic", kDefaults.depth_topic, "", "depth images");
   p.info_topic = DeclareParam("info_topic", kDefaults.info_topic, "", "camera info, one per frame");
+  p.exposure_topic =
+      DeclareParam("exposure_topic", kDefaults.exposure_topic, "",
+                   "relume_msgs/FrameExposure, for each frame whose camera reported its "
+                   "exposure (RgbdFrame::exposure_s > 0)");
   p.pose_topic = DeclareParam("pose_topic", kDefaults.pose_topic, "", "geometry_msgs/PoseStamped");
   p.world_frame = DeclareParam("world_frame", kDefaults.world_frame, "", "tf parent of the camera");
   p.camera_frame =
@@ -81,6 +85,7 @@ RosbagRecorder::RosbagRecorder(const graph::NodeConfig& config) : Node(config) {
   for (const auto& [name, topic] : {std::pair{"color_topic", p.color_topic},
                                     {"depth_topic", p.depth_topic},
                                     {"info_topic", p.info_topic},
+                                    {"exposure_topic", p.exposure_topic},
                                     {"pose_topic", p.pose_topic},
                                     {"ar_topic", p.ar_topic},
                                     {"feedback_topic", p.feedback_topic}}) {
@@ -104,6 +109,10 @@ void RosbagRecorder::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame
   }
   writer_->WriteCameraInfo(params_.info_topic, t, params_.camera_frame,
                            frame->calibration->intrinsics);
+  // 0 is "not reported"; anything else but a positive time is refused by the writer.
+  if (frame->exposure_s != 0) {
+    writer_->WriteExposure(params_.exposure_topic, t, params_.camera_frame, frame->exposure_s);
+  }
   ++frames_;
 }
 

@@ -2,7 +2,8 @@
 // rosbag_recorder: writes relume's streams to a ROS 1 bag (built when Debian's ROS bag libraries
 // are found), so that a ROS user opens them in rqt_bag, rqt_image_view or RViz, and rosbag_replay
 // plays the frames back bit for bit. Frames go out as sensor_msgs/Image (colour bgr8, depth
-// 32FC1 metres, NaN where there is no reading) with a sensor_msgs/CameraInfo each; poses as
+// 32FC1 metres, NaN where there is no reading) with a sensor_msgs/CameraInfo each, and the
+// exposure a camera reported as relume_msgs/FrameExposure (lib/io/ros1_frame_exposure.h); poses as
 // geometry_msgs/PoseStamped and as world_frame -> camera_frame on /tf; AR frames as bgr8; the
 // linear live feedback sRGB-encoded to bgr8 (NaN, no estimate, as black).
 //
@@ -15,6 +16,8 @@
 //     color_topic : string = "/camera/rgb/image_color"  colour images
 //     depth_topic : string = "/camera/depth/image"  depth images
 //     info_topic : string = "/camera/rgb/camera_info"  camera info, one per frame
+//     exposure_topic : string = "/camera/rgb/exposure"  relume_msgs/FrameExposure, for each
+//                      frame whose camera reported its exposure (RgbdFrame::exposure_s > 0)
 //     pose_topic : string = "/relume/pose"  geometry_msgs/PoseStamped
 //     world_frame : string = "world"  tf parent of the camera
 //     camera_frame : string = "camera"  frame_id of the images, tf child
@@ -38,6 +41,7 @@ struct RosbagRecorderParams {
   std::string color_topic = "/camera/rgb/image_color";
   std::string depth_topic = "/camera/depth/image";
   std::string info_topic = "/camera/rgb/camera_info";
+  std::string exposure_topic = "/camera/rgb/exposure";
   std::string pose_topic = "/relume/pose";
   std::string world_frame = "world";
   std::string camera_frame = "camera";

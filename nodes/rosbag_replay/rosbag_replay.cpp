@@ -31,6 +31,10 @@ RosbagReplay::RosbagReplay(const graph::NodeConfig& config)
   p.topics.info = DeclareParam("info_topic", kDefaults.topics.info, "", "sensor_msgs/CameraInfo");
   p.topics.pose = DeclareParam("pose_topic", kDefaults.topics.pose, "",
                                "geometry_msgs/PoseStamped; empty = poses from /tf and /tf_static");
+  p.topics.exposure =
+      DeclareParam("exposure_topic", kDefaults.topics.exposure, "",
+                   "relume_msgs/FrameExposure, each frame's reported exposure "
+                   "(RgbdFrame::exposure_s) where the bag has one; empty = none read");
   p.topics.world_frame =
       DeclareParam("world_frame", kDefaults.topics.world_frame, "", "tf frame the poses are in");
   p.topics.camera_frame = DeclareParam("camera_frame", kDefaults.topics.camera_frame, "",
@@ -81,6 +85,9 @@ void RosbagReplay::Start() {
   }
   std::cerr << "relume: " << Context() << ": " << bag_ << ": " << n << " frames, "
             << reader_->frames_with_pose() << " with a pose";
+  if (reader_->frames_with_exposure() > 0) {
+    std::cerr << ", " << reader_->frames_with_exposure() << " with an exposure";
+  }
   if (reader_->frames_with_pose() < reader_->frames()) {
     std::cerr << " (first without: " << reader_->first_pose_failure() << ")";
   }
@@ -118,6 +125,7 @@ bool RosbagReplay::Tick() {
     frame.color_bgr8 = std::move(f->color_bgr8);
     frame.depth_raw = std::move(f->depth_raw);
     frame.calibration = calibration_;
+    frame.exposure_s = f->exposure_s;
     msgs::PoseStamped pose;
     pose.header = {f->stamp_ns, seq_, "world"};
     if (f->world_from_camera) {

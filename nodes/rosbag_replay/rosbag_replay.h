@@ -3,7 +3,8 @@
 // folder (built when Debian's ROS bag libraries are found). The defaults are the TUM RGB-D
 // bags' topics, so a TUM .bag replays as it is.
 //
-//   outputs:  frame : RgbdFrame     colour + paired depth, stamped with the colour stamp
+//   outputs:  frame : RgbdFrame     colour + paired depth, stamped with the colour stamp, with
+//                                   the exposure message of that stamp where there is one
 //             pose  : PoseStamped   the camera's pose at the frame's stamp; status
 //                                   kUninitialized where the bag has none (one per frame)
 //   parameters:
@@ -13,6 +14,8 @@
 //     depth_topic : string = "/camera/depth/image"  Image (16UC1 mm, 32FC1 m) or compressedDepth
 //     info_topic : string = "/camera/rgb/camera_info"  sensor_msgs/CameraInfo
 //     pose_topic : string = ""  geometry_msgs/PoseStamped; empty = poses from /tf and /tf_static
+//     exposure_topic : string = "/camera/rgb/exposure"  relume_msgs/FrameExposure, each frame's
+//       reported exposure (RgbdFrame::exposure_s) where the bag has one; empty = none read
 //     world_frame : string = "world"  tf frame the poses are in
 //     camera_frame : string = ""  tf frame of the camera; empty = the colour images' frame_id
 //     on_bad_frame : string = "skip"  'skip' (report and go on) or 'stop' (fail)

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -62,10 +63,12 @@ TEST(Dds, SamplesCrossTheWireExactly) {
   sub.AddTopic("/c", DdsKind::kImage);
   sub.AddTopic("/i", DdsKind::kCameraInfo);
   sub.AddTopic("/p", DdsKind::kPose);
+  sub.AddTopic("/e", DdsKind::kExposure);
   DdsPublisher pub(41, qos);
   pub.AddTopic("/c", DdsKind::kImage);
   pub.AddTopic("/i", DdsKind::kCameraInfo);
   pub.AddTopic("/p", DdsKind::kPose);
+  pub.AddTopic("/e", DdsKind::kExposure);
   ASSERT_TRUE(pub.WaitForReaders(1, milliseconds(10000)));
 
   cv::Mat color(480, 640, CV_8UC3);
@@ -83,6 +86,10 @@ TEST(Dds, SamplesCrossTheWireExactly) {
   T.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 0.5).normalized()).matrix();
   T.translation() = Eigen::Vector3d(1.25, -3.5, 0.125);
   pub.Publish("/p", DdsPoseSample{9, "world", T});
+  pub.Publish("/e", DdsExposureSample{1305031102175304123, "cam", 1.0 / 120});
+  for (double bad : {0.0, -1e-3, std::numeric_limits<double>::quiet_NaN()}) {
+    EXPECT_THROW(pub.Publish("/e", DdsExposureSample{11, "cam", bad}), DdsError) << bad;
+  }
 
   std::vector<DdsReceived> early;
   auto c = TakeOn(sub, "/c", &early);
@@ -103,6 +110,10 @@ TEST(Dds, SamplesCrossTheWireExactly) {
   ASSERT_TRUE(p);
   EXPECT_LT((std::get<DdsPoseSample>(p->sample).pose.matrix() - T.matrix()).cwiseAbs().maxCoeff(),
             1e-15);
+  auto e = TakeOn(sub, "/e", &early);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(std::get<DdsExposureSample>(e->sample).stamp_ns, 1305031102175304123);
+  EXPECT_EQ(std::get<DdsExposureSample>(e->sample).exposure_s, 1.0 / 120);
   EXPECT_EQ(sub.Incompatibility(), "");
 }
 
@@ -191,7 +202,8 @@ std::string Read(const fs::path& p) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-// A TUM sequence of n frames at 30 Hz with random images and poses.
+// A TUM sequence of n frames at 30 Hz with random images and poses, and exposures reported for
+// all but every seventh frame.
 void WriteSequence(const fs::path& root, int n, int w, int h) {
   TumWriter writer(root.string());
   core::CameraCalibration c;
@@ -203,7 +215,7 @@ void WriteSequence(const fs::path& root, int n, int w, int h) {
     rng.fill(color, cv::RNG::UNIFORM, 0, 256);
     rng.fill(depth, cv::RNG::UNIFORM, 0, 65536);
     const int64_t t = 1'000'000'000'000 + int64_t{i} * 33'333'333;
-    writer.WriteFrame(t, color, depth);
+    writer.WriteFrame(t, color, depth, i % 7 == 3 ? 0.0 : 1.0 / (30 + i));
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d::UnitY()).matrix();
     T.translation() = Eigen::Vector3d(0.01 * i, 0, 1);
@@ -243,7 +255,10 @@ TEST(Dds, TwoProcessesCarryASequenceBitForBitWithNoneLost) {
                   .cwiseAbs()
                   .maxCoeff(),
               1e-12);
+    EXPECT_EQ(b.frames[i].exposure_s, a.frames[i].exposure_s) << i;
   }
+  EXPECT_EQ(a.frames[3].exposure_s, 0.0);
+  EXPECT_GT(a.frames[4].exposure_s, 0.0);
 }
 
 TEST(Dds, AKilledPublisherEndsTheSubscribersGraphWithinItsLease) {

@@ -143,6 +143,43 @@ TEST(Rosbag, ReadsCompressedColourAndDepthAndPoseStamped) {
   }
 }
 
+// relume_msgs/FrameExposure written by genpy from the .msg file: each frame gets the exposure of
+// its colour stamp, a frame without one gets 0, one that no frame has is ignored; a bad value is
+// refused by topic and index.
+TEST(Rosbag, EachFrameGetsTheExposureOfItsColourStamp) {
+  REQUIRE_PYTHON_ROSBAG();
+  const std::string bag = Bag("exposure");
+  RosbagReader reader(bag, RosbagTopics{});
+  ASSERT_EQ(reader.frames(), 5u);
+  EXPECT_EQ(reader.frames_with_exposure(), 4u);
+  for (int i = 0; i < 5; ++i) {
+    auto f = reader.Next(5000, W, H);
+    ASSERT_TRUE(f);
+    EXPECT_EQ(f->exposure_s, i == 2 ? 0.0 : (i + 1) / 1000.0) << i;
+  }
+  RosbagTopics none;
+  none.exposure = "";
+  RosbagReader without(bag, none);
+  EXPECT_EQ(without.frames_with_exposure(), 0u);
+  EXPECT_EQ(without.Next(5000, W, H)->exposure_s, 0.0);
+  // A bag without the topic reads as before.
+  EXPECT_EQ(RosbagReader(Bag("good"), RosbagTopics{}).frames_with_exposure(), 0u);
+
+  const std::string bad = Bag("bad_exposure");
+  const std::string e = ErrorOf([&] { RosbagReader r(bad, RosbagTopics{}); });
+  // #0 is the one at 99.5 s, then frames 0, 1, 2.
+  EXPECT_NE(e.find(bad + ": topic '/camera/rgb/exposure' message #3: exposure_s is nan"),
+            std::string::npos)
+      << e;
+  RosbagTopics wrong;
+  wrong.exposure = "/camera/rgb/camera_info";
+  const std::string e2 = ErrorOf([&] { RosbagReader r(bag, wrong); });
+  EXPECT_NE(e2.find(bag + ": exposure topic '/camera/rgb/camera_info' carries "
+                          "sensor_msgs/CameraInfo, not relume_msgs/FrameExposure"),
+            std::string::npos)
+      << e2;
+}
+
 TEST(Rosbag, BadBagsNameTheBagTheTopicAndTheMessage) {
   REQUIRE_PYTHON_ROSBAG();
   const std::string bad = Bag("bad_encoding");
@@ -234,7 +271,8 @@ TEST(Rosbag, LaunchFilesRoundTripATumSequenceBitForBit) {
       depth.at<uint16_t>(0, 0) = 0;
       depth.at<uint16_t>(0, 1) = 65535;
       const int64_t t = 1305031102175304000 + i * 33333333;
-      writer.WriteFrame(t, color, depth);
+      // A camera that reports its exposure for some frames (frame 2 none).
+      writer.WriteFrame(t, color, depth, i == 2 ? 0.0 : 1.0 / (60 + 7 * i));
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.linear() = Eigen::AngleAxisd(0.3 * i, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
       T.translation() = Eigen::Vector3d(0.5 * i, -1.25, 2.0 + i);
@@ -269,6 +307,27 @@ TEST(Rosbag, LaunchFilesRoundTripATumSequenceBitForBit) {
     ASSERT_TRUE(b.frames[i].world_from_camera);
     EXPECT_LT((b.frames[i].world_from_camera->matrix() - poses[i].matrix()).cwiseAbs().maxCoeff(),
               1e-12);
+    EXPECT_EQ(b.frames[i].exposure_s, a.frames[i].exposure_s) << i;
+  }
+  EXPECT_EQ(a.frames[2].exposure_s, 0.0);
+  EXPECT_GT(a.frames[3].exposure_s, 0.0);
+  // ROS's own Python library decodes relume's exposure messages from the bag's definition.
+  if (HavePythonRosbag()) {
+    const fs::path listed = Dir() / "exposures.txt";
+    const std::string cmd = "/usr/bin/python3 " + std::string(RELUME_SOURCE_DIR) +
+                            "/tests/io/bag_exposures.py " + bag.string() +
+                            " /camera/rgb/exposure > " + listed.string();
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    std::ifstream in(listed);
+    for (size_t i : {0, 1, 3}) {
+      int64_t t = 0;
+      double e = 0;
+      ASSERT_TRUE(in >> t >> e) << i;
+      EXPECT_EQ(t, a.frames[i].stamp_ns);
+      EXPECT_EQ(e, a.frames[i].exposure_s);
+    }
+    int64_t more;
+    EXPECT_FALSE(in >> more);
   }
   // And through /tf instead of the PoseStamped topic: the same poses.
   fs::remove_all(back);

@@ -80,6 +80,62 @@ TEST(StampPairer, WaitsForThePoseAndTakesTheNearest) {
   EXPECT_FALSE(f->world_from_camera);
 }
 
+// Exposures belong to the colour of exactly their stamp. A stream without any pairs as before;
+// once one has come, a colour waits for an exposure at or after its stamp.
+TEST(StampPairer, EachColourGetsTheExposureOfItsStampEvenWhenItComesLater) {
+  StampPairer<int, int> p(5, false);
+  p.AddColor(100, 1);
+  p.AddDepth(101, 2);
+  auto f = p.Next();  // no exposure seen yet: nothing to wait for
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->exposure_s, 0.0);
+  p.AddExposure(200, 0.01);
+  p.AddColor(200, 3);
+  p.AddDepth(200, 4);
+  f = p.Next();
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->exposure_s, 0.01);
+  // Colour and depth first, the exposure after: the frame waits for it.
+  p.AddColor(300, 5);
+  p.AddDepth(302, 6);
+  EXPECT_FALSE(p.Next());
+  p.AddExposure(299, 0.5);  // another stamp's: not this frame's, and older
+  EXPECT_FALSE(p.Next());
+  p.AddExposure(300, 0.02);
+  f = p.Next();
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->color, 5);
+  EXPECT_EQ(f->exposure_s, 0.02);
+  // A colour with none of its own is settled by the next frame's exposure, without one.
+  p.AddColor(400, 7);
+  p.AddDepth(400, 8);
+  EXPECT_FALSE(p.Next());
+  p.AddExposure(500, 0.03);
+  f = p.Next();
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->exposure_s, 0.0);
+  p.AddColor(500, 9);
+  p.AddDepth(500, 10);
+  f = p.Next();
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->exposure_s, 0.03);
+  // At the end of a stream nothing waits; SettleOldest takes the exposure it has.
+  p.AddColor(600, 11);
+  p.AddDepth(600, 12);
+  p.AddExposure(600, 0.04);
+  p.AddColor(700, 13);
+  p.AddDepth(700, 14);
+  f = p.SettleOldest();
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->exposure_s, 0.04);
+  EXPECT_FALSE(p.Next());
+  p.Flush();
+  f = p.Next();
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->color, 13);
+  EXPECT_EQ(f->exposure_s, 0.0);
+}
+
 // A stream that stalls is bounded by settling the oldest frame early.
 TEST(StampPairer, SettleOldestTakesWhatIsThereOrDrops) {
   StampPairer<int, int> p(5, false);
