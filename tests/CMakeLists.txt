@@ -18,7 +18,8 @@ relume_test(graph_tests
   graph/message_queue_test.cpp
   graph/launch_file_test.cpp
   graph/executor_test.cpp
-  graph/duration_stats_test.cpp)
+  graph/duration_stats_test.cpp
+  graph/message_pool_test.cpp)
 # The runtime's tests need the runtime only, so that a ThreadSanitizer build of them
 # (scripts/sanitize.sh tsan) compiles no more than it checks.
 set_property(TARGET graph_tests PROPERTY LINK_LIBRARIES

@@ -33,13 +33,23 @@ core::SurfaceSampleSet FrameSampler::Sample(const cv::Mat& color_bgr8, const cv:
                                             const core::CameraCalibration& calibration,
                                             const Eigen::Isometry3d& world_from_camera,
                                             double exposure_s) {
+  core::SurfaceSampleSet set;
+  Sample(color_bgr8, depth_raw, calibration, world_from_camera, exposure_s, &set);
+  return set;
+}
+
+void FrameSampler::Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
+                          const core::CameraCalibration& calibration,
+                          const Eigen::Isometry3d& world_from_camera, double exposure_s,
+                          core::SurfaceSampleSet* out) {
   if (!std::isfinite(exposure_s) || exposure_s < 0) {
     throw std::invalid_argument("FrameSampler: the frame's exposure_s is " +
                                 std::to_string(exposure_s) + " (0 = not reported)");
   }
   UseCalibration(calibration);
-  core::SurfaceSampleSet set = SampleSurface(*room_, *rays_, *lin_, world_from_camera, color_bgr8,
-                                             depth_raw, calibration.depth_scale, params_);
+  core::SurfaceSampleSet& set = *out;
+  SampleSurface(*room_, *rays_, *lin_, world_from_camera, color_bgr8, depth_raw,
+                calibration.depth_scale, params_, &set);
   set.exposure_fixed = calibration.exposure_fixed;
   if (exposure_s > 0) {
     if (reference_exposure_s_ == 0) reference_exposure_s_ = exposure_s;
@@ -49,7 +59,6 @@ core::SurfaceSampleSet FrameSampler::Sample(const cv::Mat& color_bgr8, const cv:
       set.saturation_linear *= scale;
     }
   }
-  return set;
 }
 
 }  // namespace relume::geometry

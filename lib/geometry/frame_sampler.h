@@ -31,6 +31,11 @@ class FrameSampler {
   core::SurfaceSampleSet Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
                                 const core::CameraCalibration& calibration,
                                 const Eigen::Isometry3d& world_from_camera, double exposure_s = 0);
+  // The same, written over *out, whose arrays keep their storage (SampleSurface).
+  void Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
+              const core::CameraCalibration& calibration,
+              const Eigen::Isometry3d& world_from_camera, double exposure_s,
+              core::SurfaceSampleSet* out);
   // The exposure that radiance is scaled to; 0 until a frame reported one.
   double reference_exposure_s() const { return reference_exposure_s_; }
 

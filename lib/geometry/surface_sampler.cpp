@@ -69,6 +69,15 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
                                      const Eigen::Isometry3d& world_from_camera,
                                      const cv::Mat& color, const cv::Mat& depth_raw,
                                      double depth_scale, const SurfaceSamplerParams& p) {
+  core::SurfaceSampleSet out;
+  SampleSurface(scene, table, lin, world_from_camera, color, depth_raw, depth_scale, p, &out);
+  return out;
+}
+
+void SampleSurface(const EmbreeScene& scene, const PixelRayTable& table,
+                   const io::ColorLinearizer& lin, const Eigen::Isometry3d& world_from_camera,
+                   const cv::Mat& color, const cv::Mat& depth_raw, double depth_scale,
+                   const SurfaceSamplerParams& p, core::SurfaceSampleSet* out_set) {
   const int W = table.width(), H = table.height();
   if (color.cols != W || color.rows != H || color.type() != CV_8UC3) {
     throw std::invalid_argument("SampleSurface: colour must be CV_8UC3 of the calibration's size");
@@ -90,12 +99,15 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
   }
   const cv::Rect roi = p.roi.empty() ? cv::Rect(0, 0, W, H) : (p.roi & cv::Rect(0, 0, W, H));
 
-  core::SurfaceSampleSet out;
+  core::SurfaceSampleSet& out = *out_set;
   out.image_width = W;
   out.image_height = H;
   out.focal_px = core::MeanFocalPx(table.intrinsics());
   out.camera_centre_world = world_from_camera.translation();
   out.saturation_linear = lin.Linear(255);
+  out.exposure_fixed = false;
+  out.counts = {};
+  out.pixel_index.clear();
   out.pixel_index.reserve(static_cast<size_t>((roi.height + p.pixel_stride - 1) / p.pixel_stride) *
                           ((roi.width + p.pixel_stride - 1) / p.pixel_stride));
   for (int v = roi.y; v < roi.y + roi.height; v += p.pixel_stride) {
@@ -114,7 +126,11 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
   const double cos_grazing = std::cos(p.grazing_limit_deg * M_PI / 180.0);
   const bool weighted = p.grazing_weight_deg < 90.0;
   const float cos_weight = static_cast<float>(std::cos(p.grazing_weight_deg * M_PI / 180.0));
-  if (weighted) out.weight.assign(n, 1.0f);
+  if (weighted) {
+    out.weight.assign(n, 1.0f);
+  } else {
+    out.weight.clear();
+  }
   const auto* color_px = color.ptr<cv::Vec3b>(0);
   const auto* depth_px = have_depth ? depth_raw.ptr<uint16_t>(0) : nullptr;
   const bool edges = have_depth && p.depth_edge_px > 0;
@@ -152,6 +168,9 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
       uint8_t& f = out.flags[i];
       const Hit& h = hits[j];
       if (!h.valid()) {
+        constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+        out.position_world[i] = out.normal_world[i] = out.radiance_linear[i] =
+            Eigen::Vector3f::Constant(kNan);
         f |= core::kSampleRejectNoHit;
         ++c.no_hit;
         continue;
@@ -211,7 +230,6 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
   });
   out.counts.pixels = static_cast<uint32_t>(n);
   for (const core::SampleCounts& b : block_counts) out.counts += b;
-  return out;
 }
 
 }  // namespace relume::geometry

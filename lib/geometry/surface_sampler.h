@@ -57,6 +57,14 @@ core::SurfaceSampleSet SampleSurface(const EmbreeScene& scene, const PixelRayTab
                                      const Eigen::Isometry3d& world_from_camera,
                                      const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
                                      double depth_scale, const SurfaceSamplerParams& params);
+// The same, written over *out, whose arrays keep their storage: a caller that recycles its sets
+// (graph::MessagePool) faults no pages in. Every field is written; a pixel the ray misses has NaN
+// position, normal and radiance, whatever *out held.
+void SampleSurface(const EmbreeScene& scene, const PixelRayTable& rays,
+                   const io::ColorLinearizer& linearizer,
+                   const Eigen::Isometry3d& world_from_camera, const cv::Mat& color_bgr8,
+                   const cv::Mat& depth_raw, double depth_scale, const SurfaceSamplerParams& params,
+                   core::SurfaceSampleSet* out);
 
 // Ray-casts pixels from a pose: the rays SampleSurface and the ICP tracker both use.
 void CastPixelRays(const EmbreeScene& scene, const PixelRayTable& rays,

@@ -120,14 +120,18 @@ void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
     samples_out_.Publish(std::move(out));
     return;
   }
+  const std::shared_ptr<msgs::SurfaceSamples> m = pool_.Acquire();
+  m->header = out.header;
+  m->world_from_camera = out.world_from_camera;
+  m->status = out.status;
   const auto t0 = std::chrono::steady_clock::now();
-  out.samples = sampler_->Sample(frame->color_bgr8, frame->depth_raw, *frame->calibration,
-                                 pose->world_from_camera, frame->exposure_s);
-  out.raycast_ms =
+  sampler_->Sample(frame->color_bgr8, frame->depth_raw, *frame->calibration,
+                   pose->world_from_camera, frame->exposure_s, &m->samples);
+  m->raycast_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  totals_ += out.samples.counts;
+  totals_ += m->samples.counts;
   ++frames_;
-  samples_out_.Publish(std::move(out));
+  samples_out_.Publish(std::shared_ptr<const msgs::SurfaceSamples>(m));
 }
 
 void Raycaster::OnEndOfStream() {
@@ -137,7 +141,9 @@ void Raycaster::OnEndOfStream() {
             << " (saturated " << t.saturated << ", no depth " << t.no_depth
             << "), rejected: no hit " << t.no_hit << ", depth mismatch " << t.depth_mismatch
             << ", depth edge " << t.depth_edge << ", saturation edge " << t.saturation_edge
-            << ", grazing " << t.grazing << ", invalid " << t.invalid;
+            << ", grazing " << t.grazing << ", invalid " << t.invalid
+            << "; sample buffers: " << pool_.kept() << " kept, reused for " << pool_.reused()
+            << " of " << frames_ << " frames";
   if (mesh_topic_) {
     std::cerr << "; " << meshes_ << " meshes taken, " << no_mesh_ << " frames before the first";
   }

@@ -34,6 +34,7 @@
 #include <memory>
 
 #include "lib/geometry/frame_sampler.h"
+#include "lib/graph/message_pool.h"
 #include "lib/graph/node.h"
 #include "lib/graph/stamp_pairer.h"
 #include "msgs/pose_stamped.h"
@@ -60,6 +61,9 @@ class Raycaster : public graph::Node {
   graph::OutputPort<msgs::SurfaceSamples>& samples_out_;
   graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
   std::unique_ptr<geometry::FrameSampler> sampler_;
+  // Frames' samples, written over once every consumer has let go of them. As many as are ever
+  // held at once are kept: a learner's queue holds 4, and lockstep runs one frame ahead.
+  graph::MessagePool<msgs::SurfaceSamples> pool_{8};
   core::SampleCounts totals_;
   uint64_t frames_ = 0, skipped_ = 0;
   uint64_t mesh_version_ = 0, meshes_ = 0, no_mesh_ = 0;

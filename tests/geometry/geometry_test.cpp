@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -198,6 +199,68 @@ TEST(PixelRays, DistortedRaysReprojectToPixelCentres) {
   cv::projectPoints(pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cam, K.distortion, projected);
   for (size_t i = 0; i < pts.size(); ++i) {
     EXPECT_LT(cv::norm(projected[i] - expected[i]), 2e-3) << "pixel " << expected[i];
+  }
+}
+
+// Each array of a set, bit for bit (NaN included).
+template <class V>
+bool SameBits(const std::vector<V>& a, const std::vector<V>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(V)) == 0);
+}
+
+// Sampling into a set that held another frame (a larger one, with weights and every pixel hit)
+// gives what a fresh set gets, field by field, and a pixel whose ray misses reads NaN.
+TEST(SurfaceSampler, ASetWrittenOverGivesWhatAFreshOneGets) {
+  auto scene = Scene(Quad({-1, -1, 3}, {1, -1, 3}, {1, 1, 3}, {-1, 1, 3}));  // 2 m wide at 3 m
+  core::CameraCalibration calib;
+  calib.intrinsics = Vga();
+  PixelRayTable table(calib.intrinsics);
+  io::ColorLinearizer lin(calib);
+  cv::Mat color(480, 640, CV_8UC3), depth(480, 640, CV_16UC1, cv::Scalar(3 * 5000));
+  cv::randu(color, 0, 256);
+  SurfaceSamplerParams near_params;
+  near_params.grazing_weight_deg = 30;  // weights on
+  SurfaceSamplerParams roi_params;
+  roi_params.roi = cv::Rect(100, 50, 300, 200);
+  roi_params.pixel_stride = 2;
+  Eigen::Isometry3d close = Eigen::Isometry3d::Identity(), aside = close;
+  close.translation() = Eigen::Vector3d(0, 0, 2.5);  // the quad fills the image
+  aside.translation() = Eigen::Vector3d(0.6, 0.2, 0);
+  aside.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  core::SurfaceSampleSet reused;
+  SampleSurface(*scene, table, lin, close, color, cv::Mat(), 5000, near_params, &reused);
+  ASSERT_EQ(reused.counts.no_hit, 0u);
+  ASSERT_FALSE(reused.weight.empty());
+  reused.exposure_fixed = true;  // as FrameSampler may leave it
+  const size_t capacity = reused.position_world.capacity();
+  SampleSurface(*scene, table, lin, aside, color, depth, 5000, roi_params, &reused);
+  const core::SurfaceSampleSet fresh =
+      SampleSurface(*scene, table, lin, aside, color, depth, 5000, roi_params);
+  EXPECT_EQ(reused.position_world.capacity(), capacity) << "its storage was not kept";
+  ASSERT_EQ(fresh.size(), 150u * 100u);
+  EXPECT_GT(fresh.counts.no_hit, 1000u);
+  EXPECT_GT(fresh.counts.used, 1000u);
+  EXPECT_EQ(reused.image_width, fresh.image_width);
+  EXPECT_EQ(reused.image_height, fresh.image_height);
+  EXPECT_EQ(reused.focal_px, fresh.focal_px);
+  EXPECT_EQ(reused.camera_centre_world, fresh.camera_centre_world);
+  EXPECT_EQ(reused.saturation_linear, fresh.saturation_linear);
+  EXPECT_EQ(reused.exposure_fixed, fresh.exposure_fixed);
+  EXPECT_TRUE(SameBits(reused.pixel_index, fresh.pixel_index));
+  EXPECT_TRUE(SameBits(reused.flags, fresh.flags));
+  EXPECT_TRUE(SameBits(reused.weight, fresh.weight));
+  EXPECT_TRUE(SameBits(reused.position_world, fresh.position_world));
+  EXPECT_TRUE(SameBits(reused.normal_world, fresh.normal_world));
+  EXPECT_TRUE(SameBits(reused.radiance_linear, fresh.radiance_linear));
+  EXPECT_EQ(reused.counts.used, fresh.counts.used);
+  EXPECT_EQ(reused.counts.no_hit, fresh.counts.no_hit);
+  EXPECT_EQ(reused.counts.pixels, fresh.counts.pixels);
+  for (size_t i = 0; i < fresh.size(); ++i) {
+    if (!(fresh.flags[i] & core::kSampleRejectNoHit)) continue;
+    ASSERT_TRUE(fresh.position_world[i].array().isNaN().all()) << i;
+    ASSERT_TRUE(fresh.normal_world[i].array().isNaN().all()) << i;
+    ASSERT_TRUE(fresh.radiance_linear[i].array().isNaN().all()) << i;
   }
 }
 
@@ -416,7 +479,9 @@ TEST(SurfaceSampler, SaturationEdgeRejectsASourcesBlurredRimAndNotABrightTexture
     }
     expected_count += expected;
     ASSERT_EQ((s.flags[i] & core::kSampleRejectSaturationEdge) != 0, expected) << u << "," << v;
-    if (expected) EXPECT_NE(s.flags[i] & core::kSampleRejectMask, 0) << "not learned from";
+    if (expected) {
+      EXPECT_NE(s.flags[i] & core::kSampleRejectMask, 0) << "not learned from";
+    }
   }
   EXPECT_EQ(expected_count, 60u * 60u - 56u * 56u + 1u) << "the source's rim and the lone pixel";
   EXPECT_EQ(s.counts.saturation_edge, expected_count);
