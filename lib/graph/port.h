@@ -83,6 +83,9 @@ class OutputPortBase {
     blocked_flag_ = blocked_flag;
   }
   uint64_t published() const { return published_.load(); }
+  // The inputs that read this port's topic (fixed once the graph is built): a node may leave out
+  // work whose only use is a port no one reads.
+  size_t subscribers() const { return topic_ ? topic_->subscribers.size() : 0; }
 
   // Ends publication on this port; the topic closes its queues after its last publisher.
   void Finish();

@@ -165,7 +165,9 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
   st.peak_model_bytes = learner_->PeakMemoryBytes();
   // A snapshot is cheap, but one still held when the next frame is learned makes the learner copy
   // what it changes: fields only as often as asked for.
-  const bool feedback = node_.feedback_every > 0 && (s->header.seq % node_.feedback_every) == 0;
+  // Neither image is made for a graph where no node reads either (10 ms a frame on room_a).
+  const bool feedback = node_.feedback_every > 0 && (s->header.seq % node_.feedback_every) == 0 &&
+                        feedback_out_.subscribers() + confidence_out_.subscribers() > 0;
   const bool due = node_.snapshot_every > 0 && st.learned &&
                    frames_ % static_cast<uint64_t>(node_.snapshot_every) == 0;
   std::shared_ptr<const illum::IlluminationField> field;

@@ -11,7 +11,8 @@
 //                                  consumers that need only the learned result (an offline
 //                                  renderer), so that they hold no field while learning goes on
 //     feedback : ImageMsg  "feedback": the Eq. 4 estimate at this frame's pixels, linear BGR
-//                          float, NaN where none; every feedback_every frames
+//                          float, NaN where none; every feedback_every frames, while some node
+//                          reads it or the confidence
 //     confidence : ImageMsg  "confidence": how far to trust the estimate at this frame's pixels,
 //                            mono float in [0, 1] (lib/illum/confidence.h), 0 where no model
 //                            answers ("scan here next"), NaN off the mesh; with each feedback

@@ -441,5 +441,45 @@ TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
   }
 }
 
+// The feedback and confidence images are made only for a graph in which some node reads one
+// of them; the confidence alone is enough.
+TEST(LearnGraph, FeedbackIsMadeOnlyWhereSomeNodeReadsIt) {
+  const fs::path root = fs::temp_directory_path() / "relume_learn_feedback_readers";
+  WriteSequence(root);
+  const std::string learn =
+      "nodes:\n"
+      "  - {type: dataset_replay, name: replay, params: {path: " +
+      root.string() +
+      "}}\n"
+      "  - {type: raycaster, name: raycaster, params: {mesh: " +
+      (root / "mesh" / "scene.ply").string() +
+      ", pixel_stride: 4}}\n"
+      "  - {type: illumination_learner, name: learner, params: "
+      "{feedback_every: 1}}\n";
+  auto feedbacks = [](const graph::RunResult& r) {
+    for (const auto& n : r.stats) {
+      if (n.name != "learner") continue;
+      for (const auto& o : n.outputs) {
+        if (o.port == "feedback") return static_cast<int64_t>(o.messages);
+      }
+    }
+    return int64_t{-1};
+  };
+  graph::RunResult none =
+      graph::RunGraph(graph::BuildGraph(graph::LoadLaunchString(learn, "no_readers.yaml")));
+  ASSERT_TRUE(none.ok) << none.error;
+  EXPECT_EQ(feedbacks(none), 0);
+  const std::string with_reader =
+      learn +
+      "  - {type: image_writer, name: writer, remap: {image: confidence}, params: "
+      "{pattern: \"" +
+      (root / "conf_{seq:04}.exr").string() + "\"}}\n";
+  graph::RunResult read =
+      graph::RunGraph(graph::BuildGraph(graph::LoadLaunchString(with_reader, "reader.yaml")));
+  ASSERT_TRUE(read.ok) << read.error;
+  EXPECT_EQ(feedbacks(read), 10);
+  EXPECT_TRUE(fs::exists(root / "conf_0009.exr"));
+}
+
 }  // namespace
 }  // namespace relume::geometry
