@@ -26,4 +26,10 @@ struct ImageMsg {
   cv::Mat image;
 };
 
+// Whether no other cv::Mat shares m's pixels: a consumer may have kept a copy of an image
+// message's Mat (a viewer's last frame) after letting go of the message.
+inline bool PixelsUnshared(const cv::Mat& m) {
+  return !m.u || __atomic_load_n(&m.u->refcount, __ATOMIC_ACQUIRE) == 1;
+}
+
 }  // namespace relume::msgs

@@ -72,7 +72,18 @@ void Learners(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
   if (o.photometric_gain) {
     learner_params.push_back({"photometric_gain", *o.photometric_gain ? "true" : "false"});
   }
-  g->Node("illumination_learner", "adaptive", learner_params, learner_out);
+  // The main learner also makes its live feedback and confidence images at each scored field, so
+  // that the report times them (the other learners make none: no node reads theirs).
+  Fields main_params = learner_params;
+  for (auto& [k, v] : main_params) {
+    if (k == "feedback_every") v = every;
+  }
+  g->Node("illumination_learner", "adaptive", main_params, learner_out);
+  for (const char* image : {"feedback", "confidence"}) {
+    g->Node("image_writer", std::string(image) + "_writer",
+            {{"pattern", Q(o.out + "/" + image + "_{seq:04}.png")}},
+            {{"image", std::string("adaptive/") + image}});
+  }
   scored("adaptive", "main", {{"images", Q(o.out)}});
   if (o.ablation) {
     Fields constant = learner_params;

@@ -23,9 +23,16 @@ class MessagePool {
 
   // A pooled message no consumer holds (as its last writer left it: write every field), or a new
   // one, default-constructed, while the pool has room or every kept one is still held.
+  // unshared(m) may add what else a consumer could keep (the pixels of an image message, which a
+  // consumer's cv::Mat shares without holding the message); it is asked only of a message no
+  // consumer holds.
   std::shared_ptr<T> Acquire() {
+    return Acquire([](const T&) { return true; });
+  }
+  template <class Unshared>
+  std::shared_ptr<T> Acquire(Unshared unshared) {
     for (std::shared_ptr<T>& s : slots_) {
-      if (s.use_count() == 1) {
+      if (s.use_count() == 1 && unshared(*s)) {
         // The consumers' releases (acq_rel decrements) happen before our writes.
         std::atomic_thread_fence(std::memory_order_acquire);
         ++reused_;

@@ -193,10 +193,10 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
   const int w = set.image_width, h = set.image_height, k = node_.feedback_stride;
   const size_t n = set.size();
-  // answer[i]: the entry of feedback_L_ and feedback_conf_ that stands for sample i (-1: none).
   // Every pixel: each sample answers for itself (a rejected one is asked too, which costs less
   // than copying the others out, and is left NaN).
-  std::vector<int32_t> answer(n);
+  std::vector<int32_t>& answer = answer_;
+  answer.resize(n);
   if (k == 1) {
     feedback_L_.resize(n);
     feedback_conf_.resize(n);
@@ -210,7 +210,10 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   } else {
     AnswerByBlocks(set, field, &answer);
   }
-  msgs::ImageMsg img, conf;
+  auto unshared = [](const msgs::ImageMsg& m) { return msgs::PixelsUnshared(m.image); };
+  const std::shared_ptr<msgs::ImageMsg> img_msg = feedback_pool_.Acquire(unshared);
+  const std::shared_ptr<msgs::ImageMsg> conf_msg = confidence_pool_.Acquire(unshared);
+  msgs::ImageMsg &img = *img_msg, &conf = *conf_msg;
   img.header = conf.header = s.header;
   img.name = "feedback";
   img.encoding = msgs::ImageEncoding::kBgrLinear32F;
@@ -237,8 +240,8 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   });
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  feedback_out_.Publish(std::move(img));
-  confidence_out_.Publish(std::move(conf));
+  feedback_out_.Publish(std::shared_ptr<const msgs::ImageMsg>(img_msg));
+  confidence_out_.Publish(std::shared_ptr<const msgs::ImageMsg>(conf_msg));
   return ms;
 }
 

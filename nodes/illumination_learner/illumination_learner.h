@@ -52,6 +52,7 @@
 #include <string>
 #include <vector>
 
+#include "lib/graph/message_pool.h"
 #include "lib/graph/node.h"
 #include "lib/illum/frame_gain.h"
 #include "lib/illum/illumination_learner.h"
@@ -115,6 +116,11 @@ class IlluminationLearnerNode : public graph::Node {
   std::vector<Eigen::Vector3f> feedback_L_;
   std::vector<float> feedback_conf_;
   illum::PixelQuery pixel_query_;  // its scratch kept from frame to frame
+  // answer[i]: the entry of feedback_L_ and feedback_conf_ that stands for sample i (-1: none).
+  std::vector<int32_t> answer_;
+  // The two images, written over once no consumer holds them or their pixels: made anew, each
+  // feedback at room_a's size faulted 1,200 pages in (7.5 ms) whenever it came every 10th frame.
+  graph::MessagePool<msgs::ImageMsg> feedback_pool_{4}, confidence_pool_{4};
 };
 
 }  // namespace relume::nodes

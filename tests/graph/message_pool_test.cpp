@@ -1,5 +1,6 @@
-// MessagePool: a message is written over only once its consumers have let go of it, on their
-// threads too; while they hold it the pool makes another; beyond its capacity it keeps none.
+// MessagePool: a message is written over only once its consumers have let go of it (and of its
+// pixels, for an image), on their threads too; while they hold it the pool makes another; beyond
+// its capacity it keeps none.
 #include "lib/graph/message_pool.h"
 
 #include <atomic>
@@ -7,6 +8,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "msgs/image_msg.h"
 
 namespace relume::graph {
 namespace {
@@ -56,6 +59,37 @@ TEST(MessagePool, PastItsCapacityItMakesMessagesItDoesNotKeep) {
   EXPECT_EQ(pool.made(), 3u);
   EXPECT_EQ(pool.reused(), 0u);
   (void)b_ptr;
+}
+
+// An image message is free only when no consumer's cv::Mat still shares its pixels, even after
+// the consumer let go of the message itself (a viewer keeping its last frame).
+TEST(MessagePool, AnImagesPixelsAreNotWrittenOverWhileAConsumerKeepsThem) {
+  MessagePool<msgs::ImageMsg> pool(2);
+  auto unshared = [](const msgs::ImageMsg& m) { return msgs::PixelsUnshared(m.image); };
+  cv::Mat kept;
+  const msgs::ImageMsg* first = nullptr;
+  {
+    auto m = pool.Acquire(unshared);
+    m->image.create(4, 4, CV_32FC1);
+    m->image.setTo(1.0f);
+    first = m.get();
+    std::shared_ptr<const msgs::ImageMsg> published = m;
+    m.reset();
+    kept = published->image;  // the consumer keeps the pixels, not the message
+  }
+  auto second = pool.Acquire(unshared);
+  EXPECT_NE(second.get(), first) << "pixels a consumer kept were handed out to be written over";
+  second->image.create(4, 4, CV_32FC1);
+  second->image.setTo(2.0f);
+  EXPECT_EQ(kept.at<float>(3, 3), 1.0f);
+  second.reset();
+  kept.release();
+  auto third = pool.Acquire(unshared);
+  EXPECT_EQ(third.get(), first);
+  EXPECT_EQ(pool.made(), 2u) << "a free message was not reused";
+  const uchar* pixels = third->image.data;
+  third->image.create(4, 4, CV_32FC1);
+  EXPECT_EQ(third->image.data, pixels) << "its pixels were not kept";
 }
 
 // Consumers on other threads release what they read; the producer's writes never land in a
