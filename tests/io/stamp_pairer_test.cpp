@@ -83,57 +83,44 @@ TEST(StampPairer, WaitsForThePoseAndTakesTheNearest) {
 // Exposures belong to the colour of exactly their stamp. A stream without any pairs as before;
 // once one has come, a colour waits for an exposure at or after its stamp.
 TEST(StampPairer, EachColourGetsTheExposureOfItsStampEvenWhenItComesLater) {
-  StampPairer<int, int> p(5, false);
-  p.AddColor(100, 1);
-  p.AddDepth(101, 2);
-  auto f = p.Next();  // no exposure seen yet: nothing to wait for
-  ASSERT_TRUE(f);
-  EXPECT_EQ(f->exposure_s, 0.0);
+  using Pairer = StampPairer<int, int>;
+  Pairer p(5, false);
+  auto add = [&](int64_t t, int color) {
+    p.AddColor(t, color);
+    p.AddDepth(t, color + 1);
+  };
+  auto expect = [](const std::optional<Pairer::Frame>& f, int color, double exposure_s) {
+    ASSERT_TRUE(f) << color;
+    EXPECT_EQ(f->color, color);
+    EXPECT_EQ(f->exposure_s, exposure_s) << color;
+  };
+  add(100, 1);
+  expect(p.Next(), 1, 0.0);  // no exposure seen yet: nothing to wait for
   p.AddExposure(200, 0.01);
-  p.AddColor(200, 3);
-  p.AddDepth(200, 4);
-  f = p.Next();
-  ASSERT_TRUE(f);
-  EXPECT_EQ(f->exposure_s, 0.01);
+  add(200, 3);
+  expect(p.Next(), 3, 0.01);
   // Colour and depth first, the exposure after: the frame waits for it.
-  p.AddColor(300, 5);
-  p.AddDepth(302, 6);
+  add(300, 5);
   EXPECT_FALSE(p.Next());
   p.AddExposure(299, 0.5);  // another stamp's: not this frame's, and older
   EXPECT_FALSE(p.Next());
   p.AddExposure(300, 0.02);
-  f = p.Next();
-  ASSERT_TRUE(f);
-  EXPECT_EQ(f->color, 5);
-  EXPECT_EQ(f->exposure_s, 0.02);
+  expect(p.Next(), 5, 0.02);
   // A colour with none of its own is settled by the next frame's exposure, without one.
-  p.AddColor(400, 7);
-  p.AddDepth(400, 8);
+  add(400, 7);
   EXPECT_FALSE(p.Next());
   p.AddExposure(500, 0.03);
-  f = p.Next();
-  ASSERT_TRUE(f);
-  EXPECT_EQ(f->exposure_s, 0.0);
-  p.AddColor(500, 9);
-  p.AddDepth(500, 10);
-  f = p.Next();
-  ASSERT_TRUE(f);
-  EXPECT_EQ(f->exposure_s, 0.03);
+  expect(p.Next(), 7, 0.0);
+  add(500, 9);
+  expect(p.Next(), 9, 0.03);
   // At the end of a stream nothing waits; SettleOldest takes the exposure it has.
-  p.AddColor(600, 11);
-  p.AddDepth(600, 12);
+  add(600, 11);
   p.AddExposure(600, 0.04);
-  p.AddColor(700, 13);
-  p.AddDepth(700, 14);
-  f = p.SettleOldest();
-  ASSERT_TRUE(f);
-  EXPECT_EQ(f->exposure_s, 0.04);
+  add(700, 13);
+  expect(p.SettleOldest(), 11, 0.04);
   EXPECT_FALSE(p.Next());
   p.Flush();
-  f = p.Next();
-  ASSERT_TRUE(f);
-  EXPECT_EQ(f->color, 13);
-  EXPECT_EQ(f->exposure_s, 0.0);
+  expect(p.Next(), 13, 0.0);
 }
 
 // A stream that stalls is bounded by settling the oldest frame early.
