@@ -285,6 +285,16 @@ bool DdsPublisher::WaitForReaders(int n, std::chrono::milliseconds timeout) cons
   }
 }
 
+bool DdsPublisher::WaitForReader(const std::string& topic, int n,
+                                 std::chrono::milliseconds timeout) const {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (Matched(topic) < n) {
+    if (std::chrono::steady_clock::now() >= until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
+}
+
 bool DdsPublisher::Flush(const std::string& topic, std::chrono::milliseconds timeout) {
   auto it = impl_->writers.find(topic);
   if (it == impl_->writers.end()) throw DdsError("topic '" + topic + "' was not declared");

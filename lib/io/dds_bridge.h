@@ -96,6 +96,8 @@ class DdsPublisher {
   int Matched(const std::string& topic) const;
   // Waits until every awaited topic has at least n matched readers; false on timeout.
   bool WaitForReaders(int n, std::chrono::milliseconds timeout) const;
+  // The same for one topic, awaited or not.
+  bool WaitForReader(const std::string& topic, int n, std::chrono::milliseconds timeout) const;
   // Waits until reliable readers have acknowledged everything written (on one topic, or on
   // all); false on timeout.
   bool Flush(std::chrono::milliseconds timeout);

@@ -1,7 +1,5 @@
 #include "lib/io/rosbag_log.h"
 
-#include "lib/io/ros1_frame_exposure.h"
-
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -18,6 +16,8 @@
 #include <tf2/buffer_core.h>
 #include <tf2/exceptions.h>
 #include <tf2_msgs/TFMessage.h>
+
+#include "lib/io/ros1_frame_exposure.h"
 
 namespace relume::io {
 namespace {

@@ -1,5 +1,6 @@
 #include "nodes/dds_publisher/dds_publisher.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 
@@ -124,6 +125,27 @@ void DdsPublisherNode::AckFirst(const std::string& topic) {
   }
 }
 
+void DdsPublisherNode::PublishExposure(int64_t stamp_ns, double exposure_s) {
+  const auto& p = params_;
+  const bool first =
+      !exposure_acked_ && p.wait_for_subscribers_s > 0 && p.reliability == "reliable";
+  exposure_acked_ = true;
+  // Matched before the first is written, so that a volatile reader gets it too.
+  const bool read = first && dds_->WaitForReader(p.exposure_topic, 1,
+                                                 Ms(std::min(p.wait_for_subscribers_s, p.lease_s)));
+  if (first && !read) {
+    std::cerr << "relume: " << Context() << ": no subscriber reads '" << p.exposure_topic
+              << "'; exposures go to any that comes later\n";
+  }
+  dds_->Publish(p.exposure_topic, io::DdsExposureSample{stamp_ns, p.camera_frame, exposure_s});
+  if (read && !dds_->Flush(p.exposure_topic, Ms(p.wait_for_subscribers_s))) {
+    throw std::runtime_error("the subscriber on '" + p.exposure_topic +
+                             "' did not acknowledge the first exposure within " +
+                             std::to_string(p.wait_for_subscribers_s) +
+                             " s (wait_for_subscribers_s)");
+  }
+}
+
 void DdsPublisherNode::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame) {
   if (!frame->calibration) throw std::runtime_error("frame without calibration");
   WaitOnce();
@@ -131,9 +153,7 @@ void DdsPublisherNode::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& fra
   const std::string& id = params_.camera_frame;
   // Before the colour, which a subscriber then holds until its exposure has come. 0 is "not
   // reported"; anything else but a positive time is refused.
-  if (frame->exposure_s != 0) {
-    dds_->Publish(params_.exposure_topic, io::DdsExposureSample{t, id, frame->exposure_s});
-  }
+  if (frame->exposure_s != 0) PublishExposure(t, frame->exposure_s);
   dds_->Publish(params_.color_topic,
                 io::DdsImageSample{t, id, io::RosImageFromBgr8(frame->color_bgr8)});
   if (!frame->depth_raw.empty()) {

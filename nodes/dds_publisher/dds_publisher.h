@@ -79,6 +79,11 @@ class DdsPublisherNode : public graph::Node {
   // writer yet, and a KEEP_LAST history overwrites what it has not acknowledged (two-process
   // runs under load lost their first frame or two that way).
   void AckFirst(const std::string& topic);
+  // Before the frame's colour. A subscriber holds colours for their exposures only once it has
+  // seen one, so the first is acknowledged before its colour is written (it came after its
+  // frame in one CI run). A reader of it is waited for only as long as a peer takes to announce
+  // itself (its lease), since a ROS 2 tool that shows the images reads none.
+  void PublishExposure(int64_t stamp_ns, double exposure_s);
   void OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame);
   void OnPose(const std::shared_ptr<const msgs::PoseStamped>& pose);
   void OnAr(const std::shared_ptr<const msgs::ImageMsg>& image);
@@ -87,6 +92,7 @@ class DdsPublisherNode : public graph::Node {
   std::unique_ptr<io::DdsPublisher> dds_;
   bool waited_ = false;
   std::set<std::string> acked_;
+  bool exposure_acked_ = false;
   uint64_t frames_ = 0, poses_ = 0, images_ = 0;
 };
 
