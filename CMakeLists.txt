@@ -207,6 +207,7 @@ target_link_libraries(relume_geometry PUBLIC relume_io
 relume_layer(relume_illum
   lib/illum/emitter_fit.cpp
   lib/illum/confidence.cpp
+  lib/illum/feedback_image.cpp
   lib/illum/illumination_field.cpp
   lib/illum/frame_gain.cpp
   lib/illum/illumination_learner.cpp

@@ -78,7 +78,7 @@ endif()
 relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp illum/frame_gain_test.cpp illum/replay_test.cpp
             illum/reach_key_test.cpp illum/model_grid_test.cpp illum/model_file_test.cpp
             illum/confidence_test.cpp illum/pruning_test.cpp illum/planar_regions_test.cpp
-            illum/weight_exp_test.cpp illum/pixel_query_test.cpp)
+            illum/weight_exp_test.cpp illum/pixel_query_test.cpp illum/feedback_image_test.cpp)
 target_link_libraries(illum_tests PRIVATE relume_nodes relume_test_scenes_t)
 
 relume_test(render_tests render/render_test.cpp render/sim_test.cpp render/emitter_test.cpp

@@ -2,10 +2,6 @@
 
 #include <chrono>
 #include <iostream>
-#include <limits>
-
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "lib/core/param_error.h"
 #include "lib/core/stats.h"
@@ -66,10 +62,11 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
   auto& n = node_;
   n.feedback_every =
       DeclareParam("feedback_every", n.feedback_every, "frames", "feedback image rate; 0 = never");
-  n.feedback_stride =
-      DeclareParam("feedback_stride", n.feedback_stride, "px",
-                   "feedback queried every n-th pixel, each answer for its block (a "
-                   "multiple of the ray-caster's pixel_stride)");
+  illum::FeedbackImageParams feedback;
+  feedback.stride = DeclareParam("feedback_stride", feedback.stride, "px",
+                                 "field asked at every n-th pixel of every n-th row, the pixels "
+                                 "between blended from those on their surface (a multiple of the "
+                                 "ray-caster's pixel_stride); 1 = every pixel");
   n.snapshot_every = DeclareParam("snapshot_every", n.snapshot_every, "frames",
                                   "a field every n learned frames; 0 = only after the last");
   n.photometric_gain = DeclareParam("photometric_gain", n.photometric_gain, "",
@@ -78,8 +75,9 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
   n.save = DeclareParam("save", n.save, "", "model file to write at the end");
   if (n.feedback_every < 0) ThrowParamError("feedback_every", "must be >= 0");
   if (n.snapshot_every < 0) ThrowParamError("snapshot_every", "must be >= 0");
-  if (n.feedback_stride < 1 || n.feedback_stride > 64)
+  if (feedback.stride < 1 || feedback.stride > 64)
     ThrowParamError("feedback_stride", "must be in [1, 64]");
+  feedback_image_ = std::make_unique<illum::FeedbackImage>(feedback);
   DeclareInput<msgs::SurfaceSamples>(
       "samples", [this](const auto& s) { OnSamples(s); }, "surface samples",
       graph::QueuePolicy::Blocking(4));
@@ -190,26 +188,6 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
                                                 const illum::IlluminationField& field) {
   const auto t0 = std::chrono::steady_clock::now();
   const core::SurfaceSampleSet& set = s.samples;
-  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
-  const int w = set.image_width, h = set.image_height, k = node_.feedback_stride;
-  const size_t n = set.size();
-  // Every pixel: each sample answers for itself (a rejected one is asked too, which costs less
-  // than copying the others out, and is left NaN).
-  std::vector<int32_t>& answer = answer_;
-  answer.resize(n);
-  if (k == 1) {
-    feedback_L_.resize(n);
-    feedback_conf_.resize(n);
-    pixel_query_.Run(field, set.position_world.data(), set.normal_world.data(),
-                     set.pixel_index.data(), n, w, h, feedback_L_.data(), feedback_conf_.data());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
-      for (size_t i = r.begin(); i != r.end(); ++i) {
-        answer[i] = (set.flags[i] & core::kSampleRejectMask) ? -1 : static_cast<int32_t>(i);
-      }
-    });
-  } else {
-    AnswerByBlocks(set, field, &answer);
-  }
   auto unshared = [](const msgs::ImageMsg& m) { return msgs::PixelsUnshared(m.image); };
   const std::shared_ptr<msgs::ImageMsg> img_msg = feedback_pool_.Acquire(unshared);
   const std::shared_ptr<msgs::ImageMsg> conf_msg = confidence_pool_.Acquire(unshared);
@@ -217,79 +195,17 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   img.header = conf.header = s.header;
   img.name = "feedback";
   img.encoding = msgs::ImageEncoding::kBgrLinear32F;
-  img.image.create(h, w, CV_32FC3);
+  img.image.create(set.image_height, set.image_width, CV_32FC3);
   conf.name = "confidence";
   conf.encoding = msgs::ImageEncoding::kMono32F;
-  conf.image.create(h, w, CV_32FC1);
-  tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const auto& r) {
-    for (int y = r.begin(); y != r.end(); ++y) {
-      img.image.row(y).setTo(cv::Scalar::all(kNan));
-      conf.image.row(y).setTo(cv::Scalar::all(kNan));
-    }
-  });
-  auto* px = img.image.ptr<cv::Vec3f>(0);
-  auto* cp = conf.image.ptr<float>(0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      const int32_t a = answer[i];
-      if (a < 0) continue;
-      const Eigen::Vector3f& L = feedback_L_[static_cast<size_t>(a)];
-      px[set.pixel_index[i]] = cv::Vec3f(L.z(), L.y(), L.x());
-      cp[set.pixel_index[i]] = feedback_conf_[static_cast<size_t>(a)];
-    }
-  });
+  conf.image.create(set.image_height, set.image_width, CV_32FC1);
+  // create() makes continuous images: rows follow each other as Make writes them.
+  feedback_image_->Make(field, set, img.image.ptr<float>(0), conf.image.ptr<float>(0));
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   feedback_out_.Publish(std::shared_ptr<const msgs::ImageMsg>(img_msg));
   confidence_out_.Publish(std::shared_ptr<const msgs::ImageMsg>(conf_msg));
   return ms;
-}
-
-void IlluminationLearnerNode::AnswerByBlocks(const core::SurfaceSampleSet& set,
-                                             const illum::IlluminationField& field,
-                                             std::vector<int32_t>* answer) {
-  const int w = set.image_width, h = set.image_height, k = node_.feedback_stride;
-  const size_t n = set.size();
-  // Each sample's block of feedback_stride pixels, and the block's anchor: the sample at its
-  // corner pixel, whose answer stands for the block's samples (-1: none there).
-  const int ws = (w + k - 1) / k, hs = (h + k - 1) / k;
-  std::vector<int32_t>& block = *answer;
-  std::vector<int32_t> anchor_of(static_cast<size_t>(ws) * hs, -1);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      block[i] = -1;
-      if (set.flags[i] & core::kSampleRejectMask) continue;
-      const uint32_t p = set.pixel_index[i];
-      const int y = static_cast<int>(p / static_cast<uint32_t>(w));
-      const int x = static_cast<int>(p) - y * w;
-      const int32_t b = (y / k) * ws + x / k;
-      block[i] = b;
-      // One sample per pixel, so one per anchor pixel: no two write the same entry.
-      if (x % k == 0 && y % k == 0) anchor_of[static_cast<size_t>(b)] = static_cast<int32_t>(i);
-    }
-  });
-  std::vector<uint32_t> anchors;
-  for (int32_t a : anchor_of) {
-    if (a >= 0) anchors.push_back(static_cast<uint32_t>(a));
-  }
-  feedback_L_.resize(anchors.size());
-  feedback_conf_.resize(anchors.size());
-  std::vector<Eigen::Vector3f> ax(anchors.size()), an(anchors.size());
-  std::vector<uint32_t> ap(anchors.size());
-  for (size_t a = 0; a < anchors.size(); ++a) {
-    ax[a] = set.position_world[anchors[a]];
-    an[a] = set.normal_world[anchors[a]];
-    ap[a] = set.pixel_index[anchors[a]];
-    anchor_of[static_cast<size_t>(block[anchors[a]])] = static_cast<int32_t>(a);
-  }
-  pixel_query_.Run(field, ax.data(), an.data(), ap.data(), anchors.size(), w, h, feedback_L_.data(),
-                   feedback_conf_.data());
-  // From block to answer.
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 8192), [&](const auto& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      if (block[i] >= 0) block[i] = anchor_of[static_cast<size_t>(block[i])];
-    }
-  });
 }
 
 void IlluminationLearnerNode::OnEndOfStream() {

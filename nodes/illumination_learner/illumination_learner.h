@@ -41,8 +41,10 @@
 //     budget_widen : double = 1.25  new models this much wider each time the budget costs
 //                                   models that were not redundant; 1 = off
 //     feedback_every : int = 1 [frames]  feedback image rate; 0 = never
-//     feedback_stride : int = 1 [px]  feedback queried every n-th pixel, each answer for its
-//                                     block (a multiple of the ray-caster's pixel_stride)
+//     feedback_stride : int = 1 [px]  field asked at every n-th pixel of every n-th row, the
+//                                     pixels between blended from those on their surface (a
+//                                     multiple of the ray-caster's pixel_stride); 1 = every
+//                                     pixel
 //     snapshot_every : int = 1 [frames]  a field every n learned frames; 0 = only after the last
 //     photometric_gain : bool = true  fit a per-frame RGB gain to the field
 //     load : string = ""  model file to start from
@@ -54,9 +56,9 @@
 
 #include "lib/graph/message_pool.h"
 #include "lib/graph/node.h"
+#include "lib/illum/feedback_image.h"
 #include "lib/illum/frame_gain.h"
 #include "lib/illum/illumination_learner.h"
-#include "lib/illum/pixel_query.h"
 #include "msgs/illumination_snapshot.h"
 #include "msgs/image_msg.h"
 #include "msgs/learning_stats.h"
@@ -67,10 +69,6 @@ namespace relume::nodes {
 // What the node adds to the learner.
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
-  // 1: every pixel. room_a at 640x480, feedback and confidence together, median: 10.1 ms at 1,
-  // 4.9 ms at 4, 3.8 ms at 8 (learn.yaml feedback_stride=N feedback_every=1). The full image
-  // stays the default.
-  int feedback_stride = 1;
   int snapshot_every = 1;
   // On: a camera that holds its exposure never moves a fit past FrameGainParams's activation
   // step, so nothing is applied to it (room_a and room_c score as with it off), and one that
@@ -90,10 +88,6 @@ class IlluminationLearnerNode : public graph::Node {
   void OnSamples(const std::shared_ptr<const msgs::SurfaceSamples>& s);
   // Returns the milliseconds the two images took.
   double PublishFeedback(const msgs::SurfaceSamples& s, const illum::IlluminationField& field);
-  // With feedback_stride > 1: (*answer)[i], the entry of feedback_L_ that answers for sample i,
-  // its block's anchor (-1: none); asks the field at the anchors.
-  void AnswerByBlocks(const core::SurfaceSampleSet& set, const illum::IlluminationField& field,
-                      std::vector<int32_t>* answer);
 
   illum::LearnerParams params_;
   IlluminationLearnerNodeParams node_;
@@ -111,13 +105,8 @@ class IlluminationLearnerNode : public graph::Node {
   uint64_t feedbacks_ = 0;
   uint64_t pruned_redundant_ = 0, pruned_for_budget_ = 0, orphans_over_budget_ = 0;
   illum::FrameGainTracker gain_;
-  std::vector<Eigen::Vector3f> scaled_radiance_;  // a frame's radiance divided by its gain
-  // The feedback's estimate and confidence at its anchors, kept between frames.
-  std::vector<Eigen::Vector3f> feedback_L_;
-  std::vector<float> feedback_conf_;
-  illum::PixelQuery pixel_query_;  // its scratch kept from frame to frame
-  // answer[i]: the entry of feedback_L_ and feedback_conf_ that stands for sample i (-1: none).
-  std::vector<int32_t> answer_;
+  std::vector<Eigen::Vector3f> scaled_radiance_;          // a frame's radiance divided by its gain
+  std::unique_ptr<illum::FeedbackImage> feedback_image_;  // its buffers kept between frames
   // The two images, written over once no consumer holds them or their pixels: made anew, each
   // feedback at room_a's size faulted 1,200 pages in (7.5 ms) whenever it came every 10th frame.
   graph::MessagePool<msgs::ImageMsg> feedback_pool_{4}, confidence_pool_{4};
