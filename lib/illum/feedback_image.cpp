@@ -63,12 +63,17 @@ void Validate(const FeedbackImageParams& p) {
   if (p.query.tile_points < 1) throw core::ParamError("tile_points", "must be >= 1");
 }
 
-FeedbackImage::FeedbackImage(FeedbackImageParams params)
-    : params_(params),
-      cos_same_(static_cast<float>(std::cos(params.same_surface_deg * M_PI / 180.0))),
-      query_(params.query) {
-  Validate(params_);
+namespace {
+FeedbackImageParams Checked(const FeedbackImageParams& p) {
+  Validate(p);
+  return p;
 }
+}  // namespace
+
+FeedbackImage::FeedbackImage(FeedbackImageParams params)
+    : params_(Checked(params)),
+      cos_same_(static_cast<float>(std::cos(params_.same_surface_deg * M_PI / 180.0))),
+      query_(params_.query) {}
 
 void FeedbackImage::Make(const IlluminationField& field, const core::SurfaceSampleSet& set,
                          float* estimate_bgr, float* confidence) {

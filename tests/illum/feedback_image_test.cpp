@@ -231,6 +231,9 @@ TEST(FeedbackImage, RefusesAPixelOutsideTheImage) {
   FeedbackImageParams wide = Stride(2);
   wide.same_surface_deg = 95;
   EXPECT_THROW(FeedbackImage{wide}, core::ParamError);
+  FeedbackImageParams no_tiles = Stride(2);
+  no_tiles.query.tile_points = 0;
+  EXPECT_THROW(FeedbackImage{no_tiles}, core::ParamError);
 }
 
 }  // namespace
