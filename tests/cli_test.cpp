@@ -123,6 +123,7 @@ TEST(Cli, HelpOnEachSubcommand) {
 
 #include "lib/io/calibration_io.h"
 #include "lib/io/image_file.h"
+#include "lib/io/rgbd_dataset.h"
 #include "lib/render/sim_path_tracer.h"
 
 namespace relume::cli {
@@ -132,11 +133,17 @@ TEST(Evaluate, NamesTheFileADatasetLacks) {
   const fs::path ds = fs::temp_directory_path() / "relume_eval_missing";
   fs::remove_all(ds);
   fs::create_directories(ds);
-  std::ofstream(ds / "rgb.txt") << "# nothing\n";
+  std::ofstream(ds / "rgb.txt") << "0.0 rgb/0.png\n";
   std::string err;
   EXPECT_EQ(RunCli({"evaluate", "--dataset", ds.string(), "--out", (ds / "out").string()}, &err),
             2);
   EXPECT_NE(err.find((ds / "calib" / "camera.yaml").string()), std::string::npos) << err;
+  // A folder in neither layout is named as such.
+  fs::remove(ds / "rgb.txt");
+  EXPECT_EQ(RunCli({"evaluate", "--dataset", ds.string(), "--out", (ds / "out").string()}, &err),
+            2);
+  EXPECT_NE(err.find("expected rgb.txt (TUM layout) or frame-NNNNNN.color.png"), std::string::npos)
+      << err;
   EXPECT_EQ(
       RunCli({"evaluate", "--dataset", ds.string(), "--out", (ds / "out").string(), "colour=blue"},
              &err),
@@ -360,6 +367,63 @@ TEST(Evaluate, AMemorySweepScoresEachLearnerWithinItsBudget) {
   std::ifstream gp(tmp / "out" / "plots.gp");
   const std::string script((std::istreambuf_iterator<char>(gp)), {});
   EXPECT_NE(script.find("'budgets.dat' index 1"), std::string::npos) << script;
+}
+
+// A log in the 7-Scenes layout (frame-NNNNNN.color.png, .depth.png, .pose.txt; no stamps) with no
+// virtual objects, as a real camera's arrives: scored as the same frames in the TUM layout are,
+// and AR said to be left out.
+TEST(Evaluate, ScoresASevenScenesLayoutLogAsTheSameFramesInTheTumLayout) {
+  const fs::path tmp = fs::temp_directory_path() / "relume_eval_7scenes";
+  fs::remove_all(tmp);
+  std::string err;
+  ASSERT_EQ(RunCli({"simulate", "--scene",
+                    std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml", "--out",
+                    (tmp / "tum").string(), "frames=12", "learn_frames=12", "views=2",
+                    "view_spp=16", "width=160", "height=120", "focal_px=130"},
+                   &err),
+            0)
+      << err;
+  const fs::path seven = tmp / "seven";
+  fs::create_directories(seven / "virtual");
+  for (const char* dir : {"calib", "mesh", "eval"}) {
+    fs::copy(tmp / "tum" / dir, seven / dir, fs::copy_options::recursive);
+  }
+  std::ofstream(seven / "virtual" / "objects.json") << "[]\n";
+  const io::RgbdDataset tum = io::OpenRgbdDataset((tmp / "tum").string());
+  ASSERT_EQ(tum.frames.size(), 12u);
+  for (size_t i = 0; i < tum.frames.size(); ++i) {
+    const io::DatasetFrame& f = tum.frames[i];
+    char stem[32];
+    std::snprintf(stem, sizeof stem, "frame-%06zu", i);
+    fs::copy_file(f.color_path, seven / (std::string(stem) + ".color.png"));
+    fs::copy_file(f.depth_path, seven / (std::string(stem) + ".depth.png"));
+    ASSERT_TRUE(f.world_from_camera.has_value());
+    std::ofstream pose(seven / (std::string(stem) + ".pose.txt"));
+    pose.precision(17);
+    const Eigen::Matrix4d M = f.world_from_camera->matrix();
+    for (int r = 0; r < 4; ++r) {
+      pose << M(r, 0) << " " << M(r, 1) << " " << M(r, 2) << " " << M(r, 3) << "\n";
+    }
+  }
+  auto evaluate = [&](const fs::path& dataset, const std::string& out) {
+    std::string e;
+    EXPECT_EQ(RunCli({"evaluate", "--dataset", dataset.string(), "--out", (tmp / out).string(),
+                      "voxel_mm=20", "ablation=false"},
+                     &e),
+              0)
+        << e;
+    nlohmann::json r;
+    std::ifstream(tmp / out / "report.json") >> r;
+    return r;
+  };
+  const nlohmann::json a = evaluate(tmp / "tum", "out_tum"), b = evaluate(seven, "out_seven");
+  ASSERT_TRUE(a["estimate"]["psnr_mean"].is_number());
+  ASSERT_TRUE(b["estimate"]["psnr_mean"].is_number());
+  EXPECT_EQ(b["frames"]["learned"], 12);
+  EXPECT_NEAR(b["estimate"]["psnr_mean"].get<double>(), a["estimate"]["psnr_mean"].get<double>(),
+              1e-6);
+  EXPECT_FALSE(b.contains("ar"));
+  EXPECT_EQ(b["ar_left_out"], "virtual/objects.json lists no object");
 }
 }  // namespace
 }  // namespace relume::cli

@@ -132,7 +132,13 @@ void Need(const fs::path& p, const std::string& what) {
 // What the graph needs, checked before it starts, so that a missing file is named at once.
 void CheckDataset(EvaluateOptions* o) {
   const fs::path root(o->dataset);
-  Need(root / "rgb.txt", "TUM colour list");
+  // Either layout dataset_replay reads: rgb.txt (TUM) or frame-NNNNNN.color.png (7-Scenes).
+  io::RgbdDataset ds;
+  try {
+    ds = io::OpenRgbdDataset(o->dataset);
+  } catch (const io::DatasetError& e) {
+    throw InputError(e.what());
+  }
   Need(root / "calib" / "camera.yaml", "camera calibration");
   if (o->mesh.empty()) {
     Need(root / "mesh" / "scene.ply", "room mesh; or pass mesh=FILE, e.g. from relume fuse");
@@ -140,9 +146,14 @@ void CheckDataset(EvaluateOptions* o) {
     throw InputError("mesh=" + o->mesh + ": no such file");
   }
   Need(root / "eval" / "views.json", "eval views");
-  if (o->tracker == "groundtruth" && !io::OpenRgbdDataset(o->dataset).has_groundtruth) {
-    throw InputError("the dataset lacks " + (root / "groundtruth.txt").string() +
-                     " (ground-truth poses; or pass tracker=mesh_icp)");
+  if (o->tracker == "groundtruth" && !ds.has_groundtruth) {
+    throw InputError(
+        ds.layout == io::DatasetLayout::kTum
+            ? "the dataset lacks " + (root / "groundtruth.txt").string() +
+                  " (ground-truth poses; or pass tracker=mesh_icp)"
+            : o->dataset +
+                  ": some frame lacks its frame-NNNNNN.pose.txt (ground-truth poses; or "
+                  "pass tracker=mesh_icp)");
   }
   o->ar = eval::HasVirtualObjects(o->dataset);
   if (!o->ar) {
