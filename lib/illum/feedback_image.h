@@ -4,9 +4,10 @@
 //
 // With stride k > 1 the field is asked at every k-th pixel of every k-th row (the anchors), and a
 // pixel between them takes the bilinear blend of the anchors around it where each of those has
-// an answer and the pixel and they lie on one surface (normals within same_surface_deg, each
-// within a pixel footprint of the top left anchor's tangent plane and a few strides from it);
-// every other pixel is asked for itself. So no depth step, crease or hole is blurred across, nor
+// an answer and the pixel and they lie on one surface: the top left anchor is tested against the
+// others, and the pixel against it, each pair having normals within same_surface_deg and lying
+// within a pixel footprint of one another's tangent plane, at most 4k footprints apart. Every
+// other pixel is asked for itself. So no depth step, crease or hole is blurred across, nor
 // an unanswered region bled into, except that a pixel between anchors that answer may itself lie
 // just beyond every model (the ragged edge of what was learned) and is then blended. Only the
 // field's variation within a surface between anchors is smoothed: on room_a at 640x480
