@@ -326,6 +326,16 @@ TEST(Evaluate, AnAutoExposureSequenceIsLearnedAtOneScaleByDefault) {
   EXPECT_GT(psnr_on, psnr_off + 6);
 }
 
+// A small sim log of the default scene (160x120, two held-out views), every frame learned.
+int SimulateSmallSequence(const fs::path& out, int frames, std::string* err) {
+  const std::string n = std::to_string(frames);
+  return RunCli(
+      {"simulate", "--scene", std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml",
+       "--out", out.string(), "frames=" + n, "learn_frames=" + n, "views=2", "view_spp=16",
+       "width=160", "height=120", "focal_px=130"},
+      err);
+}
+
 // `memory_sweep` adds a learner of each family under each budget to the scored graph: each stays
 // within its budget at every frame (its peak), a larger budget scores at least as well as a far
 // smaller one, and the report lists and plots them beside the voxel volumes.
@@ -333,13 +343,7 @@ TEST(Evaluate, AMemorySweepScoresEachLearnerWithinItsBudget) {
   const fs::path tmp = fs::temp_directory_path() / "relume_eval_memory_sweep";
   fs::remove_all(tmp);
   std::string err;
-  ASSERT_EQ(RunCli({"simulate", "--scene",
-                    std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml", "--out",
-                    (tmp / "seq").string(), "frames=16", "learn_frames=16", "views=2",
-                    "view_spp=16", "width=160", "height=120", "focal_px=130"},
-                   &err),
-            0)
-      << err;
+  ASSERT_EQ(SimulateSmallSequence(tmp / "seq", 16, &err), 0) << err;
   ASSERT_EQ(RunCli({"evaluate", "--dataset", (tmp / "seq").string(), "--out",
                     (tmp / "out").string(), "voxel_mm=20,40", "memory_sweep=2,8"},
                    &err),
@@ -376,13 +380,7 @@ TEST(Evaluate, ScoresASevenScenesLayoutLogAsTheSameFramesInTheTumLayout) {
   const fs::path tmp = fs::temp_directory_path() / "relume_eval_7scenes";
   fs::remove_all(tmp);
   std::string err;
-  ASSERT_EQ(RunCli({"simulate", "--scene",
-                    std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml", "--out",
-                    (tmp / "tum").string(), "frames=12", "learn_frames=12", "views=2",
-                    "view_spp=16", "width=160", "height=120", "focal_px=130"},
-                   &err),
-            0)
-      << err;
+  ASSERT_EQ(SimulateSmallSequence(tmp / "tum", 12, &err), 0) << err;
   const fs::path seven = tmp / "seven";
   fs::create_directories(seven / "virtual");
   for (const char* dir : {"calib", "mesh", "eval"}) {
