@@ -18,8 +18,10 @@ struct LearningStats {
   uint64_t samples_rejected_nonfinite = 0;
   uint64_t pairs = 0;  // (model, sample) updates
   // The memory budget's work this frame (illum::LearnStats): models removed as redundant or for
-  // room, and samples left unmodelled until there is room.
+  // room, samples left unmodelled until there is room, and samples left unlearned because the
+  // frame's buffers had no room for their pairs.
   uint64_t pruned_redundant = 0, pruned_for_budget = 0, orphans_over_budget = 0;
+  uint64_t deferred_over_budget = 0;
   double learn_ms = 0;
   double raycast_ms = 0;  // what the frame's samples cost upstream (SurfaceSamples)
   uint64_t model_bytes = 0;

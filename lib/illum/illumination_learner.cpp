@@ -57,7 +57,10 @@ void Validate(const LearnerParams& p) {
   need(r.lambda_final > 0 && r.lambda_final <= 1, "lambda_final", "must be in (0, 1]");
   need(r.lambda_tau >= 0 && r.lambda_tau < 1, "lambda_tau", "must be in [0, 1)");
   need(r.p_initial > 0, "p_initial", "must be > 0");
-  need(r.p_max > 0, "p_max", "must be > 0");
+  // P is stored in float (PackedRls), its eigenvalues down to 1e-12 p_max (ClampCovariance).
+  need(r.p_initial <= 1e30, "p_initial", "must be <= 1e30 (P is stored in float)");
+  need(r.p_max >= 1e-20 && r.p_max <= 1e30, "p_max",
+       "must be in [1e-20, 1e30] (P is stored in float)");
   const BandwidthParams& b = p.bandwidth;
   need(b.learning_rate >= 0, "learning_rate", "must be >= 0");
   need(b.gamma2 >= 0, "gamma2", "must be >= 0");
@@ -208,6 +211,9 @@ LearnStats IlluminationLearner::LearnFrame(const SampleBatch& batch) {
     total.pruned_redundant += s.pruned_redundant;
     total.pruned_for_budget += s.pruned_for_budget;
     total.orphans_over_budget += s.orphans_over_budget;
+    total.deferred_over_budget += s.deferred_over_budget;
+    total.prunes += s.prunes;
+    total.prune_rounds += s.prune_rounds;
     total.neighbours_ms += s.neighbours_ms;
     total.create_ms += s.create_ms;
     total.bucket_ms += s.bucket_ms;
@@ -310,6 +316,7 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
         std::max(params_.budget_prune_to * budget, fixed + 0.5 * (budget - fixed));
     t0 = std::chrono::steady_clock::now();
     Prune(static_cast<size_t>(target), &stats);
+    ++stats.prunes;
     stats.prune_ms = MsSince(t0);
     // Models removed for room, not as redundant: the budget cannot hold the surface at this
     // density, so what is created from now on is coarser.
@@ -368,16 +375,28 @@ size_t IlluminationLearner::ModelsWithinBudget() const {
 void IlluminationLearner::Prune(size_t target_bytes, LearnStats* stats) {
   // Each round removes models no two of which cover each other's centre, then recomputes the
   // costs on what is left: a model made redundant by a neighbour is not redundant once that
-  // neighbour is gone.
+  // neighbour is gone. A removal frees less than BytesPerModel (the index's cells stay,
+  // absorbing models grow), so the bytes the last removals freed each (within [1/2, 1] of it:
+  // one round's measure can be thrown by the index's new cell size) size the next: room_a took
+  // two rounds a prune where it took four to seven, each a full RemovalCosts.
+  // A round's shortfall within an eighth of what the prune set out to free is left to the next
+  // prune: another round would cost a RemovalCosts over every model for it.
+  const size_t first = MemoryBytes();
   for (int round = 0; round < 16 && store_.size() > 0; ++round) {
     const size_t now = MemoryBytes();
-    if (now <= target_bytes) break;
-    const size_t count = (now - target_bytes) / BytesPerModel() + 1;
+    if (now <= target_bytes || (round > 0 && now - target_bytes <= (first - target_bytes) / 8))
+      break;
+    const double full = static_cast<double>(BytesPerModel());
+    const double per_model =
+        freed_per_removal_ > 0 ? std::clamp(freed_per_removal_, 0.5 * full, full) : full;
+    const size_t count =
+        static_cast<size_t>(static_cast<double>(now - target_bytes) / per_model) + 1;
     const std::vector<RemovalCost> costs =
         RemovalCosts(store_, *grid_, params_.gate, params_.query_eps);
     const std::vector<uint32_t> picked =
         PickRemovals(store_, *grid_, params_.gate, params_.query_eps, costs, count);
     if (picked.empty()) break;
+    ++stats->prune_rounds;
     for (uint32_t id : picked) {
       ++(costs[id].redundant ? stats->pruned_redundant : stats->pruned_for_budget);
     }
@@ -395,6 +414,9 @@ void IlluminationLearner::Prune(size_t target_bytes, LearnStats* stats) {
       cell = std::clamp(3 * SupportRadius(b[b.size() / 2]), cell, GridCellRange().second);
     }
     Restore(std::move(kept), cell);
+    const size_t after = MemoryBytes();
+    if (after < now)
+      freed_per_removal_ = static_cast<double>(now - after) / static_cast<double>(picked.size());
   }
 }
 
@@ -407,19 +429,45 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
   block_pairs.resize(std::max(blocks, block_pairs.size()));
   block_orphans.resize(std::max(blocks, block_orphans.size()));
   std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
+  std::vector<size_t> block_deferred(blocks, 0);
   const ModelGrid& grid = *grid_;
   const KeyTable keys = store_.keys();
+  // Under a memory budget, a block's buffers grow only into their share of half of what the
+  // budget has left (the rest is the new models'): their growth, doubling as widened models
+  // overlap more samples, took a learner past its budget between prunes. A sample whose pairs
+  // find no room waits for a later frame, as an orphan past the budget does.
+  size_t grow_pairs = SIZE_MAX;
+  if (params_.memory_budget_mb > 0) {
+    const double left = params_.memory_budget_mb * 1e6 - static_cast<double>(MemoryBytes());
+    grow_pairs =
+        left > 0 ? static_cast<size_t>(left / 2 / static_cast<double>(blocks)) / sizeof(Pair) : 0;
+  }
   // Eight candidates at a time where the CPU has AVX2 (room_a: the neighbour pass 9.2 -> 7.8 ms).
   const ExceedingPairsFn exceeding = BestExceedingPairs();
   tbb::parallel_for(size_t{0}, blocks, [&](size_t blk) {
     const size_t begin = blk * kBlock, end = std::min(batch.count, begin + kBlock);
     auto& pairs = block_pairs[blk];
+    auto& orphans = block_orphans[blk];
+    const size_t cap = grow_pairs == SIZE_MAX ? SIZE_MAX : pairs.capacity() + grow_pairs;
+    // Room for n pairs (doubling, within cap); false where there is none.
+    auto make_room = [&](size_t n) {
+      if (n <= pairs.size()) return true;
+      if (n > pairs.capacity()) {
+        const size_t doubled = std::max(n, 2 * pairs.capacity());
+        const size_t want = doubled <= cap ? doubled : n;
+        if (want > cap) return false;
+        pairs.reserve(want);
+      }
+      pairs.resize(pairs.capacity());
+      return true;
+    };
     // Written through a count, with room for a whole candidate list's pairs kept ahead of it,
     // and cut to the count at the end (room_a: small copies into the vector were 5 % of the
     // learner's time).
     size_t np = 0;
-    pairs.resize(std::max(pairs.size(), 4 * (end - begin)));
-    block_orphans[blk].clear();
+    if (!make_room(4 * (end - begin))) make_room(pairs.capacity());
+    orphans.clear();
+    orphans.reserve(end - begin);  // once, at the first frames: never a growth near the budget
     // Pass 1: each valid sample's candidate list. The lookups are independent of each other,
     // so the core overlaps their cache misses; interleaved with pass 2's work, each stalled it
     // (room_a: the hash table's misses were a third of the neighbour pass).
@@ -469,17 +517,21 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
       const Eigen::Vector3f x_rel =
           (batch.position_world[i].cast<double>() - key_origin_).cast<float>();
       const size_t room = cand->size() + kExceedingPairsSlack;
-      if (pairs.size() < np + room) pairs.resize(2 * pairs.size() + room);
+      if (!make_room(np + room)) {
+        ++block_deferred[blk];
+        continue;
+      }
       const size_t no = exceeding(cand->data(), cand->size(), keys, reach_, x_rel, nf,
                                   static_cast<uint32_t>(i), pairs.data() + np);
       np += no;
-      if (no == 0) block_orphans[blk].push_back(static_cast<uint32_t>(i));
+      if (no == 0) orphans.push_back(static_cast<uint32_t>(i));
     }
     pairs.resize(np);
   });
   for (size_t b = 0; b < blocks; ++b) {
     stats->rejected_flagged += block_flagged[b];
     stats->rejected_nonfinite += block_nonfinite[b];
+    stats->deferred_over_budget += block_deferred[b];
   }
   total_nonfinite_ += stats->rejected_nonfinite;
   stats->used = batch.count - stats->rejected_flagged - stats->rejected_nonfinite;

@@ -77,10 +77,13 @@ struct LearnerParams {
   // 0: no limit. A frame creates no model that would take it past the budget (those samples
   // wait for a later frame); once a frame leaves it above budget_prune_at of the budget, the
   // models whose removal raises the error least (lib/illum/model_pruning.h) are removed until
-  // budget_prune_to of it is left, which leaves room for the next frames' new surface.
+  // budget_prune_to of it is left, which leaves room for the next frames' new surface. Chosen
+  // by measurement (bench/README.md): against 0.9 and 0.8, 0.95 and 0.9 gained on room_a at
+  // 16, 32 and 60 MB, room_c at 32 and 64, and the sim sequences at 8 and 16, all but sim_real
+  // at 8 MB (-0.06 dB); each removal costs the field, so the fewer a budget forces, the better.
   double memory_budget_mb = 0;
-  double budget_prune_at = 0.9;
-  double budget_prune_to = 0.8;
+  double budget_prune_at = 0.95;
+  double budget_prune_to = 0.9;
   // Each time pruning has to remove models that are not redundant, the models created
   // afterwards start this much wider (up to the bandwidth cap): a budget that cannot hold the
   // room at initial_bandwidth_px covers the rest with fewer, larger models. 1 = off. Chosen by
@@ -125,6 +128,11 @@ struct LearnStats {
   // The memory budget's work: models removed, as redundant (their neighbours predict them as
   // well) or for room only, and orphan samples given no model because the budget was reached.
   size_t pruned_redundant = 0, pruned_for_budget = 0, orphans_over_budget = 0;
+  // Samples not learned (left for a later frame) because the budget had no room for their
+  // (model, sample) pairs in the frame's buffers.
+  size_t deferred_over_budget = 0;
+  // Prunes, and their rounds (each a RemovalCosts over every model: what a prune costs).
+  size_t prunes = 0, prune_rounds = 0;
   // Wall time of the phases, milliseconds: neighbour search, creation, bucketing, updates
   // (creation runs inside the updates' time, beside the existing models' updates).
   double neighbours_ms = 0, create_ms = 0, bucket_ms = 0, update_ms = 0;
@@ -209,8 +217,9 @@ class IlluminationLearner {
   uint64_t version_ = 0;
   uint64_t total_nonfinite_ = 0;
   size_t peak_bytes_ = 0;
-  double creation_scale_ = 1;  // initial bandwidths' factor, raised by budget_widen
-  std::vector<int32_t> slot_;  // per model, this frame: its sample count, then its fill position
+  double freed_per_removal_ = 0;  // bytes the last prune freed per model removed (0: none yet)
+  double creation_scale_ = 1;     // initial bandwidths' factor, raised by budget_widen
+  std::vector<int32_t> slot_;     // per model, this frame: its sample count, then its fill position
   // LearnFrame's other buffers, kept between frames: memory fresh from the OS every frame costs
   // more than the work done in it.
   struct FrameScratch;

@@ -2,8 +2,6 @@
 
 #include <cmath>
 
-#include <Eigen/Geometry>
-
 namespace relume::illum {
 
 LocalModel MakeModel(const Eigen::Vector3d& x, const Eigen::Vector3f& n, double b,
@@ -17,7 +15,6 @@ LocalModel MakeModel(const Eigen::Vector3d& x, const Eigen::Vector3f& n, double 
                       : std::abs(m.N_c.y()) < 0.6f ? Eigen::Vector3f::UnitY()
                                                    : Eigen::Vector3f::UnitZ();
   m.t_u = (a - a.dot(m.N_c) * m.N_c).normalized();
-  m.t_v = m.N_c.cross(m.t_u);
   m.b = static_cast<float>(b);
   m.rls = PackedRls::Pack(RlsState::Initial(rls));
   return m;

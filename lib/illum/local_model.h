@@ -1,5 +1,5 @@
 #pragma once
-// Storage is compact (about 180 bytes): what is kept per model is what bounds a room's memory.
+// Storage is compact (144 bytes): what is kept per model is what bounds a room's memory.
 // A local linear model of Lambertian outgoing radiance (paper Sec. IV, method.md section 2), fitted
 // in its own tangent frame.
 //
@@ -38,19 +38,25 @@ struct LocalModel {
   Eigen::Vector3d x_c =
       Eigen::Vector3d::Zero();  // centre, world (double: rooms far from the origin)
   Eigen::Vector3f N_c = Eigen::Vector3f::UnitZ();  // unit normal
-  Eigen::Vector3f t_u = Eigen::Vector3f::UnitX();  // rows 0 and 1 of R_c: the tangent basis
-  Eigen::Vector3f t_v = Eigen::Vector3f::UnitY();
-  float b = 0.01f;  // bandwidth, metres
-  PackedRls rls;    // unpacked for updates (illumination_learner.cpp)
+  Eigen::Vector3f t_u = Eigen::Vector3f::UnitX();  // row 0 of R_c; row 1 is t_v()
+  float b = 0.01f;                                 // bandwidth, metres
+  PackedRls rls;  // unpacked for updates (illumination_learner.cpp)
   BandwidthTraces traces;
   uint32_t saturated_samples = 0;
   uint16_t surprises = 0;  // consecutive large a-priori errors (change detection)
   uint16_t resets = 0;
   float inserted_radius = 0;  // support radius the index knows this model by
 
+  // Row 1 of R_c, N_c x t_u: derived, not stored, since every model's frame is right-handed.
+  // Written out in float, so that every caller (the lockstep replay and the tile query among
+  // them) gets the same bits.
+  Eigen::Vector3f t_v() const {
+    return {N_c[1] * t_u[2] - N_c[2] * t_u[1], N_c[2] * t_u[0] - N_c[0] * t_u[2],
+            N_c[0] * t_u[1] - N_c[1] * t_u[0]};
+  }
   Eigen::Vector2d Tangent(const Eigen::Vector3d& x) const {
     const Eigen::Vector3d d = x - x_c;
-    return {t_u.cast<double>().dot(d), t_v.cast<double>().dot(d)};
+    return {t_u.cast<double>().dot(d), t_v().cast<double>().dot(d)};
   }
   double PlaneDistance(const Eigen::Vector3d& x) const { return N_c.cast<double>().dot(x - x_c); }
   // Gated weight of a sample at x with normal n; *xbar (if given) gets its tangent coordinates
@@ -65,7 +71,8 @@ struct LocalModel {
     const double pd = double{N_c[0]} * d0 + double{N_c[1]} * d1 + double{N_c[2]} * d2;
     if (std::abs(pd) > gate.plane_distance_bandwidths * b) return 0.0;
     const double u = double{t_u[0]} * d0 + double{t_u[1]} * d1 + double{t_u[2]} * d2;
-    const double v = double{t_v[0]} * d0 + double{t_v[1]} * d1 + double{t_v[2]} * d2;
+    const Eigen::Vector3f tv = t_v();
+    const double v = double{tv[0]} * d0 + double{tv[1]} * d1 + double{tv[2]} * d2;
     if (xbar) *xbar = {u, v};
     const double bd = b;
     return ExpNonPositive(-(u * u + v * v) / (2 * bd * bd));

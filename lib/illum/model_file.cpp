@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 namespace relume::illum {
 
@@ -48,9 +49,10 @@ void PutModel(Writer& w, const LocalModel& m) {
   for (int k = 0; k < 3; ++k) w.Put(m.x_c[k]);
   for (int k = 0; k < 3; ++k) w.Put(m.N_c[k]);
   for (int k = 0; k < 3; ++k) w.Put(m.t_u[k]);
-  for (int k = 0; k < 3; ++k) w.Put(m.t_v[k]);
+  const Eigen::Vector3f t_v = m.t_v();
+  for (int k = 0; k < 3; ++k) w.Put(t_v[k]);
   w.Put(m.b);
-  for (int k = 0; k < 6; ++k) w.Put(m.rls.P[k]);
+  for (int k = 0; k < 6; ++k) w.Put(double{m.rls.P[k]});  // the format's double
   for (int k = 0; k < 9; ++k) w.Put(m.rls.beta.data()[k]);
   w.Put(m.rls.lambda);
   w.Put(m.rls.updates);
@@ -60,14 +62,15 @@ void PutModel(Writer& w, const LocalModel& m) {
   w.Put(m.saturated_samples);
 }
 
-LocalModel GetModel(Reader& r) {
+// *t_v gets the file's t_v, which the model derives (LocalModel::t_v) rather than keeps.
+LocalModel GetModel(Reader& r, Eigen::Vector3f* t_v) {
   LocalModel m;
   for (int k = 0; k < 3; ++k) m.x_c[k] = r.Get<double>();
   for (int k = 0; k < 3; ++k) m.N_c[k] = r.Get<float>();
   for (int k = 0; k < 3; ++k) m.t_u[k] = r.Get<float>();
-  for (int k = 0; k < 3; ++k) m.t_v[k] = r.Get<float>();
+  for (int k = 0; k < 3; ++k) (*t_v)[k] = r.Get<float>();
   m.b = r.Get<float>();
-  for (int k = 0; k < 6; ++k) m.rls.P[k] = r.Get<double>();
+  for (int k = 0; k < 6; ++k) m.rls.P[k] = static_cast<float>(r.Get<double>());
   for (int k = 0; k < 9; ++k) m.rls.beta.data()[k] = r.Get<float>();
   m.rls.lambda = r.Get<float>();
   m.rls.updates = r.Get<uint32_t>();
@@ -96,8 +99,9 @@ std::string Num(double v) {
   return buf;
 }
 
-void ValidateModel(const LocalModel& m, const IlluminationLearner& learner, double cell_m,
-                   const std::string& name, uint64_t i) {
+void ValidateModel(const LocalModel& m, const Eigen::Vector3f& t_v,
+                   const IlluminationLearner& learner, double cell_m, const std::string& name,
+                   uint64_t i) {
   const LearnerParams& p = learner.params();
   Check(m.x_c.allFinite(), name, i, "x_c", "is not finite");
   Check(m.x_c.cwiseAbs().maxCoeff() <= kMaxModelCoordinateM, name, i, "x_c",
@@ -107,12 +111,14 @@ void ValidateModel(const LocalModel& m, const IlluminationLearner& learner, doub
   };
   Check(unit(m.N_c), name, i, "N_c", "is not a unit vector (|N_c| = " + Num(m.N_c.norm()) + ")");
   Check(unit(m.t_u), name, i, "t_u", "is not a unit vector (|t_u| = " + Num(m.t_u.norm()) + ")");
-  Check(unit(m.t_v), name, i, "t_v", "is not a unit vector (|t_v| = " + Num(m.t_v.norm()) + ")");
-  const Eigen::Vector3d n = m.N_c.cast<double>(), u = m.t_u.cast<double>(),
-                        v = m.t_v.cast<double>();
+  Check(unit(t_v), name, i, "t_v", "is not a unit vector (|t_v| = " + Num(t_v.norm()) + ")");
+  const Eigen::Vector3d n = m.N_c.cast<double>(), u = m.t_u.cast<double>(), v = t_v.cast<double>();
   Check(std::abs(n.dot(u)) <= kUnitTolerance && std::abs(n.dot(v)) <= kUnitTolerance &&
             std::abs(u.dot(v)) <= kUnitTolerance,
         name, i, "t_u", "is not orthogonal to N_c and t_v");
+  // The model keeps N_c x t_u: a left-handed frame would flip the sign of its v slopes.
+  Check((v - n.cross(u)).cwiseAbs().maxCoeff() <= kUnitTolerance, name, i, "t_v",
+        "is not N_c x t_u (the frame is left-handed)");
   const double b_min = p.bandwidth.b_min * (1 - kBoundTolerance);
   const double b_max = p.bandwidth.b_max * (1 + kBoundTolerance);
   Check(std::isfinite(m.b) && m.b >= b_min && m.b <= b_max, name, i, "b",
@@ -204,8 +210,9 @@ void LoadModelsFromBytes(const std::vector<uint8_t>& bytes, const std::string& p
   std::vector<LocalModel> models;
   models.reserve(count);
   for (uint64_t i = 0; i < count; ++i) {
-    models.push_back(GetModel(r));
-    ValidateModel(models.back(), *learner, cell, path, i);
+    Eigen::Vector3f t_v;
+    models.push_back(GetModel(r, &t_v));
+    ValidateModel(models.back(), t_v, *learner, cell, path, i);
   }
   learner->Restore(std::move(models), cell);
 }

@@ -127,8 +127,12 @@ const std::vector<uint32_t>* ModelGrid::Candidates(const Eigen::Vector3d& x) con
 }
 
 size_t ModelGrid::MemoryBytes() const {
-  // The table, the list headers and the id lists (with their unused capacity).
-  return table_.capacity() * sizeof(Slot) + lists_.size() * sizeof(std::vector<uint32_t>) +
+  // The table, the list headers and the id lists (with their unused capacity). The table is
+  // counted at its fullest, four slots a cell (it doubles when half full, so it never holds
+  // more past its first size): counted as it is held, each doubling would jump by its size at
+  // once (4 MB for room_a's), past a memory budget that new models had been sized to fill.
+  const size_t slots = std::max(table_.capacity(), 4 * lists_.size());
+  return slots * sizeof(Slot) + lists_.size() * sizeof(std::vector<uint32_t>) +
          id_capacity_ * sizeof(uint32_t);
 }
 

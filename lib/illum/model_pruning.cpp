@@ -49,7 +49,7 @@ std::vector<RemovalCost> RemovalCosts(const ModelStore& store, const ModelGrid& 
     for (size_t i = r.begin(); i != r.end(); ++i) {
       const LocalModel& m = store[i];
       const double b = m.b;
-      const Eigen::Vector3d u = m.t_u.cast<double>() * b, v = m.t_v.cast<double>() * b;
+      const Eigen::Vector3d u = m.t_u.cast<double>() * b, v = m.t_v().cast<double>() * b;
       const Eigen::Vector3d points[5] = {m.x_c, m.x_c + u, m.x_c - u, m.x_c + v, m.x_c - v};
       double change = 0;
       bool any_hole = false;

@@ -54,11 +54,12 @@ struct Lanes {
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 3; ++c) B[3 * r + c].Set(l, s.beta(r, c));
     }
+    const Eigen::Vector3f tv = model->t_v();
     for (int a = 0; a < 3; ++a) {
       x_c[a].Set(l, model->x_c[a]);
       N_c[a].Set(l, model->N_c[a]);
       t_u[a].Set(l, model->t_u[a]);
-      t_v[a].Set(l, model->t_v[a]);
+      t_v[a].Set(l, tv[a]);
     }
     lambda.Set(l, s.lambda);
     updates.Set(l, s.updates);
@@ -81,7 +82,7 @@ struct Lanes {
   // Rounds as PackedRls::Pack and the record's float fields do.
   RELUME_LANES_INLINE void Store(int l) const {
     PackedRls& s = m[l]->rls;
-    for (int q = 0; q < 6; ++q) s.P[q] = P[q][l];
+    for (int q = 0; q < 6; ++q) s.P[q] = static_cast<float>(P[q][l]);
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 3; ++c) s.beta(r, c) = static_cast<float>(B[3 * r + c][l]);
     }

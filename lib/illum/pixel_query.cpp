@@ -139,7 +139,8 @@ ModelLanes Lanes(const LocalModel& m, const Eigen::Vector3d& origin, const TileC
   l.cx = x_c.x(), l.cy = x_c.y(), l.cz = x_c.z();
   l.nx = m.N_c.x(), l.ny = m.N_c.y(), l.nz = m.N_c.z();
   l.ux = m.t_u.x(), l.uy = m.t_u.y(), l.uz = m.t_u.z();
-  l.vx = m.t_v.x(), l.vy = m.t_v.y(), l.vz = m.t_v.z();
+  const Eigen::Vector3f t_v = m.t_v();
+  l.vx = t_v.x(), l.vy = t_v.y(), l.vz = t_v.z();
   const double b = m.b;
   l.h = static_cast<float>(c.field.params().gate.plane_distance_bandwidths * b);
   l.neg_inv_2b2 = static_cast<float>(-1 / (2 * b * b));

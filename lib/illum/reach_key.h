@@ -2,7 +2,7 @@
 // ReachKey: what the learner's neighbour search asks of a model, in one 32-byte line. The
 // centre relative to a fixed origin in float, the squared reach of its eps support (padded for
 // that rounding), the normal and the bandwidth. Both of the neighbour search's tests read only
-// this line, never the 184-byte record, whose read would be a cache miss: one at a time, a
+// this line, never the 144-byte record, whose read would be a cache miss: one at a time, a
 // candidate costs a 16-byte read for the reach test, and the ~20% inside their reach take the
 // weight test from the rest of the line; eight at a time (AVX2), the lines are transposed and
 // both tests run on all eight.

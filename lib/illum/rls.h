@@ -48,24 +48,26 @@ struct RlsState {
   Eigen::Vector3d Predict(const Eigen::Vector3d& xtilde) const { return beta.transpose() * xtilde; }
 };
 
-// RlsState as a model stores it between frames: beta and lambda in float, P (whose eigenvalues
-// span twelve decades, from the p_max clamp down to a well-excited direction) in double, as its
-// six distinct entries. Updates run on the unpacked double state: a frame's samples accumulate at
-// full precision, and rounding happens once per model per frame.
+// RlsState as a model stores it between frames: P, beta and lambda in float, P as its six
+// distinct entries. Updates run on the unpacked double state, so a frame's samples accumulate at
+// full precision and rounding happens once per model per frame. Each entry keeps its own
+// relative precision (float's exponent spans P's twelve decades, from the p_max clamp down to a
+// well-excited direction), so how far the rounding moves P's small eigenvalues does not depend
+// on the units of u and v: tests/illum/rls_test.cpp runs the stiff cases through it.
 struct PackedRls {
-  double P[6] = {1, 0, 0, 1, 0, 1};  // (00, 01, 02, 11, 12, 22)
+  float P[6] = {1, 0, 0, 1, 0, 1};  // (00, 01, 02, 11, 12, 22)
   Eigen::Matrix3f beta = Eigen::Matrix3f::Zero();
   float lambda = 0.97f;
   uint32_t updates = 0;
 
   static PackedRls Pack(const RlsState& s) {
     PackedRls p;
-    p.P[0] = s.P(0, 0);
-    p.P[1] = s.P(0, 1);
-    p.P[2] = s.P(0, 2);
-    p.P[3] = s.P(1, 1);
-    p.P[4] = s.P(1, 2);
-    p.P[5] = s.P(2, 2);
+    p.P[0] = static_cast<float>(s.P(0, 0));
+    p.P[1] = static_cast<float>(s.P(0, 1));
+    p.P[2] = static_cast<float>(s.P(0, 2));
+    p.P[3] = static_cast<float>(s.P(1, 1));
+    p.P[4] = static_cast<float>(s.P(1, 2));
+    p.P[5] = static_cast<float>(s.P(2, 2));
     p.beta = s.beta.cast<float>();
     p.lambda = static_cast<float>(s.lambda);
     p.updates = static_cast<uint32_t>(std::min<uint64_t>(s.updates, 0xffffffffu));

@@ -150,9 +150,11 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
     st.pruned_redundant = ls.pruned_redundant;
     st.pruned_for_budget = ls.pruned_for_budget;
     st.orphans_over_budget = ls.orphans_over_budget;
+    st.deferred_over_budget = ls.deferred_over_budget;
     pruned_redundant_ += ls.pruned_redundant;
     pruned_for_budget_ += ls.pruned_for_budget;
     orphans_over_budget_ += ls.orphans_over_budget;
+    deferred_over_budget_ += ls.deferred_over_budget;
     ++frames_;
   } else {
     ++skipped_;
@@ -232,7 +234,9 @@ void IlluminationLearnerNode::OnEndOfStream() {
                           std::to_string(pruned_redundant_) + " redundant models and " +
                           std::to_string(pruned_for_budget_) + " more for room, " +
                           std::to_string(orphans_over_budget_) +
-                          " samples waited for room to be modelled; new models " +
+                          " samples waited for room to be modelled and " +
+                          std::to_string(deferred_over_budget_) +
+                          " for room in the frame's buffers; new models " +
                           std::to_string(learner_->creation_scale()) + "x wider"
                     : std::string())
             << (node_.save.empty() ? "" : ", saved to " + node_.save) << "\n";

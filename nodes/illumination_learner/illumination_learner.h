@@ -104,6 +104,7 @@ class IlluminationLearnerNode : public graph::Node {
   std::vector<double> feedback_each_ms_;  // for the median
   uint64_t feedbacks_ = 0;
   uint64_t pruned_redundant_ = 0, pruned_for_budget_ = 0, orphans_over_budget_ = 0;
+  uint64_t deferred_over_budget_ = 0;
   illum::FrameGainTracker gain_;
   std::vector<Eigen::Vector3f> scaled_radiance_;          // a frame's radiance divided by its gain
   std::unique_ptr<illum::FeedbackImage> feedback_image_;  // its buffers kept between frames

@@ -154,6 +154,11 @@ TEST_F(CraftedModelFile, NormalAndTangentsMustBeUnitAndOrthogonal) {
   bytes = Good();
   std::memcpy(bytes.data() + Model(1, kTu), bytes.data() + nc, 12);
   EXPECT_NAMES(LoadError(bytes), "t_u");
+  // Orthonormal, but left-handed: the model derives t_v = N_c x t_u, so it would flip v's slopes.
+  bytes = Good();
+  const size_t tv = Model(1, kTv);
+  for (int k = 0; k < 3; ++k) Poke(&bytes, tv + 4 * k, -Peek<float>(bytes, tv + 4 * k));
+  EXPECT_NAMES(LoadError(bytes), "t_v");
 }
 
 TEST_F(CraftedModelFile, BandwidthWithinTheLearnersBounds) {
@@ -179,6 +184,7 @@ TEST_F(CraftedModelFile, CovarianceSymmetricPositiveAndBounded) {
   EXPECT_NAMES(WithField(kP + 8 * 3, kInf), "P");
   EXPECT_NAMES(WithField(kP, 100 * rls.p_max), "P");  // P_00 above p_max
   EXPECT_NAMES(WithField(kP, -1.0), "P");             // indefinite
+  EXPECT_NAMES(WithField(kP + 8 * 1, 1e39), "P");     // beyond the float it is kept in
   auto bytes = Good();
   for (int k = 0; k < 6; ++k) Poke(&bytes, Model(1, kP) + 8 * k, 0.0);
   EXPECT_NAMES(LoadError(bytes), "P");  // singular

@@ -168,7 +168,7 @@ TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
   p.slice_samples = 1000;  // each frame in five slices
   IlluminationLearner l(p);
   std::mt19937 rng(9);
-  size_t pruned = 0, waited = 0;
+  size_t pruned = 0, waited = 0, prunes = 0, rounds = 0;
   for (int frame = 0; frame < 40; ++frame) {
     // A new patch every other frame, each seen twice.
     const Eigen::Vector3d origin(0.5 * (frame / 2), 0, 0);
@@ -181,8 +181,13 @@ TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
     ASSERT_LE(l.PeakMemoryBytes(), 0.8e6) << "frame " << frame;
     pruned += st.pruned_redundant + st.pruned_for_budget;
     waited += st.orphans_over_budget;
+    prunes += st.prunes;
+    rounds += st.prune_rounds;
   }
   EXPECT_GT(pruned, 1000u) << "the budget was reached";
+  // Each round is a RemovalCosts over every model: sized by what removals actually free, a
+  // prune reaches its target in about one.
+  EXPECT_LE(rounds, prunes + prunes / 2) << rounds << " rounds in " << prunes << " prunes";
   // The last patch, scanned twice, is estimated well where it is covered.
   double sq = 0;
   int n = 0, covered = 0;
@@ -197,7 +202,41 @@ TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
   }
   EXPECT_GT(covered, 0.9 * n);
   EXPECT_LT(std::sqrt(sq / covered), 0.01);
-  std::cerr << "pruned " << pruned << ", waited " << waited << ", models " << l.models() << "\n";
+  std::cerr << "pruned " << pruned << " in " << prunes << " prunes of " << rounds
+            << " rounds, waited " << waited << ", models " << l.models() << "\n";
+}
+
+// A frame whose (model, sample) pairs would not fit what the budget has left: 64 wide models
+// over one spot, so that each sample pairs with all of them and a block's pair buffer (2048
+// samples) would need about a megabyte, where the budget leaves 200 kB. The samples that find no
+// room wait for a later frame; the learner stays within its budget and learns the rest.
+TEST(MemoryBudget, PairsThatWouldOverflowTheBudgetWaitForALaterFrame) {
+  std::vector<LocalModel> spot;
+  for (int k = 0; k < 64; ++k) {
+    spot.push_back(
+        MakeModel(Eigen::Vector3d(0.001 * k, 0, 0), Eigen::Vector3f::UnitZ(), 0.05, RlsParams{}));
+  }
+  LearnerParams p;
+  p.slice_samples = 2048;
+  IlluminationLearner probe(p);
+  const double cell_m = 0.5;
+  probe.Restore(spot, cell_m);
+  std::mt19937 rng(4);
+  const auto frame = test::PlaneSamples(
+      Eigen::Vector3d::Zero(), kX, kY, 0.02, 0.001,
+      [](double, double) { return Eigen::Vector3f::Constant(0.5f); }, 0.0, rng);
+  ASSERT_GE(frame.Batch().count, 1600u);
+  p.memory_budget_mb = (static_cast<double>(probe.MemoryBytes()) + 200e3) / 1e6;
+  IlluminationLearner l(p);
+  l.Restore(spot, cell_m);
+  const LearnStats st = l.LearnFrame(frame.Batch());
+  EXPECT_LE(l.PeakMemoryBytes(), p.memory_budget_mb * 1e6);
+  EXPECT_LE(l.MemoryBytes(), p.memory_budget_mb * 1e6);
+  EXPECT_GT(st.deferred_over_budget, 0u);
+  EXPECT_LT(st.deferred_over_budget, st.used) << "some of the frame is learned";
+  EXPECT_GT(st.pairs, 0u);
+  std::cerr << st.deferred_over_budget << " of " << st.used << " samples waited, " << st.pairs
+            << " pairs learned\n";
 }
 
 // New surface keeps coming into a budget that cannot hold it at the initial bandwidth: once the

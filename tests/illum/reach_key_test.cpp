@@ -41,7 +41,7 @@ TEST(ReachKey, AgreesWithTheExactWeightAwayFromItsThresholds) {
     // Samples over about 1.5 times the model's reach in its plane and 1.6 times its plane
     // gate across it, normals up to about 40 degrees from its own.
     const Eigen::Vector3d x =
-        (c + 3 * b * (U(rng) * m.t_u.cast<double>() + U(rng) * m.t_v.cast<double>()) +
+        (c + 3 * b * (U(rng) * m.t_u.cast<double>() + U(rng) * m.t_v().cast<double>()) +
          0.8 * b * U(rng) * m.N_c.cast<double>())
             .cast<float>()
             .cast<double>();

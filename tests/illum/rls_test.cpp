@@ -190,6 +190,86 @@ TEST(RlsStability, NonFiniteInputIsRefusedAndLeavesTheState) {
   EXPECT_EQ(s.P, before.P);
 }
 
+// A model's estimator as the learner keeps it: a frame's updates on the double state, then
+// packed into float (PackedRls) until the next frame, against the same updates never packed.
+// The inputs are the stiff ones a model meets: samples at one point off its centre (P is p_max
+// across that direction and 1/n along it), samples along a diagonal of its tangent plane (one
+// slope direction never excited), and samples at its centre. Their P spans up to ten decades,
+// so float's rounding of each entry must not swamp the small eigenvalues.
+struct PackedRun {
+  double worst_beta = 0;     // largest |beta_packed - beta_double|, over every frame
+  double worst_predict = 0;  // of the prediction at the samples' own points
+  bool positive_definite = true;
+};
+
+PackedRun RunPacked(const std::vector<Sample>& data, int per_frame) {
+  RlsParams p;
+  RlsState exact = RlsState::Initial(p);
+  PackedRls packed = PackedRls::Pack(exact);
+  PackedRun run;
+  for (size_t at = 0; at < data.size(); at += per_frame) {
+    RlsState s = packed.Unpack();
+    for (size_t i = at; i < std::min(data.size(), at + per_frame); ++i) {
+      RlsUpdate(&s, data[i].x, data[i].y, data[i].w, p);
+      RlsUpdate(&exact, data[i].x, data[i].y, data[i].w, p);
+    }
+    packed = PackedRls::Pack(s);
+    const RlsState back = packed.Unpack();
+    run.positive_definite &= SymmetricPositiveDefinite(back.P);
+    run.worst_beta = std::max(run.worst_beta, (back.beta - exact.beta).cwiseAbs().maxCoeff());
+    for (size_t i = at; i < std::min(data.size(), at + per_frame); ++i) {
+      run.worst_predict =
+          std::max(run.worst_predict,
+                   (back.Predict(data[i].x) - exact.Predict(data[i].x)).cwiseAbs().maxCoeff());
+    }
+  }
+  return run;
+}
+
+std::vector<Sample> StiffData(int n, std::mt19937& rng, int kind) {
+  std::uniform_real_distribution<double> U(-0.005, 0.005), W(0.2, 1.0);
+  std::normal_distribution<double> N(0, 0.01);
+  const Eigen::Matrix3d truth =
+      (Eigen::Matrix3d() << 0.3, 0.5, 0.7, 20.0, -10.0, 0.0, -30.0, 5.0, 40.0).finished();
+  std::vector<Sample> v;
+  for (int i = 0; i < n; ++i) {
+    const double t = U(rng);
+    const Eigen::Vector3d x = kind == 0   ? Eigen::Vector3d(1, 0.004, -0.003)  // one point
+                              : kind == 1 ? Eigen::Vector3d(1, t, t)           // a diagonal
+                                          : Eigen::Vector3d(1, 0, 0);          // the centre
+    v.push_back({x, truth.transpose() * x + Eigen::Vector3d(N(rng), N(rng), N(rng)), W(rng)});
+  }
+  return v;
+}
+
+TEST(RlsPacked, FloatStorageTracksTheDoubleRecursionOnStiffInput) {
+  for (int kind : {0, 1, 2}) {
+    std::mt19937 rng(7 + kind);
+    const auto data = StiffData(20000, rng, kind);
+    const PackedRun run = RunPacked(data, 25);
+    SCOPED_TRACE(kind == 0 ? "one point" : kind == 1 ? "a diagonal" : "the centre");
+    std::printf("[ figures  ] %s: worst |beta| difference %g, prediction %g\n",
+                kind == 0   ? "one point"
+                : kind == 1 ? "a diagonal"
+                            : "the centre",
+                run.worst_beta, run.worst_predict);
+    EXPECT_TRUE(run.positive_definite);
+    EXPECT_LT(run.worst_predict, 1e-4);  // radiance is 0.3 to 1: 1e-4 is far below the noise
+  }
+}
+
+// What a model file or a snapshot unpacks, packs back to the same bits.
+TEST(RlsPacked, RepackingAnUnpackedStateChangesNothing) {
+  std::mt19937 rng(3);
+  RlsParams p;
+  RlsState s = RlsState::Initial(p);
+  for (const auto& d : StiffData(500, rng, 0)) RlsUpdate(&s, d.x, d.y, d.w, p);
+  const PackedRls a = PackedRls::Pack(s);
+  const PackedRls b = PackedRls::Pack(a.Unpack());
+  for (int q = 0; q < 6; ++q) EXPECT_EQ(a.P[q], b.P[q]);
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(a.beta.data()[k], b.beta.data()[k]);
+}
+
 TEST(BandwidthStability, DrivenTowardsZeroStaysFiniteAndAboveTheFloor) {
   LocalModel m = MakeModel(Eigen::Vector3d::Zero(), Eigen::Vector3f::UnitZ(), 0.01, RlsParams{});
   BandwidthParams p;
