@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <numeric>
 #include <thread>
 
 #include "lib/core/stats.h"
@@ -68,6 +69,8 @@ int main(int argc, char** argv) {
   for (double v : voxel_sizes) voxels.emplace_back(v);
   std::vector<double> cast_ms, learn_ms, voxel_ms, phase_ms[4], pairs_per_sample, pairs_per_model,
       total_ms;
+  size_t prunes = 0, prune_rounds = 0;
+  double prune_ms = 0, prune_max_ms = 0;
   for (const auto& f : ds.frames) {
     if (!f.world_from_camera) continue;
     io::FrameImages im =
@@ -83,6 +86,10 @@ int main(int argc, char** argv) {
     phase_ms[1].push_back(st.create_ms);
     phase_ms[2].push_back(st.bucket_ms);
     phase_ms[3].push_back(st.update_ms);
+    prunes += st.prunes;
+    prune_rounds += st.prune_rounds;
+    prune_ms += st.prune_ms;
+    prune_max_ms = std::max(prune_max_ms, st.prune_ms);
     pairs_per_sample.push_back(st.used ? static_cast<double>(st.pairs) / st.used : 0);
     pairs_per_model.push_back(st.updated_models ? static_cast<double>(st.pairs) / st.updated_models
                                                 : 0);
@@ -122,6 +129,14 @@ int main(int argc, char** argv) {
       "%.1f; %.2f (model, sample) pairs per sample, %.1f per updated model\n",
       core::Median(phase_ms[0]), core::Median(phase_ms[1]), core::Median(phase_ms[2]),
       core::Median(phase_ms[3]), core::Median(pairs_per_sample), core::Median(pairs_per_model));
+  if (prunes > 0) {
+    std::printf(
+        "  memory budget: %zu prunes in %zu rounds, %.0f ms in all (%.0f ms the longest frame's); "
+        "learn ms/frame mean %.1f\n",
+        prunes, prune_rounds, prune_ms, prune_max_ms,
+        std::accumulate(learn_ms.begin(), learn_ms.end(), 0.0) /
+            std::max<size_t>(1, learn_ms.size()));
+  }
   const eval::EstimateScore ms = mean(*field);
   std::printf("  %-22s %9s %10s %8s %9s\n", "estimate", "models", "MB", "PSNR dB", "coverage");
   std::printf("  %-22s %9zu %10.1f %8.2f %9.3f\n", "local linear models", learner.models(),

@@ -392,7 +392,7 @@ void IlluminationLearner::Prune(size_t target_bytes, LearnStats* stats) {
     const size_t count =
         static_cast<size_t>(static_cast<double>(now - target_bytes) / per_model) + 1;
     const std::vector<RemovalCost> costs =
-        RemovalCosts(store_, *grid_, params_.gate, params_.query_eps);
+        RemovalCosts(store_, *grid_, params_.gate, params_.query_eps, key_origin_);
     const std::vector<uint32_t> picked =
         PickRemovals(store_, *grid_, params_.gate, params_.query_eps, costs, count);
     if (picked.empty()) break;

@@ -174,6 +174,8 @@ class IlluminationLearner {
   uint64_t total_rejected_nonfinite() const { return total_nonfinite_; }
   double grid_cell_m() const { return grid_ ? grid_->cell_m() : 0.0; }
   const ModelGrid* grid() const { return grid_.get(); }
+  // The origin of the store's keys (reach_key.h): the first sample the learner saw.
+  const Eigen::Vector3d& key_origin() const { return key_origin_; }
 
   // Persistence (lib/illum/model_file.h) rebuilds a learner from saved models.
   void Restore(std::vector<LocalModel> models, double grid_cell_m);

@@ -12,15 +12,30 @@ namespace {
 
 // Eq. 4 at x (normal n) with and without model `self`; false where no model other than self
 // answers (then *without is zero).
+// The keys' test, looser than the exact weight on every count (half the weight threshold, a
+// hundredth of a degree and 1e-4 of the plane gate wider), so that it only skips the records of
+// models the exact test would refuse: the costs are those of weighing every candidate, to the bit.
+struct KeyFilter {
+  KeyFilter(const WeightGate& gate, double query_eps, const Eigen::Vector3d& key_origin)
+      : test(WeightGate{gate.max_normal_angle_deg + 0.01,
+                        gate.plane_distance_bandwidths * (1 + 1e-4)},
+             0.5 * query_eps),
+        origin(key_origin) {}
+  ReachTest test;
+  Eigen::Vector3d origin;
+};
+
 void WithAndWithout(const ModelStore& store, const ModelGrid& grid, const WeightGate& gate,
-                    double cos_gate, double query_eps, uint32_t self, const Eigen::Vector3d& x,
-                    const Eigen::Vector3f& n, Eigen::Vector3d* with, Eigen::Vector3d* without,
-                    bool* hole) {
+                    double cos_gate, double query_eps, const KeyFilter& filter, uint32_t self,
+                    const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* with,
+                    Eigen::Vector3d* without, bool* hole) {
   double W = 0, w_self = 0;
   Eigen::Vector3d acc = Eigen::Vector3d::Zero(), acc_self = Eigen::Vector3d::Zero();
+  const KeyTable keys = store.keys();
+  const Eigen::Vector3f x_rel = (x - filter.origin).cast<float>();
   if (const std::vector<uint32_t>* cand = grid.Candidates(x)) {
     for (uint32_t id : *cand) {
-      if (id >= store.size()) continue;
+      if (id >= store.size() || !filter.test.Exceeds(keys[id], x_rel, n)) continue;
       const LocalModel& m = store[id];
       const double w = m.Weight(x, n, gate, cos_gate);
       if (w <= query_eps) continue;
@@ -42,8 +57,10 @@ void WithAndWithout(const ModelStore& store, const ModelGrid& grid, const Weight
 }  // namespace
 
 std::vector<RemovalCost> RemovalCosts(const ModelStore& store, const ModelGrid& grid,
-                                      const WeightGate& gate, double query_eps) {
+                                      const WeightGate& gate, double query_eps,
+                                      const Eigen::Vector3d& key_origin) {
   const double cos_gate = std::cos(gate.max_normal_angle_deg * M_PI / 180.0);
+  const KeyFilter filter(gate, query_eps, key_origin);
   std::vector<RemovalCost> out(store.size());
   tbb::parallel_for(tbb::blocked_range<size_t>(0, store.size(), 512), [&](const auto& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) {
@@ -56,8 +73,8 @@ std::vector<RemovalCost> RemovalCosts(const ModelStore& store, const ModelGrid& 
       for (const Eigen::Vector3d& p : points) {
         Eigen::Vector3d with, without;
         bool hole = false;
-        WithAndWithout(store, grid, gate, cos_gate, query_eps, static_cast<uint32_t>(i), p, m.N_c,
-                       &with, &without, &hole);
+        WithAndWithout(store, grid, gate, cos_gate, query_eps, filter, static_cast<uint32_t>(i), p,
+                       m.N_c, &with, &without, &hole);
         change += (with - without).squaredNorm();
         any_hole |= hole;
       }

@@ -18,6 +18,7 @@
 #include "lib/illum/local_model.h"
 #include "lib/illum/model_grid.h"
 #include "lib/illum/model_store.h"
+#include "lib/illum/reach_key.h"
 
 namespace relume::illum {
 
@@ -27,8 +28,11 @@ struct RemovalCost {
 };
 
 // One per model of the store, in id order. Parallel; the result does not depend on threads.
+// key_origin: the origin of the store's keys (reach_key.h), which screen the candidates before
+// their records are read (room_a: most of a prune's time was those reads).
 std::vector<RemovalCost> RemovalCosts(const ModelStore& store, const ModelGrid& grid,
-                                      const WeightGate& gate, double query_eps);
+                                      const WeightGate& gate, double query_eps,
+                                      const Eigen::Vector3d& key_origin);
 
 // Picks models to remove, cheapest first, until `count` are picked or none is left. Of two
 // models listed at one's centre where either weighs more than query_eps at the other's centre,

@@ -42,9 +42,21 @@ std::vector<LocalModel> All(const IlluminationLearner& l) {
   return out;
 }
 
-ModelStore StoreOf(const IlluminationLearner& l) {
+// The learner's models with their keys, as the learner makes them. pass_all: keys that every
+// candidate within 90 degrees passes (the normal and the bandwidth scaled by 1e6), so that the
+// costs are those of weighing every candidate exactly.
+ModelStore StoreOf(const IlluminationLearner& l, bool pass_all = false) {
+  const LearnerParams& p = l.params();
+  const ReachTest reach(p.gate, p.eps);
   ModelStore store;
-  for (size_t i = 0; i < l.models(); ++i) store.Add(l.model(i), ReachKey{});  // pruning reads none
+  for (size_t i = 0; i < l.models(); ++i) {
+    ReachKey k = reach.Key(l.model(i), l.key_origin(), p.search_radius_m);
+    if (pass_all) {
+      k.nx *= 1e6f, k.ny *= 1e6f, k.nz *= 1e6f;
+      k.b = 1e6f;
+    }
+    store.Add(l.model(i), k);
+  }
   return store;
 }
 
@@ -66,7 +78,7 @@ TEST(Pruning, CheapestRemovalsRaiseTheMeasuredErrorLeast) {
   IlluminationLearner l = Learned();
   const ModelStore store = StoreOf(l);
   const std::vector<RemovalCost> costs =
-      RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps);
+      RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps, l.key_origin());
   ASSERT_EQ(costs.size(), l.models());
   // Brute force on every 4th model: learn nothing, take it out, re-measure round it.
   std::vector<std::pair<double, double>> cost_and_measured;
@@ -92,10 +104,28 @@ TEST(Pruning, CheapestRemovalsRaiseTheMeasuredErrorLeast) {
   EXPECT_LT(cheap, 0.2 * dear) << "the quarter the costs call cheapest must measure cheapest";
 }
 
+// The keys only spare RemovalCosts the records of candidates the exact weight refuses: the same
+// costs, to the bit, as weighing every candidate.
+TEST(Pruning, TheKeysScreenNoCandidateTheExactWeightTakes) {
+  const IlluminationLearner l = Learned();
+  const LearnerParams& p = l.params();
+  const auto screened = RemovalCosts(StoreOf(l), *l.grid(), p.gate, p.query_eps, l.key_origin());
+  const auto all = RemovalCosts(StoreOf(l, true), *l.grid(), p.gate, p.query_eps, l.key_origin());
+  ASSERT_EQ(screened.size(), all.size());
+  size_t positive = 0;
+  for (size_t i = 0; i < all.size(); ++i) {
+    ASSERT_EQ(screened[i].cost, all[i].cost) << i;
+    ASSERT_EQ(screened[i].redundant, all[i].redundant) << i;
+    positive += all[i].cost > 0;
+  }
+  EXPECT_GT(positive, all.size() / 2);
+}
+
 TEST(Pruning, RedundantModelsAreWhereTheLightIsFlat) {
   IlluminationLearner l = Learned();
   const ModelStore store = StoreOf(l);
-  const auto costs = RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps);
+  const auto costs =
+      RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps, l.key_origin());
   size_t flat = 0, flat_redundant = 0, stripes = 0, stripes_redundant = 0;
   for (size_t i = 0; i < l.models(); ++i) {
     const double u = l.model(i).x_c.x();
@@ -114,7 +144,7 @@ TEST(Pruning, PickedModelsDoNotCoverEachOther) {
   IlluminationLearner l = Learned();
   const ModelStore store = StoreOf(l);
   const auto& p = l.params();
-  const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps);
+  const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps, l.key_origin());
   const auto picked = PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, l.models());
   ASSERT_GT(picked.size(), 10u);
   EXPECT_LT(picked.size(), l.models());
@@ -147,7 +177,7 @@ TEST(Pruning, AbsorbingNeighboursGrowSoThatRemovalsLeaveNoHole) {
   IlluminationLearner l = Learned();
   const ModelStore store = StoreOf(l);
   const auto& p = l.params();
-  const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps);
+  const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps, l.key_origin());
   const auto picked = PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, l.models() / 4);
   ASSERT_GT(picked.size(), l.models() / 8);
   size_t absorbed = 0;
