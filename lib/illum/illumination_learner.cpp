@@ -244,7 +244,15 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
   // pointers to its cell lists across insertions, which must not land in a copy made midway
   // (it then missed the models it had just created, and created more where a snapshot was held).
   MutableGrid();
-  FindNeighbours(batch, &stats);
+  bool starved = false;
+  FindNeighbours(batch, &stats, &starved);
+  // Samples wait for room in the pair buffers while pruning can make it; where the buffers and
+  // index leave no room for one block's first pairs, no frame would ever be learned.
+  if ((stats.deferred_over_budget > 0 || starved) &&
+      FixedBytes() + 4.0 * static_cast<double>(std::min(kBlock, batch.count)) * sizeof(Pair) >
+          params_.memory_budget_mb * 1e6) {
+    ThrowBudgetTooSmall(FixedBytes(), batch.count);
+  }
   stats.neighbours_ms = MsSince(t0);
   t0 = std::chrono::steady_clock::now();
 
@@ -302,16 +310,8 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
     // The per-frame buffers, the index's table and the arrays' spare capacity are no model's to
     // free: where they take most of the budget (a small budget, large frames), pruning to
     // budget_prune_to would remove every model, so half of what they leave is kept.
-    const double held = static_cast<double>(MemoryBytes());
-    const double fixed = std::max(
-        0.0, held - static_cast<double>(store_.size()) * static_cast<double>(BytesPerModel()));
-    if (fixed >= budget) {
-      throw std::runtime_error(
-          "memory_budget_mb: " + std::to_string(params_.memory_budget_mb) +
-          " MB cannot hold learning's per-frame buffers and index (" + std::to_string(fixed / 1e6) +
-          " MB for slices of up to " + std::to_string(batch.count) +
-          " samples), let alone models: give a larger budget or learn fewer pixels a frame");
-    }
+    const double fixed = FixedBytes();
+    if (fixed >= budget) ThrowBudgetTooSmall(fixed, batch.count);
     const double target =
         std::max(params_.budget_prune_to * budget, fixed + 0.5 * (budget - fixed));
     t0 = std::chrono::steady_clock::now();
@@ -324,6 +324,21 @@ LearnStats IlluminationLearner::LearnSlice(const SampleBatch& batch) {
   }
   ++version_;
   return stats;
+}
+
+double IlluminationLearner::FixedBytes() const {
+  const double held = static_cast<double>(MemoryBytes());
+  return std::max(0.0,
+                  held - static_cast<double>(store_.size()) * static_cast<double>(BytesPerModel()));
+}
+
+void IlluminationLearner::ThrowBudgetTooSmall(double fixed_bytes, size_t slice_samples) const {
+  throw std::runtime_error(
+      "memory_budget_mb: " + std::to_string(params_.memory_budget_mb) +
+      " MB cannot hold learning's per-frame buffers and index (" +
+      std::to_string(fixed_bytes / 1e6) + " MB for slices of up to " +
+      std::to_string(slice_samples) +
+      " samples), let alone models: give a larger budget or learn fewer pixels a frame");
 }
 
 size_t IlluminationLearner::OrphansWithinBudget() const {
@@ -420,7 +435,8 @@ void IlluminationLearner::Prune(size_t target_bytes, LearnStats* stats) {
   }
 }
 
-void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* stats) {
+void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* stats,
+                                         bool* starved) {
   FrameScratch& f = *scratch_;
   f.blocks = (batch.count + kBlock - 1) / kBlock;
   const size_t blocks = f.blocks;
@@ -430,6 +446,7 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
   block_orphans.resize(std::max(blocks, block_orphans.size()));
   std::vector<size_t> block_flagged(blocks, 0), block_nonfinite(blocks, 0);
   std::vector<size_t> block_deferred(blocks, 0);
+  std::vector<uint8_t> block_starved(blocks, 0);  // no room for its first pairs
   const ModelGrid& grid = *grid_;
   const KeyTable keys = store_.keys();
   // Under a memory budget, a block's buffers grow only into their share of half of what the
@@ -465,7 +482,10 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
     // and cut to the count at the end (room_a: small copies into the vector were 5 % of the
     // learner's time).
     size_t np = 0;
-    if (!make_room(4 * (end - begin))) make_room(pairs.capacity());
+    if (!make_room(4 * (end - begin))) {
+      make_room(pairs.capacity());
+      block_starved[blk] = 1;
+    }
     orphans.clear();
     orphans.reserve(end - begin);  // once, at the first frames: never a growth near the budget
     // Pass 1: each valid sample's candidate list. The lookups are independent of each other,
@@ -532,6 +552,7 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
     stats->rejected_flagged += block_flagged[b];
     stats->rejected_nonfinite += block_nonfinite[b];
     stats->deferred_over_budget += block_deferred[b];
+    *starved |= block_starved[b] != 0;
   }
   total_nonfinite_ += stats->rejected_nonfinite;
   stats->used = batch.count - stats->rejected_flagged - stats->rejected_nonfinite;

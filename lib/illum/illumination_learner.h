@@ -189,7 +189,8 @@ class IlluminationLearner {
   // LearnFrame on one slice of a frame (the whole frame without a budget).
   LearnStats LearnSlice(const SampleBatch& batch);
   // LearnFrame's phases; illumination_learner.cpp states what may run beside what.
-  void FindNeighbours(const SampleBatch& batch, LearnStats* stats);
+  // *starved: a block found no room under the budget for its first pairs.
+  void FindNeighbours(const SampleBatch& batch, LearnStats* stats, bool* starved);
   ReplayParams ReplaySettings() const;
   // Creates at most `allowed` models; the orphans past them are counted, not modelled.
   // Handles the first `considered` orphans (pixel order; the rest are counted, not modelled).
@@ -200,6 +201,10 @@ class IlluminationLearner {
   // Removes models, cheapest first, until MemoryBytes() <= target_bytes or none is left.
   void Prune(size_t target_bytes, LearnStats* stats);
   size_t BytesPerModel() const;
+  // What the learner holds beyond its models' share (buffers, the index's table, spare
+  // capacity): what no pruning can free.
+  double FixedBytes() const;
+  [[noreturn]] void ThrowBudgetTooSmall(double fixed_bytes, size_t slice_samples) const;
   // Reserves the frame's buffers for what `orphans` new models and their pairs may add.
   void ReserveForOrphans(size_t orphans);
   // How many orphans the budget holds buffers for, leaving half of its room to their models.

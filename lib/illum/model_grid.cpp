@@ -31,20 +31,21 @@ const std::vector<uint32_t>* ModelGrid::Find(uint64_t key) const {
   for (size_t p = Home(key);; p = (p + 1) & mask) {
     const Slot& s = table_[p];
     if (s.list == 0) return nullptr;
-    if (s.key == key) return &lists_[s.list - 1];
+    if (s.tag == static_cast<uint32_t>(key >> 32)) return &lists_[s.list - 1];
   }
 }
 
 std::vector<uint32_t>& ModelGrid::FindOrAdd(uint64_t key) {
   if (2 * (lists_.size() + 1) > table_.size()) {
     // Twice the size, every cell re-entered; the lists themselves stay where they are.
+    if (shift_ <= 32) throw std::length_error("ModelGrid: more than 2^31 cells");
     std::vector<Slot> old(table_.size() * 2);
     old.swap(table_);
     --shift_;
     const size_t mask = table_.size() - 1;
     for (const Slot& s : old) {
       if (s.list == 0) continue;
-      size_t p = Home(s.key);
+      size_t p = Home(static_cast<uint64_t>(s.tag) << 32);
       while (table_[p].list != 0) p = (p + 1) & mask;
       table_[p] = s;
     }
@@ -52,10 +53,10 @@ std::vector<uint32_t>& ModelGrid::FindOrAdd(uint64_t key) {
   const size_t mask = table_.size() - 1;
   for (size_t p = Home(key);; p = (p + 1) & mask) {
     Slot& s = table_[p];
-    if (s.list != 0 && s.key == key) return lists_[s.list - 1];
+    if (s.list != 0 && s.tag == static_cast<uint32_t>(key >> 32)) return lists_[s.list - 1];
     if (s.list == 0) {
       lists_.emplace_back();
-      s = {key, static_cast<uint32_t>(lists_.size())};
+      s = {static_cast<uint32_t>(key >> 32), static_cast<uint32_t>(lists_.size())};
       return lists_.back();
     }
   }
@@ -71,7 +72,8 @@ uint64_t Mix(uint64_t z) {
 }  // namespace
 
 uint64_t ModelGrid::Key(int64_t ix, int64_t iy, int64_t iz) const {
-  // Chained through the mix, so that distinct cells collide with probability ~2^-64. (The
+  // Chained through the mix, so that the tags of distinct cells collide with probability
+  // ~2^-32 (the table keeps the upper half), and no structure of the indices makes them. (The
   // XOR of the indices times large odd numbers, after Teschner et al. 2003, collided for 39%
   // of the cells of an 81^3 block, (x, 1, -z) with (x, -1, z) among them: merged lists, and a
   // model listed twice in one, so that a sample was learned twice.)
@@ -102,6 +104,8 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eige
     for (int64_t iy = y0; iy <= y1; ++iy) {
       for (int64_t iz = z0; iz <= z1; ++iz) {
         auto& cell = FindOrAdd(Key(ix, iy, iz));
+        // Two cells of the box may share a list (see the header): listed once all the same.
+        if (fresh && !cell.empty() && cell.back() == id) continue;
         if (!fresh) {
           // Re-insertion after a bandwidth grew: a model is listed once per cell.
           if (!cell.empty() && cell.back() == id) continue;

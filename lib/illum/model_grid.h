@@ -2,11 +2,12 @@
 // ModelGrid: the neighbour index over model centres, a hashed uniform grid. A model is entered in
 // every cell its support sphere overlaps, so a query reads the one cell its point falls in: no
 // search radius, no 27-cell walk. Insertion is O(cells touched) while learning goes on. A cell
-// is known by a 64-bit hash of its indices: two cells colliding would merge their lists
-// (every candidate is still weighed), with a probability of about 2^-64 a pair. (FLANN's
+// is known by the upper 32 bits of a 64-bit hash of its indices: two cells that share them share
+// one list (about one pair in a room of 10^5 cells). That costs nothing but candidates: every
+// candidate is still weighed, and a model is never listed twice in a list (InsertBox). (FLANN's
 // incremental kd-tree was measured against it: bench/index_bench.)
 //
-// The table is open addressing with linear probing, 16 bytes a slot, the lists in a deque: a
+// The table is open addressing with linear probing, 8 bytes a slot, the lists in a deque: a
 // lookup is one probe into one flat array, where std::unordered_map took a bucket, a node
 // before it and the node (the neighbour pass's hash lookups were a third of its time), and a
 // list stays where it is as the table grows, so a caller may hold its pointer across
@@ -64,8 +65,10 @@ class ModelGrid {
   }
   uint64_t Key(int64_t ix, int64_t iy, int64_t iz) const;
   void InsertBox(uint32_t id, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, bool fresh);
+  // Eight bytes: the key's upper half, which also places the slot (Home takes the key's top
+  // bits, and the table has at most 2^32 slots), so the table regrows from the tags alone.
   struct Slot {
-    uint64_t key = 0;
+    uint32_t tag = 0;   // key >> 32
     uint32_t list = 0;  // index into lists_ plus one; 0: empty
   };
   size_t Home(uint64_t key) const;

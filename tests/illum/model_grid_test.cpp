@@ -80,6 +80,29 @@ TEST(ModelGrid, CandidatesHoldEveryModelWhoseSupportHoldsThePointThroughGrowth) 
 }
 
 // With unit cells a cell index is the floor of the coordinate, clamped far beyond any room.
+// A cell is known by 32 bits of its hash, so among the 65^3 cells of one model's box some
+// share a list (about four pairs): the model is listed there once all the same, never learned
+// twice from one sample.
+TEST(ModelGrid, CellsThatShareAListListAModelOnce) {
+  ModelGrid grid(1.0);
+  // A fresh insertion (as models are created) skips the scan for a listing already made.
+  grid.InsertDisc(7, Eigen::Vector3d(0.5, 0.5, 0.5), Eigen::Vector3d::UnitZ(), 32.0, 32.0,
+                  /*fresh=*/true);
+  size_t cells = 0;
+  for (int ix = -32; ix <= 32; ++ix) {
+    for (int iy = -32; iy <= 32; ++iy) {
+      for (int iz = -32; iz <= 32; ++iz) {
+        const auto* list = grid.Candidates(Eigen::Vector3d(ix + 0.5, iy + 0.5, iz + 0.5));
+        ASSERT_NE(list, nullptr);
+        ASSERT_EQ(std::count(list->begin(), list->end(), 7u), 1) << ix << " " << iy << " " << iz;
+        ++cells;
+      }
+    }
+  }
+  EXPECT_EQ(cells, 65u * 65 * 65);
+  EXPECT_LT(grid.cells(), cells) << "no two cells shared a list: the test proves nothing";
+}
+
 TEST(ModelGrid, UnitCellsIndexByTheFloorOfEachCoordinate) {
   const ModelGrid grid(1.0);
   const double values[] = {0.0,  -0.0, 0.5,    -0.5,    1.0,      -1.0,    2.999999,
