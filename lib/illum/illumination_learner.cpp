@@ -555,7 +555,8 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
     *starved |= block_starved[b] != 0;
   }
   total_nonfinite_ += stats->rejected_nonfinite;
-  stats->used = batch.count - stats->rejected_flagged - stats->rejected_nonfinite;
+  stats->used = batch.count - stats->rejected_flagged - stats->rejected_nonfinite -
+                stats->deferred_over_budget;
 }
 
 ReplayParams IlluminationLearner::ReplaySettings() const {

@@ -119,7 +119,7 @@ struct SampleBatch {
 
 struct LearnStats {
   size_t samples = 0;
-  size_t used = 0;
+  size_t used = 0;  // learned from: not rejected, nor deferred over the budget
   size_t rejected_flagged = 0;
   size_t rejected_nonfinite = 0;
   size_t created = 0;

@@ -105,10 +105,9 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eige
       for (int64_t iz = z0; iz <= z1; ++iz) {
         auto& cell = FindOrAdd(Key(ix, iy, iz));
         // Two cells of the box may share a list (see the header): listed once all the same.
-        if (fresh && !cell.empty() && cell.back() == id) continue;
+        if (!cell.empty() && cell.back() == id) continue;
         if (!fresh) {
           // Re-insertion after a bandwidth grew: a model is listed once per cell.
-          if (!cell.empty() && cell.back() == id) continue;
           bool present = false;
           for (uint32_t m : cell) present |= m == id;
           if (present) continue;
@@ -132,9 +131,9 @@ const std::vector<uint32_t>* ModelGrid::Candidates(const Eigen::Vector3d& x) con
 
 size_t ModelGrid::MemoryBytes() const {
   // The table, the list headers and the id lists (with their unused capacity). The table is
-  // counted at its fullest, four slots a cell (it doubles when half full, so it never holds
-  // more past its first size): counted as it is held, each doubling would jump by its size at
-  // once (4 MB for room_a's), past a memory budget that new models had been sized to fill.
+  // counted at four slots a cell, the most it holds once past its first size (it doubles when
+  // half full): counted as it is held, each doubling would jump by its size at once (2 MB for
+  // room_a's), past a memory budget that new models had been sized to fill.
   const size_t slots = std::max(table_.capacity(), 4 * lists_.size());
   return slots * sizeof(Slot) + lists_.size() * sizeof(std::vector<uint32_t>) +
          id_capacity_ * sizeof(uint32_t);

@@ -10,8 +10,6 @@
 namespace relume::illum {
 namespace {
 
-// Eq. 4 at x (normal n) with and without model `self`; false where no model other than self
-// answers (then *without is zero).
 // The keys' test, looser than the exact weight on every count (half the weight threshold, a
 // hundredth of a degree and 1e-4 of the plane gate wider), so that it only skips the records of
 // models the exact test would refuse: the costs are those of weighing every candidate, to the bit.
@@ -25,6 +23,8 @@ struct KeyFilter {
   Eigen::Vector3d origin;
 };
 
+// Eq. 4 at x (normal n) with and without model `self`; false where no model other than self
+// answers (then *without is zero).
 void WithAndWithout(const ModelStore& store, const ModelGrid& grid, const WeightGate& gate,
                     double cos_gate, double query_eps, const KeyFilter& filter, uint32_t self,
                     const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* with,

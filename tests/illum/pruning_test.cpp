@@ -263,7 +263,8 @@ TEST(MemoryBudget, PairsThatWouldOverflowTheBudgetWaitForALaterFrame) {
   EXPECT_LE(l.PeakMemoryBytes(), p.memory_budget_mb * 1e6);
   EXPECT_LE(l.MemoryBytes(), p.memory_budget_mb * 1e6);
   EXPECT_GT(st.deferred_over_budget, 0u);
-  EXPECT_LT(st.deferred_over_budget, st.used) << "some of the frame is learned";
+  EXPECT_GT(st.used, 0u) << "some of the frame is learned";
+  EXPECT_EQ(st.used + st.deferred_over_budget, frame.Batch().count);
   EXPECT_GT(st.pairs, 0u);
   std::cerr << st.deferred_over_budget << " of " << st.used << " samples waited, " << st.pairs
             << " pairs learned\n";
