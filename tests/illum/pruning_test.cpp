@@ -266,8 +266,8 @@ TEST(MemoryBudget, PairsThatWouldOverflowTheBudgetWaitForALaterFrame) {
   EXPECT_GT(st.used, 0u) << "some of the frame is learned";
   EXPECT_EQ(st.used + st.deferred_over_budget, frame.Batch().count);
   EXPECT_GT(st.pairs, 0u);
-  std::cerr << st.deferred_over_budget << " of " << st.used << " samples waited, " << st.pairs
-            << " pairs learned\n";
+  std::cerr << st.deferred_over_budget << " samples waited, " << st.used << " were learned ("
+            << st.pairs << " pairs)\n";
 }
 
 // New surface keeps coming into a budget that cannot hold it at the initial bandwidth: once the
