@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 #include <tbb/task_group.h>
 
 #include "lib/core/param_error.h"
@@ -127,10 +129,21 @@ ModelGrid& IlluminationLearner::MutableGrid() {
   return *grid_;
 }
 
+float IlluminationLearner::InsertionRadius(const LocalModel& m) const {
+  // A margin, so that a growing bandwidth does not re-insert the model at every step.
+  return static_cast<float>(1.25 * SupportRadius(m.b));
+}
+
+size_t IlluminationLearner::CellsListing(const LocalModel& m, float inserted_radius) const {
+  const double b = inserted_radius / SupportRadius(1.0);
+  return grid_->DiscCells(m.x_c, m.N_c.cast<double>().normalized(),
+                          b * std::sqrt(2 * std::log(1 / params_.query_eps)),
+                          b * params_.gate.plane_distance_bandwidths);
+}
+
 void IlluminationLearner::Insert(uint32_t id, bool fresh) {
   LocalModel& m = store_.Write(id);
-  // A margin, so that a growing bandwidth does not re-insert the model at every step.
-  m.inserted_radius = static_cast<float>(1.25 * SupportRadius(m.b));
+  m.inserted_radius = InsertionRadius(m);
   // The support is a disc: the Gaussian's reach in the tangent plane, the plane gate across it.
   const double b = m.inserted_radius / SupportRadius(1.0);
   MutableGrid().InsertDisc(id, m.x_c, m.N_c.cast<double>().normalized(),
@@ -390,24 +403,26 @@ size_t IlluminationLearner::ModelsWithinBudget() const {
 void IlluminationLearner::Prune(size_t target_bytes, LearnStats* stats) {
   // Each round removes models no two of which cover each other's centre, then recomputes the
   // costs on what is left: a model made redundant by a neighbour is not redundant once that
-  // neighbour is gone. A removal frees less than BytesPerModel (the index's cells stay,
-  // absorbing models grow), so the bytes the last removals freed each (within [1/2, 1] of it:
-  // one round's measure can be thrown by the index's new cell size) size the next: room_a took
-  // two rounds a prune where it took four to seven, each a full RemovalCosts.
-  // A round's shortfall within an eighth of what the prune set out to free is left to the next
-  // prune: another round would cost a RemovalCosts over every model for it.
+  // neighbour is gone. A round is sized by the bytes a removal freed last (within [1/2, 1] of
+  // BytesPerModel: one round's measure can be thrown by the index's new cell size), measured
+  // apart for a renumbered and a rebuilt index (a rebuild also frees what the lists held beyond
+  // their survivors, often more than BytesPerModel a removal), and aimed an eighth past the
+  // target, so that a measure that errs by as much needs no second round. A shortfall within an
+  // eighth of what the prune set out to free is left to the next prune: another round would
+  // cost a RemovalCosts over every model.
   const size_t first = MemoryBytes();
   for (int round = 0; round < 16 && store_.size() > 0; ++round) {
     const size_t now = MemoryBytes();
     if (now <= target_bytes || (round > 0 && now - target_bytes <= (first - target_bytes) / 8))
       break;
+    const bool rebuild = IndexIsLoose();
     const double full = static_cast<double>(BytesPerModel());
-    const double per_model =
-        freed_per_removal_ > 0 ? std::clamp(freed_per_removal_, 0.5 * full, full) : full;
+    const double freed = freed_per_removal_[rebuild];
+    const double per_model = freed > 0 ? std::clamp(freed, 0.5 * full, full) : full;
     const size_t count =
-        static_cast<size_t>(static_cast<double>(now - target_bytes) / per_model) + 1;
-    const std::vector<RemovalCost> costs =
-        RemovalCosts(store_, *grid_, params_.gate, params_.query_eps, key_origin_);
+        static_cast<size_t>(1.125 * static_cast<double>(now - target_bytes) / per_model) + 1;
+    // Released before the removals write in place, which would clone every chunk it shares.
+    const std::vector<RemovalCost> costs = RemovalCosts(*Snapshot());
     const std::vector<uint32_t> picked =
         PickRemovals(store_, *grid_, params_.gate, params_.query_eps, costs, count);
     if (picked.empty()) break;
@@ -415,24 +430,89 @@ void IlluminationLearner::Prune(size_t target_bytes, LearnStats* stats) {
     for (uint32_t id : picked) {
       ++(costs[id].redundant ? stats->pruned_redundant : stats->pruned_for_budget);
     }
-    const double b_cap = ReplaySettings().b_cap;
-    std::vector<LocalModel> kept =
-        RemoveAndAbsorb(store_, *grid_, params_.gate, params_.query_eps, b_cap, picked);
-    // Absorbing models grow: the index is rebuilt with cells of three supports of the median
-    // bandwidth (as the first frame's were chosen), never smaller than before, so that a grown
-    // model is not listed in tens of cells.
-    std::vector<float> b(kept.size());
-    for (size_t i = 0; i < kept.size(); ++i) b[i] = kept[i].b;
-    double cell = grid_->cell_m();
-    if (!b.empty()) {
-      std::nth_element(b.begin(), b.begin() + b.size() / 2, b.end());
-      cell = std::clamp(3 * SupportRadius(b[b.size() / 2]), cell, GridCellRange().second);
+    const bool rebuilt = Remove(picked,
+                                Absorptions(store_, *grid_, params_.gate, params_.query_eps,
+                                            ReplaySettings().b_cap, picked),
+                                rebuild);
+    const size_t after = MemoryBytes();
+    if (after < now) {
+      freed_per_removal_[rebuilt] =
+          static_cast<double>(now - after) / static_cast<double>(picked.size());
+    }
+  }
+}
+
+bool IlluminationLearner::IndexIsLoose() const {
+  // Renumbering keeps each model listed where its support once reached: where bandwidths have
+  // shrunk since, the index lists it in more cells than a rebuild would, memory the budget could
+  // give to models. Past a tenth more entries than a rebuild would make, it is rebuilt.
+  const size_t fresh = tbb::parallel_reduce(
+      tbb::blocked_range<size_t>(0, store_.size(), 4096), size_t{0},
+      [&](const auto& r, size_t sum) {
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+          sum += CellsListing(store_[i], InsertionRadius(store_[i]));
+        }
+        return sum;
+      },
+      std::plus<>());
+  return static_cast<double>(grid_->entries()) > 1.1 * static_cast<double>(fresh);
+}
+
+bool IlluminationLearner::Remove(const std::vector<uint32_t>& picked,
+                                 const std::vector<Absorption>& grown, bool rebuild) {
+  for (const Absorption& a : grown) {
+    store_.Own(a.id);
+    store_.Write(a.id).b = a.b;
+  }
+  // Absorbing models grow: the index takes cells of three supports of the median bandwidth (as
+  // the first frame's were chosen), never smaller than before, so that a grown model is not
+  // listed in tens of cells. Where that changes the cells, the index is rebuilt.
+  const size_t n = store_.size();
+  std::vector<uint32_t> new_id(n, 0);
+  for (uint32_t id : picked) new_id[id] = ModelGrid::kRemoved;
+  std::vector<float> b;
+  b.reserve(n - picked.size());
+  for (size_t i = 0; i < n; ++i) {
+    if (new_id[i] != ModelGrid::kRemoved) b.push_back(store_[i].b);
+  }
+  double cell = grid_->cell_m();
+  if (!b.empty()) {
+    std::nth_element(b.begin(), b.begin() + b.size() / 2, b.end());
+    cell = std::clamp(3 * SupportRadius(b[b.size() / 2]), cell, GridCellRange().second);
+  }
+  if (rebuild || cell != grid_->cell_m()) {
+    std::vector<LocalModel> kept;
+    kept.reserve(n - picked.size());
+    for (size_t i = 0; i < n; ++i) {
+      if (new_id[i] != ModelGrid::kRemoved) kept.push_back(store_[i]);
     }
     Restore(std::move(kept), cell);
-    const size_t after = MemoryBytes();
-    if (after < now)
-      freed_per_removal_ = static_cast<double>(now - after) / static_cast<double>(picked.size());
+    return true;
   }
+  // Otherwise the kept models move down over the removed ones, in id order, and the index's
+  // lists are renumbered: a rebuild allocated every chunk and list anew, most of a prune's time
+  // in a guest where each fresh page costs a fault (room_a at 60 MB: 50 to 145 ms a round, and
+  // copying the kept models out 6 to 92 ms more).
+  uint32_t w = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (new_id[i] == ModelGrid::kRemoved) continue;
+    if (w != i) {
+      store_.Own(w);
+      store_.Write(w) = store_[i];
+      store_.WriteKey(w) = store_.key(i);
+    }
+    new_id[i] = w++;
+  }
+  store_.Truncate(w);
+  slot_ = {};  // per frame, sized by the models: its capacity would be counted against the budget
+  MutableGrid().Renumber(new_id);
+  for (const Absorption& a : grown) {
+    const uint32_t id = new_id[a.id];
+    store_.WriteKey(id) = reach_.Key(store_[id], key_origin_, params_.search_radius_m);
+    if (SupportRadius(store_[id].b) > store_[id].inserted_radius) Insert(id);
+  }
+  ++version_;
+  return false;
 }
 
 void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* stats,

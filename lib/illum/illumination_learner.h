@@ -30,6 +30,7 @@
 #include "lib/illum/illumination_field.h"
 #include "lib/illum/local_model.h"
 #include "lib/illum/model_grid.h"
+#include "lib/illum/model_pruning.h"
 #include "lib/illum/model_replay.h"
 #include "lib/illum/model_store.h"
 #include "lib/illum/reach_key.h"
@@ -200,6 +201,13 @@ class IlluminationLearner {
   size_t ModelsWithinBudget() const;
   // Removes models, cheapest first, until MemoryBytes() <= target_bytes or none is left.
   void Prune(size_t target_bytes, LearnStats* stats);
+  // Removes the picked models (in any order) after growing their absorbers, keeping the others
+  // in id order, renumbered; the index is rebuilt (returns true) where `rebuild` asks for it or
+  // its cells must grow, and renumbered otherwise.
+  bool Remove(const std::vector<uint32_t>& picked, const std::vector<Absorption>& grown,
+              bool rebuild);
+  // Whether the index lists models in a tenth more cells than a rebuild would.
+  bool IndexIsLoose() const;
   size_t BytesPerModel() const;
   // What the learner holds beyond its models' share (buffers, the index's table, spare
   // capacity): what no pruning can free.
@@ -213,6 +221,9 @@ class IlluminationLearner {
   void BucketPairs(size_t n_models, bool new_models);
   void Replay(const ReplayParams& rp, const ReplaySamples& rs, size_t from, size_t to);
   void Insert(uint32_t id, bool fresh = false);
+  // The support radius a model is indexed by (at insertion), and how many cells that lists it in.
+  float InsertionRadius(const LocalModel& m) const;
+  size_t CellsListing(const LocalModel& m, float inserted_radius) const;
   void EnsureGrid(const SampleBatch& batch);
   ModelGrid& MutableGrid();
 
@@ -224,9 +235,11 @@ class IlluminationLearner {
   uint64_t version_ = 0;
   uint64_t total_nonfinite_ = 0;
   size_t peak_bytes_ = 0;
-  double freed_per_removal_ = 0;  // bytes the last prune freed per model removed (0: none yet)
-  double creation_scale_ = 1;     // initial bandwidths' factor, raised by budget_widen
-  std::vector<int32_t> slot_;     // per model, this frame: its sample count, then its fill position
+  // Bytes the last removal freed per model, with the index renumbered [0] or rebuilt [1]
+  // (0: none yet).
+  double freed_per_removal_[2] = {0, 0};
+  double creation_scale_ = 1;  // initial bandwidths' factor, raised by budget_widen
+  std::vector<int32_t> slot_;  // per model, this frame: its sample count, then its fill position
   // LearnFrame's other buffers, kept between frames: memory fresh from the OS every frame costs
   // more than the work done in it.
   struct FrameScratch;

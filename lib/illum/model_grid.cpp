@@ -4,6 +4,9 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 namespace relume::illum {
 
 ModelGrid::ModelGrid(double cell_m)
@@ -85,13 +88,30 @@ void ModelGrid::Insert(uint32_t id, const Eigen::Vector3d& c, double r) {
   InsertBox(id, c.array() - r, c.array() + r, false);
 }
 
-void ModelGrid::InsertDisc(uint32_t id, const Eigen::Vector3d& c, const Eigen::Vector3d& n,
-                           double r, double d, bool fresh) {
+namespace {
+// The half widths of a disc's bounding box.
+Eigen::Vector3d DiscExtent(const Eigen::Vector3d& n, double r, double d) {
   Eigen::Vector3d e;
   for (int i = 0; i < 3; ++i) {
     e[i] = r * std::sqrt(std::max(0.0, 1.0 - n[i] * n[i])) + d * std::abs(n[i]);
   }
+  return e;
+}
+}  // namespace
+
+void ModelGrid::InsertDisc(uint32_t id, const Eigen::Vector3d& c, const Eigen::Vector3d& n,
+                           double r, double d, bool fresh) {
+  const Eigen::Vector3d e = DiscExtent(n, r, d);
   InsertBox(id, c - e, c + e, fresh);
+}
+
+size_t ModelGrid::DiscCells(const Eigen::Vector3d& c, const Eigen::Vector3d& n, double r,
+                            double d) const {
+  const Eigen::Vector3d e = DiscExtent(n, r, d);
+  const Eigen::Vector3d lo = (c - e) * per_cell_m_, hi = (c + e) * per_cell_m_;
+  size_t cells = 1;
+  for (int i = 0; i < 3; ++i) cells *= static_cast<size_t>(CellIndex(hi[i]) - CellIndex(lo[i]) + 1);
+  return cells;
 }
 
 void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eigen::Vector3d& box_hi,
@@ -119,6 +139,30 @@ void ModelGrid::InsertBox(uint32_t id, const Eigen::Vector3d& box_lo, const Eige
       }
     }
   }
+}
+
+void ModelGrid::Renumber(const std::vector<uint32_t>& new_id) {
+  const size_t lists = lists_.size();
+  std::vector<size_t> kept(lists), capacity(lists);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, lists, 1024), [&](const auto& r) {
+    for (size_t c = r.begin(); c != r.end(); ++c) {
+      std::vector<uint32_t>& list = lists_[c];
+      size_t w = 0;
+      for (uint32_t id : list) {
+        const uint32_t n = id < new_id.size() ? new_id[id] : kRemoved;
+        list[w] = n;
+        w += n != kRemoved;
+      }
+      list.resize(w);
+      // A list that lost much of itself gives its room back, as a rebuild would: the memory
+      // budget counts it.
+      if (list.capacity() > w + w / 2 + 4) list.shrink_to_fit();
+      kept[c] = w;
+      capacity[c] = list.capacity();
+    }
+  });
+  entries_ = id_capacity_ = 0;
+  for (size_t c = 0; c < lists; ++c) entries_ += kept[c], id_capacity_ += capacity[c];
 }
 
 const std::vector<uint32_t>* ModelGrid::Candidates(const Cell& c) const {

@@ -36,6 +36,14 @@ class ModelGrid {
   // `fresh`: the model is listed in no cell yet, so no cell needs the duplicate scan.
   void InsertDisc(uint32_t id, const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
                   double radius_m, double half_thickness_m, bool fresh = false);
+  // Every listed id i becomes new_id[i], or leaves its lists where new_id[i] is kRemoved (or i
+  // is past new_id): models removed, and the rest numbered anew, without rebuilding the index.
+  // Each list keeps its order and its capacity; a cell left empty stays, for models to come.
+  static constexpr uint32_t kRemoved = UINT32_MAX;
+  void Renumber(const std::vector<uint32_t>& new_id);
+  // How many cells InsertDisc would list a model in, with these arguments.
+  size_t DiscCells(const Eigen::Vector3d& centre, const Eigen::Vector3d& normal, double radius_m,
+                   double half_thickness_m) const;
   // Models whose support may contain x; null when none.
   const std::vector<uint32_t>* Candidates(const Eigen::Vector3d& x) const;
   // The same in two steps, so that a caller walking neighbouring pixels looks a cell up once.

@@ -6,85 +6,128 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
+
+#include "lib/illum/pixel_query.h"
 
 namespace relume::illum {
 namespace {
 
-// The keys' test, looser than the exact weight on every count (half the weight threshold, a
-// hundredth of a degree and 1e-4 of the plane gate wider), so that it only skips the records of
-// models the exact test would refuse: the costs are those of weighing every candidate, to the bit.
-struct KeyFilter {
-  KeyFilter(const WeightGate& gate, double query_eps, const Eigen::Vector3d& key_origin)
-      : test(WeightGate{gate.max_normal_angle_deg + 0.01,
-                        gate.plane_distance_bandwidths * (1 + 1e-4)},
-             0.5 * query_eps),
-        origin(key_origin) {}
-  ReachTest test;
-  Eigen::Vector3d origin;
-};
+// Spreads the low 21 bits of v to every third bit.
+uint64_t Spread3(uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffull;
+  v = (v | v << 16) & 0x1f0000ff0000ffull;
+  v = (v | v << 8) & 0x100f00f00f00f00full;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ull;
+  v = (v | v << 2) & 0x1249249249249249ull;
+  return v;
+}
 
-// Eq. 4 at x (normal n) with and without model `self`; false where no model other than self
-// answers (then *without is zero).
-void WithAndWithout(const ModelStore& store, const ModelGrid& grid, const WeightGate& gate,
-                    double cos_gate, double query_eps, const KeyFilter& filter, uint32_t self,
-                    const Eigen::Vector3d& x, const Eigen::Vector3f& n, Eigen::Vector3d* with,
-                    Eigen::Vector3d* without, bool* hole) {
-  double W = 0, w_self = 0;
-  Eigen::Vector3d acc = Eigen::Vector3d::Zero(), acc_self = Eigen::Vector3d::Zero();
-  const KeyTable keys = store.keys();
-  const Eigen::Vector3f x_rel = (x - filter.origin).cast<float>();
-  if (const std::vector<uint32_t>* cand = grid.Candidates(x)) {
-    for (uint32_t id : *cand) {
-      if (id >= store.size() || !filter.test.Exceeds(keys[id], x_rel, n)) continue;
-      const LocalModel& m = store[id];
-      const double w = m.Weight(x, n, gate, cos_gate);
-      if (w <= query_eps) continue;
-      const Eigen::Vector3d y = m.Predict(m.Tangent(x));
-      W += w;
-      acc += w * y;
-      if (id == self) {
-        w_self = w;
-        acc_self = w * y;
-      }
+// The field's model ids, sorted by the Z order (Morton code) of the grid cells of their centres.
+std::vector<uint32_t> InZOrder(const IlluminationField& field) {
+  const size_t n = field.models();
+  std::vector<uint32_t> ids(n);
+  std::iota(ids.begin(), ids.end(), 0u);
+  const ModelGrid* grid = field.grid();
+  if (!grid || n == 0) return ids;
+  // Cells counted from the lowest, so that the codes' bits stay non-negative.
+  using Cell = ModelGrid::Cell;
+  const Cell lo = tbb::parallel_reduce(
+      tbb::blocked_range<size_t>(0, n, 4096), grid->CellOf(field.model(0).x_c),
+      [&](const auto& r, Cell low) {
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+          const Cell c = grid->CellOf(field.model(i).x_c);
+          low = {std::min(low.ix, c.ix), std::min(low.iy, c.iy), std::min(low.iz, c.iz)};
+        }
+        return low;
+      },
+      [](const Cell& a, const Cell& b) {
+        return Cell{std::min(a.ix, b.ix), std::min(a.iy, b.iy), std::min(a.iz, b.iz)};
+      });
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const auto& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      const Cell c = grid->CellOf(field.model(i).x_c);
+      keyed[i] = {Spread3(static_cast<uint64_t>(c.ix - lo.ix)) |
+                      Spread3(static_cast<uint64_t>(c.iy - lo.iy)) << 1 |
+                      Spread3(static_cast<uint64_t>(c.iz - lo.iz)) << 2,
+                  static_cast<uint32_t>(i)};
     }
-  }
-  *with = W > 0 ? Eigen::Vector3d(acc / W) : Eigen::Vector3d::Zero();
-  // The other models' weights each exceed query_eps, so any left means an answer.
-  *hole = !(W - w_self > 0.5 * query_eps);
-  *without = *hole ? Eigen::Vector3d::Zero() : Eigen::Vector3d((acc - acc_self) / (W - w_self));
+  });
+  tbb::parallel_sort(keyed.begin(), keyed.end());
+  for (size_t i = 0; i < n; ++i) ids[i] = keyed[i].second;
+  return ids;
 }
 
 }  // namespace
 
-std::vector<RemovalCost> RemovalCosts(const ModelStore& store, const ModelGrid& grid,
-                                      const WeightGate& gate, double query_eps,
-                                      const Eigen::Vector3d& key_origin) {
-  const double cos_gate = std::cos(gate.max_normal_angle_deg * M_PI / 180.0);
-  const KeyFilter filter(gate, query_eps, key_origin);
-  std::vector<RemovalCost> out(store.size());
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, store.size(), 512), [&](const auto& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      const LocalModel& m = store[i];
-      const double b = m.b;
-      const Eigen::Vector3d u = m.t_u.cast<double>() * b, v = m.t_v().cast<double>() * b;
-      const Eigen::Vector3d points[5] = {m.x_c, m.x_c + u, m.x_c - u, m.x_c + v, m.x_c - v};
-      double change = 0;
-      bool any_hole = false;
-      for (const Eigen::Vector3d& p : points) {
-        Eigen::Vector3d with, without;
-        bool hole = false;
-        WithAndWithout(store, grid, gate, cos_gate, query_eps, filter, static_cast<uint32_t>(i), p,
-                       m.N_c, &with, &without, &hole);
-        change += (with - without).squaredNorm();
-        any_hole |= hole;
+std::vector<RemovalCost> RemovalCosts(const IlluminationField& field) {
+  const QueryParams& q = field.params();
+  const double cos_gate = std::cos(q.gate.max_normal_angle_deg * M_PI / 180.0);
+  const size_t n = field.models();
+  std::vector<RemovalCost> out(n);
+  // The models in Z order of their grid cells, so that a group's points lie close together and
+  // share their candidates (room_a at 60 MB: 105 ms a round in id order, which follows the
+  // frames' pixel order), in runs, each run's points asked of the field at once, each point
+  // without its own model; the model's own term is added after.
+  const std::vector<uint32_t> by_cell = InZOrder(field);
+  constexpr size_t kRun = 8192, kPoints = 5;
+  std::vector<Eigen::Vector3f> x(kRun * kPoints), normal(kRun * kPoints), others(kRun * kPoints);
+  std::vector<float> weight(kRun * kPoints);
+  std::vector<uint32_t> self(kRun * kPoints), order(kRun * kPoints);
+  std::iota(order.begin(), order.end(), 0u);
+  PixelQuery query;
+  for (size_t first = 0; first < n; first += kRun) {
+    const size_t models = std::min(kRun, n - first), points = kPoints * models;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, models, 512), [&](const auto& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        const LocalModel& m = field.model(by_cell[first + k]);
+        const double b = m.b;
+        const Eigen::Vector3d u = m.t_u.cast<double>() * b, v = m.t_v().cast<double>() * b;
+        const Eigen::Vector3d p[kPoints] = {m.x_c, m.x_c + u, m.x_c - u, m.x_c + v, m.x_c - v};
+        for (size_t j = 0; j < kPoints; ++j) {
+          x[kPoints * k + j] = p[j].cast<float>();
+          normal[kPoints * k + j] = m.N_c;
+          self[kPoints * k + j] = by_cell[first + k];
+        }
       }
-      change /= 5;
-      RemovalCost& c = out[i];
-      c.cost = std::isfinite(change) ? b * b * change : 0.0;
-      // Both sum the three channels.
-      c.redundant = !any_hole && change <= std::max(0.0f, m.traces.E);
-    }
-  });
+    });
+    query.RunGroupsExcluding(field, x.data(), normal.data(), self.data(), points, order.data(),
+                             points, others.data(), weight.data());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, models, 512), [&](const auto& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        const LocalModel& m = field.model(by_cell[first + k]);
+        double change = 0;
+        bool any_hole = false;
+        for (size_t j = 0; j < kPoints; ++j) {
+          const size_t i = kPoints * k + j;
+          // The model's own weight and prediction at the point, as Eq. 4 takes them.
+          const Eigen::Vector3d p = x[i].cast<double>();
+          Eigen::Vector2d xbar = Eigen::Vector2d::Zero();
+          double w = m.Weight(p, m.N_c, q.gate, cos_gate, &xbar);
+          if (!(w > q.query_eps)) w = 0;
+          const Eigen::Vector3d y = w > 0 ? m.Predict(xbar) : Eigen::Vector3d::Zero();
+          // Where no other model answers, removing it leaves a hole: L_without = 0.
+          const bool hole = !(weight[i] > 0);
+          const double W = hole ? 0.0 : double{weight[i]};
+          const Eigen::Vector3d L =
+              hole ? Eigen::Vector3d::Zero() : Eigen::Vector3d(others[i].cast<double>());
+          // L_with - L_without = w (y - L) / (W + w), written so rather than as a difference.
+          const Eigen::Vector3d d =
+              W + w > 0 ? Eigen::Vector3d(w * (y - L) / (W + w)) : Eigen::Vector3d::Zero();
+          change += d.squaredNorm();
+          any_hole |= hole;
+        }
+        change /= kPoints;
+        RemovalCost& c = out[by_cell[first + k]];
+        c.cost = std::isfinite(change) ? double{m.b} * m.b * change : 0.0;
+        // Both sum the three channels.
+        c.redundant = !any_hole && change <= std::max(0.0f, m.traces.E);
+      }
+    });
+  }
   return out;
 }
 
@@ -95,11 +138,23 @@ std::vector<uint32_t> PickRemovals(const ModelStore& store, const ModelGrid& gri
   std::vector<uint32_t> order(costs.size());
   std::iota(order.begin(), order.end(), 0u);
   // Ties (equal costs) fall to the lower id, so the pick is reproducible.
-  std::stable_sort(order.begin(), order.end(),
-                   [&](uint32_t a, uint32_t b) { return costs[a].cost < costs[b].cost; });
+  auto cheaper = [&](uint32_t a, uint32_t b) {
+    return costs[a].cost < costs[b].cost || (costs[a].cost == costs[b].cost && a < b);
+  };
+  // Only the cheapest are walked: they are sorted, a few times the count of them first (a pick
+  // locks out its few neighbours), and the rest only if the walk gets that far. Sorting every
+  // model took a sixth of a prune (room_a at 60 MB: 50 of 330 ms a round).
+  size_t sorted = std::min(order.size(), 4 * count + 1024);
+  std::nth_element(order.begin(), order.begin() + sorted, order.end(), cheaper);
+  std::sort(order.begin(), order.begin() + sorted, cheaper);
   std::vector<uint8_t> locked(costs.size(), 0);
   std::vector<uint32_t> picked;
-  for (uint32_t id : order) {
+  for (size_t k = 0; k < order.size(); ++k) {
+    if (k == sorted) {
+      std::sort(order.begin() + sorted, order.end(), cheaper);
+      sorted = order.size();
+    }
+    const uint32_t id = order[k];
     if (picked.size() >= count) break;
     if (locked[id]) continue;
     picked.push_back(id);
@@ -118,9 +173,9 @@ std::vector<uint32_t> PickRemovals(const ModelStore& store, const ModelGrid& gri
   return picked;
 }
 
-std::vector<LocalModel> RemoveAndAbsorb(const ModelStore& store, const ModelGrid& grid,
-                                        const WeightGate& gate, double query_eps, double b_cap,
-                                        const std::vector<uint32_t>& picked, size_t* absorbed) {
+std::vector<Absorption> Absorptions(const ModelStore& store, const ModelGrid& grid,
+                                    const WeightGate& gate, double query_eps, double b_cap,
+                                    const std::vector<uint32_t>& picked, size_t* absorbed) {
   const double cos_gate = std::cos(gate.max_normal_angle_deg * M_PI / 180.0);
   // A support of radius reach_per_b * b (where the weight falls to query_eps).
   const double reach_per_b = std::sqrt(2 * std::log(1 / query_eps));
@@ -149,14 +204,32 @@ std::vector<LocalModel> RemoveAndAbsorb(const ModelStore& store, const ModelGrid
     const double b = std::min(b_cap, d / reach_per_b + m.b);
     grown_b[best] = std::max(grown_b[best], static_cast<float>(b));
   }
-  std::vector<LocalModel> kept;
-  kept.reserve(store.size() - picked.size());
+  std::vector<Absorption> out;
   for (size_t i = 0; i < store.size(); ++i) {
-    if (removed[i]) continue;
-    kept.push_back(store[i]);
-    if (grown_b[i] > kept.back().b) kept.back().b = grown_b[i];
+    if (grown_b[i] > store[i].b) out.push_back({static_cast<uint32_t>(i), grown_b[i]});
   }
   if (absorbed) *absorbed = found;
+  return out;
+}
+
+std::vector<LocalModel> RemoveAndAbsorb(const ModelStore& store, const ModelGrid& grid,
+                                        const WeightGate& gate, double query_eps, double b_cap,
+                                        const std::vector<uint32_t>& picked, size_t* absorbed) {
+  const std::vector<Absorption> grown =
+      Absorptions(store, grid, gate, query_eps, b_cap, picked, absorbed);
+  std::vector<uint8_t> removed(store.size(), 0);
+  for (uint32_t id : picked) removed[id] = 1;
+  std::vector<LocalModel> kept;
+  kept.reserve(store.size() - picked.size());
+  auto next = grown.begin();
+  for (size_t i = 0; i < store.size(); ++i) {
+    const bool grows = next != grown.end() && next->id == i;
+    if (!removed[i]) {
+      kept.push_back(store[i]);
+      if (grows) kept.back().b = next->b;
+    }
+    next += grows;
+  }
   return kept;
 }
 

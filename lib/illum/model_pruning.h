@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "lib/illum/illumination_field.h"
 #include "lib/illum/local_model.h"
 #include "lib/illum/model_grid.h"
 #include "lib/illum/model_store.h"
@@ -27,12 +28,10 @@ struct RemovalCost {
   bool redundant = false;
 };
 
-// One per model of the store, in id order. Parallel; the result does not depend on threads.
-// key_origin: the origin of the store's keys (reach_key.h), which screen the candidates before
-// their records are read (room_a: most of a prune's time was those reads).
-std::vector<RemovalCost> RemovalCosts(const ModelStore& store, const ModelGrid& grid,
-                                      const WeightGate& gate, double query_eps,
-                                      const Eigen::Vector3d& key_origin);
+// One per model of the field, in id order: the field asked at its models' points in groups
+// that share their candidates (PixelQuery::RunGroupsExcluding, in float), each model's own term
+// in double. Parallel; the result does not depend on threads.
+std::vector<RemovalCost> RemovalCosts(const IlluminationField& field);
 
 // Picks models to remove, cheapest first, until `count` are picked or none is left. Of two
 // models listed at one's centre where either weighs more than query_eps at the other's centre,
@@ -42,12 +41,23 @@ std::vector<uint32_t> PickRemovals(const ModelStore& store, const ModelGrid& gri
                                    const WeightGate& gate, double query_eps,
                                    const std::vector<RemovalCost>& costs, size_t count);
 
-// Removes the picked models, each absorbed by its neighbour that weighs most at its centre
-// (not itself picked): that neighbour's bandwidth grows, up to b_cap, until its support reaches
-// as far as the removed model's did, so that removing a model in smooth light leaves no hole
-// for new samples to fill with a new model again. Returns the models kept, in id order; the
-// caller rebuilds its index from them. *absorbed (if given) counts the removals that found a
-// neighbour.
+// Each picked model is absorbed by its neighbour that weighs most at its centre (not itself
+// picked): that neighbour's bandwidth grows, up to b_cap, until its support reaches as far as
+// the removed model's did, so that removing a model in smooth light leaves no hole for new
+// samples to fill with a new model again. Returns the absorbers with their grown bandwidths, in
+// id order (each once, only those that grow). *absorbed (if given) counts the removals that found
+// a neighbour.
+struct Absorption {
+  uint32_t id;
+  float b;
+};
+std::vector<Absorption> Absorptions(const ModelStore& store, const ModelGrid& grid,
+                                    const WeightGate& gate, double query_eps, double b_cap,
+                                    const std::vector<uint32_t>& picked,
+                                    size_t* absorbed = nullptr);
+
+// Absorptions applied: the models kept, in id order, for a caller that rebuilds its index from
+// them.
 std::vector<LocalModel> RemoveAndAbsorb(const ModelStore& store, const ModelGrid& grid,
                                         const WeightGate& gate, double query_eps, double b_cap,
                                         const std::vector<uint32_t>& picked,

@@ -46,6 +46,19 @@ void ModelStore::Own(size_t i) {
   }
 }
 
+void ModelStore::Truncate(size_t n) {
+  if (n >= size_) return;
+  const size_t chunks = (n + kChunk - 1) / kChunk;
+  chunks_.resize(chunks);
+  key_chunks_.resize(chunks);
+  if (n % kChunk != 0) {
+    Own(n - 1);
+    chunks_.back()->records.resize(n % kChunk);
+    chunks_.back()->keys.resize(n % kChunk);
+  }
+  size_ = n;
+}
+
 std::vector<std::shared_ptr<const ModelChunk>> ModelStore::Share() const {
   return {chunks_.begin(), chunks_.end()};
 }

@@ -39,6 +39,9 @@ class ModelStore {
   // neither moves the chunk tables nor replaces a chunk, so another thread may meanwhile Own()
   // and Write() existing models of other chunks (and of the last, which Own() leaves alone).
   void Reserve(size_t more);
+  // Keeps the first n models (n <= size()), dropping the chunks past them; the last kept chunk
+  // is made private first.
+  void Truncate(size_t n);
   std::vector<std::shared_ptr<const ModelChunk>> Share() const;
   size_t chunk_copies() const { return chunk_copies_; }
   // As the records are counted: the keys held, not the last chunk's room for more.

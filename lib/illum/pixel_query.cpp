@@ -31,6 +31,7 @@ struct ModelLanes {
   float reach2;       // beyond this squared distance from x_c, no weight exceeds query_eps
   float beta[9];      // [intercept, slope_u, slope_v] of each channel
   float conf;         // ModelConfidence
+  int32_t id;         // its id, for RunGroupsExcluding
 };
 
 // A tile's points in groups of eight lanes (fields of a structure of arrays), what Eq. 4 sums
@@ -38,6 +39,7 @@ struct ModelLanes {
 struct TileLanes {
   F8 *x, *y, *z, *nx, *ny, *nz;
   I8* valid;
+  I8* exclude;  // the id of the model each point leaves out (-1: none)
   F8 *W, *Y0, *Y1, *Y2, *C;
   F8 *lo_x, *lo_y, *lo_z, *hi_x, *hi_y, *hi_z;
   size_t groups, box_vectors;
@@ -64,7 +66,7 @@ template <class F>
 // Adds each model's weight, weighted prediction and weighted confidence at each of the tile's
 // points: LocalModel::Weight's gates and Gaussian (with query_eps's cut), in float. A model
 // reaches a few of a tile's groups: the others are passed over by their boxes.
-template <class F, class I>
+template <class F, class I, bool kExclude>
 [[gnu::always_inline]] inline void WeighModels(const ModelLanes* models, size_t count,
                                                const TileLanes& t, float cos_gate,
                                                float query_eps) {
@@ -85,8 +87,8 @@ template <class F, class I>
         F w = ExpNonPositiveFloat((u * u + v * v) * m.neg_inv_2b2);
         // GCC compares a vector with a scalar lane by lane: the scalars are splat first.
         const F h = F{} + m.h;
-        const I in =
-            t.valid[g] & (nd >= F{} + cos_gate) & (pd <= h) & (pd >= -h) & (w > F{} + query_eps);
+        I in = t.valid[g] & (nd >= F{} + cos_gate) & (pd <= h) & (pd >= -h) & (w > F{} + query_eps);
+        if constexpr (kExclude) in &= t.exclude[g] != I{} + m.id;
         w = in ? w : F{};
         t.W[g] += w;
         t.Y0[g] += w * (m.beta[0] + m.beta[1] * u + m.beta[2] * v);
@@ -100,24 +102,26 @@ template <class F, class I>
 
 using WeighFn = void (*)(const ModelLanes*, size_t, const TileLanes&, float, float);
 
+template <bool kExclude>
 void WeighGeneric(const ModelLanes* models, size_t count, const TileLanes& t, float cos_gate,
                   float query_eps) {
-  WeighModels<F8, I8>(models, count, t, cos_gate, query_eps);
+  WeighModels<F8, I8, kExclude>(models, count, t, cos_gate, query_eps);
 }
 #if defined(__x86_64__)
+template <bool kExclude>
 [[gnu::target("avx2,avx,fma")]] void WeighAvx2(const ModelLanes* models, size_t count,
                                                const TileLanes& t, float cos_gate,
                                                float query_eps) {
-  WeighModels<F8, I8>(models, count, t, cos_gate, query_eps);
+  WeighModels<F8, I8, kExclude>(models, count, t, cos_gate, query_eps);
 }
 #endif
 
-WeighFn BestWeigh() {
+WeighFn BestWeigh(bool exclude) {
 #if defined(__x86_64__)
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  if (avx2) return WeighAvx2;
+  if (avx2) return exclude ? WeighAvx2<true> : WeighAvx2<false>;
 #endif
-  return WeighGeneric;
+  return exclude ? WeighGeneric<true> : WeighGeneric<false>;
 }
 
 // What every tile of one Run shares.
@@ -127,13 +131,16 @@ struct TileContext {
   const Eigen::Vector3f* n;
   Eigen::Vector3f* L;
   float* conf;
+  const uint32_t* exclude;  // per point, the model it leaves out; may be null
+  float* weight;            // per point, the sum of the weights that answer; may be null
   const ConfidenceParams& confidence;
   float cos_gate, query_eps;
   double reach2_per_b2;  // a support's squared radius over b^2, padded
   WeighFn weigh;
 };
 
-ModelLanes Lanes(const LocalModel& m, const Eigen::Vector3d& origin, const TileContext& c) {
+ModelLanes Lanes(const LocalModel& m, uint32_t id, const Eigen::Vector3d& origin,
+                 const TileContext& c) {
   ModelLanes l;
   const Eigen::Vector3f x_c = (m.x_c - origin).cast<float>();
   l.cx = x_c.x(), l.cy = x_c.y(), l.cz = x_c.z();
@@ -149,6 +156,7 @@ ModelLanes Lanes(const LocalModel& m, const Eigen::Vector3d& origin, const TileC
     for (int r = 0; r < 3; ++r) l.beta[3 * ch + r] = m.rls.beta(r, ch);
   }
   l.conf = c.conf ? static_cast<float>(ModelConfidence(m, c.confidence)) : 0.0f;
+  l.id = static_cast<int32_t>(id);
   return l;
 }
 
@@ -173,20 +181,22 @@ TileLanes LoadTile(TileScratch& s, const TileContext& c, const uint32_t* pts, si
   constexpr float kInf = std::numeric_limits<float>::infinity();
   const size_t groups = (np + kLanes - 1) / kLanes;
   const size_t box_vectors = (groups + kLanes - 1) / kLanes;
-  s.lanes.resize((12 * groups + 6 * box_vectors + 1) * kLanes);
+  s.lanes.resize((13 * groups + 6 * box_vectors + 1) * kLanes);
   F8* f = reinterpret_cast<F8*>((reinterpret_cast<uintptr_t>(s.lanes.data()) + sizeof(F8) - 1) &
                                 ~(sizeof(F8) - 1));
   TileLanes t;
   F8** fields[] = {&t.x, &t.y, &t.z, &t.nx, &t.ny, &t.nz, &t.W, &t.Y0, &t.Y1, &t.Y2, &t.C};
   for (size_t k = 0; k < 11; ++k) *fields[k] = f + k * groups;
   t.valid = reinterpret_cast<I8*>(f + 11 * groups);
+  t.exclude = reinterpret_cast<I8*>(f + 12 * groups);
   F8** boxes[] = {&t.lo_x, &t.lo_y, &t.lo_z, &t.hi_x, &t.hi_y, &t.hi_z};
-  for (size_t k = 0; k < 6; ++k) *boxes[k] = f + 12 * groups + k * box_vectors;
+  for (size_t k = 0; k < 6; ++k) *boxes[k] = f + 13 * groups + k * box_vectors;
   t.groups = groups;
   t.box_vectors = box_vectors;
   std::fill(f, f + 12 * groups, F8{});
-  std::fill(f + 12 * groups, f + 12 * groups + 3 * box_vectors, F8{} + kInf);
-  std::fill(f + 12 * groups + 3 * box_vectors, f + 12 * groups + 6 * box_vectors, F8{} - kInf);
+  if (c.exclude) std::fill(t.exclude, t.exclude + groups, I8{} - 1);
+  std::fill(f + 13 * groups, f + 13 * groups + 3 * box_vectors, F8{} + kInf);
+  std::fill(f + 13 * groups + 3 * box_vectors, f + 13 * groups + 6 * box_vectors, F8{} - kInf);
 
   const ModelGrid* grid = c.field.grid();
   *lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -205,6 +215,7 @@ TileLanes LoadTile(TileScratch& s, const TileContext& c, const uint32_t* pts, si
     t.x[g][l] = rel.x(), t.y[g][l] = rel.y(), t.z[g][l] = rel.z();
     t.nx[g][l] = c.n[i].x(), t.ny[g][l] = c.n[i].y(), t.nz[g][l] = c.n[i].z();
     t.valid[g][l] = -1;
+    if (c.exclude) t.exclude[g][l] = static_cast<int32_t>(c.exclude[i]);
     t.lo_x[bv][bl] = std::min(t.lo_x[bv][bl], rel.x());
     t.lo_y[bv][bl] = std::min(t.lo_y[bv][bl], rel.y());
     t.lo_z[bv][bl] = std::min(t.lo_z[bv][bl], rel.z());
@@ -266,7 +277,9 @@ void GatherModels(TileScratch& s, const TileContext& c, const Eigen::Vector3d& o
     const char* r = reinterpret_cast<const char*>(&c.field.model(s.ids[k]));
     for (size_t line = 64; line < sizeof(LocalModel); line += 64) __builtin_prefetch(r + line);
   }
-  for (size_t k = 0; k < kept; ++k) s.models.push_back(Lanes(c.field.model(s.ids[k]), origin, c));
+  for (size_t k = 0; k < kept; ++k) {
+    s.models.push_back(Lanes(c.field.model(s.ids[k]), s.ids[k], origin, c));
+  }
 }
 
 // Eq. 4 and the confidence at the tile's points pts[0, np).
@@ -285,9 +298,11 @@ void QueryTile(TileScratch& s, const TileContext& c, const uint32_t* pts, size_t
     c.L[i].setConstant(kNan);
     if (t.groups == 0 || !t.valid[g][l]) {
       if (c.conf) c.conf[i] = kNan;
+      if (c.weight) c.weight[i] = kNan;
       continue;
     }
     const double W = t.W[g][l];
+    if (c.weight) c.weight[i] = static_cast<float>(W);
     if (!(W > 0)) {
       if (c.conf) c.conf[i] = 0.0f;
       continue;
@@ -303,6 +318,7 @@ void QueryTile(TileScratch& s, const TileContext& c, const uint32_t* pts, size_t
 
 TileContext MakeContext(const IlluminationField& field, const Eigen::Vector3f* x,
                         const Eigen::Vector3f* n, Eigen::Vector3f* L, float* conf,
+                        const uint32_t* exclude, float* weight,
                         const ConfidenceParams& confidence) {
   const QueryParams& qp = field.params();
   const float cos_gate = static_cast<float>(std::cos(qp.gate.max_normal_angle_deg * M_PI / 180.0));
@@ -313,7 +329,8 @@ TileContext MakeContext(const IlluminationField& field, const Eigen::Vector3f* x
       (2 * std::log(1 / qp.query_eps) +
        qp.gate.plane_distance_bandwidths * qp.gate.plane_distance_bandwidths) *
       (1 + 1e-4);
-  return {field, x, n, L, conf, confidence, cos_gate, query_eps, reach2_per_b2, BestWeigh()};
+  return {field,  x,          n,        L,         conf,          exclude,
+          weight, confidence, cos_gate, query_eps, reach2_per_b2, BestWeigh(exclude != nullptr)};
 }
 
 }  // namespace
@@ -381,7 +398,8 @@ void PixelQuery::Run(const IlluminationField& field, const Eigen::Vector3f* x,
   const uint32_t tiles_x = (width + tile_px - 1) / tile_px;
   const uint32_t bands = (static_cast<uint32_t>(image_height) + tile_px - 1) / tile_px;
 
-  const TileContext context = MakeContext(field, x, n, L, conf, params_.confidence);
+  const TileContext context =
+      MakeContext(field, x, n, L, conf, nullptr, nullptr, params_.confidence);
 
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, bands, 1), [&](const auto& r) {
     TileScratch& s = scratch_->threads.local();
@@ -433,6 +451,20 @@ void PixelQuery::Run(const IlluminationField& field, const Eigen::Vector3f* x,
 void PixelQuery::RunGroups(const IlluminationField& field, const Eigen::Vector3f* x,
                            const Eigen::Vector3f* n, size_t points, const uint32_t* order,
                            size_t count, Eigen::Vector3f* L, float* conf) {
+  Groups(field, x, n, nullptr, points, order, count, L, conf, nullptr);
+}
+
+void PixelQuery::RunGroupsExcluding(const IlluminationField& field, const Eigen::Vector3f* x,
+                                    const Eigen::Vector3f* n, const uint32_t* exclude,
+                                    size_t points, const uint32_t* order, size_t count,
+                                    Eigen::Vector3f* L, float* weight) {
+  Groups(field, x, n, exclude, points, order, count, L, nullptr, weight);
+}
+
+void PixelQuery::Groups(const IlluminationField& field, const Eigen::Vector3f* x,
+                        const Eigen::Vector3f* n, const uint32_t* exclude, size_t points,
+                        const uint32_t* order, size_t count, Eigen::Vector3f* L, float* conf,
+                        float* weight) {
   tiles_ = models_weighed_ = 0;
   for (size_t k = 0; k < count; ++k) {
     if (order[k] >= points) {
@@ -443,7 +475,8 @@ void PixelQuery::RunGroups(const IlluminationField& field, const Eigen::Vector3f
   }
   const size_t group = static_cast<size_t>(params_.tile_points) * params_.tile_points;
   const size_t groups = (count + group - 1) / group;
-  const TileContext context = MakeContext(field, x, n, L, conf, params_.confidence);
+  const TileContext context =
+      MakeContext(field, x, n, L, conf, exclude, weight, params_.confidence);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 16), [&](const auto& r) {
     TileScratch& s = scratch_->threads.local();
     for (size_t g = r.begin(); g != r.end(); ++g) {

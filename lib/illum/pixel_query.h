@@ -61,12 +61,23 @@ class PixelQuery {
                  size_t points, const uint32_t* order, size_t count, Eigen::Vector3f* L,
                  float* conf);
 
+  // RunGroups with, at each point i, the model exclude[i] left out (an id that is no model's
+  // leaves none out): L[i] is Eq. 4 over the others (NaN where none answers), weight[i] the sum
+  // of their weights (0 there; NaN with L where x[i] or n[i] is not finite). What removing that
+  // model would leave (model_pruning.h).
+  void RunGroupsExcluding(const IlluminationField& field, const Eigen::Vector3f* x,
+                          const Eigen::Vector3f* n, const uint32_t* exclude, size_t points,
+                          const uint32_t* order, size_t count, Eigen::Vector3f* L, float* weight);
+
   // The tiles of the last Run and the candidates their boxes kept, summed over tiles, for the
   // bench.
   size_t tiles() const { return tiles_; }
   size_t models_weighed() const { return models_weighed_; }
 
  private:
+  void Groups(const IlluminationField& field, const Eigen::Vector3f* x, const Eigen::Vector3f* n,
+              const uint32_t* exclude, size_t points, const uint32_t* order, size_t count,
+              Eigen::Vector3f* L, float* conf, float* weight);
   struct Scratch;
   PixelQueryParams params_;
   std::vector<uint32_t> tile_of_, tile_start_, order_;

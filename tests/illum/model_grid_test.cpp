@@ -150,5 +150,52 @@ TEST(ModelGrid, PointsOnABoxFaceAtACellBoundaryAreFound) {
   }
 }
 
+// Renumbering (a prune's removals without a rebuild) against the lists it started from: each
+// cell keeps the survivors of its list, in order, under their new ids, and nothing else.
+TEST(ModelGrid, RenumberingDropsTheRemovedAndMapsTheRest) {
+  ModelGrid grid(0.05);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> pos(-0.3, 0.3), rad(0.005, 0.04);
+  const uint32_t models = 600;
+  for (uint32_t id = 0; id < models; ++id) {
+    grid.Insert(id, Eigen::Vector3d(pos(rng), pos(rng), pos(rng)), rad(rng));
+  }
+  std::vector<uint32_t> new_id(models);
+  uint32_t next = 0;
+  for (uint32_t id = 0; id < models; ++id) {
+    new_id[id] = id % 3 == 1 || id % 7 == 0 ? ModelGrid::kRemoved : next++;
+  }
+  std::vector<Eigen::Vector3d> probes;
+  std::vector<std::vector<uint32_t>> expected;
+  for (int k = 0; k < 2000; ++k) {
+    const Eigen::Vector3d x(pos(rng), pos(rng), pos(rng));
+    const std::vector<uint32_t>* cand = grid.Candidates(x);
+    if (!cand) continue;
+    probes.push_back(x);
+    expected.emplace_back();
+    for (uint32_t id : *cand) {
+      if (new_id[id] != ModelGrid::kRemoved) expected.back().push_back(new_id[id]);
+    }
+  }
+  ASSERT_GT(probes.size(), 500u);
+  const size_t cells = grid.cells(), before = grid.entries();
+  grid.Renumber(new_id);
+  EXPECT_LT(grid.entries(), before);
+  EXPECT_EQ(grid.cells(), cells) << "cells stay, for models to come";
+  for (size_t k = 0; k < probes.size(); ++k) {
+    const std::vector<uint32_t>* cand = grid.Candidates(probes[k]);
+    ASSERT_NE(cand, nullptr);
+    EXPECT_EQ(*cand, expected[k]) << "probe " << k;
+  }
+  // A list emptied of every model is empty, not gone; renumbering to nothing empties them all.
+  grid.Renumber(std::vector<uint32_t>(next, ModelGrid::kRemoved));
+  EXPECT_EQ(grid.entries(), 0u);
+  for (const Eigen::Vector3d& x : probes) {
+    const std::vector<uint32_t>* cand = grid.Candidates(x);
+    ASSERT_NE(cand, nullptr);
+    EXPECT_TRUE(cand->empty());
+  }
+}
+
 }  // namespace
 }  // namespace relume::illum

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -42,20 +43,13 @@ std::vector<LocalModel> All(const IlluminationLearner& l) {
   return out;
 }
 
-// The learner's models with their keys, as the learner makes them. pass_all: keys that every
-// candidate within 90 degrees passes (the normal and the bandwidth scaled by 1e6), so that the
-// costs are those of weighing every candidate exactly.
-ModelStore StoreOf(const IlluminationLearner& l, bool pass_all = false) {
+// The learner's models with their keys, as the learner makes them.
+ModelStore StoreOf(const IlluminationLearner& l) {
   const LearnerParams& p = l.params();
   const ReachTest reach(p.gate, p.eps);
   ModelStore store;
   for (size_t i = 0; i < l.models(); ++i) {
-    ReachKey k = reach.Key(l.model(i), l.key_origin(), p.search_radius_m);
-    if (pass_all) {
-      k.nx *= 1e6f, k.ny *= 1e6f, k.nz *= 1e6f;
-      k.b = 1e6f;
-    }
-    store.Add(l.model(i), k);
+    store.Add(l.model(i), reach.Key(l.model(i), l.key_origin(), p.search_radius_m));
   }
   return store;
 }
@@ -77,8 +71,7 @@ double LocalError(const IlluminationLearner& l, const Eigen::Vector3d& x, double
 TEST(Pruning, CheapestRemovalsRaiseTheMeasuredErrorLeast) {
   IlluminationLearner l = Learned();
   const ModelStore store = StoreOf(l);
-  const std::vector<RemovalCost> costs =
-      RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps, l.key_origin());
+  const std::vector<RemovalCost> costs = RemovalCosts(*l.Snapshot());
   ASSERT_EQ(costs.size(), l.models());
   // Brute force on every 4th model: learn nothing, take it out, re-measure round it.
   std::vector<std::pair<double, double>> cost_and_measured;
@@ -104,28 +97,61 @@ TEST(Pruning, CheapestRemovalsRaiseTheMeasuredErrorLeast) {
   EXPECT_LT(cheap, 0.2 * dear) << "the quarter the costs call cheapest must measure cheapest";
 }
 
-// The keys only spare RemovalCosts the records of candidates the exact weight refuses: the same
-// costs, to the bit, as weighing every candidate.
-TEST(Pruning, TheKeysScreenNoCandidateTheExactWeightTakes) {
-  const IlluminationLearner l = Learned();
+// The costs against a brute force in double over every model: Eq. 4 with and without the model
+// at its five points. The tile query sums the others in float, so the costs agree to float
+// rounding, and the verdicts wherever that rounding cannot decide them.
+TEST(Pruning, CostsAreThoseOfEq4WithAndWithoutEachModel) {
+  IlluminationLearner l = Learned();
   const LearnerParams& p = l.params();
-  const auto screened = RemovalCosts(StoreOf(l), *l.grid(), p.gate, p.query_eps, l.key_origin());
-  const auto all = RemovalCosts(StoreOf(l, true), *l.grid(), p.gate, p.query_eps, l.key_origin());
-  ASSERT_EQ(screened.size(), all.size());
-  size_t positive = 0;
-  for (size_t i = 0; i < all.size(); ++i) {
-    ASSERT_EQ(screened[i].cost, all[i].cost) << i;
-    ASSERT_EQ(screened[i].redundant, all[i].redundant) << i;
-    positive += all[i].cost > 0;
+  const double cos_gate = std::cos(p.gate.max_normal_angle_deg * M_PI / 180);
+  const auto costs = RemovalCosts(*l.Snapshot());
+  ASSERT_EQ(costs.size(), l.models());
+  size_t positive = 0, holes = 0;
+  for (size_t i = 0; i < l.models(); ++i) {
+    const LocalModel& m = l.model(i);
+    const Eigen::Vector3d u = m.t_u.cast<double>() * m.b, v = m.t_v().cast<double>() * m.b;
+    double change = 0;
+    bool hole = false;
+    const Eigen::Vector3d points[] = {m.x_c, m.x_c + u, m.x_c - u, m.x_c + v, m.x_c - v};
+    for (const Eigen::Vector3d& q : points) {
+      const Eigen::Vector3d x = q.cast<float>().cast<double>();  // as the query is asked
+      double W = 0, w_self = 0;
+      Eigen::Vector3d S = Eigen::Vector3d::Zero(), S_self = Eigen::Vector3d::Zero();
+      for (size_t j = 0; j < l.models(); ++j) {
+        const LocalModel& o = l.model(j);
+        const double w = o.Weight(x, m.N_c, p.gate, cos_gate);
+        if (w <= p.query_eps) continue;
+        const Eigen::Vector3d y = w * o.Predict(o.Tangent(x));
+        if (j == i) {
+          w_self += w, S_self += y;
+        } else {
+          W += w, S += y;
+        }
+      }
+      const Eigen::Vector3d with =
+          W + w_self > 0 ? Eigen::Vector3d((S + S_self) / (W + w_self)) : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d without = W > 0 ? Eigen::Vector3d(S / W) : Eigen::Vector3d::Zero();
+      change += (with - without).squaredNorm() / 5;
+      hole |= !(W > 0);
+    }
+    const double expected = double{m.b} * m.b * change;
+    ASSERT_NEAR(costs[i].cost, expected, 1e-4 * expected + 1e-16) << "model " << i;
+    if (hole) {
+      ASSERT_FALSE(costs[i].redundant) << "model " << i << " would leave a hole";
+    } else if (std::abs(change - m.traces.E) > 1e-4 * m.traces.E) {
+      ASSERT_EQ(costs[i].redundant, change <= m.traces.E) << "model " << i;
+    }
+    positive += costs[i].cost > 0;
+    holes += hole;
   }
-  EXPECT_GT(positive, all.size() / 2);
+  EXPECT_GT(positive, l.models() / 2);
+  EXPECT_GT(holes, 0u) << "the patch's rim leaves holes";
 }
 
 TEST(Pruning, RedundantModelsAreWhereTheLightIsFlat) {
   IlluminationLearner l = Learned();
   const ModelStore store = StoreOf(l);
-  const auto costs =
-      RemovalCosts(store, *l.grid(), l.params().gate, l.params().query_eps, l.key_origin());
+  const auto costs = RemovalCosts(*l.Snapshot());
   size_t flat = 0, flat_redundant = 0, stripes = 0, stripes_redundant = 0;
   for (size_t i = 0; i < l.models(); ++i) {
     const double u = l.model(i).x_c.x();
@@ -144,7 +170,7 @@ TEST(Pruning, PickedModelsDoNotCoverEachOther) {
   IlluminationLearner l = Learned();
   const ModelStore store = StoreOf(l);
   const auto& p = l.params();
-  const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps, l.key_origin());
+  const auto costs = RemovalCosts(*l.Snapshot());
   const auto picked = PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, l.models());
   ASSERT_GT(picked.size(), 10u);
   EXPECT_LT(picked.size(), l.models());
@@ -156,6 +182,110 @@ TEST(Pruning, PickedModelsDoNotCoverEachOther) {
           << a << " and " << b << " were both picked";
     }
   }
+}
+
+// Pruning in place truncates the store: the first models stay, the chunks past them go, and a
+// snapshot that shares them keeps every model it had.
+TEST(ModelStore, TruncatingKeepsTheFirstModelsAndLeavesSnapshotsAlone) {
+  ModelStore store;
+  const size_t n = 2 * ModelStore::kChunk + 5;
+  for (size_t i = 0; i < n; ++i) {
+    LocalModel m;
+    m.b = static_cast<float>(i + 1);
+    ReachKey k{};
+    k.b = m.b;
+    store.Add(m, k);
+  }
+  const auto shared = store.Share();
+  const size_t kept = ModelStore::kChunk + 3;
+  store.Truncate(kept);
+  ASSERT_EQ(store.size(), kept);
+  EXPECT_EQ(store.Share().size(), 2u);
+  for (size_t i = 0; i < kept; ++i) {
+    ASSERT_EQ(store[i].b, static_cast<float>(i + 1));
+    ASSERT_EQ(store.key(i).b, static_cast<float>(i + 1));
+  }
+  // Models added after it continue from the cut, in the chunk the cut left private.
+  LocalModel m;
+  m.b = -1;
+  EXPECT_EQ(store.Add(m, ReachKey{}), kept);
+  EXPECT_EQ(store[kept].b, -1.0f);
+  ASSERT_EQ(shared.size(), 3u);
+  for (size_t c = 0; c < 3; ++c) {
+    EXPECT_EQ(shared[c]->records.size(),
+              std::min<size_t>(ModelStore::kChunk, n - c * ModelStore::kChunk));
+  }
+  for (size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(shared[i / ModelStore::kChunk]->records[i % ModelStore::kChunk].b,
+              static_cast<float>(i + 1))
+        << "the snapshot lost model " << i;
+  }
+  store.Truncate(ModelStore::kChunk);
+  EXPECT_EQ(store.size(), ModelStore::kChunk);
+  EXPECT_EQ(store.Share().size(), 1u);
+}
+
+// PickRemovals sorts only a few times `count` of the cheapest before its walk, and the rest only
+// if the walk gets that far: its picks must be those of a walk down a full stable sort, here
+// where the walk goes past the sorted few (clusters of models at one spot: a pick locks its
+// whole cluster) and where it does not, with ties in the costs.
+TEST(Pruning, PicksAreThoseOfAWalkDownAFullSort) {
+  LearnerParams p;
+  std::vector<LocalModel> models;
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> jitter(-0.001, 0.001);
+  for (int cluster = 0; cluster < 100; ++cluster) {
+    for (int k = 0; k < 40; ++k) {
+      LocalModel m;
+      m.x_c = Eigen::Vector3d(0.1 * (cluster % 10) + jitter(rng),
+                              0.1 * (cluster / 10) + jitter(rng), 0);
+      m.b = 0.01f;
+      models.push_back(m);
+    }
+  }
+  IlluminationLearner l(p);
+  l.Restore(std::move(models), 0.1);
+  const ModelStore store = StoreOf(l);
+  const size_t n = l.models();
+  std::vector<RemovalCost> costs(n);
+  for (size_t i = 0; i < n; ++i) {
+    // Millimetre steps of the distance from the centre: cheapest there, many ties.
+    costs[i].cost = std::floor(l.model(i).x_c.norm() * 1e3);
+  }
+  const double cos_gate = std::cos(p.gate.max_normal_angle_deg * M_PI / 180);
+  // The walk as specified, and how far down the order it went.
+  auto reference = [&](size_t count, size_t* walked) {
+    std::vector<uint32_t> order(n);
+    std::iota(order.begin(), order.end(), 0u);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](uint32_t a, uint32_t b) { return costs[a].cost < costs[b].cost; });
+    std::vector<uint8_t> locked(n, 0);
+    std::vector<uint32_t> picked;
+    *walked = 0;
+    for (uint32_t id : order) {
+      if (picked.size() >= count) break;
+      ++*walked;
+      if (locked[id]) continue;
+      picked.push_back(id);
+      locked[id] = 1;
+      const LocalModel& m = store[id];
+      for (uint32_t o : *l.grid()->Candidates(m.x_c)) {
+        if (store[o].Weight(m.x_c, m.N_c, p.gate, cos_gate) > p.query_eps ||
+            m.Weight(store[o].x_c, store[o].N_c, p.gate, cos_gate) > p.query_eps)
+          locked[o] = 1;
+      }
+    }
+    return picked;
+  };
+  bool walked_past = false;
+  for (size_t count : {size_t{3}, size_t{40}, (n - 1024) / 4 - 1}) {
+    size_t walked = 0;
+    const std::vector<uint32_t> expected = reference(count, &walked);
+    walked_past |= walked > 4 * count + 1024;
+    EXPECT_EQ(PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, count), expected)
+        << "count " << count << ", walked " << walked << " of " << n;
+  }
+  EXPECT_TRUE(walked_past) << "no walk went past the sorted few";
 }
 
 // Coverage of u < 0 (the flat half) by a learner restored from these models.
@@ -177,7 +307,7 @@ TEST(Pruning, AbsorbingNeighboursGrowSoThatRemovalsLeaveNoHole) {
   IlluminationLearner l = Learned();
   const ModelStore store = StoreOf(l);
   const auto& p = l.params();
-  const auto costs = RemovalCosts(store, *l.grid(), p.gate, p.query_eps, l.key_origin());
+  const auto costs = RemovalCosts(*l.Snapshot());
   const auto picked = PickRemovals(store, *l.grid(), p.gate, p.query_eps, costs, l.models() / 4);
   ASSERT_GT(picked.size(), l.models() / 8);
   size_t absorbed = 0;
@@ -234,6 +364,75 @@ TEST(MemoryBudget, IsNeverExceededWhileNewSurfaceKeepsComing) {
   EXPECT_LT(std::sqrt(sq / covered), 0.01);
   std::cerr << "pruned " << pruned << " in " << prunes << " prunes of " << rounds
             << " rounds, waited " << waited << ", models " << l.models() << "\n";
+}
+
+// Pruning removes models without rebuilding the index (its lists renumbered, the absorbers' keys
+// and cells renewed): the field it leaves must be Eq. 4 over the models it keeps, which a brute
+// force over every model gives, and must stay so through the frames after.
+TEST(MemoryBudget, APrunedFieldIsEq4OverTheModelsLeft) {
+  LearnerParams p;
+  p.memory_budget_mb = 0.5;
+  p.slice_samples = 1000;
+  IlluminationLearner l(p);
+  std::mt19937 rng(5);
+  size_t in_place = 0;  // prunes that kept the index's cells (so renumbered it)
+  for (int frame = 0; frame < 30; ++frame) {
+    const Eigen::Vector3d origin(0.5 * (frame / 2), 0, 0);
+    const double cell = l.grid_cell_m();
+    // A snapshot held through the frame (a renderer's) keeps the field it was taken of: pruning
+    // writes in place only to what it owns.
+    const std::shared_ptr<const IlluminationField> before = l.Snapshot();
+    std::vector<Eigen::Vector3d> probes, answers;
+    for (double u = -0.5; u <= 0.5 * (frame / 2) + 0.1; u += 0.0123) {
+      Eigen::Vector3d L = Eigen::Vector3d::Zero();
+      if (before->QueryD(Eigen::Vector3d(u, 0.01, 0), Eigen::Vector3f::UnitZ(), &L) > 0) {
+        probes.emplace_back(u, 0.01, 0);
+        answers.push_back(L);
+      }
+    }
+    const LearnStats st = l.LearnFrame(test::PlaneSamples(
+                                           origin, kX, kY, 0.1, 0.003,
+                                           [](double u, double v) {
+                                             return Eigen::Vector3f::Constant(
+                                                 0.3f + float(u) + 0.1f * std::sin(60 * float(v)));
+                                           },
+                                           0.005, rng)
+                                           .Batch());
+    for (size_t k = 0; k < probes.size(); ++k) {
+      Eigen::Vector3d L = Eigen::Vector3d::Zero();
+      ASSERT_GT(before->QueryD(probes[k], Eigen::Vector3f::UnitZ(), &L), 0);
+      ASSERT_EQ(L, answers[k]) << "frame " << frame << ": the held snapshot changed";
+    }
+    if (st.prunes == 0) continue;
+    in_place += l.grid_cell_m() == cell;
+    const double cos_gate = std::cos(p.gate.max_normal_angle_deg * M_PI / 180.0);
+    const std::shared_ptr<const IlluminationField> field = l.Snapshot();
+    int compared = 0;
+    for (int k = 0; k < 400; ++k) {
+      const Eigen::Vector3d x(0.5 * (frame / 2) + std::uniform_real_distribution<>(-0.1, 0.1)(rng),
+                              std::uniform_real_distribution<>(-0.1, 0.1)(rng), 0.0);
+      const Eigen::Vector3f n = Eigen::Vector3f::UnitZ();
+      double W = 0;
+      Eigen::Vector3d S = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < l.models(); ++i) {
+        const LocalModel& m = l.model(i);
+        const double w = m.Weight(x, n, p.gate, cos_gate);
+        if (w <= p.query_eps) continue;
+        W += w;
+        S += w * m.Predict(m.Tangent(x));
+      }
+      Eigen::Vector3d L = Eigen::Vector3d::Zero();
+      // The snapshot's queries screen candidates by the learner's reach keys.
+      ASSERT_TRUE(field->keyed());
+      const bool answered = field->QueryD(x, n, &L) > 0;
+      ASSERT_EQ(answered, W > 0) << "frame " << frame << " at " << x.transpose();
+      if (!answered) continue;
+      ++compared;
+      EXPECT_LT((L - S / W).norm(), 1e-9) << "frame " << frame << " at " << x.transpose();
+    }
+    EXPECT_GT(compared, 200) << "frame " << frame;
+  }
+  EXPECT_GT(in_place, 3u) << "prunes that renumbered the index";
 }
 
 // A frame whose (model, sample) pairs would not fit what the budget has left: 64 wide models
