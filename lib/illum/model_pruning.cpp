@@ -212,25 +212,4 @@ std::vector<Absorption> Absorptions(const ModelStore& store, const ModelGrid& gr
   return out;
 }
 
-std::vector<LocalModel> RemoveAndAbsorb(const ModelStore& store, const ModelGrid& grid,
-                                        const WeightGate& gate, double query_eps, double b_cap,
-                                        const std::vector<uint32_t>& picked, size_t* absorbed) {
-  const std::vector<Absorption> grown =
-      Absorptions(store, grid, gate, query_eps, b_cap, picked, absorbed);
-  std::vector<uint8_t> removed(store.size(), 0);
-  for (uint32_t id : picked) removed[id] = 1;
-  std::vector<LocalModel> kept;
-  kept.reserve(store.size() - picked.size());
-  auto next = grown.begin();
-  for (size_t i = 0; i < store.size(); ++i) {
-    const bool grows = next != grown.end() && next->id == i;
-    if (!removed[i]) {
-      kept.push_back(store[i]);
-      if (grows) kept.back().b = next->b;
-    }
-    next += grows;
-  }
-  return kept;
-}
-
 }  // namespace relume::illum

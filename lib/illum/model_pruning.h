@@ -30,7 +30,9 @@ struct RemovalCost {
 
 // One per model of the field, in id order: the field asked at its models' points in groups
 // that share their candidates (PixelQuery::RunGroupsExcluding, in float), each model's own term
-// in double. Parallel; the result does not depend on threads.
+// in double. The points are rounded to float world coordinates, as the samples the models were
+// learned from are (0.5 mm at 1e4 m from the origin). Parallel; the result does not depend on
+// threads.
 std::vector<RemovalCost> RemovalCosts(const IlluminationField& field);
 
 // Picks models to remove, cheapest first, until `count` are picked or none is left. Of two
@@ -55,12 +57,5 @@ std::vector<Absorption> Absorptions(const ModelStore& store, const ModelGrid& gr
                                     const WeightGate& gate, double query_eps, double b_cap,
                                     const std::vector<uint32_t>& picked,
                                     size_t* absorbed = nullptr);
-
-// Absorptions applied: the models kept, in id order, for a caller that rebuilds its index from
-// them.
-std::vector<LocalModel> RemoveAndAbsorb(const ModelStore& store, const ModelGrid& grid,
-                                        const WeightGate& gate, double query_eps, double b_cap,
-                                        const std::vector<uint32_t>& picked,
-                                        size_t* absorbed = nullptr);
 
 }  // namespace relume::illum

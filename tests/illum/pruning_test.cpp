@@ -288,6 +288,28 @@ TEST(Pruning, PicksAreThoseOfAWalkDownAFullSort) {
   EXPECT_TRUE(walked_past) << "no walk went past the sorted few";
 }
 
+// The models kept after removing `picked`, with their absorbers grown, in id order.
+std::vector<LocalModel> RemoveAndAbsorb(const ModelStore& store, const ModelGrid& grid,
+                                        const WeightGate& gate, double query_eps, double b_cap,
+                                        const std::vector<uint32_t>& picked,
+                                        size_t* absorbed = nullptr) {
+  const std::vector<Absorption> grown =
+      Absorptions(store, grid, gate, query_eps, b_cap, picked, absorbed);
+  std::vector<uint8_t> removed(store.size(), 0);
+  for (uint32_t id : picked) removed[id] = 1;
+  std::vector<LocalModel> kept;
+  auto next = grown.begin();
+  for (size_t i = 0; i < store.size(); ++i) {
+    const bool grows = next != grown.end() && next->id == i;
+    if (!removed[i]) {
+      kept.push_back(store[i]);
+      if (grows) kept.back().b = next->b;
+    }
+    next += grows;
+  }
+  return kept;
+}
+
 // Coverage of u < 0 (the flat half) by a learner restored from these models.
 double FlatCoverage(const LearnerParams& p, std::vector<LocalModel> models, double cell_m) {
   IlluminationLearner l(p);
