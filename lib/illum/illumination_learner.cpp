@@ -610,6 +610,7 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
       }
     }
     // Pass 2: weigh them.
+    ReachLanes lanes;
     for (size_t i = begin; i < end; ++i) {
       const std::vector<uint32_t>* cand = lists[i - begin];
       if (!cand) continue;
@@ -622,7 +623,7 @@ void IlluminationLearner::FindNeighbours(const SampleBatch& batch, LearnStats* s
         continue;
       }
       const size_t no = exceeding(cand->data(), cand->size(), keys, reach_, x_rel, nf,
-                                  static_cast<uint32_t>(i), pairs.data() + np);
+                                  static_cast<uint32_t>(i), pairs.data() + np, &lanes);
       np += no;
       if (no == 0) orphans.push_back(static_cast<uint32_t>(i));
     }
@@ -689,6 +690,8 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
   const size_t pair_room = f.new_pairs.capacity();
   // Valid throughout: the store was reserved for every model this phase adds.
   const KeyTable keys = store_.keys();
+  const ExceedingPairsFn exceeding = BestExceedingPairs();
+  ReachLanes lanes;
   size_t j = 0;
   for (size_t b = 0; b < f.blocks; ++b) {
     for (uint32_t i : f.block_orphans[b]) {
@@ -709,6 +712,17 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
         const uint32_t* ids = cand->data();
         size_t k0 = cand->size();
         while (k0 > 0 && ids[k0 - 1] >= first_new) --k0;
+        const size_t nk = cand->size() - k0;
+        // Eight at a time where there is room for the kernel's whole-vector stores (within
+        // what ReserveForOrphans set aside, under a budget); the same pairs either way.
+        if (!budgeted || pairs_before + nk + kExceedingPairsSlack <= pair_room) {
+          f.new_pairs.resize(pairs_before + nk + kExceedingPairsSlack);
+          const size_t no = exceeding(ids + k0, nk, keys, reach_, x_rel, nf, i,
+                                      f.new_pairs.data() + pairs_before, &lanes);
+          f.new_pairs.resize(pairs_before + no);
+          found = no > 0;
+          k0 = cand->size();
+        }
         for (size_t k = k0; k < cand->size(); ++k) {
           const uint32_t id = ids[k];
           const ReachKey& key = keys[id];
@@ -742,6 +756,7 @@ void IlluminationLearner::CreateModels(const SampleBatch& batch, size_t first_ne
       const LocalModel m = MakeModel(x, nf.normalized(), b0, params_.rls);
       const uint32_t id = store_.Add(m, reach_.Key(m, key_origin_, params_.search_radius_m));
       Insert(id, /*fresh=*/true);
+      lanes.ids = nullptr;  // the lists it grew may have moved, and another taken their place
       f.new_pairs.push_back({id, i});
       ++stats->created;
     }

@@ -11,7 +11,7 @@ namespace relume::illum {
 
 size_t ExceedingPairs(const uint32_t* ids, size_t count, KeyTable keys, const ReachTest& test,
                       const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n, uint32_t sample,
-                      ReachPair* out) {
+                      ReachPair* out, ReachLanes*) {
   // The reach test passes about one candidate in six: the survivors are compacted, then
   // weighed, each without a branch.
   constexpr size_t kChunk = 64;
@@ -72,11 +72,33 @@ struct KeyLanes {
   return k;
 }
 
+// Every group of ids[0, count) into c: its keys transposed, and its ids.
+[[gnu::target("avx2,avx")]] void TransposeList(const uint32_t* ids, size_t count, KeyTable keys,
+                                               ReachLanes& c) {
+  const size_t groups = (count + 7) / 8;
+  c.ids = ids;
+  c.count = count;
+  c.lanes.resize(groups * 64);
+  c.groups.resize(groups * 8);
+  for (size_t g = 0; g < groups; ++g) {
+    const size_t k = 8 * g, live = std::min<size_t>(8, count - k);
+    uint32_t* group = &c.groups[k];
+    for (size_t l = 0; l < 8; ++l) group[l] = ids[k + std::min(l, live - 1)];
+    const KeyLanes t = Transpose(keys, group);
+    float* f = &c.lanes[64 * g];
+    const __m256 fields[] = {t.x, t.y, t.z, t.reach2, t.nx, t.ny, t.nz, t.b};
+    for (int q = 0; q < 8; ++q) _mm256_storeu_ps(f + 8 * q, fields[q]);
+  }
+}
+
 [[gnu::target("avx2,avx")]] size_t ExceedingPairsAvx2Impl(const uint32_t* ids, size_t count,
                                                           KeyTable keys, const ReachTest& test,
                                                           const Eigen::Vector3f& x_rel,
                                                           const Eigen::Vector3f& n, uint32_t sample,
-                                                          ReachPair* out) {
+                                                          ReachPair* out, ReachLanes* lanes) {
+  ReachLanes own;
+  ReachLanes& c = lanes ? *lanes : own;
+  if (c.ids != ids || c.count != count) TransposeList(ids, count, keys, c);
   const __m256 px = _mm256_set1_ps(x_rel.x()), py = _mm256_set1_ps(x_rel.y()),
                pz = _mm256_set1_ps(x_rel.z());
   const __m256 qx = _mm256_set1_ps(n.x()), qy = _mm256_set1_ps(n.y()), qz = _mm256_set1_ps(n.z());
@@ -87,33 +109,33 @@ struct KeyLanes {
   const __m256i s = _mm256_set1_epi32(static_cast<int>(sample));
   size_t no = 0;
   for (size_t k = 0; k < count; k += 8) {
-    // A last, partial group repeats its last id in the missing lanes, which are masked off.
-    uint32_t group[8];
     const size_t live = std::min<size_t>(8, count - k);
-    for (size_t l = 0; l < 8; ++l) group[l] = ids[k + std::min(l, live - 1)];
-    const KeyLanes c = Transpose(keys, group);
+    const float* f = &c.lanes[8 * k];
+    const __m256 cx = _mm256_loadu_ps(f), cy = _mm256_loadu_ps(f + 8), cz = _mm256_loadu_ps(f + 16);
+    const __m256 reach2 = _mm256_loadu_ps(f + 24), nx = _mm256_loadu_ps(f + 32),
+                 ny = _mm256_loadu_ps(f + 40), nz = _mm256_loadu_ps(f + 48),
+                 b = _mm256_loadu_ps(f + 56);
     // MayReach and Exceeds, operation for operation.
-    const __m256 dx = _mm256_sub_ps(c.x, px), dy = _mm256_sub_ps(c.y, py),
-                 dz = _mm256_sub_ps(c.z, pz);
+    const __m256 dx = _mm256_sub_ps(cx, px), dy = _mm256_sub_ps(cy, py), dz = _mm256_sub_ps(cz, pz);
     const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
                                     _mm256_mul_ps(dz, dz));
-    const __m256 pd = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(c.nx, dx), _mm256_mul_ps(c.ny, dy)),
-                                    _mm256_mul_ps(c.nz, dz));
-    const __m256 h = _mm256_mul_ps(plane_gate, c.b);
-    const __m256 nd = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(c.nx, qx), _mm256_mul_ps(c.ny, qy)),
-                                    _mm256_mul_ps(c.nz, qz));
-    const __m256 reach = _mm256_cmp_ps(d2, c.reach2, _CMP_LE_OQ);
+    const __m256 pd = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(nx, dx), _mm256_mul_ps(ny, dy)),
+                                    _mm256_mul_ps(nz, dz));
+    const __m256 h = _mm256_mul_ps(plane_gate, b);
+    const __m256 nd = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(nx, qx), _mm256_mul_ps(ny, qy)),
+                                    _mm256_mul_ps(nz, qz));
+    const __m256 reach = _mm256_cmp_ps(d2, reach2, _CMP_LE_OQ);
     const __m256 facing = _mm256_cmp_ps(nd, cos_gate, _CMP_GE_OQ);
     const __m256 below = _mm256_cmp_ps(pd, h, _CMP_LE_OQ);
     const __m256 above = _mm256_cmp_ps(pd, _mm256_xor_ps(h, sign), _CMP_GE_OQ);
     const __m256 inside =
         _mm256_cmp_ps(_mm256_sub_ps(d2, _mm256_mul_ps(pd, pd)),
-                      _mm256_mul_ps(_mm256_mul_ps(two_ln_inv_eps, c.b), c.b), _CMP_LT_OQ);
+                      _mm256_mul_ps(_mm256_mul_ps(two_ln_inv_eps, b), b), _CMP_LT_OQ);
     const __m256 pass = _mm256_and_ps(_mm256_and_ps(_mm256_and_ps(reach, facing), below),
                                       _mm256_and_ps(above, inside));
     const unsigned mask = static_cast<unsigned>(_mm256_movemask_ps(pass)) & ((1u << live) - 1);
     if (mask == 0) continue;
-    const __m256i idv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(group));
+    const __m256i idv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&c.groups[k]));
     const __m256i order =
         _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kCompactLanes[mask].data()));
     const __m256i kept = _mm256_permutevar8x32_epi32(idv, order);

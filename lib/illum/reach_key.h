@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -108,19 +109,33 @@ struct ReachPair {
   uint32_t sample;
 };
 
+// The keys of the last candidate list a wide kernel was given, transposed eight to a group, so
+// that the samples after it that share the list skip the transpose: neighbouring pixels fall in
+// one grid cell (room_a: a cell changes every three samples), and the transpose was over half of
+// the kernel's work. Valid while neither that list nor the keys change: one per pass over a
+// frame's samples, never kept across an insertion.
+struct ReachLanes {
+  const uint32_t* ids = nullptr;
+  size_t count = 0;
+  std::vector<float> lanes;      // per group: x, y, z, reach2, nx, ny, nz, b, eight lanes each
+  std::vector<uint32_t> groups;  // per group: its eight ids, a last partial group's last repeated
+};
+
 // Of ids[0, count), the models whose keys pass MayReach and then Exceeds for a sample at x_rel
 // with normal n, in their order, as (id, sample) pairs into out; returns how many. out needs
-// room for count + kExceedingPairsSlack pairs (a wide kernel stores whole vectors).
+// room for count + kExceedingPairsSlack pairs (a wide kernel stores whole vectors). lanes, where
+// not null, keeps a wide kernel's transposed keys for the next call with the same list.
 constexpr size_t kExceedingPairsSlack = 8;
 using ExceedingPairsFn = size_t (*)(const uint32_t* ids, size_t count, KeyTable keys,
                                     const ReachTest& test, const Eigen::Vector3f& x_rel,
-                                    const Eigen::Vector3f& n, uint32_t sample, ReachPair* out);
-// The one-candidate-at-a-time definition, and eight at a time with AVX2 (the same pairs, to
-// the bit: the same float operations in the same order, none fused); null where the CPU or the
-// build has no AVX2.
+                                    const Eigen::Vector3f& n, uint32_t sample, ReachPair* out,
+                                    ReachLanes* lanes);
+// The one-candidate-at-a-time definition (it needs no lanes), and eight at a time with AVX2
+// (the same pairs, to the bit: the same float operations in the same order, none fused); null
+// where the CPU or the build has no AVX2.
 size_t ExceedingPairs(const uint32_t* ids, size_t count, KeyTable keys, const ReachTest& test,
                       const Eigen::Vector3f& x_rel, const Eigen::Vector3f& n, uint32_t sample,
-                      ReachPair* out);
+                      ReachPair* out, ReachLanes* lanes = nullptr);
 ExceedingPairsFn ExceedingPairsAvx2();
 // The widest this CPU runs.
 ExceedingPairsFn BestExceedingPairs();

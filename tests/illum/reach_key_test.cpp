@@ -257,12 +257,21 @@ TEST(ReachKey, EightCandidatesAtATimeGiveTheOneAtATimePairs) {
     const ReachKey* chunk = keys.data();  // fewer than KeyTable::kChunk: one chunk
     const KeyTable table{&chunk};
     const size_t a = ExceedingPairs(ids.data(), count, table, test, x_rel, n, sample, one.data());
-    const size_t b = wide(ids.data(), count, table, test, x_rel, n, sample, eight.data());
-    ASSERT_EQ(a, b) << "trial " << trial << ", " << count << " candidates";
-    for (size_t k = 0; k < a; ++k) {
-      ASSERT_EQ(one[k].model, eight[k].model) << "trial " << trial << ", pair " << k;
-      ASSERT_EQ(one[k].sample, eight[k].sample) << "trial " << trial << ", pair " << k;
+    // Without lanes, then with lanes twice: transposed by the first call, reused by the second.
+    ReachLanes lanes;
+    for (ReachLanes* l : {static_cast<ReachLanes*>(nullptr), &lanes, &lanes}) {
+      const size_t b = wide(ids.data(), count, table, test, x_rel, n, sample, eight.data(), l);
+      ASSERT_EQ(a, b) << "trial " << trial << ", " << count << " candidates";
+      for (size_t k = 0; k < a; ++k) {
+        ASSERT_EQ(one[k].model, eight[k].model) << "trial " << trial << ", pair " << k;
+        ASSERT_EQ(one[k].sample, eight[k].sample) << "trial " << trial << ", pair " << k;
+      }
     }
+    // Another list after it: the lanes are transposed anew.
+    const std::vector<uint32_t> other(ids.rbegin(), ids.rend());
+    const size_t c = ExceedingPairs(other.data(), count, table, test, x_rel, n, sample, one.data());
+    ASSERT_EQ(c, wide(other.data(), count, table, test, x_rel, n, sample, eight.data(), &lanes));
+    for (size_t k = 0; k < c; ++k) ASSERT_EQ(one[k].model, eight[k].model) << "trial " << trial;
     pairs += a;
     cases += count > 0;
   }
