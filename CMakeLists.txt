@@ -256,8 +256,8 @@ target_link_libraries(relume_render PUBLIC relume_illum relume_geometry
 set_source_files_properties(lib/render/denoiser.cpp PROPERTIES COMPILE_OPTIONS "-Wno-psabi")
 
 # lib/eval: scoring against held-out views, and the report.
-relume_layer(relume_eval lib/eval/eval_views.cpp lib/eval/report.cpp lib/eval/scoring.cpp
-             lib/eval/true_emitters.cpp)
+relume_layer(relume_eval lib/eval/eval_views.cpp lib/eval/reference_noise.cpp lib/eval/report.cpp
+             lib/eval/scoring.cpp lib/eval/true_emitters.cpp)
 target_link_libraries(relume_eval PUBLIC relume_render nlohmann_json::nlohmann_json
                       PRIVATE TBB::tbb)
 

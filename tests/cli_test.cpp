@@ -121,6 +121,7 @@ TEST(Cli, HelpOnEachSubcommand) {
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "lib/eval/reference_noise.h"
 #include "lib/io/calibration_io.h"
 #include "lib/io/image_file.h"
 #include "lib/io/rgbd_dataset.h"
@@ -260,6 +261,12 @@ TEST(Evaluate, EndToEndOnASimulatedSequenceAndAnIndependentScorer) {
   ASSERT_GT(n, 3000u);
   const double psnr = 10 * std::log10(1.0 / (sq / n));
   EXPECT_NEAR(r["estimate"]["psnr_mean"].get<double>(), psnr, 0.05);
+  // The view's own noise, as its estimator reads it, reaches the report (the estimator is
+  // checked against known noise in tests/eval/reference_noise_test.cpp).
+  const double floor_db = eval::ReferenceNoisePsnr(eval::ReferenceNoiseSigma(gt));
+  ASSERT_TRUE(std::isfinite(floor_db));
+  EXPECT_NEAR(r["views"][0]["estimate"]["reference_noise_psnr"].get<double>(), floor_db, 1e-9);
+  EXPECT_NEAR(r["estimate"]["reference_noise_psnr_mean"].get<double>(), floor_db, 1e-9);
   EXPECT_GT(psnr, 20.0) << "the learned estimate resembles the converged render";
   const std::string html = [&] {
     std::ifstream h(out / "report.html");

@@ -65,17 +65,21 @@ const json* Find(const std::vector<json>& sections, const std::string& kind,
 
 json ToSection(const EstimateRun& run) {
   json views = json::array();
-  std::vector<double> psnr, psnr_aligned;
+  std::vector<double> psnr, psnr_aligned, noise_psnr;
   for (size_t k = 0; k < run.final_scores.size(); ++k) {
     const EstimateScore& s = run.final_scores[k];
+    const double noise =
+        k < run.reference_noise_psnr.size() ? run.reference_noise_psnr[k] : double{NAN};
     views.push_back({{"name", k < run.views.size() ? run.views[k] : std::to_string(k)},
                      {"rmse", Num(s.rmse)},
                      {"psnr", Num(s.psnr)},
                      {"psnr_aligned", Num(s.psnr_aligned)},
                      {"aligned_gain_rgb", s.aligned_gain_rgb},
-                     {"coverage", s.coverage}});
+                     {"coverage", s.coverage},
+                     {"reference_noise_psnr", Num(noise)}});
     psnr.push_back(s.psnr);
     psnr_aligned.push_back(s.psnr_aligned);
+    noise_psnr.push_back(noise);
   }
   json gains = json::array();
   for (const auto& g : run.gains) gains.push_back(g);
@@ -96,6 +100,7 @@ json ToSection(const EstimateRun& run) {
             {"views", views},
             {"psnr_mean", Num(FiniteMean(psnr))},
             {"psnr_aligned_mean", Num(FiniteMean(psnr_aligned))},
+            {"reference_noise_psnr_mean", Num(FiniteMean(noise_psnr))},
             {"frame_gains", gains},
             {"frames",
              {{"total", run.frames_total},
@@ -239,7 +244,8 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
                    {"memory_curve", (*main)["memory_curve"]},
                    {"frame_gains", main->value("frame_gains", json::array())}};
   r["estimate"] = {{"psnr_mean", (*main)["psnr_mean"]},
-                   {"psnr_aligned_mean", main->value("psnr_aligned_mean", json())}};
+                   {"psnr_aligned_mean", main->value("psnr_aligned_mean", json())},
+                   {"reference_noise_psnr_mean", main->value("reference_noise_psnr_mean", json())}};
 
   json views = json::array();
   for (const json& v : (*main)["views"]) {
@@ -249,7 +255,8 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
                        {"psnr", v["psnr"]},
                        {"psnr_aligned", v.value("psnr_aligned", json())},
                        {"aligned_gain_rgb", v.value("aligned_gain_rgb", json())},
-                       {"coverage", v["coverage"]}}},
+                       {"coverage", v["coverage"]},
+                       {"reference_noise_psnr", v.value("reference_noise_psnr", json())}}},
                      {"estimate_baselines", json::object()}});
   }
   auto view_of = [&](const json& name) -> json* {
@@ -554,6 +561,8 @@ void WriteHtml(const json& r, const fs::path& out) {
     << " dB</td></tr>"
     << "<tr><td>estimate PSNR, each view's best RGB gain applied</td><td>"
     << Fmt(Get(r["estimate"], "psnr_aligned_mean")) << " dB</td></tr>"
+    << "<tr><td>the held-out views' own noise: what an exact estimate would read (mean)</td><td>"
+    << Fmt(Get(r["estimate"], "reference_noise_psnr_mean")) << " dB</td></tr>"
     << "<tr><td>frames divided by a photometric gain</td><td>"
     << l.value("frame_gains", json::array()).size() << "</td></tr>";
   if (has_ar) {

@@ -8,8 +8,10 @@
 //   learning  {ms_per_frame_median, ms_per_frame_p90, models, model_bytes, curve, memory_curve}:
 //             the main estimator; curve points {frames, cumulative_s, psnr_mean, coverage_mean,
 //             models, bytes} only where some view is covered
-//   estimate  {psnr_mean}
-//   views     per view: estimate {rmse, psnr, coverage}, estimate_baselines {name: ...},
+//   estimate  {psnr_mean, psnr_aligned_mean, reference_noise_psnr_mean}
+//   views     per view: estimate {rmse, psnr, psnr_aligned, aligned_gain_rgb, coverage,
+//             reference_noise_psnr (about what an exact estimate would read against the view's
+//             noisy truth, lib/eval/reference_noise.h)}, estimate_baselines {name: ...},
 //             ar {psnr_all, psnr_changed, changed_pixels, ms, ...}, ar_baselines {name: ...}
 //   render    {ms_per_frame_median, ms_per_frame_p90, first_frame_ms, spp, denoise, spp_curve}
 //             (with AR); spp_curve points {spp, denoise, ms, psnr_changed, psnr_all} are the
@@ -52,8 +54,11 @@ struct EstimateRun {
   double memory_budget_mb = 0;
   std::vector<std::string> views;           // names, in views.json order
   std::vector<EstimateScore> final_scores;  // per view, of the last field
-  std::vector<CurvePoint> curve;            // at each field the estimator published
-  std::vector<CurvePoint> memory;           // at each learned frame (psnr unset)
+  // Per view, about what an exact estimate would read against its noisy truth
+  // (reference_noise.h); empty: not measured.
+  std::vector<double> reference_noise_psnr;
+  std::vector<CurvePoint> curve;   // at each field the estimator published
+  std::vector<CurvePoint> memory;  // at each learned frame (psnr unset)
   size_t frames_total = 0, frames_learned = 0;
   std::vector<double> ms;                     // ray-cast + update, per learned frame
   std::vector<double> raycast_ms, update_ms;  // its two parts

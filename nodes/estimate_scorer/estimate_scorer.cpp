@@ -6,6 +6,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "lib/eval/reference_noise.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/graph/node_registry.h"
 #include "lib/illum/voxel_volume.h"
@@ -74,7 +75,11 @@ void EstimateScorerNode::Start() {
   linearizer_ = std::make_unique<io::ColorLinearizer>(c);
   views_ = eval::LoadEvalViews(params_.dataset, {.truth = true}, c.intrinsics.width,
                                c.intrinsics.height);
-  for (const auto& v : views_) run_.views.push_back(v.name);
+  for (const auto& v : views_) {
+    run_.views.push_back(v.name);
+    run_.reference_noise_psnr.push_back(
+        eval::ReferenceNoisePsnr(eval::ReferenceNoiseSigma(v.truth_linear)));
+  }
   if (!params_.images.empty()) fs::create_directories(params_.images);
 }
 
