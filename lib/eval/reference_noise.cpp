@@ -23,7 +23,6 @@ double ReferenceNoiseSigma(const cv::Mat& image) {
   }
   const int w = image.cols, h = image.rows;
   if (w < 3 || h < 3) return NAN;
-  // Row by row: which pixels are usable, and whether each has a usable 3x3 neighbourhood.
   std::vector<uint8_t> usable(static_cast<size_t>(w) * h);
   for (int y = 0; y < h; ++y) {
     const cv::Vec3f* row = image.ptr<cv::Vec3f>(y);

@@ -7,8 +7,8 @@
 // sigma is Immerkaer's estimator ("Fast noise variance estimation", CVIU 64(2), 1996): the mean
 // absolute response to the 3x3 mask
 //     [ 1 -2  1]
-//     [-2  4 -2]      (the product of two second differences: it is 0 on any image that is
-//     [ 1 -2  1]       quadratic along x or along y)
+//     [-2  4 -2]      (the second difference along x of the second difference along y: it is
+//     [ 1 -2  1]       0 on any image g(x) + h(y) and on any image linear along x or along y)
 // times sqrt(pi / 2) / 6, which is sigma for Gaussian noise; per channel, over the pixels whose
 // 3x3 neighbourhood is finite and unsaturated (max channel < 1, as ScoreEstimate counts), then
 // the RMS of the three channels. Texture and edges at the pixel scale add to the response, so on
