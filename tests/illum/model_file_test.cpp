@@ -9,6 +9,8 @@
 #include <limits>
 #include <random>
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include "tests/illum/synthetic.h"
@@ -32,10 +34,18 @@ std::vector<uint8_t> GoodFile() {
       rng);
   l.LearnFrame(s.Batch());
   l.LearnFrame(s.Batch());
-  const fs::path path = fs::temp_directory_path() / "relume_models_good.bin";
+  // One file per process: ctest runs each test in a process of its own, two at a time, and
+  // with one shared name a suite read the file another was writing (a 8191-byte file).
+  const fs::path path =
+      fs::temp_directory_path() / ("relume_models_good_" + std::to_string(getpid()) + ".bin");
   SaveModels(l, l.grid_cell_m(), path.string());
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  std::vector<uint8_t> bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  fs::remove(path);
+  return bytes;
 }
 
 template <class T>
