@@ -20,6 +20,9 @@ struct Emitter {
   // Linear RGB, camera units (the learned field's). Where !identified, it is the lower bound.
   Eigen::Vector3f radiance_rgb = Eigen::Vector3f::Zero();
   Eigen::Vector3f radiance_lower_rgb = Eigen::Vector3f::Zero();  // what saturation alone says
+  // Bit c: channel c saturated in most of the emitter's models, so that radiance_lower_rgb[c]
+  // only bounds it and the fit solves for it; clear: the channel was measured.
+  uint8_t saturated_channels = 0;
   bool identified = false;
   // One standard deviation over the estimate, from the fit's curvature (largest channel).
   double relative_uncertainty = 0;

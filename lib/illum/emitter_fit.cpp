@@ -99,23 +99,29 @@ struct UnionFind {
 };
 
 // Emitters from the saturated models: triangles where they are the majority, joined where
-// triangles share a vertex (welded at 0.1 mm).
+// triangles share a vertex (welded at 0.1 mm). *measured gets the models whose intercepts are
+// all below tau_max, in order, as before LocalModel's clipped-share rule: at a fixed exposure the
+// fit then measures the same points (room_a and room_c have 0 and 1 models saturated by that rule
+// alone). The fit is sensitive to its points: with those models left out, the sim scene
+// spot_and_panel's panel read 47 % high in blue, where it reads 19 % high.
 void Detect(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
             const IlluminationField& field, const EmitterFitParams& p, core::EmitterSet* out,
-            std::vector<uint32_t>* unsaturated) {
+            std::vector<uint32_t>* measured) {
   const size_t n = field.models();
-  std::vector<uint32_t> saturated;
+  std::vector<uint32_t> saturated, unsaturated;
   for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d c = field.model(i).Intercept();
+    const LocalModel& m = field.model(i);
+    const Eigen::Vector3d c = m.Intercept();
     if (!c.allFinite()) continue;
-    (c.maxCoeff() > p.tau_max ? saturated : *unsaturated).push_back(static_cast<uint32_t>(i));
+    (m.Saturated(p.tau_max) ? saturated : unsaturated).push_back(static_cast<uint32_t>(i));
+    if (!(c.maxCoeff() > p.tau_max)) measured->push_back(static_cast<uint32_t>(i));
   }
   out->triangle_emitter.assign(room.triangles.size(), -1);
   if (saturated.empty()) return;
   // Unsaturated models are many and alike: a stride of them, each counted for the stride.
-  const size_t stride = std::max<size_t>(1, unsaturated->size() / (8 * saturated.size() + 1));
+  const size_t stride = std::max<size_t>(1, unsaturated.size() / (8 * saturated.size() + 1));
   std::vector<uint32_t> sampled;
-  for (size_t k = 0; k < unsaturated->size(); k += stride) sampled.push_back((*unsaturated)[k]);
+  for (size_t k = 0; k < unsaturated.size(); k += stride) sampled.push_back(unsaturated[k]);
   const std::vector<int32_t> sat_tri = TrianglesUnder(scene, field, saturated);
   const std::vector<int32_t> uns_tri = TrianglesUnder(scene, field, sampled);
   std::vector<double> sat_count(room.triangles.size(), 0), all_count(room.triangles.size(), 0);
@@ -158,13 +164,13 @@ void Detect(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
   }
   // Which side each emitter faces, and what saturation says about it: from its models.
   std::vector<Eigen::Vector3d> facing(out->emitters.size(), Eigen::Vector3d::Zero());
-  std::vector<std::vector<Eigen::Vector3d>> intercepts(out->emitters.size());
+  std::vector<std::vector<const LocalModel*>> models(out->emitters.size());
   for (size_t s = 0; s < saturated.size(); ++s) {
     if (sat_tri[s] < 0 || out->triangle_emitter[sat_tri[s]] < 0) continue;
     const size_t k = static_cast<size_t>(out->triangle_emitter[sat_tri[s]]);
     const LocalModel& m = field.model(saturated[s]);
     facing[k] += m.N_c.cast<double>();
-    intercepts[k].push_back(m.Intercept());
+    models[k].push_back(&m);
     ++out->emitters[k].saturated_models;
   }
   for (size_t k = 0; k < out->emitters.size(); ++k) {
@@ -183,17 +189,27 @@ void Detect(const core::TriangleMesh& room, const geometry::EmbreeScene& scene,
     }
     em.normal_world = n.normalized().cast<float>();
     em.centroid_world = (c / std::max(1e-12, em.area_m2)).cast<float>();
-    // Per channel: saturated in most of its models, the channel is at least the saturation
-    // level; otherwise it was measured, and its median is the answer.
+    // Per channel: saturated in most of its models, the channel is at least their median
+    // intercept, and at least the saturation level where most of them exceed tau_max (a gain
+    // above 1 divides a clipped sample below it: the sample then bounds the light only by
+    // itself); otherwise it was measured, and its median is the answer.
     for (int ch = 0; ch < 3; ++ch) {
       std::vector<double> v;
-      for (const auto& i : intercepts[k]) v.push_back(i[ch]);
+      size_t over = 0, saturated_here = 0;
+      for (const LocalModel* m : models[k]) {
+        const double c = m->Intercept()[ch];
+        v.push_back(c);
+        over += c > p.tau_max;
+        saturated_here += (m->SaturatedChannels(p.tau_max) >> ch) & 1;
+      }
       std::sort(v.begin(), v.end());
-      const size_t over = static_cast<size_t>(
-          std::count_if(v.begin(), v.end(), [&](double x) { return x > p.tau_max; }));
       const double median = v.empty() ? 0 : v[v.size() / 2];
-      em.radiance_lower_rgb[ch] =
-          static_cast<float>(2 * over >= v.size() ? std::max(p.saturation_level, median) : median);
+      double lower = median;
+      if (2 * saturated_here >= v.size()) {
+        em.saturated_channels |= static_cast<uint8_t>(1 << ch);
+        if (2 * over >= v.size()) lower = std::max(p.saturation_level, median);
+      }
+      em.radiance_lower_rgb[ch] = static_cast<float>(lower);
     }
   }
 }
@@ -501,7 +517,7 @@ ChannelFit SolveChannel(int ch, const std::vector<Point>& points, const EmitterF
   std::vector<bool> fitted(K);
   for (size_t k = 0; k < K; ++k) {
     L[k] = set.emitters[k].radiance_lower_rgb[ch];
-    fitted[k] = L[k] >= p.saturation_level;  // a measured channel stays as measured
+    fitted[k] = (set.emitters[k].saturated_channels >> ch) & 1;  // a measured one stays
     if (!fitted[k]) continue;
     // Start above the bound rho <= 1 sets: the largest (pi L - E) / F over the points.
     double bound = L[k];
@@ -658,15 +674,15 @@ core::EmitterSet FitEmitters(const core::TriangleMesh& room, const geometry::Emb
   field.PrepareForQueries();  // E_u alone asks points * irradiance_rays times
   core::EmitterSet set;
   set.field_version = field.version();
-  std::vector<uint32_t> unsaturated;
-  Detect(room, scene, field, p, &set, &unsaturated);
+  std::vector<uint32_t> measured;
+  Detect(room, scene, field, p, &set, &measured);
   set.triangle_rho.assign(room.triangles.size(), Eigen::Vector3f::Constant(NAN));
   if (set.empty()) {
     set.fit_ms = MsSince(t0);
     return set;
   }
   const std::vector<int32_t> regions = PlanarRegions(room, p.region_normal_deg, p.region_plane_m);
-  std::vector<Point> points = Measure(room, scene, field, p, set, unsaturated, &regions);
+  std::vector<Point> points = Measure(room, scene, field, p, set, measured, &regions);
   set.points = points.size();
   std::vector<double> rel_sigma(set.emitters.size(), 0.0);
   double rms = 0;

@@ -2,9 +2,11 @@
 // Emitter fit (method.md section 6): find the parts of the room whose light saturated the camera,
 // and recover their radiance from the light the rest of the room reflects.
 //
-// Detection. A model whose intercept exceeds tau_max in some channel saturated. A room-mesh
-// triangle emits when most of the models on it saturated; emitting triangles that share a vertex
-// form one emitter (core::Emitter), facing the side its models were seen from.
+// Detection. A model saturated where its intercept exceeds tau_max in some channel, or nearly all
+// the samples it learned were clipped (LocalModel::SaturatedChannels: a photometric gain above 1
+// divides a clipped sample below tau_max). A room-mesh triangle emits when most of the models on
+// it saturated; emitting triangles that share a vertex form one emitter (core::Emitter), facing
+// the side its models were seen from.
 //
 // Recovery. Every unsaturated model i, at x_i with radiance L_i, is a measurement
 //   pi L_i = rho(x_i) (E_u(x_i) + sum_k F_k(x_i) L_k),
@@ -33,7 +35,7 @@
 namespace relume::illum {
 
 struct EmitterFitParams {
-  float tau_max = 0.95f;  // a model whose intercept exceeds it (some channel) saturated
+  float tau_max = 0.95f;  // LocalModel::SaturatedChannels's threshold on the intercepts
   // A triangle emits when at least this share of the models on it saturated, and at least
   // min_saturated_models did.
   double min_saturated_share = 0.5;

@@ -841,7 +841,7 @@ bool IlluminationLearner::Query(const Eigen::Vector3d& x, const Eigen::Vector3f&
 }
 
 bool IlluminationLearner::Saturated(size_t i) const {
-  return store_[i].Intercept().maxCoeff() > params_.tau_max;
+  return store_[i].Saturated(params_.tau_max);
 }
 
 IlluminationLearner::Memory IlluminationLearner::MemoryUse() const {

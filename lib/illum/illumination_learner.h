@@ -57,7 +57,7 @@ struct LearnerParams {
   // each model in fewer cells, and the reach keys reject the extra candidates cheaply; beyond 3x
   // the index shrinks little more (bench/README.md).
   double grid_cell_m = 0;  // otherwise within IlluminationLearner::GridCellRange()
-  double tau_max = 0.95;   // a model whose intercept exceeds it (any channel) is saturated
+  double tau_max = 0.95;   // LocalModel::SaturatedChannels's threshold on the intercepts
   // Change detection (our addition; the paper's lambda -> 0.9999 forgets over ~10^4 samples):
   // change_run samples in a row whose a-priori squared error exceeds change_ratio times the
   // model's error level reset its covariance and forgetting, so a model whose light changed

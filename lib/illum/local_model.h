@@ -34,6 +34,12 @@ struct BandwidthTraces {
   uint32_t n = 0;  // samples that updated the model
 };
 
+// A source clips nearly every sample it gives; a surface lit up to the top code clips a share that
+// its noise sets, about half at the top code itself. Measured on the sim scene hidden_lamp, whose
+// ceiling is lit up to the top code: at one half its models read as a 10 m2 emitter in 13 of the
+// run's 16 emitter fits, at 0.9 in one (the second, from a few samples a model).
+inline constexpr double kSaturatedClippedShare = 0.9;
+
 struct LocalModel {
   Eigen::Vector3d x_c =
       Eigen::Vector3d::Zero();  // centre, world (double: rooms far from the origin)
@@ -42,8 +48,8 @@ struct LocalModel {
   float b = 0.01f;                                 // bandwidth, metres
   PackedRls rls;  // unpacked for updates (illumination_learner.cpp)
   BandwidthTraces traces;
-  uint32_t saturated_samples = 0;
-  uint16_t surprises = 0;  // consecutive large a-priori errors (change detection)
+  uint32_t saturated_samples = 0;  // clipped ones among its updates since the last reset
+  uint16_t surprises = 0;          // consecutive large a-priori errors (change detection)
   uint16_t resets = 0;
   float inserted_radius = 0;  // support radius the index knows this model by
 
@@ -81,6 +87,21 @@ struct LocalModel {
     return rls.Predict(Eigen::Vector3d(1.0, xbar.x(), xbar.y()));
   }
   Eigen::Vector3d Intercept() const { return rls.beta.row(0).transpose().cast<double>(); }
+  // The channels (bit c) whose intercept only bounds the light from below: those above tau_max,
+  // and all three where at least kSaturatedClippedShare of the samples that updated the model
+  // since its last reset were clipped. The second rule finds a source under a photometric gain
+  // above 1 (auto exposure), which divides its clipped samples below tau_max: so divided, the
+  // default scene's lamp had no model above tau_max, of 178,384 clipped samples, and no emitter
+  // was found. All three, because a sample's flag does not say which channel clipped, and a white
+  // balance that drifts divides each by a gain of its own: tested against the brightest channel
+  // instead (within tau_max of it), wb_drift 0.1 left the lamp's red and green measured, at 0.58
+  // and 0.64.
+  uint8_t SaturatedChannels(double tau_max) const {
+    if (traces.n > 0 && saturated_samples >= kSaturatedClippedShare * traces.n) return 0b111;
+    const Eigen::Vector3d c = Intercept();
+    return static_cast<uint8_t>((c[0] > tau_max) | (c[1] > tau_max) << 1 | (c[2] > tau_max) << 2);
+  }
+  bool Saturated(double tau_max) const { return SaturatedChannels(tau_max) != 0; }
 };
 
 // A model at sample (x, n): R_c maps N_c to +z; its first two rows span the tangent plane.

@@ -290,6 +290,7 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
       L.W = SelectLanes(reset, zero, L.W);
       L.E = SelectLanes(reset, zero, L.E);
       L.n = SelectLanes(reset, none, L.n);
+      L.saturated = SelectLanes(reset, none, L.saturated);
       L.surprises = SelectLanes(reset, none, L.surprises);
       L.resets = SelectLanes(reset, (L.resets + 1) & 0xffff, L.resets);
     }
@@ -460,6 +461,7 @@ void ReplayModelsReference(const ReplayParams& p, const ReplaySamples& s, LocalM
         rls.P = p.rls.p_initial * Eigen::Matrix3d::Identity();
         rls.lambda = p.rls.lambda_initial;
         m.traces = BandwidthTraces{};
+        m.saturated_samples = 0;
         m.surprises = 0;
         ++m.resets;
       } else if (!surprise && w > 0.5) {

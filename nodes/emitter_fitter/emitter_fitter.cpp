@@ -51,7 +51,7 @@ void EmitterFitterNode::OnSnapshot(const std::shared_ptr<const msgs::Illuminatio
   }
   size_t saturated = 0;
   for (size_t i = 0; i < field->models(); ++i) {
-    saturated += field->model(i).Intercept().maxCoeff() > params_.tau_max;
+    saturated += field->model(i).Saturated(params_.tau_max);
   }
   auto changed = [&](size_t now, size_t then) {
     return std::abs(static_cast<double>(now) - static_cast<double>(then)) >

@@ -249,6 +249,53 @@ TEST(LearnerStability, AllSaturatedAndAllBlackInput) {
   }
 }
 
+// A source under a photometric gain above 1: its clipped samples, divided by the gain, read 0.6,
+// below tau_max. The models that learned nearly only clipped samples are saturated all the same,
+// in every channel, until the light there changes and they start over; those of the same
+// radiance unclipped are not, nor those of a surface lit up to the top code, which clips every
+// other sample.
+TEST(Learner, ModelsOfClippedSamplesAreSaturatedBelowTauMax) {
+  for (int clipped_every : {1, 2, 0}) {  // every sample, every other one, none
+    const bool clipped = clipped_every == 1;
+    IlluminationLearner l;
+    std::mt19937 rng(8);
+    auto learn = [&](double value, int every) {
+      auto s = PlaneSamples(
+          Eigen::Vector3d::Zero(), kX, kY, 0.1, 0.004, [&](double, double) { return Grey(value); },
+          0.0, rng);
+      s.flags.assign(s.x.size(), 0);
+      for (size_t i = 0; every > 0 && i < s.flags.size(); i += every) {
+        s.flags[i] = core::kSampleSaturated;
+      }
+      l.LearnFrame(s.Batch());
+    };
+    // More clipped frames than the unclipped ones below: a count of clipped samples that the
+    // change left standing would outweigh what came after it.
+    for (int f = 0; f < 30; ++f) learn(0.6, clipped_every);
+    ASSERT_GT(l.models(), 0u);
+    size_t saturated = 0;
+    for (size_t i = 0; i < l.models(); ++i) {
+      ASSERT_LT(l.model(i).Intercept().maxCoeff(), LearnerParams{}.tau_max);
+      saturated += l.Saturated(i);
+      if (l.Saturated(i)) {
+        EXPECT_EQ(l.model(i).SaturatedChannels(LearnerParams{}.tau_max), 0b111);
+      }
+    }
+    EXPECT_EQ(saturated, clipped ? l.models() : 0u) << "clipped every " << clipped_every;
+    if (!clipped) continue;
+    // The light there dims, below the top code: change detection starts each model over.
+    for (int f = 0; f < 10; ++f) learn(0.2, 0);
+    size_t reset = 0;
+    saturated = 0;
+    for (size_t i = 0; i < l.models(); ++i) {
+      reset += l.model(i).resets > 0;
+      saturated += l.Saturated(i);
+    }
+    EXPECT_GT(reset, l.models() / 2);
+    EXPECT_LE(saturated, l.models() - reset);
+  }
+}
+
 TEST(LearnerStability, NanAndInfSamplesAreRejectedAndCounted) {
   IlluminationLearner l;
   std::mt19937 rng(7);

@@ -1,6 +1,7 @@
 // ReplayModels (lockstep lanes) against its one-model-at-a-time definition.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -159,6 +160,45 @@ TEST(Replay, LanesEqualTheDefinitionOnTheRarePaths) {
   p.rls.weighted_forgetting = false;
   p.change_ratio = 0;
   ExpectKernelsEqualReference(p, w);
+}
+
+// A change reset starts the count of clipped samples over with the rest of the model
+// (LocalModel::SaturatedChannels compares it with traces.n): three frames all clipped, then the
+// light changes everywhere and nothing clips; every kernel as the definition.
+TEST(Replay, AChangeResetClearsTheClippedCount) {
+  const ReplayParams p = Params();
+  const test::ReplayWorkload start = test::MakeReplayWorkload(61, 20, 40, 9, p.rls);
+  auto run = [&](const ReplayIsa* isa) {
+    test::ReplayWorkload w = start;
+    std::fill(w.flags.begin(), w.flags.end(), uint8_t{core::kSampleSaturated});
+    const ReplaySamples s = w.Samples();  // points into w's arrays
+    std::vector<LocalModel> out;
+    auto ptr = w.Pointers(&out);
+    for (int frame = 0; frame < 5; ++frame) {
+      if (frame == 3) {
+        test::ChangeLight(&w, 1, 0.5f);
+        std::fill(w.flags.begin(), w.flags.end(), uint8_t{0});
+      }
+      if (isa) {
+        ReplayModels(p, s, ptr.data(), w.list.data(), w.offset.data(), 0, out.size(), *isa);
+      } else {
+        ReplayModelsReference(p, s, ptr.data(), w.list.data(), w.offset.data(), 0, out.size());
+      }
+    }
+    return out;
+  };
+  const std::vector<LocalModel> ref = run(nullptr);
+  size_t reset = 0;
+  for (const LocalModel& m : ref) {
+    if (m.resets == 0) continue;
+    ++reset;
+    EXPECT_EQ(m.saturated_samples, 0u);
+  }
+  EXPECT_GT(reset, ref.size() / 2);
+  for (ReplayIsa isa : Isas()) {
+    SCOPED_TRACE(ReplayIsaName(isa));
+    ExpectSameModels(ref, run(&isa));
+  }
 }
 
 TEST(Replay, ResultDoesNotDependOnHowTheRangeIsSplit) {

@@ -8,9 +8,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_io.h"
@@ -56,16 +58,23 @@ Eigen::Vector3f V3(const json& v) {
   return {v[0].get<float>(), v[1].get<float>(), v[2].get<float>()};
 }
 
-// The emitters the shipped job recovered in the scene (its ar_summary.json's 'emitters').
-json RunScene(const std::string& name, const std::string& scene, const std::string& mesh) {
+// The emitters the shipped job recovered in the scene (its ar_summary.json's 'emitters'), with
+// camera_params added to its sim_camera's.
+json RunScene(const std::string& name, const std::string& scene, const std::string& mesh,
+              const std::map<std::string, double>& camera_params = {}) {
   const fs::path out = fs::temp_directory_path() / ("relume_sim_emitters_" + name);
   fs::remove_all(out);
-  const graph::RunResult r = graph::RunGraph(
-      graph::BuildGraph(graph::LoadLaunchFile(kLaunch + "default.yaml", {{"out", out.string()},
-                                                                         {"scene", scene},
-                                                                         {"mesh", mesh},
-                                                                         {"frames", "41"},
-                                                                         {"learn_frames", "40"}})));
+  graph::LaunchDescription launch =
+      graph::LoadLaunchFile(kLaunch + "default.yaml", {{"out", out.string()},
+                                                       {"scene", scene},
+                                                       {"mesh", mesh},
+                                                       {"frames", "41"},
+                                                       {"learn_frames", "40"}});
+  for (graph::NodeEntry& node : launch.nodes) {
+    if (node.type != "sim_camera") continue;
+    for (const auto& [key, value] : camera_params) node.params[key].value = YAML::Node(value);
+  }
+  const graph::RunResult r = graph::RunGraph(graph::BuildGraph(launch));
   EXPECT_TRUE(r.ok) << r.error;
   json j;
   std::ifstream(out / "ar_summary.json") >> j;
@@ -106,6 +115,18 @@ TEST(SimEmitters, DefaultRoomsLampAndWindowWithinTwentyPercent) {
     for (const TruePart& t : truth) ExpectWithin(set, t, 0.2f);
     EXPECT_FALSE(set["unexplained_light"].get<bool>()) << name;
   }
+}
+
+// A camera with auto exposure and a drifting white balance, learned with the photometric gain
+// (the default): the gain divides the lamp's clipped samples below tau_max, and each channel by a
+// gain of its own. The camera starts at exposure 1, which fixes the field's scale at the scene's.
+TEST(SimEmitters, AnAutoExposureCameraGivesTheSameEmittersWithinTwentyPercent) {
+  const std::string scene = kLaunch + "default_scene/scene.yaml";
+  const json set = RunScene("auto_exposure", scene, kLaunch + "default_scene/room.ply",
+                            {{"ae_rate", 0.3}, {"ae_target", 0.3}, {"wb_drift", 0.1}});
+  const std::vector<TruePart> truth = Emitters(LoadSimScene(scene));
+  ASSERT_EQ(set["emitters"].size(), truth.size());
+  for (const TruePart& t : truth) ExpectWithin(set, t, 0.2f);
 }
 
 // The same room cut sixteen times finer, as a fused mesh cuts its planes: the small triangles
