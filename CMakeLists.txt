@@ -181,6 +181,7 @@ relume_layer(relume_io
   lib/io/pixel_formats.cpp
   lib/io/rgbd_dataset.cpp
   lib/io/ros_image.cpp
+  lib/io/shm_zombies.cpp
   lib/io/test_pattern.cpp
   lib/io/tum_writer.cpp)
 target_link_libraries(relume_io PUBLIC relume_core opencv_core opencv_imgproc opencv_imgcodecs

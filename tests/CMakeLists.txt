@@ -32,7 +32,7 @@ target_compile_definitions(cli_tests PRIVATE RELUME_BINARY="$<TARGET_FILE:relume
 add_dependencies(cli_tests relume)
 
 relume_test(io_tests io/calibration_test.cpp io/dataset_test.cpp io/v4l2_test.cpp
-            io/ros_image_test.cpp io/stamp_pairer_test.cpp)
+            io/ros_image_test.cpp io/stamp_pairer_test.cpp io/shm_zombies_test.cpp)
 if(RELUME_WITH_V4L2)
   target_compile_definitions(io_tests PRIVATE RELUME_WITH_V4L2=1)
 endif()

@@ -1,6 +1,6 @@
 // Injected faults, through the shipped binary and nodes: a disk that fills, a dataset file that
-// disappears, Ctrl-C in a realtime graph. Each must end with an error naming the node and the
-// file, and leave everything already written readable and consistently indexed.
+// disappears, Ctrl-C or SIGTERM in a realtime graph. Each must end with an error naming the node
+// and the file, and leave everything already written readable and consistently indexed.
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -176,10 +176,11 @@ TEST(FaultInjection, ADatasetFileRemovedBeforeItsTurnStopsTheReplayNamingIt) {
   EXPECT_EQ(CheckRecording(dir / "again"), 6);
 }
 
-// Ctrl-C in a realtime graph: the sources stop, what is queued drains, and the recording ends
-// on a whole frame with every listed frame readable.
-TEST(FaultInjection, CtrlCInARealtimeGraphLeavesAConsistentRecording) {
-  const fs::path dir = Fresh("sigint");
+// Ctrl-C, or SIGTERM (systemd, docker stop, roslaunch), in a realtime graph: the sources stop,
+// what is queued drains, and the recording ends on a whole frame with every listed frame
+// readable.
+void StopARealtimeRecording(int signal, const std::string& name) {
+  const fs::path dir = Fresh(name);
   const fs::path launch = dir / "record.yaml";
   std::ofstream(launch) << "mode: realtime\nnodes:\n"
                            "  - {type: test_pattern_camera, name: camera, params: {frames: 0}}\n"
@@ -192,7 +193,7 @@ TEST(FaultInjection, CtrlCInARealtimeGraphLeavesAConsistentRecording) {
   // Until it has written a few frames.
   for (int i = 0; i < 200 && Lines(dir / "rec" / "depth.txt") < 5; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  ASSERT_EQ(kill(pid, SIGINT), 0);
+  ASSERT_EQ(kill(pid, signal), 0);
   int status = 0;
   pid_t done = 0;
   for (int i = 0; i < 300 && done == 0; ++i) {
@@ -202,13 +203,21 @@ TEST(FaultInjection, CtrlCInARealtimeGraphLeavesAConsistentRecording) {
   if (done == 0) {
     kill(pid, SIGKILL);
     waitpid(pid, &status, 0);
-    FAIL() << "relume did not stop within 15 s of SIGINT";
+    FAIL() << "relume did not stop within 15 s of signal " << signal;
   }
-  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_TRUE(WIFEXITED(status)) << "ended by signal " << WTERMSIG(status);
   EXPECT_EQ(WEXITSTATUS(status), 0);
   const int frames = CheckRecording(dir / "rec");
   EXPECT_GE(frames, 5);
   EXPECT_EQ(Lines(dir / "rec" / "groundtruth.txt"), frames);
+}
+
+TEST(FaultInjection, CtrlCInARealtimeGraphLeavesAConsistentRecording) {
+  StopARealtimeRecording(SIGINT, "sigint");
+}
+
+TEST(FaultInjection, SigtermInARealtimeGraphLeavesAConsistentRecording) {
+  StopARealtimeRecording(SIGTERM, "sigterm");
 }
 
 }  // namespace

@@ -30,7 +30,7 @@ int RelumeMain(int argc, char** argv) {
   CLI::App app{"relume: online illumination learning and AR rendering, as a node graph"};
   app.require_subcommand(1);
 
-  auto* run = app.add_subcommand("run", "Run a launch file until its sources end (or SIGINT)");
+  auto* run = app.add_subcommand("run", "Run a launch file until its sources end (or SIGINT or SIGTERM)");
   std::string launch_path;
   std::vector<std::string> overrides;
   std::string stats_path = "relume_stats.json";

@@ -17,7 +17,7 @@ namespace {
 
 std::atomic<int> g_interrupts{0};
 
-extern "C" void OnSigint(int) {
+extern "C" void OnInterrupt(int) {
   g_interrupts.fetch_add(1);
 }
 
@@ -56,12 +56,16 @@ static int RunLaunchFrom(const std::string& launch_path, const std::string* text
               << graph::ToString(graph->mode) << ")\n";
   }
   g_interrupts.store(0);
-  auto previous = std::signal(SIGINT, OnSigint);
+  // SIGTERM too: systemd, docker stop and roslaunch stop a process with it, and a graph killed on
+  // the spot loses the frames it had accepted and leaves its DDS segments in /dev/shm.
+  auto previous = std::signal(SIGINT, OnInterrupt);
+  auto previous_term = std::signal(SIGTERM, OnInterrupt);
   graph::RunOptions options;
   options.deadlock_timeout_s = deadlock_timeout_s;
   options.interrupts = &g_interrupts;
   graph::RunResult result = graph::RunGraph(graph, options);
   std::signal(SIGINT, previous);
+  std::signal(SIGTERM, previous_term);
 
   if (!quiet) std::cerr << graph::FormatStats(result);
   if (!stats_path.empty()) {

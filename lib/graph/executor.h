@@ -6,8 +6,8 @@
 //  - Failure: the first exception from any node aborts the graph: every queue is aborted, every
 //    waiting thread released. Threads get RunOptions::shutdown_grace_s to return; those that do
 //    not are named in RunResult::stuck_nodes and detached (they keep the graph alive).
-//  - Interrupts: the first (SIGINT) stops the sources, so the graph drains and ends cleanly; the
-//    second aborts.
+//  - Interrupts: the first (SIGINT or SIGTERM) stops the sources, so the graph drains and ends
+//    cleanly; the second aborts.
 //  - Deadlock: if every live node waits on a queue and no message moves for
 //    deadlock_timeout_s, the run fails and says who waits on what. It never hangs silently.
 //  - Serial graphs (Graph::serial): every hook (Start, Tick, a callback and the release of the

@@ -25,6 +25,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
+#include "lib/io/shm_zombies.h"
 #include "relume_msgs/msg/FrameExposurePubSubTypes.h"
 #include "sensor_msgs/msg/CameraInfoPubSubTypes.h"
 #include "sensor_msgs/msg/ImagePubSubTypes.h"
@@ -81,6 +82,8 @@ struct Participant {
   std::map<std::string, dds::Topic*> topics;  // by ROS name
   std::map<std::string, DdsKind> kinds;
 
+  ShmZombies zombies;  // removed before this participant made its own segment
+
   Participant(int domain_id, const DdsQos& qos, dds::DomainParticipantListener* listener) {
     if (domain_id < 0 || domain_id > 232) {
       throw DdsError("domain_id " + std::to_string(domain_id) + " is outside DDS's 0..232");
@@ -97,6 +100,8 @@ struct Participant {
     // Fast DDS's 512 kB segments and its UDP loopback, a 1.2 MB depth image lost fragments to
     // full buffers and waited a heartbeat for them (room_a: p99 56 ms, median 0.7 ms). UDP
     // stays for peers on other machines.
+    // Dead processes' segments are freed here, since nothing else frees them (shm_zombies.h).
+    zombies = RemoveZombieShmSegments();
     auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
     shm->segment_size(32 * 1024 * 1024);
     auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
@@ -264,6 +269,10 @@ void DdsPublisher::Publish(const std::string& topic, const DdsExposureSample& s)
   SetHeader(m.header(), s);
   m.exposure_s(s.exposure_s);
   WriteOrThrow(impl_->Writer(topic, DdsKind::kExposure), &m, topic);
+}
+
+const ShmZombies& DdsPublisher::zombies_removed() const {
+  return impl_->p->zombies;
 }
 
 int DdsPublisher::Matched(const std::string& topic) const {
@@ -504,6 +513,10 @@ std::optional<DdsReceived> DdsSubscriber::Take(std::chrono::milliseconds timeout
   DdsReceived r = std::move(impl_->queue.front());
   impl_->queue.pop_front();
   return r;
+}
+
+const ShmZombies& DdsSubscriber::zombies_removed() const {
+  return impl_->p->zombies;
 }
 
 int DdsSubscriber::Matched() const {

@@ -19,6 +19,7 @@
 #include <Eigen/Geometry>
 
 #include "lib/io/ros_image.h"
+#include "lib/io/shm_zombies.h"
 
 namespace relume::io {
 
@@ -102,6 +103,8 @@ class DdsPublisher {
   // all); false on timeout.
   bool Flush(std::chrono::milliseconds timeout);
   bool Flush(const std::string& topic, std::chrono::milliseconds timeout);
+  // Dead processes' shared-memory segments removed before this participant started.
+  const ShmZombies& zombies_removed() const;
 
  private:
   struct Impl;
@@ -122,6 +125,8 @@ class DdsSubscriber {
   // A writer on one of this subscriber's topics with another type, or a QoS that cannot match
   // (a best-effort writer for a reliable reader): what it is, once seen; "" while none.
   std::string Incompatibility() const;
+  // Dead processes' shared-memory segments removed before this participant started.
+  const ShmZombies& zombies_removed() const;
 
  private:
   struct Impl;

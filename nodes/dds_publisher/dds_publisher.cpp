@@ -94,6 +94,9 @@ void DdsPublisherNode::Start() {
   qos.transient_local = p.durability == "transient_local";
   qos.lease_s = p.lease_s;
   dds_ = std::make_unique<io::DdsPublisher>(static_cast<int>(p.domain_id), qos);
+  if (const std::string z = io::Describe(dds_->zombies_removed()); !z.empty()) {
+    std::cerr << "relume: " << Context() << ": " << z << "\n";
+  }
   if (p.publish_frames) {
     dds_->AddTopic(p.color_topic, io::DdsKind::kImage);
     dds_->AddTopic(p.depth_topic, io::DdsKind::kImage);

@@ -1,7 +1,8 @@
 // ROS 2 topics over Fast DDS: samples survive the wire exactly; a topic of another type is named;
 // and, through the shipped binary and launch files in two processes, a sequence is received bit
 // for bit with none lost, and a publisher killed mid-run ends the subscriber's graph with an
-// error within its lease. Each test has a DDS domain of its own.
+// error within its lease, and the shared-memory segment it leaves is removed by the next
+// participant. Each test has a DDS domain of its own.
 #include "lib/io/dds_bridge.h"
 
 #include <fcntl.h>
@@ -13,12 +14,14 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <thread>
 
 #include <gtest/gtest.h>
 
 #include "lib/io/image_file.h"
 #include "lib/io/rgbd_dataset.h"
+#include "lib/io/shm_zombies.h"
 #include "lib/io/tum_writer.h"
 
 extern char** environ;
@@ -190,6 +193,19 @@ int Wait(const Child& c, milliseconds timeout, double* took_s = nullptr) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+// Fast DDS's participant segments in /dev/shm (shm_zombies.h), by name.
+std::set<std::string> Segments() {
+  std::set<std::string> names;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator("/dev/shm", ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() == 25 && n.rfind("fastrtps_", 0) == 0 && n.find("port") == std::string::npos) {
+      names.insert(n);
+    }
+  }
+  return names;
+}
+
 int RecordedFrames(const fs::path& root) {
   std::ifstream in(root / "rgb.txt");
   int n = 0;
@@ -265,6 +281,7 @@ TEST(Dds, AKilledPublisherEndsTheSubscribersGraphWithinItsLease) {
   const fs::path dir = Fresh("killed");
   const int n = 300;  // ten seconds at 30 Hz: it is killed long before the end
   WriteSequence(dir / "src", n, 64, 48);
+  const std::set<std::string> before = Segments();
   const Child sub =
       Spawn({"run", RELUME_SOURCE_DIR "/launch/dds_record.yaml", "out=" + (dir / "rec").string(),
              "frames=" + std::to_string(n), "domain_id=45", "--stats", ""},
@@ -300,6 +317,41 @@ TEST(Dds, AKilledPublisherEndsTheSubscribersGraphWithinItsLease) {
   const RgbdDataset b = OpenRgbdDataset((dir / "rec").string());
   EXPECT_GE(b.frames.size(), 10u);
   EXPECT_LT(b.frames.size(), static_cast<size_t>(n));
+
+  // The killed publisher's segment stays behind: the kernel dropped its lock, and nothing frees
+  // it. Once it is older than a starting participant's could be, the next participant removes
+  // it, and a live one's stays.
+  std::set<std::string> left;
+  for (const std::string& seg : Segments()) {
+    if (!before.count(seg)) left.insert(seg);
+  }
+  ASSERT_FALSE(left.empty());
+  for (const std::string& seg : left) {
+    const fs::path lock = fs::path("/dev/shm") / (seg + "_el");
+    std::error_code ec;
+    while (fs::exists(lock, ec) &&
+           fs::file_time_type::clock::now() - fs::last_write_time(lock, ec) <
+               std::chrono::milliseconds(10500)) {
+      std::this_thread::sleep_for(milliseconds(100));
+    }
+  }
+  const std::set<std::string> before_live = Segments();
+  DdsSubscriber live(46, {});
+  EXPECT_GE(live.zombies_removed().segments, 1);
+  EXPECT_NE(Describe(live.zombies_removed()).find("that dead DDS processes left"),
+            std::string::npos);
+  std::set<std::string> live_own;
+  for (const std::string& seg : Segments()) {
+    if (!before_live.count(seg)) live_own.insert(seg);
+  }
+  ASSERT_FALSE(live_own.empty());
+  // Past 2 s, its segment is kept by its lock alone; a participant another test starts meanwhile
+  // is younger.
+  std::this_thread::sleep_for(milliseconds(2500));
+  RemoveZombieShmSegments("/dev/shm", 2.0);
+  const std::set<std::string> after = Segments();
+  for (const std::string& seg : left) EXPECT_FALSE(after.count(seg)) << seg << " left behind";
+  for (const std::string& seg : live_own) EXPECT_TRUE(after.count(seg)) << seg << " is in use";
 }
 
 }  // namespace
