@@ -20,6 +20,7 @@ args:
   durability: {default: transient_local, doc: "transient_local (frames written before the match too) or volatile (a ROS 2 driver's default)"}
   reliability: {default: reliable}
   tracking: {default: passthrough, doc: "passthrough (poses as received) or mesh_icp"}
+  tracking_prior: {default: first, doc: "with mesh_icp: first (seeded by the first pose) or refine (each received pose corrected against the mesh; depth registered to colour)"}
 nodes:
   - type: dds_subscriber
     name: subscriber
@@ -27,7 +28,7 @@ nodes:
     remap: {pose: received_pose}
   - type: pose_tracker
     name: tracker
-    params: {mode: $(arg tracking), mesh: $(arg mesh)}
+    params: {mode: $(arg tracking), mesh: $(arg mesh), prior: $(arg tracking_prior)}
     remap: {prior: received_pose}
   - type: raycaster
     name: raycaster

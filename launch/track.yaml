@@ -9,6 +9,7 @@ args:
   out: {default: out/track}
   calibration: {default: ""}
   relocalize: {default: false, doc: "search the whole room after a loss (recovers from cuts)"}
+  prior: {default: first, doc: "first: seeded by the first pose; refine: corrects every given pose"}
 nodes:
   - type: dataset_replay
     name: replay
@@ -16,7 +17,7 @@ nodes:
     remap: {pose: groundtruth}
   - type: pose_tracker
     name: tracker
-    params: {mode: mesh_icp, mesh: $(arg mesh), prior: first, relocalize: $(arg relocalize)}
+    params: {mode: mesh_icp, mesh: $(arg mesh), prior: $(arg prior), relocalize: $(arg relocalize)}
     remap: {prior: groundtruth}
   - type: trajectory_writer
     name: trajectory

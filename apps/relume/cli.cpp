@@ -30,7 +30,8 @@ int RelumeMain(int argc, char** argv) {
   CLI::App app{"relume: online illumination learning and AR rendering, as a node graph"};
   app.require_subcommand(1);
 
-  auto* run = app.add_subcommand("run", "Run a launch file until its sources end (or SIGINT or SIGTERM)");
+  auto* run =
+      app.add_subcommand("run", "Run a launch file until its sources end (or SIGINT or SIGTERM)");
   std::string launch_path;
   std::vector<std::string> overrides;
   std::string stats_path = "relume_stats.json";
@@ -86,7 +87,7 @@ int RelumeMain(int argc, char** argv) {
   evaluate->add_option("--out", eval_out, "output folder")->required();
   evaluate->add_option(
       "args", eval_overrides,
-      "key=value: tracker (groundtruth|mesh_icp), pixel_stride, frame_stride, "
+      "key=value: tracker (groundtruth|mesh_icp|mesh_refine), pixel_stride, frame_stride, "
       "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp, "
       "photometric_gain, memory_budget_mb, memory_sweep (budgets in MB, e.g. 16,32,64,128: the "
       "accuracy-against-memory curve), mesh (the room mesh to use, e.g. from relume fuse)");

@@ -75,7 +75,7 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
     if (eq == std::string::npos) throw InputError("argument '" + kv + "' is not key=value");
     const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
     if (k == "tracker") {
-      o.tracker = OneOf(k, v, {"groundtruth", "mesh_icp"});
+      o.tracker = OneOf(k, v, {"groundtruth", "mesh_icp", "mesh_refine"});
     } else if (k == "pixel_stride") {
       o.pixel_stride = Int(k, v);
     } else if (k == "frame_stride") {
@@ -146,7 +146,7 @@ void CheckDataset(EvaluateOptions* o) {
     throw InputError("mesh=" + o->mesh + ": no such file");
   }
   Need(root / "eval" / "views.json", "eval views");
-  if (o->tracker == "groundtruth" && !ds.has_groundtruth) {
+  if (o->tracker != "mesh_icp" && !ds.has_groundtruth) {
     throw InputError(
         ds.layout == io::DatasetLayout::kTum
             ? "the dataset lacks " + (root / "groundtruth.txt").string() +

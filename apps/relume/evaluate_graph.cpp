@@ -218,6 +218,10 @@ std::string EvaluationLaunchFile(const EvaluateOptions& o) {
     g.Node("pose_tracker", "tracker",
            {{"mode", "mesh_icp"}, {"mesh", Q(mesh)}, {"prior", "first"}, {"relocalize", "true"}},
            {{"prior", "replay/pose"}});
+  } else if (o.tracker == "mesh_refine") {
+    g.Node("pose_tracker", "tracker",
+           {{"mode", "mesh_icp"}, {"mesh", Q(mesh)}, {"prior", "refine"}},
+           {{"prior", "replay/pose"}});
   } else {
     g.Node("pose_tracker", "tracker", {{"mode", "passthrough"}}, {{"prior", "replay/pose"}});
   }

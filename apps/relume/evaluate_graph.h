@@ -20,7 +20,7 @@ namespace relume::cli {
 
 struct EvaluateOptions {
   std::string dataset, out;             // absolute paths
-  std::string tracker = "groundtruth";  // or mesh_icp
+  std::string tracker = "groundtruth";  // or mesh_icp, mesh_refine (the poses corrected)
   int pixel_stride = 1;
   int frame_stride = 1;
   int eval_every = 10;  // learned frames between two points of the learning curve

@@ -25,6 +25,7 @@ TrackResult FrameTracker::Track(const cv::Mat& depth_raw, double depth_scale,
   }
   const std::optional<Eigen::Isometry3d> prior =
       prior_in && prior_in->matrix().allFinite() ? prior_in : std::nullopt;
+  if (params_.refine_prior) return Refine(depth_raw, depth_scale, prior);
   std::vector<Eigen::Isometry3d> guesses;
   size_t prior_guess = SIZE_MAX;  // index of the guess taken from the prior
   if (!last_good_ || (params_.reseed && prior && lost_in_a_row_ > 0)) {
@@ -62,13 +63,7 @@ TrackResult FrameTracker::Track(const cv::Mat& depth_raw, double depth_scale,
         (r.ok == best->ok &&
          (r.inlier_ratio > best->inlier_ratio + 1e-9 ||
           (std::abs(r.inlier_ratio - best->inlier_ratio) <= 1e-9 && r.rms_m < best->rms_m)));
-    // ICP that ends far from its start has usually slid into an alias (a room corner looks the
-    // same after a 120-degree turn): such a result is no pose.
-    const Eigen::Isometry3d moved = g.inverse() * r.world_from_camera;
-    if (moved.translation().norm() > params_.max_correction_m ||
-        Eigen::AngleAxisd(moved.rotation()).angle() > params_.max_correction_deg * M_PI / 180.0) {
-      r.ok = false;
-    }
+    if (!WithinCorrection(g, r)) r.ok = false;
     if (better) best = r;
   }
   if (!best->ok && params_.relocalize && last_good_ && !(params_.reseed && prior) &&
@@ -103,6 +98,33 @@ TrackResult FrameTracker::Track(const cv::Mat& depth_raw, double depth_scale,
     ++lost_in_a_row_;
     ++counts_.lost;
   }
+  return out;
+}
+
+bool FrameTracker::WithinCorrection(const Eigen::Isometry3d& guess, const IcpResult& r) const {
+  // ICP that ends far from its start has usually slid into an alias (a room corner looks the
+  // same after a 120-degree turn): such a result is no pose.
+  const Eigen::Isometry3d moved = guess.inverse() * r.world_from_camera;
+  return moved.translation().norm() <= params_.max_correction_m &&
+         Eigen::AngleAxisd(moved.rotation()).angle() <= params_.max_correction_deg * M_PI / 180.0;
+}
+
+TrackResult FrameTracker::Refine(const cv::Mat& depth_raw, double depth_scale,
+                                 const std::optional<Eigen::Isometry3d>& prior) {
+  TrackResult out;
+  if (!prior) {
+    ++counts_.uninitialized;
+    return out;
+  }
+  IcpResult r = AlignDepthToMesh(scene_, *rays_, depth_raw, depth_scale, *prior, params_.icp);
+  // The prior fixes the directions the view leaves free, so a degenerate fit from it stands.
+  const bool fits = r.ok || (r.degenerate && r.inlier_ratio >= params_.icp.min_inlier_ratio &&
+                             r.rms_m <= params_.icp.max_rms_m);
+  out.state = TrackState::kOk;
+  out.refined = fits && WithinCorrection(*prior, r);
+  out.world_from_camera = out.refined ? r.world_from_camera : *prior;
+  ++counts_.tracked;
+  ++(out.refined ? counts_.refined : counts_.kept_prior);
   return out;
 }
 

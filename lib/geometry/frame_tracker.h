@@ -7,6 +7,13 @@
 // than max_correction away from its guess has usually slid into an alias and is no pose. After a
 // loss the velocity is forgotten; with relocalize, the whole room is searched (relocalizer.h) on
 // the first lost frame and every relocalize_every-th after.
+//
+// With refine_prior, the tracker corrects an outside pose instead of tracking: each frame's
+// prior is its only guess, so a SLAM or odometry pose that drifts is pulled back onto the mesh
+// frame by frame, and the directions a view leaves free stay where the prior put them. A frame
+// the depth cannot fix (ICP fails its loss test, or ends beyond max_correction) keeps its prior
+// as it came. The colour camera's pose is the depth camera's: depth registered and synchronised
+// to colour (README).
 
 #include <memory>
 #include <optional>
@@ -25,8 +32,9 @@ struct FrameTrackerParams {
   IcpParams icp;
   double max_correction_m = 0.5;
   double max_correction_deg = 30.0;
-  bool prior_every = false;  // each prior is a guess too, not only the first
-  bool reseed = false;       // after a loss, restart from the prior
+  bool prior_every = false;   // each prior is a guess too, not only the first
+  bool refine_prior = false;  // each prior is the only guess; kept where ICP fails
+  bool reseed = false;        // after a loss, restart from the prior
   bool relocalize = false;
   int relocalize_every = 5;
 };
@@ -37,11 +45,13 @@ struct TrackResult {
   TrackState state = TrackState::kUninitialized;
   Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
   bool relocalized = false;
+  bool refined = false;  // refine_prior: ICP moved the prior (false: the prior as it came)
 };
 
 struct TrackerCounts {
   uint64_t tracked = 0, lost = 0, uninitialized = 0;
   uint64_t searches = 0, relocalized = 0, ambiguous = 0;
+  uint64_t refined = 0, kept_prior = 0;  // refine_prior's frames, of the tracked
 };
 
 class FrameTracker {
@@ -54,6 +64,11 @@ class FrameTracker {
   const TrackerCounts& counts() const { return counts_; }
 
  private:
+  TrackResult Refine(const cv::Mat& depth_raw, double depth_scale,
+                     const std::optional<Eigen::Isometry3d>& prior);
+  // Whether ICP from `guess` ended within max_correction of it.
+  bool WithinCorrection(const Eigen::Isometry3d& guess, const IcpResult& r) const;
+
   const EmbreeScene& scene_;
   FrameTrackerParams params_;
   std::unique_ptr<PixelRayTable> rays_;

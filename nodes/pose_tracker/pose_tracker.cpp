@@ -14,7 +14,8 @@ PoseTracker::PoseTracker(const graph::NodeConfig& config)
     : Node(config),
       mode_(DeclareParam("mode", kDefaults.mode, "", "'passthrough' or 'mesh_icp'")),
       mesh_path_(DeclareParam("mesh", kDefaults.mesh, "", "room mesh (mesh_icp)")),
-      prior_mode_(DeclareParam("prior", kDefaults.prior, "", "'first', 'every' or 'none'")),
+      prior_mode_(
+          DeclareParam("prior", kDefaults.prior, "", "'first', 'every', 'refine' or 'none'")),
       pose_out_(DeclareOutput<msgs::PoseStamped>("pose", "camera pose per frame")) {
   const auto init = DeclareParam<std::vector<double>>(
       "initial_pose", {}, "m, quaternion", "[tx, ty, tz, qx, qy, qz, qw] when prior = none");
@@ -38,11 +39,14 @@ PoseTracker::PoseTracker(const graph::NodeConfig& config)
                                           "lost frames between two searches");
   if (params_.relocalize_every < 1) ThrowParamError("relocalize_every", "must be >= 1");
   params_.prior_every = prior_mode_ == "every";
+  params_.refine_prior = prior_mode_ == "refine";
   if (mode_ != "passthrough" && mode_ != "mesh_icp") {
     ThrowParamError("mode", "must be 'passthrough' or 'mesh_icp', got '" + mode_ + "'");
   }
-  if (prior_mode_ != "first" && prior_mode_ != "every" && prior_mode_ != "none") {
-    ThrowParamError("prior", "must be 'first', 'every' or 'none', got '" + prior_mode_ + "'");
+  if (prior_mode_ != "first" && prior_mode_ != "every" && prior_mode_ != "refine" &&
+      prior_mode_ != "none") {
+    ThrowParamError("prior",
+                    "must be 'first', 'every', 'refine' or 'none', got '" + prior_mode_ + "'");
   }
   if (!init.empty()) {
     if (init.size() != 7) ThrowParamError("initial_pose", "needs 7 numbers: tx ty tz qx qy qz qw");
@@ -130,6 +134,10 @@ void PoseTracker::OnEndOfStream() {
   const geometry::TrackerCounts& c = tracker_->counts();
   std::cerr << "relume: " << Context() << ": tracked " << c.tracked << ", lost " << c.lost
             << ", uninitialized " << c.uninitialized << " frames";
+  if (params_.refine_prior) {
+    std::cerr << "; refined " << c.refined << ", kept " << c.kept_prior
+              << " priors the depth could not fix";
+  }
   if (params_.relocalize) {
     std::cerr << "; relocalized " << c.relocalized << " of " << c.searches << " searches ("
               << c.ambiguous << " ambiguous)";

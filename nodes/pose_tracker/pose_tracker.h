@@ -9,7 +9,10 @@
 //     prediction, the last good pose and (prior = "every") the prior. After a loss it keeps
 //     trying from the last good pose, so it re-acquires when the camera comes back.
 //   prior "first": the first ok pose on the prior input seeds the tracker; "every": each prior
-//     pose is also a starting guess; "none": initial_pose seeds it.
+//     pose is also a starting guess; "refine": each prior pose is the only guess, so a drifting
+//     SLAM or odometry pose is corrected against the mesh, and a frame the depth cannot fix keeps
+//     its prior (needs depth registered and synchronised to colour); "none": initial_pose seeds
+//     it.
 //   reseed_from_prior: after a loss, restart from the prior stream instead of waiting for the
 //     camera to come back near the last good pose. relocalize: after a loss, search the whole room
 //     (lib/geometry/relocalizer.h) every relocalize_every lost frames; a result is taken only when
@@ -17,7 +20,7 @@
 //   parameters:
 //     mode : string = "passthrough"  'passthrough' or 'mesh_icp'
 //     mesh : string = ""  room mesh (mesh_icp)
-//     prior : string = "first"  'first', 'every' or 'none'
+//     prior : string = "first"  'first', 'every', 'refine' or 'none'
 //     initial_pose : list of double = [] [m, quaternion]  [tx, ty, tz, qx, qy, qz, qw] when prior =
 //       none
 //     min_inlier_ratio : double = 0.5  loss test: smallest inlier fraction

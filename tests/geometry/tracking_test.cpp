@@ -310,6 +310,42 @@ TEST(PoseTrackerNode, RelocalizesAfterACutWithoutAPrior) {
   }
 }
 
+// A SLAM pose that drifts (3 mm and 0.3 degrees more each frame, in a fixed direction): refined
+// against the mesh it is the true pose again, except where the depth cannot fix it (frames 5
+// and 6 see a cave), which keep the prior as it came.
+TEST(PoseTrackerNode, RefinesADriftingPriorAndKeepsItWhereTheDepthCannotFixIt) {
+  const fs::path root = fs::temp_directory_path() / "relume_tracker_refine";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
+  std::vector<Eigen::Isometry3d> prior;
+  {
+    std::ofstream gt(root / "groundtruth.txt");
+    for (size_t i = 0; i < truth.size(); ++i) {
+      Eigen::Isometry3d P = truth[i];
+      P.linear() = Eigen::AngleAxisd(0.3 * i * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized())
+                       .toRotationMatrix() *
+                   P.linear();
+      P.translation() += 0.003 * i * Eigen::Vector3d(2, -1, 1).normalized();
+      prior.push_back(P);
+      gt << io::FormatTumPose(1000000000LL + i * 33333333LL, P) << "\n";
+    }
+  }
+  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml";
+  const fs::path out = root / "out";
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+      launch, {{"dataset", root.string()}, {"out", out.string()}, {"prior", "refine"}})));
+  ASSERT_TRUE(r.ok) << r.error;
+  const auto est = io::ReadTumTrajectory((out / "trajectory.txt").string());
+  ASSERT_EQ(est.size(), truth.size()) << "every frame has a pose";
+  for (const auto& p : est) {
+    const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+    const PoseError drift = ErrorOf(prior[i], truth[i]);
+    const PoseError e = ErrorOf(p.world_from_camera, i == 5 || i == 6 ? prior[i] : truth[i]);
+    EXPECT_LT(e.metres, 0.002) << "frame " << i << ", drifted " << drift.metres << " m";
+    EXPECT_LT(e.degrees, 0.1) << "frame " << i << ", drifted " << drift.degrees << " deg";
+  }
+  EXPECT_GT(ErrorOf(prior[9], truth[9]).degrees, 2.5);
+}
+
 // Brute force, for the raycaster test: the nearest hit of a ray over every triangle
 // (Moeller-Trumbore, double).
 bool NearestHit(const core::TriangleMesh& mesh, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
