@@ -58,12 +58,13 @@ TrackResult FrameTracker::Track(const cv::Mat& depth_raw, double depth_scale,
         r.rms_m <= params_.icp.max_rms_m) {
       r.ok = true;
     }
+    // Before the comparison: a result that is no pose must not displace one that is.
+    if (!WithinCorrection(g, r)) r.ok = false;
     const bool better =
         !best || (r.ok && !best->ok) ||
         (r.ok == best->ok &&
          (r.inlier_ratio > best->inlier_ratio + 1e-9 ||
           (std::abs(r.inlier_ratio - best->inlier_ratio) <= 1e-9 && r.rms_m < best->rms_m)));
-    if (!WithinCorrection(g, r)) r.ok = false;
     if (better) best = r;
   }
   if (!best->ok && params_.relocalize && last_good_ && !(params_.reseed && prior) &&

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "lib/geometry/embree_scene.h"
+#include "lib/geometry/frame_tracker.h"
 #include "lib/geometry/mesh_icp.h"
 #include "lib/geometry/pixel_rays.h"
 #include "lib/geometry/relocalizer.h"
@@ -125,6 +126,35 @@ TEST(MeshIcp, ReportsLossWhenTheDepthShowsAnotherScene) {
   const cv::Mat depth = test::RenderDepth(*other_scene, table, T);
   const IcpResult r = AlignDepthToMesh(*scene, table, depth, 5000, T, IcpParams{});
   EXPECT_FALSE(r.ok) << "inliers " << r.inlier_ratio << " rms " << r.rms_m;
+}
+
+// A guess whose ICP ends beyond max_correction is no pose, and must not displace the result of
+// another guess: here every prior lies 5 cm off (ICP from it converges, but moved too far), and
+// the last good pose leads ICP to the truth each frame.
+TEST(FrameTracker, AGuessThatMovedTooFarNeverDisplacesAGoodResult) {
+  auto scene = Scene(test::FurnishedRoom());
+  const core::CameraIntrinsics K{320, 240, 262.5, 262.5, 159.5, 119.5, {}};
+  PixelRayTable table(K);
+  FrameTrackerParams p;
+  p.prior_every = true;
+  p.max_correction_m = 0.02;
+  FrameTracker tracker(*scene, p);
+  std::mt19937 rng(5);
+  int lost = 0;
+  for (int i = 0; i < 12; ++i) {
+    const Eigen::Isometry3d truth =
+        test::LookFrom({0.3 + 0.005 * i, -1.4, 1.5}, 1.2 + 0.004 * i, -0.3);
+    const cv::Mat depth = test::RenderDepth(*scene, table, truth);
+    const Eigen::Isometry3d prior = i == 0 ? truth : Perturb(truth, 0.05, 0.0, rng);
+    const TrackResult r = tracker.Track(depth, 5000, K, prior);
+    if (r.state != TrackState::kOk) {
+      ++lost;
+      continue;
+    }
+    const PoseError e = ErrorOf(r.world_from_camera, truth);
+    EXPECT_LT(e.metres, 0.002) << "frame " << i;
+  }
+  EXPECT_EQ(lost, 0);
 }
 
 TEST(MeshIcp, BadInputsAreRejected) {
