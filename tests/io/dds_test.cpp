@@ -8,7 +8,9 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
@@ -206,6 +208,15 @@ std::set<std::string> Segments() {
   return names;
 }
 
+// Whether some process holds the flock a live Fast DDS participant holds on its lock file.
+bool LockHeld(const fs::path& lock) {
+  const int fd = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool held = ::flock(fd, LOCK_EX | LOCK_NB) != 0;
+  ::close(fd);
+  return held;
+}
+
 int RecordedFrames(const fs::path& root) {
   std::ifstream in(root / "rgb.txt");
   int n = 0;
@@ -321,9 +332,11 @@ TEST(Dds, AKilledPublisherEndsTheSubscribersGraphWithinItsLease) {
   // The killed publisher's segment stays behind: the kernel dropped its lock, and nothing frees
   // it. Once it is older than a starting participant's could be, the next participant removes
   // it, and a live one's stays.
+  // Only those no process holds: under ctest -j, another test's live participants make segments
+  // of their own meanwhile.
   std::set<std::string> left;
   for (const std::string& seg : Segments()) {
-    if (!before.count(seg)) left.insert(seg);
+    if (!before.count(seg) && !LockHeld(fs::path("/dev/shm") / (seg + "_el"))) left.insert(seg);
   }
   ASSERT_FALSE(left.empty());
   for (const std::string& seg : left) {
@@ -331,8 +344,9 @@ TEST(Dds, AKilledPublisherEndsTheSubscribersGraphWithinItsLease) {
     std::error_code ec;
     while (fs::exists(lock, ec) &&
            fs::file_time_type::clock::now() - fs::last_write_time(lock, ec) <
-               std::chrono::milliseconds(10500)) {
-      std::this_thread::sleep_for(milliseconds(100));
+               std::chrono::milliseconds(10020)) {
+      // Finely: any participant that starts once it is 10 s old removes it before ours can.
+      std::this_thread::sleep_for(milliseconds(5));
     }
   }
   const std::set<std::string> before_live = Segments();
