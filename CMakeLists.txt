@@ -190,6 +190,7 @@ target_link_libraries(relume_io PUBLIC relume_core opencv_core opencv_imgproc op
 # lib/geometry: meshes, Embree, ray-casting, tracking.
 relume_layer(relume_geometry
   lib/geometry/depth_outlier_filter.cpp
+  lib/geometry/depth_registration.cpp
   lib/geometry/embree_scene.cpp
   lib/geometry/frame_sampler.cpp
   lib/geometry/frame_tracker.cpp

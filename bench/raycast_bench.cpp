@@ -4,7 +4,9 @@
 //
 // With no mesh, a built-in box room with furniture is used. Figures: the whole SampleSurface call
 // (rays, batched Embree packets on all cores, flags, radiance), the ray-cast alone, and the
-// baseline of the same rays traced one at a time (rtcIntersect1) on one thread, with the ratio.
+// baseline of the same rays traced one at a time (rtcIntersect1) on one thread, with the ratio;
+// and registering a rig's depth to the colour camera (lib/geometry/depth_registration.h), with
+// its ratio to the SampleSurface call.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -14,6 +16,7 @@
 #include <tbb/global_control.h>
 
 #include "lib/core/stats.h"
+#include "lib/geometry/depth_registration.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
@@ -42,7 +45,14 @@ int main(int argc, char** argv) {
   cv::Mat depth;  // no depth check: the bench measures the casting
   geometry::SurfaceSamplerParams params, no_saturation_edge;
   no_saturation_edge.saturation_edge_px = 0;
-  std::vector<double> full_ms, plain_ms, cast_ms, single_ms;
+  std::vector<double> full_ms, plain_ms, cast_ms, single_ms, register_ms;
+  // A Kinect-like rig: the depth camera 25 mm beside the colour camera, turned 1 degree.
+  core::CameraCalibration rig = calib;
+  rig.depth_camera = core::DepthCamera{
+      {640, 480, 570, 570, 320.5, 238.5, {}},
+      Eigen::Translation3d(0.025, 0, 0) * Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d::UnitY())};
+  const geometry::PixelRayTable depth_table(rig.depth_camera->intrinsics);
+  geometry::DepthRegistrar registrar;
   std::vector<uint32_t> pixels(640 * 480);
   for (uint32_t i = 0; i < pixels.size(); ++i) pixels[i] = i;
   std::vector<geometry::Ray> rays;
@@ -64,6 +74,11 @@ int main(int argc, char** argv) {
     size_t n_hit = 0;
     for (const auto& r : rays) n_hit += scene.Intersect(r).valid();
     single_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    const cv::Mat rig_depth =
+        test::RenderDepth(scene, depth_table, T * rig.depth_camera->color_from_depth);
+    t0 = Clock::now();
+    registrar.InColor(rig_depth, rig);
+    register_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     if (n_hit != static_cast<size_t>(s.counts.pixels - s.counts.no_hit)) {
       std::fprintf(stderr, "packet and single-ray hit counts differ\n");
       return 1;
@@ -77,5 +92,7 @@ int main(int argc, char** argv) {
   std::printf("  packets, all cores   %7.2f ms/frame\n", core::Median(cast_ms));
   std::printf("  single rays, 1 core  %7.2f ms/frame   (packet speed-up x%.2f)\n",
               core::Median(single_ms), core::Median(single_ms) / core::Median(cast_ms));
+  std::printf("  depth registration   %7.2f ms/frame   (x%.2f of SampleSurface)\n",
+              core::Median(register_ms), core::Median(register_ms) / core::Median(full_ms));
   return 0;
 }

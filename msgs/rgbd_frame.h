@@ -1,5 +1,7 @@
 #pragma once
-// RgbdFrame: one colour image and its registered depth map, as the sensor encoded them.
+// RgbdFrame: one colour image and its depth map, as the sensor encoded them. The depth is
+// registered to colour unless the calibration has a depth_camera; its users then take it through
+// geometry::DepthRegistrar.
 // The colour stays in camera code values; linear radiance is made in one place only,
 // io::ColorLinearizer, from the calibration carried here.
 

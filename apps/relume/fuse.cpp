@@ -13,6 +13,7 @@
 #include "apps/relume/cli_input.h"
 #include "apps/relume/run_launch.h"
 #include "lib/core/param_error.h"
+#include "lib/geometry/depth_registration.h"
 #include "lib/geometry/mesh_distance.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/tsdf_fusion.h"
@@ -29,6 +30,7 @@ namespace fs = std::filesystem;
 void CheckMemory(const io::RgbdDataset& ds, const core::CameraCalibration& calib,
                  const geometry::TsdfFusionParams& p, int stride) {
   geometry::BlockSet blocks(p);
+  geometry::DepthRegistrar registrar;
   std::vector<size_t> with_pose;
   for (size_t i = 0; i < ds.frames.size(); i += static_cast<size_t>(stride)) {
     if (ds.frames[i].world_from_camera) with_pose.push_back(i);
@@ -42,7 +44,7 @@ void CheckMemory(const io::RgbdDataset& ds, const core::CameraCalibration& calib
     const auto im =
         io::LoadFrameImages(f, ds.layout, calib.intrinsics.width, calib.intrinsics.height);
     if (im.depth_raw.empty()) continue;
-    blocks.Add(im.depth_raw, calib, *f.world_from_camera);
+    blocks.Add(registrar.InColor(im.depth_raw, calib), calib, *f.world_from_camera);
   }
   const double limit = p.max_memory_mb > 0 ? p.max_memory_mb : geometry::AvailableMemoryMb();
   if (limit > 0 && blocks.MemoryMb() > limit) {

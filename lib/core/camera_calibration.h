@@ -27,6 +27,12 @@ inline double MeanFocalPx(const CameraIntrinsics& k) {
   return 0.5 * (k.fx + k.fy);
 }
 
+// A depth camera beside the colour camera. Its images have the colour camera's size.
+struct DepthCamera {
+  CameraIntrinsics intrinsics;
+  Eigen::Isometry3d color_from_depth = Eigen::Isometry3d::Identity();  // metres
+};
+
 struct CameraCalibration {
   std::string source;  // file it came from, for messages
   CameraIntrinsics intrinsics;
@@ -36,8 +42,9 @@ struct CameraCalibration {
   // The camera holds its exposure and white balance (set by hand, or stamped per frame), so a
   // learner takes the codes at face value instead of fitting a gain per frame.
   bool exposure_fixed = false;
-  // Present when depth is not registered to colour.
-  std::optional<Eigen::Isometry3d> color_from_depth;
+  // Present when depth is not registered to colour: depth maps are the depth camera's own, and
+  // every user of depth takes them through geometry::DepthRegistrar.
+  std::optional<DepthCamera> depth_camera;
 };
 
 }  // namespace relume::core

@@ -48,8 +48,8 @@ void FrameSampler::Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
   }
   UseCalibration(calibration);
   core::SurfaceSampleSet& set = *out;
-  SampleSurface(*room_, *rays_, *lin_, world_from_camera, color_bgr8, depth_raw,
-                calibration.depth_scale, params_, &set);
+  SampleSurface(*room_, *rays_, *lin_, world_from_camera, color_bgr8,
+                registrar_.InColor(depth_raw, calibration), calibration.depth_scale, params_, &set);
   set.exposure_fixed = calibration.exposure_fixed;
   if (exposure_s > 0) {
     if (reference_exposure_s_ == 0) reference_exposure_s_ = exposure_s;

@@ -11,6 +11,7 @@
 
 #include "lib/core/camera_calibration.h"
 #include "lib/core/surface_sample_set.h"
+#include "lib/geometry/depth_registration.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/pixel_rays.h"
 #include "lib/geometry/surface_sampler.h"
@@ -22,12 +23,13 @@ class FrameSampler {
  public:
   FrameSampler(std::shared_ptr<const EmbreeScene> room, const SurfaceSamplerParams& params);
 
-  // Throws std::invalid_argument for images that do not match the calibration, or a non-finite
-  // pose (SampleSurface). exposure_s: the exposure the camera reported for this frame (0: none).
-  // A camera that reports it (a V4L2 webcam under auto exposure) has its frames' radiance scaled
-  // to the exposure of the first frame that reported one, so that the learner's gain fit is left
-  // only what the report does not cover (white balance); a non-finite or negative report is
-  // refused (std::invalid_argument).
+  // depth_raw is the camera's own: the depth camera's where the calibration has a depth_camera
+  // (DepthRegistrar). Throws std::invalid_argument for images that do not match the calibration, or
+  // a non-finite pose (SampleSurface). exposure_s: the exposure the camera reported for this frame
+  // (0: none). A camera that reports it (a V4L2 webcam under auto exposure) has its frames'
+  // radiance scaled to the exposure of the first frame that reported one, so that the learner's
+  // gain fit is left only what the report does not cover (white balance); a non-finite or negative
+  // report is refused (std::invalid_argument).
   core::SurfaceSampleSet Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
                                 const core::CameraCalibration& calibration,
                                 const Eigen::Isometry3d& world_from_camera, double exposure_s = 0);
@@ -50,6 +52,7 @@ class FrameSampler {
   std::unique_ptr<core::CameraCalibration> calibration_;  // the one rays_ and lin_ were made for
   std::unique_ptr<PixelRayTable> rays_;
   std::unique_ptr<io::ColorLinearizer> lin_;
+  DepthRegistrar registrar_;
   double reference_exposure_s_ = 0;
 };
 

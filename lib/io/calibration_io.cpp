@@ -186,6 +186,42 @@ std::string CanonicalCalibrationText(const std::string& path) {
   return out;
 }
 
+// Reads a 3x3 pinhole matrix [fx 0 cx; 0 fy cy; 0 0 1] from root[key] into *k.
+void ReadCameraMatrix(const cv::FileNode& root, const std::string& path, const char* key,
+                      core::CameraIntrinsics* k) {
+  if (root[key].empty()) Fail(path, key, "missing");
+  cv::Mat K = ReadMatrix(root[key], path, key);
+  if (K.rows != 3 || K.cols != 3) {
+    Fail(path, key, "expected 3x3, got " + std::to_string(K.rows) + "x" + std::to_string(K.cols));
+  }
+  k->fx = K.at<double>(0, 0);
+  k->fy = K.at<double>(1, 1);
+  k->cx = K.at<double>(0, 2);
+  k->cy = K.at<double>(1, 2);
+  if (!(k->fx > 0) || !(k->fy > 0)) {
+    Fail(path, key, "fx and fy must be > 0, got fx=" + Num(k->fx) + " fy=" + Num(k->fy));
+  }
+  if (K.at<double>(0, 1) != 0 || K.at<double>(1, 0) != 0 || K.at<double>(2, 0) != 0 ||
+      K.at<double>(2, 1) != 0 || K.at<double>(2, 2) != 1) {
+    Fail(path, key, "expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
+  }
+}
+
+// Reads OpenCV distortion coefficients, when root[key] is present, into k->distortion.
+void ReadDistortion(const cv::FileNode& root, const std::string& path, const char* key,
+                    core::CameraIntrinsics* k) {
+  if (root[key].empty()) return;
+  cv::Mat d = ReadMatrix(root[key], path, key);
+  const int n = static_cast<int>(d.total());
+  if (n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14) {
+    Fail(path, key, "expected 0, 4, 5, 8, 12 or 14 coefficients, got " + std::to_string(n));
+  }
+  if (d.rows != 1 && d.cols != 1 && n != 0) Fail(path, key, "expected a row or column vector");
+  bool any = false;
+  for (int i = 0; i < n; ++i) any |= d.at<double>(i) != 0;
+  if (any) k->distortion.assign(d.ptr<double>(), d.ptr<double>() + n);
+}
+
 core::CameraCalibration ReadCalibration(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     throw CalibrationError(path + ": calibration file not found");
@@ -212,39 +248,8 @@ core::CameraCalibration ReadCalibration(const std::string& path) {
     (std::string(f) == "image_width" ? c.intrinsics.width : c.intrinsics.height) = v;
   }
 
-  if (root["camera_matrix"].empty()) Fail(path, "camera_matrix", "missing");
-  cv::Mat K = ReadMatrix(root["camera_matrix"], path, "camera_matrix");
-  if (K.rows != 3 || K.cols != 3) {
-    Fail(path, "camera_matrix",
-         "expected 3x3, got " + std::to_string(K.rows) + "x" + std::to_string(K.cols));
-  }
-  c.intrinsics.fx = K.at<double>(0, 0);
-  c.intrinsics.fy = K.at<double>(1, 1);
-  c.intrinsics.cx = K.at<double>(0, 2);
-  c.intrinsics.cy = K.at<double>(1, 2);
-  if (!(c.intrinsics.fx > 0) || !(c.intrinsics.fy > 0)) {
-    Fail(path, "camera_matrix",
-         "fx and fy must be > 0, got fx=" + Num(c.intrinsics.fx) + " fy=" + Num(c.intrinsics.fy));
-  }
-  if (K.at<double>(0, 1) != 0 || K.at<double>(1, 0) != 0 || K.at<double>(2, 0) != 0 ||
-      K.at<double>(2, 1) != 0 || K.at<double>(2, 2) != 1) {
-    Fail(path, "camera_matrix", "expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
-  }
-
-  if (!root["distortion_coefficients"].empty()) {
-    cv::Mat d = ReadMatrix(root["distortion_coefficients"], path, "distortion_coefficients");
-    const int n = static_cast<int>(d.total());
-    if (n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14) {
-      Fail(path, "distortion_coefficients",
-           "expected 0, 4, 5, 8, 12 or 14 coefficients, got " + std::to_string(n));
-    }
-    if (d.rows != 1 && d.cols != 1 && n != 0) {
-      Fail(path, "distortion_coefficients", "expected a row or column vector");
-    }
-    bool any = false;
-    for (int i = 0; i < n; ++i) any |= d.at<double>(i) != 0;
-    if (any) c.intrinsics.distortion.assign(d.ptr<double>(), d.ptr<double>() + n);
-  }
+  ReadCameraMatrix(root, path, "camera_matrix", &c.intrinsics);
+  ReadDistortion(root, path, "distortion_coefficients", &c.intrinsics);
 
   if (!root["depth_scale"].empty()) {
     c.depth_scale = FiniteScalar(root["depth_scale"], path, "depth_scale");
@@ -320,19 +325,45 @@ core::CameraCalibration ReadCalibration(const std::string& path) {
         M.row(3).transpose() != Eigen::Vector4d(0, 0, 0, 1)) {
       Fail(path, "color_from_depth", "not a rigid transform (rotation must be orthonormal)");
     }
-    Eigen::Isometry3d iso = Eigen::Isometry3d::Identity();
-    iso.matrix() = M;
-    c.color_from_depth = iso;
+    core::DepthCamera depth;
+    depth.color_from_depth.matrix() = M;
+    depth.intrinsics.width = c.intrinsics.width;
+    depth.intrinsics.height = c.intrinsics.height;
+    ReadCameraMatrix(root, path, "depth_camera_matrix", &depth.intrinsics);
+    ReadDistortion(root, path, "depth_distortion_coefficients", &depth.intrinsics);
+    c.depth_camera = depth;
+  } else {
+    for (const char* f : {"depth_camera_matrix", "depth_distortion_coefficients"}) {
+      if (!root[f].empty()) Fail(path, f, "needs color_from_depth (the depth camera's pose)");
+    }
   }
 
   for (const auto& key : root.keys()) {
-    static const std::set<std::string> known = {
-        "image_width",   "image_height",   "camera_matrix", "distortion_coefficients",
-        "depth_scale",   "color_response", "exposure",      "color_from_depth",
-        "exposure_fixed"};
+    static const std::set<std::string> known = {"image_width",
+                                                "image_height",
+                                                "camera_matrix",
+                                                "distortion_coefficients",
+                                                "depth_scale",
+                                                "color_response",
+                                                "exposure",
+                                                "color_from_depth",
+                                                "exposure_fixed",
+                                                "depth_camera_matrix",
+                                                "depth_distortion_coefficients"};
     if (!known.count(key)) Fail(path, key, "unknown field");
   }
   return c;
+}
+}  // namespace
+
+namespace {
+void WriteIntrinsics(const core::CameraIntrinsics& k, const char* matrix_key,
+                     const char* distortion_key, cv::FileStorage* fs) {
+  cv::Mat K = (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
+  *fs << matrix_key << K;
+  std::vector<double> d = k.distortion;
+  if (d.empty()) d.assign(5, 0.0);
+  *fs << distortion_key << cv::Mat(d, true).reshape(1, 1);
 }
 }  // namespace
 
@@ -341,12 +372,7 @@ void SaveCalibration(const core::CameraCalibration& c, const std::string& path) 
   if (!fs.isOpened()) throw CalibrationError(path + ": cannot write calibration file");
   fs << "image_width" << c.intrinsics.width;
   fs << "image_height" << c.intrinsics.height;
-  cv::Mat K = (cv::Mat_<double>(3, 3) << c.intrinsics.fx, 0, c.intrinsics.cx, 0, c.intrinsics.fy,
-               c.intrinsics.cy, 0, 0, 1);
-  fs << "camera_matrix" << K;
-  std::vector<double> d = c.intrinsics.distortion;
-  if (d.empty()) d.assign(5, 0.0);
-  fs << "distortion_coefficients" << cv::Mat(d, true).reshape(1, 1);
+  WriteIntrinsics(c.intrinsics, "camera_matrix", "distortion_coefficients", &fs);
   fs << "depth_scale" << c.depth_scale;
   switch (c.response.kind()) {
     case core::CameraResponse::Kind::kTable: {
@@ -361,12 +387,15 @@ void SaveCalibration(const core::CameraCalibration& c, const std::string& path) 
   }
   fs << "exposure" << c.exposure;
   if (c.exposure_fixed) fs << "exposure_fixed" << 1;
-  if (c.color_from_depth) {
+  if (c.depth_camera) {
     cv::Mat T(4, 4, CV_64F);
     for (int i = 0; i < 4; ++i) {
-      for (int j = 0; j < 4; ++j) T.at<double>(i, j) = c.color_from_depth->matrix()(i, j);
+      for (int j = 0; j < 4; ++j)
+        T.at<double>(i, j) = c.depth_camera->color_from_depth.matrix()(i, j);
     }
     fs << "color_from_depth" << T;
+    WriteIntrinsics(c.depth_camera->intrinsics, "depth_camera_matrix",
+                    "depth_distortion_coefficients", &fs);
   }
 }
 

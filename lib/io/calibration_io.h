@@ -8,7 +8,12 @@
 //   depth_scale: 5000.0                  # raw depth units per metre, > 0 (default 5000)
 //   color_response: "srgb"               # "srgb", "linear", "gamma 2.2", or 256 numbers
 //   exposure: 1.0                        # > 0 (default 1)
-//   color_from_depth: !!opencv-matrix    # optional 4x4 rigid transform, metres
+//   color_from_depth: !!opencv-matrix    # optional 4x4 rigid transform, metres: depth is not
+//                                        # registered to colour; the depth camera's points in
+//                                        # the colour camera's frame
+//   depth_camera_matrix: !!opencv-matrix # 3x3, required with color_from_depth (the depth
+//                                        # images have the colour images' size)
+//   depth_distortion_coefficients: ...   # optional, as distortion_coefficients
 //
 // Every field is validated; an error names the file and the field.
 

@@ -131,8 +131,7 @@ cv::Mat CameraEffects::Encode(const cv::Mat& radiance_bgr, const core::CameraCal
   return codes;
 }
 
-Eigen::Isometry3d CameraEffects::DepthFromColor() const {
-  // color_from_depth: where the depth camera sits in the colour camera's frame.
+Eigen::Isometry3d CameraEffects::ColorFromDepth() const {
   return SmallMotion(Eigen::Vector3d(p_.depth_offset_m, 0, 0),
                      Eigen::Vector3d(0, p_.depth_offset_deg * M_PI / 180, 0));
 }

@@ -49,7 +49,7 @@ void Validate(const CameraEffectsParams& p);
 // What one frame's effects were: the truth for what a learner recovers.
 struct CameraEffectsTruth {
   Eigen::Vector3d gain_rgb = Eigen::Vector3d::Ones();  // code = response(exposure gain L)
-  Eigen::Isometry3d depth_from_color = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d color_from_depth = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d reported_from_true = Eigen::Isometry3d::Identity();  // pose error
 };
 
@@ -75,8 +75,8 @@ class CameraEffects {
   cv::Mat Depth(const geometry::EmbreeScene& room, const geometry::PixelRayTable& rays,
                 const core::CameraCalibration& calib, const Eigen::Isometry3d& world_from_depth,
                 const cv::Mat& radiance_bgr, int64_t frame) const;
-  // The depth camera's offset from the colour camera.
-  Eigen::Isometry3d DepthFromColor() const;
+  // Where the depth camera sits in the colour camera's frame.
+  Eigen::Isometry3d ColorFromDepth() const;
   // The pose handed on for the true one; advances the drift.
   Eigen::Isometry3d NextReportedPose(const Eigen::Isometry3d& world_from_camera);
 

@@ -162,8 +162,9 @@ void DdsPublisherNode::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& fra
   if (!frame->depth_raw.empty()) {
     // Millimetres already: 16UC1, as ROS 2 depth drivers send it; else metres, exactly.
     const double scale = frame->calibration->depth_scale;
-    io::RosImageData depth = scale == 1000.0 ? io::RosImageFromMillimetres(frame->depth_raw)
-                                             : io::RosImageFromDepth(frame->depth_raw, scale);
+    const cv::Mat& depth_raw = registrar_.InColor(frame->depth_raw, *frame->calibration);
+    io::RosImageData depth = scale == 1000.0 ? io::RosImageFromMillimetres(depth_raw)
+                                             : io::RosImageFromDepth(depth_raw, scale);
     dds_->Publish(params_.depth_topic, io::DdsImageSample{t, id, std::move(depth)});
   }
   dds_->Publish(

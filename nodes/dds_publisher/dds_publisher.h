@@ -5,7 +5,9 @@
 // metres, NaN where there is no reading, or 16UC1 millimetres when the calibration's depth_scale
 // is 1000) with a sensor_msgs/CameraInfo each, and the exposure a camera reported as
 // relume_msgs/FrameExposure (msgs/ros2); poses as geometry_msgs/PoseStamped; AR frames as bgr8.
-// Topic names are ROS names; on the wire they are prefixed "rt".
+// A depth camera's own maps (CameraCalibration::depth_camera) are registered to colour first, so
+// that both images match the one CameraInfo. Topic names are ROS names; on the wire they are
+// prefixed "rt".
 //
 //   inputs:   frame : RgbdFrame     [blocking(8)] only with publish_frames
 //             pose  : PoseStamped   [blocking(8)] only with publish_poses; status ok only
@@ -38,6 +40,7 @@
 #include <memory>
 #include <set>
 
+#include "lib/geometry/depth_registration.h"
 #include "lib/graph/node.h"
 #include "lib/io/dds_bridge.h"
 #include "msgs/image_msg.h"
@@ -74,6 +77,7 @@ class DdsPublisherNode : public graph::Node {
   void OnEndOfStream() override;
 
  private:
+  geometry::DepthRegistrar registrar_;
   void WaitOnce();
   // After a topic's first message: a reader the writer has matched may not have matched the
   // writer yet, and a KEEP_LAST history overwrites what it has not acknowledged (two-process

@@ -102,10 +102,10 @@ void MeshFusionNode::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame
     ++no_depth_;
   } else {
     if (!fusion_) fusion_ = std::make_unique<geometry::TsdfFusion>(params_);
-    cv::Mat depth = frame->depth_raw;
+    cv::Mat depth = registrar_.InColor(frame->depth_raw, *frame->calibration);
     if (outlier_.k > 0) {
       const auto t0 = std::chrono::steady_clock::now();
-      depth = frame->depth_raw.clone();
+      depth = depth.clone();
       outliers_removed_ += geometry::RemoveDepthOutliers(outlier_, *frame->calibration, &depth);
       filter_ms_ += MsSince(t0);
     }

@@ -39,6 +39,7 @@
 #include <string>
 
 #include "lib/geometry/depth_outlier_filter.h"
+#include "lib/geometry/depth_registration.h"
 #include "lib/geometry/mesh_simplify.h"
 #include "lib/geometry/tsdf_fusion.h"
 #include "lib/graph/node.h"
@@ -72,6 +73,7 @@ class MeshFusionNode : public graph::Node {
   graph::OutputPort<msgs::RoomMesh>& mesh_out_;
   graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
   std::unique_ptr<geometry::TsdfFusion> fusion_;
+  geometry::DepthRegistrar registrar_;
   std::shared_ptr<const core::TriangleMesh> mesh_;
   uint64_t version_ = 0, frames_ = 0, lost_ = 0, no_depth_ = 0, since_publish_ = 0;
   uint64_t outliers_removed_ = 0;

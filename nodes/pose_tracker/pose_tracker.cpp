@@ -112,8 +112,9 @@ void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   } else if (initial_pose_ && tracker_->counts().tracked + tracker_->counts().lost == 0) {
     guess = initial_pose_;
   }
-  const geometry::TrackResult r = tracker_->Track(frame->depth_raw, frame->calibration->depth_scale,
-                                                  frame->calibration->intrinsics, guess);
+  const cv::Mat& depth = registrar_.InColor(frame->depth_raw, *frame->calibration);
+  const geometry::TrackResult r =
+      tracker_->Track(depth, frame->calibration->depth_scale, frame->calibration->intrinsics, guess);
   out.world_from_camera = r.world_from_camera;
   switch (r.state) {
     case geometry::TrackState::kOk:

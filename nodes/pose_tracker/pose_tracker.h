@@ -38,6 +38,7 @@
 #include <memory>
 #include <optional>
 
+#include "lib/geometry/depth_registration.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/frame_tracker.h"
 #include "lib/graph/node.h"
@@ -70,6 +71,7 @@ class PoseTracker : public graph::Node {
   graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
   std::shared_ptr<geometry::EmbreeScene> scene_;
   std::unique_ptr<geometry::FrameTracker> tracker_;
+  geometry::DepthRegistrar registrar_;
 };
 
 }  // namespace relume::nodes

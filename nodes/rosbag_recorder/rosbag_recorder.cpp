@@ -104,8 +104,10 @@ void RosbagRecorder::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame
   writer_->WriteImage(params_.color_topic, t, params_.camera_frame,
                       io::RosImageFromBgr8(frame->color_bgr8));
   if (!frame->depth_raw.empty()) {
-    writer_->WriteImage(params_.depth_topic, t, params_.camera_frame,
-                        io::RosImageFromDepth(frame->depth_raw, frame->calibration->depth_scale));
+    writer_->WriteImage(
+        params_.depth_topic, t, params_.camera_frame,
+        io::RosImageFromDepth(registrar_.InColor(frame->depth_raw, *frame->calibration),
+                              frame->calibration->depth_scale));
   }
   writer_->WriteCameraInfo(params_.info_topic, t, params_.camera_frame,
                            frame->calibration->intrinsics);

@@ -5,7 +5,9 @@
 // 32FC1 metres, NaN where there is no reading) with a sensor_msgs/CameraInfo each, and the
 // exposure a camera reported as relume_msgs/FrameExposure (lib/io/ros1_frame_exposure.h); poses as
 // geometry_msgs/PoseStamped and as world_frame -> camera_frame on /tf; AR frames as bgr8; the
-// linear live feedback sRGB-encoded to bgr8 (NaN, no estimate, as black).
+// linear live feedback sRGB-encoded to bgr8 (NaN, no estimate, as black). A depth camera's own
+// maps (CameraCalibration::depth_camera) are registered to colour first: both images go out in
+// camera_frame, with the colour camera's CameraInfo.
 //
 //   inputs:   frame    : RgbdFrame     [blocking(8)] every frame is written
 //             pose     : PoseStamped   [blocking(8)] only with record_poses; status ok only
@@ -29,6 +31,7 @@
 
 #include <memory>
 
+#include "lib/geometry/depth_registration.h"
 #include "lib/graph/node.h"
 #include "lib/io/rosbag_log.h"
 #include "msgs/image_msg.h"
@@ -59,6 +62,7 @@ class RosbagRecorder : public graph::Node {
   void OnEndOfStream() override;
 
  private:
+  geometry::DepthRegistrar registrar_;
   void OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame);
   void OnPose(const std::shared_ptr<const msgs::PoseStamped>& pose);
   void OnImage(const std::string& topic, const std::shared_ptr<const msgs::ImageMsg>& image);

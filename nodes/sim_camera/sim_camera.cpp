@@ -85,6 +85,10 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
   report_exposure_ = DeclareParam("report_exposure", SimCameraParams{}.report_exposure, "",
                                   "stamp each frame's exposure, as a UVC webcam reports it (10 ms "
                                   "times the auto-exposure gain); false: none, as a Kinect");
+  report_depth_extrinsic_ =
+      DeclareParam("report_depth_extrinsic", SimCameraParams{}.report_depth_extrinsic, "",
+                   "the calibration gives the depth camera's pose (color_from_depth), as a "
+                   "calibrated rig's does; false: depth is declared registered to colour");
   // Without exposure or white-balance effects the simulated camera holds its exposure, and says so.
   calibration_->exposure_fixed = e.ae_rate == 0 && e.wb_drift == 0;
   try {
@@ -93,6 +97,10 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
     const std::string what = err.what();
     const size_t colon = what.find(':');
     ThrowParamError(what.substr(0, colon), what.substr(colon + 2));
+  }
+  if (report_depth_extrinsic_) {
+    calibration_->depth_camera =
+        core::DepthCamera{calibration_->intrinsics, effects_->ColorFromDepth()};
   }
 }
 
@@ -122,9 +130,9 @@ bool SimCamera::Tick() {
   }
   if (effects_->any_depth()) {
     const double later = static_cast<double>(index_) + effects_->params().depth_delay_s * rate_hz_;
-    truth.depth_from_color = effects_->DepthFromColor();
+    truth.color_from_depth = effects_->ColorFromDepth();
     f.depth_raw = effects_->Depth(tracer_->embree(), *rays_, *calibration_,
-                                  PoseAt(later) * truth.depth_from_color, f.radiance_bgr, index_);
+                                  PoseAt(later) * truth.color_from_depth, f.radiance_bgr, index_);
   }
   msgs::RgbdFrame frame;
   frame.header = {stamp_ns, static_cast<uint64_t>(index_), "camera"};

@@ -45,6 +45,9 @@
 //     report_exposure : bool = false  stamp each frame's exposure, as a UVC webcam reports it
 //                                     (10 ms times the auto-exposure gain); false: none, as a
 //                                     Kinect
+//     report_depth_extrinsic : bool = false  the calibration gives the depth camera's pose
+//                                            (color_from_depth), as a calibrated rig's does;
+//                                            false: depth is declared registered to colour
 
 #include <chrono>
 #include <memory>
@@ -71,6 +74,8 @@ struct SimCameraParams {
   // Off: the sequences the evaluation scores are of cameras that report no exposure (a
   // Kinect's, the 7-Scenes layout), and the learner's gain fit has to find it.
   bool report_exposure = false;
+  // Off: the depth offset is an error the learner is not told of.
+  bool report_depth_extrinsic = false;
 };
 
 class SimCamera : public graph::Node {
@@ -95,6 +100,7 @@ class SimCamera : public graph::Node {
   std::unique_ptr<render::CameraEffects> effects_;
   std::string truth_path_;
   bool report_exposure_;
+  bool report_depth_extrinsic_;
   nlohmann::json truth_ = nlohmann::json::array();
   int64_t index_ = 0;
   std::chrono::steady_clock::time_point t0_;

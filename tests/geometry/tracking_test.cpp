@@ -256,7 +256,9 @@ namespace fs = std::filesystem;
 // Ten frames moving 2 cm and 1 degree each through the furnished room; frames 5 and 6 see a cave
 // instead of the room. Returns the true poses.
 // With cut, frames 5 to 9 jump to the other side of the room instead (and see the room).
-std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = false) {
+// With depth_camera, the depth is that camera's, and the calibration says so.
+std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = false,
+                                             const core::DepthCamera* depth_camera = nullptr) {
   fs::remove_all(root);
   fs::create_directories(root / "rgb");
   fs::create_directories(root / "depth");
@@ -266,12 +268,15 @@ std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = fa
   SaveMeshPly(room, (root / "mesh" / "scene.ply").string());
   core::CameraCalibration calib;
   calib.intrinsics = {320, 240, 262.5, 262.5, 159.5, 119.5, {}};
+  if (depth_camera) calib.depth_camera = *depth_camera;
   io::SaveCalibration(calib, (root / "calib" / "camera.yaml").string());
   auto scene = Scene(room);
   core::TriangleMesh cave = test::UvSphere({0.0f, -1.0f, 1.4f}, 2.0f, 48);
   for (auto& t : cave.triangles) std::swap(t[1], t[2]);
   auto cave_scene = Scene(cave);
-  PixelRayTable table(calib.intrinsics);
+  PixelRayTable table(depth_camera ? depth_camera->intrinsics : calib.intrinsics);
+  const Eigen::Isometry3d color_from_depth =
+      depth_camera ? depth_camera->color_from_depth : Eigen::Isometry3d::Identity();
   std::ofstream rgb(root / "rgb.txt"), depth(root / "depth.txt"), gt(root / "groundtruth.txt");
   std::vector<Eigen::Isometry3d> truth;
   for (int i = 0; i < 10; ++i) {
@@ -284,7 +289,8 @@ std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = fa
     cv::imwrite((root / "rgb" / (stamp + ".png")).string(),
                 cv::Mat(240, 320, CV_8UC3, cv::Scalar(50, 60, 70)));
     cv::imwrite((root / "depth" / (stamp + ".png")).string(),
-                test::RenderDepth(!cut && (i == 5 || i == 6) ? *cave_scene : *scene, table, T));
+                test::RenderDepth(!cut && (i == 5 || i == 6) ? *cave_scene : *scene, table,
+                                  T * color_from_depth));
     rgb << stamp << " rgb/" << stamp << ".png\n";
     depth << stamp << " depth/" << stamp << ".png\n";
     gt << io::FormatTumPose(1000000000LL + i * 33333333LL, T) << "\n";
@@ -374,6 +380,55 @@ TEST(PoseTrackerNode, RefinesADriftingPriorAndKeepsItWhereTheDepthCannotFixIt) {
     EXPECT_LT(e.degrees, 0.1) << "frame " << i << ", drifted " << drift.degrees << " deg";
   }
   EXPECT_GT(ErrorOf(prior[9], truth[9]).degrees, 2.5);
+}
+
+// A rig whose depth camera sits 25 mm beside the colour camera and turned 1 degree, with its own
+// focal length, as a Kinect's does: told so by the calibration, the refined pose is the colour
+// camera's. Told nothing, ICP finds the depth camera's pose, and the colour rays are 25 mm off.
+TEST(PoseTrackerNode, RefinesTheColourCamerasPoseWhenTheCalibrationPlacesTheDepthCamera) {
+  core::DepthCamera depth;
+  depth.intrinsics = {320, 240, 290, 291, 161.5, 118.5, {}};
+  depth.color_from_depth = Eigen::Translation3d(0.025, 0.002, -0.001) *
+                           Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d::UnitY());
+  const fs::path root = fs::temp_directory_path() / "relume_tracker_rig";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root, false, &depth);
+  {
+    // A prior 1 cm and half a degree off, each frame another way.
+    std::mt19937 rng(11);
+    std::ofstream gt(root / "groundtruth.txt");
+    for (size_t i = 0; i < truth.size(); ++i) {
+      gt << io::FormatTumPose(1000000000LL + i * 33333333LL, Perturb(truth[i], 0.01, 0.5, rng))
+         << "\n";
+    }
+  }
+  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml";
+  for (const bool told : {true, false}) {
+    if (!told) {
+      core::CameraCalibration c = io::LoadCalibration((root / "calib" / "camera.yaml").string());
+      ASSERT_TRUE(c.depth_camera);
+      c.depth_camera.reset();
+      io::SaveCalibration(c, (root / "calib" / "camera.yaml").string());
+    }
+    const fs::path out = root / (told ? "told" : "untold");
+    graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+        launch, {{"dataset", root.string()}, {"out", out.string()}, {"prior", "refine"}})));
+    ASSERT_TRUE(r.ok) << r.error;
+    double worst_m = 0;
+    int frames = 0;
+    for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
+      const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+      if (i == 5 || i == 6) continue;  // the cave: the prior is kept
+      const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
+      worst_m = std::max(worst_m, e.metres);
+      ++frames;
+      if (told) {
+        EXPECT_LT(e.metres, 0.002) << "frame " << i;
+        EXPECT_LT(e.degrees, 0.1) << "frame " << i;
+      }
+    }
+    EXPECT_EQ(frames, 8);
+    if (!told) EXPECT_GT(worst_m, 0.015) << "the untold rig is refined to its depth camera";
+  }
 }
 
 // Brute force, for the raycaster test: the nearest hit of a ray over every triangle

@@ -76,15 +76,23 @@ TEST(Calibration, SaveThenLoadRoundTrips) {
   core::CameraCalibration c = LoadCalibration(WriteCalib("good.yaml", kGood).string());
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translate(Eigen::Vector3d(0.025, 0, 0));
-  c.color_from_depth = T;
+  core::DepthCamera depth;
+  depth.color_from_depth = T;
+  depth.intrinsics = {c.intrinsics.width,  c.intrinsics.height, 580, 581, 320.5, 240.5,
+                      {0.1, -0.2, 0, 0, 0}};
+  c.depth_camera = depth;
   fs::path out = WriteCalib("saved.yaml", "");
   SaveCalibration(c, out.string());
   core::CameraCalibration d = LoadCalibration(out.string());
   EXPECT_EQ(d.intrinsics.width, c.intrinsics.width);
   EXPECT_EQ(d.intrinsics.distortion, c.intrinsics.distortion);
   EXPECT_DOUBLE_EQ(d.response.gamma(), 2.2);
-  ASSERT_TRUE(d.color_from_depth);
-  EXPECT_TRUE(d.color_from_depth->isApprox(T));
+  ASSERT_TRUE(d.depth_camera);
+  EXPECT_TRUE(d.depth_camera->color_from_depth.isApprox(T));
+  EXPECT_EQ(d.depth_camera->intrinsics.fx, 580);
+  EXPECT_EQ(d.depth_camera->intrinsics.cy, 240.5);
+  EXPECT_EQ(d.depth_camera->intrinsics.width, c.intrinsics.width);
+  EXPECT_EQ(d.depth_camera->intrinsics.distortion, depth.intrinsics.distortion);
   EXPECT_FALSE(d.exposure_fixed);
   c.exposure_fixed = true;  // a camera that holds its exposure says so, and keeps saying so
   SaveCalibration(c, out.string());
@@ -146,6 +154,26 @@ TEST(Calibration, NonRigidExtrinsicIsRejected) {
   std::string e = ErrorOf(text);
   EXPECT_NE(e.find("field 'color_from_depth'"), std::string::npos) << e;
   EXPECT_NE(e.find("rigid"), std::string::npos) << e;
+}
+
+TEST(Calibration, ADepthCameraNeedsBothItsPoseAndItsMatrix) {
+  const std::string pose =
+      "color_from_depth: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+      "   data: [ 1., 0., 0., 0.025, 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n";
+  const std::string matrix =
+      "depth_camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+      "   data: [ 585., 0., 320., 0., 585., 240., 0., 0., 1. ]\n";
+  std::string e = ErrorOf(std::string(kGood) + pose);
+  EXPECT_NE(e.find("field 'depth_camera_matrix'"), std::string::npos) << e;
+  EXPECT_NE(e.find("missing"), std::string::npos) << e;
+  e = ErrorOf(std::string(kGood) + matrix);
+  EXPECT_NE(e.find("field 'depth_camera_matrix'"), std::string::npos) << e;
+  EXPECT_NE(e.find("color_from_depth"), std::string::npos) << e;
+  const core::CameraCalibration c =
+      LoadCalibration(WriteCalib("depth.yaml", std::string(kGood) + pose + matrix).string());
+  ASSERT_TRUE(c.depth_camera);
+  EXPECT_EQ(c.depth_camera->intrinsics.fx, 585);
+  EXPECT_EQ(c.depth_camera->color_from_depth.translation().x(), 0.025);
 }
 
 TEST(Calibration, TableResponseMustBeMonotone) {

@@ -2,6 +2,7 @@
 // independent of relume's) read back to their closed-form content; every bad bag refused with
 // the bag, the topic and the message index; and relume's writer round-trips a TUM sequence bit for
 // bit through the shipped launch files.
+#include "lib/geometry/depth_registration.h"
 #include "lib/io/rosbag_log.h"
 
 #include <cmath>
@@ -342,6 +343,56 @@ TEST(Rosbag, LaunchFilesRoundTripATumSequenceBitForBit) {
     ASSERT_TRUE(c.frames[i].world_from_camera) << i;
     EXPECT_LT((c.frames[i].world_from_camera->matrix() - poses[i].matrix()).cwiseAbs().maxCoeff(),
               1e-12);
+  }
+}
+
+// A rig whose depth camera sits beside the colour camera: the bag carries one CameraInfo, the
+// colour camera's, so its depth goes in registered to colour, and comes back as the registrar
+// makes it.
+TEST(Rosbag, ADepthCamerasOwnMapsAreWrittenRegisteredToColour) {
+  const fs::path src = Dir() / "rig_src", back = Dir() / "rig_back", bag = Dir() / "rig.bag";
+  fs::remove_all(src);
+  fs::remove_all(back);
+  const int w = 32, h = 24;
+  core::CameraCalibration c;
+  c.intrinsics = {w, h, 30, 30, 15.5, 11.5, {}};
+  c.depth_camera = core::DepthCamera{{w, h, 34, 33, 16.5, 11, {}},
+                                     Eigen::Isometry3d(Eigen::Translation3d(0.05, 0, 0))};
+  std::vector<cv::Mat> depths;
+  {
+    TumWriter writer(src.string());
+    writer.WriteCalibration(c);
+    for (int i = 0; i < 2; ++i) {
+      cv::Mat color(h, w, CV_8UC3, cv::Scalar(10, 20, 30 + i)), depth(h, w, CV_16UC1);
+      for (int v = 0; v < h; ++v) {
+        for (int u = 0; u < w; ++u) depth.at<uint16_t>(v, u) = 5000 + 100 * u + 37 * v + 50 * i;
+      }
+      depths.push_back(depth);
+      writer.WriteFrame(1305031102175304000 + i * 33333333, color, depth, 0.0);
+      writer.WritePose(1305031102175304000 + i * 33333333, Eigen::Isometry3d::Identity());
+    }
+  }
+  std::string err;
+  ASSERT_EQ(RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/replay_rosbag.yaml",
+                       "dataset=" + src.string(), "out=" + bag.string(), "--stats", ""},
+                      &err),
+            0)
+      << err;
+  ASSERT_EQ(RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/rosbag_record.yaml",
+                       "bag=" + bag.string(), "out=" + back.string(), "world_frame=world",
+                       "pose_topic=/relume/pose", "--stats", ""},
+                      &err),
+            0)
+      << err;
+  const RgbdDataset b = OpenRgbdDataset(back.string());
+  ASSERT_EQ(b.frames.size(), 2u);
+  geometry::DepthRegistrar registrar;
+  for (size_t i = 0; i < 2; ++i) {
+    const cv::Mat expected = registrar.InColor(depths[i], c);
+    const cv::Mat got = ReadImage(b.frames[i].depth_path);
+    ASSERT_EQ(got.type(), CV_16UC1);
+    EXPECT_EQ(cv::norm(got, expected, cv::NORM_INF), 0) << i;
+    EXPECT_GT(cv::norm(got, depths[i], cv::NORM_INF), 100) << "registration moved the map";
   }
 }
 
