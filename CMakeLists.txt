@@ -196,6 +196,7 @@ relume_layer(relume_geometry
   lib/geometry/frame_tracker.cpp
   lib/geometry/mesh_icp.cpp
   lib/geometry/mesh_io.cpp
+  lib/geometry/motion.cpp
   lib/geometry/pixel_rays.cpp
   lib/geometry/ply_header.cpp
   lib/geometry/primitive_meshes.cpp

@@ -5,7 +5,9 @@
 // The colour stays in camera code values; linear radiance is made in one place only,
 // io::ColorLinearizer, from the calibration carried here.
 
+#include <cstdint>
 #include <memory>
+#include <optional>
 
 #include <opencv2/core.hpp>
 
@@ -26,6 +28,9 @@ struct RgbdFrame {
   std::shared_ptr<const core::CameraCalibration> calibration;
   // The exposure time the sensor reported for this frame (a V4L2 control); 0 = not known.
   double exposure_s = 0;
+  // When the depth was taken, where the source knows it apart from the colour's (a log's own
+  // depth stamps, a sensor that does not synchronise its streams); empty: with the colour.
+  std::optional<int64_t> depth_stamp_ns;
 };
 
 }  // namespace relume::msgs

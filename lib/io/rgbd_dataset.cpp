@@ -307,8 +307,11 @@ RgbdDataset OpenRgbdDataset(const std::string& root, double max_difference_s) {
       for (const auto& c : rgb) d.frames.push_back({c.stamp_ns, Resolve(root, c.path), "", {}});
     } else {
       for (const auto& [i, j] : Associate(rgb, depth, max_diff)) {
-        d.frames.push_back(
-            {rgb[i].stamp_ns, Resolve(root, rgb[i].path), Resolve(root, depth[j].path), {}});
+        d.frames.push_back({rgb[i].stamp_ns,
+                            Resolve(root, rgb[i].path),
+                            Resolve(root, depth[j].path),
+                            {},
+                            depth[j].stamp_ns});
       }
     }
     d.has_groundtruth = !gt.empty();

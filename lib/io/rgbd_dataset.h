@@ -37,6 +37,8 @@ struct DatasetFrame {
   std::string color_path;  // absolute or relative to the working directory
   std::string depth_path;  // empty when the frame has no depth
   std::optional<Eigen::Isometry3d> world_from_camera;
+  // The associated depth image's own stamp (TUM layout); empty in the 7-Scenes layout.
+  std::optional<int64_t> depth_stamp_ns;
   double exposure_s = 0;  // from exposure.txt (TUM layout) where the camera reported it; 0 = not
 };
 

@@ -80,6 +80,7 @@ struct RosbagReader::Impl {
   // Paired (colour index, depth index), by colour stamp, and each pair's pose.
   std::vector<std::pair<size_t, size_t>> pairs;
   std::vector<int64_t> pair_stamp_ns;
+  std::vector<int64_t> pair_depth_stamp_ns;
   std::vector<std::optional<Eigen::Isometry3d>> pair_pose;
   std::vector<double> pair_exposure_s;              // 0: none
   bool has_exposure = false;                        // the exposure topic is in the bag
@@ -293,6 +294,7 @@ void RosbagReader::Impl::Index() {
     depth_pair[depth[j].index] = pairs.size();
     pairs.emplace_back(color[i].index, depth[j].index);
     pair_stamp_ns.push_back(color[i].stamp_ns);
+    pair_depth_stamp_ns.push_back(depth[j].stamp_ns);
     const auto e = exposure_s.find(color[i].stamp_ns);
     pair_exposure_s.push_back(e != exposure_s.end() ? e->second : 0.0);
   }
@@ -352,6 +354,7 @@ BagFrame RosbagReader::Impl::Decode(size_t k, const rosbag::MessageInstance& cm,
   f.color_index = pairs[k].first;
   f.depth_index = pairs[k].second;
   f.stamp_ns = pair_stamp_ns[k];
+  f.depth_stamp_ns = pair_depth_stamp_ns[k];
   f.world_from_camera = pair_pose[k];
   f.exposure_s = pair_exposure_s[k];
   auto check = [&](const cv::Mat& m, const std::string& topic, size_t index) {

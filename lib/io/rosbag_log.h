@@ -47,10 +47,11 @@ struct RosbagTopics {
 };
 
 struct BagFrame {
-  int64_t stamp_ns = 0;  // the colour message's header stamp
-  std::string frame_id;  // the colour message's
-  cv::Mat color_bgr8;    // CV_8UC3
-  cv::Mat depth_raw;     // CV_16UC1, 1/depth_scale m
+  int64_t stamp_ns = 0;        // the colour message's header stamp
+  std::string frame_id;        // the colour message's
+  cv::Mat color_bgr8;          // CV_8UC3
+  cv::Mat depth_raw;           // CV_16UC1, 1/depth_scale m
+  int64_t depth_stamp_ns = 0;  // the depth message's header stamp
   std::optional<Eigen::Isometry3d> world_from_camera;
   double exposure_s = 0;  // from the exposure topic's message of the colour's stamp; 0 = none
   size_t color_index = 0, depth_index = 0;  // on their topics

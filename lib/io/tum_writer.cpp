@@ -43,14 +43,15 @@ TumWriter::TumWriter(const std::string& root) : root_(root) {
 }
 
 void TumWriter::WriteFrame(int64_t stamp_ns, const cv::Mat& color, const cv::Mat& depth,
-                           double exposure_s) {
+                           double exposure_s, std::optional<int64_t> depth_stamp_ns) {
   const std::string stamp = FormatStamp(stamp_ns);
+  const std::string depth_stamp = FormatStamp(depth_stamp_ns.value_or(stamp_ns));
   if (!std::isfinite(exposure_s) || exposure_s < 0) {
     throw DatasetError("recorder: exposure_s " + std::to_string(exposure_s) + " at " + stamp +
                        " (0 = not reported)");
   }
   const std::string rgb_rel = "rgb/" + stamp + ".png";
-  const std::string depth_rel = "depth/" + stamp + ".png";
+  const std::string depth_rel = "depth/" + depth_stamp + ".png";
   if (color.type() != CV_8UC3) throw DatasetError("recorder: colour must be CV_8UC3");
   if (!depth.empty() && depth.type() != CV_16UC1)
     throw DatasetError("recorder: depth must be CV_16UC1");
@@ -72,7 +73,7 @@ void TumWriter::WriteFrame(int64_t stamp_ns, const cv::Mat& color, const cv::Mat
   rgb_.Append(stamp + " " + rgb_rel);
   if (!depth.empty()) {
     try {
-      depth_.Append(stamp + " " + depth_rel);
+      depth_.Append(depth_stamp + " " + depth_rel);
     } catch (...) {
       rgb_.RollBackLast();  // the lists keep listing the same frames
       throw;

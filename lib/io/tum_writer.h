@@ -24,8 +24,9 @@ class TumWriter {
   explicit TumWriter(const std::string& root);
 
   // exposure_s > 0 (a camera that reports it) is listed in exposure.txt, before the frame is.
+  // depth_stamp_ns: the depth's own stamp, where it is not the colour's.
   void WriteFrame(int64_t stamp_ns, const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
-                  double exposure_s = 0);
+                  double exposure_s = 0, std::optional<int64_t> depth_stamp_ns = {});
   void WritePose(int64_t stamp_ns, const Eigen::Isometry3d& world_from_camera);
   void WriteCalibration(const core::CameraCalibration& calibration);
   uint64_t frames() const { return frames_; }

@@ -94,6 +94,7 @@ bool DatasetReplay::Tick() {
   frame.header = {stamp_ns, seq_, "camera"};
   frame.color_bgr8 = images.color_bgr8;
   frame.depth_raw = images.depth_raw;
+  if (!images.depth_raw.empty()) frame.depth_stamp_ns = f.depth_stamp_ns;
   frame.calibration = calibration_;
   frame.exposure_s = f.exposure_s;
   msgs::PoseStamped pose;

@@ -1,8 +1,10 @@
 #include "nodes/pose_tracker/pose_tracker.h"
 
+#include <cstdlib>
 #include <iostream>
 
 #include "lib/geometry/mesh_io.h"
+#include "lib/geometry/motion.h"
 #include "lib/graph/node_registry.h"
 
 namespace relume::nodes {
@@ -112,10 +114,27 @@ void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   } else if (initial_pose_ && tracker_->counts().tracked + tracker_->counts().lost == 0) {
     guess = initial_pose_;
   }
+  // ICP finds the camera where it took the depth. Taken apart from the colour, the depth is
+  // sought from the guess moved along the camera's motion to the depth's instant, and the pose
+  // published is the result moved back to the colour's.
+  const std::optional<Eigen::Isometry3d> color_from_depth_time = MotionToDepthTime(*frame);
+  if (guess && color_from_depth_time) guess = *guess * *color_from_depth_time;
   const cv::Mat& depth = registrar_.InColor(frame->depth_raw, *frame->calibration);
-  const geometry::TrackResult r =
-      tracker_->Track(depth, frame->calibration->depth_scale, frame->calibration->intrinsics, guess);
+  const geometry::TrackResult r = tracker_->Track(depth, frame->calibration->depth_scale,
+                                                  frame->calibration->intrinsics, guess);
   out.world_from_camera = r.world_from_camera;
+  if (r.state == geometry::TrackState::kOk && color_from_depth_time) {
+    out.world_from_camera = r.world_from_camera * color_from_depth_time->inverse();
+    ++delay_corrected_;
+  }
+  if (r.state == geometry::TrackState::kOk && (!params_.refine_prior || r.refined)) {
+    before_last_ok_ = last_ok_;
+    last_ok_ =
+        std::pair{frame->depth_stamp_ns.value_or(frame->header.stamp_ns), r.world_from_camera};
+  } else if (r.state != geometry::TrackState::kOk) {
+    last_ok_.reset();
+    before_last_ok_.reset();
+  }
   switch (r.state) {
     case geometry::TrackState::kOk:
       out.status = msgs::TrackingStatus::kOk;
@@ -130,6 +149,24 @@ void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   pose_out_.Publish(std::move(out));
 }
 
+std::optional<Eigen::Isometry3d> PoseTracker::MotionToDepthTime(const msgs::RgbdFrame& frame) {
+  if (!frame.depth_stamp_ns || *frame.depth_stamp_ns == frame.header.stamp_ns) return std::nullopt;
+  ++delayed_;
+  // Constant velocity, from the last two poses ICP found, each at the instant of its depth (a
+  // prior kept as it came is no measure of the motion); none across a loss, a long gap or from
+  // long ago.
+  constexpr int64_t kLongestNs = 500'000'000;
+  const int64_t delay_ns = *frame.depth_stamp_ns - frame.header.stamp_ns;
+  if (!last_ok_ || !before_last_ok_ || std::llabs(delay_ns) > kLongestNs) return std::nullopt;
+  const int64_t step_ns = last_ok_->first - before_last_ok_->first;
+  if (step_ns <= 0 || step_ns > kLongestNs ||
+      frame.header.stamp_ns - last_ok_->first > kLongestNs) {
+    return std::nullopt;
+  }
+  const double f = static_cast<double>(delay_ns) / step_ns;
+  return geometry::ScaleMotion(before_last_ok_->second.inverse() * last_ok_->second, f);
+}
+
 void PoseTracker::OnEndOfStream() {
   if (mode_ != "mesh_icp" || !tracker_) return;
   const geometry::TrackerCounts& c = tracker_->counts();
@@ -138,6 +175,10 @@ void PoseTracker::OnEndOfStream() {
   if (params_.refine_prior) {
     std::cerr << "; refined " << c.refined << ", kept " << c.kept_prior
               << " priors the depth could not fix";
+  }
+  if (delayed_ > 0) {
+    std::cerr << "; " << delayed_ << " frames' depth taken apart from their colour, "
+              << delay_corrected_ << " of them moved to the colour's instant";
   }
   if (params_.relocalize) {
     std::cerr << "; relocalized " << c.relocalized << " of " << c.searches << " searches ("

@@ -11,8 +11,12 @@
 //   prior "first": the first ok pose on the prior input seeds the tracker; "every": each prior
 //     pose is also a starting guess; "refine": each prior pose is the only guess, so a drifting
 //     SLAM or odometry pose is corrected against the mesh, and a frame the depth cannot fix keeps
-//     its prior (needs depth registered and synchronised to colour); "none": initial_pose seeds
-//     it.
+//     its prior (needs the depth registered to colour, or a calibration that places the depth
+//     camera); "none": initial_pose seeds it.
+//   A frame whose depth was taken apart from its colour (RgbdFrame::depth_stamp_ns: a log's own
+//     depth stamps, a sim's depth_delay_s) is tracked at the depth's instant, from the guess
+//     moved along the camera's motion (constant velocity over the last two poses), and its pose
+//     is moved back to the colour's instant before it is published.
 //   reseed_from_prior: after a loss, restart from the prior stream instead of waiting for the
 //     camera to come back near the last good pose. relocalize: after a loss, search the whole room
 //     (lib/geometry/relocalizer.h) every relocalize_every lost frames; a result is taken only when
@@ -37,6 +41,7 @@
 #include <deque>
 #include <memory>
 #include <optional>
+#include <utility>
 
 #include "lib/geometry/depth_registration.h"
 #include "lib/geometry/embree_scene.h"
@@ -63,6 +68,9 @@ class PoseTracker : public graph::Node {
 
  private:
   void Track(const std::shared_ptr<const msgs::RgbdFrame>& frame, const msgs::PoseStamped* prior);
+  // The camera's motion from the colour's instant to the depth's, where they differ and the
+  // last two poses give a velocity.
+  std::optional<Eigen::Isometry3d> MotionToDepthTime(const msgs::RgbdFrame& frame);
 
   std::string mode_, mesh_path_, prior_mode_;
   std::optional<Eigen::Isometry3d> initial_pose_;
@@ -72,6 +80,11 @@ class PoseTracker : public graph::Node {
   std::shared_ptr<geometry::EmbreeScene> scene_;
   std::unique_ptr<geometry::FrameTracker> tracker_;
   geometry::DepthRegistrar registrar_;
+  // The last two poses ICP found, each with the stamp of the depth it was found from: the
+  // camera's motion for a frame whose depth was taken apart from its colour
+  // (RgbdFrame::depth_stamp_ns).
+  std::optional<std::pair<int64_t, Eigen::Isometry3d>> last_ok_, before_last_ok_;
+  uint64_t delayed_ = 0, delay_corrected_ = 0;
 };
 
 }  // namespace relume::nodes

@@ -38,7 +38,7 @@ void Recorder::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame) {
     calibration_written_ = frame->calibration.get();
   }
   writer_->WriteFrame(frame->header.stamp_ns, frame->color_bgr8, frame->depth_raw,
-                      frame->exposure_s);
+                      frame->exposure_s, frame->depth_stamp_ns);
 }
 
 void Recorder::OnPose(const std::shared_ptr<const msgs::PoseStamped>& pose) {

@@ -105,7 +105,7 @@ void RosbagRecorder::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& frame
                       io::RosImageFromBgr8(frame->color_bgr8));
   if (!frame->depth_raw.empty()) {
     writer_->WriteImage(
-        params_.depth_topic, t, params_.camera_frame,
+        params_.depth_topic, frame->depth_stamp_ns.value_or(t), params_.camera_frame,
         io::RosImageFromDepth(registrar_.InColor(frame->depth_raw, *frame->calibration),
                               frame->calibration->depth_scale));
   }

@@ -124,6 +124,7 @@ bool RosbagReplay::Tick() {
     frame.header = {f->stamp_ns, seq_, "camera"};
     frame.color_bgr8 = std::move(f->color_bgr8);
     frame.depth_raw = std::move(f->depth_raw);
+    frame.depth_stamp_ns = f->depth_stamp_ns;
     frame.calibration = calibration_;
     frame.exposure_s = f->exposure_s;
     msgs::PoseStamped pose;

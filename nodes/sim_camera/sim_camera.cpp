@@ -138,6 +138,10 @@ bool SimCamera::Tick() {
   frame.header = {stamp_ns, static_cast<uint64_t>(index_), "camera"};
   frame.color_bgr8 = f.color_bgr8;
   frame.depth_raw = f.depth_raw;
+  if (!f.depth_raw.empty() && effects_->params().depth_delay_s != 0) {
+    frame.depth_stamp_ns =
+        stamp_ns + static_cast<int64_t>(std::llround(effects_->params().depth_delay_s * 1e9));
+  }
   frame.calibration = calibration_;
   // The white balance leaves green alone: its gain is the exposure's.
   constexpr double kExposureAtUnitGainS = 0.01;

@@ -14,6 +14,7 @@
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/frame_sampler.h"
 #include "lib/geometry/mesh_io.h"
+#include "lib/geometry/motion.h"
 #include "lib/geometry/pixel_rays.h"
 #include "lib/geometry/surface_sampler.h"
 #include "lib/illum/illumination_learner.h"
@@ -83,6 +84,26 @@ BruteHit BruteForce(const core::TriangleMesh& m, const Eigen::Vector3d& o,
 
 core::CameraIntrinsics Vga() {
   return {640, 480, 500.0, 500.0, 319.5, 239.5, {}};
+}
+
+TEST(Motion, ScalingAMotionFollowsItsAxisAndItsTranslation) {
+  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+  M.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 2).normalized()).toRotationMatrix();
+  M.translation() = Eigen::Vector3d(0.02, -0.01, 0.005);
+  EXPECT_TRUE(geometry::ScaleMotion(M, 1).isApprox(M, 1e-12));
+  EXPECT_TRUE(geometry::ScaleMotion(M, 0).isApprox(Eigen::Isometry3d::Identity(), 1e-12));
+  const Eigen::Isometry3d back = geometry::ScaleMotion(M, -0.5);
+  EXPECT_NEAR(Eigen::AngleAxisd(back.linear()).angle(), 0.15, 1e-12);
+  EXPECT_TRUE(
+      (Eigen::AngleAxisd(back.linear()).axis() + Eigen::Vector3d(1, 2, 2).normalized()).norm() <
+      1e-9);
+  EXPECT_TRUE(back.translation().isApprox(-0.5 * M.translation(), 1e-12));
+  // A pure turn, halved twice over, is the turn again.
+  Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+  turn.linear() = M.linear();
+  const Eigen::Isometry3d half = geometry::ScaleMotion(turn, 0.5);
+  EXPECT_TRUE((half * half).isApprox(turn, 1e-12));
+  EXPECT_TRUE(geometry::ScaleMotion(M, NAN).isApprox(Eigen::Isometry3d::Identity()));
 }
 
 TEST(RayCast, PlaneMatchesTheClosedForm) {

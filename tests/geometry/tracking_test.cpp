@@ -256,9 +256,12 @@ namespace fs = std::filesystem;
 // Ten frames moving 2 cm and 1 degree each through the furnished room; frames 5 and 6 see a cave
 // instead of the room. Returns the true poses.
 // With cut, frames 5 to 9 jump to the other side of the room instead (and see the room).
-// With depth_camera, the depth is that camera's, and the calibration says so.
+// With depth_camera, the depth is that camera's, and the calibration says so. With
+// depth_delay_frames, each depth image is taken that share of a frame after its colour image, and
+// depth.txt stamps it so.
 std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = false,
-                                             const core::DepthCamera* depth_camera = nullptr) {
+                                             const core::DepthCamera* depth_camera = nullptr,
+                                             double depth_delay_frames = 0) {
   fs::remove_all(root);
   fs::create_directories(root / "rgb");
   fs::create_directories(root / "depth");
@@ -279,20 +282,24 @@ std::vector<Eigen::Isometry3d> WriteSequence(const fs::path& root, bool cut = fa
       depth_camera ? depth_camera->color_from_depth : Eigen::Isometry3d::Identity();
   std::ofstream rgb(root / "rgb.txt"), depth(root / "depth.txt"), gt(root / "groundtruth.txt");
   std::vector<Eigen::Isometry3d> truth;
+  auto pose_at = [cut](double i) {
+    return cut && i >= 5 ? test::LookFrom({-1.0 + 0.02 * i, 1.0, 1.3}, -0.8 + 0.0175 * i, -0.2)
+                         : test::LookFrom({0.3 + 0.02 * i, -1.4, 1.5}, 1.2 + 0.0175 * i, -0.3);
+  };
   for (int i = 0; i < 10; ++i) {
     // 2 cm and 1 degree per frame; frames 5 and 6 see the cave instead of the room.
-    const Eigen::Isometry3d T =
-        cut && i >= 5 ? test::LookFrom({-1.0 + 0.02 * i, 1.0, 1.3}, -0.8 + 0.0175 * i, -0.2)
-                      : test::LookFrom({0.3 + 0.02 * i, -1.4, 1.5}, 1.2 + 0.0175 * i, -0.3);
+    const Eigen::Isometry3d T = pose_at(i);
     truth.push_back(T);
     const std::string stamp = io::FormatStamp(1000000000LL + i * 33333333LL);
+    const std::string depth_stamp = io::FormatStamp(1000000000LL + i * 33333333LL +
+                                                    std::llround(depth_delay_frames * 33333333.0));
     cv::imwrite((root / "rgb" / (stamp + ".png")).string(),
                 cv::Mat(240, 320, CV_8UC3, cv::Scalar(50, 60, 70)));
-    cv::imwrite((root / "depth" / (stamp + ".png")).string(),
+    cv::imwrite((root / "depth" / (depth_stamp + ".png")).string(),
                 test::RenderDepth(!cut && (i == 5 || i == 6) ? *cave_scene : *scene, table,
-                                  T * color_from_depth));
+                                  pose_at(i + depth_delay_frames) * color_from_depth));
     rgb << stamp << " rgb/" << stamp << ".png\n";
-    depth << stamp << " depth/" << stamp << ".png\n";
+    depth << depth_stamp << " depth/" << depth_stamp << ".png\n";
     gt << io::FormatTumPose(1000000000LL + i * 33333333LL, T) << "\n";
   }
   return truth;
@@ -428,6 +435,55 @@ TEST(PoseTrackerNode, RefinesTheColourCamerasPoseWhenTheCalibrationPlacesTheDept
     }
     EXPECT_EQ(frames, 8);
     if (!told) EXPECT_GT(worst_m, 0.015) << "the untold rig is refined to its depth camera";
+  }
+}
+
+// A camera whose depth comes 15 ms (0.45 of a frame: 9 mm and 0.45 degrees of motion) after its
+// colour, as an unsynchronised RGB-D sensor's does, and says so in its stamps: the refined pose
+// is the colour camera's at the colour's instant, once two poses give the camera's velocity. With
+// the depth's stamps taken for the colour's, ICP finds where the camera was when it took the
+// depth.
+TEST(PoseTrackerNode, ADepthTakenAfterItsColourIsTrackedAtTheColoursInstant) {
+  const fs::path root = fs::temp_directory_path() / "relume_tracker_delay";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root, false, nullptr, 0.45);
+  {
+    std::mt19937 rng(5);
+    std::ofstream gt(root / "groundtruth.txt");
+    for (size_t i = 0; i < truth.size(); ++i) {
+      gt << io::FormatTumPose(1000000000LL + i * 33333333LL, Perturb(truth[i], 0.005, 0.3, rng))
+         << "\n";
+    }
+  }
+  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml";
+  for (const bool stamped : {true, false}) {
+    if (!stamped) {
+      // The same images, each listed at its colour's stamp.
+      const io::RgbdDataset d = io::OpenRgbdDataset(root.string());
+      std::ofstream depth(root / "depth.txt");
+      for (const auto& f : d.frames)
+        depth << io::FormatStamp(f.stamp_ns) << " " << f.depth_path << "\n";
+    }
+    const fs::path out = root / (stamped ? "stamped" : "unstamped");
+    graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+        launch, {{"dataset", root.string()}, {"out", out.string()}, {"prior", "refine"}})));
+    ASSERT_TRUE(r.ok) << r.error;
+    double worst_m = 0;
+    int frames = 0;
+    for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
+      const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+      // 0 and 1 come before there is a velocity; the cave (5, 6) keeps its prior, and 7 and 8
+      // take the velocity of 3 and 4, the last poses ICP found.
+      if (i < 2 || i == 5 || i == 6) continue;
+      const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
+      worst_m = std::max(worst_m, e.metres);
+      ++frames;
+      if (stamped) {
+        EXPECT_LT(e.metres, 0.002) << "frame " << i;
+        EXPECT_LT(e.degrees, 0.1) << "frame " << i;
+      }
+    }
+    EXPECT_EQ(frames, 6);
+    if (!stamped) EXPECT_GT(worst_m, 0.006) << "tracked at the depth's instant";
   }
 }
 

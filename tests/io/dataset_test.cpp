@@ -94,6 +94,7 @@ TEST(TumDataset, AssociatesColourDepthAndInterpolatesGroundTruth) {
     EXPECT_NE(d.frames[i].depth_path.find(FormatStamp(d.frames[i].stamp_ns + 5000000)),
               std::string::npos)
         << d.frames[i].depth_path;
+    EXPECT_EQ(d.frames[i].depth_stamp_ns, d.frames[i].stamp_ns + 5000000);
     ASSERT_TRUE(d.frames[i].world_from_camera);
     EXPECT_NEAR(d.frames[i].world_from_camera->translation().x(), 0.1 * i, 1e-9);
   }
@@ -306,6 +307,7 @@ void ExpectSameSequence(const RgbdDataset& a, const RgbdDataset& b, int w, int h
   for (size_t i = 0; i < a.frames.size(); ++i) {
     EXPECT_EQ(a.frames[i].stamp_ns, b.frames[i].stamp_ns) << i;
     EXPECT_EQ(a.frames[i].exposure_s, b.frames[i].exposure_s) << "exposure of frame " << i;
+    EXPECT_EQ(a.frames[i].depth_stamp_ns, b.frames[i].depth_stamp_ns) << "depth stamp of " << i;
     FrameImages x = LoadFrameImages(a.frames[i], a.layout, w, h);
     FrameImages y = LoadFrameImages(b.frames[i], b.layout, w, h);
     EXPECT_EQ(cv::norm(x.color_bgr8, y.color_bgr8, cv::NORM_INF), 0) << "colour of frame " << i;
