@@ -117,7 +117,17 @@ void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   // ICP finds the camera where it took the depth. Taken apart from the colour, the depth is
   // sought from the guess moved along the camera's motion to the depth's instant, and the pose
   // published is the result moved back to the colour's.
-  const std::optional<Eigen::Isometry3d> color_from_depth_time = MotionToDepthTime(*frame);
+  // Refining, the camera's motion is the given poses' own (ICP's results would carry one
+  // frame's mistake into the next); tracking, it is what ICP found.
+  if (params_.refine_prior) {
+    if (prior && prior->status == msgs::TrackingStatus::kOk) {
+      prior_history_.Push(prior->header.stamp_ns, prior->world_from_camera);
+    } else {
+      prior_history_.Reset();
+    }
+  }
+  const std::optional<Eigen::Isometry3d> color_from_depth_time =
+      MotionToDepthTime(*frame, params_.refine_prior ? prior_history_ : icp_history_);
   if (guess && color_from_depth_time) guess = *guess * *color_from_depth_time;
   const cv::Mat& depth = registrar_.InColor(frame->depth_raw, *frame->calibration);
   const geometry::TrackResult r = tracker_->Track(depth, frame->calibration->depth_scale,
@@ -127,13 +137,10 @@ void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,
     out.world_from_camera = r.world_from_camera * color_from_depth_time->inverse();
     ++delay_corrected_;
   }
-  if (r.state == geometry::TrackState::kOk && (!params_.refine_prior || r.refined)) {
-    before_last_ok_ = last_ok_;
-    last_ok_ =
-        std::pair{frame->depth_stamp_ns.value_or(frame->header.stamp_ns), r.world_from_camera};
-  } else if (r.state != geometry::TrackState::kOk) {
-    last_ok_.reset();
-    before_last_ok_.reset();
+  if (r.state == geometry::TrackState::kOk) {
+    icp_history_.Push(frame->depth_stamp_ns.value_or(frame->header.stamp_ns), r.world_from_camera);
+  } else {
+    icp_history_.Reset();
   }
   switch (r.state) {
     case geometry::TrackState::kOk:
@@ -149,22 +156,22 @@ void PoseTracker::Track(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   pose_out_.Publish(std::move(out));
 }
 
-std::optional<Eigen::Isometry3d> PoseTracker::MotionToDepthTime(const msgs::RgbdFrame& frame) {
+std::optional<Eigen::Isometry3d> PoseTracker::MotionToDepthTime(const msgs::RgbdFrame& frame,
+                                                                const PoseHistory& history) {
   if (!frame.depth_stamp_ns || *frame.depth_stamp_ns == frame.header.stamp_ns) return std::nullopt;
   ++delayed_;
-  // Constant velocity, from the last two poses ICP found, each at the instant of its depth (a
-  // prior kept as it came is no measure of the motion); none across a loss, a long gap or from
+  // Constant velocity over the history's last two poses; none across a loss, a long gap or from
   // long ago.
   constexpr int64_t kLongestNs = 500'000'000;
   const int64_t delay_ns = *frame.depth_stamp_ns - frame.header.stamp_ns;
-  if (!last_ok_ || !before_last_ok_ || std::llabs(delay_ns) > kLongestNs) return std::nullopt;
-  const int64_t step_ns = last_ok_->first - before_last_ok_->first;
+  if (!history.last || !history.before || std::llabs(delay_ns) > kLongestNs) return std::nullopt;
+  const int64_t step_ns = history.last->first - history.before->first;
   if (step_ns <= 0 || step_ns > kLongestNs ||
-      frame.header.stamp_ns - last_ok_->first > kLongestNs) {
+      frame.header.stamp_ns - history.last->first > kLongestNs) {
     return std::nullopt;
   }
   const double f = static_cast<double>(delay_ns) / step_ns;
-  return geometry::ScaleMotion(before_last_ok_->second.inverse() * last_ok_->second, f);
+  return geometry::ScaleMotion(history.before->second.inverse() * history.last->second, f);
 }
 
 void PoseTracker::OnEndOfStream() {

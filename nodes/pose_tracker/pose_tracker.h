@@ -68,9 +68,22 @@ class PoseTracker : public graph::Node {
 
  private:
   void Track(const std::shared_ptr<const msgs::RgbdFrame>& frame, const msgs::PoseStamped* prior);
+  // Two stamped poses, the latest last: a camera's velocity.
+  struct PoseHistory {
+    std::optional<std::pair<int64_t, Eigen::Isometry3d>> last, before;
+    void Push(int64_t stamp_ns, const Eigen::Isometry3d& pose) {
+      before = last;
+      last = std::pair{stamp_ns, pose};
+    }
+    void Reset() {
+      last.reset();
+      before.reset();
+    }
+  };
   // The camera's motion from the colour's instant to the depth's, where they differ and the
-  // last two poses give a velocity.
-  std::optional<Eigen::Isometry3d> MotionToDepthTime(const msgs::RgbdFrame& frame);
+  // history gives a velocity.
+  std::optional<Eigen::Isometry3d> MotionToDepthTime(const msgs::RgbdFrame& frame,
+                                                     const PoseHistory& history);
 
   std::string mode_, mesh_path_, prior_mode_;
   std::optional<Eigen::Isometry3d> initial_pose_;
@@ -80,10 +93,10 @@ class PoseTracker : public graph::Node {
   std::shared_ptr<geometry::EmbreeScene> scene_;
   std::unique_ptr<geometry::FrameTracker> tracker_;
   geometry::DepthRegistrar registrar_;
-  // The last two poses ICP found, each with the stamp of the depth it was found from: the
-  // camera's motion for a frame whose depth was taken apart from its colour
-  // (RgbdFrame::depth_stamp_ns).
-  std::optional<std::pair<int64_t, Eigen::Isometry3d>> last_ok_, before_last_ok_;
+  // The camera's motion for a frame whose depth was taken apart from its colour
+  // (RgbdFrame::depth_stamp_ns): refining, the given poses at their stamps; tracking, the poses
+  // ICP found, each at the instant of the depth it was found from.
+  PoseHistory prior_history_, icp_history_;
   uint64_t delayed_ = 0, delay_corrected_ = 0;
 };
 

@@ -439,19 +439,22 @@ TEST(PoseTrackerNode, RefinesTheColourCamerasPoseWhenTheCalibrationPlacesTheDept
 }
 
 // A camera whose depth comes 15 ms (0.45 of a frame: 9 mm and 0.45 degrees of motion) after its
-// colour, as an unsynchronised RGB-D sensor's does, and says so in its stamps: the refined pose
-// is the colour camera's at the colour's instant, once two poses give the camera's velocity. With
-// the depth's stamps taken for the colour's, ICP finds where the camera was when it took the
-// depth.
+// colour, as an unsynchronised RGB-D sensor's does, and says so in its stamps, with a prior that
+// drifts 1 mm and 0.1 degrees a frame: the refined pose is the colour camera's at the colour's
+// instant, from the second frame on (two priors give the camera's velocity). With the depth's
+// stamps taken for the colour's, ICP finds where the camera was when it took the depth.
 TEST(PoseTrackerNode, ADepthTakenAfterItsColourIsTrackedAtTheColoursInstant) {
   const fs::path root = fs::temp_directory_path() / "relume_tracker_delay";
   const std::vector<Eigen::Isometry3d> truth = WriteSequence(root, false, nullptr, 0.45);
   {
-    std::mt19937 rng(5);
     std::ofstream gt(root / "groundtruth.txt");
     for (size_t i = 0; i < truth.size(); ++i) {
-      gt << io::FormatTumPose(1000000000LL + i * 33333333LL, Perturb(truth[i], 0.005, 0.3, rng))
-         << "\n";
+      Eigen::Isometry3d P = truth[i];
+      P.linear() = Eigen::AngleAxisd(0.1 * i * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized())
+                       .toRotationMatrix() *
+                   P.linear();
+      P.translation() += 0.001 * i * Eigen::Vector3d(2, -1, 1).normalized();
+      gt << io::FormatTumPose(1000000000LL + i * 33333333LL, P) << "\n";
     }
   }
   const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml";
@@ -471,9 +474,8 @@ TEST(PoseTrackerNode, ADepthTakenAfterItsColourIsTrackedAtTheColoursInstant) {
     int frames = 0;
     for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
       const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
-      // 0 and 1 come before there is a velocity; the cave (5, 6) keeps its prior, and 7 and 8
-      // take the velocity of 3 and 4, the last poses ICP found.
-      if (i < 2 || i == 5 || i == 6) continue;
+      // 0 comes before there is a velocity; the cave (5, 6) keeps its prior.
+      if (i == 0 || i == 5 || i == 6) continue;
       const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
       worst_m = std::max(worst_m, e.metres);
       ++frames;
@@ -482,9 +484,35 @@ TEST(PoseTrackerNode, ADepthTakenAfterItsColourIsTrackedAtTheColoursInstant) {
         EXPECT_LT(e.degrees, 0.1) << "frame " << i;
       }
     }
-    EXPECT_EQ(frames, 6);
+    EXPECT_EQ(frames, 7);
     if (!stamped) EXPECT_GT(worst_m, 0.006) << "tracked at the depth's instant";
   }
+}
+
+// Tracking alone (seeded by the first prior), the velocity is ICP's own: each frame from the
+// third of a run on is at its colour's instant. The cave loses 5 and 6; 7 and 8, re-acquired,
+// have no velocity yet.
+TEST(PoseTrackerNode, TrackingADelayedDepthTakesTheVelocityFromItsOwnPoses) {
+  const fs::path root = fs::temp_directory_path() / "relume_tracker_delay_first";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root, false, nullptr, 0.45);
+  const fs::path out = root / "out";
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(
+      graph::LoadLaunchFile(std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml",
+                            {{"dataset", root.string()}, {"out", out.string()}})));
+  ASSERT_TRUE(r.ok) << r.error;
+  std::vector<int> checked;
+  for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
+    const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+    const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
+    if (i == 2 || i == 3 || i == 4 || i == 9) {
+      checked.push_back(i);
+      EXPECT_LT(e.metres, 0.002) << "frame " << i;
+      EXPECT_LT(e.degrees, 0.1) << "frame " << i;
+    } else {
+      EXPECT_GT(e.metres, 0.006) << "frame " << i << " has no velocity: at the depth's instant";
+    }
+  }
+  EXPECT_EQ(checked, (std::vector<int>{2, 3, 4, 9}));
 }
 
 // Brute force, for the raycaster test: the nearest hit of a ray over every triangle
