@@ -11,17 +11,11 @@
 
 #include "lib/geometry/depth_registration.h"
 #include "lib/geometry/frame_sampler.h"
+#include "lib/geometry/mesh_io.h"
 #include "tests/geometry/scenes.h"
 
 namespace relume::geometry {
 namespace {
-
-std::shared_ptr<EmbreeScene> Scene(const core::TriangleMesh& m) {
-  auto s = std::make_shared<EmbreeScene>(std::make_shared<const EmbreeDevice>());
-  s->AddMesh(m);
-  s->Commit();
-  return s;
-}
 
 core::CameraCalibration ColorCamera(double f) {
   core::CameraCalibration c;
@@ -121,7 +115,7 @@ struct Case {
 };
 
 TEST(DepthRegistration, MatchesTheColourCamerasOwnDepthOfTheRoom) {
-  const auto room = Scene(test::FurnishedRoom());
+  const auto room = MakeMeshScene(test::FurnishedRoom());
   const EmbreeScene& scene = *room;
   const Eigen::Isometry3d world_from_color =
       test::LookFrom(Eigen::Vector3d(0.6, 0.8, 1.3), 0.5, -0.25);
@@ -166,7 +160,7 @@ TEST(DepthRegistration, TheNearerSurfaceWinsWhereTwoMeetInTheColourImage) {
   core::TriangleMesh mesh;
   test::AddBox(&mesh, Eigen::Vector3f(-0.5f, -0.5f, 1.0f), Eigen::Vector3f(0.5f, 0.5f, 1.01f));
   test::AddBox(&mesh, Eigen::Vector3f(-5, -5, 3.0f), Eigen::Vector3f(5, 5, 3.01f));
-  const auto board = Scene(mesh);
+  const auto board = MakeMeshScene(mesh);
   const EmbreeScene& scene = *board;
   core::CameraCalibration c = ColorCamera(100);
   core::DepthCamera depth;
@@ -197,7 +191,7 @@ TEST(DepthRegistration, TheNearerSurfaceWinsWhereTwoMeetInTheColourImage) {
 // colour camera, agrees with the mesh along the colour rays once the calibration places the depth
 // camera, and disagrees wherever the offset crosses an edge or a slanted surface when it does not.
 TEST(DepthRegistration, TheRayCastersDepthCheckAgreesWithARigsDepthOnceItIsRegistered) {
-  const auto room = Scene(test::FurnishedRoom());
+  const auto room = MakeMeshScene(test::FurnishedRoom());
   const Eigen::Isometry3d world_from_color =
       test::LookFrom(Eigen::Vector3d(0.3, -1.4, 1.5), 1.2, -0.3);
   core::CameraCalibration c = ColorCamera(140);

@@ -236,6 +236,7 @@ TEST(TrajectoryMetrics, KnownNoiseAndDriftAreMeasured) {
 // The pose_tracker and raycaster nodes in a graph, on a sequence written to disk.
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -389,6 +390,25 @@ TEST(PoseTrackerNode, RefinesADriftingPriorAndKeepsItWhereTheDepthCannotFixIt) {
   EXPECT_GT(ErrorOf(prior[9], truth[9]).degrees, 2.5);
 }
 
+// Runs launch/track.yaml on root with the given prior mode into root/out_name, and returns each
+// frame's pose error against truth, by frame.
+std::map<int, PoseError> TrackedErrors(const fs::path& root, const std::string& out_name,
+                                       const std::vector<Eigen::Isometry3d>& truth,
+                                       const std::string& prior) {
+  const fs::path out = root / out_name;
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+      std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml",
+      {{"dataset", root.string()}, {"out", out.string()}, {"prior", prior}})));
+  EXPECT_TRUE(r.ok) << r.error;
+  std::map<int, PoseError> errors;
+  if (!r.ok) return errors;
+  for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
+    const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+    errors[i] = ErrorOf(p.world_from_camera, truth[i]);
+  }
+  return errors;
+}
+
 // A rig whose depth camera sits 25 mm beside the colour camera and turned 1 degree, with its own
 // focal length, as a Kinect's does: told so by the calibration, the refined pose is the colour
 // camera's. Told nothing, ICP finds the depth camera's pose, and the colour rays are 25 mm off.
@@ -408,7 +428,6 @@ TEST(PoseTrackerNode, RefinesTheColourCamerasPoseWhenTheCalibrationPlacesTheDept
          << "\n";
     }
   }
-  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml";
   for (const bool told : {true, false}) {
     if (!told) {
       core::CameraCalibration c = io::LoadCalibration((root / "calib" / "camera.yaml").string());
@@ -416,16 +435,10 @@ TEST(PoseTrackerNode, RefinesTheColourCamerasPoseWhenTheCalibrationPlacesTheDept
       c.depth_camera.reset();
       io::SaveCalibration(c, (root / "calib" / "camera.yaml").string());
     }
-    const fs::path out = root / (told ? "told" : "untold");
-    graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
-        launch, {{"dataset", root.string()}, {"out", out.string()}, {"prior", "refine"}})));
-    ASSERT_TRUE(r.ok) << r.error;
     double worst_m = 0;
     int frames = 0;
-    for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
-      const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+    for (const auto& [i, e] : TrackedErrors(root, told ? "told" : "untold", truth, "refine")) {
       if (i == 5 || i == 6) continue;  // the cave: the prior is kept
-      const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
       worst_m = std::max(worst_m, e.metres);
       ++frames;
       if (told) {
@@ -457,7 +470,6 @@ TEST(PoseTrackerNode, ADepthTakenAfterItsColourIsTrackedAtTheColoursInstant) {
       gt << io::FormatTumPose(1000000000LL + i * 33333333LL, P) << "\n";
     }
   }
-  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml";
   for (const bool stamped : {true, false}) {
     if (!stamped) {
       // The same images, each listed at its colour's stamp.
@@ -466,17 +478,12 @@ TEST(PoseTrackerNode, ADepthTakenAfterItsColourIsTrackedAtTheColoursInstant) {
       for (const auto& f : d.frames)
         depth << io::FormatStamp(f.stamp_ns) << " " << f.depth_path << "\n";
     }
-    const fs::path out = root / (stamped ? "stamped" : "unstamped");
-    graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
-        launch, {{"dataset", root.string()}, {"out", out.string()}, {"prior", "refine"}})));
-    ASSERT_TRUE(r.ok) << r.error;
     double worst_m = 0;
     int frames = 0;
-    for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
-      const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
+    for (const auto& [i, e] :
+         TrackedErrors(root, stamped ? "stamped" : "unstamped", truth, "refine")) {
       // 0 comes before there is a velocity; the cave (5, 6) keeps its prior.
       if (i == 0 || i == 5 || i == 6) continue;
-      const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
       worst_m = std::max(worst_m, e.metres);
       ++frames;
       if (stamped) {
@@ -495,15 +502,8 @@ TEST(PoseTrackerNode, ADepthTakenAfterItsColourIsTrackedAtTheColoursInstant) {
 TEST(PoseTrackerNode, TrackingADelayedDepthTakesTheVelocityFromItsOwnPoses) {
   const fs::path root = fs::temp_directory_path() / "relume_tracker_delay_first";
   const std::vector<Eigen::Isometry3d> truth = WriteSequence(root, false, nullptr, 0.45);
-  const fs::path out = root / "out";
-  graph::RunResult r = graph::RunGraph(graph::BuildGraph(
-      graph::LoadLaunchFile(std::string(RELUME_SOURCE_DIR) + "/launch/track.yaml",
-                            {{"dataset", root.string()}, {"out", out.string()}})));
-  ASSERT_TRUE(r.ok) << r.error;
   std::vector<int> checked;
-  for (const auto& p : io::ReadTumTrajectory((out / "trajectory.txt").string())) {
-    const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
-    const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
+  for (const auto& [i, e] : TrackedErrors(root, "out", truth, "first")) {
     if (i == 2 || i == 3 || i == 4 || i == 9) {
       checked.push_back(i);
       EXPECT_LT(e.metres, 0.002) << "frame " << i;

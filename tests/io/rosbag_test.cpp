@@ -251,6 +251,24 @@ int RunRelume(std::vector<std::string> words, std::string* err) {
   return rc;
 }
 
+// TUM folder src -> launch/replay_rosbag.yaml -> bag -> launch/rosbag_record.yaml (poses from
+// /relume/pose) -> TUM folder back. Returns "" or what failed.
+std::string TumToBagAndBack(const fs::path& src, const fs::path& bag, const fs::path& back) {
+  std::string err;
+  if (RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/replay_rosbag.yaml",
+                 "dataset=" + src.string(), "out=" + bag.string(), "--stats", ""},
+                &err) != 0) {
+    return "replay_rosbag.yaml: " + err;
+  }
+  if (RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/rosbag_record.yaml",
+                 "bag=" + bag.string(), "out=" + back.string(), "world_frame=world",
+                 "pose_topic=/relume/pose", "--stats", ""},
+                &err) != 0) {
+    return "rosbag_record.yaml: " + err;
+  }
+  return "";
+}
+
 // TUM folder -> launch/replay_rosbag.yaml -> bag -> launch/rosbag_record.yaml -> TUM folder: the
 // images come back bit for bit, the poses to rounding, through the shipped launch files.
 TEST(Rosbag, LaunchFilesRoundTripATumSequenceBitForBit) {
@@ -281,19 +299,9 @@ TEST(Rosbag, LaunchFilesRoundTripATumSequenceBitForBit) {
       poses.push_back(T);
     }
   }
+  // No calibration file on the way back: the intrinsics come from the bag's CameraInfo.
+  ASSERT_EQ(TumToBagAndBack(src, bag, back), "");
   std::string err;
-  ASSERT_EQ(RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/replay_rosbag.yaml",
-                       "dataset=" + src.string(), "out=" + bag.string(), "--stats", ""},
-                      &err),
-            0)
-      << err;
-  // No calibration file: the intrinsics come from the bag's CameraInfo.
-  ASSERT_EQ(RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/rosbag_record.yaml",
-                       "bag=" + bag.string(), "out=" + back.string(), "world_frame=world",
-                       "pose_topic=/relume/pose", "--stats", ""},
-                      &err),
-            0)
-      << err;
   const RgbdDataset a = OpenRgbdDataset(src.string()), b = OpenRgbdDataset(back.string());
   ASSERT_EQ(a.frames.size(), 4u);
   ASSERT_EQ(b.frames.size(), 4u);
@@ -372,18 +380,7 @@ TEST(Rosbag, ADepthCamerasOwnMapsAreWrittenRegisteredToColour) {
       writer.WritePose(1305031102175304000 + i * 33333333, Eigen::Isometry3d::Identity());
     }
   }
-  std::string err;
-  ASSERT_EQ(RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/replay_rosbag.yaml",
-                       "dataset=" + src.string(), "out=" + bag.string(), "--stats", ""},
-                      &err),
-            0)
-      << err;
-  ASSERT_EQ(RunRelume({"run", std::string(RELUME_SOURCE_DIR) + "/launch/rosbag_record.yaml",
-                       "bag=" + bag.string(), "out=" + back.string(), "world_frame=world",
-                       "pose_topic=/relume/pose", "--stats", ""},
-                      &err),
-            0)
-      << err;
+  ASSERT_EQ(TumToBagAndBack(src, bag, back), "");
   const RgbdDataset b = OpenRgbdDataset(back.string());
   ASSERT_EQ(b.frames.size(), 2u);
   geometry::DepthRegistrar registrar;
