@@ -105,9 +105,14 @@ TrackResult FrameTracker::Track(const cv::Mat& depth_raw, double depth_scale,
 bool FrameTracker::WithinCorrection(const Eigen::Isometry3d& guess, const IcpResult& r) const {
   // ICP that ends far from its start has usually slid into an alias (a room corner looks the
   // same after a 120-degree turn): such a result is no pose.
-  const Eigen::Isometry3d moved = guess.inverse() * r.world_from_camera;
-  return moved.translation().norm() <= params_.max_correction_m &&
-         Eigen::AngleAxisd(moved.rotation()).angle() <= params_.max_correction_deg * M_PI / 180.0;
+  return Near(guess, r.world_from_camera, params_.max_correction_m, params_.max_correction_deg);
+}
+
+bool FrameTracker::Near(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m,
+                        double max_deg) {
+  const Eigen::Isometry3d moved = a.inverse() * b;
+  return moved.translation().norm() <= max_m &&
+         Eigen::AngleAxisd(moved.rotation()).angle() <= max_deg * M_PI / 180.0;
 }
 
 TrackResult FrameTracker::Refine(const cv::Mat& depth_raw, double depth_scale,
@@ -117,16 +122,58 @@ TrackResult FrameTracker::Refine(const cv::Mat& depth_raw, double depth_scale,
     ++counts_.uninitialized;
     return out;
   }
-  IcpResult r = AlignDepthToMesh(scene_, *rays_, depth_raw, depth_scale, *prior, params_.icp);
+  // ICP starts from the prior as it came: from the carried correction instead, its results
+  // ended less close (ATE median 0.41 against 0.26 mm on the sim's pose noise) and the sim
+  // sequences read up to 0.36 dB lower with no frame refused.
+  const Eigen::Isometry3d carried = correction_ ? *correction_ * *prior : *prior;
+  const std::optional<Eigen::Isometry3d> fitted = FitFrom(depth_raw, depth_scale, *prior);
+  std::optional<Eigen::Isometry3d> found;
+  const bool within =
+      fitted && Near(*prior, *fitted, params_.max_correction_m, params_.max_correction_deg);
+  if (within && (!correction_ || Near(carried, *fitted, params_.max_correction_change_m,
+                                      params_.max_correction_change_deg))) {
+    found = fitted;
+    pending_.reset();
+  } else if (within) {
+    // A jump: an alias or another frame's depth, unless the next frames jump the same way (the
+    // prior itself jumped: a loop closure).
+    const Eigen::Isometry3d c = *fitted * prior->inverse();
+    if (pending_ &&
+        Near(*pending_, c, params_.max_correction_change_m, params_.max_correction_change_deg)) {
+      ++pending_frames_;
+    } else {
+      pending_frames_ = 1;
+    }
+    pending_ = c;
+    if (pending_frames_ >= kConfirmJump) {
+      found = fitted;
+      pending_.reset();
+    } else {
+      ++counts_.jumps;
+    }
+  }
+  out.state = TrackState::kOk;
+  out.refined = found.has_value();
+  out.world_from_camera = found ? *found : carried;
+  ++counts_.tracked;
+  ++(out.refined ? counts_.refined : counts_.kept_prior);
+  if (found) {
+    correction_ = *found * prior->inverse();
+    carried_in_a_row_ = 0;
+  } else if (++carried_in_a_row_ >= kMaxCarried) {
+    correction_.reset();
+  }
+  return out;
+}
+
+std::optional<Eigen::Isometry3d> FrameTracker::FitFrom(const cv::Mat& depth_raw, double depth_scale,
+                                                       const Eigen::Isometry3d& guess) {
+  IcpResult r = AlignDepthToMesh(scene_, *rays_, depth_raw, depth_scale, guess, params_.icp);
   // The prior fixes the directions the view leaves free, so a degenerate fit from it stands.
   const bool fits = r.ok || (r.degenerate && r.inlier_ratio >= params_.icp.min_inlier_ratio &&
                              r.rms_m <= params_.icp.max_rms_m);
-  out.state = TrackState::kOk;
-  out.refined = fits && WithinCorrection(*prior, r);
-  out.world_from_camera = out.refined ? r.world_from_camera : *prior;
-  ++counts_.tracked;
-  ++(out.refined ? counts_.refined : counts_.kept_prior);
-  return out;
+  if (!fits) return std::nullopt;
+  return r.world_from_camera;
 }
 
 }  // namespace relume::geometry

@@ -8,12 +8,19 @@
 // loss the velocity is forgotten; with relocalize, the whole room is searched (relocalizer.h) on
 // the first lost frame and every relocalize_every-th after.
 //
-// With refine_prior, the tracker corrects an outside pose instead of tracking: each frame's
-// prior is its only guess, so a SLAM or odometry pose that drifts is pulled back onto the mesh
-// frame by frame, and the directions a view leaves free stay where the prior put them. A frame
-// the depth cannot fix (ICP fails its loss test, or ends beyond max_correction) keeps its prior
-// as it came. The colour camera's pose is the depth camera's: depth registered and synchronised
-// to colour (README).
+// With refine_prior, the tracker corrects an outside pose instead of tracking, so a SLAM or
+// odometry pose that drifts is pulled back onto the mesh frame by frame, and the directions a
+// view leaves free stay where the prior put them. Each prior is ICP's only guess, and a result
+// beyond max_correction of it is no pose. Drift changes slowly, so the correction found last
+// (world-side: refined = correction * prior) is carried to the next prior: a result further than
+// max_correction_change from that has slid into an alias of the view (or the depth is not this
+// frame's), and is no pose either, unless kConfirmJump frames in a row jump to the same
+// correction: then the prior itself jumped (a SLAM loop closure), and the new correction is
+// taken. A frame the depth cannot fix keeps its prior with the carried correction; after
+// kMaxCarried of those in a row the correction is forgotten. (Accepting, after a jump, a result
+// within the change bound of the prior as it came was tried as the way back; a prior a degree
+// off let a misassociated depth 8 cm away through.) The depth must be registered to colour and
+// taken at the prior's instant (pose_tracker sees to both).
 
 #include <memory>
 #include <optional>
@@ -34,7 +41,10 @@ struct FrameTrackerParams {
   double max_correction_deg = 30.0;
   bool prior_every = false;   // each prior is a guess too, not only the first
   bool refine_prior = false;  // each prior is the only guess; kept where ICP fails
-  bool reseed = false;        // after a loss, restart from the prior
+  // refine_prior: the most a frame's correction may move from the last one carried to it.
+  double max_correction_change_m = 0.05;
+  double max_correction_change_deg = 3.0;
+  bool reseed = false;  // after a loss, restart from the prior
   bool relocalize = false;
   int relocalize_every = 5;
 };
@@ -52,6 +62,7 @@ struct TrackerCounts {
   uint64_t tracked = 0, lost = 0, uninitialized = 0;
   uint64_t searches = 0, relocalized = 0, ambiguous = 0;
   uint64_t refined = 0, kept_prior = 0;  // refine_prior's frames, of the tracked
+  uint64_t jumps = 0;                    // refine_prior: frames whose ICP fit but jumped, refused
 };
 
 class FrameTracker {
@@ -66,8 +77,14 @@ class FrameTracker {
  private:
   TrackResult Refine(const cv::Mat& depth_raw, double depth_scale,
                      const std::optional<Eigen::Isometry3d>& prior);
-  // Whether ICP from `guess` ended within max_correction of it.
+  // Whether ICP from `guess` ended within max_correction of it (or of the given bounds).
   bool WithinCorrection(const Eigen::Isometry3d& guess, const IcpResult& r) const;
+  // Whether b lies within max_m and max_deg of a.
+  static bool Near(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double max_m,
+                   double max_deg);
+  // refine_prior: the pose ICP from guess finds, if it passes the loss test.
+  std::optional<Eigen::Isometry3d> FitFrom(const cv::Mat& depth_raw, double depth_scale,
+                                           const Eigen::Isometry3d& guess);
 
   const EmbreeScene& scene_;
   FrameTrackerParams params_;
@@ -76,6 +93,11 @@ class FrameTracker {
   core::CameraIntrinsics intrinsics_{};
   std::optional<Eigen::Isometry3d> last_good_, before_last_good_;
   uint64_t lost_in_a_row_ = 0;
+  // refine_prior: the last correction found, and the frames it has been carried over since; the
+  // correction of the last jump, and how many frames in a row have jumped to it.
+  static constexpr uint64_t kMaxCarried = 30, kConfirmJump = 3;
+  std::optional<Eigen::Isometry3d> correction_, pending_;
+  uint64_t carried_in_a_row_ = 0, pending_frames_ = 0;
   TrackerCounts counts_;
 };
 

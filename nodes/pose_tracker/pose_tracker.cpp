@@ -32,6 +32,12 @@ PoseTracker::PoseTracker(const graph::NodeConfig& config)
                                           "loss test: largest move away from the starting guess");
   params_.max_correction_deg = DeclareParam("max_correction_deg", params_.max_correction_deg, "deg",
                                             "loss test: largest turn away from the starting guess");
+  params_.max_correction_change_m =
+      DeclareParam("max_correction_change_m", params_.max_correction_change_m, "m",
+                   "refine: largest change of the correction from one frame to the next");
+  params_.max_correction_change_deg =
+      DeclareParam("max_correction_change_deg", params_.max_correction_change_deg, "deg",
+                   "refine: largest change of the correction's turn from one frame to the next");
   params_.reseed =
       DeclareParam("reseed_from_prior", params_.reseed, "",
                    "after a loss, restart from the prior stream (an external relocaliser)");
@@ -67,6 +73,12 @@ PoseTracker::PoseTracker(const graph::NodeConfig& config)
   if (!(params_.icp.min_conditioning >= 0)) ThrowParamError("min_conditioning", "must be >= 0");
   if (!(params_.max_correction_m > 0)) ThrowParamError("max_correction_m", "must be > 0");
   if (!(params_.max_correction_deg > 0)) ThrowParamError("max_correction_deg", "must be > 0");
+  if (!(params_.max_correction_change_m > 0)) {
+    ThrowParamError("max_correction_change_m", "must be > 0");
+  }
+  if (!(params_.max_correction_change_deg > 0)) {
+    ThrowParamError("max_correction_change_deg", "must be > 0");
+  }
 
   if (mode_ == "passthrough") {
     DeclareInput<msgs::PoseStamped>(
@@ -181,7 +193,8 @@ void PoseTracker::OnEndOfStream() {
             << ", uninitialized " << c.uninitialized << " frames";
   if (params_.refine_prior) {
     std::cerr << "; refined " << c.refined << ", kept " << c.kept_prior
-              << " priors the depth could not fix";
+              << " priors the depth could not fix (" << c.jumps
+              << " of them whose ICP moved beyond max_correction_change)";
   }
   if (delayed_ > 0) {
     std::cerr << "; " << delayed_ << " frames' depth taken apart from their colour, "

@@ -9,10 +9,12 @@
 //     prediction, the last good pose and (prior = "every") the prior. After a loss it keeps
 //     trying from the last good pose, so it re-acquires when the camera comes back.
 //   prior "first": the first ok pose on the prior input seeds the tracker; "every": each prior
-//     pose is also a starting guess; "refine": each prior pose is the only guess, so a drifting
-//     SLAM or odometry pose is corrected against the mesh, and a frame the depth cannot fix keeps
-//     its prior (needs the depth registered to colour, or a calibration that places the depth
-//     camera); "none": initial_pose seeds it.
+//     pose is also a starting guess; "refine": each prior pose, with the last correction carried
+//     to it, is the only guess, so a drifting SLAM or odometry pose is corrected against the
+//     mesh; a result whose correction changed by more than max_correction_change is an alias and
+//     refused, and a frame the depth cannot fix keeps its prior with the carried correction
+//     (needs the depth registered to colour, or a calibration that places the depth camera);
+//     "none": initial_pose seeds it.
 //   A frame whose depth was taken apart from its colour (RgbdFrame::depth_stamp_ns: a log's own
 //     depth stamps, a sim's depth_delay_s) is tracked at the depth's instant, from the guess
 //     moved along the camera's motion (constant velocity over the last two poses), and its pose
@@ -33,6 +35,10 @@
 //       fix the pose
 //     max_correction_m : double = 0.5 [m]  loss test: largest move away from the starting guess
 //     max_correction_deg : double = 30 [deg]  loss test: largest turn away from the starting guess
+//     max_correction_change_m : double = 0.05 [m]  refine: largest change of the correction from
+//       one frame to the next
+//     max_correction_change_deg : double = 3 [deg]  refine: largest change of the correction's
+//       turn from one frame to the next
 //     reseed_from_prior : bool = false  after a loss, restart from the prior stream (an external
 //       relocaliser)
 //     relocalize : bool = false  after a loss, search the whole room for the pose

@@ -157,6 +157,73 @@ TEST(FrameTracker, AGuessThatMovedTooFarNeverDisplacesAGoodResult) {
   EXPECT_EQ(lost, 0);
 }
 
+// Refining a prior that is off by a constant 2 cm and 1 degree (a SLAM map's offset): frame 6's
+// depth was taken 8 cm to the side of where its pose says (a misassociated frame), and ICP
+// follows it. Its correction then jumps by 8 cm: refused, the frame keeps its prior with the
+// correction carried from frame 5, which is the truth. With the change bound opened to 1 m,
+// frame 6 reads the glitch.
+TEST(FrameTracker, RefineRefusesACorrectionThatJumpsAndCarriesTheLastOne) {
+  auto scene = Scene(test::FurnishedRoom());
+  const core::CameraIntrinsics K{320, 240, 262.5, 262.5, 159.5, 119.5, {}};
+  PixelRayTable table(K);
+  const Eigen::Isometry3d offset =
+      Eigen::Translation3d(0.015, -0.01, 0.008) *
+      Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized());
+  for (const double change_m : {0.05, 1.0}) {
+    FrameTrackerParams p;
+    p.refine_prior = true;
+    p.max_correction_change_m = change_m;
+    p.max_correction_change_deg = change_m > 0.5 ? 30 : 3;
+    FrameTracker tracker(*scene, p);
+    for (int i = 0; i < 10; ++i) {
+      const Eigen::Isometry3d truth =
+          test::LookFrom({0.3 + 0.02 * i, -1.4, 1.5}, 1.2 + 0.0175 * i, -0.3);
+      const Eigen::Isometry3d seen = i == 6 ? truth * Eigen::Translation3d(0.08, 0, 0) : truth;
+      const TrackResult r =
+          tracker.Track(test::RenderDepth(*scene, table, seen), 5000, K, offset * truth);
+      ASSERT_EQ(r.state, TrackState::kOk) << "frame " << i;
+      const PoseError e = ErrorOf(r.world_from_camera, truth);
+      if (i == 6 && change_m > 0.5) {
+        EXPECT_GT(e.metres, 0.05) << "the glitch is taken";
+        continue;
+      }
+      EXPECT_LT(e.metres, 0.002) << "frame " << i << ", bound " << change_m;
+      EXPECT_LT(e.degrees, 0.1) << "frame " << i << ", bound " << change_m;
+      EXPECT_EQ(r.refined, i != 6) << "frame " << i << ", bound " << change_m;
+    }
+    EXPECT_EQ(tracker.counts().jumps, change_m > 0.5 ? 0u : 1u);
+  }
+}
+
+// A prior that jumps 10 cm at frame 4 and stays there (a SLAM loop closure): frames 4 and 5 jump
+// to the same new correction and are refused, carried with the old one; the third confirms it,
+// and from frame 6 on the poses are right again.
+TEST(FrameTracker, RefineFollowsAPriorThatJumpedOnceThreeFramesAgree) {
+  auto scene = Scene(test::FurnishedRoom());
+  const core::CameraIntrinsics K{320, 240, 262.5, 262.5, 159.5, 119.5, {}};
+  PixelRayTable table(K);
+  FrameTrackerParams p;
+  p.refine_prior = true;
+  FrameTracker tracker(*scene, p);
+  const Eigen::Isometry3d before(Eigen::Translation3d(0.01, 0, 0));
+  const Eigen::Isometry3d after(Eigen::Translation3d(0.01, 0.1, 0.02));
+  for (int i = 0; i < 10; ++i) {
+    const Eigen::Isometry3d truth =
+        test::LookFrom({0.3 + 0.02 * i, -1.4, 1.5}, 1.2 + 0.0175 * i, -0.3);
+    const TrackResult r = tracker.Track(test::RenderDepth(*scene, table, truth), 5000, K,
+                                        (i < 4 ? before : after) * truth);
+    const PoseError e = ErrorOf(r.world_from_camera, truth);
+    if (i == 4 || i == 5) {
+      EXPECT_FALSE(r.refined) << "frame " << i;
+      EXPECT_GT(e.metres, 0.05) << "frame " << i << " carries the old correction";
+      continue;
+    }
+    EXPECT_TRUE(r.refined) << "frame " << i;
+    EXPECT_LT(e.metres, 0.002) << "frame " << i;
+  }
+  EXPECT_EQ(tracker.counts().jumps, 2u);
+}
+
 TEST(MeshIcp, BadInputsAreRejected) {
   auto scene = Scene(test::FurnishedRoom());
   PixelRayTable table({64, 48, 50, 50, 31.5, 23.5, {}});
@@ -356,7 +423,7 @@ TEST(PoseTrackerNode, RelocalizesAfterACutWithoutAPrior) {
 
 // A SLAM pose that drifts (3 mm and 0.3 degrees more each frame, in a fixed direction): refined
 // against the mesh it is the true pose again, except where the depth cannot fix it (frames 5
-// and 6 see a cave), which keep the prior as it came.
+// and 6 see a cave), which keep the prior with the last correction found (frame 4's).
 TEST(PoseTrackerNode, RefinesADriftingPriorAndKeepsItWhereTheDepthCannotFixIt) {
   const fs::path root = fs::temp_directory_path() / "relume_tracker_refine";
   const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
@@ -383,7 +450,14 @@ TEST(PoseTrackerNode, RefinesADriftingPriorAndKeepsItWhereTheDepthCannotFixIt) {
   for (const auto& p : est) {
     const int i = static_cast<int>(std::lround((p.stamp_ns - 1000000000LL) / 33333333.0));
     const PoseError drift = ErrorOf(prior[i], truth[i]);
-    const PoseError e = ErrorOf(p.world_from_camera, i == 5 || i == 6 ? prior[i] : truth[i]);
+    const PoseError e = ErrorOf(p.world_from_camera, truth[i]);
+    if (i == 5 || i == 6) {
+      // The cave: frame 4's correction, carried, leaves what the prior drifted since.
+      const PoseError since = ErrorOf(prior[4].inverse() * prior[i], truth[4].inverse() * truth[i]);
+      EXPECT_LT(e.metres, drift.metres / 2) << "frame " << i;
+      EXPECT_NEAR(e.degrees, since.degrees, 0.05) << "frame " << i;
+      continue;
+    }
     EXPECT_LT(e.metres, 0.002) << "frame " << i << ", drifted " << drift.metres << " m";
     EXPECT_LT(e.degrees, 0.1) << "frame " << i << ", drifted " << drift.degrees << " deg";
   }
