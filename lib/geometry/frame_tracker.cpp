@@ -151,6 +151,8 @@ TrackResult FrameTracker::Refine(const cv::Mat& depth_raw, double depth_scale,
     } else {
       ++counts_.jumps;
     }
+  } else {
+    pending_.reset();  // "in a row": a frame that fits nowhere ends a run of jumps
   }
   out.state = TrackState::kOk;
   out.refined = found.has_value();
