@@ -304,7 +304,7 @@ RgbdDataset OpenRgbdDataset(const std::string& root, double max_difference_s) {
     const fs::path gt_txt = fs::path(root) / "groundtruth.txt";
     if (fs::exists(gt_txt)) gt = ReadTumTrajectory(gt_txt.string());
     if (depth.empty()) {
-      for (const auto& c : rgb) d.frames.push_back({c.stamp_ns, Resolve(root, c.path), "", {}});
+      for (const auto& c : rgb) d.frames.push_back({c.stamp_ns, Resolve(root, c.path), "", {}, {}});
     } else {
       for (const auto& [i, j] : Associate(rgb, depth, max_diff)) {
         d.frames.push_back({rgb[i].stamp_ns,

@@ -521,7 +521,9 @@ TEST(PoseTrackerNode, RefinesTheColourCamerasPoseWhenTheCalibrationPlacesTheDept
       }
     }
     EXPECT_EQ(frames, 8);
-    if (!told) EXPECT_GT(worst_m, 0.015) << "the untold rig is refined to its depth camera";
+    if (!told) {
+      EXPECT_GT(worst_m, 0.015) << "the untold rig is refined to its depth camera";
+    }
   }
 }
 
@@ -566,7 +568,9 @@ TEST(PoseTrackerNode, ADepthTakenAfterItsColourIsTrackedAtTheColoursInstant) {
       }
     }
     EXPECT_EQ(frames, 7);
-    if (!stamped) EXPECT_GT(worst_m, 0.006) << "tracked at the depth's instant";
+    if (!stamped) {
+      EXPECT_GT(worst_m, 0.006) << "tracked at the depth's instant";
+    }
   }
 }
 
