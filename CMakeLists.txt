@@ -201,10 +201,11 @@ relume_layer(relume_geometry
   lib/geometry/ply_header.cpp
   lib/geometry/primitive_meshes.cpp
   lib/geometry/relocalizer.cpp
+  lib/geometry/rig_offset_fit.cpp
   lib/geometry/surface_sampler.cpp
   lib/geometry/trajectory_metrics.cpp)
 target_link_libraries(relume_geometry PUBLIC relume_io
-                      PRIVATE embree assimp::assimp TBB::tbb opencv_calib3d)
+                      PRIVATE embree assimp::assimp TBB::tbb opencv_calib3d Ceres::ceres)
 
 # lib/illum: the local linear models and the voxel baseline.
 relume_layer(relume_illum
@@ -389,8 +390,9 @@ target_link_libraries(relume_nodes PUBLIC relume_lib opencv_highgui)
 add_dependencies(relume_nodes relume_layer_check)
 
 # ---- apps/relume: the CLI ----
-add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/evaluate.cpp apps/relume/simulate.cpp
-            apps/relume/evaluate_graph.cpp apps/relume/run_launch.cpp)
+add_library(relume_cli STATIC apps/relume/cli.cpp apps/relume/calibrate_rig.cpp
+            apps/relume/evaluate.cpp apps/relume/simulate.cpp apps/relume/evaluate_graph.cpp
+            apps/relume/run_launch.cpp)
 target_link_libraries(relume_cli PUBLIC relume_lib CLI11::CLI11 PRIVATE TBB::tbb)
 if(RELUME_WITH_OPEN3D)
   # `relume fuse` runs launch/fuse.yaml itself, built in, so that it needs no install path.

@@ -70,8 +70,7 @@ int main(int argc, char** argv) {
   }
   const auto objects =
       render::LoadVirtualScene((fs::path(root) / "virtual" / "objects.json").string());
-  const std::vector<eval::EvalView> views =
-      eval::LoadEvalViews(root, {.real = true}, calib.intrinsics.width, calib.intrinsics.height);
+  const std::vector<eval::EvalView> views = eval::LoadEvalViews(root, {.real = true}, calib);
   const geometry::PixelRayTable rays(calib.intrinsics);
   std::vector<double> base_ms, on_ms, off_ms, render_ms, traced;
   for (bool denoise : {true, false}) {

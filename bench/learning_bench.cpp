@@ -101,8 +101,7 @@ int main(int argc, char** argv) {
   auto field = learner.Snapshot();
 
   // The held-out views, scored as the estimate_scorer node scores them.
-  const std::vector<eval::EvalView> views =
-      eval::LoadEvalViews(root, {.truth = true}, calib.intrinsics.width, calib.intrinsics.height);
+  const std::vector<eval::EvalView> views = eval::LoadEvalViews(root, {.truth = true}, calib);
   const geometry::PixelRayTable rays(calib.intrinsics);
   auto mean = [&](const core::RadianceField& f) {
     eval::EstimateScore m;

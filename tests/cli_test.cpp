@@ -334,13 +334,118 @@ TEST(Evaluate, AnAutoExposureSequenceIsLearnedAtOneScaleByDefault) {
 }
 
 // A small sim log of the default scene (160x120, two held-out views), every frame learned.
-int SimulateSmallSequence(const fs::path& out, int frames, std::string* err) {
+int SimulateSmallSequence(const fs::path& out, int frames, std::string* err,
+                          const std::vector<std::string>& effects = {}) {
   const std::string n = std::to_string(frames);
-  return RunCli(
-      {"simulate", "--scene", std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml",
-       "--out", out.string(), "frames=" + n, "learn_frames=" + n, "views=2", "view_spp=16",
-       "width=160", "height=120", "focal_px=130"},
-      err);
+  std::vector<std::string> words = {
+      "simulate",
+      "--scene",
+      std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml",
+      "--out",
+      out.string(),
+      "frames=" + n,
+      "learn_frames=" + n,
+      "views=2",
+      "view_spp=16",
+      "width=160",
+      "height=120",
+      "focal_px=130"};
+  words.insert(words.end(), effects.begin(), effects.end());
+  return RunCli(words, err);
+}
+
+// The same log as a 7-Scenes one is: its poses (training and held-out) are the depth camera's,
+// and its calibration says nothing of the rig.
+void AsLoggedByItsDepthCamera(const fs::path& from, const fs::path& to) {
+  fs::copy(from, to, fs::copy_options::recursive);
+  core::CameraCalibration c = io::LoadCalibration((from / "calib" / "camera.yaml").string());
+  ASSERT_TRUE(c.depth_camera);
+  const Eigen::Isometry3d color_from_depth = c.depth_camera->color_from_depth;
+  c.depth_camera.reset();
+  io::SaveCalibration(c, (to / "calib" / "camera.yaml").string());
+  std::ofstream gt(to / "groundtruth.txt");
+  for (const io::DatasetFrame& f : io::OpenRgbdDataset(from.string()).frames) {
+    gt << io::FormatTumPose(f.stamp_ns, *f.world_from_camera * color_from_depth) << "\n";
+  }
+  nlohmann::json views;
+  std::ifstream(from / "eval" / "views.json") >> views;
+  for (auto& v : views) {
+    Eigen::Matrix4d M;
+    for (int r = 0; r < 4; ++r) {
+      for (int k = 0; k < 4; ++k) M(r, k) = v["pose"][r][k].get<double>();
+    }
+    const Eigen::Matrix4d D = M * color_from_depth.matrix();
+    for (int r = 0; r < 4; ++r) {
+      for (int k = 0; k < 4; ++k) v["pose"][r][k] = D(r, k);
+    }
+  }
+  std::ofstream(to / "eval" / "views.json") << views.dump();
+}
+
+// A Kinect-like rig (the colour lens 25 mm from the depth lens, turned a degree) logged with the
+// depth camera's poses: scored as it comes, the colour rays miss by pixels; `relume evaluate`
+// fits the colour camera's place on the rig by default and scores nearly as well as with the
+// true extrinsic declared.
+TEST(Evaluate, FitsTheColourCamerasPlaceOnARigLoggedWithItsDepthCamerasPoses) {
+  const fs::path tmp = fs::temp_directory_path() / "relume_eval_rig";
+  fs::remove_all(tmp);
+  std::string err;
+  ASSERT_EQ(SimulateSmallSequence(
+                tmp / "declared", 24, &err,
+                {"depth_offset_m=0.025", "depth_offset_deg=1", "report_depth_extrinsic=true"}),
+            0)
+      << err;
+  AsLoggedByItsDepthCamera(tmp / "declared", tmp / "depth_poses");
+  auto evaluate = [&](const fs::path& dataset, const std::string& out, const std::string& rig) {
+    std::string e, o;
+    EXPECT_EQ(RunCli({"evaluate", "--dataset", dataset.string(), "--out", (tmp / out).string(),
+                      "voxel_mm=20", "ablation=false", "max_spp=1", "rig_fit=" + rig},
+                     &e, &o),
+              0)
+        << e;
+    nlohmann::json r;
+    std::ifstream(tmp / out / "report.json") >> r;
+    return r;
+  };
+  const nlohmann::json declared = evaluate(tmp / "declared", "declared", "auto");
+  const nlohmann::json off = evaluate(tmp / "depth_poses", "off", "off");
+  const nlohmann::json fitted = evaluate(tmp / "depth_poses", "fitted", "auto");
+  EXPECT_FALSE(declared.contains("rig")) << "a declared depth camera is not fitted";
+  EXPECT_FALSE(off.contains("rig"));
+  ASSERT_TRUE(fitted.contains("rig"));
+  ASSERT_EQ(fitted["rig"].get<std::string>().find("not taken"), std::string::npos) << fitted["rig"];
+  const double d = declared["estimate"]["psnr_mean"].get<double>();
+  const double u = off["estimate"]["psnr_mean"].get<double>();
+  const double f = fitted["estimate"]["psnr_mean"].get<double>();
+  std::cout << "[ figures  ] estimate " << d << " dB declared, " << u << " dB unfitted, " << f
+            << " dB fitted\n";
+  EXPECT_GT(f, u + 1.5);
+  EXPECT_GT(f, d - 1.0);
+  // `relume calibrate-rig` writes the calibration that evaluate used.
+  ASSERT_EQ(RunCli({"calibrate-rig", "--dataset", (tmp / "depth_poses").string(), "--out",
+                    (tmp / "rig.yaml").string()},
+                   &err),
+            0)
+      << err;
+  EXPECT_TRUE(io::LoadCalibration((tmp / "rig.yaml").string())
+                  .tracked_from_color.isApprox(
+                      io::LoadCalibration((tmp / "fitted" / "calib" / "camera.yaml").string())
+                          .tracked_from_color,
+                      1e-12));
+  EXPECT_EQ(RunCli({"calibrate-rig", "--dataset", (tmp / "depth_poses").string(), "--out",
+                    (tmp / "x.yaml").string(), "max_frame=3"},
+                   &err),
+            2);
+  EXPECT_NE(err.find("unknown key 'max_frame'"), std::string::npos) << err;
+  EXPECT_EQ(RunCli({"calibrate-rig", "--dataset", (tmp / "nothing").string(), "--out",
+                    (tmp / "x.yaml").string()},
+                   &err),
+            2);
+  EXPECT_NE(err.find((tmp / "nothing").string()), std::string::npos) << err;
+  const core::CameraCalibration c =
+      io::LoadCalibration((tmp / "fitted" / "calib" / "camera.yaml").string());
+  ASSERT_TRUE(c.depth_camera) << "the depth maps are the tracked frame's";
+  EXPECT_LT(c.tracked_from_color.translation().norm(), 0.05);
 }
 
 // `memory_sweep` adds a learner of each family under each budget to the scored graph: each stays

@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "apps/relume/calibrate_rig.h"
 #include "apps/relume/evaluate.h"
 #include "apps/relume/export.h"
 #include "apps/relume/fuse.h"
@@ -90,7 +91,9 @@ int RelumeMain(int argc, char** argv) {
       "key=value: tracker (groundtruth|mesh_icp|mesh_refine), pixel_stride, frame_stride, "
       "eval_every, spp, denoise, ablation, envmap_at (room_centre|objects), max_spp, "
       "photometric_gain, memory_budget_mb, memory_sweep (budgets in MB, e.g. 16,32,64,128: the "
-      "accuracy-against-memory curve), mesh (the room mesh to use, e.g. from relume fuse)");
+      "accuracy-against-memory curve), mesh (the room mesh to use, e.g. from relume fuse), "
+      "rig_fit (auto|off: fit the colour camera's place on the rig, as relume calibrate-rig, "
+      "when the calibration places no depth camera)");
 
   auto* simulate = app.add_subcommand(
       "simulate",
@@ -116,6 +119,18 @@ int RelumeMain(int argc, char** argv) {
                    "key=value: voxel_m, sdf_trunc_voxels, depth_max_m, max_memory_mb, "
                    "outlier_k, outlier_std, outlier_stride, stride, calibration, reference "
                    "(a mesh to measure the fused one against)");
+
+  auto* rig = app.add_subcommand(
+      "calibrate-rig",
+      "Fit where the colour camera sits on a rig whose logged poses are another frame's (a "
+      "depth camera, a body), from the log's images and mesh; write the calibration with it");
+  std::string rig_dataset, rig_out;
+  std::vector<std::string> rig_overrides;
+  rig->add_option("--dataset", rig_dataset, "sequence folder (TUM or 7-Scenes layout) with poses")
+      ->required();
+  rig->add_option("--out", rig_out, "calibration file to write (YAML)")->required();
+  rig->add_option("args", rig_overrides,
+                  "key=value: calibration, mesh, max_frames, max_points, min_cost_drop");
 
   auto* export_cmd = app.add_subcommand(
       "export",
@@ -171,6 +186,7 @@ int RelumeMain(int argc, char** argv) {
   }
   if (*evaluate) return Evaluate(eval_dataset, eval_out, eval_overrides);
   if (*simulate) return Simulate(sim_scene, sim_out, sim_overrides);
+  if (*rig) return CalibrateRig(rig_dataset, rig_out, rig_overrides);
   if (*fuse) {
 #ifdef RELUME_HAVE_OPEN3D
     return Fuse(fuse_dataset, fuse_out, fuse_overrides);

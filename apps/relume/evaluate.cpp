@@ -8,10 +8,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/relume/calibrate_rig.h"
 #include "apps/relume/cli_input.h"
 #include "apps/relume/evaluate_graph.h"
 #include "apps/relume/run_launch.h"
 #include "lib/eval/eval_views.h"
+#include "lib/io/calibration_io.h"
 #include "lib/io/rgbd_dataset.h"
 
 namespace relume::cli {
@@ -99,6 +101,8 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
       o.mesh = fs::absolute(v).string();
     } else if (k == "memory_sweep") {
       o.memory_sweep_mb = Sizes(k, v, "budgets in MB, e.g. 16,32,64,128");
+    } else if (k == "rig_fit") {
+      o.rig_fit = OneOf(k, v, {"auto", "off"});
     } else if (k == "photometric_gain") {
       o.photometric_gain = Bool(k, v);
     } else if (k == "memory_budget_mb") {
@@ -116,7 +120,7 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
           "unknown key '" + k +
           "' (known: tracker, pixel_stride, frame_stride, eval_every, spp, denoise, "
           "ablation, voxel_mm, envmap_at, max_spp, photometric_gain, memory_budget_mb, "
-          "memory_sweep, mesh)");
+          "memory_sweep, mesh, rig_fit)");
     }
   }
   if (o.pixel_stride < 1 || o.frame_stride < 1 || o.eval_every < 1 || o.spp < 1 || o.max_spp < 1) {
@@ -163,6 +167,30 @@ void CheckDataset(EvaluateOptions* o) {
   }
 }
 
+// rig_fit=auto: a calibration that places neither a depth camera nor tracked_from_color may
+// belong to a log whose poses are another frame's (a 7-Scenes log's are the depth camera's).
+// What the fit takes is written to <out>/calib/camera.yaml, which every node then reads.
+void FitRig(EvaluateOptions* o) {
+  // mesh_icp ignores the logged poses, the fit's only reference.
+  if (o->rig_fit == "off" || o->tracker == "mesh_icp") return;
+  const fs::path given = fs::path(o->dataset) / "calib" / "camera.yaml";
+  core::CameraCalibration c;
+  try {
+    c = io::LoadCalibration(given.string());
+  } catch (const std::exception& e) {
+    throw InputError(e.what());
+  }
+  if (c.depth_camera || !c.tracked_from_color.isApprox(Eigen::Isometry3d::Identity(), 0)) return;
+  const DatasetRigFit r = FitDatasetRig(o->dataset, given.string(), o->mesh);
+  o->rig = DescribeRigFit(r);
+  std::cout << "relume evaluate: " << o->rig << "\n";
+  if (!r.fit.accepted) return;
+  const fs::path out = fs::path(o->out) / "calib" / "camera.yaml";
+  fs::create_directories(out.parent_path());
+  io::SaveCalibration(r.calibration, out.string());
+  o->calibration = out.string();
+}
+
 void PrintSummary(const fs::path& out) {
   std::ifstream in(out / "report.json");
   const nlohmann::json r = nlohmann::json::parse(in);
@@ -192,6 +220,7 @@ int Run(const std::string& dataset, const std::string& out_dir,
   o.out = fs::weakly_canonical(fs::absolute(out_dir)).string();
   CheckDataset(&o);
   fs::create_directories(o.out);
+  FitRig(&o);
   const fs::path launch = fs::path(o.out) / "evaluate.launch.yaml";
   {
     std::ofstream f(launch);

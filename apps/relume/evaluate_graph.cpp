@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <sstream>
 #include <utility>
 
@@ -32,9 +33,16 @@ std::string Map(const Fields& fields) {
 
 class GraphText {
  public:
+  // The nodes that read the dataset's calibration are given this one instead, when set.
+  explicit GraphText(std::string calibration) : calibration_(std::move(calibration)) {}
   void Comment(const std::string& text) { s_ << "  # " << text << "\n"; }
-  void Node(const std::string& type, const std::string& name, const Fields& params,
+  void Node(const std::string& type, const std::string& name, Fields params,
             const Fields& remap = {}) {
+    static const std::set<std::string> reads_calibration = {"dataset_replay", "eval_views",
+                                                            "estimate_scorer", "ar_scorer"};
+    if (!calibration_.empty() && reads_calibration.count(type)) {
+      params.push_back({"calibration", Q(calibration_)});
+    }
     s_ << "  - {type: " << type << ", name: " << name << ", params: " << Map(params);
     if (!remap.empty()) s_ << ", remap: " << Map(remap);
     s_ << "}\n";
@@ -42,6 +50,7 @@ class GraphText {
   std::string str() const { return s_.str(); }
 
  private:
+  std::string calibration_;
   std::ostringstream s_;
 };
 
@@ -209,7 +218,7 @@ std::string EvaluationLaunchFile(const EvaluateOptions& o) {
   const std::string given = o.dataset + "/mesh/scene.ply";
   const std::string mesh = o.mesh.empty() ? given : o.mesh;
   const std::string score_mesh = std::filesystem::exists(given) ? given : mesh;
-  GraphText g;
+  GraphText g(o.calibration);
   g.Comment("the sequence, its poses and its samples");
   g.Node("dataset_replay", "replay",
          {{"path", Q(o.dataset)}, {"stride", std::to_string(o.frame_stride)}},
@@ -235,6 +244,7 @@ std::string EvaluationLaunchFile(const EvaluateOptions& o) {
                    {"tracker", o.tracker},
                    {"pixel_stride", std::to_string(o.pixel_stride)}};
   if (!o.ar_left_out.empty()) report.push_back({"ar_left_out", Q(o.ar_left_out)});
+  if (!o.rig.empty()) report.push_back({"rig", Q(o.rig)});
   g.Node("eval_report", "report", report, {{"section", "sections"}});
   return "# Written by relume evaluate: the whole evaluation of " + o.dataset +
          " as one graph.\n# Run it again with: relume run " + o.out +

@@ -43,6 +43,12 @@ struct EvaluateOptions {
   std::string mesh;
   bool ar = true;           // the sequence has virtual objects and AR references
   std::string ar_left_out;  // why not, when !ar
+  // The colour camera's place on the rig is fitted (relume calibrate-rig) when the calibration
+  // places no depth camera and no tracked_from_color: "auto"; or never: "off".
+  std::string rig_fit = "auto";
+  // The calibration every node reads ("" = <dataset>/calib/camera.yaml), and what the rig fit
+  // found, for the report.
+  std::string calibration, rig;
 };
 
 // The launch file's text.

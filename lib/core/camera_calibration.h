@@ -45,6 +45,16 @@ struct CameraCalibration {
   // Present when depth is not registered to colour: depth maps are the depth camera's own, and
   // every user of depth takes them through geometry::DepthRegistrar.
   std::optional<DepthCamera> depth_camera;
+  // Where the colour camera sits in the frame a log's poses describe (a depth camera, a tracked
+  // body): world_from_color = world_from_tracked * tracked_from_color. Identity: the poses are
+  // the colour camera's.
+  Eigen::Isometry3d tracked_from_color = Eigen::Isometry3d::Identity();  // metres
 };
+
+// The colour camera's pose from a logged one: the one place the rig offset is applied.
+inline Eigen::Isometry3d ColorPoseFromTracked(const CameraCalibration& c,
+                                              const Eigen::Isometry3d& world_from_tracked) {
+  return world_from_tracked * c.tracked_from_color;
+}
 
 }  // namespace relume::core

@@ -40,7 +40,8 @@ cv::Mat ReadChecked(const fs::path& path, const std::string& what, int type, int
 }  // namespace
 
 std::vector<EvalView> LoadEvalViews(const std::string& dataset_dir, const EvalViewParts& parts,
-                                    int width, int height) {
+                                    const core::CameraCalibration& calibration) {
+  const int width = calibration.intrinsics.width, height = calibration.intrinsics.height;
   const fs::path eval_dir = fs::path(dataset_dir) / "eval";
   const fs::path list = eval_dir / "views.json";
   std::ifstream in(list);
@@ -67,7 +68,7 @@ std::vector<EvalView> LoadEvalViews(const std::string& dataset_dir, const EvalVi
       if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-4 || R.determinant() < 0) {
         throw EvalDataError(where + ": 'pose' is not a rigid transform");
       }
-      v.world_from_camera = Eigen::Isometry3d(M);
+      v.world_from_camera = core::ColorPoseFromTracked(calibration, Eigen::Isometry3d(M));
     } catch (const nlohmann::json::exception& e) {
       throw EvalDataError(where + ": needs 'name' and a 4x4 'pose': " + e.what());
     }

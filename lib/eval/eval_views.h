@@ -9,6 +9,8 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "lib/core/camera_calibration.h"
+
 namespace relume::eval {
 
 class EvalDataError : public std::runtime_error {
@@ -32,10 +34,12 @@ struct EvalViewParts {
   bool ar_reference = false;
 };
 
-// Reads the views and the parts asked for, each checked to be width x height with the right
-// type. Throws EvalDataError naming the file (and the view) on anything missing or malformed.
+// Reads the views and the parts asked for, each checked to be the calibration's size with the
+// right type. A view's pose is logged as the sequence's are, so the calibration's rig offset
+// (tracked_from_color) carries it to the colour camera. Throws EvalDataError naming the file (and
+// the view) on anything missing or malformed.
 std::vector<EvalView> LoadEvalViews(const std::string& dataset_dir, const EvalViewParts& parts,
-                                    int width, int height);
+                                    const core::CameraCalibration& calibration);
 
 // True when <dataset>/virtual/objects.json lists at least one object: the sequence has an AR
 // part (and its views must then have AR references). A log without objects is scored for its

@@ -551,6 +551,7 @@ void WriteHtml(const json& r, const fs::path& out) {
     << r.value("tracker", std::string("?")) << ".</p>\n";
   if (r.contains("ar_left_out"))
     h << "<p>AR left out: " << r["ar_left_out"].get<std::string>() << "</p>\n";
+  if (r.contains("rig")) h << "<p>Rig: " << r["rig"].get<std::string>() << "</p>\n";
   const json& l = r["learning"];
   h << "<h2>Summary</h2><table><tr><th>figure</th><th>value</th></tr>"
     << "<tr><td>learning ms/frame (median, p90)</td><td>" << Fmt(Get(l, "ms_per_frame_median"))

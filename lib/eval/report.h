@@ -17,7 +17,8 @@
 //             (with AR); spp_curve points {spp, denoise, ms, psnr_changed, psnr_all} are the
 //             sweep renderers' means over the views
 //   ar        {psnr_changed_mean, psnr_all_mean, shadow_rays}; hdr (the fit, when there are no
-//             emitters); emitters (EmittersJson, when some saturated); ar_left_out (no AR)
+//             emitters); emitters (EmittersJson, when some saturated); ar_left_out (no AR);
+//             rig (the rig fit, when one ran)
 //   baselines [{name, kind (estimate | ar), psnr_mean, bytes, ms_per_frame_median, ...}]
 // Timings are ray-cast plus update per learned frame for estimators, and the AR renderer's own
 // frame time (HDR fit excluded) for renderers, over every frame (the first also as

@@ -186,6 +186,24 @@ std::string CanonicalCalibrationText(const std::string& path) {
   return out;
 }
 
+// A 4x4 rigid transform in metres.
+Eigen::Isometry3d ReadRigid(const cv::FileNode& root, const std::string& path, const char* key) {
+  cv::Mat T = ReadMatrix(root[key], path, key);
+  if (T.rows != 4 || T.cols != 4) Fail(path, key, "expected a 4x4 matrix");
+  Eigen::Matrix4d M;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) M(i, j) = T.at<double>(i, j);
+  }
+  Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-5 || R.determinant() < 0 ||
+      M.row(3).transpose() != Eigen::Vector4d(0, 0, 0, 1)) {
+    Fail(path, key, "not a rigid transform (rotation must be orthonormal)");
+  }
+  Eigen::Isometry3d out;
+  out.matrix() = M;
+  return out;
+}
+
 // Reads a 3x3 pinhole matrix [fx 0 cx; 0 fy cy; 0 0 1] from root[key] into *k.
 void ReadCameraMatrix(const cv::FileNode& root, const std::string& path, const char* key,
                       core::CameraIntrinsics* k) {
@@ -313,20 +331,12 @@ core::CameraCalibration ReadCalibration(const std::string& path) {
     }
   }
 
+  if (!root["tracked_from_color"].empty()) {
+    c.tracked_from_color = ReadRigid(root, path, "tracked_from_color");
+  }
   if (!root["color_from_depth"].empty()) {
-    cv::Mat T = ReadMatrix(root["color_from_depth"], path, "color_from_depth");
-    if (T.rows != 4 || T.cols != 4) Fail(path, "color_from_depth", "expected a 4x4 matrix");
-    Eigen::Matrix4d M;
-    for (int i = 0; i < 4; ++i) {
-      for (int j = 0; j < 4; ++j) M(i, j) = T.at<double>(i, j);
-    }
-    Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
-    if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-5 || R.determinant() < 0 ||
-        M.row(3).transpose() != Eigen::Vector4d(0, 0, 0, 1)) {
-      Fail(path, "color_from_depth", "not a rigid transform (rotation must be orthonormal)");
-    }
     core::DepthCamera depth;
-    depth.color_from_depth.matrix() = M;
+    depth.color_from_depth = ReadRigid(root, path, "color_from_depth");
     depth.intrinsics.width = c.intrinsics.width;
     depth.intrinsics.height = c.intrinsics.height;
     ReadCameraMatrix(root, path, "depth_camera_matrix", &depth.intrinsics);
@@ -349,7 +359,8 @@ core::CameraCalibration ReadCalibration(const std::string& path) {
                                                 "color_from_depth",
                                                 "exposure_fixed",
                                                 "depth_camera_matrix",
-                                                "depth_distortion_coefficients"};
+                                                "depth_distortion_coefficients",
+                                                "tracked_from_color"};
     if (!known.count(key)) Fail(path, key, "unknown field");
   }
   return c;
@@ -357,6 +368,14 @@ core::CameraCalibration ReadCalibration(const std::string& path) {
 }  // namespace
 
 namespace {
+cv::Mat RigidMat(const Eigen::Isometry3d& T) {
+  cv::Mat M(4, 4, CV_64F);
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) M.at<double>(i, j) = T.matrix()(i, j);
+  }
+  return M;
+}
+
 void WriteIntrinsics(const core::CameraIntrinsics& k, const char* matrix_key,
                      const char* distortion_key, cv::FileStorage* fs) {
   cv::Mat K = (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
@@ -387,13 +406,11 @@ void SaveCalibration(const core::CameraCalibration& c, const std::string& path) 
   }
   fs << "exposure" << c.exposure;
   if (c.exposure_fixed) fs << "exposure_fixed" << 1;
+  if (!c.tracked_from_color.isApprox(Eigen::Isometry3d::Identity(), 0)) {
+    fs << "tracked_from_color" << RigidMat(c.tracked_from_color);
+  }
   if (c.depth_camera) {
-    cv::Mat T(4, 4, CV_64F);
-    for (int i = 0; i < 4; ++i) {
-      for (int j = 0; j < 4; ++j)
-        T.at<double>(i, j) = c.depth_camera->color_from_depth.matrix()(i, j);
-    }
-    fs << "color_from_depth" << T;
+    fs << "color_from_depth" << RigidMat(c.depth_camera->color_from_depth);
     WriteIntrinsics(c.depth_camera->intrinsics, "depth_camera_matrix",
                     "depth_distortion_coefficients", &fs);
   }

@@ -14,6 +14,9 @@
 //   depth_camera_matrix: !!opencv-matrix # 3x3, required with color_from_depth (the depth
 //                                        # images have the colour images' size)
 //   depth_distortion_coefficients: ...   # optional, as distortion_coefficients
+//   tracked_from_color: !!opencv-matrix  # optional 4x4 rigid transform, metres: the logged poses
+//                                        # are another frame's (a depth camera, a body); the
+//                                        # colour camera's pose within it (relume calibrate-rig)
 //
 // Every field is validated; an error names the file and the field.
 

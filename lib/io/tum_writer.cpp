@@ -87,7 +87,10 @@ void TumWriter::WritePose(int64_t stamp_ns, const Eigen::Isometry3d& world_from_
 }
 
 void TumWriter::WriteCalibration(const core::CameraCalibration& calibration) {
-  SaveCalibration(calibration, (fs::path(root_) / "calib" / "camera.yaml").string());
+  // The poses written are the graph's, the colour camera's: a replay must not move them again.
+  core::CameraCalibration written = calibration;
+  written.tracked_from_color = Eigen::Isometry3d::Identity();
+  SaveCalibration(written, (fs::path(root_) / "calib" / "camera.yaml").string());
 }
 
 }  // namespace relume::io

@@ -84,8 +84,7 @@ void ArScorerNode::Start() {
                                 ? (fs::path(params_.dataset) / "calib" / "camera.yaml").string()
                                 : params_.calibration;
   const core::CameraCalibration c = io::LoadCalibration(calib);
-  views_ = eval::LoadEvalViews(params_.dataset, {.real = true, .ar_reference = true},
-                               c.intrinsics.width, c.intrinsics.height);
+  views_ = eval::LoadEvalViews(params_.dataset, {.real = true, .ar_reference = true}, c);
 }
 
 const eval::EvalView& ArScorerNode::ViewOf(const msgs::Header& h) const {

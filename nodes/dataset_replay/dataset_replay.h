@@ -2,8 +2,11 @@
 // dataset_replay: plays a recorded RGB-D sequence (TUM RGB-D or 7-Scenes layout) into the graph.
 //
 //   outputs:  frame : RgbdFrame     colour + associated depth, stamped with the colour stamp
-//             pose  : PoseStamped   ground truth at the frame's stamp; status kUninitialized
-//                                   where the log has none (one per frame, lockstep contract)
+//             pose  : PoseStamped   the colour camera's ground truth at the frame's stamp: the
+//                                   log's pose carried by the calibration's tracked_from_color
+//                                   (a 7-Scenes log's poses are its depth camera's); status
+//                                   kUninitialized where the log has none (one per frame,
+//                                   lockstep contract)
 //   parameters:
 //     path : string (required)  dataset folder (TUM or 7-Scenes)
 //     calibration : string = ""  calibration file; empty = <path>/calib/camera.yaml

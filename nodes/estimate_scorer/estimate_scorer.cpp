@@ -73,8 +73,7 @@ void EstimateScorerNode::Start() {
   room_ = geometry::LoadMeshScene(mesh);
   rays_ = std::make_unique<geometry::PixelRayTable>(c.intrinsics);
   linearizer_ = std::make_unique<io::ColorLinearizer>(c);
-  views_ = eval::LoadEvalViews(params_.dataset, {.truth = true}, c.intrinsics.width,
-                               c.intrinsics.height);
+  views_ = eval::LoadEvalViews(params_.dataset, {.truth = true}, c);
   for (const auto& v : views_) {
     run_.views.push_back(v.name);
     run_.reference_noise_psnr.push_back(

@@ -18,6 +18,9 @@ EvalReportNode::EvalReportNode(const graph::NodeConfig& config) : Node(config) {
   p.ar_left_out = DeclareParam("ar_left_out", p.ar_left_out, "",
                                "why the report has no AR part ('' = it has one, or none was "
                                "asked for)");
+  p.rig = DeclareParam("rig", p.rig, "",
+                       "where the colour camera was placed on the rig, as the report states it "
+                       "('' = the calibration's, unfitted)");
   DeclareInput<msgs::ReportSection>(
       "section", [this](const auto& s) { sections_.push_back(s->body); }, "every scorer's section",
       graph::QueuePolicy::Blocking(64));
@@ -28,6 +31,7 @@ void EvalReportNode::OnEndOfStream() {
                          {"tracker", params_.tracker},
                          {"pixel_stride", params_.pixel_stride}};
   if (!params_.ar_left_out.empty()) info["ar_left_out"] = params_.ar_left_out;
+  if (!params_.rig.empty()) info["rig"] = params_.rig;
   nlohmann::json report;
   try {
     report = eval::AssembleReport(sections_, info);

@@ -11,6 +11,8 @@
 //     pixel_stride : int = 1 [px]  the ray-caster's, as the report states it
 //     ar_left_out : string = ""  why the report has no AR part ('' = it has one, or none was
 //                                asked for)
+//     rig : string = ""  where the colour camera was placed on the rig, as the report states it
+//                        ('' = the calibration's, unfitted)
 
 #include <string>
 #include <vector>
@@ -23,7 +25,7 @@
 namespace relume::nodes {
 
 struct EvalReportNodeParams {
-  std::string out, dataset, tracker = "groundtruth", ar_left_out;
+  std::string out, dataset, tracker = "groundtruth", ar_left_out, rig;
   int pixel_stride = 1;
 };
 

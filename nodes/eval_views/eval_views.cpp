@@ -27,8 +27,7 @@ void EvalViewsNode::Start() {
                              ": no calib/camera.yaml in the dataset; set 'calibration'");
   }
   calibration_ = std::make_shared<const core::CameraCalibration>(io::LoadCalibration(calib));
-  const auto& k = calibration_->intrinsics;
-  views_ = eval::LoadEvalViews(params_.dataset, {.real = true}, k.width, k.height);
+  views_ = eval::LoadEvalViews(params_.dataset, {.real = true}, *calibration_);
   if (params_.count > 0 && static_cast<size_t>(params_.count) < views_.size()) {
     views_.resize(static_cast<size_t>(params_.count));
   }

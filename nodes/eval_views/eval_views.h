@@ -6,7 +6,7 @@
 //
 //   outputs:
 //     frame : RgbdFrame  the view's background I_B (<view>_real.png) and its depth, when there
-//     pose : PoseStamped  the view's pose
+//     pose : PoseStamped  the view's pose, the colour camera's (as dataset_replay's)
 //   parameters:
 //     dataset : string (required)  the sequence folder
 //     calibration : string = ""  calibration file; "" = <dataset>/calib/camera.yaml

@@ -130,7 +130,7 @@ bool RosbagReplay::Tick() {
     msgs::PoseStamped pose;
     pose.header = {f->stamp_ns, seq_, "world"};
     if (f->world_from_camera) {
-      pose.world_from_camera = *f->world_from_camera;
+      pose.world_from_camera = core::ColorPoseFromTracked(*calibration_, *f->world_from_camera);
       pose.status = msgs::TrackingStatus::kOk;
     } else {
       pose.status = msgs::TrackingStatus::kUninitialized;

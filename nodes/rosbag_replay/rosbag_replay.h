@@ -5,8 +5,9 @@
 //
 //   outputs:  frame : RgbdFrame     colour + paired depth, stamped with the colour stamp, with
 //                                   the exposure message of that stamp where there is one
-//             pose  : PoseStamped   the camera's pose at the frame's stamp; status
-//                                   kUninitialized where the bag has none (one per frame)
+//             pose  : PoseStamped   the colour camera's pose at the frame's stamp (the
+//                                   bag's, carried by the calibration's tracked_from_color);
+//                                   status kUninitialized where the bag has none (one per frame)
 //   parameters:
 //     bag : string (required)  ROS 1 bag file
 //     calibration : string = ""  calibration file; empty = from the CameraInfo topic

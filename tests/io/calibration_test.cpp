@@ -147,13 +147,34 @@ TEST(Calibration, EachBadFieldIsNamed) {
 }
 
 TEST(Calibration, NonRigidExtrinsicIsRejected) {
-  std::string text =
-      std::string(kGood) +
-      "color_from_depth: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
-      "   data: [ 2., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n";
-  std::string e = ErrorOf(text);
-  EXPECT_NE(e.find("field 'color_from_depth'"), std::string::npos) << e;
-  EXPECT_NE(e.find("rigid"), std::string::npos) << e;
+  for (const std::string field : {"color_from_depth", "tracked_from_color"}) {
+    std::string text =
+        std::string(kGood) + field +
+        ": !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+        "   data: [ 2., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n";
+    std::string e = ErrorOf(text);
+    EXPECT_NE(e.find("field '" + field + "'"), std::string::npos) << e;
+    EXPECT_NE(e.find("rigid"), std::string::npos) << e;
+  }
+}
+
+// A rig whose logged poses are another frame's keeps the colour camera's place through a save,
+// and a calibration without one says the poses are the colour camera's.
+TEST(Calibration, TheColourCamerasPlaceOnTheRigRoundTrips) {
+  core::CameraCalibration c = LoadCalibration(WriteCalib("good.yaml", kGood).string());
+  EXPECT_TRUE(c.tracked_from_color.isApprox(Eigen::Isometry3d::Identity(), 0));
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(Eigen::Vector3d(-0.025, 0.001, 0.002));
+  T.rotate(Eigen::AngleAxisd(0.02, Eigen::Vector3d(0.3, 1, 0).normalized()));
+  c.tracked_from_color = T;
+  const fs::path out = WriteCalib("saved.yaml", "");
+  SaveCalibration(c, out.string());
+  const core::CameraCalibration d = LoadCalibration(out.string());
+  EXPECT_TRUE(d.tracked_from_color.isApprox(T, 1e-12));
+  const Eigen::Isometry3d world_from_tracked =
+      Eigen::Translation3d(1, 2, 3) * Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ());
+  EXPECT_TRUE(
+      core::ColorPoseFromTracked(d, world_from_tracked).isApprox(world_from_tracked * T, 1e-12));
 }
 
 TEST(Calibration, ADepthCameraNeedsBothItsPoseAndItsMatrix) {

@@ -334,6 +334,33 @@ TEST(RoundTrip, RecordThenReplayReproducesASyntheticSequence) {
   EXPECT_EQ(c.intrinsics.width, 8);
 }
 
+// A log whose poses are the depth camera's (7-Scenes) is played with the colour camera's, which
+// the calibration places on the rig; its recording holds those poses and says so, so that
+// replaying the recording moves nothing again.
+TEST(RoundTrip, LoggedPosesAreCarriedToTheColourCameraOnItsRig) {
+  fs::path root = MakeTum("rig_src", 5);
+  core::CameraCalibration c = LoadCalibration((root / "calib" / "camera.yaml").string());
+  c.tracked_from_color =
+      Eigen::Translation3d(-0.025, 0.002, 0) * Eigen::AngleAxisd(-0.02, Eigen::Vector3d::UnitY());
+  SaveCalibration(c, (root / "calib" / "camera.yaml").string());
+  const fs::path out = Fresh("rig_out"), again = Fresh("rig_again");
+  for (const auto& [from, to] : {std::pair{root, out}, std::pair{out, again}}) {
+    graph::RunResult r = RunLaunch(std::string(RELUME_SOURCE_DIR) + "/launch/replay_record.yaml",
+                                   {{"dataset", from.string()}, {"out", to.string()}});
+    ASSERT_TRUE(r.ok) << r.error;
+  }
+  const RgbdDataset logged = OpenRgbdDataset(root.string());
+  const RgbdDataset recorded = OpenRgbdDataset(out.string());
+  ASSERT_EQ(recorded.frames.size(), logged.frames.size());
+  for (size_t i = 0; i < logged.frames.size(); ++i) {
+    const Eigen::Isometry3d color = *logged.frames[i].world_from_camera * c.tracked_from_color;
+    EXPECT_TRUE(recorded.frames[i].world_from_camera->isApprox(color, 1e-9)) << i;
+  }
+  EXPECT_TRUE(LoadCalibration((out / "calib" / "camera.yaml").string())
+                  .tracked_from_color.isApprox(Eigen::Isometry3d::Identity(), 0));
+  ExpectSameSequence(recorded, OpenRgbdDataset(again.string()), 8, 6);
+}
+
 // A camera that reports its exposure (a webcam under auto exposure) has it listed by stamp in
 // exposure.txt; a frame without a line reported none. The recorder keeps each through a replay.
 TEST(RoundTrip, ReportedExposuresAreReadRecordedAndReplayed) {

@@ -1,0 +1,192 @@
+#include "apps/relume/calibrate_rig.h"
+
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "apps/relume/cli_input.h"
+#include "lib/geometry/mesh_io.h"
+#include "lib/io/calibration_io.h"
+#include "lib/io/color_linearizer.h"
+#include "lib/io/rgbd_dataset.h"
+
+namespace relume::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Frames with poses, spread evenly over the log.
+std::vector<const io::DatasetFrame*> SpreadFrames(const io::RgbdDataset& ds, int count) {
+  std::vector<const io::DatasetFrame*> posed;
+  for (const auto& f : ds.frames) {
+    if (f.world_from_camera) posed.push_back(&f);
+  }
+  std::vector<const io::DatasetFrame*> out;
+  const int n = static_cast<int>(posed.size());
+  const int take = std::min(n, count);
+  for (int i = 0; i < take; ++i) {
+    const size_t j = take > 1 ? std::lround(double(i) * (n - 1) / (take - 1)) : 0;
+    if (out.empty() || out.back() != posed[j]) out.push_back(posed[j]);
+  }
+  return out;
+}
+
+geometry::RigFitFrame FitFrame(const cv::Mat& bgr8, const io::ColorLinearizer& lin,
+                               const Eigen::Isometry3d& world_from_tracked) {
+  geometry::RigFitFrame f;
+  cv::Mat linear, saturated;
+  lin.LinearizeImage(bgr8, &linear, &saturated);
+  cv::transform(linear, f.intensity, cv::Matx13f(1.0f / 3, 1.0f / 3, 1.0f / 3));
+  // A clipped pixel's blur reaches its neighbours: they are left out with it.
+  const int r = std::max(1, static_cast<int>(std::lround(3.0 * bgr8.cols / 640.0)));
+  cv::dilate(saturated, f.saturated,
+             cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+  f.world_from_tracked = world_from_tracked;
+  return f;
+}
+
+double MeanAgreement(const geometry::EmbreeScene& room, const core::CameraCalibration& c,
+                     const std::vector<cv::Mat>& depth_m,
+                     const std::vector<Eigen::Isometry3d>& poses) {
+  double sum = 0;
+  int n = 0;
+  for (size_t i = 0; i < depth_m.size(); ++i) {
+    const double a = geometry::DepthAgreement(room, c.intrinsics, depth_m[i], poses[i]);
+    if (std::isfinite(a)) {
+      sum += a;
+      ++n;
+    }
+  }
+  return n ? sum / n : NAN;
+}
+
+}  // namespace
+
+DatasetRigFit FitDatasetRig(const std::string& dataset, const std::string& calibration_path,
+                            const std::string& mesh_path,
+                            const geometry::RigOffsetFitParams& params) {
+  io::RgbdDataset ds;
+  try {
+    ds = io::OpenRgbdDataset(dataset);
+  } catch (const io::DatasetError& e) {
+    throw InputError(e.what());
+  }
+  const std::string calib_file = calibration_path.empty()
+                                     ? (fs::path(dataset) / "calib" / "camera.yaml").string()
+                                     : calibration_path;
+  DatasetRigFit out;
+  std::shared_ptr<geometry::EmbreeScene> room;
+  try {
+    out.calibration = io::LoadCalibration(calib_file);
+    room = geometry::LoadMeshScene(
+        mesh_path.empty() ? (fs::path(dataset) / "mesh" / "scene.ply").string() : mesh_path);
+  } catch (const std::exception& e) {
+    throw InputError(e.what());
+  }
+  const core::CameraCalibration& c = out.calibration;
+  const io::ColorLinearizer lin(c);
+  std::vector<geometry::RigFitFrame> frames;
+  std::vector<cv::Mat> depth_m;
+  std::vector<Eigen::Isometry3d> depth_poses;
+  for (const io::DatasetFrame* f : SpreadFrames(ds, params.max_frames)) {
+    io::FrameImages im;
+    try {
+      im = io::LoadFrameImages(*f, ds.layout, c.intrinsics.width, c.intrinsics.height);
+    } catch (const io::DatasetError& e) {
+      throw InputError(e.what());
+    }
+    frames.push_back(FitFrame(im.color_bgr8, lin, *f->world_from_camera));
+    if (!im.depth_raw.empty() && depth_m.size() < 8) {
+      cv::Mat d;
+      im.depth_raw.convertTo(d, CV_32F, 1.0 / c.depth_scale);
+      depth_m.push_back(d);
+      depth_poses.push_back(*f->world_from_camera);
+    }
+  }
+  out.fit = geometry::FitRigOffset(*room, c.intrinsics, frames, params);
+  if (!out.fit.accepted) return out;
+  std::vector<Eigen::Isometry3d> color_poses;
+  for (const auto& T : depth_poses) color_poses.push_back(T * out.fit.tracked_from_color);
+  out.depth_agreement_tracked = MeanAgreement(*room, c, depth_m, depth_poses);
+  out.depth_agreement_color = MeanAgreement(*room, c, depth_m, color_poses);
+  out.depth_is_tracked = out.depth_agreement_tracked > out.depth_agreement_color;
+  out.calibration.tracked_from_color = out.fit.tracked_from_color;
+  if (out.depth_is_tracked && !out.calibration.depth_camera) {
+    // The depth camera is the tracked frame; its lens is taken to be the colour camera's
+    // (a 7-Scenes log gives one matrix for both).
+    out.calibration.depth_camera =
+        core::DepthCamera{c.intrinsics, out.fit.tracked_from_color.inverse()};
+  }
+  return out;
+}
+
+std::string DescribeRigFit(const DatasetRigFit& r) {
+  const geometry::RigOffsetFit& f = r.fit;
+  const Eigen::AngleAxisd aa(f.tracked_from_color.rotation());
+  std::ostringstream s;
+  s.precision(4);
+  s << "rig fit over " << f.frames << " frames, " << f.points << " points, " << f.observations
+    << " observations: tracked_from_color moves "
+    << 1000 * f.tracked_from_color.translation().norm() << " mm, turns " << aa.angle() * 180 / M_PI
+    << " deg, shifts the points " << f.median_shift_px << " px (median); robust cost "
+    << f.cost_fitted << " against " << f.cost_identity
+    << " for the logged poses; either half's fit lowers the other's by " << 100 * f.held_out_drop
+    << " %; ";
+  if (!f.accepted) {
+    s << "not taken: " << f.reason;
+  } else {
+    s << "taken; depth agrees with the mesh " << r.depth_agreement_tracked
+      << " from the logged poses, " << r.depth_agreement_color << " from the colour camera's: "
+      << (r.depth_is_tracked ? "the depth is the tracked frame's"
+                             : "the depth is registered to colour");
+  }
+  return s.str();
+}
+
+int CalibrateRig(const std::string& dataset, const std::string& out,
+                 const std::vector<std::string>& overrides) {
+  try {
+    std::string calibration, mesh;
+    geometry::RigOffsetFitParams p;
+    for (const std::string& kv : overrides) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos) throw InputError("argument '" + kv + "' is not key=value");
+      const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
+      if (k == "calibration") {
+        calibration = v;
+      } else if (k == "mesh") {
+        mesh = v;
+      } else if (k == "max_frames") {
+        p.max_frames = static_cast<int>(ParseNumber(k, v));
+      } else if (k == "max_points") {
+        p.max_points = static_cast<int>(ParseNumber(k, v));
+      } else if (k == "min_cost_drop") {
+        p.min_cost_drop = ParseNumber(k, v);
+      } else {
+        throw InputError("unknown key '" + k +
+                         "' (known: calibration, mesh, max_frames, max_points, min_cost_drop)");
+      }
+    }
+    try {
+      geometry::Validate(p);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(e.what());
+    }
+    const DatasetRigFit r = FitDatasetRig(dataset, calibration, mesh, p);
+    std::cout << "relume calibrate-rig: " << DescribeRigFit(r) << "\n";
+    io::SaveCalibration(r.calibration, out);
+    std::cout << "  calibration: " << out << "\n";
+    return 0;
+  } catch (const InputError& e) {
+    std::cerr << "relume calibrate-rig: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "relume calibrate-rig: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace relume::cli
