@@ -354,48 +354,20 @@ int SimulateSmallSequence(const fs::path& out, int frames, std::string* err,
   return RunCli(words, err);
 }
 
-// The same log as a 7-Scenes one is: its poses (training and held-out) are the depth camera's,
-// and its calibration says nothing of the rig.
-void AsLoggedByItsDepthCamera(const fs::path& from, const fs::path& to) {
-  fs::copy(from, to, fs::copy_options::recursive);
-  core::CameraCalibration c = io::LoadCalibration((from / "calib" / "camera.yaml").string());
-  ASSERT_TRUE(c.depth_camera);
-  const Eigen::Isometry3d color_from_depth = c.depth_camera->color_from_depth;
-  c.depth_camera.reset();
-  io::SaveCalibration(c, (to / "calib" / "camera.yaml").string());
-  std::ofstream gt(to / "groundtruth.txt");
-  for (const io::DatasetFrame& f : io::OpenRgbdDataset(from.string()).frames) {
-    gt << io::FormatTumPose(f.stamp_ns, *f.world_from_camera * color_from_depth) << "\n";
-  }
-  nlohmann::json views;
-  std::ifstream(from / "eval" / "views.json") >> views;
-  for (auto& v : views) {
-    Eigen::Matrix4d M;
-    for (int r = 0; r < 4; ++r) {
-      for (int k = 0; k < 4; ++k) M(r, k) = v["pose"][r][k].get<double>();
-    }
-    const Eigen::Matrix4d D = M * color_from_depth.matrix();
-    for (int r = 0; r < 4; ++r) {
-      for (int k = 0; k < 4; ++k) v["pose"][r][k] = D(r, k);
-    }
-  }
-  std::ofstream(to / "eval" / "views.json") << views.dump();
-}
-
 // A Kinect-like rig (the colour lens 25 mm from the depth lens, turned a degree) logged with the
-// depth camera's poses: scored as it comes, the colour rays miss by pixels; `relume evaluate`
-// fits the colour camera's place on the rig by default and scores nearly as well as with the
-// true extrinsic declared.
+// depth camera's poses, as 7-Scenes logs are (sim_camera poses_of=depth): scored as it comes,
+// the colour rays miss by pixels; `relume evaluate` fits the colour camera's place on the rig by
+// default and scores nearly as well as with the true extrinsic declared.
 TEST(Evaluate, FitsTheColourCamerasPlaceOnARigLoggedWithItsDepthCamerasPoses) {
   const fs::path tmp = fs::temp_directory_path() / "relume_eval_rig";
   fs::remove_all(tmp);
   std::string err;
-  ASSERT_EQ(SimulateSmallSequence(
-                tmp / "declared", 24, &err,
-                {"depth_offset_m=0.025", "depth_offset_deg=1", "report_depth_extrinsic=true"}),
-            0)
-      << err;
-  AsLoggedByItsDepthCamera(tmp / "declared", tmp / "depth_poses");
+  const std::vector<std::string> rig = {"depth_offset_m=0.025", "depth_offset_deg=1",
+                                        "poses_of=depth"};
+  ASSERT_EQ(SimulateSmallSequence(tmp / "depth_poses", 24, &err, rig), 0) << err;
+  std::vector<std::string> declare = rig;
+  declare.push_back("report_depth_extrinsic=true");  // tracked_from_color and the depth camera
+  ASSERT_EQ(SimulateSmallSequence(tmp / "declared", 24, &err, declare), 0) << err;
   auto evaluate = [&](const fs::path& dataset, const std::string& out, const std::string& rig) {
     std::string e, o;
     EXPECT_EQ(RunCli({"evaluate", "--dataset", dataset.string(), "--out", (tmp / out).string(),

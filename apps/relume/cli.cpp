@@ -104,7 +104,8 @@ int RelumeMain(int argc, char** argv) {
   simulate->add_option("--scene", sim_scene, "scene file (YAML)")->required();
   simulate->add_option("--out", sim_out, "dataset folder to write")->required();
   simulate->add_option("args", sim_overrides,
-                       "key=value: views, view_spp, and any sim_camera parameter");
+                       "key=value: views, view_spp, poses_of (color|depth: whose poses the log "
+                       "gives), and any sim_camera parameter");
 
   auto* fuse = app.add_subcommand(
       "fuse",

@@ -12,7 +12,10 @@
 #include "apps/relume/run_launch.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/geometry/pixel_rays.h"
+#include "lib/io/calibration_io.h"
 #include "lib/io/image_file.h"
+#include "lib/io/rgbd_dataset.h"
+#include "lib/render/camera_effects.h"
 #include "lib/render/sim_path_tracer.h"
 #include "lib/render/sim_scene.h"
 #include "lib/render/sim_trajectory.h"
@@ -23,8 +26,12 @@ namespace {
 namespace fs = std::filesystem;
 
 struct SimulateOptions {
-  int views = 8;                              // held-out views
-  int view_spp = 64;                          // path samples per pixel of their ground truth
+  int views = 8;      // held-out views
+  int view_spp = 64;  // path samples per pixel of their ground truth
+  // Whose poses the log gives: the colour camera's, or the depth camera's (as KinectFusion and
+  // 7-Scenes logs do; the calibration then places the colour camera on the rig only where
+  // report_depth_extrinsic tells the rig).
+  bool poses_of_depth = false;
   std::map<std::string, std::string> camera;  // sim_camera parameters, as written
 };
 
@@ -38,6 +45,11 @@ SimulateOptions ParseOptions(const std::vector<std::string>& words) {
       o.views = static_cast<int>(ParseNumber(k, v));
     } else if (k == "view_spp") {
       o.view_spp = static_cast<int>(ParseNumber(k, v));
+    } else if (k == "poses_of") {
+      if (v != "color" && v != "depth") {
+        throw InputError("bad value for 'poses_of': '" + v + "' (color or depth)");
+      }
+      o.poses_of_depth = v == "depth";
     } else if (k == "scene" || k == "effects_truth") {
       throw InputError("'" + k + "' is set by relume simulate itself");
     } else {
@@ -78,6 +90,39 @@ std::string LaunchFile(const std::string& scene, const std::string& out, const S
          params + "\n  - type: recorder\n    name: recorder\n    params: {out: \"" + out + "\"}\n";
 }
 
+// The sim_camera's depth camera in its colour camera's frame, from the same parameters.
+Eigen::Isometry3d ColorFromDepth(const SimulateOptions& o) {
+  render::CameraEffectsParams e;
+  e.depth_offset_m = CameraParam(o, "depth_offset_m", e.depth_offset_m);
+  e.depth_offset_deg = CameraParam(o, "depth_offset_deg", e.depth_offset_deg);
+  return render::CameraEffects(e).ColorFromDepth();
+}
+
+// The pose a held-out view is logged with, exact: the colour camera's or the depth camera's.
+Eigen::Isometry3d LoggedViewPose(const SimulateOptions& o,
+                                 const Eigen::Isometry3d& world_from_color) {
+  return o.poses_of_depth ? world_from_color * ColorFromDepth(o) : world_from_color;
+}
+
+// The recorded log moved to the depth camera's poses (the graph's are the colour camera's), and
+// its calibration placing the colour camera on the rig where it places the depth camera.
+void LogDepthPoses(const fs::path& out, const SimulateOptions& o) {
+  const Eigen::Isometry3d color_from_depth = ColorFromDepth(o);
+  const fs::path gt = out / "groundtruth.txt";
+  std::string text =
+      "# camera-to-world of the depth camera, optical axes\n# timestamp tx ty tz qx qy qz qw\n";
+  for (const io::StampedPose& p : io::ReadTumTrajectory(gt.string())) {
+    text += io::FormatTumPose(p.stamp_ns, p.world_from_camera * color_from_depth) + "\n";
+  }
+  std::ofstream(gt) << text;
+  const fs::path calib_path = out / "calib" / "camera.yaml";
+  core::CameraCalibration calib = io::LoadCalibration(calib_path.string());
+  if (calib.depth_camera) {
+    calib.tracked_from_color = calib.depth_camera->color_from_depth.inverse();
+    io::SaveCalibration(calib, calib_path.string());
+  }
+}
+
 // Held-out views halfway between recorded frames, spread over the whole sequence.
 void WriteViews(const std::string& scene_path, const fs::path& out, const SimulateOptions& o) {
   const render::SimTrajectory t = Trajectory(o);
@@ -106,9 +151,8 @@ void WriteViews(const std::string& scene_path, const fs::path& out, const Simula
     io::WriteImage((out / "eval" / (std::string(name) + "_real_linear.exr")).string(),
                    frame.radiance_bgr);
     nlohmann::json pose = nlohmann::json::array();
-    for (int r = 0; r < 4; ++r) {
-      pose.push_back({T.matrix()(r, 0), T.matrix()(r, 1), T.matrix()(r, 2), T.matrix()(r, 3)});
-    }
+    const Eigen::Matrix4d M = LoggedViewPose(o, T).matrix();
+    for (int r = 0; r < 4; ++r) pose.push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
     list.push_back({{"name", name}, {"pose", pose}, {"frame", i}});
   }
   const fs::path views = out / "eval" / "views.json";
@@ -133,6 +177,7 @@ int Run(const std::string& scene, const std::string& out_dir,
   }
   const int rc = RunLaunch(launch.string(), {}, "", 10.0, true);
   if (rc != 0) return rc;
+  if (o.poses_of_depth) LogDepthPoses(out, o);
   WriteViews(scene_abs, out, o);
   std::cout << "relume simulate: " << Trajectory(o).frames << " frames and " << o.views
             << " held-out views in " << out.string() << "\n";

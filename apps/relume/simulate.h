@@ -5,7 +5,9 @@
 // (mesh/scene.ply), and held-out views between the recorded frames with their linear ground
 // truth rendered without any camera effect (eval/views.json, eval/*_real_linear.exr). The
 // effects' truth per frame goes to effects_truth.json. `relume evaluate` scores it as it scores
-// a rendered room; it has no virtual objects, so AR is left out.
+// a rendered room; it has no virtual objects, so AR is left out. poses_of=depth logs the depth
+// camera's poses (training and held-out) instead of the colour camera's, as 7-Scenes does; with
+// report_depth_extrinsic=true its calibration then also gives tracked_from_color.
 
 #include <string>
 #include <vector>
