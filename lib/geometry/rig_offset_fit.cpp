@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <random>
 #include <stdexcept>
@@ -104,7 +105,7 @@ cv::Mat Blurred(const cv::Mat& intensity, double sigma_px) {
 }
 
 // Mesh points behind textured pixels of the frames, seen from their given poses, spread over the
-// room (one per 2 cm cell) and drawn at random up to max_points.
+// room (one per 2 cm cell) and drawn at random, evenly over depth, up to max_points.
 std::vector<Point> ChoosePoints(const EmbreeScene& room, const core::CameraIntrinsics& k,
                                 const std::vector<RigFitFrame>& frames,
                                 const std::vector<int>& used, const RigOffsetFitParams& p) {
@@ -112,6 +113,7 @@ std::vector<Point> ChoosePoints(const EmbreeScene& room, const core::CameraIntri
   const int step = std::max(1, static_cast<int>(std::lround(p.grid_step_px * Scale(k))));
   const double sigma = BlurSigma(p.blur_px.back(), k);
   std::vector<Point> candidates;
+  std::vector<float> depth_m;  // from the camera that chose it
   std::unordered_set<int64_t> cells;
   for (int f : used) {
     const RigFitFrame& fr = frames[f];
@@ -146,13 +148,32 @@ std::vector<Point> ChoosePoints(const EmbreeScene& room, const core::CameraIntri
       const Eigen::Vector3i c = (x / 0.02).array().floor().cast<int>();
       const int64_t key =
           (int64_t(c.x()) * 73856093) ^ (int64_t(c.y()) * 19349663) ^ (int64_t(c.z()) * 83492791);
-      if (cells.insert(key).second) candidates.push_back({x, n});
+      if (cells.insert(key).second) {
+        candidates.push_back({x, n});
+        depth_m.push_back(hits[i].t);
+      }
     }
   }
   std::mt19937 rng(1);
-  std::shuffle(candidates.begin(), candidates.end(), rng);
-  if (candidates.size() > static_cast<size_t>(p.max_points)) candidates.resize(p.max_points);
-  return candidates;
+  std::vector<size_t> order(candidates.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), rng);
+  // Drawn evenly over depth (quarter octaves): a turn and a shift move the points alike at one
+  // depth, and only the spread of depths tells them apart. On the sim's 25 mm rig this took the
+  // fit's error from 0.30 to 0.27 degree (clean) and from 0.54 to 0.29 (the README's pose noise).
+  std::map<int, std::vector<size_t>> bins;
+  for (size_t i : order) bins[static_cast<int>(std::floor(4 * std::log2(depth_m[i])))].push_back(i);
+  order.clear();
+  for (size_t round = 0; order.size() < candidates.size(); ++round) {
+    for (auto& [bin, members] : bins) {
+      if (round < members.size()) order.push_back(members[round]);
+    }
+  }
+  std::vector<Point> out;
+  for (size_t i = 0; i < order.size() && out.size() < static_cast<size_t>(p.max_points); ++i) {
+    out.push_back(candidates[order[i]]);
+  }
+  return out;
 }
 
 // The (point, frame) pairs a colour camera at world_from_tracked * tracked_from_color sees:

@@ -48,11 +48,11 @@ struct RigOffsetFitParams {
   int min_observations = 3;           // frames a point must be seen in
   int iterations_per_level = 25;
   double min_cost_drop = 0.05;  // relative to the identity's cost on the same observations
-  // What either half's offset must take off the other half's cost. Measured on 25 mm rigs
-  // logged with the depth camera's poses: 18 % (the 24-frame 160x120 sim of cli_test), 29 %
-  // (160 frames), 38 % (160 frames, the README's pose noise); on logs of the colour camera's
-  // poses: -11 and -14 % (the README's sims with pose noise, and with every effect), -19 and
-  // -31 % (room_a, room_c).
+  // What either half's offset must take off the other half's cost. Measured on sim rigs logged
+  // with the depth camera's poses: 25 % (25 mm, the 24-frame 160x120 sim of cli_test), 33 %
+  // (25 mm, 160 frames), 31 % (the same with the README's pose noise), 16 % (5 mm with every
+  // effect); on logs of the colour camera's poses: -13 and -17 % (the README's sims with pose
+  // noise, and with every effect), -105 and -5 % (room_a, room_c).
   double min_held_out_drop = 0.05;
   double min_shift_px = 0.5;
 };
