@@ -150,7 +150,7 @@ std::vector<Point> ChoosePoints(const EmbreeScene& room, const core::CameraIntri
           (int64_t(c.x()) * 73856093) ^ (int64_t(c.y()) * 19349663) ^ (int64_t(c.z()) * 83492791);
       if (cells.insert(key).second) {
         candidates.push_back({x, n});
-        depth_m.push_back(hits[i].t);
+        depth_m.push_back(std::max(hits[i].t, 1e-3f));  // a hit at the origin has no octave
       }
     }
   }
