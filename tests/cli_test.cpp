@@ -414,6 +414,12 @@ TEST(Evaluate, FitsTheColourCamerasPlaceOnARigLoggedWithItsDepthCamerasPoses) {
                    &err),
             2);
   EXPECT_NE(err.find((tmp / "nothing").string()), std::string::npos) << err;
+  fs::remove(tmp / "depth_poses" / "groundtruth.txt");
+  EXPECT_EQ(RunCli({"calibrate-rig", "--dataset", (tmp / "depth_poses").string(), "--out",
+                    (tmp / "x.yaml").string()},
+                   &err),
+            2);
+  EXPECT_NE(err.find("fewer than two frames with poses"), std::string::npos) << err;
   const core::CameraCalibration c =
       io::LoadCalibration((tmp / "fitted" / "calib" / "camera.yaml").string());
   ASSERT_TRUE(c.depth_camera) << "the depth maps are the tracked frame's";

@@ -91,7 +91,13 @@ DatasetRigFit FitDatasetRig(const std::string& dataset, const std::string& calib
   std::vector<geometry::RigFitFrame> frames;
   std::vector<cv::Mat> depth_m;
   std::vector<Eigen::Isometry3d> depth_poses;
-  for (const io::DatasetFrame* f : SpreadFrames(ds, params.max_frames)) {
+  const std::vector<const io::DatasetFrame*> spread = SpreadFrames(ds, params.max_frames);
+  if (spread.size() < 2) {
+    throw InputError(dataset +
+                     ": fewer than two frames with poses (groundtruth.txt, or "
+                     "frame-NNNNNN.pose.txt in the 7-Scenes layout)");
+  }
+  for (const io::DatasetFrame* f : spread) {
     io::FrameImages im;
     try {
       im = io::LoadFrameImages(*f, ds.layout, c.intrinsics.width, c.intrinsics.height);
