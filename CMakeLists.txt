@@ -261,7 +261,7 @@ set_source_files_properties(lib/render/denoiser.cpp PROPERTIES COMPILE_OPTIONS "
 
 # lib/eval: scoring against held-out views, and the report.
 relume_layer(relume_eval lib/eval/eval_views.cpp lib/eval/reference_noise.cpp lib/eval/report.cpp
-             lib/eval/scoring.cpp lib/eval/true_emitters.cpp)
+             lib/eval/scoring.cpp lib/eval/true_emitters.cpp lib/eval/view_gain.cpp)
 target_link_libraries(relume_eval PUBLIC relume_render nlohmann_json::nlohmann_json
                       PRIVATE TBB::tbb)
 

@@ -4,6 +4,8 @@
 #include <array>
 #include <cstdint>
 
+#include <Eigen/Geometry>
+
 #include "msgs/header.h"
 
 namespace relume::msgs {
@@ -31,6 +33,13 @@ struct LearningStats {
   // learned: fitted to this frame (gain_estimated), or the last one fitted.
   bool gain_estimated = false;
   std::array<double, 3> gain_rgb = {1, 1, 1};
+  // The frame's reported exposure over the reference its samples were scaled to
+  // (SurfaceSamples): gain_rgb times this is the frame's camera units over the field's.
+  double exposure_relative = 1;
+  // Where the frame was learned from, and its samples' mean distance (0: not learned), so that
+  // a held-out view can be compared with the frames that saw what it sees.
+  Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  double mean_depth_m = 0;
 };
 
 }  // namespace relume::msgs

@@ -82,7 +82,7 @@ relume_test(illum_tests illum/rls_test.cpp illum/learner_test.cpp illum/frame_ga
             illum/weight_exp_test.cpp illum/pixel_query_test.cpp illum/feedback_image_test.cpp)
 target_link_libraries(illum_tests PRIVATE relume_nodes relume_test_scenes_t)
 
-relume_test(eval_tests eval/reference_noise_test.cpp)
+relume_test(eval_tests eval/reference_noise_test.cpp eval/view_gain_test.cpp)
 
 relume_test(render_tests render/render_test.cpp render/sim_test.cpp render/emitter_test.cpp
             render/camera_effects_test.cpp

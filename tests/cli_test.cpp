@@ -281,8 +281,11 @@ TEST(Evaluate, EndToEndOnASimulatedSequenceAndAnIndependentScorer) {
 
 // A camera with auto exposure, recorded by `relume simulate` with its true gains, and scored by
 // `relume evaluate` as a user runs it, without naming the gain: the learner fits each frame's
-// gain by default, its fits track the truth, and the estimate keeps the first frame's scale (with
-// the fit turned off, the field learns the exposure changes as light).
+// gain by default, its fits track the truth, and the field keeps the first frame's scale (with
+// the fit turned off, it learns the exposure changes as light). The held-out views were recorded
+// at the camera's gain then, as a real camera's are: each is predicted at the learned frames'
+// gain at its stamp, and, where views.json gives no stamps, at the gain of those that saw what
+// it sees.
 TEST(Evaluate, AnAutoExposureSequenceIsLearnedAtOneScaleByDefault) {
   const fs::path tmp = fs::temp_directory_path() / "relume_eval_auto_exposure";
   fs::remove_all(tmp);
@@ -328,9 +331,42 @@ TEST(Evaluate, AnAutoExposureSequenceIsLearnedAtOneScaleByDefault) {
   EXPECT_TRUE(off["learning"]["frame_gains"].empty());
   const double psnr_on = on["estimate"]["psnr_mean"].get<double>();
   const double psnr_off = off["estimate"]["psnr_mean"].get<double>();
+  const double aligned_on = on["estimate"]["psnr_aligned_mean"].get<double>();
   std::cout << "[ figures  ] worst gain error " << worst << "; estimate " << psnr_on
-            << " dB by default, " << psnr_off << " dB with the gain off\n";
-  EXPECT_GT(psnr_on, psnr_off + 6);
+            << " dB by default (gain-aligned " << aligned_on << "), " << psnr_off
+            << " dB with the gain off\n";
+  EXPECT_GT(psnr_on, psnr_off);
+  EXPECT_GT(aligned_on, off["estimate"]["psnr_aligned_mean"].get<double>());
+  // The view's predicted gain is the true one, so aligning it to its truth changes little.
+  EXPECT_NEAR(psnr_on, aligned_on, 0.3);
+  nlohmann::json views;
+  std::ifstream(tmp / "seq" / "eval" / "views.json") >> views;
+  auto expect_true_view_gains = [&](const nlohmann::json& report) {
+    ASSERT_EQ(report["views"].size(), views.size());
+    for (size_t k = 0; k < views.size(); ++k) {
+      const auto& truth_gain = frames[std::lround(views[k]["frame"].get<double>())]["gain_rgb"];
+      const auto& predicted = report["views"][k]["estimate"]["view_gain_rgb"];
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(predicted[c].get<double>() / truth_gain[c].get<double>(), 1, 0.05)
+            << "view " << k << " channel " << c;
+      }
+    }
+  };
+  EXPECT_EQ(on["learning"]["view_gain_from"], "stamp");
+  expect_true_view_gains(on);
+  // Without stamps, each view is predicted from the learned frames that saw what it sees.
+  for (auto& v : views) v.erase("stamp");
+  std::ofstream(tmp / "seq" / "eval" / "views.json") << views.dump();
+  const nlohmann::json unstamped = evaluate("unstamped", {});
+  EXPECT_EQ(unstamped["learning"]["view_gain_from"], "nearest_views");
+  expect_true_view_gains(unstamped);
+  std::string bad;
+  EXPECT_EQ(RunCli({"simulate", "--scene",
+                    std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml", "--out",
+                    (tmp / "bad").string(), "view_stamps=maybe"},
+                   &bad),
+            2);
+  EXPECT_NE(bad.find("view_stamps"), std::string::npos) << bad;
 }
 
 // A small sim log of the default scene (160x120, two held-out views), every frame learned.

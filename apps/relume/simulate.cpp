@@ -1,5 +1,7 @@
 #include "apps/relume/simulate.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -36,6 +38,9 @@ struct SimulateOptions {
   // log that states another lens's matrix for its colour camera does (7-Scenes states the depth
   // camera's 585 px). A depth camera the calibration places keeps its true lens.
   double stated_focal_scale = 1;
+  // Whether views.json gives each view its stamp (as a log whose held-out frames are frames of
+  // its stream does); without, a scorer can only predict a view's exposure from the whole log's.
+  bool view_stamps = true;
   std::map<std::string, std::string> camera;  // sim_camera parameters, as written
 };
 
@@ -59,6 +64,11 @@ SimulateOptions ParseOptions(const std::vector<std::string>& words) {
       if (!(o.stated_focal_scale >= 0.5 && o.stated_focal_scale <= 2)) {
         throw InputError("bad value for 'stated_focal_scale': '" + v + "' (0.5 to 2)");
       }
+    } else if (k == "view_stamps") {
+      if (v != "true" && v != "false") {
+        throw InputError("bad value for 'view_stamps': '" + v + "' (true or false)");
+      }
+      o.view_stamps = v == "true";
     } else if (k == "scene" || k == "effects_truth") {
       throw InputError("'" + k + "' is set by relume simulate itself");
     } else {
@@ -141,7 +151,38 @@ void MisstateFocal(const fs::path& out, const SimulateOptions& o) {
   io::SaveCalibration(calib, calib_path.string());
 }
 
-// Held-out views halfway between recorded frames, spread over the whole sequence.
+// The sim camera's colour gain (RGB, exposure times white balance) at fractional frame i, from
+// what effects_truth.json records of each frame: a held-out frame of a camera under auto exposure
+// is recorded at the gain its camera had then, as a real log's are.
+Eigen::Vector3d TrueGainAt(const fs::path& out, double i) {
+  const fs::path path = out / "effects_truth.json";
+  std::ifstream in(path);
+  if (!in) return Eigen::Vector3d::Ones();
+  nlohmann::json j;
+  in >> j;
+  const auto& frames = j.at("frames");
+  if (frames.empty()) return Eigen::Vector3d::Ones();
+  auto gain = [&](size_t f) {
+    const auto& g = frames.at(std::min(f, frames.size() - 1)).at("gain_rgb");
+    return Eigen::Vector3d(g.at(0).get<double>(), g.at(1).get<double>(), g.at(2).get<double>());
+  };
+  const double f = std::clamp(i, 0.0, static_cast<double>(frames.size() - 1));
+  const size_t a = static_cast<size_t>(std::floor(f));
+  const double w = f - static_cast<double>(a);
+  return (1 - w) * gain(a) + w * gain(a + 1);
+}
+
+// The recorded stream's time at fractional frame i, seconds (the recorded frames' stamps in order).
+double StampAt(const std::vector<double>& stamps_s, double i) {
+  if (stamps_s.empty()) return 0;
+  const double f = std::clamp(i, 0.0, static_cast<double>(stamps_s.size() - 1));
+  const size_t a = static_cast<size_t>(std::floor(f));
+  const size_t b = std::min(a + 1, stamps_s.size() - 1);
+  const double w = f - static_cast<double>(a);
+  return (1 - w) * stamps_s[a] + w * stamps_s[b];
+}
+
+// Held-out views spread over the whole sequence, each at the camera's gain when it was taken.
 void WriteViews(const std::string& scene_path, const fs::path& out, const SimulateOptions& o) {
   const render::SimTrajectory t = Trajectory(o);
   auto num = [&](const char* k, double fallback) { return CameraParam(o, k, fallback); };
@@ -159,11 +200,19 @@ void WriteViews(const std::string& scene_path, const fs::path& out, const Simula
   render::SimRenderParams rp;
   rp.spp = o.view_spp;
   rp.seed = 977;  // not the recorded frames' stream
+  std::vector<double> stamps_s;
+  for (const io::StampedPose& p : io::ReadTumTrajectory((out / "groundtruth.txt").string())) {
+    stamps_s.push_back(1e-9 * static_cast<double>(p.stamp_ns));
+  }
   nlohmann::json list = nlohmann::json::array();
   for (int k = 0; k < o.views; ++k) {
     const double i = (k + 0.5) * static_cast<double>(t.frames) / o.views;
     const Eigen::Isometry3d T = t.PoseAt(i);
-    const render::SimFrame frame = tracer.Render(rays, calib, T, rp, 1000000 + k);
+    render::SimFrame frame = tracer.Render(rays, calib, T, rp, 1000000 + k);
+    const Eigen::Vector3d g = TrueGainAt(out, i);
+    if (g != Eigen::Vector3d::Ones()) {
+      cv::multiply(frame.radiance_bgr, cv::Scalar(g.z(), g.y(), g.x()), frame.radiance_bgr);
+    }
     char name[32];
     std::snprintf(name, sizeof(name), "view%02d", k);
     io::WriteImage((out / "eval" / (std::string(name) + "_real_linear.exr")).string(),
@@ -171,7 +220,9 @@ void WriteViews(const std::string& scene_path, const fs::path& out, const Simula
     nlohmann::json pose = nlohmann::json::array();
     const Eigen::Matrix4d M = LoggedViewPose(o, T).matrix();
     for (int r = 0; r < 4; ++r) pose.push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
-    list.push_back({{"name", name}, {"pose", pose}, {"frame", i}});
+    nlohmann::json view = {{"name", name}, {"pose", pose}, {"frame", i}};
+    if (o.view_stamps) view["stamp"] = StampAt(stamps_s, i);
+    list.push_back(view);
   }
   const fs::path views = out / "eval" / "views.json";
   std::ofstream list_file(views);

@@ -5,6 +5,7 @@
 // can be laid out without a second index. It also says where the camera was and how large a
 // pixel is, which is all a learner needs to size a new model.
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -24,6 +25,9 @@ struct SurfaceSampleSet {
   float saturation_linear = 1.0f;
   // The frame's exposure is known (the calibration fixes it), so no photometric gain is fitted.
   bool exposure_fixed = false;
+  // The exposure the camera reported for this frame over the reference exposure its radiance
+  // was scaled to (geometry::FrameSampler); 1 where none was reported.
+  double exposure_relative = 1;
   std::vector<Eigen::Vector3f> position_world;
   std::vector<Eigen::Vector3f> normal_world;     // unit, facing the camera
   std::vector<Eigen::Vector3f> radiance_linear;  // RGB, camera units after exposure
@@ -36,5 +40,21 @@ struct SurfaceSampleSet {
 
   size_t size() const { return pixel_index.size(); }
 };
+
+// The mean distance from the camera to the samples not rejected, over every stride-th entry (a
+// frame's depth, to compare views by); 0 where none has a finite position.
+inline double MeanSampleDistanceM(const SurfaceSampleSet& s, size_t stride = 64) {
+  double sum = 0;
+  size_t n = 0;
+  for (size_t i = 0; i < s.size(); i += stride) {
+    if (s.flags[i] & kSampleRejectMask) continue;
+    const double d = (s.position_world[i].cast<double>() - s.camera_centre_world).norm();
+    if (std::isfinite(d)) {
+      sum += d;
+      ++n;
+    }
+  }
+  return n ? sum / static_cast<double>(n) : 0.0;
+}
 
 }  // namespace relume::core

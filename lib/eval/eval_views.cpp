@@ -1,5 +1,6 @@
 #include "lib/eval/eval_views.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -69,8 +70,16 @@ std::vector<EvalView> LoadEvalViews(const std::string& dataset_dir, const EvalVi
         throw EvalDataError(where + ": 'pose' is not a rigid transform");
       }
       v.world_from_camera = core::ColorPoseFromTracked(calibration, Eigen::Isometry3d(M));
+      if (j[k].contains("stamp")) {
+        const double stamp_s = j[k]["stamp"].get<double>();
+        if (!std::isfinite(stamp_s) || std::abs(stamp_s) > 9e9) {
+          throw EvalDataError(where + ": 'stamp' must be finite seconds");
+        }
+        v.stamp_ns = std::llround(stamp_s * 1e9);
+      }
     } catch (const nlohmann::json::exception& e) {
-      throw EvalDataError(where + ": needs 'name' and a 4x4 'pose': " + e.what());
+      throw EvalDataError(where + ": needs 'name' and a 4x4 'pose' (and 'stamp', if any, in " +
+                          "seconds): " + e.what());
     }
     if (v.name.empty() || v.name.find('/') != std::string::npos) {
       throw EvalDataError(where + ": 'name' must be a plain file name");

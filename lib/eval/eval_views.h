@@ -1,7 +1,10 @@
 #pragma once
 // The held-out views of a reference sequence (shared/data/README.md): <dataset>/eval/views.json
-// lists each view's name and camera-to-world pose, and eval/ holds its images.
+// lists each view's name and camera-to-world pose (and, optionally, its stamp), and eval/ holds
+// its images.
 
+#include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -21,6 +24,9 @@ class EvalDataError : public std::runtime_error {
 struct EvalView {
   std::string name;
   Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  // When the view was taken, on the sequence's clock ('stamp', seconds as TUM lists give them):
+  // optional; it places the view among the learned frames' exposures (view_gain.h).
+  std::optional<int64_t> stamp_ns;
   cv::Mat truth_linear;  // <name>_real_linear.exr, CV_32FC3 linear BGR
   cv::Mat real_bgr8;     // <name>_real.png, the background I_B
   cv::Mat real_depth;    // <name>_real_depth.png, CV_16UC1; empty where the dataset has none

@@ -70,13 +70,16 @@ json ToSection(const EstimateRun& run) {
     const EstimateScore& s = run.final_scores[k];
     const double noise =
         k < run.reference_noise_psnr.size() ? run.reference_noise_psnr[k] : double{NAN};
-    views.push_back({{"name", k < run.views.size() ? run.views[k] : std::to_string(k)},
-                     {"rmse", Num(s.rmse)},
-                     {"psnr", Num(s.psnr)},
-                     {"psnr_aligned", Num(s.psnr_aligned)},
-                     {"aligned_gain_rgb", s.aligned_gain_rgb},
-                     {"coverage", s.coverage},
-                     {"reference_noise_psnr", Num(noise)}});
+    views.push_back(
+        {{"name", k < run.views.size() ? run.views[k] : std::to_string(k)},
+         {"rmse", Num(s.rmse)},
+         {"psnr", Num(s.psnr)},
+         {"psnr_aligned", Num(s.psnr_aligned)},
+         {"aligned_gain_rgb", s.aligned_gain_rgb},
+         {"view_gain_rgb",
+          k < run.view_gain_rgb.size() ? run.view_gain_rgb[k] : std::array<double, 3>{1, 1, 1}},
+         {"coverage", s.coverage},
+         {"reference_noise_psnr", Num(noise)}});
     psnr.push_back(s.psnr);
     psnr_aligned.push_back(s.psnr_aligned);
     noise_psnr.push_back(noise);
@@ -102,6 +105,7 @@ json ToSection(const EstimateRun& run) {
             {"psnr_aligned_mean", Num(FiniteMean(psnr_aligned))},
             {"reference_noise_psnr_mean", Num(FiniteMean(noise_psnr))},
             {"frame_gains", gains},
+            {"view_gain_from", run.view_gain_from},
             {"frames",
              {{"total", run.frames_total},
               {"learned", run.frames_learned},
@@ -242,7 +246,8 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
                    {"model_bytes", (*main)["bytes"]},
                    {"curve", (*main)["curve"]},
                    {"memory_curve", (*main)["memory_curve"]},
-                   {"frame_gains", main->value("frame_gains", json::array())}};
+                   {"frame_gains", main->value("frame_gains", json::array())},
+                   {"view_gain_from", main->value("view_gain_from", json("none"))}};
   r["estimate"] = {{"psnr_mean", (*main)["psnr_mean"]},
                    {"psnr_aligned_mean", main->value("psnr_aligned_mean", json())},
                    {"reference_noise_psnr_mean", main->value("reference_noise_psnr_mean", json())}};
@@ -255,6 +260,7 @@ json AssembleReport(const std::vector<json>& unordered, const json& info) {
                        {"psnr", v["psnr"]},
                        {"psnr_aligned", v.value("psnr_aligned", json())},
                        {"aligned_gain_rgb", v.value("aligned_gain_rgb", json())},
+                       {"view_gain_rgb", v.value("view_gain_rgb", json())},
                        {"coverage", v["coverage"]},
                        {"reference_noise_psnr", v.value("reference_noise_psnr", json())}}},
                      {"estimate_baselines", json::object()}});

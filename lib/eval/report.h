@@ -55,6 +55,10 @@ struct EstimateRun {
   double memory_budget_mb = 0;
   std::vector<std::string> views;           // names, in views.json order
   std::vector<EstimateScore> final_scores;  // per view, of the last field
+  // Per view, the gain its last estimate was predicted at (view_gain.h), and where it came from:
+  // "stamp", "mean" (of the learned frames) or "none".
+  std::vector<std::array<double, 3>> view_gain_rgb;
+  std::string view_gain_from = "none";
   // Per view, about what an exact estimate would read against its noisy truth
   // (reference_noise.h); empty: not measured.
   std::vector<double> reference_noise_psnr;

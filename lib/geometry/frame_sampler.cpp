@@ -54,6 +54,7 @@ void FrameSampler::Sample(const cv::Mat& color_bgr8, const cv::Mat& depth_raw,
   if (exposure_s > 0) {
     if (reference_exposure_s_ == 0) reference_exposure_s_ = exposure_s;
     const float scale = static_cast<float>(reference_exposure_s_ / exposure_s);
+    set.exposure_relative = exposure_s / reference_exposure_s_;
     if (scale != 1.0f) {
       for (Eigen::Vector3f& L : set.radiance_linear) L *= scale;
       set.saturation_linear *= scale;

@@ -106,6 +106,7 @@ void SampleSurface(const EmbreeScene& scene, const PixelRayTable& table,
   out.camera_centre_world = world_from_camera.translation();
   out.saturation_linear = lin.Linear(255);
   out.exposure_fixed = false;
+  out.exposure_relative = 1;
   out.counts = {};
   out.pixel_index.clear();
   out.pixel_index.reserve(static_cast<size_t>((roi.height + p.pixel_stride - 1) / p.pixel_stride) *

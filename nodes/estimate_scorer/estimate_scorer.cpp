@@ -96,6 +96,10 @@ void EstimateScorerNode::OnStats(const msgs::LearningStats& s) {
   run_.raycast_ms.push_back(s.raycast_ms);
   run_.update_ms.push_back(s.learn_ms);
   if (s.feedback_ms > 0) run_.feedback_ms.push_back(s.feedback_ms);
+  frame_gains_.push_back(
+      {s.header.stamp_ns,
+       s.exposure_relative * Eigen::Vector3d(s.gain_rgb[0], s.gain_rgb[1], s.gain_rgb[2]),
+       s.world_from_camera, s.mean_depth_m});
   if (s.gain_rgb != std::array<double, 3>{1, 1, 1}) {
     run_.gains.push_back({static_cast<double>(s.header.seq), s.gain_rgb[0], s.gain_rgb[1],
                           s.gain_rgb[2], s.gain_estimated ? 1.0 : 0.0});
@@ -115,11 +119,18 @@ void EstimateScorerNode::Score(const core::RadianceField& field) {
   p.models = models_;
   p.bytes = bytes_;
   run_.final_scores.clear();
+  run_.view_gain_rgb.clear();
   last_estimates_.clear();
   double psnr_sum = 0, coverage_sum = 0;
   size_t covered = 0;
   for (const eval::EvalView& v : views_) {
     cv::Mat est = eval::RenderEstimate(*room_, *rays_, v.world_from_camera, field);
+    const eval::ViewGain g = eval::PredictViewGain(frame_gains_, v.stamp_ns, v.world_from_camera);
+    if (g.gain_rgb != Eigen::Vector3d::Ones()) {
+      cv::multiply(est, cv::Scalar(g.gain_rgb.z(), g.gain_rgb.y(), g.gain_rgb.x()), est);
+    }
+    run_.view_gain_rgb.push_back({g.gain_rgb.x(), g.gain_rgb.y(), g.gain_rgb.z()});
+    run_.view_gain_from = eval::ToString(g.source);
     const eval::EstimateScore s = eval::ScoreEstimate(est, v.truth_linear);
     run_.final_scores.push_back(s);
     coverage_sum += s.coverage;

@@ -3,7 +3,9 @@
 // (lib/eval/scoring.h): each field the estimator publishes is one point of the error-against-
 // learning-time curve, and the last is the final score. At the end it publishes its section of
 // the report. Fields are let go as soon as they are scored, so that the learner never copies on
-// their account.
+// their account. Each view's estimate is predicted at the camera's gain when the view was taken
+// (lib/eval/view_gain.h: from the learned frames' gains in the stats, at the view's stamp, or
+// their mean), as the held-out frame of a camera under auto exposure was recorded.
 //
 //   inputs:
 //     stats : LearningStats  per frame: what learning it cost, and the memory it holds
@@ -26,6 +28,7 @@
 
 #include "lib/eval/eval_views.h"
 #include "lib/eval/report.h"
+#include "lib/eval/view_gain.h"
 #include "lib/geometry/embree_scene.h"
 #include "lib/geometry/pixel_rays.h"
 #include "lib/graph/node.h"
@@ -60,6 +63,7 @@ class EstimateScorerNode : public graph::Node {
   std::unique_ptr<io::ColorLinearizer> linearizer_;
   std::vector<eval::EvalView> views_;
   eval::EstimateRun run_;
+  std::vector<eval::LearnedFrameGain> frame_gains_;  // of the learned frames, in stamp order
   double cumulative_ms_ = 0;
   size_t models_ = 0, bytes_ = 0;
   msgs::Header last_;

@@ -143,6 +143,9 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     total_ms_ += st.learn_ms;
     st.learned = true;
+    st.exposure_relative = set.exposure_relative;
+    st.world_from_camera = s->world_from_camera;
+    st.mean_depth_m = core::MeanSampleDistanceM(set);
     st.created = ls.created;
     st.samples_used = ls.used;
     st.samples_rejected_nonfinite = ls.rejected_nonfinite;

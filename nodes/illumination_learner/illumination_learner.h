@@ -16,8 +16,9 @@
 //     confidence : ImageMsg  "confidence": how far to trust the estimate at this frame's pixels,
 //                            mono float in [0, 1] (lib/illum/confidence.h), 0 where no model
 //                            answers ("scan here next"), NaN off the mesh; with each feedback
-//     stats : LearningStats  one per input frame, with the gain the frame was divided by, and
-//                            what the feedback and confidence images cost
+//     stats : LearningStats  one per input frame, with the gain the frame was divided by, its
+//                            pose and depth (for a scorer's view gains), and what the
+//                            feedback and confidence images cost
 //   parameters:
 //     eps : double = 0.1  neighbour weight threshold
 //     search_radius_m : double = 0.2 [m]  neighbour search radius

@@ -39,6 +39,9 @@ void VoxelLearnerNode::OnSamples(const std::shared_ptr<const msgs::SurfaceSample
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     st.learned = true;
     st.samples_used = s->samples.counts.used;
+    st.exposure_relative = s->samples.exposure_relative;
+    st.world_from_camera = s->world_from_camera;
+    st.mean_depth_m = core::MeanSampleDistanceM(s->samples);
     ++frames_;
   }
   st.models = volume_->voxels();

@@ -10,7 +10,7 @@
 //                                      snapshot_every learned frames (the others null); then the
 //                                      volume itself, marked last
 //     last : IlluminationSnapshot  the volume alone, once, after the input has ended
-//     stats : LearningStats  one per input frame
+//     stats : LearningStats  one per input frame, with its pose, depth and reported exposure
 //   parameters:
 //     voxel_m : double = 0.01 [m]  voxel edge
 //     snapshot_every : int = 0 [frames]  a copy every n learned frames; 0 = only after the last

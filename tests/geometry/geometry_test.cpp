@@ -373,10 +373,12 @@ TEST(FrameSampler, AReportedExposureScalesRadianceToTheFirstReported) {
   const cv::Mat twice(480, 640, CV_8UC3, cv::Scalar::all(code_at_twice));
   FrameSampler sampler(Scene(wall), {});
   const size_t centre = 240 * 640 + 320;
+  double relative = 0;  // the last frame's exposure over the reference, as the set says
   auto radiance = [&](const cv::Mat& color, double exposure_s, float* saturation = nullptr) {
     const core::SurfaceSampleSet s =
         sampler.Sample(color, depth, calib, Eigen::Isometry3d::Identity(), exposure_s);
     if (saturation) *saturation = s.saturation_linear;
+    relative = s.exposure_relative;
     return static_cast<double>(s.radiance_linear[centre].y());
   };
   const double L = lin.Linear(code);
@@ -386,8 +388,10 @@ TEST(FrameSampler, AReportedExposureScalesRadianceToTheFirstReported) {
   EXPECT_DOUBLE_EQ(radiance(once, 0.01, &sat_once), L) << "the first report is the reference";
   EXPECT_EQ(sampler.reference_exposure_s(), 0.01);
   EXPECT_NEAR(radiance(twice, 0.02, &sat_twice), L, 0.02 * L);
+  EXPECT_DOUBLE_EQ(relative, 2.0) << "what a scorer multiplies the field by for this frame";
   EXPECT_FLOAT_EQ(sat_twice, 0.5f * sat_once) << "a code of 255 means half as much light";
   EXPECT_NEAR(radiance(twice, 0.0), 2 * L, 0.04 * L) << "unreported: not scaled";
+  EXPECT_DOUBLE_EQ(relative, 1.0);
   for (double bad : {-0.01, std::nan(""), double{INFINITY}}) {
     try {
       radiance(once, bad);
