@@ -571,7 +571,9 @@ void WriteHtml(const json& r, const fs::path& out) {
     << "<tr><td>the held-out views' own noise: what an exact estimate would read (mean)</td><td>"
     << Fmt(Get(r["estimate"], "reference_noise_psnr_mean")) << " dB</td></tr>"
     << "<tr><td>frames divided by a photometric gain</td><td>"
-    << l.value("frame_gains", json::array()).size() << "</td></tr>";
+    << l.value("frame_gains", json::array()).size() << "</td></tr>"
+    << "<tr><td>the views' exposure predicted from</td><td>"
+    << l.value("view_gain_from", std::string("none")) << "</td></tr>";
   if (has_ar) {
     h << "<tr><td>AR PSNR changed / all (mean)</td><td>" << Fmt(Get(r["ar"], "psnr_changed_mean"))
       << " / " << Fmt(Get(r["ar"], "psnr_all_mean")) << " dB</td></tr>"
