@@ -35,6 +35,8 @@ struct ArFrameStats {
   uint64_t pixels = 0, pixels_traced = 0, rays = 0, missing_queries = 0, specular_events = 0;
   uint64_t distant_bytes = 0;  // what the distant radiance holds besides the field (envmap)
   uint64_t shadow_rays = 0;    // towards emitters
+  // The camera gain (RGB, over the field's units) the added light was composited at.
+  Eigen::Vector3f gain_rgb = Eigen::Vector3f::Ones();
   // The emitters the frame was lit by; null where none. Their reflectances include the local
   // surfaces'.
   std::shared_ptr<const core::EmitterSet> emitters;

@@ -152,8 +152,11 @@ void ArPart(const EvaluateOptions& o, const std::string& mesh, GraphText* g) {
   auto renderer = [&](const std::string& name, const std::string& views, Fields params,
                       const std::string& snapshot = "adaptive/lit") {
     params.insert(params.begin(), {"mesh", Q(mesh)});
+    // The held-out views were never learned, so no learner's stats give their gain: they are
+    // composited at the field's scale (an unpublished topic leaves the optional input closed).
     g->Node("ar_renderer", name, params,
             {{"scene", "objects"},
+             {"stats", views + "/unlearned"},
              {"frame", views + "/frame"},
              {"pose", views + "/pose"},
              {"snapshot", snapshot},

@@ -114,6 +114,13 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
       const SourceLocation& where =
           remap != entry.remap.end() ? remap->second.where : slot.node->config().where;
       auto it = graph->topics.find(name);
+      if (it == graph->topics.end() && in->info().optional) {
+        auto closed = std::make_shared<MessageQueue>(name, in->info().type, in->default_policy(),
+                                                     &slot.inbox, &graph->progress);
+        closed->Close();
+        in->set_queue(closed);
+        continue;
+      }
       if (it == graph->topics.end()) {
         throw LaunchError(where, Endpoint(*slot.node, "input", in->info()) +
                                      " subscribes to topic '" + name +

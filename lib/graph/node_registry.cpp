@@ -63,7 +63,8 @@ std::string DescribeNodeType(const NodeTypeInfo& info) {
   if (node->inputs().empty()) s << "    (none: a source)\n";
   for (const auto& p : node->inputs()) {
     s << "    " << p->info().name << " : " << p->info().type_name << "  ["
-      << p->default_policy().ToString() << "]  " << p->info().description << "\n";
+      << p->default_policy().ToString() << (p->info().optional ? ", optional" : "") << "]  "
+      << p->info().description << "\n";
   }
   s << "  outputs:\n";
   if (node->outputs().empty()) s << "    (none: a sink)\n";

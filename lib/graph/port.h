@@ -20,6 +20,9 @@ struct PortInfo {
   std::type_index type;
   std::string type_name;
   std::string description;
+  // An input that a graph may leave without publisher: it is then closed from the start, and
+  // the node runs as if its stream had ended before it began.
+  bool optional = false;
 };
 
 class InputPortBase {
@@ -29,6 +32,11 @@ class InputPortBase {
   virtual ~InputPortBase() = default;
   const PortInfo& info() const { return info_; }
   const QueuePolicy& default_policy() const { return default_policy_; }
+  // Marks the input optional (PortInfo::optional); for chaining after DeclareInput.
+  InputPortBase& Optional() {
+    info_.optional = true;
+    return *this;
+  }
 
   // Set when the graph is wired; null for an unconnected port of a node built for listing.
   MessageQueue* queue() const { return queue_.get(); }

@@ -1,6 +1,7 @@
 #include "lib/render/ar_renderer.h"
 
 #include <chrono>
+#include <stdexcept>
 
 #include "lib/render/compositor.h"
 
@@ -42,6 +43,13 @@ void ArRenderer::SetEmitters(std::shared_ptr<const core::EmitterSet> set) {
   // The light changed: what the history holds was lit by the old one.
   temporal_.Reset();
   envmap_.reset();
+}
+
+void ArRenderer::SetFrameGain(const Eigen::Vector3f& gain_rgb) {
+  if (!gain_rgb.allFinite() || !(gain_rgb.array() > 0).all()) {
+    throw std::invalid_argument("ArRenderer: the frame's gain must be finite and > 0");
+  }
+  gain_rgb_ = gain_rgb;
 }
 
 HdrCompensation ArRenderer::hdr() const {
@@ -87,6 +95,9 @@ void ArRenderer::FitIfDue(const cv::Mat& background_bgr8,
   const auto tf = std::chrono::steady_clock::now();
   cv::Mat linear, saturated;
   linearizer_->LinearizeImage(background_bgr8, &linear, &saturated);
+  if (gain_rgb_ != Eigen::Vector3f::Ones()) {
+    cv::divide(linear, cv::Scalar(gain_rgb_.z(), gain_rgb_.y(), gain_rgb_.x()), linear);
+  }
   const auto obs = GatherHdrObservations(*scene_, field, *rays_, world_from_camera, linear,
                                          saturated, params_.fit);
   if (!obs.empty()) {
@@ -159,8 +170,8 @@ void ArRenderer::TraceAndFilter(const cv::Mat& background_bgr8,
         ATrousFilter(out->added_filtered, out->diff, atrous, skip_filter_, &variance);
   }
   out->denoise_ms = Ms(td);
-  out->composite_bgr8 =
-      CompositeBgr8(background_bgr8, out->added_filtered, out->diff.M, out->diff.a, *linearizer_);
+  out->composite_bgr8 = CompositeBgr8(background_bgr8, out->added_filtered, out->diff.M,
+                                      out->diff.a, *linearizer_, gain_rgb_);
 }
 
 namespace {

@@ -76,6 +76,12 @@ class ArRenderer {
   // compensation; null or empty: none. A new set drops the temporal history.
   void SetEmitters(std::shared_ptr<const core::EmitterSet> set);
   const EmitterSampler* emitters() const { return emitters_.get(); }
+  // The camera's gain for the frames rendered next: their codes' linear values over the field's
+  // units (a learner's LearningStats gain times its exposure ratio); 1 is the field's own scale.
+  // The added light is composited at it, and the HDR fit compares the field with I_B over it.
+  // Throws std::invalid_argument for a gain that is not finite and positive.
+  void SetFrameGain(const Eigen::Vector3f& gain_rgb);
+  const Eigen::Vector3f& frame_gain() const { return gain_rgb_; }
   // distant_override, when given, replaces what params().distant says paths see at distant hits;
   // the HDR fit always uses the field.
   ArFrame Render(const cv::Mat& background_bgr8, const core::CameraCalibration& calibration,
@@ -125,6 +131,7 @@ class ArRenderer {
   std::weak_ptr<const core::RadianceField> envmap_field_;
   HdrCompensation envmap_hdr_;
   const core::CameraCalibration* calibration_ = nullptr;
+  Eigen::Vector3f gain_rgb_ = Eigen::Vector3f::Ones();
   std::unique_ptr<geometry::PixelRayTable> rays_;
   std::unique_ptr<io::ColorLinearizer> linearizer_;
 };

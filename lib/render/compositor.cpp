@@ -21,7 +21,9 @@ cv::Mat CompositeLinear(const cv::Mat& background, const cv::Mat& added, const c
 }
 
 cv::Mat CompositeBgr8(const cv::Mat& background_bgr8, const cv::Mat& added, const cv::Mat& M,
-                      const cv::Mat& a, const io::ColorLinearizer& linearizer) {
+                      const cv::Mat& a, const io::ColorLinearizer& linearizer,
+                      const Eigen::Vector3f& gain_rgb) {
+  const float gain_bgr[3] = {gain_rgb.z(), gain_rgb.y(), gain_rgb.x()};
   CV_Assert(background_bgr8.type() == CV_8UC3 && added.size() == background_bgr8.size());
   cv::Mat out = background_bgr8.clone();
   for (int v = 0; v < out.rows; ++v) {
@@ -32,7 +34,8 @@ cv::Mat CompositeBgr8(const cv::Mat& background_bgr8, const cv::Mat& added, cons
       const cv::Vec3f& s = added.at<cv::Vec3f>(v, u);
       cv::Vec3b& o = out.at<cv::Vec3b>(v, u);
       for (int k = 0; k < 3; ++k) {
-        o[k] = linearizer.Code(std::max(0.0f, s[k] + (1.0f - m) * linearizer.Linear(b8[k])));
+        o[k] = linearizer.Code(
+            std::max(0.0f, gain_bgr[k] * s[k] + (1.0f - m) * linearizer.Linear(b8[k])));
       }
     }
   }

@@ -34,6 +34,23 @@ ArRendererNode::ArRendererNode(const graph::NodeConfig& config)
         if (renderer_) renderer_->Place(s->objects);
       },
       "virtual objects to insert");
+  // Before the frames: at equal stamps a frame's gain is known when the frame is.
+  DeclareInput<msgs::LearningStats>(
+      "stats",
+      [this](const std::shared_ptr<const msgs::LearningStats>& s) {
+        if (!s->learned) return;
+        const Eigen::Vector3f g =
+            (s->exposure_relative * Eigen::Vector3d(s->gain_rgb[0], s->gain_rgb[1], s->gain_rgb[2]))
+                .cast<float>();
+        if (g.allFinite() && (g.array() > 0).all()) {
+          gains_.emplace_back(s->header.stamp_ns, g);
+          if (gains_.size() > kKeptGains) gains_.pop_front();
+        }
+      },
+      "the learner's statistics: the gain each frame's camera had (unpublished: "
+      "the field's own scale)",
+      graph::QueuePolicy::KeepLast(8))
+      .Optional();
   DeclareInput<msgs::RgbdFrame>(
       "frame",
       [this](const auto& f) {
@@ -167,6 +184,7 @@ msgs::ArFrameStats ArRendererNode::Stats(const msgs::Header& header,
   s.missing_queries = f.diff.stats.missing_queries;
   s.specular_events = f.diff.stats.specular_events;
   s.shadow_rays = f.diff.stats.shadow_rays;
+  if (f.traced) s.gain_rgb = renderer_->frame_gain();
   if (const render::EmitterSampler* e = renderer_->emitters()) s.emitters = e->shared_set();
   if (const render::EnvironmentMap* env = renderer_->environment_map()) {
     s.distant_bytes = env->MemoryBytes();
@@ -177,6 +195,15 @@ msgs::ArFrameStats ArRendererNode::Stats(const msgs::Header& header,
              fit->observations, fit->ms};
   }
   return s;
+}
+
+Eigen::Vector3f ArRendererNode::GainAt(int64_t stamp_ns) const {
+  // The frame's own, else the last one before it (an exposure moves a step per frame), else the
+  // first there is.
+  for (auto it = gains_.rbegin(); it != gains_.rend(); ++it) {
+    if (it->first <= stamp_ns) return it->second;
+  }
+  return gains_.empty() ? Eigen::Vector3f::Ones() : gains_.front().second;
 }
 
 void ArRendererNode::Process(const Pair& p) {
@@ -193,6 +220,7 @@ void ArRendererNode::Process(const Pair& p) {
   render::ArFrame f;
   if (render) {
     renderer_->SetEmitters(emitters_);
+    renderer_->SetFrameGain(GainAt(frame->header.stamp_ns));
     f = renderer_->Render(frame->color_bgr8, *frame->calibration, pose->world_from_camera, field_,
                           frame->header.seq);
     if (f.fitted) {
@@ -210,6 +238,8 @@ void ArRendererNode::Process(const Pair& p) {
       denoise_ms_.push_back(f.denoise_ms);
       total_ms_.push_back(f.total_ms);
       traced_pixels_ += f.diff.stats.pixels_traced;
+      const Eigen::Vector3f& g = renderer_->frame_gain();
+      frame_gains_.push_back({static_cast<double>(frame->header.seq), g.x(), g.y(), g.z()});
       pixels_ += f.diff.stats.pixels;
       specular_events_ += f.diff.stats.specular_events;
     }
@@ -248,6 +278,7 @@ void ArRendererNode::OnEndOfStream() {
   j["spp"] = params_.render.spp;
   j["denoise"] = params_.denoise;
   j["objects"] = scene_ ? scene_->objects.size() : 0;
+  j["frame_gains"] = frame_gains_;  // [seq, R, G, B] of each rendered frame
   if (renderer_ && renderer_->fit()) j["hdr"] = eval::HdrFitJson(*renderer_->fit());
   if (renderer_ && renderer_->emitters()) {
     j["emitters"] = eval::EmittersJson(renderer_->emitters()->set());

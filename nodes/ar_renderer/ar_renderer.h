@@ -5,6 +5,10 @@
 //
 //   inputs:
 //     scene : VirtualScene  a new message places the objects anew
+//     stats : LearningStats  [optional] the learner's: each learned frame's camera gain (its
+//                            gain times its exposure ratio), at which that frame's added light
+//                            is composited and I_B is compared with the field; a frame takes
+//                            its own, else the last before it; unpublished: 1, the field's scale
 //     frame : RgbdFrame  I_B; the first one's size and view prepare the renderer
 //                        (ArRenderer::Prepare) while it waits for its snapshot
 //     pose : PoseStamped  paired with the frame by stamp
@@ -39,6 +43,7 @@
 //     envmap_at : string = "room_centre"  the map's capture point: 'room_centre' or 'objects'
 //     envmap_width : int = 512 [texels]  the map's width
 
+#include <array>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -51,6 +56,7 @@
 #include "msgs/ar_frame_stats.h"
 #include "msgs/illumination_snapshot.h"
 #include "msgs/image_msg.h"
+#include "msgs/learning_stats.h"
 #include "msgs/pose_stamped.h"
 #include "msgs/rgbd_frame.h"
 #include "msgs/virtual_scene.h"
@@ -76,6 +82,7 @@ class ArRendererNode : public graph::Node {
   void PrepareOnce(const Pair& p);
   void Drain(bool all);
   void Process(const Pair& p);
+  Eigen::Vector3f GainAt(int64_t stamp_ns) const;
   msgs::ArFrameStats Stats(const msgs::Header& header, const render::ArFrame& f) const;
 
   ArRendererNodeParams node_;
@@ -88,7 +95,11 @@ class ArRendererNode : public graph::Node {
   std::deque<Pair> pending_;
   std::shared_ptr<const core::RadianceField> field_;  // the last field published
   std::shared_ptr<const core::EmitterSet> emitters_;  // the last emitters fitted
-  int64_t snapshot_stamp_ns_ = 0;                     // of the last snapshot message
+  // The learned frames' camera gains (stamp, RGB), the last kKeptGains of them.
+  static constexpr size_t kKeptGains = 256;
+  std::deque<std::pair<int64_t, Eigen::Vector3f>> gains_;
+  std::vector<std::array<double, 4>> frame_gains_;  // [seq, R, G, B] of each rendered frame
+  int64_t snapshot_stamp_ns_ = 0;                   // of the last snapshot message
   bool any_snapshot_ = false;
   std::shared_ptr<const msgs::VirtualScene> scene_;
   std::unique_ptr<render::ArRenderer> renderer_;

@@ -45,10 +45,14 @@ std::string MergeGraph(double relay_sleep_ms) {
          "  - {type: test_sink, name: sink, remap: {in: out}}\n";
 }
 
-std::vector<std::pair<int64_t, std::string>> MergeOrder() {
+std::vector<std::pair<int64_t, std::string>> MergeOrderOf(const std::string& node) {
   std::vector<std::pair<int64_t, std::string>> v;
-  for (const auto& e : TestLog::Get().Entries("merge")) v.emplace_back(e.stamp_ns, e.port);
+  for (const auto& e : TestLog::Get().Entries(node)) v.emplace_back(e.stamp_ns, e.port);
   return v;
+}
+
+std::vector<std::pair<int64_t, std::string>> MergeOrder() {
+  return MergeOrderOf("merge");
 }
 
 TEST_F(ExecutorTest, LockstepGivesIdenticalOutputTwiceWhateverTheTiming) {
@@ -69,6 +73,35 @@ TEST_F(ExecutorTest, LockstepGivesIdenticalOutputTwiceWhateverTheTiming) {
                    [](const auto& x, const auto& y) { return x.first < y.first; });
   EXPECT_EQ(first, expected);
   EXPECT_EQ(TestLog::Get().Entries("sink").size(), 70u);
+}
+
+// An optional input that no node publishes is closed from the start: the node takes its other
+// input to the end; published, it merges as any input does. A required one is a launch error.
+TEST_F(ExecutorTest, AnOptionalInputWithoutPublisherIsClosedFromTheStart) {
+  const std::string source =
+      "mode: lockstep\nnodes:\n"
+      "  - {type: test_source, name: a, params: {count: 5, stamp_step_ns: 10}, remap: {out: ta}}\n";
+  RunResult alone =
+      RunYaml(source + "  - {type: test_optional_merge, name: m, remap: {a: ta, b: nowhere}}\n");
+  ASSERT_TRUE(alone.ok) << alone.error;
+  EXPECT_EQ(MergeOrderOf("m").size(), 5u);
+  EXPECT_TRUE(TestLog::Get().Flag("m", "eos"));
+  TestLog::Get().Clear();
+  RunResult both = RunYaml(source +
+                           "  - {type: test_source, name: b, params: {count: 3, stamp_step_ns: "
+                           "10}, remap: {out: tb}}\n"
+                           "  - {type: test_optional_merge, name: m, remap: {a: ta, b: tb}}\n");
+  ASSERT_TRUE(both.ok) << both.error;
+  const std::vector<std::pair<int64_t, std::string>> expected = {
+      {0, "a"}, {0, "b"}, {10, "a"}, {10, "b"}, {20, "a"}, {20, "b"}, {30, "a"}, {40, "a"}};
+  EXPECT_EQ(MergeOrderOf("m"), expected);
+  try {
+    BuildGraph(LoadLaunchString(
+        source + "  - {type: test_merge, name: m, remap: {a: ta, b: nowhere}}\n", "g.yaml"));
+    ADD_FAILURE() << "a required input without publisher was accepted";
+  } catch (const LaunchError& e) {
+    EXPECT_NE(std::string(e.what()).find("which no node publishes"), std::string::npos);
+  }
 }
 
 // A serial graph runs one node's code at a time, yet merges exactly as the overlapping graph

@@ -172,6 +172,24 @@ class TestMerge : public graph::Node {
   graph::OutputPort<ImageMsg>& out_;
 };
 
+// As test_merge, with its second input optional.
+class TestOptionalMerge : public graph::Node {
+ public:
+  explicit TestOptionalMerge(const graph::NodeConfig& c) : Node(c) {
+    DeclareInput<ImageMsg>(
+        "a", [this](const auto& m) { On(m, "a"); }, "first input");
+    DeclareInput<ImageMsg>(
+        "b", [this](const auto& m) { On(m, "b"); }, "second input, optional")
+        .Optional();
+  }
+  void OnEndOfStream() override { TestLog::Get().SetFlag(name(), "eos"); }
+
+ private:
+  void On(const std::shared_ptr<const ImageMsg>& m, const std::string& port) {
+    TestLog::Get().Add(name(), {m->header.stamp_ns, m.get(), m->image.data, port});
+  }
+};
+
 class TestSink : public graph::Node {
  public:
   explicit TestSink(const graph::NodeConfig& c)
@@ -230,6 +248,8 @@ RELUME_REGISTER_NODE(relume::test::TestSource, "test_source", "test: numbered Im
 RELUME_REGISTER_NODE(relume::test::TestRelay, "test_relay", "test: forwards ImageMsg")
 RELUME_REGISTER_NODE(relume::test::TestMerge, "test_merge", "test: records merge order")
 RELUME_REGISTER_NODE(relume::test::TestSink, "test_sink", "test: records ImageMsg")
+RELUME_REGISTER_NODE(relume::test::TestOptionalMerge, "test_optional_merge",
+                     "test: records merge order; its second input optional")
 RELUME_REGISTER_NODE(relume::test::TestPoseSink, "test_pose_sink", "test: takes PoseStamped")
 RELUME_REGISTER_NODE(relume::test::TestSamplesSink, "test_samples_sink",
                      "test: keeps SurfaceSamples")

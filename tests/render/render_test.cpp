@@ -311,6 +311,55 @@ TEST(Prepare, TheFirstFrameAfterItFaultsInNoBuffersAndEveryFrameLooksTheSame) {
   }
 }
 
+// A camera under auto exposure records a frame at gain g over the field's units: the same frame
+// taken at g composites as the frame at 1 times g (in linear terms), and the fitted reflectance
+// is the same, since the fit compares the field with I_B / g.
+TEST(ArRenderer, AFrameAtItsCamerasGainGetsTheAddedLightAtThatGain) {
+  core::CameraCalibration calib;
+  calib.intrinsics = Intrinsics();
+  const io::ColorLinearizer lin(calib);
+  core::Material m;
+  m.albedo = Eigen::Vector3f(0.7f, 0.6f, 0.5f);
+  const std::vector<core::VirtualObject> objects = {
+      Object(Cube({-0.2f, -0.2f, 0}, {0.2f, 0.2f, 0.4f}), m)};
+  const auto field = std::make_shared<const UniformField>();
+  const Eigen::Isometry3d T = LookAt({0, -1.5, 1.0}, {0, 0, 0.2});
+  const Eigen::Vector3f g(1.6f, 1.3f, 0.8f);
+  const cv::Mat at_one(72, 96, CV_8UC3,
+                       cv::Scalar(lin.Code(0.3f), lin.Code(0.35f), lin.Code(0.4f)));
+  cv::Mat at_g = at_one.clone();
+  for (auto it = at_g.begin<cv::Vec3b>(); it != at_g.end<cv::Vec3b>(); ++it) {
+    for (int k = 0; k < 3; ++k) (*it)[k] = lin.Code(g[2 - k] * lin.Linear((*it)[k]));
+  }
+  ArRenderer one(Room(), {}), gained(Room(), {});
+  one.Place(objects);
+  gained.Place(objects);
+  gained.SetFrameGain(g);
+  const ArFrame a = one.Render(at_one, calib, T, field, 0);
+  const ArFrame b = gained.Render(at_g, calib, T, field, 0);
+  ASSERT_TRUE(a.traced && b.traced && one.fit() && gained.fit());
+  EXPECT_LT((one.fit()->rho - gained.fit()->rho).cwiseAbs().maxCoeff(), 0.02f)
+      << one.fit()->rho.transpose() << " against " << gained.fit()->rho.transpose();
+  size_t touched = 0;
+  double worst = 0;
+  for (int v = 0; v < 72; ++v) {
+    for (int u = 0; u < 96; ++u) {
+      if (a.diff.M.at<float>(v, u) == 0 && a.diff.a.at<float>(v, u) == 0) continue;
+      ++touched;
+      for (int k = 0; k < 3; ++k) {
+        const double expected = g[2 - k] * lin.Linear(a.composite_bgr8.at<cv::Vec3b>(v, u)[k]);
+        const double got = lin.Linear(b.composite_bgr8.at<cv::Vec3b>(v, u)[k]);
+        // Relative, but near black a code step is most of the value.
+        worst = std::max(worst, std::abs(got - expected) / (expected + 0.01));
+      }
+    }
+  }
+  EXPECT_GT(touched, 500u);
+  EXPECT_LT(worst, 0.05) << "the composite at gain g against g times the one at 1";
+  EXPECT_THROW(gained.SetFrameGain(Eigen::Vector3f(1, NAN, 1)), std::invalid_argument);
+  EXPECT_THROW(gained.SetFrameGain(Eigen::Vector3f(1, 0, 1)), std::invalid_argument);
+}
+
 TEST(Occluder, BlackOnlyDarkensWhiteAlsoBrightens) {
   const auto black = Occluder(0.0f, 64);
   const auto white = Occluder(1.0f, 64);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -134,6 +135,49 @@ TEST(DefaultJob, LearnsTheSimulatedRoomAndRendersArFrames) {
   ASSERT_GT(rel.size(), 100u);
   std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());
   EXPECT_LT(rel[rel.size() / 2], 0.1) << "median relative error of the learned radiance";
+}
+
+// The default job with the camera's auto exposure on: the AR renderer composites each frame at
+// the gain the learner fitted to it (its stats input, wired by name), which tracks the camera's
+// true gain, so the objects brighten and darken with the frame they are in.
+TEST(DefaultJob, CompositesEachArFrameAtItsCamerasGain) {
+  const fs::path out = fs::temp_directory_path() / "relume_default_job_ae";
+  fs::remove_all(out);
+  fs::create_directories(out);
+  // launch/default.yaml with auto exposure on its sim_camera.
+  const std::string launch = std::string(RELUME_SOURCE_DIR) + "/launch";
+  std::ifstream in(launch + "/default.yaml");
+  std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string camera = "learn_frames: $(arg learn_frames)}";
+  ASSERT_NE(yaml.find(camera), std::string::npos);
+  yaml.replace(yaml.find(camera), camera.size(),
+               "learn_frames: $(arg learn_frames), ae_rate: 0.3, ae_target: 0.3, effects_truth: " +
+                   (out / "truth.json").string() + "}");
+  std::ofstream(out / "default_ae.yaml") << yaml;
+  graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+      (out / "default_ae.yaml").string(), {{"out", out.string()},
+                                           {"frames", "16"},
+                                           {"learn_frames", "12"},
+                                           {"scene", launch + "/default_scene/scene.yaml"},
+                                           {"mesh", launch + "/default_scene/room.ply"},
+                                           {"objects", launch + "/default_scene/objects.yaml"}})));
+  ASSERT_TRUE(r.ok) << r.error;
+  nlohmann::json summary, truth;
+  std::ifstream(out / "ar_summary.json") >> summary;
+  std::ifstream(out / "truth.json") >> truth;
+  const auto& gains = summary["frame_gains"];
+  ASSERT_EQ(gains.size(), 4u);
+  double moved = 0;
+  for (const auto& g : gains) {
+    const size_t seq = g[0].get<size_t>();
+    for (int c = 0; c < 3; ++c) {
+      const double t = truth["frames"][seq]["gain_rgb"][c].get<double>() /
+                       truth["frames"][0]["gain_rgb"][c].get<double>();
+      moved = std::max(moved, std::abs(t - 1));
+      EXPECT_NEAR(g[c + 1].get<double>() / t, 1, 0.12) << "frame " << seq << " channel " << c;
+    }
+  }
+  EXPECT_GT(moved, 0.2) << "the exposure must move for the test to mean anything";
 }
 
 }  // namespace
