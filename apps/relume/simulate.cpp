@@ -151,35 +151,36 @@ void MisstateFocal(const fs::path& out, const SimulateOptions& o) {
   io::SaveCalibration(calib, calib_path.string());
 }
 
-// The sim camera's colour gain (RGB, exposure times white balance) at fractional frame i, from
-// what effects_truth.json records of each frame: a held-out frame of a camera under auto exposure
-// is recorded at the gain its camera had then, as a real log's are.
-Eigen::Vector3d TrueGainAt(const fs::path& out, double i) {
+// The sim camera's colour gain (RGB, exposure times white balance) of each recorded frame, as
+// effects_truth.json records it: a held-out frame of a camera under auto exposure is recorded at
+// the gain its camera had then, as a real log's are. Empty where the file is absent.
+std::vector<Eigen::Vector3d> TrueGains(const fs::path& out) {
   const fs::path path = out / "effects_truth.json";
   std::ifstream in(path);
-  if (!in) return Eigen::Vector3d::Ones();
-  nlohmann::json j;
-  in >> j;
-  const auto& frames = j.at("frames");
-  if (frames.empty()) return Eigen::Vector3d::Ones();
-  auto gain = [&](size_t f) {
-    const auto& g = frames.at(std::min(f, frames.size() - 1)).at("gain_rgb");
-    return Eigen::Vector3d(g.at(0).get<double>(), g.at(1).get<double>(), g.at(2).get<double>());
-  };
-  const double f = std::clamp(i, 0.0, static_cast<double>(frames.size() - 1));
-  const size_t a = static_cast<size_t>(std::floor(f));
-  const double w = f - static_cast<double>(a);
-  return (1 - w) * gain(a) + w * gain(a + 1);
+  if (!in) return {};
+  std::vector<Eigen::Vector3d> gains;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    for (const auto& f : j.at("frames")) {
+      const auto& g = f.at("gain_rgb");
+      gains.emplace_back(g.at(0).get<double>(), g.at(1).get<double>(), g.at(2).get<double>());
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(path.string() + ": cannot read the frames' gain_rgb: " + e.what());
+  }
+  return gains;
 }
 
-// The recorded stream's time at fractional frame i, seconds (the recorded frames' stamps in order).
-double StampAt(const std::vector<double>& stamps_s, double i) {
-  if (stamps_s.empty()) return 0;
-  const double f = std::clamp(i, 0.0, static_cast<double>(stamps_s.size() - 1));
+// values (one per recorded frame, in order) at fractional frame i, linearly; `fallback` where
+// there are none.
+template <class T>
+T AtFrame(const std::vector<T>& values, double i, const T& fallback) {
+  if (values.empty()) return fallback;
+  const double f = std::clamp(i, 0.0, static_cast<double>(values.size() - 1));
   const size_t a = static_cast<size_t>(std::floor(f));
-  const size_t b = std::min(a + 1, stamps_s.size() - 1);
+  const size_t b = std::min(a + 1, values.size() - 1);
   const double w = f - static_cast<double>(a);
-  return (1 - w) * stamps_s[a] + w * stamps_s[b];
+  return (1 - w) * values[a] + w * values[b];
 }
 
 // Held-out views spread over the whole sequence, each at the camera's gain when it was taken.
@@ -204,12 +205,13 @@ void WriteViews(const std::string& scene_path, const fs::path& out, const Simula
   for (const io::StampedPose& p : io::ReadTumTrajectory((out / "groundtruth.txt").string())) {
     stamps_s.push_back(1e-9 * static_cast<double>(p.stamp_ns));
   }
+  const std::vector<Eigen::Vector3d> gains = TrueGains(out);
   nlohmann::json list = nlohmann::json::array();
   for (int k = 0; k < o.views; ++k) {
     const double i = (k + 0.5) * static_cast<double>(t.frames) / o.views;
     const Eigen::Isometry3d T = t.PoseAt(i);
     render::SimFrame frame = tracer.Render(rays, calib, T, rp, 1000000 + k);
-    const Eigen::Vector3d g = TrueGainAt(out, i);
+    const Eigen::Vector3d g = AtFrame(gains, i, Eigen::Vector3d(Eigen::Vector3d::Ones()));
     if (g != Eigen::Vector3d::Ones()) {
       cv::multiply(frame.radiance_bgr, cv::Scalar(g.z(), g.y(), g.x()), frame.radiance_bgr);
     }
@@ -221,7 +223,7 @@ void WriteViews(const std::string& scene_path, const fs::path& out, const Simula
     const Eigen::Matrix4d M = LoggedViewPose(o, T).matrix();
     for (int r = 0; r < 4; ++r) pose.push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
     nlohmann::json view = {{"name", name}, {"pose", pose}, {"frame", i}};
-    if (o.view_stamps) view["stamp"] = StampAt(stamps_s, i);
+    if (o.view_stamps) view["stamp"] = AtFrame(stamps_s, i, 0.0);
     list.push_back(view);
   }
   const fs::path views = out / "eval" / "views.json";
