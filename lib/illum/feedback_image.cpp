@@ -23,10 +23,12 @@ bool Usable(const core::SurfaceSampleSet& set, size_t i) {
   return !(set.flags[i] & core::kSampleRejectMask);
 }
 
-void WritePixel(uint32_t p, const Eigen::Vector3f& L, float c, float* bgr, float* conf) {
-  bgr[3 * size_t{p}] = L.z();
-  bgr[3 * size_t{p} + 1] = L.y();
-  bgr[3 * size_t{p} + 2] = L.x();
+// L is RGB, in the field's units; gain_bgr takes it to the image's.
+void WritePixel(uint32_t p, const Eigen::Vector3f& L, float c, const Eigen::Vector3f& gain_bgr,
+                float* bgr, float* conf) {
+  bgr[3 * size_t{p}] = L.z() * gain_bgr[0];
+  bgr[3 * size_t{p} + 1] = L.y() * gain_bgr[1];
+  bgr[3 * size_t{p} + 2] = L.x() * gain_bgr[2];
   conf[p] = c;
 }
 
@@ -76,12 +78,18 @@ FeedbackImage::FeedbackImage(FeedbackImageParams params)
       query_(params_.query) {}
 
 void FeedbackImage::Make(const IlluminationField& field, const core::SurfaceSampleSet& set,
-                         float* estimate_bgr, float* confidence) {
+                         float* estimate_bgr, float* confidence, const Eigen::Vector3f& gain_rgb) {
   const int w = set.image_width, h = set.image_height;
   if (w <= 0 || h <= 0) {
     throw std::invalid_argument("FeedbackImage: image size " + std::to_string(w) + "x" +
                                 std::to_string(h));
   }
+  if (!(gain_rgb.allFinite() && gain_rgb.minCoeff() > 0)) {
+    throw std::invalid_argument("FeedbackImage: gain (" + std::to_string(gain_rgb[0]) + ", " +
+                                std::to_string(gain_rgb[1]) + ", " + std::to_string(gain_rgb[2]) +
+                                ") is not finite and positive");
+  }
+  const Eigen::Vector3f gain_bgr = gain_rgb.reverse();
   const size_t n = set.size();
   const uint64_t pixels = uint64_t(w) * uint64_t(h);
   if (set.position_world.size() != n || set.normal_world.size() != n || set.flags.size() != n) {
@@ -110,7 +118,7 @@ void FeedbackImage::Make(const IlluminationField& field, const core::SurfaceSamp
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kBlock), [&](const auto& r) {
       for (size_t i = r.begin(); i != r.end(); ++i) {
         if (Usable(set, i))
-          WritePixel(set.pixel_index[i], L_[i], conf_[i], estimate_bgr, confidence);
+          WritePixel(set.pixel_index[i], L_[i], conf_[i], gain_bgr, estimate_bgr, confidence);
       }
     });
     queried_ = n;
@@ -139,18 +147,19 @@ void FeedbackImage::Make(const IlluminationField& field, const core::SurfaceSamp
     points_.push_back(static_cast<uint32_t>(a));
     a = static_cast<int32_t>(points_.size() - 1);
   }
-  QueryGathered(field, set, estimate_bgr, confidence);
+  QueryGathered(field, set, gain_bgr, estimate_bgr, confidence);
   anchor_L_.swap(L_);
   anchor_conf_.swap(conf_);
-  Blend(set, estimate_bgr, confidence);
+  Blend(set, gain_bgr, estimate_bgr, confidence);
   points_.clear();
   for (const std::vector<uint32_t>& u : unblended_)
     points_.insert(points_.end(), u.begin(), u.end());
-  QueryGathered(field, set, estimate_bgr, confidence);
+  QueryGathered(field, set, gain_bgr, estimate_bgr, confidence);
 }
 
 void FeedbackImage::QueryGathered(const IlluminationField& field, const core::SurfaceSampleSet& set,
-                                  float* estimate_bgr, float* confidence) {
+                                  const Eigen::Vector3f& gain_bgr, float* estimate_bgr,
+                                  float* confidence) {
   const size_t m = points_.size();
   x_.resize(m);
   n_.resize(m);
@@ -169,14 +178,14 @@ void FeedbackImage::QueryGathered(const IlluminationField& field, const core::Su
              L_.data(), conf_.data());
   tbb::parallel_for(tbb::blocked_range<size_t>(0, m, kBlock), [&](const auto& r) {
     for (size_t j = r.begin(); j != r.end(); ++j) {
-      WritePixel(pixel_[j], L_[j], conf_[j], estimate_bgr, confidence);
+      WritePixel(pixel_[j], L_[j], conf_[j], gain_bgr, estimate_bgr, confidence);
     }
   });
   queried_ += m;
 }
 
-void FeedbackImage::Blend(const core::SurfaceSampleSet& set, float* estimate_bgr,
-                          float* confidence) {
+void FeedbackImage::Blend(const core::SurfaceSampleSet& set, const Eigen::Vector3f& gain_bgr,
+                          float* estimate_bgr, float* confidence) {
   const int w = set.image_width, h = set.image_height, k = params_.stride;
   const int aw = (w - 1) / k + 1, ah = (h - 1) / k + 1;
   const float inv_f2 = static_cast<float>(1 / std::max(1e-18, set.focal_px * set.focal_px));
@@ -247,7 +256,7 @@ void FeedbackImage::Blend(const core::SurfaceSampleSet& set, float* estimate_bgr
           L += wt * anchor_L_[a];
           c += wt * anchor_conf_[a];
         }
-        WritePixel(p, L, c, estimate_bgr, confidence);
+        WritePixel(p, L, c, gain_bgr, estimate_bgr, confidence);
         ++blended[b];
       }
     }

@@ -44,13 +44,16 @@ class FeedbackImage {
 
   // Writes both images of the frame `set` (set.image_width x set.image_height, row-major):
   // estimate_bgr gets three floats a pixel (linear B, G, R), confidence one. A pixel with an
-  // unrejected sample gets Eq. 4's estimate (NaN where no model answers) and the confidence (0
-  // there); every other pixel NaN in both. Samples are one per pixel, as a ray-caster gives
+  // unrejected sample gets Eq. 4's estimate times gain_rgb (NaN where no model answers) and the
+  // confidence (0 there); every other pixel NaN in both. gain_rgb takes the field's radiance to
+  // the frame's camera units (its fitted gain times its exposure over the reference one), so
+  // that the estimate can be set beside the frame under auto exposure; it must be finite and
+  // positive (std::invalid_argument). Samples are one per pixel, as a ray-caster gives
   // them; a pixel index outside the image is refused (std::invalid_argument). Parallel; the
   // images do not depend on the threads. Keeps its buffers for the next frame: one Make at a
   // time.
   void Make(const IlluminationField& field, const core::SurfaceSampleSet& set, float* estimate_bgr,
-            float* confidence);
+            float* confidence, const Eigen::Vector3f& gain_rgb = Eigen::Vector3f::Ones());
 
   const FeedbackImageParams& params() const { return params_; }
   // Of the last Make's unrejected samples: how many were asked of the field, how many blended.
@@ -60,8 +63,9 @@ class FeedbackImage {
  private:
   // Asks the field at points_'s gathered samples and writes their pixels.
   void QueryGathered(const IlluminationField& field, const core::SurfaceSampleSet& set,
-                     float* estimate_bgr, float* confidence);
-  void Blend(const core::SurfaceSampleSet& set, float* estimate_bgr, float* confidence);
+                     const Eigen::Vector3f& gain_bgr, float* estimate_bgr, float* confidence);
+  void Blend(const core::SurfaceSampleSet& set, const Eigen::Vector3f& gain_bgr,
+             float* estimate_bgr, float* confidence);
 
   FeedbackImageParams params_;
   float cos_same_;

@@ -69,6 +69,10 @@ IlluminationLearnerNode::IlluminationLearnerNode(const graph::NodeConfig& config
                                  "ray-caster's pixel_stride); 1 = every pixel");
   n.snapshot_every = DeclareParam("snapshot_every", n.snapshot_every, "frames",
                                   "a field every n learned frames; 0 = only after the last");
+  n.feedback_in_frame_units =
+      DeclareParam("feedback_in_frame_units", n.feedback_in_frame_units, "",
+                   "the feedback at the frame's exposure (its fitted gain and reported "
+                   "exposure), as the camera saw it; false: in the field's units");
   n.photometric_gain = DeclareParam("photometric_gain", n.photometric_gain, "",
                                     "fit a per-frame RGB gain to the field");
   n.load = DeclareParam("load", n.load, "", "model file to start from");
@@ -138,6 +142,7 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
       st.gain_estimated = g.estimated;
       for (int c = 0; c < 3; ++c) st.gain_rgb[c] = g.gain[c];
     }
+    last_gain_rgb_ = Eigen::Vector3d(st.gain_rgb[0], st.gain_rgb[1], st.gain_rgb[2]);
     const illum::LearnStats ls = learner_->LearnFrame(batch);
     st.learn_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -181,7 +186,10 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
   if (due) snap.field = field;
   snapshot_out_.Publish(std::move(snap));
   if (feedback) {
-    st.feedback_ms = PublishFeedback(*s, *field);
+    const Eigen::Vector3d gain = node_.feedback_in_frame_units
+                                     ? Eigen::Vector3d(set.exposure_relative * last_gain_rgb_)
+                                     : Eigen::Vector3d::Ones();
+    st.feedback_ms = PublishFeedback(*s, *field, gain);
     feedback_ms_ += st.feedback_ms;
     feedback_each_ms_.push_back(st.feedback_ms);
     ++feedbacks_;
@@ -190,7 +198,8 @@ void IlluminationLearnerNode::OnSamples(const std::shared_ptr<const msgs::Surfac
 }
 
 double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
-                                                const illum::IlluminationField& field) {
+                                                const illum::IlluminationField& field,
+                                                const Eigen::Vector3d& gain_rgb) {
   const auto t0 = std::chrono::steady_clock::now();
   const core::SurfaceSampleSet& set = s.samples;
   auto unshared = [](const msgs::ImageMsg& m) { return msgs::PixelsUnshared(m.image); };
@@ -205,7 +214,8 @@ double IlluminationLearnerNode::PublishFeedback(const msgs::SurfaceSamples& s,
   conf.encoding = msgs::ImageEncoding::kMono32F;
   conf.image.create(set.image_height, set.image_width, CV_32FC1);
   // create() makes continuous images: rows follow each other as Make writes them.
-  feedback_image_->Make(field, set, img.image.ptr<float>(0), conf.image.ptr<float>(0));
+  feedback_image_->Make(field, set, img.image.ptr<float>(0), conf.image.ptr<float>(0),
+                        gain_rgb.cast<float>());
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   feedback_out_.Publish(std::shared_ptr<const msgs::ImageMsg>(img_msg));

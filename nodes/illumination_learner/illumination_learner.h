@@ -47,6 +47,9 @@
 //                                     multiple of the ray-caster's pixel_stride); 1 = every
 //                                     pixel
 //     snapshot_every : int = 1 [frames]  a field every n learned frames; 0 = only after the last
+//     feedback_in_frame_units : bool = true  the feedback at the frame's exposure (its fitted
+//                                            gain and reported exposure), as the camera saw
+//                                            it; false: in the field's units
 //     photometric_gain : bool = true  fit a per-frame RGB gain to the field
 //     load : string = ""  model file to start from
 //     save : string = ""  model file to write at the end
@@ -71,6 +74,9 @@ namespace relume::nodes {
 struct IlluminationLearnerNodeParams {
   int feedback_every = 1;
   int snapshot_every = 1;
+  // Under auto exposure the field keeps the first frames' scale while the frame moves: beside
+  // the frame, a feedback at the field's scale would look wrongly learned.
+  bool feedback_in_frame_units = true;
   // On: a camera that holds its exposure never moves a fit past FrameGainParams's activation
   // step, so nothing is applied to it (room_a and room_c score as with it off), and one that
   // does not would otherwise teach the field its exposure changes as light. A calibration with
@@ -87,8 +93,10 @@ class IlluminationLearnerNode : public graph::Node {
 
  private:
   void OnSamples(const std::shared_ptr<const msgs::SurfaceSamples>& s);
-  // Returns the milliseconds the two images took.
-  double PublishFeedback(const msgs::SurfaceSamples& s, const illum::IlluminationField& field);
+  // Returns the milliseconds the two images took. gain_rgb: the field's radiance to the
+  // feedback's units.
+  double PublishFeedback(const msgs::SurfaceSamples& s, const illum::IlluminationField& field,
+                         const Eigen::Vector3d& gain_rgb);
 
   illum::LearnerParams params_;
   IlluminationLearnerNodeParams node_;
@@ -107,6 +115,8 @@ class IlluminationLearnerNode : public graph::Node {
   uint64_t pruned_redundant_ = 0, pruned_for_budget_ = 0, orphans_over_budget_ = 0;
   uint64_t deferred_over_budget_ = 0;
   illum::FrameGainTracker gain_;
+  // The last learned frame's gain, which a frame that was not learned is shown at.
+  Eigen::Vector3d last_gain_rgb_ = Eigen::Vector3d::Ones();
   std::vector<Eigen::Vector3f> scaled_radiance_;          // a frame's radiance divided by its gain
   std::unique_ptr<illum::FeedbackImage> feedback_image_;  // its buffers kept between frames
   // The two images, written over once no consumer holds them or their pixels: made anew, each

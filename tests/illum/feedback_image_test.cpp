@@ -238,3 +238,40 @@ TEST(FeedbackImage, RefusesAPixelOutsideTheImage) {
 
 }  // namespace
 }  // namespace relume::illum
+
+namespace relume::illum {
+namespace {
+
+// At a frame's gain g (RGB), each channel of the estimate is the field's times g, in the image's
+// BGR order, blended pixels included; the confidence does not change. A gain that is not finite
+// and positive is refused.
+TEST(FeedbackImage, AtAFramesGainEachChannelIsTheFieldsTimesItsGain) {
+  const auto field = LearnedField();
+  const core::SurfaceSampleSet s = Frame();
+  const Eigen::Vector3f g(1.7f, 0.6f, 2.5f);
+  for (int k : {1, 2}) {
+    FeedbackImage f(Stride(k));
+    const Images ref = Make(f, *field, s);
+    Images im;
+    f.Make(*field, s, im.bgr.data(), im.conf.data(), g);
+    size_t finite = 0;
+    for (size_t p = 0; p < ref.conf.size(); ++p) {
+      for (int c = 0; c < 3; ++c) {
+        const float e = ref.bgr[3 * p + c] * g[2 - c], a = im.bgr[3 * p + c];
+        ASSERT_EQ(std::isnan(e), std::isnan(a)) << "stride " << k << " pixel " << p;
+        if (std::isnan(e)) continue;
+        ASSERT_NEAR(a, e, 1e-6f * std::abs(e)) << "stride " << k << " pixel " << p << " c " << c;
+        finite += c == 0;
+      }
+      ASSERT_TRUE(std::isnan(ref.conf[p]) ? std::isnan(im.conf[p]) : ref.conf[p] == im.conf[p]);
+    }
+    EXPECT_GT(finite, ref.conf.size() / 2) << k;
+    for (const Eigen::Vector3f& bad :
+         {Eigen::Vector3f(1, 0, 1), Eigen::Vector3f(1, NAN, 1), Eigen::Vector3f(-1, 1, 1)}) {
+      EXPECT_THROW(f.Make(*field, s, im.bgr.data(), im.conf.data(), bad), std::invalid_argument);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace relume::illum

@@ -16,6 +16,10 @@
 #include "lib/graph/launch_file.h"
 #include "lib/illum/illumination_learner.h"
 #include "lib/illum/model_file.h"
+#include "lib/io/calibration_io.h"
+#include "lib/io/color_linearizer.h"
+#include "lib/io/image_file.h"
+#include "lib/io/rgbd_dataset.h"
 #include "lib/render/sampling.h"
 #include "lib/render/sim_path_tracer.h"
 #include "lib/render/sim_scene.h"
@@ -178,6 +182,35 @@ TEST(DefaultJob, CompositesEachArFrameAtItsCamerasGain) {
     }
   }
   EXPECT_GT(moved, 0.2) << "the exposure must move for the test to mean anything";
+  // The live feedback is at its frame's exposure too: against the recorded frame 8, each
+  // channel's median ratio is about 1 where the field answers and the frame is not clipped. At
+  // the field's scale it would be 1 over the camera's gain since frame 0.
+  const io::RgbdDataset ds = io::OpenRgbdDataset((out / "sequence").string());
+  const core::CameraCalibration calib = io::LoadCalibration(ds.calibration_path);
+  const io::ColorLinearizer linear(calib);
+  const cv::Mat frame = io::LoadFrameImages(ds.frames.at(8), ds.layout, calib.intrinsics.width,
+                                            calib.intrinsics.height)
+                            .color_bgr8;
+  const cv::Mat feedback = io::ReadImage((out / "feedback" / "feedback_0008.exr").string());
+  ASSERT_EQ(feedback.type(), CV_32FC3);
+  ASSERT_EQ(feedback.size(), frame.size());
+  for (int c = 0; c < 3; ++c) {
+    std::vector<double> ratio;
+    for (int y = 0; y < frame.rows; ++y) {
+      for (int x = 0; x < frame.cols; ++x) {
+        const uint8_t code = frame.at<cv::Vec3b>(y, x)[c];
+        const float e = feedback.at<cv::Vec3f>(y, x)[c];
+        if (code < 20 || code > 240 || !std::isfinite(e)) continue;
+        ratio.push_back(e / linear.Linear(code));
+      }
+    }
+    ASSERT_GT(ratio.size(), frame.total() / 4) << c;
+    std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
+    const double g = truth["frames"][8]["gain_rgb"][2 - c].get<double>() /
+                     truth["frames"][0]["gain_rgb"][2 - c].get<double>();
+    EXPECT_NEAR(ratio[ratio.size() / 2], 1, 0.1)
+        << "BGR channel " << c << ": the camera's gain since frame 0 is " << g;
+  }
 }
 
 }  // namespace
