@@ -30,7 +30,8 @@ class StampPairer {
     Color color;
     Depth depth;
     std::optional<Eigen::Isometry3d> world_from_camera;
-    double exposure_s = 0;  // the exposure of the colour's stamp; 0 = none
+    double exposure_s = 0;       // the exposure of the colour's stamp; 0 = none
+    int64_t depth_stamp_ns = 0;  // the depth's own, which a time offset sets apart
   };
 
   StampPairer(int64_t max_difference_ns, bool with_poses)
@@ -79,6 +80,7 @@ class StampPairer {
           latest_exposure_ == INT64_MIN || flushing_ || latest_exposure_ >= t;
       if (!exposure_settled) return std::nullopt;
       Frame f{t, std::move(c->second), std::move(d->second), std::nullopt};
+      f.depth_stamp_ns = d->first;
       colors_.erase(c);
       depths_.erase(d);
       TakeExposure(&f);
@@ -113,6 +115,7 @@ class StampPairer {
       return std::nullopt;
     }
     Frame f{t, std::move(c->second), std::move(d->second), std::nullopt};
+    f.depth_stamp_ns = d->first;
     colors_.erase(c);
     depths_.erase(d);
     TakeExposure(&f);

@@ -165,7 +165,9 @@ void DdsPublisherNode::OnFrame(const std::shared_ptr<const msgs::RgbdFrame>& fra
     const cv::Mat& depth_raw = registrar_.InColor(frame->depth_raw, *frame->calibration);
     io::RosImageData depth = scale == 1000.0 ? io::RosImageFromMillimetres(depth_raw)
                                              : io::RosImageFromDepth(depth_raw, scale);
-    dds_->Publish(params_.depth_topic, io::DdsImageSample{t, id, std::move(depth)});
+    // At its own instant, where the log gives one: a tracker moves its pose there.
+    dds_->Publish(params_.depth_topic,
+                  io::DdsImageSample{frame->depth_stamp_ns.value_or(t), id, std::move(depth)});
   }
   dds_->Publish(
       params_.info_topic,

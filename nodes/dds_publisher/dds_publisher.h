@@ -5,6 +5,8 @@
 // metres, NaN where there is no reading, or 16UC1 millimetres when the calibration's depth_scale
 // is 1000) with a sensor_msgs/CameraInfo each, and the exposure a camera reported as
 // relume_msgs/FrameExposure (msgs/ros2); poses as geometry_msgs/PoseStamped; AR frames as bgr8.
+// Each image carries its own stamp: a depth taken apart from its colour (RgbdFrame::
+// depth_stamp_ns) keeps its instant, as in a ROS log.
 // A depth camera's own maps (CameraCalibration::depth_camera) are registered to colour first, so
 // that both images match the one CameraInfo. Topic names are ROS names; on the wire they are
 // prefixed "rt".

@@ -180,6 +180,7 @@ void DdsSubscriberNode::PublishFrame(Pairer::Frame& f) {
   frame.header = {f.stamp_ns, seq_, "camera"};
   frame.calibration = calibration_;
   frame.exposure_s = f.exposure_s;
+  frame.depth_stamp_ns = f.depth_stamp_ns;
   msgs::PoseStamped pose;
   pose.header = {f.stamp_ns, seq_, "world"};
   pose.status =

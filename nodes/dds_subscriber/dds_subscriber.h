@@ -10,8 +10,9 @@
 // on_publisher_lost 'stop' it is an error (exit code 1) if fewer than `frames` frames came, and
 // the end of the stream otherwise; with 'wait' it waits wait_for_publisher_s for one to return.
 //
-//   outputs:  frame : RgbdFrame     colour + paired depth, stamped with the colour stamp, with
-//                                   the exposure of that stamp where one came
+//   outputs:  frame : RgbdFrame     colour + paired depth, stamped with the colour stamp (the
+//                                   depth's own in depth_stamp_ns), with the exposure of that
+//                                   stamp where one came
 //             pose  : PoseStamped   the pose of the frame's stamp, the colour camera's (the
 //                                   calibration file's tracked_from_color applied); status
 //                                   kUninitialized where none came (one per frame)

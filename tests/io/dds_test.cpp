@@ -230,8 +230,8 @@ std::string Read(const fs::path& p) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-// A TUM sequence of n frames at 30 Hz with random images and poses, and exposures reported for
-// all but every seventh frame.
+// A TUM sequence of n frames at 30 Hz with random images and poses, exposures reported for
+// all but every seventh frame, and every third frame's depth taken 4 ms after its colour.
 void WriteSequence(const fs::path& root, int n, int w, int h) {
   TumWriter writer(root.string());
   core::CameraCalibration c;
@@ -243,7 +243,8 @@ void WriteSequence(const fs::path& root, int n, int w, int h) {
     rng.fill(color, cv::RNG::UNIFORM, 0, 256);
     rng.fill(depth, cv::RNG::UNIFORM, 0, 65536);
     const int64_t t = 1'000'000'000'000 + int64_t{i} * 33'333'333;
-    writer.WriteFrame(t, color, depth, i % 7 == 3 ? 0.0 : 1.0 / (30 + i));
+    writer.WriteFrame(t, color, depth, i % 7 == 3 ? 0.0 : 1.0 / (30 + i),
+                      i % 3 == 1 ? std::optional<int64_t>(t + 4'000'000) : std::nullopt);
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d::UnitY()).matrix();
     T.translation() = Eigen::Vector3d(0.01 * i, 0, 1);
@@ -297,7 +298,11 @@ TEST(Dds, TwoProcessesCarryASequenceBitForBitWithNoneLost) {
                   .maxCoeff(),
               1e-12);
     EXPECT_EQ(b.frames[i].exposure_s, a.frames[i].exposure_s) << i;
+    EXPECT_EQ(b.frames[i].depth_stamp_ns.value_or(b.frames[i].stamp_ns),
+              a.frames[i].depth_stamp_ns.value_or(a.frames[i].stamp_ns))
+        << i;
   }
+  EXPECT_NE(a.frames[1].depth_stamp_ns.value_or(0), a.frames[1].stamp_ns);
   EXPECT_EQ(a.frames[3].exposure_s, 0.0);
   EXPECT_GT(a.frames[4].exposure_s, 0.0);
 }

@@ -42,12 +42,17 @@ TEST(StampPairer, MatchesTheBatchPairingWhateverTheArrivalOrder) {
                      [](const Event& a, const Event& b) { return a.at < b.at; });
     StampPairer<int64_t, int64_t> pairer(max_diff, false);
     std::vector<std::pair<int64_t, int64_t>> got;
+    // Each payload is its stamp: a frame's depth_stamp_ns must be its depth's.
+    auto take = [&](const auto& f) {
+      EXPECT_EQ(f->depth_stamp_ns, f->depth);
+      got.emplace_back(f->color, f->depth);
+    };
     for (const Event& e : events) {
       e.is_color ? pairer.AddColor(e.t, e.t) : pairer.AddDepth(e.t, e.t);
-      while (auto f = pairer.Next()) got.emplace_back(f->color, f->depth);
+      while (auto f = pairer.Next()) take(f);
     }
     pairer.Flush();
-    while (auto f = pairer.Next()) got.emplace_back(f->color, f->depth);
+    while (auto f = pairer.Next()) take(f);
     ASSERT_EQ(got.size(), want.size()) << "trial " << trial;
     for (size_t k = 0; k < want.size(); ++k) {
       EXPECT_EQ(got[k].first, color[want[k].first]);
@@ -136,6 +141,8 @@ TEST(StampPairer, SettleOldestTakesWhatIsThereOrDrops) {
   auto f = p.SettleOldest();
   ASSERT_TRUE(f);
   EXPECT_EQ(f->depth, 3);
+  EXPECT_EQ(f->stamp_ns, 100);
+  EXPECT_EQ(f->depth_stamp_ns, 98);
   p.AddColor(200, 4);  // its depth never comes
   EXPECT_FALSE(p.SettleOldest());
   EXPECT_EQ(p.dropped_color(), 1u);
