@@ -1,6 +1,7 @@
 # Learns a room's light online from a ROS 1 bag with poses, as launch/learn.yaml does from a
 # folder, and writes the live-feedback and confidence images and the learned models:
 #   relume run launch/learn_rosbag.yaml bag=room.bag mesh=room.ply out=/tmp/learn
+# tracking=mesh_icp corrects the bag's poses against the mesh first, as in learn.yaml.
 mode: lockstep
 args:
   bag: {doc: "ROS 1 bag file"}
@@ -15,10 +16,17 @@ args:
   camera_frame: {default: ""}
   pixel_stride: {default: 1}
   feedback_every: {default: 10, doc: "write every n-th feedback image; 0 = none"}
+  tracking: {default: passthrough, doc: "passthrough (the bag's poses as given) or mesh_icp"}
+  tracking_prior: {default: refine, doc: "with mesh_icp: refine (each given pose corrected against the mesh) or first (seeded by the first pose, then tracked)"}
 nodes:
   - type: rosbag_replay
     name: replay
     params: {bag: $(arg bag), calibration: $(arg calibration), color_topic: $(arg color_topic), depth_topic: $(arg depth_topic), info_topic: $(arg info_topic), pose_topic: $(arg pose_topic), world_frame: $(arg world_frame), camera_frame: $(arg camera_frame)}
+    remap: {pose: given_pose}
+  - type: pose_tracker
+    name: tracker
+    params: {mode: $(arg tracking), mesh: $(arg mesh), prior: $(arg tracking_prior)}
+    remap: {prior: given_pose}
   - type: raycaster
     name: raycaster
     params: {mesh: $(arg mesh), pixel_stride: $(arg pixel_stride)}

@@ -706,9 +706,12 @@ TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
                                                               {"feedback_every", "5"},
                                                               {"pixel_stride", "2"}})));
   ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_EQ(r.stats[2].outputs[0].messages, 11u) << "one snapshot per frame, then the last field";
-  EXPECT_EQ(r.stats[2].outputs[1].port, "last");
-  EXPECT_EQ(r.stats[2].outputs[1].messages, 1u) << "the last field alone, once";
+  const auto learner = std::find_if(r.stats.begin(), r.stats.end(),
+                                    [](const auto& n) { return n.name == "learner"; });
+  ASSERT_NE(learner, r.stats.end());
+  EXPECT_EQ(learner->outputs[0].messages, 11u) << "one snapshot per frame, then the last field";
+  EXPECT_EQ(learner->outputs[1].port, "last");
+  EXPECT_EQ(learner->outputs[1].messages, 1u) << "the last field alone, once";
   EXPECT_TRUE(fs::exists(out / "feedback_0000.png"));
   EXPECT_TRUE(fs::exists(out / "feedback_0005.png"));
   illum::IlluminationLearner l;
@@ -722,6 +725,55 @@ TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
     ASSERT_TRUE(l.Query(l.model(i).x_c, l.model(i).N_c, &L));
     EXPECT_NEAR(L.x(), expected_r, 1e-3);
   }
+}
+
+// learn.yaml with tracking=mesh_icp corrects the log's poses against the mesh before they are
+// ray-cast. With every given pose 25 cm off along its optical axis, the ray-caster's depth test
+// (2 cm + 2 % of the depth) refuses nearly every pixel as given; refined, it keeps as many as with
+// the true poses.
+TEST(LearnGraph, RefinesTheLogsPosesAgainstTheMeshWhenAsked) {
+  const fs::path root = fs::temp_directory_path() / "relume_learn_refine";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
+  // learn.yaml, with the ray-caster's samples also kept by a sink.
+  std::ifstream in(std::string(RELUME_SOURCE_DIR) + "/launch/learn.yaml");
+  std::ofstream(root / "learn_sink.yaml")
+      << std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>())
+      << "  - {type: test_samples_sink, name: sink, remap: {in: samples}}\n";
+  auto used = [&](const std::string& tracking) {
+    test::TestLog::Get().Clear();
+    graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(
+        (root / "learn_sink.yaml").string(), {{"dataset", root.string()},
+                                              {"out", (root / "out").string()},
+                                              {"feedback_every", "0"},
+                                              {"pixel_stride", "2"},
+                                              {"tracking", tracking}})));
+    EXPECT_TRUE(r.ok) << r.error;
+    size_t n = 0;
+    for (const auto& m : test::TestLog::Get().Kept("sink")) {
+      n += std::static_pointer_cast<const msgs::SurfaceSamples>(m)->samples.counts.used;
+    }
+    test::TestLog::Get().Clear();
+    return n;
+  };
+  const size_t exact = used("passthrough");
+  {
+    std::ofstream gt(root / "groundtruth.txt");
+    for (size_t i = 0; i < truth.size(); ++i) {
+      gt << io::FormatTumPose(1000000000LL + int64_t(i) * 33333333LL,
+                              truth[i] * Eigen::Translation3d(0, 0, 0.25))
+         << "\n";
+    }
+  }
+  const size_t given = used("passthrough");
+  const size_t refined = used("mesh_icp");
+  EXPECT_GT(exact, 8u * 160 * 120 / 2);
+  EXPECT_LT(given, exact / 10);
+  EXPECT_NEAR(double(refined) / exact, 1, 0.02) << refined << " against " << exact;
+  EXPECT_THROW(
+      graph::BuildGraph(graph::LoadLaunchFile(
+          std::string(RELUME_SOURCE_DIR) + "/launch/learn.yaml",
+          {{"dataset", root.string()}, {"out", (root / "bad").string()}, {"tracking", "sonar"}})),
+      std::exception);
 }
 
 // The feedback and confidence images are made only for a graph in which some node reads one
