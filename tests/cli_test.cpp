@@ -390,6 +390,47 @@ int SimulateSmallSequence(const fs::path& out, int frames, std::string* err,
   return RunCli(words, err);
 }
 
+// view_turn_deg turns each held-out view off the trajectory about its own vertical axis, left
+// and right in turn; the recorded frames keep their poses.
+TEST(Simulate, TurnsTheViewsOffTheTrajectoryWhenAsked) {
+  const fs::path tmp = fs::temp_directory_path() / "relume_sim_view_turn";
+  fs::remove_all(tmp);
+  std::string err;
+  ASSERT_EQ(SimulateSmallSequence(tmp / "on", 4, &err), 0) << err;
+  ASSERT_EQ(SimulateSmallSequence(tmp / "turned", 4, &err, {"view_turn_deg=12"}), 0) << err;
+  auto poses = [](const fs::path& d) {
+    nlohmann::json views;
+    std::ifstream(d / "eval" / "views.json") >> views;
+    std::vector<Eigen::Isometry3d> T;
+    for (const auto& v : views) {
+      Eigen::Matrix4d M;
+      for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) M(r, c) = v["pose"][r][c].get<double>();
+      }
+      T.emplace_back(M);
+    }
+    return T;
+  };
+  const std::vector<Eigen::Isometry3d> on = poses(tmp / "on"), turned = poses(tmp / "turned");
+  ASSERT_EQ(on.size(), 2u);
+  ASSERT_EQ(turned.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    const Eigen::AngleAxisd turn((on[k].inverse() * turned[k]).linear());
+    EXPECT_NEAR(turn.angle() * 180 / M_PI, 12, 1e-6) << k;
+    EXPECT_NEAR(std::abs(turn.axis().y()), 1, 1e-9) << k;
+    EXPECT_NEAR((on[k].translation() - turned[k].translation()).norm(), 0, 1e-12) << k;
+  }
+  const Eigen::AngleAxisd first((on[0].inverse() * turned[0]).linear());
+  const Eigen::AngleAxisd second((on[1].inverse() * turned[1]).linear());
+  EXPECT_LT(first.axis().y() * second.axis().y(), 0) << "left and right in turn";
+  EXPECT_EQ(RunCli({"simulate", "--scene",
+                    std::string(RELUME_SOURCE_DIR) + "/launch/default_scene/scene.yaml", "--out",
+                    (tmp / "bad").string(), "view_turn_deg=60"},
+                   &err),
+            2);
+  EXPECT_NE(err.find("view_turn_deg"), std::string::npos) << err;
+}
+
 // `relume evaluate` on a SimulateSmallSequence log with rig_fit=`rig_fit`, quickly (20 mm voxels,
 // no ablation, one path sample); its report.
 nlohmann::json EvaluateSmallSequence(const fs::path& dataset, const fs::path& out,

@@ -106,8 +106,9 @@ int RelumeMain(int argc, char** argv) {
   simulate->add_option("args", sim_overrides,
                        "key=value: views, view_spp, poses_of (color|depth: whose poses the log "
                        "gives), stated_focal_scale (the calibration's colour lens misstated), "
-                       "view_stamps (true|false: the views' stamps in views.json), and any "
-                       "sim_camera parameter");
+                       "view_stamps (true|false: the views' stamps in views.json), "
+                       "view_turn_deg (views turned off the trajectory, left and right in "
+                       "turn), and any sim_camera parameter");
 
   auto* fuse = app.add_subcommand(
       "fuse",

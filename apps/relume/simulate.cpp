@@ -41,6 +41,10 @@ struct SimulateOptions {
   // Whether views.json gives each view its stamp (as a log whose held-out frames are frames of
   // its stream does); without, a scorer can only predict a view's exposure from the whole log's.
   bool view_stamps = true;
+  // Each view turned this far off the recorded trajectory about its own vertical axis (to the
+  // left and right in turn), as a held-out sequence of its own is: the surfaces it sees then lie
+  // elsewhere in its image than in the frames that saw them. 0: on the trajectory.
+  double view_turn_deg = 0;
   std::map<std::string, std::string> camera;  // sim_camera parameters, as written
 };
 
@@ -69,6 +73,11 @@ SimulateOptions ParseOptions(const std::vector<std::string>& words) {
         throw InputError("bad value for 'view_stamps': '" + v + "' (true or false)");
       }
       o.view_stamps = v == "true";
+    } else if (k == "view_turn_deg") {
+      o.view_turn_deg = ParseNumber(k, v);
+      if (!(std::abs(o.view_turn_deg) <= 45)) {
+        throw InputError("bad value for 'view_turn_deg': '" + v + "' (-45 to 45)");
+      }
     } else if (k == "scene" || k == "effects_truth") {
       throw InputError("'" + k + "' is set by relume simulate itself");
     } else {
@@ -183,7 +192,8 @@ T AtFrame(const std::vector<T>& values, double i, const T& fallback) {
   return (1 - w) * values[a] + w * values[b];
 }
 
-// Held-out views spread over the whole sequence, each at the camera's gain when it was taken.
+// Held-out views spread over the whole sequence, each at the camera's gain when it was taken and
+// through its vignetting.
 void WriteViews(const std::string& scene_path, const fs::path& out, const SimulateOptions& o) {
   const render::SimTrajectory t = Trajectory(o);
   auto num = [&](const char* k, double fallback) { return CameraParam(o, k, fallback); };
@@ -209,12 +219,15 @@ void WriteViews(const std::string& scene_path, const fs::path& out, const Simula
   nlohmann::json list = nlohmann::json::array();
   for (int k = 0; k < o.views; ++k) {
     const double i = (k + 0.5) * static_cast<double>(t.frames) / o.views;
-    const Eigen::Isometry3d T = t.PoseAt(i);
+    const double turn_rad = (k % 2 ? -1 : 1) * o.view_turn_deg * M_PI / 180;
+    const Eigen::Isometry3d T = t.PoseAt(i) * Eigen::AngleAxisd(turn_rad, Eigen::Vector3d::UnitY());
     render::SimFrame frame = tracer.Render(rays, calib, T, rp, 1000000 + k);
     const Eigen::Vector3d g = AtFrame(gains, i, Eigen::Vector3d(Eigen::Vector3d::Ones()));
     if (g != Eigen::Vector3d::Ones()) {
       cv::multiply(frame.radiance_bgr, cv::Scalar(g.z(), g.y(), g.x()), frame.radiance_bgr);
     }
+    // Through the camera's lens, as its frames are.
+    render::ApplyVignetting(num("vignetting", 0), calib.intrinsics, &frame.radiance_bgr);
     char name[32];
     std::snprintf(name, sizeof(name), "view%02d", k);
     io::WriteImage((out / "eval" / (std::string(name) + "_real_linear.exr")).string(),

@@ -40,7 +40,25 @@ void Validate(const CameraEffectsParams& p) {
   finite_nonneg(p.pose_drift_deg, "pose_drift_deg");
   finite_nonneg(p.pose_jitter_m, "pose_jitter_m");
   finite_nonneg(p.pose_jitter_deg, "pose_jitter_deg");
+  need(std::isfinite(p.vignetting) && p.vignetting >= 0 && p.vignetting < 1, "vignetting",
+       "must be in [0, 1)");
   need(p.jpeg_quality >= 0 && p.jpeg_quality <= 100, "jpeg_quality", "must be in [0, 100]");
+}
+
+double Vignetting(double vignetting, const core::CameraIntrinsics& k, double u, double v) {
+  const double half_diagonal2 = 0.25 * (double(k.width) * k.width + double(k.height) * k.height);
+  const double du = u - k.cx, dv = v - k.cy;
+  return 1 - vignetting * std::min(1.0, (du * du + dv * dv) / half_diagonal2);
+}
+
+void ApplyVignetting(double vignetting, const core::CameraIntrinsics& k, cv::Mat* radiance_bgr) {
+  if (vignetting == 0) return;
+  tbb::parallel_for(0, radiance_bgr->rows, [&](int v) {
+    auto* px = radiance_bgr->ptr<cv::Vec3f>(v);
+    for (int u = 0; u < radiance_bgr->cols; ++u) {
+      px[u] *= static_cast<float>(Vignetting(vignetting, k, u, v));
+    }
+  });
 }
 
 namespace {
@@ -67,7 +85,7 @@ CameraEffects::CameraEffects(const CameraEffectsParams& p) : p_(p), pose_rng_(p.
 }
 
 bool CameraEffects::any_colour() const {
-  return p_.ae_rate > 0 || p_.wb_drift > 0 || p_.jpeg_quality > 0;
+  return p_.ae_rate > 0 || p_.wb_drift > 0 || p_.vignetting > 0 || p_.jpeg_quality > 0;
 }
 bool CameraEffects::any_depth() const {
   return p_.depth_offset_m != 0 || p_.depth_offset_deg != 0 || p_.depth_delay_s != 0 ||
@@ -120,7 +138,8 @@ cv::Mat CameraEffects::Encode(const cv::Mat& radiance_bgr, const core::CameraCal
     const auto* in = radiance_bgr.ptr<cv::Vec3f>(v);
     auto* out = codes.ptr<cv::Vec3b>(v);
     for (int u = 0; u < radiance_bgr.cols; ++u) {
-      for (int c = 0; c < 3; ++c) out[u][c] = calib.response.ToCode(in[u][c] * g[c]);
+      const float V = static_cast<float>(Vignetting(p_.vignetting, calib.intrinsics, u, v));
+      for (int c = 0; c < 3; ++c) out[u][c] = calib.response.ToCode(in[u][c] * g[c] * V);
     }
   });
   if (p_.jpeg_quality > 0) {

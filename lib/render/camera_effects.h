@@ -10,6 +10,7 @@
 //   - Kinect-like depth: noise and disparity quantisation growing with z^2, no reading beside depth
 //     edges and on dark surfaces;
 //   - pose noise: the poses handed on drift (a random walk) and jitter, as a SLAM system's do;
+//   - vignetting: the lens passes less light away from the image centre;
 //   - lossy colour: JPEG.
 
 #include <cstdint>
@@ -39,12 +40,21 @@ struct CameraEffectsParams {
   double dark_hole_level = 0;   // half the readings on surfaces darker than this are lost
   double pose_drift_m = 0, pose_drift_deg = 0;    // random-walk step per frame (sigma)
   double pose_jitter_m = 0, pose_jitter_deg = 0;  // white noise per frame (sigma)
-  int jpeg_quality = 0;                           // 1..100; 0 = lossless
+  // V(rho) = 1 - vignetting rho^2, rho the distance from the principal point over the image's
+  // half diagonal: at 0.3 the corners get 70 % of the centre's light, as a webcam's or a
+  // Kinect's colour camera gives them.
+  double vignetting = 0;
+  int jpeg_quality = 0;  // 1..100; 0 = lossless
   uint64_t seed = 5;
 };
 
 // Throws std::invalid_argument naming the first unusable field.
 void Validate(const CameraEffectsParams& p);
+
+// The share of light the lens passes at pixel (u, v) (CameraEffectsParams::vignetting).
+double Vignetting(double vignetting, const core::CameraIntrinsics& k, double u, double v);
+// Multiplies each pixel of radiance_bgr (CV_32FC3) by it.
+void ApplyVignetting(double vignetting, const core::CameraIntrinsics& k, cv::Mat* radiance_bgr);
 
 // What one frame's effects were: the truth for what a learner recovers.
 struct CameraEffectsTruth {

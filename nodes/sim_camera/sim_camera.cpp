@@ -79,6 +79,8 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
       DeclareParam("pose_drift_deg", e.pose_drift_deg, "deg", "pose random walk per frame");
   e.pose_jitter_m = DeclareParam("pose_jitter_m", e.pose_jitter_m, "m", "pose white noise");
   e.pose_jitter_deg = DeclareParam("pose_jitter_deg", e.pose_jitter_deg, "deg", "pose white noise");
+  e.vignetting = DeclareParam("vignetting", e.vignetting, "",
+                              "light lost at the image corners (1 - rho^2 falloff); 0 = off");
   e.jpeg_quality = DeclareParam("jpeg_quality", e.jpeg_quality, "", "JPEG colour; 0 = lossless");
   truth_path_ = DeclareParam("effects_truth", std::string(), "",
                              "JSON file of each frame's true gain and pose error ('' = none)");

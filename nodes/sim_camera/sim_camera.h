@@ -40,6 +40,7 @@
 //     pose_drift_deg : double = 0 [deg]  pose random walk per frame
 //     pose_jitter_m : double = 0 [m]  pose white noise
 //     pose_jitter_deg : double = 0 [deg]  pose white noise
+//     vignetting : double = 0  light lost at the image corners (1 - rho^2 falloff); 0 = off
 //     jpeg_quality : int = 0  JPEG colour; 0 = lossless
 //     effects_truth : string = ""  JSON file of each frame's true gain and pose error ('' = none)
 //     report_exposure : bool = false  stamp each frame's exposure, as a UVC webcam reports it

@@ -1,5 +1,6 @@
 // The sim camera's real-camera effects against their closed forms: the auto-exposure loop's
-// geometric approach, depth noise growing with z^2, disparity steps, holes beside depth edges.
+// geometric approach, depth noise growing with z^2, disparity steps, holes beside depth edges,
+// vignetting.
 #include "lib/render/camera_effects.h"
 
 #include <cmath>
@@ -118,6 +119,30 @@ TEST(CameraEffects, EdgeHolesAreBesideTheStepOnly) {
   }
 }
 
+// A grey frame through a lens with vignetting k: the codes at the principal point are the
+// frame's, those at a corner (rho = 1) carry 1 - k of its light, and halfway out 1 - k / 4.
+TEST(CameraEffects, VignettingTakesLightAwayWithTheSquareOfTheDistanceFromTheCentre) {
+  CameraEffectsParams p;
+  p.vignetting = 0.3;
+  CameraEffects e(p);
+  EXPECT_TRUE(e.any_colour());
+  const core::CameraCalibration c = Calib();
+  const cv::Mat grey(120, 160, CV_32FC3, cv::Scalar(0.4, 0.4, 0.4));
+  const cv::Mat codes = e.Encode(grey, c, Eigen::Vector3d::Ones());
+  EXPECT_EQ(codes.at<cv::Vec3b>(60, 80)[1],
+            c.response.ToCode(0.4f * float(Vignetting(0.3, c.intrinsics, 80, 60))));
+  EXPECT_NEAR(Vignetting(0.3, c.intrinsics, 79.5, 59.5), 1, 1e-12);
+  EXPECT_NEAR(Vignetting(0.3, c.intrinsics, 79.5 - 80, 59.5 - 60), 0.7, 1e-12);
+  EXPECT_NEAR(Vignetting(0.3, c.intrinsics, 79.5 + 40, 59.5 + 30), 1 - 0.3 / 4, 1e-12);
+  EXPECT_EQ(codes.at<cv::Vec3b>(0, 0)[0],
+            c.response.ToCode(0.4f * float(Vignetting(0.3, c.intrinsics, 0, 0))));
+  EXPECT_LT(codes.at<cv::Vec3b>(0, 0)[0] + 10, codes.at<cv::Vec3b>(60, 80)[0]);
+  cv::Mat radiance = grey.clone();
+  ApplyVignetting(0.3, c.intrinsics, &radiance);
+  EXPECT_FLOAT_EQ(radiance.at<cv::Vec3f>(119, 159)[2],
+                  0.4f * float(Vignetting(0.3, c.intrinsics, 159, 119)));
+}
+
 TEST(CameraEffects, BadParametersAreNamed) {
   CameraEffectsParams p;
   p.ae_rate = 2;
@@ -129,6 +154,9 @@ TEST(CameraEffects, BadParametersAreNamed) {
   }
   p = {};
   p.jpeg_quality = 101;
+  EXPECT_THROW(CameraEffects{p}, std::invalid_argument);
+  p = {};
+  p.vignetting = 1;
   EXPECT_THROW(CameraEffects{p}, std::invalid_argument);
 }
 
