@@ -111,16 +111,9 @@ void FeedbackImage::Make(const IlluminationField& field, const core::SurfaceSamp
   points_.clear();
   if (k == 1) {
     // A rejected sample is asked too, which costs less than gathering the others, and left NaN.
-    L_.resize(n);
-    conf_.resize(n);
-    query_.Run(field, set.position_world.data(), set.normal_world.data(), set.pixel_index.data(), n,
-               w, h, L_.data(), conf_.data());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kBlock), [&](const auto& r) {
-      for (size_t i = r.begin(); i != r.end(); ++i) {
-        if (Usable(set, i))
-          WritePixel(set.pixel_index[i], L_[i], conf_[i], gain_bgr, estimate_bgr, confidence);
-      }
-    });
+    query_.RunToImages(
+        field, set.position_world.data(), set.normal_world.data(), set.pixel_index.data(), n, w, h,
+        {estimate_bgr, confidence, set.flags.data(), core::kSampleRejectMask, gain_rgb});
     queried_ = n;
     return;
   }

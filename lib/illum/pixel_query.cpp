@@ -133,6 +133,9 @@ struct TileContext {
   float* conf;
   const uint32_t* exclude;  // per point, the model it leaves out; may be null
   float* weight;            // per point, the sum of the weights that answer; may be null
+  // Instead of L and conf: the images, at pixel[i] (PixelQuery::RunToImages); may be null.
+  const PixelImages* images;
+  const uint32_t* pixel;
   const ConfidenceParams& confidence;
   float cos_gate, query_eps;
   double reach2_per_b2;  // a support's squared radius over b^2, padded
@@ -155,7 +158,7 @@ ModelLanes Lanes(const LocalModel& m, uint32_t id, const Eigen::Vector3d& origin
   for (int ch = 0; ch < 3; ++ch) {
     for (int r = 0; r < 3; ++r) l.beta[3 * ch + r] = m.rls.beta(r, ch);
   }
-  l.conf = c.conf ? static_cast<float>(ModelConfidence(m, c.confidence)) : 0.0f;
+  l.conf = c.conf || c.images ? static_cast<float>(ModelConfidence(m, c.confidence)) : 0.0f;
   l.id = static_cast<int32_t>(id);
   return l;
 }
@@ -282,6 +285,48 @@ void GatherModels(TileScratch& s, const TileContext& c, const Eigen::Vector3d& o
   }
 }
 
+// Eq. 4 at lane l of group g, whose sum of weights is positive: NaN where it is not finite.
+Eigen::Vector3f Estimate(const TileLanes& t, size_t g, size_t l) {
+  const double W = t.W[g][l];
+  return {static_cast<float>(t.Y0[g][l] / W), static_cast<float>(t.Y1[g][l] / W),
+          static_cast<float>(t.Y2[g][l] / W)};
+}
+
+float Confidence(const TileContext& c, const TileLanes& t, size_t g, size_t l) {
+  const double W = t.W[g][l];
+  return static_cast<float>(t.C[g][l] / W * std::min(1.0, W / c.confidence.full_weight));
+}
+
+// The tile's answers into c.images, at each point's pixel: what QueryTile gives L and conf
+// (NaN, or 0 confidence where no model answers), the estimate times the gain.
+void WriteImages(const TileContext& c, const TileLanes& t, const uint32_t* pts, size_t np) {
+  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+  const PixelImages& im = *c.images;
+  const Eigen::Vector3f gain_bgr = im.gain_rgb.reverse();
+  for (size_t j = 0; j < np; ++j) {
+    const uint32_t i = pts[j];
+    if (im.flags && (im.flags[i] & im.reject_mask)) continue;
+    const size_t g = j / kLanes, l = j % kLanes;
+    float* bgr = im.estimate_bgr + 3 * size_t{c.pixel[i]};
+    float* conf = im.confidence + c.pixel[i];
+    bgr[0] = bgr[1] = bgr[2] = kNan;
+    if (t.groups == 0 || !t.valid[g][l]) {
+      *conf = kNan;
+      continue;
+    }
+    if (!(t.W[g][l] > 0)) {
+      *conf = 0.0f;
+      continue;
+    }
+    *conf = Confidence(c, t, g, l);
+    const Eigen::Vector3f y = Estimate(t, g, l);
+    if (!y.allFinite()) continue;
+    bgr[0] = y.z() * gain_bgr[0];
+    bgr[1] = y.y() * gain_bgr[1];
+    bgr[2] = y.x() * gain_bgr[2];
+  }
+}
+
 // Eq. 4 and the confidence at the tile's points pts[0, np).
 void QueryTile(TileScratch& s, const TileContext& c, const uint32_t* pts, size_t np) {
   constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
@@ -291,6 +336,10 @@ void QueryTile(TileScratch& s, const TileContext& c, const uint32_t* pts, size_t
     GatherModels(s, c, origin, lo, hi);
     c.weigh(s.models.data(), s.models.size(), t, c.cos_gate, c.query_eps);
     s.weighed += s.models.size();
+  }
+  if (c.images) {
+    WriteImages(c, t, pts, np);
+    return;
   }
   for (size_t j = 0; j < np; ++j) {
     const uint32_t i = pts[j];
@@ -307,19 +356,16 @@ void QueryTile(TileScratch& s, const TileContext& c, const uint32_t* pts, size_t
       if (c.conf) c.conf[i] = 0.0f;
       continue;
     }
-    if (c.conf) {
-      c.conf[i] = static_cast<float>(t.C[g][l] / W * std::min(1.0, W / c.confidence.full_weight));
-    }
-    const Eigen::Vector3f y(static_cast<float>(t.Y0[g][l] / W), static_cast<float>(t.Y1[g][l] / W),
-                            static_cast<float>(t.Y2[g][l] / W));
+    if (c.conf) c.conf[i] = Confidence(c, t, g, l);
+    const Eigen::Vector3f y = Estimate(t, g, l);
     if (y.allFinite()) c.L[i] = y;
   }
 }
 
 TileContext MakeContext(const IlluminationField& field, const Eigen::Vector3f* x,
                         const Eigen::Vector3f* n, Eigen::Vector3f* L, float* conf,
-                        const uint32_t* exclude, float* weight,
-                        const ConfidenceParams& confidence) {
+                        const uint32_t* exclude, float* weight, const PixelImages* images,
+                        const uint32_t* pixel, const ConfidenceParams& confidence) {
   const QueryParams& qp = field.params();
   const float cos_gate = static_cast<float>(std::cos(qp.gate.max_normal_angle_deg * M_PI / 180.0));
   const float query_eps = static_cast<float>(qp.query_eps);
@@ -329,8 +375,9 @@ TileContext MakeContext(const IlluminationField& field, const Eigen::Vector3f* x
       (2 * std::log(1 / qp.query_eps) +
        qp.gate.plane_distance_bandwidths * qp.gate.plane_distance_bandwidths) *
       (1 + 1e-4);
-  return {field,  x,          n,        L,         conf,          exclude,
-          weight, confidence, cos_gate, query_eps, reach2_per_b2, BestWeigh(exclude != nullptr)};
+  return {
+      field,  x,     n,          L,        conf,      exclude,       weight,
+      images, pixel, confidence, cos_gate, query_eps, reach2_per_b2, BestWeigh(exclude != nullptr)};
 }
 
 }  // namespace
@@ -349,6 +396,25 @@ PixelQuery::~PixelQuery() = default;
 void PixelQuery::Run(const IlluminationField& field, const Eigen::Vector3f* x,
                      const Eigen::Vector3f* n, const uint32_t* pixel_index, size_t count,
                      int image_width, int image_height, Eigen::Vector3f* L, float* conf) {
+  Tiles(field, x, n, pixel_index, count, image_width, image_height, L, conf, nullptr);
+}
+
+void PixelQuery::RunToImages(const IlluminationField& field, const Eigen::Vector3f* x,
+                             const Eigen::Vector3f* n, const uint32_t* pixel_index, size_t count,
+                             int image_width, int image_height, const PixelImages& out) {
+  if (!out.estimate_bgr || !out.confidence) {
+    throw std::invalid_argument("PixelQuery: RunToImages needs both images");
+  }
+  if (!(out.gain_rgb.allFinite() && out.gain_rgb.minCoeff() > 0)) {
+    throw std::invalid_argument("PixelQuery: the images' gain is not finite and positive");
+  }
+  Tiles(field, x, n, pixel_index, count, image_width, image_height, nullptr, nullptr, &out);
+}
+
+void PixelQuery::Tiles(const IlluminationField& field, const Eigen::Vector3f* x,
+                       const Eigen::Vector3f* n, const uint32_t* pixel_index, size_t count,
+                       int image_width, int image_height, Eigen::Vector3f* L, float* conf,
+                       const PixelImages* images) {
   tiles_ = models_weighed_ = 0;
   if (count == 0) return;
   if (image_width <= 0 || image_height <= 0) {
@@ -398,8 +464,8 @@ void PixelQuery::Run(const IlluminationField& field, const Eigen::Vector3f* x,
   const uint32_t tiles_x = (width + tile_px - 1) / tile_px;
   const uint32_t bands = (static_cast<uint32_t>(image_height) + tile_px - 1) / tile_px;
 
-  const TileContext context =
-      MakeContext(field, x, n, L, conf, nullptr, nullptr, params_.confidence);
+  const TileContext context = MakeContext(field, x, n, L, images ? nullptr : conf, nullptr, nullptr,
+                                          images, pixel_index, params_.confidence);
 
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, bands, 1), [&](const auto& r) {
     TileScratch& s = scratch_->threads.local();
@@ -476,7 +542,7 @@ void PixelQuery::Groups(const IlluminationField& field, const Eigen::Vector3f* x
   const size_t group = static_cast<size_t>(params_.tile_points) * params_.tile_points;
   const size_t groups = (count + group - 1) / group;
   const TileContext context =
-      MakeContext(field, x, n, L, conf, exclude, weight, params_.confidence);
+      MakeContext(field, x, n, L, conf, exclude, weight, nullptr, nullptr, params_.confidence);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 16), [&](const auto& r) {
     TileScratch& s = scratch_->threads.local();
     for (size_t g = r.begin(); g != r.end(); ++g) {

@@ -36,6 +36,17 @@ struct PixelQueryParams {
   ConfidenceParams confidence;
 };
 
+// Where PixelQuery::RunToImages writes: at each point's pixel, L times gain_rgb into
+// estimate_bgr (three floats a pixel, B G R) and the confidence into confidence (one), except at
+// a point whose flags meet reject_mask, whose pixel is left as it was.
+struct PixelImages {
+  float* estimate_bgr = nullptr;
+  float* confidence = nullptr;
+  const uint8_t* flags = nullptr;  // per point; null: none rejected
+  uint8_t reject_mask = 0;
+  Eigen::Vector3f gain_rgb = Eigen::Vector3f::Ones();
+};
+
 class PixelQuery {
  public:
   explicit PixelQuery(PixelQueryParams params = {});
@@ -51,6 +62,11 @@ class PixelQuery {
   void Run(const IlluminationField& field, const Eigen::Vector3f* x, const Eigen::Vector3f* n,
            const uint32_t* pixel_index, size_t count, int image_width, int image_height,
            Eigen::Vector3f* L, float* conf);
+  // Run's answers written straight into images (PixelImages), as the live feedback shows them:
+  // the same values, without a second pass over the points to place them.
+  void RunToImages(const IlluminationField& field, const Eigen::Vector3f* x,
+                   const Eigen::Vector3f* n, const uint32_t* pixel_index, size_t count,
+                   int image_width, int image_height, const PixelImages& out);
 
   // The same answers at points that lie in no image, in groups of tile_points^2 consecutive
   // entries of order (each < points): L[i] and, where conf is not null, conf[i] for every i in
@@ -75,6 +91,9 @@ class PixelQuery {
   size_t models_weighed() const { return models_weighed_; }
 
  private:
+  void Tiles(const IlluminationField& field, const Eigen::Vector3f* x, const Eigen::Vector3f* n,
+             const uint32_t* pixel_index, size_t count, int image_width, int image_height,
+             Eigen::Vector3f* L, float* conf, const PixelImages* images);
   void Groups(const IlluminationField& field, const Eigen::Vector3f* x, const Eigen::Vector3f* n,
               const uint32_t* exclude, size_t points, const uint32_t* order, size_t count,
               Eigen::Vector3f* L, float* conf, float* weight);

@@ -159,6 +159,39 @@ TEST(PixelQuery, AgreesWithEq4AndTheConfidenceSummedOverEveryModel) {
   }
 }
 
+// RunToImages writes the same answers at each point's pixel, in BGR, and leaves the pixel of a
+// point its flags reject as it was.
+TEST(PixelQuery, WritesTheAnswersIntoImagesAtTheirPixels) {
+  const auto field = CornerField();
+  const Points p = CornerImage();
+  const size_t pixels = size_t(p.width) * p.height;
+  std::vector<uint8_t> flags(p.x.size(), 0);
+  for (size_t i = 0; i < flags.size(); i += 3) flags[i] = 4;
+  std::vector<float> bgr(3 * pixels, -7.0f), conf(pixels, -7.0f);
+  PixelQuery query;
+  query.RunToImages(*field, p.x.data(), p.n.data(), p.pixel.data(), p.x.size(), p.width, p.height,
+                    {bgr.data(), conf.data(), flags.data(), 4, Eigen::Vector3f::Ones()});
+  size_t answered = 0, kept = 0;
+  for (size_t i = 0; i < p.x.size(); ++i) {
+    const uint32_t px = p.pixel[i];
+    if (flags[i]) {
+      kept += bgr[3 * px] == -7.0f && bgr[3 * px + 2] == -7.0f && conf[px] == -7.0f;
+      continue;
+    }
+    const Eigen::Vector3f L(bgr[3 * px + 2], bgr[3 * px + 1], bgr[3 * px]);
+    answered += CheckPoint(*field, p, i, L, conf[px]) == Answer::kAnswered;
+  }
+  EXPECT_EQ(kept, (p.x.size() + 2) / 3);
+  EXPECT_GT(answered, p.x.size() / 3);
+  EXPECT_THROW(query.RunToImages(*field, p.x.data(), p.n.data(), p.pixel.data(), p.x.size(),
+                                 p.width, p.height, {bgr.data(), nullptr}),
+               std::invalid_argument);
+  EXPECT_THROW(
+      query.RunToImages(*field, p.x.data(), p.n.data(), p.pixel.data(), p.x.size(), p.width,
+                        p.height, {bgr.data(), conf.data(), nullptr, 0, Eigen::Vector3f(1, 0, 1)}),
+      std::invalid_argument);
+}
+
 TEST(PixelQuery, TheAnswersDoNotDependOnThePointsOrder) {
   const auto field = CornerField();
   const Points p = CornerImage();
