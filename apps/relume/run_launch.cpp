@@ -54,6 +54,11 @@ static int RunLaunchFrom(const std::string& launch_path, const std::string* text
   if (!quiet) {
     std::cerr << "relume: running " << launch_path << " (" << graph->slots.size() << " nodes, "
               << graph::ToString(graph->mode) << ")\n";
+    for (const auto& l : graph->left_out) {
+      std::cerr << "relume: " << l.node << " left out: it would forward '" << l.from_topic
+                << "' to '" << l.to_topic << "' unchanged, so its readers read '" << l.from_topic
+                << "'\n";
+    }
   }
   g_interrupts.store(0);
   // SIGTERM too: systemd, docker stop and roslaunch stop a process with it, and a graph killed on

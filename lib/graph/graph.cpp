@@ -16,6 +16,41 @@ std::string Endpoint(const Node& node, const std::string& dir, const PortInfo& p
   return node.Context() + " " + dir + " '" + port.name + "' (" + port.type_name + ")";
 }
 
+// Leaves out each node that only forwards an input to an output where that changes nothing its
+// readers get (graph.h); entries stays parallel to graph->slots.
+void LeaveOutForwarders(Graph* graph, std::vector<const NodeEntry*>* entries) {
+  std::map<std::string, int> publishers;
+  for (const auto& slot : graph->slots) {
+    for (const auto& out : slot->node->outputs()) ++publishers[out->topic_name()];
+  }
+  for (size_t i = 0; i < graph->slots.size();) {
+    const Node& node = *graph->slots[i]->node;
+    const auto& f = node.forwarding();
+    const bool single = node.inputs().size() == 1 && node.outputs().size() == 1 && f &&
+                        node.inputs()[0]->info().name == f->input &&
+                        node.outputs()[0]->info().name == f->output &&
+                        node.inputs()[0]->info().type == node.outputs()[0]->info().type;
+    if (!single) {
+      ++i;
+      continue;
+    }
+    const std::string from = node.inputs()[0]->topic(), to = node.outputs()[0]->topic_name();
+    if (from == to || publishers[to] != 1 || publishers[from] == 0) {
+      ++i;
+      continue;
+    }
+    for (const auto& other : graph->slots) {
+      for (const auto& in : other->node->inputs()) {
+        if (in->topic() == to) in->set_topic(from);
+      }
+    }
+    --publishers[to];
+    graph->left_out.push_back({node.Context(), from, to});
+    graph->slots.erase(graph->slots.begin() + static_cast<std::ptrdiff_t>(i));
+    entries->erase(entries->begin() + static_cast<std::ptrdiff_t>(i));
+  }
+}
+
 }  // namespace
 
 std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeRegistry& registry) {
@@ -84,7 +119,12 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
     graph->slots.push_back(std::move(slot));
   }
 
-  // 2. Topics from the publishers; a second publisher must agree on the type.
+  // 2. Forwarding nodes left out, their readers moved to their inputs' topics.
+  std::vector<const NodeEntry*> entries;
+  for (const auto& entry : launch.nodes) entries.push_back(&entry);
+  LeaveOutForwarders(graph.get(), &entries);
+
+  // 3. Topics from the publishers; a second publisher must agree on the type.
   std::map<std::string, std::pair<const Node*, const PortInfo*>> first_publisher;
   for (const auto& slot : graph->slots) {
     for (const auto& out : slot->node->outputs()) {
@@ -104,10 +144,10 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
     }
   }
 
-  // 3. One queue per input, joined to its topic.
+  // 4. One queue per input, joined to its topic.
   for (size_t i = 0; i < graph->slots.size(); ++i) {
     NodeSlot& slot = *graph->slots[i];
-    const NodeEntry& entry = launch.nodes[i];
+    const NodeEntry& entry = *entries[i];
     for (const auto& in : slot.node->inputs()) {
       const std::string& name = in->topic();
       auto remap = entry.remap.find(in->info().name);
@@ -145,7 +185,7 @@ std::shared_ptr<Graph> BuildGraph(const LaunchDescription& launch, const NodeReg
     }
   }
 
-  // 4. Bind the publishers.
+  // 5. Bind the publishers.
   for (const auto& slot : graph->slots) {
     for (const auto& out : slot->node->outputs()) {
       auto topic = graph->topics.at(out->topic_name());

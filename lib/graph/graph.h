@@ -6,6 +6,12 @@
 //   - an input whose topic no node publishes;
 //   - a topic joining ports of different message types.
 // An output nobody subscribes to is allowed; its messages go nowhere.
+//
+// A node that only forwards one input to one output unchanged (Node::forwarding(): a
+// pose_tracker in passthrough mode) is left out of the graph, its readers reading its input's
+// topic instead: the messages and their order are the same, without a thread and a hop that the
+// run cannot use. It stays where that could change what its readers get: where its output's
+// topic has another publisher, or its input's topic none (the error then names it).
 
 #include <atomic>
 #include <map>
@@ -35,6 +41,11 @@ struct Graph {
   bool serial = false;                           // LaunchDescription::serial
   std::vector<std::unique_ptr<NodeSlot>> slots;  // launch-file order
   std::map<std::string, std::shared_ptr<Topic>> topics;
+  struct LeftOut {
+    std::string node;  // Node::Context()
+    std::string from_topic, to_topic;
+  };
+  std::vector<LeftOut> left_out;      // forwarding nodes left out, in launch-file order
   std::atomic<uint64_t> progress{0};  // pushes and pops, read by the deadlock watchdog
 };
 

@@ -71,6 +71,12 @@ class Node {
   bool is_source() const { return inputs_.empty(); }
   // Launch-file keys no DeclareParam asked for: each is an error.
   std::vector<std::string> UnusedParams() const;
+  // Set where the node, as configured, only publishes each message of one input on one output,
+  // unchanged: BuildGraph may then leave it out (graph.h).
+  struct Forwarding {
+    std::string input, output;
+  };
+  const std::optional<Forwarding>& forwarding() const { return forwarding_; }
 
   // Set by the executor. Sources poll StopRequested() between frames; long loops may too.
   void AttachStopFlags(const std::atomic<bool>* stop_sources, const std::atomic<bool>* abort) {
@@ -108,6 +114,11 @@ class Node {
     return ParseParam<T>(it->second, Context(), key);
   }
 
+  // A node that only forwards `input` to `output` unchanged says so, after declaring both.
+  void DeclareForwarding(const std::string& input, const std::string& output) {
+    forwarding_ = Forwarding{input, output};
+  }
+
   // Throws a LaunchError at the parameter's location (or the node's, if defaulted).
   [[noreturn]] void ThrowParamError(const std::string& key, const std::string& what) const;
 
@@ -138,6 +149,7 @@ class Node {
   void CheckNewPort(const std::string& port) const;
 
   NodeConfig config_;
+  std::optional<Forwarding> forwarding_;
   std::vector<ParamSpec> param_specs_;
   std::set<std::string> used_params_;
   std::vector<std::unique_ptr<InputPortBase>> inputs_;

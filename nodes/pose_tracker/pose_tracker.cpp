@@ -83,6 +83,7 @@ PoseTracker::PoseTracker(const graph::NodeConfig& config)
   if (mode_ == "passthrough") {
     DeclareInput<msgs::PoseStamped>(
         "prior", [this](const auto& p) { pose_out_.Publish(p); }, "poses to forward");
+    DeclareForwarding("prior", "pose");
     return;
   }
   if (mesh_path_.empty() && !config.describe_only) ThrowParamError("mesh", "mesh_icp needs a mesh");

@@ -709,6 +709,9 @@ TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
   const auto learner = std::find_if(r.stats.begin(), r.stats.end(),
                                     [](const auto& n) { return n.name == "learner"; });
   ASSERT_NE(learner, r.stats.end());
+  // tracking=passthrough: the tracker would only forward the log's poses, so it is left out.
+  EXPECT_TRUE(std::none_of(r.stats.begin(), r.stats.end(),
+                           [](const auto& n) { return n.name == "tracker"; }));
   EXPECT_EQ(learner->outputs[0].messages, 11u) << "one snapshot per frame, then the last field";
   EXPECT_EQ(learner->outputs[1].port, "last");
   EXPECT_EQ(learner->outputs[1].messages, 1u) << "the last field alone, once";
@@ -748,6 +751,10 @@ TEST(LearnGraph, RefinesTheLogsPosesAgainstTheMeshWhenAsked) {
                                               {"pixel_stride", "2"},
                                               {"tracking", tracking}})));
     EXPECT_TRUE(r.ok) << r.error;
+    const bool tracked = std::any_of(r.stats.begin(), r.stats.end(), [](const auto& s) {
+      return s.name == "tracker" && s.calls > 0;
+    });
+    EXPECT_EQ(tracked, tracking != "passthrough") << tracking;
     size_t n = 0;
     for (const auto& m : test::TestLog::Get().Kept("sink")) {
       n += std::static_pointer_cast<const msgs::SurfaceSamples>(m)->samples.counts.used;

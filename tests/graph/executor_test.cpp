@@ -195,6 +195,63 @@ TEST_F(ExecutorTest, EndOfStreamDrainsEveryMessageAndExits) {
   EXPECT_EQ(r.stats[1].calls, 25u);
 }
 
+// A node that declares it only forwards its input is left out: its reader reads the source's
+// topic and gets every message, by pointer and in order, and the node never runs. It stays
+// where its output's topic has another publisher, and where its input's has none.
+TEST_F(ExecutorTest, APlainForwarderIsLeftOutWhereThatChangesNothingItsReadersGet) {
+  const std::string chain =
+      "nodes:\n  - {type: test_source, name: src, params: {count: 12}}\n"
+      "  - {type: test_relay, name: fwd, params: {forwarding: true}, remap: {in: out, out: f1}}\n"
+      "  - {type: test_relay, name: fwd2, params: {forwarding: true}, remap: {in: f1, out: f2}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: f2}}\n";
+  const auto g = BuildGraph(LoadLaunchString(chain, "g.yaml"));
+  ASSERT_EQ(g->slots.size(), 2u);
+  ASSERT_EQ(g->left_out.size(), 2u);
+  EXPECT_EQ(g->left_out[0].node, "node 'fwd' (test_relay)");
+  EXPECT_EQ(g->left_out[0].from_topic, "out");
+  EXPECT_EQ(g->left_out[0].to_topic, "f1");
+  EXPECT_EQ(g->slots[1]->node->inputs()[0]->topic(), "out");
+  RunResult r = RunGraph(g);
+  ASSERT_TRUE(r.ok) << r.error;
+  const auto sent = TestLog::Get().Entries("src"), got = TestLog::Get().Entries("sink");
+  ASSERT_EQ(got.size(), 12u);
+  ASSERT_EQ(sent.size(), 12u);
+  for (size_t k = 0; k < got.size(); ++k) {
+    EXPECT_EQ(got[k].payload, sent[k].payload) << k;
+    EXPECT_EQ(got[k].stamp_ns, sent[k].stamp_ns) << k;
+  }
+  EXPECT_TRUE(TestLog::Get().Entries("fwd").empty());
+  // Another publisher on its output's topic: the topic merges two streams, so it stays.
+  TestLog::Get().Clear();
+  const auto merged = BuildGraph(LoadLaunchString(
+      "nodes:\n  - {type: test_source, name: src, params: {count: 3}}\n"
+      "  - {type: test_source, name: other, params: {count: 3}, remap: {out: f1}}\n"
+      "  - {type: test_relay, name: fwd, params: {forwarding: true}, remap: {in: out, out: f1}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: f1}}\n",
+      "g.yaml"));
+  EXPECT_EQ(merged->slots.size(), 4u);
+  EXPECT_TRUE(merged->left_out.empty());
+  // Not declared: it runs.
+  r = RunYaml(
+      "nodes:\n  - {type: test_source, name: src, params: {count: 3}}\n"
+      "  - {type: test_relay, name: relay, remap: {in: out, out: f1}}\n"
+      "  - {type: test_sink, name: sink, remap: {in: f1}}\n");
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(TestLog::Get().Entries("relay").size(), 3u);
+  // Its input unpublished: the error names it, not its reader.
+  try {
+    BuildGraph(
+        LoadLaunchString("nodes:\n  - {type: test_relay, name: fwd, params: {forwarding: true}, "
+                         "remap: {in: nowhere}}\n"
+                         "  - {type: test_sink, name: sink}\n",
+                         "g.yaml"));
+    FAIL() << "built a graph whose forwarder reads an unpublished topic";
+  } catch (const LaunchError& e) {
+    EXPECT_NE(std::string(e.what()).find("node 'fwd' (test_relay) input 'in'"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(ExecutorTest, PayloadsTravelTheGraphByPointer) {
   RunResult r = RunYaml(
       "nodes:\n  - {type: test_source, name: src, params: {count: 5}}\n"

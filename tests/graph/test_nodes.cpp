@@ -135,6 +135,10 @@ class TestRelay : public graph::Node {
         out_(DeclareOutput<ImageMsg>("out", "the input, same pointer")) {
     DeclareInput<ImageMsg>(
         "in", [this](const std::shared_ptr<const ImageMsg>& m) { On(m); }, "images");
+    // It logs what it forwards, so a test can tell whether it ran.
+    if (DeclareParam<bool>("forwarding", false, "", "declare itself a plain forwarder")) {
+      DeclareForwarding("in", "out");
+    }
   }
   void OnEndOfStream() override { TestLog::Get().SetFlag(name(), "eos"); }
 

@@ -4,7 +4,8 @@
 //
 //   test_source  out: out (ImageMsg)      params: count, period_ms, throw_at, endless, bgr, size,
 //                                         free_ms (each message's release sleeps, as Enter/Exit)
-//   test_relay   in: in  out: out         params: throw_at, sleep_ms   (forwards the same pointer)
+//   test_relay   in: in  out: out         params: throw_at, sleep_ms, forwarding (forwards the
+//                                         same pointer; with forwarding, declares it)
 //   test_merge   in: a, b  out: out       records (stamp, port) in merge order
 //   test_sink    in: in (ImageMsg)        params: sleep_ms
 //   test_pose_sink in: in (PoseStamped)
