@@ -1,16 +1,19 @@
 #include "nodes/image_writer/image_writer.h"
 
+#include <filesystem>
 #include <iostream>
 
 #include "lib/graph/node_registry.h"
+#include "lib/io/display.h"
 #include "lib/io/image_file.h"
 
 namespace relume::nodes {
 
 ImageWriter::ImageWriter(const graph::NodeConfig& config) : Node(config) {
-  params_.pattern = DeclareParam(
-      "pattern", params_.pattern, "",
-      "fields {name} {seq} {seq:0N} {stamp} {stamp_ns}; .png: 8-bit, .exr: linear float");
+  params_.pattern = DeclareParam("pattern", params_.pattern, "",
+                                 "fields {name} {seq} {seq:0N} {stamp} {stamp_ns}; .png: 8-bit "
+                                 "(linear radiance sRGB-encoded), "
+                                 ".exr: linear float");
   params_.only_name = DeclareParam("only_name", params_.only_name, "", "only images of this name");
   DeclareInput<msgs::ImageMsg>(
       "image", [this](const auto& m) { OnImage(m); }, "images to save",
@@ -29,9 +32,16 @@ ImageWriter::ImageWriter(const graph::NodeConfig& config) : Node(config) {
 
 void ImageWriter::OnImage(const std::shared_ptr<const msgs::ImageMsg>& image) {
   if (!params_.only_name.empty() && image->name != params_.only_name) return;
-  io::WriteImage(
-      io::ExpandPattern(params_.pattern, image->name, image->header.seq, image->header.stamp_ns),
-      image->image);
+  const std::string path =
+      io::ExpandPattern(params_.pattern, image->name, image->header.seq, image->header.stamp_ns);
+  // An 8-bit file of linear radiance is read as sRGB, as every viewer reads a PNG: encoded so,
+  // it looks as the camera's frame does, where the linear codes looked dark and banded.
+  const bool eight_bit = std::filesystem::path(path).extension() != ".exr";
+  if (eight_bit && image->encoding == msgs::ImageEncoding::kBgrLinear32F) {
+    io::WriteImage(path, io::ToDisplayBgr8(image->image, true));
+  } else {
+    io::WriteImage(path, image->image);
+  }
   ++written_;
 }
 

@@ -4,7 +4,7 @@
 //   inputs:   image : ImageMsg      [blocking(8)]
 //   parameters:
 //     pattern : string = "out/{name}_{seq:06}.png"  fields {name} {seq} {seq:0N} {stamp}
-//       {stamp_ns}; .png: 8-bit, .exr: linear float
+//       {stamp_ns}; .png: 8-bit (linear radiance sRGB-encoded), .exr: linear float
 //     only_name : string = ""  only images of this name
 
 #include <memory>

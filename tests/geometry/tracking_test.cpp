@@ -715,8 +715,22 @@ TEST(LearnGraph, LearnsASequenceSavesModelsAndWritesFeedback) {
   EXPECT_EQ(learner->outputs[0].messages, 11u) << "one snapshot per frame, then the last field";
   EXPECT_EQ(learner->outputs[1].port, "last");
   EXPECT_EQ(learner->outputs[1].messages, 1u) << "the last field alone, once";
-  EXPECT_TRUE(fs::exists(out / "feedback_0000.png"));
   EXPECT_TRUE(fs::exists(out / "feedback_0005.png"));
+  // The feedback's PNG is sRGB-encoded, as the frames were: where the field answers, the codes
+  // are the frames' (B, G, R) = (50, 60, 70), not the linear ones (8, 11, 16).
+  const cv::Mat png = cv::imread((out / "feedback_0000.png").string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(png.empty());
+  size_t lit = 0, matching = 0;
+  for (int y = 0; y < png.rows; ++y) {
+    for (int x = 0; x < png.cols; ++x) {
+      const cv::Vec3b c = png.at<cv::Vec3b>(y, x);
+      if (c == cv::Vec3b(0, 0, 0)) continue;  // no estimate
+      ++lit;
+      matching += std::abs(c[0] - 50) <= 1 && std::abs(c[1] - 60) <= 1 && std::abs(c[2] - 70) <= 1;
+    }
+  }
+  EXPECT_GT(lit, png.total() / 8);  // a pixel in four is sampled (pixel_stride 2)
+  EXPECT_GT(matching, lit * 9 / 10);
   illum::IlluminationLearner l;
   illum::LoadModels((out / "models.bin").string(), &l);
   ASSERT_GT(l.models(), 100u);
