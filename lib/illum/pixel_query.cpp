@@ -285,7 +285,7 @@ void GatherModels(TileScratch& s, const TileContext& c, const Eigen::Vector3d& o
   }
 }
 
-// Eq. 4 at lane l of group g, whose sum of weights is positive: NaN where it is not finite.
+// Eq. 4 at lane l of group g, whose sum of weights is positive; the caller tests it is finite.
 Eigen::Vector3f Estimate(const TileLanes& t, size_t g, size_t l) {
   const double W = t.W[g][l];
   return {static_cast<float>(t.Y0[g][l] / W), static_cast<float>(t.Y1[g][l] / W),
