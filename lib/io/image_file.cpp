@@ -31,6 +31,10 @@ std::string Extension(const std::string& path) {
 }
 }  // namespace
 
+bool WritesFloat(const std::string& path) {
+  return Extension(path) == ".exr";
+}
+
 void WriteImage(const std::string& path, const cv::Mat& image) {
   if (image.empty()) throw std::runtime_error(path + ": refusing to write an empty image");
   const std::string ext = Extension(path);

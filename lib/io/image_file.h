@@ -14,6 +14,8 @@ namespace relume::io {
 // are; to .png/.jpg they are clamped to [0, 1] and scaled to 8 bits (no response applied: encode
 // first if display codes are wanted). Throws std::runtime_error naming the path on failure.
 void WriteImage(const std::string& path, const cv::Mat& image);
+// Whether WriteImage keeps float values as they are at path (an .exr, in any case).
+bool WritesFloat(const std::string& path);
 
 // Reads an image; EXR as CV_32F with its channels, others as stored (IMREAD_UNCHANGED).
 cv::Mat ReadImage(const std::string& path);

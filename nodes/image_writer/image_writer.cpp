@@ -1,6 +1,5 @@
 #include "nodes/image_writer/image_writer.h"
 
-#include <filesystem>
 #include <iostream>
 
 #include "lib/graph/node_registry.h"
@@ -36,8 +35,7 @@ void ImageWriter::OnImage(const std::shared_ptr<const msgs::ImageMsg>& image) {
       io::ExpandPattern(params_.pattern, image->name, image->header.seq, image->header.stamp_ns);
   // An 8-bit file of linear radiance is read as sRGB, as every viewer reads a PNG: encoded so,
   // it looks as the camera's frame does, where the linear codes looked dark and banded.
-  const bool eight_bit = std::filesystem::path(path).extension() != ".exr";
-  if (eight_bit && image->encoding == msgs::ImageEncoding::kBgrLinear32F) {
+  if (!io::WritesFloat(path) && image->encoding == msgs::ImageEncoding::kBgrLinear32F) {
     io::WriteImage(path, io::ToDisplayBgr8(image->image, true));
   } else {
     io::WriteImage(path, image->image);

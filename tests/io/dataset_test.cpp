@@ -431,6 +431,13 @@ TEST(ImageFile, PatternsAndFormats) {
   ASSERT_EQ(png.type(), CV_8UC3);
   EXPECT_EQ(png.at<cv::Vec3b>(1, 1), cv::Vec3b(64, 255, 0));
   EXPECT_THROW(WriteImage((dir / "x.bmpx").string(), f), std::runtime_error);
+  // The extension is read in any case: an .EXR is float too.
+  WriteImage((dir / "y.EXR").string(), f);
+  EXPECT_EQ(ReadImage((dir / "y.EXR").string()).type(), CV_32FC3);
+  EXPECT_TRUE(WritesFloat("a/b.EXR"));
+  EXPECT_TRUE(WritesFloat("b.exr"));
+  EXPECT_FALSE(WritesFloat("b.PNG"));
+  EXPECT_FALSE(WritesFloat("b.exr.png"));
   EXPECT_THROW(ReadImage((dir / "none.png").string()), std::runtime_error);
 }
 
