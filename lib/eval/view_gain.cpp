@@ -66,6 +66,11 @@ ViewGain PredictViewGain(const std::vector<LearnedFrameGain>& frames,
     out.source = ViewGainSource::kMean;
     return out;
   }
+  // A log's stamps need not rise in the order its frames were learned (a bag merged from
+  // several recordings, a replay that pairs late): the search below needs them sorted.
+  std::stable_sort(
+      usable.begin(), usable.end(),
+      [](const LearnedFrameGain& a, const LearnedFrameGain& b) { return a.stamp_ns < b.stamp_ns; });
   const int64_t t = *view_stamp_ns;
   const auto after =
       std::lower_bound(usable.begin(), usable.end(), t,

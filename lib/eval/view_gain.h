@@ -45,7 +45,7 @@ struct ViewGain {
   ViewGainSource source = ViewGainSource::kNone;       // kNone: no frame was learned
 };
 
-// `frames` in stamp order, as learned. Frames whose gain is not finite and positive are skipped.
+// `frames` in any order. Frames whose gain is not finite and positive are skipped.
 ViewGain PredictViewGain(const std::vector<LearnedFrameGain>& frames,
                          std::optional<int64_t> view_stamp_ns,
                          const Eigen::Isometry3d& view_world_from_camera,

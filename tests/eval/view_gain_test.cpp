@@ -40,6 +40,16 @@ TEST(ViewGain, TakesTheNearestFrameBeyondEitherEnd) {
             Eigen::Vector3d(4, 1.5, 0.5));
 }
 
+TEST(ViewGain, DoesNotDependOnTheOrderTheFramesWereLearnedIn) {
+  std::vector<LearnedFrameGain> shuffled = ThreeFrames();
+  std::swap(shuffled[0], shuffled[2]);
+  for (const int64_t t : {0LL, 1'250'000'000LL, 3'000'000'000LL, 9'000'000'000LL}) {
+    EXPECT_EQ(PredictViewGain(shuffled, t, kNoPose).gain_rgb,
+              PredictViewGain(ThreeFrames(), t, kNoPose).gain_rgb)
+        << "at " << t << " ns";
+  }
+}
+
 TEST(ViewGain, IsTheMeanOfTheLearnedFramesWithoutAStamp) {
   const ViewGain g = PredictViewGain(ThreeFrames(), std::nullopt, kNoPose);
   EXPECT_EQ(g.source, ViewGainSource::kMean);
