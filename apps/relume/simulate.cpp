@@ -103,6 +103,8 @@ render::SimTrajectory Trajectory(const SimulateOptions& o) {
   t.orbit_radius_m = num("orbit_radius_m", t.orbit_radius_m);
   t.inner_radius_m = num("inner_radius_m", t.inner_radius_m);
   t.height_m = num("height_m", t.height_m);
+  t.pace_swing = num("pace_swing", t.pace_swing);
+  t.pace_period_frames = num("pace_period_frames", t.pace_period_frames);
   if (o.camera.count("target_m")) throw InputError("target_m: not supported by relume simulate");
   return t;
 }

@@ -9,6 +9,11 @@
 
 namespace relume::render {
 
+namespace {
+constexpr uint64_t kShutterSeed =
+    0x9e3779b97f4a7c15ull;  // the instants' stream apart from the paths'
+}  // namespace
+
 SimPathTracer::SimPathTracer(std::shared_ptr<const SimScene> scene)
     : scene_(std::move(scene)), device_(std::make_shared<geometry::EmbreeDevice>()) {
   embree_ = std::make_unique<geometry::EmbreeScene>(device_);
@@ -102,7 +107,8 @@ Eigen::Vector3f SimPathTracer::Radiance(const geometry::Ray& primary, const SimR
 
 SimFrame SimPathTracer::Render(const geometry::PixelRayTable& rays,
                                const core::CameraCalibration& calib, const Eigen::Isometry3d& T,
-                               const SimRenderParams& p, uint64_t frame) const {
+                               const SimRenderParams& p, uint64_t frame,
+                               const std::vector<Eigen::Isometry3d>& shutter) const {
   const int W = rays.width(), H = rays.height();
   SimFrame f;
   f.color_bgr8.create(H, W, CV_8UC3);
@@ -110,6 +116,13 @@ SimFrame SimPathTracer::Render(const geometry::PixelRayTable& rays,
   f.radiance_bgr.create(H, W, CV_32FC3);
   const Eigen::Matrix3f R = T.linear().cast<float>();
   const Eigen::Vector3f o = T.translation().cast<float>();
+  std::vector<Eigen::Matrix3f> open_R;
+  std::vector<Eigen::Vector3f> open_o;
+  for (const Eigen::Isometry3d& S : shutter) {
+    open_R.push_back(S.linear().cast<float>());
+    open_o.push_back(S.translation().cast<float>());
+  }
+  const int instants = static_cast<int>(shutter.size());
   tbb::parallel_for(0, H, [&](int v) {
     for (int u = 0; u < W; ++u) {
       const size_t pixel = static_cast<size_t>(v) * W + u;
@@ -127,7 +140,19 @@ SimFrame SimPathTracer::Render(const geometry::PixelRayTable& rays,
       for (int s = 0; s < p.spp; ++s) {
         const SampleStream rng(p.seed, frame, pixel, static_cast<uint64_t>(s));
         const Eigen::Vector3f d = dc + (rng.Get(0) - 0.5f) * du + (rng.Get(1) - 0.5f) * dv;
-        L += Radiance(geometry::Ray{o, d, 0.0f, 1e30f}, p, frame, pixel, s);
+        if (instants == 0) {
+          L += Radiance(geometry::Ray{o, d, 0.0f, 1e30f}, p, frame, pixel, s);
+          continue;
+        }
+        // The sample's instant: stratum s of spp, jittered, from a stream of its own (the path's
+        // dimensions stay those of a still camera). The ray keeps its direction in the camera.
+        const SampleStream when(p.seed ^ kShutterSeed, frame, pixel, static_cast<uint64_t>(s));
+        const int k =
+            std::min(instants - 1,
+                     static_cast<int>((static_cast<float>(s) + when.Get(0)) /
+                                      static_cast<float>(p.spp) * static_cast<float>(instants)));
+        const Eigen::Vector3f dk = open_R[k] * (R.transpose() * d);
+        L += Radiance(geometry::Ray{open_o[k], dk, 0.0f, 1e30f}, p, frame, pixel, s);
       }
       L /= static_cast<float>(std::max(1, p.spp));
       f.radiance_bgr.at<cv::Vec3f>(v, u) = {L.z(), L.y(), L.x()};

@@ -8,6 +8,7 @@
 // depth along the optical axis as 16-bit raw at the calibration's scale.
 
 #include <memory>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
@@ -40,9 +41,13 @@ struct SimFrame {
 class SimPathTracer {
  public:
   explicit SimPathTracer(std::shared_ptr<const SimScene> scene);
+  // shutter: world_from_camera at instants spread evenly over the exposure (empty: the camera
+  // holds still at world_from_camera). A pixel's path samples are stratified over them in time,
+  // so a camera that moves while the shutter is open records motion blur, as a real one does;
+  // depth is taken at world_from_camera, the frame's instant.
   SimFrame Render(const geometry::PixelRayTable& rays, const core::CameraCalibration& calibration,
                   const Eigen::Isometry3d& world_from_camera, const SimRenderParams& params,
-                  uint64_t frame) const;
+                  uint64_t frame, const std::vector<Eigen::Isometry3d>& shutter = {}) const;
   // Outgoing radiance estimate at a surface point (for tests): n paths.
   Eigen::Vector3f Radiance(const geometry::Ray& ray, const SimRenderParams& params, uint64_t frame,
                            uint64_t pixel, int sample) const;

@@ -17,9 +17,23 @@ Eigen::Isometry3d LookAlong(const Eigen::Vector3d& p, const Eigen::Vector3d& for
   return T;
 }
 
+// Where frame i of the phase [begin, end) is along it: i + a sin(2 pi c (i - begin) / n), whose
+// rate is 1 + swing cos(...), with c whole swings over the phase's n frames.
+double Paced(double i, double begin, double end, double swing, double period) {
+  const double n = end - begin;
+  if (swing == 0 || !(n > 0)) return i;
+  const double cycles = std::max(1.0, std::round(n / period));
+  return i + swing * n / (2 * M_PI * cycles) * std::sin(2 * M_PI * cycles * (i - begin) / n);
+}
+
 }  // namespace
 
-Eigen::Isometry3d SimTrajectory::PoseAt(double i) const {
+Eigen::Isometry3d SimTrajectory::PoseAt(double frame) const {
+  const double learn = static_cast<double>(learn_frames);
+  const double i = frame < learn
+                       ? Paced(frame, 0, learn, pace_swing, pace_period_frames)
+                       : Paced(frame, learn, static_cast<double>(std::max(frames, learn_frames)),
+                               pace_swing, pace_period_frames);
   if (i < static_cast<double>(learn_frames)) {
     // Outwards, pitching up and down round the circle; the last third looks steeply up at the
     // ceiling over the middle of the room.

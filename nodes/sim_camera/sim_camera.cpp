@@ -28,6 +28,11 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
   t.inner_radius_m =
       DeclareParam("inner_radius_m", t.inner_radius_m, "m", "radius of the inward-looking circle");
   t.height_m = DeclareParam("height_m", t.height_m, "m", "camera height");
+  t.pace_swing = DeclareParam("pace_swing", t.pace_swing, "",
+                              "the camera's speed swings between 1 -/+ this times its mean, as a "
+                              "hand-held camera's does; 0 = even");
+  t.pace_period_frames =
+      DeclareParam("pace_period_frames", t.pace_period_frames, "frames", "period of that swing");
   const render::SimImage image;
   const int w = DeclareParam("width", image.width, "px", "image width");
   const int h = DeclareParam("height", image.height, "px", "image height");
@@ -36,6 +41,9 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
       DeclareParam("exposure", core::CameraCalibration{}.exposure, "", "linear = code / exposure");
   render_.spp = DeclareParam("spp", render_.spp, "", "path samples per pixel");
   render_.max_bounces = DeclareParam("max_bounces", render_.max_bounces, "", "bounces per path");
+  shutter_s_ = DeclareParam("shutter_s", kDefaults.shutter_s, "s",
+                            "exposure time the camera moves through (motion blur), centred on the "
+                            "frame's stamp; 0 = a still instant");
   const auto target =
       DeclareParam("target_m", std::vector<double>(t.target_m.data(), t.target_m.data() + 3), "m",
                    "point the second phase looks at");
@@ -43,12 +51,17 @@ SimCamera::SimCamera(const graph::NodeConfig& config)
   if (t.learn_frames < 0 || t.learn_frames > t.frames) {
     ThrowParamError("learn_frames", "must be in [0, frames]");
   }
+  if (!(t.pace_swing >= 0 && t.pace_swing < 1)) ThrowParamError("pace_swing", "must be in [0, 1)");
+  if (!(t.pace_period_frames >= 1)) ThrowParamError("pace_period_frames", "must be >= 1");
   if (w < 8 || h < 8) ThrowParamError(w < 8 ? "width" : "height", "must be >= 8");
   if (!(f > 0)) ThrowParamError("focal_px", "must be > 0");
   if (!(rate_hz_ > 0)) ThrowParamError("rate_hz", "must be > 0");
   if (!(exposure > 0)) ThrowParamError("exposure", "must be > 0");
   if (render_.spp < 1) ThrowParamError("spp", "must be >= 1");
   if (render_.max_bounces < 0) ThrowParamError("max_bounces", "must be >= 0");
+  if (!(shutter_s_ >= 0 && shutter_s_ <= 1 / rate_hz_)) {
+    ThrowParamError("shutter_s", "must be in [0, 1 / rate_hz] (a frame's interval)");
+  }
   if (target.size() != 3) ThrowParamError("target_m", "needs 3 values");
   t.target_m = Eigen::Vector3d(target[0], target[1], target[2]);
   calibration_ = std::make_shared<core::CameraCalibration>();
@@ -123,8 +136,16 @@ bool SimCamera::Tick() {
   if (mode() == graph::RunMode::kRealtime && !SleepUntil(t0_ + std::chrono::nanoseconds(stamp_ns)))
     return false;
   const Eigen::Isometry3d T = PoseAt(static_cast<double>(index_));
+  std::vector<Eigen::Isometry3d> shutter;
+  if (shutter_s_ > 0) {
+    constexpr int n = SimCameraParams::kShutterInstants;
+    for (int k = 0; k < n; ++k) {
+      const double t_s = ((k + 0.5) / n - 0.5) * shutter_s_;
+      shutter.push_back(PoseAt(static_cast<double>(index_) + t_s * rate_hz_));
+    }
+  }
   render::SimFrame f =
-      tracer_->Render(*rays_, *calibration_, T, render_, static_cast<uint64_t>(index_));
+      tracer_->Render(*rays_, *calibration_, T, render_, static_cast<uint64_t>(index_), shutter);
   render::CameraEffectsTruth truth;
   if (effects_->any_colour()) {
     truth.gain_rgb = effects_->NextGain(f.radiance_bgr, calibration_->exposure, index_);

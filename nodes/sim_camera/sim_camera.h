@@ -18,12 +18,17 @@
 //     orbit_radius_m : double = 0.9 [m]  radius of the outward-looking circle
 //     inner_radius_m : double = 1.5 [m]  radius of the inward-looking circle
 //     height_m : double = 1.4 [m]  camera height
+//     pace_swing : double = 0  the camera's speed swings between 1 -/+ this times its mean, as a
+//                              hand-held camera's does; 0 = even
+//     pace_period_frames : double = 30 [frames]  period of that swing
 //     width : int = 320 [px]  image width
 //     height : int = 240 [px]  image height
 //     focal_px : double = 260 [px]  focal length
 //     exposure : double = 1  linear = code / exposure
 //     spp : int = 8  path samples per pixel
 //     max_bounces : int = 3  bounces per path
+//     shutter_s : double = 0 [s]  exposure time the camera moves through (motion blur),
+//                                 centred on the frame's stamp; 0 = a still instant
 //     target_m : list of double = [0, 0, 0.8] [m]  point the second phase looks at
 //     ae_rate : double = 0  auto exposure: share of the step per frame
 //     ae_target : double = 0.18  auto exposure: mean level aimed for
@@ -77,6 +82,10 @@ struct SimCameraParams {
   bool report_exposure = false;
   // Off: the depth offset is an error the learner is not told of.
   bool report_depth_extrinsic = false;
+  // Off: the sequences of the README's effect tables were recorded without motion blur.
+  double shutter_s = 0;
+  // Poses the shutter's time is sampled at: a pixel's path samples are stratified over them.
+  static constexpr int kShutterInstants = 16;
 };
 
 class SimCamera : public graph::Node {
@@ -93,6 +102,7 @@ class SimCamera : public graph::Node {
   render::SimTrajectory trajectory_;
   double rate_hz_;
   render::SimRenderParams render_;
+  double shutter_s_;
   std::shared_ptr<core::CameraCalibration> calibration_;
   graph::OutputPort<msgs::RgbdFrame>& frame_out_;
   graph::OutputPort<msgs::PoseStamped>& pose_out_;

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "lib/geometry/mesh_io.h"
+#include "lib/geometry/pixel_rays.h"
 #include "lib/graph/executor.h"
 #include "lib/graph/graph.h"
 #include "lib/graph/launch_file.h"
@@ -23,6 +24,7 @@
 #include "lib/render/sampling.h"
 #include "lib/render/sim_path_tracer.h"
 #include "lib/render/sim_scene.h"
+#include "lib/render/sim_trajectory.h"
 
 namespace relume::render {
 namespace {
@@ -58,6 +60,89 @@ TEST(SimPathTracer, FurnaceOfEmittersSumsTheBounces) {
     for (int k = 0; k <= (bounces < 0 ? 64 : bounces); ++k) expected += std::pow(0.5, k);
     EXPECT_NEAR(sum / n, expected, 0.02 * expected) << bounces << " bounces";
   }
+}
+
+// Motion blur is the frame's light averaged over the shutter's time: a frame rendered through a
+// shutter that turns the camera reads, pixel by pixel, as the mean of still frames at the
+// shutter's instants (the independent answer), not as the still frame at its centre; its depth is
+// the centre's.
+TEST(SimPathTracer, AShutterThatMovesAveragesTheFramesOfItsInstants) {
+  const SimPathTracer tracer(std::make_shared<const SimScene>(LoadSimScene(kScene)));
+  core::CameraCalibration calib;
+  calib.intrinsics = {64, 48, 52, 52, 31.5, 23.5, {}};
+  const geometry::PixelRayTable rays(calib.intrinsics);
+  const Eigen::Isometry3d centre =
+      Eigen::Translation3d(0.2, -0.3, 1.4) * Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitX());
+  constexpr int kInstants = 8, kSppEach = 16;
+  std::vector<Eigen::Isometry3d> shutter;
+  for (int k = 0; k < kInstants; ++k) {
+    // A turn of 12 degrees about the vertical while the shutter is open: 11 px at this focal.
+    const double a = ((k + 0.5) / kInstants - 0.5) * 12 * M_PI / 180;
+    shutter.push_back(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()) * centre);
+  }
+  SimRenderParams p;
+  p.spp = kInstants * kSppEach;
+  const SimFrame blurred = tracer.Render(rays, calib, centre, p, 3, shutter);
+  SimRenderParams each = p;
+  each.spp = kSppEach;
+  cv::Mat mean = cv::Mat::zeros(48, 64, CV_32FC3);
+  for (int k = 0; k < kInstants; ++k) {
+    each.seed = 100 + k;
+    mean += tracer.Render(rays, calib, shutter[k], each, 3).radiance_bgr / kInstants;
+  }
+  const SimFrame still = tracer.Render(rays, calib, centre, p, 3);
+  SimRenderParams reseeded = p;
+  reseeded.seed = 99;
+  const cv::Mat still_again = tracer.Render(rays, calib, centre, reseeded, 3).radiance_bgr;
+  // Compared where no emitter is in view either way (its radiance would dominate the sums). Two
+  // renders of one still frame differ by the path tracer's noise alone: the floor.
+  double off_mean = 0, off_still = 0, noise = 0;
+  int n = 0;
+  for (int v = 0; v < 48; ++v) {
+    for (int u = 0; u < 64; ++u) {
+      const cv::Vec3f b = blurred.radiance_bgr.at<cv::Vec3f>(v, u);
+      const cv::Vec3f m = mean.at<cv::Vec3f>(v, u), c = still.radiance_bgr.at<cv::Vec3f>(v, u);
+      if (std::max({b[0], b[1], b[2], m[0], m[1], m[2], c[0], c[1], c[2]}) > 1.0f) continue;
+      off_mean += cv::norm(b - m, cv::NORM_L1);
+      off_still += cv::norm(b - c, cv::NORM_L1);
+      noise += cv::norm(c - still_again.at<cv::Vec3f>(v, u), cv::NORM_L1);
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 64 * 48 / 2);
+  EXPECT_LT(off_mean, 1.2 * noise)
+      << "mean |blurred - mean of instants| " << off_mean / n << ", noise " << noise / n;
+  EXPECT_GT(off_still, 1.6 * noise)
+      << "mean |blurred - still| " << off_still / n << ", noise " << noise / n;
+  EXPECT_EQ(cv::norm(blurred.depth_raw, still.depth_raw, cv::NORM_INF), 0);
+}
+
+// An uneven pace moves the camera along the same path, each phase starting and ending where an
+// even one does, with its step from frame to frame swinging between 1 - s and 1 + s times the
+// even step (the derivative of the pacing, a closed form).
+TEST(SimTrajectory, AnUnevenPaceKeepsThePathAndItsPhasesAndSwingsTheStep) {
+  SimTrajectory even;
+  even.frames = 160;
+  even.learn_frames = 100;
+  SimTrajectory uneven = even;
+  uneven.pace_swing = 0.8;
+  uneven.pace_period_frames = 25;
+  for (const double i : {0.0, 100.0, 160.0}) {
+    EXPECT_TRUE(uneven.PoseAt(i).isApprox(even.PoseAt(i), 1e-12)) << "frame " << i;
+  }
+  // The outward phase circles at an even rate in its first two thirds: the step's length there
+  // is the rate of the pacing times the even step.
+  double slowest = 1e9, fastest = 0;
+  for (int i = 0; i < 60; ++i) {
+    const double step =
+        (uneven.PoseAt(i + 1e-3).translation() - uneven.PoseAt(i).translation()).norm();
+    const double even_step =
+        (even.PoseAt(i + 1e-3).translation() - even.PoseAt(i).translation()).norm();
+    slowest = std::min(slowest, step / even_step);
+    fastest = std::max(fastest, step / even_step);
+  }
+  EXPECT_NEAR(slowest, 0.2, 0.02);
+  EXPECT_NEAR(fastest, 1.8, 0.02);
 }
 
 TEST(SimScene, ShippedRoomMeshIsTheScenesGeometry) {
