@@ -197,6 +197,7 @@ relume_layer(relume_geometry
   lib/geometry/mesh_icp.cpp
   lib/geometry/mesh_io.cpp
   lib/geometry/motion.cpp
+  lib/geometry/motion_blur.cpp
   lib/geometry/pixel_rays.cpp
   lib/geometry/ply_header.cpp
   lib/geometry/primitive_meshes.cpp

@@ -15,6 +15,7 @@ args:
   frames: {default: 0, doc: "frames to receive; 0 = until the publisher leaves"}
   learn_frames: {default: 30, doc: "frames learned before AR starts"}
   spp: {default: 2}
+  shutter_s: {default: 0, doc: "the colour camera's exposure time, s: samples its motion blurs count less (a frame's reported exposure where it has one); 0 = off"}
   calibration: {default: "", doc: "calibration file; empty = from the camera info"}
   domain_id: {default: 0}
   durability: {default: transient_local, doc: "transient_local (frames written before the match too) or volatile (a ROS 2 driver's default)"}
@@ -32,7 +33,7 @@ nodes:
     remap: {prior: received_pose}
   - type: raycaster
     name: raycaster
-    params: {mesh: $(arg mesh)}
+    params: {mesh: $(arg mesh), shutter_s: $(arg shutter_s)}
   - type: illumination_learner
     name: learner
     params: {feedback_every: 0, save: $(arg out)/models.bin}

@@ -10,6 +10,7 @@ args:
   out: {default: out/learn}
   calibration: {default: ""}
   pixel_stride: {default: 1}
+  shutter_s: {default: 0, doc: "the colour camera's exposure time, s: samples its motion blurs count less (a frame's reported exposure where it has one); 0 = off"}
   adaptive_bandwidth: {default: true}
   feedback_every: {default: 10, doc: "write every n-th feedback image; 0 = none"}
   feedback_stride: {default: 1, doc: "feedback and confidence queried every n-th pixel"}
@@ -26,7 +27,7 @@ nodes:
     remap: {prior: given_pose}
   - type: raycaster
     name: raycaster
-    params: {mesh: $(arg mesh), pixel_stride: $(arg pixel_stride)}
+    params: {mesh: $(arg mesh), pixel_stride: $(arg pixel_stride), shutter_s: $(arg shutter_s)}
   - type: illumination_learner
     name: learner
     params: {adaptive_bandwidth: $(arg adaptive_bandwidth), feedback_every: $(arg feedback_every), feedback_stride: $(arg feedback_stride), save: $(arg out)/models.bin}

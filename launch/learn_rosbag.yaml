@@ -15,6 +15,7 @@ args:
   world_frame: {default: world}
   camera_frame: {default: ""}
   pixel_stride: {default: 1}
+  shutter_s: {default: 0, doc: "the colour camera's exposure time, s: samples its motion blurs count less (a frame's reported exposure where it has one); 0 = off"}
   feedback_every: {default: 10, doc: "write every n-th feedback image; 0 = none"}
   tracking: {default: passthrough, doc: "passthrough (the bag's poses as given) or mesh_icp"}
   tracking_prior: {default: refine, doc: "with mesh_icp: refine (each given pose corrected against the mesh) or first (seeded by the first pose, then tracked)"}
@@ -29,7 +30,7 @@ nodes:
     remap: {prior: given_pose}
   - type: raycaster
     name: raycaster
-    params: {mesh: $(arg mesh), pixel_stride: $(arg pixel_stride)}
+    params: {mesh: $(arg mesh), pixel_stride: $(arg pixel_stride), shutter_s: $(arg shutter_s)}
   - type: illumination_learner
     name: learner
     params: {feedback_every: $(arg feedback_every), save: $(arg out)/models.bin}

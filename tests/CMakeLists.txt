@@ -60,7 +60,8 @@ endif()
 add_library(relume_test_scenes_t OBJECT geometry/scenes.cpp)
 target_link_libraries(relume_test_scenes_t PUBLIC relume_lib)
 relume_test(geometry_tests geometry/geometry_test.cpp geometry/tracking_test.cpp
-            geometry/depth_registration_test.cpp geometry/rig_offset_fit_test.cpp)
+            geometry/depth_registration_test.cpp geometry/rig_offset_fit_test.cpp
+            geometry/motion_blur_test.cpp)
 target_link_libraries(geometry_tests PRIVATE relume_test_scenes_t relume_nodes)
 if(RELUME_WITH_OPEN3D)
   target_sources(geometry_tests PRIVATE geometry/fusion_test.cpp)

@@ -93,7 +93,8 @@ int RelumeMain(int argc, char** argv) {
       "photometric_gain, memory_budget_mb, memory_sweep (budgets in MB, e.g. 16,32,64,128: the "
       "accuracy-against-memory curve), mesh (the room mesh to use, e.g. from relume fuse), "
       "rig_fit (auto|off: fit the colour camera's place on the rig and its focal length, as "
-      "relume calibrate-rig, when the calibration places no depth camera)");
+      "relume calibrate-rig, when the calibration places no depth camera), shutter_s (the "
+      "colour camera's exposure time, s: motion-blurred samples count less; 0 = off)");
 
   auto* simulate = app.add_subcommand(
       "simulate",

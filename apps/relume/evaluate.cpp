@@ -105,6 +105,11 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
       o.rig_fit = OneOf(k, v, {"auto", "off"});
     } else if (k == "photometric_gain") {
       o.photometric_gain = Bool(k, v);
+    } else if (k == "shutter_s") {
+      o.shutter_s = ParseNumber(k, v);
+      if (!(o.shutter_s >= 0 && o.shutter_s <= 1)) {
+        throw InputError("bad value for 'shutter_s': '" + v + "' (seconds, 0 = off)");
+      }
     } else if (k == "memory_budget_mb") {
       size_t used = 0;
       try {
@@ -120,7 +125,7 @@ EvaluateOptions ParseOptions(const std::vector<std::string>& words) {
           "unknown key '" + k +
           "' (known: tracker, pixel_stride, frame_stride, eval_every, spp, denoise, "
           "ablation, voxel_mm, envmap_at, max_spp, photometric_gain, memory_budget_mb, "
-          "memory_sweep, mesh, rig_fit)");
+          "memory_sweep, mesh, rig_fit, shutter_s)");
     }
   }
   if (o.pixel_stride < 1 || o.frame_stride < 1 || o.eval_every < 1 || o.spp < 1 || o.max_spp < 1) {

@@ -237,8 +237,13 @@ std::string EvaluationLaunchFile(const EvaluateOptions& o) {
   } else {
     g.Node("pose_tracker", "tracker", {{"mode", "passthrough"}}, {{"prior", "replay/pose"}});
   }
-  g.Node("raycaster", "raycaster",
-         {{"mesh", Q(mesh)}, {"pixel_stride", std::to_string(o.pixel_stride)}});
+  Fields raycaster = {{"mesh", Q(mesh)}, {"pixel_stride", std::to_string(o.pixel_stride)}};
+  if (o.shutter_s > 0) {
+    char shutter[32];
+    std::snprintf(shutter, sizeof shutter, "%.9g", o.shutter_s);
+    raycaster.push_back({"shutter_s", shutter});
+  }
+  g.Node("raycaster", "raycaster", raycaster);
   Learners(o, score_mesh, &g);
   if (o.ar) ArPart(o, mesh, &g);
   g.Comment("the report");

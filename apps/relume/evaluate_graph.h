@@ -34,6 +34,8 @@ struct EvaluateOptions {
   std::optional<bool> photometric_gain;
   // Both illumination learners under this memory budget (so the ablation is at matched memory).
   double memory_budget_mb = 0;
+  // The colour camera's exposure time, for the ray-caster's motion-blur weights (0: none).
+  double shutter_s = 0;
   // One more adaptive learner (and constant-bandwidth one, with the ablation) under each of these
   // budgets: the report's accuracy-against-memory curve, beside the voxel volumes.
   std::vector<double> memory_sweep_mb;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <iostream>
 
+#include "lib/core/param_error.h"
+#include "lib/core/stats.h"
 #include "lib/geometry/mesh_io.h"
 #include "lib/graph/node_registry.h"
 
@@ -42,6 +44,18 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
                    "reject saturated pixels this near a far darker one (a source's blur); 0 = off");
   p.saturation_edge_dark = DeclareParam("saturation_edge_dark", p.saturation_edge_dark, "",
                                         "far darker: below this share of the top code's radiance");
+  geometry::MotionBlurParams blur;
+  blur.shutter_s = DeclareParam("shutter_s", blur.shutter_s, "s",
+                                "the colour camera's exposure time (a frame's reported one "
+                                "where it has one): samples count less the more the camera's "
+                                "motion blurs them; 0 = off");
+  blur.half_weight_px = DeclareParam("blur_half_weight_px", blur.half_weight_px, "px",
+                                     "the blur at which a sample counts half");
+  try {
+    blur_ = std::make_unique<geometry::MotionBlurWeigher>(blur);
+  } catch (const core::ParamError& e) {
+    ThrowParamError(e.name(), e.complaint());
+  }
   if (params_.pixel_stride < 1) ThrowParamError("pixel_stride", "must be >= 1");
   if (params_.depth_edge_px < 0) ThrowParamError("depth_edge_px", "must be >= 0");
   if (!(params_.depth_edge_rel > 0) || !std::isfinite(params_.depth_edge_rel)) {
@@ -127,6 +141,10 @@ void Raycaster::Process(const std::shared_ptr<const msgs::RgbdFrame>& frame,
   const auto t0 = std::chrono::steady_clock::now();
   sampler_->Sample(frame->color_bgr8, frame->depth_raw, *frame->calibration,
                    pose->world_from_camera, frame->exposure_s, &m->samples);
+  const double blur_px =
+      blur_->Weigh(pose->world_from_camera, pose->header.stamp_ns, frame->calibration->intrinsics,
+                   frame->exposure_s, &m->samples);
+  if (blur_px > 0) blur_px_.push_back(blur_px);
   m->raycast_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   totals_ += m->samples.counts;
@@ -146,6 +164,10 @@ void Raycaster::OnEndOfStream() {
             << " of " << frames_ << " frames";
   if (mesh_topic_) {
     std::cerr << "; " << meshes_ << " meshes taken, " << no_mesh_ << " frames before the first";
+  }
+  if (!blur_px_.empty()) {
+    std::cerr << "; motion blur weighed in " << blur_px_.size() << " frames, median "
+              << core::Median(blur_px_) << " px";
   }
   std::cerr << "\n";
 }

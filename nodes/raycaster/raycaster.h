@@ -1,7 +1,7 @@
 #pragma once
 // raycaster: RgbdFrame + PoseStamped -> SurfaceSamples. Casts a ray through each used pixel onto
 // the known mesh (lib/geometry/frame_sampler.h); rejected pixels keep their flags. Its defaults
-// are geometry::SurfaceSamplerParams'.
+// are geometry::SurfaceSamplerParams' and geometry::MotionBlurParams' (lib/geometry/motion_blur.h).
 //
 //   inputs:
 //     mesh : RoomMesh  only with mesh_topic: the mesh as it grows (mesh_fusion); each new one
@@ -30,10 +30,15 @@
 //       source's blur); 0 = off
 //     saturation_edge_dark : double = 0.15  far darker: below this share of the top code's
 //       radiance
+//     shutter_s : double = 0 [s]  the colour camera's exposure time (a frame's reported one
+//       where it has one): samples count less the more the camera's motion blurs them; 0 = off
+//     blur_half_weight_px : double = 2 [px]  the blur at which a sample counts half
 
 #include <memory>
+#include <vector>
 
 #include "lib/geometry/frame_sampler.h"
+#include "lib/geometry/motion_blur.h"
 #include "lib/graph/message_pool.h"
 #include "lib/graph/node.h"
 #include "lib/graph/stamp_pairer.h"
@@ -61,6 +66,8 @@ class Raycaster : public graph::Node {
   graph::OutputPort<msgs::SurfaceSamples>& samples_out_;
   graph::StampPairer<msgs::RgbdFrame, msgs::PoseStamped> pairer_;
   std::unique_ptr<geometry::FrameSampler> sampler_;
+  std::unique_ptr<geometry::MotionBlurWeigher> blur_;
+  std::vector<double> blur_px_;  // each weighed frame's median blur
   // Frames' samples, written over once every consumer has let go of them. As many as are ever
   // held at once are kept: a learner's queue holds 4, and lockstep runs one frame ahead.
   graph::MessagePool<msgs::SurfaceSamples> pool_{8};

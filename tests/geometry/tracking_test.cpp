@@ -621,9 +621,10 @@ bool NearestHit(const core::TriangleMesh& mesh, const Eigen::Vector3d& o, const 
   return std::isfinite(best);
 }
 
-TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejected) {
-  const fs::path root = fs::temp_directory_path() / "relume_raycaster_seq";
-  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
+// WriteSequence's frames at root, ray-cast by a raycaster node whose params add `params` (", key:
+// value" pairs) to its mesh, as a sink kept them: one SurfaceSamples a frame.
+std::vector<std::shared_ptr<const msgs::SurfaceSamples>> RaycastSequence(
+    const fs::path& root, const std::string& params) {
   const fs::path launch = root / "raycast_to_sink.yaml";
   std::ofstream(launch) << "mode: lockstep\n"
                            "nodes:\n"
@@ -631,18 +632,29 @@ TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejecte
                         << root.string()
                         << "}}\n"
                            "  - {type: raycaster, name: raycaster, params: {mesh: "
-                        << (root / "mesh" / "scene.ply").string()
+                        << (root / "mesh" / "scene.ply").string() << params
                         << "}}\n"
                            "  - {type: test_samples_sink, name: sink, remap: {in: samples}}\n";
   test::TestLog::Get().Clear();
   graph::RunResult r = graph::RunGraph(graph::BuildGraph(graph::LoadLaunchFile(launch.string())));
-  ASSERT_TRUE(r.ok) << r.error;
-  const auto kept = test::TestLog::Get().Kept("sink");
+  EXPECT_TRUE(r.ok) << r.error;
+  std::vector<std::shared_ptr<const msgs::SurfaceSamples>> out;
+  for (const auto& m : test::TestLog::Get().Kept("sink")) {
+    out.push_back(std::static_pointer_cast<const msgs::SurfaceSamples>(m));
+  }
+  test::TestLog::Get().Clear();
+  return out;
+}
+
+TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejected) {
+  const fs::path root = fs::temp_directory_path() / "relume_raycaster_seq";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
+  const auto kept = RaycastSequence(root, "");
   ASSERT_EQ(kept.size(), 10u);
   const core::TriangleMesh room = test::FurnishedRoom();
   const double fx = 262.5, fy = 262.5, cx = 159.5, cy = 119.5;
   for (size_t k = 0; k < kept.size(); ++k) {
-    const auto& msg = *std::static_pointer_cast<const msgs::SurfaceSamples>(kept[k]);
+    const auto& msg = *kept[k];
     const core::SurfaceSampleSet& s = msg.samples;
     ASSERT_EQ(msg.header.stamp_ns, 1000000000LL + static_cast<int64_t>(k) * 33333333LL);
     ASSERT_EQ(s.size(), 320u * 240u);
@@ -684,7 +696,37 @@ TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejecte
     }
     EXPECT_GT(checked, 500) << "frame " << k;
   }
-  test::TestLog::Get().Clear();
+}
+
+// With the colour camera's exposure time given, each sample after the first frame counts
+// 1 / (1 + (blur / 2 px)^2), its blur the distance from its pixel to where the last frame's
+// camera saw its point, times the exposure over the frame interval (from the truth poses and
+// the calibration, independently of lib/geometry/motion_blur).
+TEST(RaycasterNode, WeighsSamplesByTheirMotionBlurGivenTheShutter) {
+  const fs::path root = fs::temp_directory_path() / "relume_raycaster_blur_seq";
+  const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
+  const auto kept = RaycastSequence(root, ", shutter_s: 0.01");
+  ASSERT_EQ(kept.size(), 10u);
+  const double fx = 262.5, fy = 262.5, cx = 159.5, cy = 119.5, scale = 0.01 / 0.033333333;
+  EXPECT_TRUE(kept[0]->samples.weight.empty()) << "the first frame's motion is not known";
+  double lightest = 1;
+  for (size_t k = 1; k < kept.size(); ++k) {
+    const core::SurfaceSampleSet& s = kept[k]->samples;
+    ASSERT_EQ(s.weight.size(), s.size()) << "frame " << k;
+    const Eigen::Isometry3d last_from_world = truth[k - 1].inverse();
+    for (size_t i = 0; i < s.size(); i += 101) {
+      if (s.flags[i] & core::kSampleRejectMask) continue;
+      const double u = s.pixel_index[i] % 320, v = s.pixel_index[i] / 320;
+      const Eigen::Vector3d p = last_from_world * s.position_world[i].cast<double>();
+      ASSERT_GT(p.z(), 0);
+      const double blur =
+          std::hypot(fx * p.x() / p.z() + cx - u, fy * p.y() / p.z() + cy - v) * scale;
+      const double w = 1 / (1 + blur * blur / 4);
+      EXPECT_NEAR(s.weight[i], w, 2e-3 * w + 1e-6) << "frame " << k << " sample " << i;
+      lightest = std::min(lightest, w);
+    }
+  }
+  EXPECT_LT(lightest, 0.9) << "the sequence's camera moves: some samples must blur";
 }
 
 }  // namespace
