@@ -52,8 +52,8 @@ class MotionBlurWeigher {
   // sample's blur weight, for the frame at stamp_ns seen from world_from_camera; exposure_s is
   // the frame's reported exposure (0: none, then shutter_s). Off (shutter_s 0), the first
   // frame, one after a gap or a stamp that does not advance, and one whose pose is not finite
-  // are left as they are. Returns the frame's median blur over every 16th weighed sample (0
-  // where none was weighed).
+  // are left as they are. Returns the frame's median blur over the weighed samples at every
+  // 16th index (0 where none was weighed).
   double Weigh(const Eigen::Isometry3d& world_from_camera, int64_t stamp_ns,
                const core::CameraIntrinsics& k, double exposure_s, core::SurfaceSampleSet* set);
 

@@ -10,8 +10,8 @@
 namespace relume::render {
 
 namespace {
-constexpr uint64_t kShutterSeed =
-    0x9e3779b97f4a7c15ull;  // the instants' stream apart from the paths'
+// Keeps the stream of a sample's instant in the shutter apart from its path's.
+constexpr uint64_t kShutterSeed = 0x9e3779b97f4a7c15ull;
 }  // namespace
 
 SimPathTracer::SimPathTracer(std::shared_ptr<const SimScene> scene)
