@@ -8,9 +8,9 @@
 // to the exposure, a backward difference of its velocity), and scales the sample's learning
 // weight by
 //   1 / (1 + (blur_px / half_weight_px)^2),
-// so that where sharp and blurred frames saw one surface the sharp ones count most, while a
-// surface only blurred frames saw is still learned (a weight rescales a model's samples relative
-// to each other; it removes none).
+// (at least min_weight), so that where sharp and blurred frames saw one surface the sharp ones
+// count most, while a surface only blurred frames saw is still learned (a weight rescales a
+// model's samples relative to each other; it removes none).
 
 #include <cstdint>
 #include <optional>
@@ -25,10 +25,17 @@ namespace relume::geometry {
 struct MotionBlurParams {
   // The colour camera's exposure time; a frame that reports its own is weighed by that instead.
   // 0: no weighting. Off by default: a rendered sequence (room_a, room_c, the sim without
-  // shutter_s) has no blur, and weighing its fast frames down only drops what they saw (room_a
-  // at 10 ms: 35.07 -> 34.10 dB).
+  // shutter_s) has no blur, and its weights would only cost learning time (room_a at 10 ms:
+  // 31 against 23 ms a frame, the estimate 35.10 against 35.07 dB).
   double shutter_s = 0;
   double half_weight_px = 2;  // the blur at which a sample counts half
+  // The least a sample counts, however blurred (a point behind the last camera too). Chosen by
+  // measurement with shutter_s 0.01: without a floor, room_a's fast frames (blur median 45 px,
+  // though its renders have none) counted 1/500 of its slow ones, read 34.10 dB against 35.07
+  // and took 56 against 23 ms a frame to learn (RLS on near-zero weights); 0.05: 35.10 dB and
+  // 31 ms, room_c 30.81 against 30.83; the blurred sim sequence (README) 33.02 dB against 33.12
+  // without a floor and 32.16 unweighted; 0.1: 35.13, 27 ms and 32.83 dB.
+  double min_weight = 0.05;
   // A frame further than this after the last one: the motion between them says nothing of its
   // own (a gap in the log), and it is not weighed.
   double max_gap_s = 0.2;

@@ -51,6 +51,8 @@ Raycaster::Raycaster(const graph::NodeConfig& config)
                                 "motion blurs them; 0 = off");
   blur.half_weight_px = DeclareParam("blur_half_weight_px", blur.half_weight_px, "px",
                                      "the blur at which a sample counts half");
+  blur.min_weight =
+      DeclareParam("blur_min_weight", blur.min_weight, "", "the least a blurred sample counts");
   try {
     blur_ = std::make_unique<geometry::MotionBlurWeigher>(blur);
   } catch (const core::ParamError& e) {

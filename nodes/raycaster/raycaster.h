@@ -33,6 +33,7 @@
 //     shutter_s : double = 0 [s]  the colour camera's exposure time (a frame's reported one
 //       where it has one): samples count less the more the camera's motion blurs them; 0 = off
 //     blur_half_weight_px : double = 2 [px]  the blur at which a sample counts half
+//     blur_min_weight : double = 0.05  the least a blurred sample counts
 
 #include <memory>
 #include <vector>

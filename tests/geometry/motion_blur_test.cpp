@@ -85,9 +85,19 @@ TEST(MotionBlur, WeighsEachSampleByItsBlurAfterTheFirstFrame) {
   w.Weigh(slid2, 2 * kFrameNs, Lens(), 0.004, &r);
   EXPECT_NEAR(r.weight[0], weight(1, 0.004 / (kFrameNs * 1e-9)), 1e-5);
 
+  // However blurred, a sample counts min_weight: a 0.5 m slide in a frame, and a point behind
+  // the last camera.
+  const Eigen::Isometry3d far(Eigen::Translation3d(0.52, 0, 0));
+  core::SurfaceSampleSet f = AheadAt({1, 1});
+  for (auto& x : f.position_world) x = (far * x.cast<double>()).cast<float>();
+  f.position_world[1] = (far * Eigen::Vector3d(0, 0, -0.5)).cast<float>();
+  w.Weigh(far, 3 * kFrameNs, Lens(), 0, &f);
+  EXPECT_NEAR(f.weight[0], p.min_weight, 1e-7);
+  EXPECT_NEAR(f.weight[1], p.min_weight, 1e-7);
+
   // After a gap in the log the motion says nothing of the frame: left as it is.
   core::SurfaceSampleSet late = AheadAt({1});
-  w.Weigh(still, 2 * kFrameNs + 500'000'000, Lens(), 0, &late);
+  w.Weigh(still, 3 * kFrameNs + 500'000'000, Lens(), 0, &late);
   EXPECT_TRUE(late.weight.empty());
 }
 
@@ -104,6 +114,9 @@ TEST(MotionBlur, IsOffWithoutAShutterAndRefusesABadOne) {
   EXPECT_THROW(MotionBlurWeigher{bad}, core::ParamError);
   bad = {};
   bad.half_weight_px = 0;
+  EXPECT_THROW(MotionBlurWeigher{bad}, core::ParamError);
+  bad = {};
+  bad.min_weight = 0;
   EXPECT_THROW(MotionBlurWeigher{bad}, core::ParamError);
 }
 

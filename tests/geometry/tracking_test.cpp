@@ -699,9 +699,9 @@ TEST(RaycasterNode, SamplesLieOnTheMeshAtTheirPixelsAndDepthMismatchesAreRejecte
 }
 
 // With the colour camera's exposure time given, each sample after the first frame counts
-// 1 / (1 + (blur / 2 px)^2), its blur the distance from its pixel to where the last frame's
-// camera saw its point, times the exposure over the frame interval (from the truth poses and
-// the calibration, independently of lib/geometry/motion_blur).
+// 1 / (1 + (blur / 2 px)^2), at least 0.05, its blur the distance from its pixel to where the last
+// frame's camera saw its point, times the exposure over the frame interval (from the truth poses
+// and the calibration, independently of lib/geometry/motion_blur).
 TEST(RaycasterNode, WeighsSamplesByTheirMotionBlurGivenTheShutter) {
   const fs::path root = fs::temp_directory_path() / "relume_raycaster_blur_seq";
   const std::vector<Eigen::Isometry3d> truth = WriteSequence(root);
@@ -721,7 +721,7 @@ TEST(RaycasterNode, WeighsSamplesByTheirMotionBlurGivenTheShutter) {
       ASSERT_GT(p.z(), 0);
       const double blur =
           std::hypot(fx * p.x() / p.z() + cx - u, fy * p.y() / p.z() + cy - v) * scale;
-      const double w = 1 / (1 + blur * blur / 4);
+      const double w = std::max(0.05, 1 / (1 + blur * blur / 4));
       EXPECT_NEAR(s.weight[i], w, 2e-3 * w + 1e-6) << "frame " << k << " sample " << i;
       lightest = std::min(lightest, w);
     }
