@@ -4,10 +4,11 @@
 //
 //   learning_bench [dataset=../shared/data/room_a] [pixel_stride=1] [adaptive=1]
 //   [initial_bandwidth_px=1.5] [learning_rate=1] [memory_budget_mb=0] [grazing_weight_deg=90]
-//   [depth_edge_px=0] [saturation_edge_px=2]
+//   [depth_edge_px=0] [saturation_edge_px=2] [sample_weight=1]
 //
 // grazing_weight_deg, depth_edge_px and saturation_edge_px are the ray-caster's
-// (SurfaceSamplerParams; their defaults).
+// (SurfaceSamplerParams; their defaults). sample_weight multiplies every sample's weight, as
+// the ray-caster's motion-blur weights do (a floor of 0.05 at most blurred).
 //
 // Accuracy follows shared/data/README.md: RMSE and PSNR (peak 1) on pixels whose ground truth is
 // unsaturated (max channel < 1), and the fraction of those pixels the estimate covers.
@@ -57,6 +58,12 @@ int main(int argc, char** argv) {
   if (argc > 7) sp.grazing_weight_deg = std::atof(argv[7]);
   if (argc > 8) sp.depth_edge_px = std::atoi(argv[8]);
   if (argc > 9) sp.saturation_edge_px = std::atoi(argv[9]);
+  const float sample_weight = argc > 10 ? static_cast<float>(std::atof(argv[10])) : 1.0f;
+  if (!(sample_weight > 0 && sample_weight <= 1)) {
+    std::fprintf(stderr, "learning_bench: sample_weight must be in (0, 1]\n");
+    return 2;
+  }
+  std::vector<float> scaled_weight;
   geometry::FrameSampler sampler(geometry::LoadMeshScene(mesh), sp);
   illum::LearnerParams lp;
   lp.bandwidth.adaptive = adaptive;
@@ -80,7 +87,15 @@ int main(int argc, char** argv) {
         sampler.Sample(im.color_bgr8, im.depth_raw, calib, *f.world_from_camera);
     cast_ms.push_back(Ms(t0));
     t0 = Clock::now();
-    const illum::LearnStats st = learner.LearnFrame(illum::BatchView(s));
+    illum::SampleBatch batch = illum::BatchView(s);
+    if (sample_weight != 1) {
+      scaled_weight.assign(batch.count, sample_weight);
+      if (batch.weight) {
+        for (size_t i = 0; i < batch.count; ++i) scaled_weight[i] *= batch.weight[i];
+      }
+      batch.weight = scaled_weight.data();
+    }
+    const illum::LearnStats st = learner.LearnFrame(batch);
     learn_ms.push_back(Ms(t0));
     phase_ms[0].push_back(st.neighbours_ms);
     phase_ms[1].push_back(st.create_ms);

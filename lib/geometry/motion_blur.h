@@ -25,16 +25,15 @@ namespace relume::geometry {
 struct MotionBlurParams {
   // The colour camera's exposure time; a frame that reports its own is weighed by that instead.
   // 0: no weighting. Off by default: a rendered sequence (room_a, room_c, the sim without
-  // shutter_s) has no blur, and its weights would only cost learning time (room_a at 10 ms:
-  // 31 against 23 ms a frame, the estimate 35.10 against 35.07 dB).
+  // shutter_s) has no blur, and its weights would only cost time (room_a at 10 ms: the
+  // ray-caster 1.7 ms and learning 1.2 ms a frame more, the estimate 35.10 against 35.07 dB).
   double shutter_s = 0;
   double half_weight_px = 2;  // the blur at which a sample counts half
   // The least a sample counts, however blurred (a point behind the last camera too). Chosen by
   // measurement with shutter_s 0.01: without a floor, room_a's fast frames (blur median 45 px,
-  // though its renders have none) counted 1/500 of its slow ones, read 34.10 dB against 35.07
-  // and took 56 against 23 ms a frame to learn (RLS on near-zero weights); 0.05: 35.10 dB and
-  // 31 ms, room_c 30.81 against 30.83; the blurred sim sequence (README) 33.02 dB against 33.12
-  // without a floor and 32.16 unweighted; 0.1: 35.13, 27 ms and 32.83 dB.
+  // though its renders have none) counted 1/500 of its slow ones and read 34.10 dB against
+  // 35.07; 0.05: 35.10 dB, room_c 30.81 against 30.83; the blurred sim sequence (README) 33.02
+  // dB against 33.12 without a floor and 32.16 unweighted; 0.1: 35.13 and 32.83 dB.
   double min_weight = 0.05;
   // A frame further than this after the last one: the motion between them says nothing of its
   // own (a gap in the log), and it is not weighed.

@@ -241,11 +241,12 @@ RELUME_LANES_INLINE void ReplayKernel(const ReplayParams& p, const ReplaySamples
     const D il = 1 / lam;
     D Pn[6] = {(L.P[0] - K[0] * px0) * il, (L.P[1] - K[0] * px1) * il, (L.P[2] - K[0] * px2) * il,
                (L.P[3] - K[1] * px1) * il, (L.P[4] - K[1] * px2) * il, (L.P[5] - K[2] * px2) * il};
-    // trace >= largest eigenvalue: the eigen-solve runs only when the bound may be violated.
+    // The eigen-solve runs only when the bounds may be violated (RlsUpdate's test).
     D smallest = Pn[0];
     smallest = SelectLanes(Pn[3] < smallest, Pn[3], smallest);
     smallest = SelectLanes(Pn[5] < smallest, Pn[5], smallest);
-    const M clamp = ok & ((Pn[0] + Pn[3] + Pn[5] > rp.p_max) | ~(smallest > 0.0));
+    const M clamp =
+        ok & (MayExceed(Pn[0], Pn[1], Pn[2], Pn[3], Pn[4], Pn[5], rp.p_max) | ~(smallest > 0.0));
     if (Any(clamp)) {
       for (int l = 0; l < kLanes; ++l) {
         if (!clamp[l]) continue;

@@ -19,6 +19,8 @@
 
 #include <Eigen/Core>
 
+#include "lib/illum/weight_exp.h"
+
 namespace relume::illum {
 
 struct RlsParams {
@@ -118,6 +120,21 @@ inline double ForgettingPower(double lambda, double w) {
 // The eigenvalue clamp: P's eigenvalues into [1e-12 p_max, p_max]; rare, so out of line.
 void ClampCovariance(Eigen::Matrix3d* P, double p_max);
 
+// Whether the largest eigenvalue of the symmetric P (its six distinct entries) may exceed
+// p_max: both the trace and Gershgorin's largest row sum bound it, and the eigen-solve runs only
+// where neither rules it out. The trace alone is loose once two directions sit near p_max (a new
+// model's slopes, before its samples have spread): at per-sample weights of 0.05 it called the
+// solve 10.8 million times over room_a, of which 0.82 million clamped, as many as at weight 1.
+// A template, so that ReplayModels takes the same decision on a vector of lanes.
+template <class T>
+[[gnu::always_inline]] inline auto MayExceed(T p00, T p01, T p02, T p11, T p12, T p22,
+                                             double p_max) {
+  const T a01 = SelectLanes(p01 < 0.0, -p01, p01), a02 = SelectLanes(p02 < 0.0, -p02, p02),
+          a12 = SelectLanes(p12 < 0.0, -p12, p12);
+  const T r0 = p00 + a01 + a02, r1 = p11 + a01 + a12, r2 = p22 + a02 + a12;
+  return (p00 + p11 + p22 > p_max) & ((r0 > p_max) | (r1 > p_max) | (r2 > p_max));
+}
+
 // Returns false (state untouched) for non-finite input or a negligible weight. Inline: it runs
 // once per (model, sample) pair, and the learner interleaves several models' updates.
 inline bool RlsUpdate(RlsState* s, const Eigen::Vector3d& x, const Eigen::Vector3d& y, double w,
@@ -142,8 +159,8 @@ inline bool RlsUpdate(RlsState* s, const Eigen::Vector3d& x, const Eigen::Vector
   for (int i = 0; i < 3; ++i) {
     for (int j = i; j < 3; ++j) P(i, j) = P(j, i) = (P0(i, j) - K[i] * Px[j]) * inv_lambda;
   }
-  // trace >= largest eigenvalue: the eigen-solve runs only when the bound may be violated.
-  if (P(0, 0) + P(1, 1) + P(2, 2) > p.p_max || !(std::min({P(0, 0), P(1, 1), P(2, 2)}) > 0))
+  if (MayExceed(P(0, 0), P(0, 1), P(0, 2), P(1, 1), P(1, 2), P(2, 2), p.p_max) ||
+      !(std::min({P(0, 0), P(1, 1), P(2, 2)}) > 0))
     ClampCovariance(&P, p.p_max);
   if (!P.allFinite()) return false;
   s->P = P;

@@ -327,5 +327,40 @@ TEST(RlsClamp, ClampedCovarianceIsSymmetricToTheBitAndBounded) {
   EXPECT_GE(eig.eigenvalues().minCoeff(), 1e-7 * 0.99);  // 1e-12 p_max
 }
 
+// MayExceed decides whether the eigen-solve runs: it must never miss a P whose largest
+// eigenvalue is above p_max (checked against the solver on random symmetric P of every
+// conditioning), and it must pass over the state that made the trace test call the solve for
+// nothing: a new model's two slopes near, but below, p_max.
+TEST(RlsClamp, TheEigenSolveBoundNeverMissesAViolationAndSparesTwoSlopesBelowTheBound) {
+  constexpr double kMax = 1e5;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(-1, 1), decade(-6, 0.3);
+  int violations = 0, spared = 0;
+  for (int t = 0; t < 20000; ++t) {
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(3.2 * unit(rng),
+                          Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized())
+            .toRotationMatrix();
+    const Eigen::Vector3d l(kMax * std::pow(10, decade(rng)), kMax * std::pow(10, decade(rng)),
+                            kMax * std::pow(10, decade(rng)));
+    Eigen::Matrix3d P = R * l.asDiagonal() * R.transpose();
+    P = (0.5 * (P + P.transpose())).eval();
+    const double largest =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(P).eigenvalues().maxCoeff();
+    const bool may = MayExceed(P(0, 0), P(0, 1), P(0, 2), P(1, 1), P(1, 2), P(2, 2), kMax);
+    if (largest > kMax) {
+      ++violations;
+      EXPECT_TRUE(may) << "missed a largest eigenvalue of " << largest << " at trial " << t;
+    } else if (!may && P.trace() > kMax) {
+      ++spared;
+    }
+  }
+  EXPECT_GT(violations, 2000);  // the check saw many
+  EXPECT_GT(spared, 100);       // and the bound is tighter than the trace alone
+  // The intercept learned, the slopes at 0.6 p_max: trace 1.2 p_max, nothing to clamp.
+  EXPECT_FALSE(MayExceed(1e-3, 1e-4, -1e-4, 0.6 * kMax, 0.01 * kMax, 0.6 * kMax, kMax));
+  EXPECT_TRUE(MayExceed(1e-3, 1e-4, -1e-4, 1.001 * kMax, 0.0, 0.6 * kMax, kMax));
+}
+
 }  // namespace
 }  // namespace relume::illum
