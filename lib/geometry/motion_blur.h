@@ -26,7 +26,7 @@ struct MotionBlurParams {
   // The colour camera's exposure time; a frame that reports its own is weighed by that instead.
   // 0: no weighting. Off by default: a rendered sequence (room_a, room_c, the sim without
   // shutter_s) has no blur, and its weights would only cost time (room_a at 10 ms: the
-  // ray-caster 1.7 ms and learning 1.2 ms a frame more, the estimate 35.10 against 35.07 dB).
+  // ray-caster 1.6 ms and learning 1.2 ms a frame more, the estimate 35.10 against 35.07 dB).
   double shutter_s = 0;
   double half_weight_px = 2;  // the blur at which a sample counts half
   // The least a sample counts, however blurred (a point behind the last camera too). Chosen by

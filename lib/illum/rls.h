@@ -123,8 +123,8 @@ void ClampCovariance(Eigen::Matrix3d* P, double p_max);
 // Whether the largest eigenvalue of the symmetric P (its six distinct entries) may exceed
 // p_max: both the trace and Gershgorin's largest row sum bound it, and the eigen-solve runs only
 // where neither rules it out. The trace alone is loose once two directions sit near p_max (a new
-// model's slopes, before its samples have spread): at per-sample weights of 0.05 it called the
-// solve 10.8 million times over room_a, of which 0.82 million clamped, as many as at weight 1.
+// model's slopes, before its samples have spread): over room_a at per-sample weights of 0.05 it
+// asks for 10.8 million solves where 0.82 million clamp, as many as at weight 1.
 // A template, so that ReplayModels takes the same decision on a vector of lanes.
 template <class T>
 [[gnu::always_inline]] inline auto MayExceed(T p00, T p01, T p02, T p11, T p12, T p22,
